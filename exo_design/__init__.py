@@ -1,0 +1,68 @@
+"""exo_design: design, certify and review the adaptive output-feedback controller of a 5-DOF
+upper-limb rehabilitation exoskeleton (Kang & Wang, ISA Transactions 52 (2013) 844-852).
+
+Data flows one way::
+
+    parameters -> model -> design (gains, Lyapunov, certificate) -> closed loop -> simulation
+               -> campaign -> report;   the CLI and the notebooks sit on top and own no logic.
+
+The public API in five lines::
+
+    import exo_design as ex
+    params = ex.load_parameters()                # Tables 1-2, corrected (or which="printed")
+    model = ex.build_model("full", params)       # "full", "paper" or "printed"
+    M = model.inertia([0.5, 0.4, -0.9, 0.6, -0.7])
+    qdd = model.fdyn(q, qd, tau)                 # one state, or a batch of shape (..., 5)
+
+Heavy dependencies (sympy, casadi) are imported on first use of the model, not by
+``import exo_design``.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+from .errors import ConfigError, ExoDesignError, ModelError, TranslationError, UnknownFormError
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "__version__",
+    "ExoDesignError",
+    "ConfigError",
+    "UnknownFormError",
+    "ModelError",
+    "TranslationError",
+    "ParameterSet",
+    "load_parameters",
+    "Model",
+    "build_model",
+    "FORMS",
+]
+
+_LAZY = {
+    "ParameterSet": ("exo_design.parameters", "ParameterSet"),
+    "load_parameters": ("exo_design.parameters", "load_parameters"),
+    "Model": ("exo_design.model.core", "Model"),
+    "build_model": ("exo_design.model.core", "build_model"),
+    "FORMS": ("exo_design.model.core", "FORMS"),
+}
+
+if TYPE_CHECKING:
+    from .model.core import FORMS, Model, build_model
+    from .parameters import ParameterSet, load_parameters
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        import importlib
+
+        module, attr = _LAZY[name]
+        value = getattr(importlib.import_module(module), attr)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'exo_design' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

@@ -1,0 +1,168 @@
+"""The ``exo-design`` command line.
+
+Exit codes (also in the README):
+
+* 0  success;
+* 1  the command ran and its verdict is negative (certification and verification commands);
+* 2  invalid input: a bad file, field or argument, named in one line on standard error;
+* 3  a computation failed (named in one line);
+* 4  an internal error (a bug: one line, and the traceback with ``EXO_DESIGN_DEBUG=1``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from collections.abc import Sequence
+
+from . import __version__
+from .errors import ConfigError, ExoDesignError
+
+__all__ = ["main"]
+
+EXIT_OK, EXIT_NEGATIVE, EXIT_INPUT, EXIT_COMPUTE, EXIT_INTERNAL = 0, 1, 2, 3, 4
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors and exit code 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.print_usage(sys.stderr)
+        print(f"{self.prog}: error: {message}", file=sys.stderr)
+        raise SystemExit(EXIT_INPUT)
+
+
+def _vector(text: str) -> list[float]:
+    """Parse five comma-separated numbers (no evaluation of expressions)."""
+    parts = [p for p in text.replace(" ", "").split(",") if p]
+    try:
+        values = [float(p) for p in parts]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected 5 comma-separated numbers, found {text!r}") from None
+    if len(values) != 5 or not all(abs(v) < float("inf") for v in values):
+        raise argparse.ArgumentTypeError(f"expected 5 finite comma-separated numbers, found {text!r}")
+    return values
+
+
+def _cmd_parameters(args: argparse.Namespace) -> int:
+    from .parameters import load_parameters
+    from .tables import constants_table
+
+    params = load_parameters(args.file, which=args.which)
+    if args.json:
+        from .io import atomic_write_json
+
+        atomic_write_json(
+            args.json,
+            {"source": params.source, "which": params.which, "nominal": dict(params.nominal),
+             "tolerance": dict(params.tolerance), "notes": list(params.notes)},
+        )  # fmt: skip
+    if args.which == "corrected":
+        print(constants_table(params).to_markdown())
+    else:
+        for name in params.names:
+            print(f"{name:>5} = {params[name]: .6g} +- {params.tolerance[name]:.6g}")
+    for note in params.notes:
+        print(f"note: {note}")
+    return EXIT_OK
+
+
+def _cmd_model(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from .model import build_model
+    from .parameters import load_parameters
+
+    params = None
+    if args.params:
+        params = load_parameters(args.params, which="printed" if args.form == "printed" else "corrected")
+    model = build_model(args.form, params)
+    q = np.asarray(args.q)
+    qd = np.asarray(args.qd)
+    with np.printoptions(precision=6, suppress=True, linewidth=120):
+        print(f"form {model.form!r}: {model.sym.spec.description}")
+        print(f"q  = {q} rad\nqd = {qd} rad/s")
+        print(f"M(q) [kg m^2] =\n{model.inertia(q)}")
+        print(f"C(q, qd) qd [N m] = {model.coriolis(q, qd) @ qd}")
+        print(f"G(q) [N m] = {model.gravload(q)}")
+        print(f"kinetic energy [J] = {float(model.kinetic(q, qd)):.6g}")
+        if model.has_potential:
+            print(f"total energy [J] = {float(model.energy(q, qd)):.6g}")
+    return EXIT_OK
+
+
+def _cmd_tables(args: argparse.Namespace) -> int:
+    from .tables import write_model_tables
+
+    for path in write_model_tables(args.out, n_grid=args.grid):
+        print(f"wrote {path}")
+    return EXIT_OK
+
+
+def _cmd_forms(args: argparse.Namespace) -> int:
+    from .model.forms import FORM_BUILDERS
+
+    for name, builder in FORM_BUILDERS.items():
+        print(f"{name:8s} {builder().description}")
+    return EXIT_OK
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = _Parser(
+        prog="exo-design",
+        description="Design, certify and review the exoskeleton's adaptive output-feedback controller.",
+        epilog=__doc__.split("\n\n", 1)[1],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--version", action="version", version=f"exo_design {__version__}")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    s = sub.add_parser("parameters", help="print the model constants (Tables 1-2) with tolerances")
+    s.add_argument("--file", help="a parameter TOML file (default: the shipped constants)")
+    s.add_argument("--which", choices=("corrected", "printed"), default="corrected")
+    s.add_argument("--json", metavar="OUT", help="also write the set as JSON")
+    s.set_defaults(run=_cmd_parameters)
+
+    s = sub.add_parser("model", help="evaluate a model form at one state")
+    s.add_argument("form", help="full, paper or printed")
+    s.add_argument("--q", type=_vector, default=[0.5, 0.4, -0.9, 0.6, -0.7], help="joint angles, rad (5 numbers)")
+    s.add_argument("--qd", type=_vector, default=[0.3, -0.2, 0.5, 0.1, -0.4], help="joint rates, rad/s")
+    s.add_argument("--params", help="a parameter TOML file (default: the shipped constants)")
+    s.set_defaults(run=_cmd_model)
+
+    s = sub.add_parser("forms", help="list the model forms")
+    s.set_defaults(run=_cmd_forms)
+
+    s = sub.add_parser("tables", help="write the model's reference tables (Markdown and JSON)")
+    s.add_argument("--out", default="reports", help="output directory (default: reports)")
+    s.add_argument("--grid", type=int, default=73, help="points per axis of the (q2, q3) grid")
+    s.set_defaults(run=_cmd_tables)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; return the exit code (see the module docstring)."""
+    parser = _parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.run(args))
+    except ConfigError as exc:
+        print(f"exo-design: error: {exc}", file=sys.stderr)
+        return EXIT_INPUT
+    except ExoDesignError as exc:
+        print(f"exo-design: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print("exo-design: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # a bug: one line unless debugging
+        if os.environ.get("EXO_DESIGN_DEBUG"):
+            raise
+        print(f"exo-design: internal error: {type(exc).__name__}: {exc} (set EXO_DESIGN_DEBUG=1 for the traceback)",
+              file=sys.stderr)  # fmt: skip
+        return EXIT_INTERNAL
+
+
+if __name__ == "__main__":
+    sys.exit(main())

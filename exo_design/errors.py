@@ -1,0 +1,67 @@
+"""The exception hierarchy of exo_design.
+
+Every error the package raises on purpose derives from :class:`ExoDesignError`; the command line
+turns each into one line on standard error and the exit code given by its ``exit_code``
+attribute (documented in the README):
+
+* 0: success (a certificate, when one is asked for, holds);
+* 1: the command ran and its verdict is negative (reserved for certification and verification);
+* 2: invalid input (:class:`ConfigError`, :class:`UnknownFormError`, ...);
+* 3: a computation failed (:class:`ModelError`, :class:`TranslationError`).
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "ExoDesignError",
+    "ConfigError",
+    "UnknownFormError",
+    "ModelError",
+    "TranslationError",
+]
+
+
+class ExoDesignError(Exception):
+    """Base class of every error raised by exo_design."""
+
+    exit_code: int = 3
+
+
+class ConfigError(ExoDesignError, ValueError):
+    """Invalid input: a file, a field or an argument that does not hold what is expected.
+
+    Parameters
+    ----------
+    message : str
+        What was expected and what was found.
+    file : str, optional
+        The file the value came from, if any.
+    key : str, optional
+        The dotted key or field name of the offending value.
+    """
+
+    exit_code = 2
+
+    def __init__(self, message: str, *, file: str | None = None, key: str | None = None) -> None:
+        self.file = file
+        self.key = key
+        self.detail = message
+        parts = []
+        if file is not None:
+            parts.append(f"{file}")
+        if key is not None:
+            parts.append(f"{key}")
+        prefix = ": ".join(parts)
+        super().__init__(f"{prefix}: {message}" if prefix else message)
+
+
+class UnknownFormError(ConfigError):
+    """A model form that does not exist; the message lists the valid ones."""
+
+
+class ModelError(ExoDesignError):
+    """A model cannot do what was asked (for example, an energy for a form without potential)."""
+
+
+class TranslationError(ExoDesignError):
+    """A sympy expression holds a construct the sympy-to-casadi translator does not support."""
