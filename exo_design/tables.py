@@ -124,9 +124,10 @@ def torus_table(forms: Sequence[str] = ("full", "paper", "printed"), n_grid: int
         g2, g3 = np.meshgrid(grid, grid, indexing="ij")
         q = np.zeros((*g2.shape, 5))
         q[..., 1], q[..., 2] = g2, g3
-        ev = np.linalg.eigvalsh(model.inertia(q))
-        k = np.unravel_index(np.argmin(ev[..., 0]), ev.shape[:-1])
-        arm = np.linalg.eigvalsh(model.inertia(q)[..., :3, :3])
+        M = model.inertia(q)
+        ev = np.linalg.eigvalsh(M)
+        arm = np.linalg.eigvalsh(M[..., :3, :3])
+        k = np.unravel_index(np.argmin(arm[..., 0]), arm.shape[:-1])
         coarse = np.linspace(-np.pi, np.pi, max(9, n_grid // 4))
         mesh = np.stack(np.meshgrid(coarse, coarse, coarse, coarse, indexing="ij"), axis=-1)
         qw = np.concatenate([np.zeros((*mesh.shape[:-1], 1)), mesh], axis=-1)
@@ -134,15 +135,16 @@ def torus_table(forms: Sequence[str] = ("full", "paper", "printed"), n_grid: int
         rows.append((
             form,
             float(ev[..., 0].min()),
-            f"q2 = {g2[k]:.3f}, q3 = {g3[k]:.3f}",
             float(ev[..., -1].max()),
             float(arm[..., 0].min()),
+            f"q2 = {g2[k]:.3f}, q3 = {g3[k]:.3f}",
             float(arm[..., -1].max()),
             float(evw[..., 0].min()),
         ))  # fmt: skip
     return Table(
         title=f"Eigenvalues of M (kg m^2) over the (q2, q3) torus ({n_grid} x {n_grid} grid) and over (q2..q5)",
-        columns=("form", "min eig", "where", "max eig", "arm block min", "arm block max", "min eig, wrist free"),
+        columns=("form", "min eig", "max eig", "arm block (q1-q3) min", "where", "arm block max",
+                 "min eig, wrist free"),
         rows=tuple(rows),
     )
 
