@@ -87,6 +87,19 @@ def _sym_matrix(entries: dict[tuple[int, int], sp.Expr]) -> sp.ImmutableMatrix:
     return sp.ImmutableMatrix(m)
 
 
+def _frozen_wrist_gravity(k: dict[str, sp.Symbol], t: _Trig) -> sp.ImmutableMatrix:
+    """The paper's G (printed and corrected alike): AKB's gravity at q4 = q5 = 0, with G5 = g5 S23."""
+    g1, g2, g3, g4, g5 = (k[f"g{i}"] for i in range(1, 6))
+    S2, C2, S23, C23 = t.S2, t.C2, t.S23, t.C23
+    return sp.ImmutableMatrix([
+        0,
+        g1 * C2 + g2 * S23 + g3 * S2 + g4 * C23 + g5 * S23,
+        g2 * S23 + g4 * C23 + g5 * S23,
+        0,
+        g5 * S23,
+    ])  # fmt: skip
+
+
 def _constants() -> dict[str, sp.Symbol]:
     return {s.name: s for s in symbols().constants}
 
@@ -173,7 +186,6 @@ def paper_form() -> FormSpec:
     I1, I2, I3, I4, I5, I6, I7, I8, I9, I10 = (k[f"I{i}"] for i in range(1, 11))
     I11, I12, I13, I14, I15, I16, I17, I18, I19, I20 = (k[f"I{i}"] for i in range(11, 21))
     I21, I22, I23, I24, I25, I26, Im3 = (k[n] for n in ("I21", "I22", "I23", "I24", "I25", "I26", "Im3"))
-    g1, g2, g3, g4, g5 = (k[f"g{i}"] for i in range(1, 6))
     S2, C2, S3, C3 = t.S2, t.C2, t.S3, t.C3
     S23, C23, S223, C223 = t.S23, t.C23, t.S223, t.C223
     qd1, qd2, qd3, qd4, qd5 = symbols().qd
@@ -222,13 +234,7 @@ def paper_form() -> FormSpec:
         [c10 * qd2 + c13 * qd5, 0, c11 * qd1, 0, 0],
         [c9 * qd1 - c13 * qd4, c12 * qd2, 0, 0, 0],
     ])  # fmt: skip
-    G = sp.ImmutableMatrix([
-        0,
-        g1 * C2 + g2 * S23 + g3 * S2 + g4 * C23 + g5 * S23,
-        g2 * S23 + g4 * C23 + g5 * S23,
-        0,
-        g5 * S23,
-    ])  # fmt: skip
+    G = _frozen_wrist_gravity(k, t)
     return FormSpec(
         name="paper",
         description="printed model with typos corrected (MODEL_NOTES 3; AKB simplified, joints 1-5), paper's C",
@@ -247,7 +253,6 @@ def printed_form() -> FormSpec:
     I2, I3, I4, I5, I6, I7, I8, I9, I10 = (k[f"I{i}"] for i in range(2, 11))
     I11, I12, I13, I14, I15, I16, I17, I18, I19, I20 = (k[f"I{i}"] for i in range(11, 21))
     I21, I22, I23, I24, Im3 = k["I21"], k["I22"], k["I23"], k["I24"], k["Im3"]
-    g1, g2, g3, g4, g5 = (k[f"g{i}"] for i in range(1, 6))
     S2, C2, S3, C3 = t.S2, t.C2, t.S3, t.C3
     S23, C23, S223, C223 = t.S23, t.C23, t.S223, t.C223
     qd1, qd2, qd3 = symbols().qd[:3]
@@ -295,13 +300,7 @@ def printed_form() -> FormSpec:
         [c10 * qd2, 0, c11 * qd1, 0, 0],
         [0, c12 * qd2, 0, 0, 0],
     ])  # fmt: skip
-    G = sp.ImmutableMatrix([
-        0,
-        g1 * C2 + g2 * S23 + g3 * S2 + g4 * C23 + g5 * S23,
-        g2 * S23 + g4 * C23 + g5 * S23,
-        0,
-        g5 * S23,
-    ])  # fmt: skip
+    G = _frozen_wrist_gravity(k, t)
     return FormSpec(
         name="printed",
         description="the paper read literally (section 2.1 and Tables 1-2 as printed), typos included",
