@@ -96,6 +96,11 @@ class ParameterSet:
         """Read-only mapping name -> tolerance (half-width of the interval, same unit)."""
         return MappingProxyType(dict(zip(self.names, self.tolerances, strict=True)))
 
+    @classmethod
+    def empty(cls, source: str) -> ParameterSet:
+        """A set with no constants, for a model whose numbers are built in (the "links" form)."""
+        return cls(names=(), values=(), tolerances=(), which="none", source=source)
+
     def __getitem__(self, name: str) -> float:
         try:
             return self.nominal[name]

@@ -12,6 +12,7 @@ import threading
 from collections import OrderedDict
 from dataclasses import dataclass, field
 from functools import cache
+from pathlib import Path
 from typing import Any
 
 import casadi as ca
@@ -21,13 +22,14 @@ from ..errors import ConfigError, ModelError, UnknownFormError
 from ..parameters import ParameterSet, load_parameters
 from .compiled import FUNCTION_INPUTS, CompiledModel, compile_model
 from .forms import FORM_BUILDERS
+from .links import LinkTable, load_links
 from .symbolic import SymbolicModel
-from .symbols import N_JOINTS
+from .symbols import Symbols
 
 __all__ = ["Model", "build_model", "FORMS"]
 
-#: The model forms :func:`build_model` knows.
-FORMS: tuple[str, ...] = tuple(FORM_BUILDERS)
+#: The model forms :func:`build_model` knows: the explicit ones, and "links" (derived).
+FORMS: tuple[str, ...] = (*FORM_BUILDERS, "links")
 
 _MAX_BATCH_SIZES = 8  # mapped functions kept per evaluator (one per batch size seen)
 
@@ -45,6 +47,7 @@ class _Evaluator:
         self.f = f
         self.p = np.ascontiguousarray(p, dtype=float)
         self.n_state = f.n_in() - 1  # the constants are always the last input
+        self.sizes = [f.size1_in(i) for i in range(self.n_state)]
         self.out_rows = f.size1_out(0)
         self.out_cols = f.size2_out(0)
         self._local = threading.local()
@@ -79,9 +82,9 @@ class _Evaluator:
 
     def __call__(self, *args: Any) -> np.ndarray:
         arrays = [np.asarray(a, dtype=float) for a in args]
-        for name, a in zip(self.f.name_in(), arrays, strict=False):
-            if a.ndim == 0 or a.shape[-1] != N_JOINTS:
-                raise ConfigError(f"expected an array of shape (..., {N_JOINTS}), found shape {a.shape}", key=name)
+        for name, a, n in zip(self.f.name_in(), arrays, self.sizes, strict=False):
+            if a.ndim == 0 or a.shape[-1] != n:
+                raise ConfigError(f"expected an array of shape (..., {n}), found shape {a.shape}", key=name)
         batch = np.broadcast_shapes(*(a.shape[:-1] for a in arrays))
         r, c = self.out_rows, self.out_cols
         if batch == ():
@@ -94,8 +97,8 @@ class _Evaluator:
         n = math.prod(batch)
         _, buf, ev = self._mapped(n)
         keep = []
-        for i, a in enumerate(arrays):
-            a = np.ascontiguousarray(np.broadcast_to(a, (*batch, N_JOINTS)), dtype=float)
+        for i, (a, size) in enumerate(zip(arrays, self.sizes, strict=True)):
+            a = np.ascontiguousarray(np.broadcast_to(a, (*batch, size)), dtype=float)
             keep.append(a)
             buf.set_arg(i, memoryview(a.reshape(-1)))
         buf.set_arg(self.n_state, memoryview(self.p))
@@ -119,21 +122,29 @@ class Model:
     Attributes
     ----------
     form : str
-        ``"full"``, ``"paper"`` or ``"printed"``.
+        ``"full"``, ``"paper"``, ``"printed"`` or ``"links"``.
     params : ParameterSet
         The constants bound to the numeric methods.
     sym : SymbolicModel
         The sympy expressions (``sym.M``, ``sym.C``, ``sym.G``, ``sym.V``; ``sym.q``, ...).
     compiled : CompiledModel
         The casadi Functions, with the constants as their last input ``p``.
+    links : LinkTable or None
+        The link table of a ``"links"`` model.
     """
 
     form: str
     params: ParameterSet
     sym: SymbolicModel
     compiled: CompiledModel
+    links: LinkTable | None = None
     _evals: dict[str, _Evaluator] = field(default_factory=dict, init=False, repr=False)
     _lock: threading.Lock = field(default_factory=threading.Lock, init=False, repr=False)
+
+    @property
+    def n_joints(self) -> int:
+        """Number of joints (5 for the exoskeleton)."""
+        return len(self.sym.q)
 
     @property
     def has_potential(self) -> bool:
@@ -201,7 +212,7 @@ class Model:
     def with_params(self, params: ParameterSet) -> Model:
         """The same compiled form with other constants bound (no recompilation)."""
         _check_params(params, self.params.names)
-        return Model(form=self.form, params=params, sym=self.sym, compiled=self.compiled)
+        return Model(form=self.form, params=params, sym=self.sym, compiled=self.compiled, links=self.links)
 
 
 @cache
@@ -209,17 +220,33 @@ def _symbolic(form: str) -> SymbolicModel:
     return SymbolicModel.from_spec(FORM_BUILDERS[form]())
 
 
-_compiled_lock = threading.Lock()
+_lock = threading.Lock()
 _compiled: dict[tuple[str, bool], CompiledModel] = {}
+_derived: dict[tuple[str, bool], SymbolicModel] = {}
 
 
-def _compile(form: str, use_cache: bool) -> CompiledModel:
-    with _compiled_lock:
-        hit = _compiled.get((form, use_cache))
+def _compile(tag: str, sym: SymbolicModel, use_cache: bool) -> CompiledModel:
+    with _lock:
+        hit = _compiled.get((tag, use_cache))
         if hit is None:
-            hit = compile_model(_symbolic(form), use_cache=use_cache)
-            _compiled[(form, use_cache)] = hit
+            hit = compile_model(sym, use_cache=use_cache)
+            _compiled[(tag, use_cache)] = hit
         return hit
+
+
+def _links_symbolic(table: LinkTable, use_cache: bool) -> SymbolicModel:
+    from .derive import derived_form, joint_symbols
+
+    key = (table.fingerprint(), use_cache)
+    with _lock:
+        hit = _derived.get(key)
+    if hit is None:
+        spec, _, _ = derived_form(table, use_cache=use_cache)
+        q, qd = joint_symbols(table.n_joints)
+        hit = SymbolicModel(spec=spec, symbols=Symbols(q=q, qd=qd, constants=()))
+        with _lock:
+            _derived[key] = hit
+    return hit
 
 
 def _check_params(params: Any, names: tuple[str, ...]) -> None:
@@ -229,21 +256,31 @@ def _check_params(params: Any, names: tuple[str, ...]) -> None:
         raise ConfigError("parameter set does not hold the model's constants in canonical order", key="params")
 
 
-def build_model(form: str, params: ParameterSet | None = None, *, use_cache: bool = True) -> Model:
+def build_model(
+    form: str,
+    params: ParameterSet | None = None,
+    *,
+    links: LinkTable | str | Path | None = None,
+    use_cache: bool = True,
+) -> Model:
     """Build a model form of eq. (1) and bind a parameter set to it.
 
     Parameters
     ----------
-    form : {"full", "paper", "printed"}
+    form : {"full", "paper", "printed", "links"}
         ``"full"``: the consistent wrist-dependent model (MODEL_NOTES section 5), C by
         Christoffel symbols, G = dV/dq. ``"paper"``: the printed model with its typos corrected
         (section 3), with the paper's C and frozen-wrist G. ``"printed"``: the paper read
-        literally (for the audit).
+        literally (for the audit). ``"links"``: derived by the Lagrangian from a link table
+        (:mod:`exo_design.model.derive`); its numbers come from the table, so it takes no
+        ``params``.
     params : ParameterSet, optional
         Default: ``load_parameters(which="printed")`` for ``"printed"``, the corrected
-        constants otherwise.
+        constants for ``"full"`` and ``"paper"``.
+    links : LinkTable or path, optional
+        For ``"links"`` only: the link table (default: the shipped AKB PUMA 560, joint 6 locked).
     use_cache : bool
-        Use the on-disk cache of compiled functions (default True).
+        Use the on-disk caches of derivations and compiled functions (default True).
 
     Returns
     -------
@@ -253,11 +290,23 @@ def build_model(form: str, params: ParameterSet | None = None, *, use_cache: boo
     ------
     UnknownFormError
         For a form not in :data:`FORMS`; the message lists the valid ones.
+    ConfigError
+        For ``params`` given to ``"links"``, ``links`` given to another form, or a bad table.
     """
-    if form not in FORM_BUILDERS:
+    if form not in FORMS:
         raise UnknownFormError(f"unknown model form {form!r} (expected one of: {', '.join(FORMS)})", key="form")
+    if form == "links":
+        if params is not None:
+            raise ConfigError("the 'links' form takes its numbers from the link table, not a parameter set",
+                              key="params")  # fmt: skip
+        table = links if isinstance(links, LinkTable) else load_links(links)
+        sym = _links_symbolic(table, use_cache)
+        compiled = _compile(f"links:{table.fingerprint()}", sym, use_cache)
+        return Model(form=form, params=ParameterSet.empty(table.source), sym=sym, compiled=compiled, links=table)
+    if links is not None:
+        raise ConfigError(f"a link table is only used by the 'links' form, not {form!r}", key="links")
     sym = _symbolic(form)
     if params is None:
         params = load_parameters(which=sym.spec.default_parameters)  # type: ignore[arg-type]
     _check_params(params, tuple(s.name for s in sym.constants))
-    return Model(form=form, params=params, sym=sym, compiled=_compile(form, use_cache))
+    return Model(form=form, params=params, sym=sym, compiled=_compile(form, sym, use_cache))

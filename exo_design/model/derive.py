@@ -1,0 +1,271 @@
+"""Lagrangian derivation of M(q) and G(q) from a link table, exactly, in sympy.
+
+The chain's kinematics are computed in the polynomial ring QQ[s_k, c_k, x_k, v_k], where
+s_k = sin q_k and c_k = cos q_k for a revolute joint, x_k = q_k for a prismatic one, and v_k = qd_k,
+with every product reduced by s_k^2 = 1 - c_k^2. That reduction makes the representation
+canonical: two trig polynomials are equal iff their reduced coefficients are.
+
+* Kinetic energy T = sum_i [m_i |v_ci|^2 / 2 + w_i^T I_i w_i / 2] + sum_k Jm_k G_k^2 qd_k^2 / 2,
+  with v_ci the velocity of link i's centre of mass and w_i its angular velocity in its own frame;
+  M = d^2 T / d qd^2 (its Hessian in qd).
+* Potential V = -sum_i m_i g . p_ci and G = dV/dq.
+* C follows from the Christoffel symbols of M (:mod:`exo_design.model.christoffel`).
+
+Numbers enter as exact fractions of the table's decimal text; a twist or offset that is a
+multiple of 90 degrees is exact, any other angle enters through its double-precision sine and
+cosine. The derived polynomials are cached as JSON (monomial exponents, coefficients as
+"num/den" text) keyed by the table's fingerprint: a warm start does not derive again.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from fractions import Fraction
+from pathlib import Path
+from typing import Any
+
+import sympy as sp
+from sympy import QQ
+from sympy.polys.rings import PolyElement
+
+from ..io import atomic_write_text
+from .compiled import cache_dir
+from .forms import FormSpec
+from .links import LinkTable
+from .trigpoly import TrigRing
+
+__all__ = ["TrigPolys", "derive_polys", "derived_form", "cached_polys", "joint_symbols", "DERIVE_VERSION"]
+
+#: Bumped whenever the derivation changes (part of the cache key).
+DERIVE_VERSION = "1"
+
+
+@dataclass(frozen=True)
+class TrigPolys:
+    """The derived terms as reduced trig polynomials.
+
+    Attributes
+    ----------
+    tr : TrigRing
+        The ring: QQ[s_k, c_k (revolute), x_k (prismatic), v_k].
+    M : tuple of tuple of PolyElement
+        Inertia matrix (kg m^2), polynomials in s, c, x.
+    M_motor : tuple of Fraction
+        The reflected motor inertias Jm G^2 included on the diagonal of M (kg m^2), kept apart
+        for the audit.
+    V : PolyElement
+        Potential energy (J).
+    G : tuple of PolyElement
+        Gravity torque dV/dq (N m).
+    """
+
+    tr: TrigRing
+    M: tuple[tuple[PolyElement, ...], ...]
+    M_motor: tuple[Fraction, ...]
+    V: PolyElement
+    G: tuple[PolyElement, ...]
+
+    @property
+    def joints(self) -> tuple[str, ...]:
+        """"revolute" or "prismatic" per moving joint."""
+        return self.tr.joints
+
+    def velocity_torque(self) -> tuple[PolyElement, ...]:
+        """C qd of the Christoffel form of M, in the ring (N m)."""
+        return self.tr.velocity_torque(self.M)
+
+
+def _trig(angle_deg: Fraction) -> tuple[Fraction, Fraction]:
+    """(cos, sin) of a constant angle: exact for multiples of 90 degrees."""
+    if angle_deg % 90 == 0:
+        k = int(angle_deg // 90) % 4
+        return [(Fraction(1), Fraction(0)), (Fraction(0), Fraction(1)), (Fraction(-1), Fraction(0)),
+                (Fraction(0), Fraction(-1))][k]  # fmt: skip
+    rad = math.radians(float(angle_deg))
+    return Fraction(math.cos(rad)), Fraction(math.sin(rad))
+
+
+def _q(x: Fraction) -> Any:
+    return QQ(x.numerator, x.denominator)
+
+
+def derive_polys(table: LinkTable) -> TrigPolys:
+    """Derive M, V and G of a link table as reduced trig polynomials (exact).
+
+    Parameters
+    ----------
+    table : LinkTable
+
+    Returns
+    -------
+    TrigPolys
+    """
+    tr = TrigRing(tuple(table.links[i].joint for i in table.moving))
+    R, red = tr.ring, tr.reduce
+    n = tr.n
+    zero, one = R.zero, R.one
+    v = [tr.v(k) for k in range(n)]
+
+    def matmul(A: list[list[Any]], B: list[list[Any]]) -> list[list[Any]]:
+        return [[red(sum((A[i][k] * B[k][j] for k in range(3)), zero)) for j in range(3)] for i in range(3)]
+
+    def matvec(A: list[list[Any]], x: list[Any]) -> list[Any]:
+        return [red(sum((A[i][k] * x[k] for k in range(3)), zero)) for i in range(3)]
+
+    def tmatvec(A: list[list[Any]], x: list[Any]) -> list[Any]:
+        return [red(sum((A[k][i] * x[k] for k in range(3)), zero)) for i in range(3)]
+
+    R0 = [[one, zero, zero], [zero, one, zero], [zero, zero, one]]  # R_0,i-1
+    o0 = [zero, zero, zero]  # origin of frame i-1 in frame 0
+    w_link = [zero, zero, zero]  # angular velocity of link i-1 in its own frame
+    T = zero
+    V = zero
+    grav = [_q(x) for x in table.gravity]
+    motor: list[Fraction] = []
+    joint_index = {link: k for k, link in enumerate(table.moving)}
+    for i, ln in enumerate(table.links):
+        ca, sa = (_q(x) for x in _trig(ln.alpha_deg))
+        ct0, st0 = (_q(x) for x in _trig(ln.theta_deg))
+        k = joint_index.get(i)
+        if k is not None and ln.joint == "revolute":
+            s, c = tr.s(k), tr.c(k)
+            cth, sth = ct0 * c - st0 * s, st0 * c + ct0 * s
+        else:
+            cth, sth = one * ct0, one * st0
+        d = one * _q(ln.d) + (tr.x(k) if k is not None and ln.joint == "prismatic" else zero)
+        # T_{i-1,i} = RotX(alpha) TransX(a) RotZ(theta) TransZ(d)
+        Rx = [[one, zero, zero], [zero, one * ca, -one * sa], [zero, one * sa, one * ca]]
+        Rz = [[cth, -sth, zero], [sth, cth, zero], [zero, zero, one]]
+        Rloc = matmul(Rx, Rz)
+        ploc = [one * _q(ln.a), -one * sa * d, one * ca * d]
+        o0 = [red(o0[j] + x) for j, x in enumerate(matvec(R0, ploc))]
+        R0 = matmul(R0, Rloc)
+        # Angular velocity of link i in frame i: the parent's rotated in, plus this joint's rate.
+        w_link = tmatvec(Rloc, w_link)
+        if k is not None and ln.joint == "revolute":
+            w_link[2] = w_link[2] + v[k]
+        # Centre of mass and its velocity in frame 0.
+        pc = [red(o0[j] + x) for j, x in enumerate(matvec(R0, [one * _q(x) for x in ln.com]))]
+        vc = [sum((tr.d_dq(pc[j], kk) * v[kk] for kk in range(n)), zero) for j in range(3)]
+        m = _q(ln.mass)
+        I_c = [[_q(ln.inertia[0]), _q(ln.inertia[3]), _q(ln.inertia[5])],
+               [_q(ln.inertia[3]), _q(ln.inertia[1]), _q(ln.inertia[4])],
+               [_q(ln.inertia[5]), _q(ln.inertia[4]), _q(ln.inertia[2])]]  # fmt: skip
+        Iw = [sum((w_link[b] * I_c[a][b] for b in range(3)), zero) for a in range(3)]
+        t_trans = m * sum((vc[j] ** 2 for j in range(3)), zero) / 2
+        t_rot = sum((w_link[a] * Iw[a] for a in range(3)), zero) / 2
+        T += red(t_trans + t_rot)
+        V -= red(m * sum((grav[j] * pc[j] for j in range(3)), zero))
+        if k is not None:
+            rm = ln.motor_inertia * ln.gear_ratio**2
+            motor.append(rm)
+            T += _q(rm) * v[k] ** 2 / 2
+    T = red(T)
+    M = tuple(tuple(red(tr.d_dqd(tr.d_dqd(T, a), b)) for b in range(n)) for a in range(n))
+    G = tuple(tr.d_dq(V, kk) for kk in range(n))
+    return TrigPolys(tr=tr, M=M, M_motor=tuple(motor), V=V, G=G)
+
+
+# ----------------------------------------------------------------------------------------------
+# JSON cache of the derived polynomials
+
+
+def _poly_to_json(p: PolyElement) -> list[list[Any]]:
+    return [[list(m), f"{c.numerator}/{c.denominator}"] for m, c in sorted(p.items())]
+
+
+def _poly_from_json(R: Any, data: list[list[Any]]) -> PolyElement:
+    terms = {}
+    for monom, text in data:
+        num, den = text.split("/")
+        terms[tuple(int(e) for e in monom)] = QQ(int(num), int(den))
+    return R(terms)
+
+
+def _cache_path(table: LinkTable) -> Path:
+    return cache_dir() / "derived" / f"{table.fingerprint()}-v{DERIVE_VERSION}.json"
+
+
+def _load_cached(table: LinkTable) -> TrigPolys | None:
+    path = _cache_path(table)
+    try:
+        doc = json.loads(path.read_text())
+        tr = TrigRing(tuple(doc["joints"]))
+        R = tr.ring
+        if doc["gens"] != [str(x) for x in R.gens]:
+            return None
+        n = tr.n
+        M = tuple(tuple(_poly_from_json(R, doc["M"][a][b]) for b in range(n)) for a in range(n))
+        return TrigPolys(
+            tr=tr,
+            M=M,
+            M_motor=tuple(Fraction(x) for x in doc["M_motor"]),
+            V=_poly_from_json(R, doc["V"]),
+            G=tuple(_poly_from_json(R, x) for x in doc["G"]),
+        )
+    except (OSError, ValueError, KeyError, TypeError, IndexError):
+        return None
+
+
+def _store(table: LinkTable, polys: TrigPolys) -> None:
+    doc = {
+        "fingerprint": table.fingerprint(),
+        "version": DERIVE_VERSION,
+        "joints": list(polys.joints),
+        "gens": [str(x) for x in polys.tr.gens],
+        "M": [[_poly_to_json(p) for p in row] for row in polys.M],
+        "M_motor": [str(x) for x in polys.M_motor],
+        "V": _poly_to_json(polys.V),
+        "G": [_poly_to_json(p) for p in polys.G],
+    }
+    try:
+        atomic_write_text(_cache_path(table), json.dumps(doc))
+    except OSError:
+        pass  # an unwritable cache only costs the next start a derivation
+
+
+def cached_polys(table: LinkTable, *, use_cache: bool = True) -> tuple[TrigPolys, bool]:
+    """The derived polynomials of ``table``, from the cache when there; (polys, from_cache)."""
+    if use_cache:
+        hit = _load_cached(table)
+        if hit is not None:
+            return hit, True
+    polys = derive_polys(table)
+    if use_cache:
+        _store(table, polys)
+    return polys, False
+
+
+# ----------------------------------------------------------------------------------------------
+# Conversion to sympy
+
+
+def joint_symbols(n: int) -> tuple[tuple[sp.Symbol, ...], tuple[sp.Symbol, ...]]:
+    """q1..qn and qd1..qdn (real), the same symbols the explicit forms use."""
+    return tuple(sp.symbols(f"q1:{n + 1}", real=True)), tuple(sp.symbols(f"qd1:{n + 1}", real=True))
+
+
+def derived_form(table: LinkTable, *, use_cache: bool = True) -> tuple[FormSpec, TrigPolys, bool]:
+    """The ``"links"`` form of a link table: M and V derived, G = dV/dq, C by Christoffel symbols.
+
+    Returns
+    -------
+    (FormSpec, TrigPolys, bool)
+        The form, its ring representation, and whether it came from the cache.
+    """
+    polys, hit = cached_polys(table, use_cache=use_cache)
+    n, tr = len(polys.joints), polys.tr
+    M = sp.ImmutableMatrix(n, n, [tr.to_expr(polys.M[a][b]) for a in range(n) for b in range(n)])
+    G = sp.ImmutableMatrix(n, 1, [tr.to_expr(x) for x in polys.G])
+    spec = FormSpec(
+        name="links",
+        description=f"derived by the Lagrangian from the link table {table.name!r}; C by Christoffel symbols",
+        M=M,
+        G=G,
+        V=tr.to_expr(polys.V),
+        C=None,
+        default_parameters="none",
+    )
+    return spec, polys, hit
