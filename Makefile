@@ -54,6 +54,10 @@ $(REPORTS)/model_tables.md: $(STAMP) $(PACKAGE_FILES)
 	@echo "==> Writing the model's reference tables into $(REPORTS)/"
 	@$(VENV)/bin/exo-design tables --out $(REPORTS)
 
+$(REPORTS)/audit.md: $(STAMP) $(PACKAGE_FILES)
+	@echo "==> Auditing the model forms against the derivation from link data"
+	@$(VENV)/bin/exo-design audit --json $(REPORTS)/audit.json --markdown $@ > /dev/null
+
 $(BUILD)/%.ipynb: notebooks/%.py $(STAMP) $(PACKAGE_FILES)
 	@mkdir -p $(BUILD)
 	@echo "==> Executing notebook $< (papermill)"
@@ -61,7 +65,8 @@ $(BUILD)/%.ipynb: notebooks/%.py $(STAMP) $(PACKAGE_FILES)
 	@$(VENV)/bin/papermill --log-level WARNING $(BUILD)/$*.source.ipynb $@.tmp -p fast False
 	@mv $@.tmp $@
 
-$(REPORTS)/design_report.pdf: $(patsubst notebooks/%.py,$(BUILD)/%.ipynb,$(NOTEBOOKS)) $(REPORTS)/model_tables.md
+$(REPORTS)/design_report.pdf: $(patsubst notebooks/%.py,$(BUILD)/%.ipynb,$(NOTEBOOKS)) $(REPORTS)/model_tables.md \
+		$(REPORTS)/audit.md
 	@$(MAKE) --no-print-directory tex
 	@echo "==> Rendering $@ (nbconvert, XeLaTeX)"
 	@$(PY) -m exo_design.report $(BUILD) $@

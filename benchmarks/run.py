@@ -8,6 +8,11 @@ Model (issue 2):
 * fdyn of "full": one call from Python, and per state in a batch of 1000; beside it
   ``sympy.lambdify(cse=True)`` of the same M, C, G with ``numpy.linalg.solve``.
 
+Derivation (issue 3):
+* "links": a new process derives the shipped 5-DOF arm from its link table with an empty cache
+  (derivation, Christoffel symbols, translation) beside the warm start from the cache.
+* the audit, end to end in a new process (``exo-design audit``), warm caches.
+
 Targets are printed next to the figures; nothing here asserts a time.
 """
 
@@ -41,8 +46,8 @@ def _median_time(fn, *, number: int, repeat: int) -> float:
     return statistics.median(samples)
 
 
-def _start_time(cache: str, runs: int) -> float:
-    code = "import exo_design as ex; ex.build_model('full')"
+def _start_time(cache: str, runs: int, form: str = "full") -> float:
+    code = f"import exo_design as ex; ex.build_model({form!r})"
     env = dict(os.environ, EXO_DESIGN_CACHE=cache)
     samples = []
     for _ in range(runs):
@@ -92,6 +97,31 @@ def _lambdify_fdyn(model):
     return single, batch
 
 
+def bench_links(quick: bool) -> list[dict]:
+    cold = []
+    for _ in range(1 if quick else 3):
+        with tempfile.TemporaryDirectory() as cold_dir:
+            cold.append(_start_time(cold_dir, 1, "links"))
+    with tempfile.TemporaryDirectory() as warm_dir:
+        _start_time(warm_dir, 1, "links")
+        warm = _start_time(warm_dir, 3 if quick else 7, "links")
+        env = dict(os.environ, EXO_DESIGN_CACHE=warm_dir)
+        audit = []
+        for _ in range(1 if quick else 3):
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "exo_design.cli", "audit"], env=env, check=True,
+                           stdout=subprocess.DEVNULL)  # fmt: skip
+            audit.append(time.perf_counter() - t0)
+    return [
+        {"name": "derive 'links' from link data, new process, cold", "unit": "s", "value": statistics.median(cold),
+         "baseline": warm, "baseline_name": "warm start from the cache", "target": 60.0},
+        {"name": "'links' warm start, new process", "unit": "s", "value": warm, "baseline": statistics.median(cold),
+         "baseline_name": "cold derivation", "target": 1.0},
+        {"name": "exo-design audit, end to end", "unit": "s", "value": statistics.median(audit),
+         "baseline": statistics.median(cold), "baseline_name": "cold derivation", "target": float("inf")},
+    ]  # fmt: skip
+
+
 def bench_fdyn(quick: bool) -> list[dict]:
     import exo_design as ex
 
@@ -123,13 +153,16 @@ def main() -> int:
     ap.add_argument("--out", default=str(REPO / "reports" / "bench.json"))
     ap.add_argument("--quick", action="store_true", help="fewer repeats")
     args = ap.parse_args()
-    rows = bench_start(args.quick) + bench_fdyn(args.quick)
-    print(f"{'benchmark':46s} {'median':>10s} {'baseline':>10s} {'ratio':>7s} {'target':>8s}  baseline")
+    rows = bench_start(args.quick) + bench_fdyn(args.quick) + bench_links(args.quick)
+    print(f"{'benchmark':50s} {'median':>10s} {'baseline':>10s} {'ratio':>7s} {'target':>8s}  baseline")
     for r in rows:
         r["ratio"] = r["baseline"] / r["value"]
         r["meets_target"] = r["value"] <= r["target"]
-        print(f"{r['name']:46s} {r['value']:9.3g}{r['unit']:>1s} {r['baseline']:9.3g}{r['unit']:>1s} "
-              f"{r['ratio']:6.1f}x {'<=' + format(r['target'], 'g'):>7s}{r['unit']}  {r['baseline_name']}")  # fmt: skip
+        target = "-" if r["target"] == float("inf") else "<=" + format(r["target"], "g") + r["unit"]
+        print(f"{r['name']:50s} {r['value']:9.3g}{r['unit']:>1s} {r['baseline']:9.3g}{r['unit']:>1s} "
+              f"{r['ratio']:6.1f}x {target:>8s}  {r['baseline_name']}")  # fmt: skip
+        if r["target"] == float("inf"):
+            r["target"] = None
     meta = {"python": platform.python_version(), "machine": platform.machine(), "cpus": os.cpu_count(),
             "date": time.strftime("%Y-%m-%dT%H:%M:%S")}  # fmt: skip
     out = Path(args.out)

@@ -77,7 +77,7 @@ def _cmd_model(args: argparse.Namespace) -> int:
     params = None
     if args.params:
         params = load_parameters(args.params, which="printed" if args.form == "printed" else "corrected")
-    model = build_model(args.form, params)
+    model = build_model(args.form, params, links=args.links) if args.links else build_model(args.form, params)
     q = np.asarray(args.q)
     qd = np.asarray(args.qd)
     with np.printoptions(precision=6, suppress=True, linewidth=120):
@@ -96,6 +96,18 @@ def _cmd_tables(args: argparse.Namespace) -> int:
     from .tables import write_model_tables
 
     for path in write_model_tables(args.out, n_grid=args.grid):
+        print(f"wrote {path}")
+    return EXIT_OK
+
+
+def _cmd_audit(args: argparse.Namespace) -> int:
+    from .audit import run_audit
+    from .audit.render import summary_lines, write_report
+
+    report = run_audit(args.links)
+    for line in summary_lines(report):
+        print(line)
+    for path in write_report(report, json_path=args.json, markdown_path=args.markdown):
         print(f"wrote {path}")
     return EXIT_OK
 
@@ -125,7 +137,8 @@ def _parser() -> argparse.ArgumentParser:
     s.set_defaults(run=_cmd_parameters)
 
     s = sub.add_parser("model", help="evaluate a model form at one state")
-    s.add_argument("form", help="full, paper or printed")
+    s.add_argument("form", help="full, paper, printed or links")
+    s.add_argument("--links", help="for the form links: a link table TOML (default: the shipped one)")
     s.add_argument("--q", type=_vector, default=[0.5, 0.4, -0.9, 0.6, -0.7], help="joint angles, rad (5 numbers)")
     s.add_argument("--qd", type=_vector, default=[0.3, -0.2, 0.5, 0.1, -0.4], help="joint rates, rad/s")
     s.add_argument("--params", help="a parameter TOML file (default: the shipped constants)")
@@ -133,6 +146,12 @@ def _parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("forms", help="list the model forms")
     s.set_defaults(run=_cmd_forms)
+
+    s = sub.add_parser("audit", help="audit the model forms against the derivation from link data")
+    s.add_argument("--links", help="a link table TOML (default: the shipped AKB PUMA 560, joint 6 locked)")
+    s.add_argument("--json", metavar="FILE", help="write the whole report as JSON")
+    s.add_argument("--markdown", metavar="FILE", help="write the whole report as Markdown")
+    s.set_defaults(run=_cmd_audit)
 
     s = sub.add_parser("tables", help="write the model's reference tables (Markdown and JSON)")
     s.add_argument("--out", default="reports", help="output directory (default: reports)")

@@ -27,7 +27,7 @@ CONSTANTS_FILE = "constants.toml"
 WHICH = ("corrected", "printed")
 
 _CONSTANT_REQUIRED = frozenset({"value", "tolerance"})
-_CONSTANT_OPTIONAL = frozenset({"printed", "printed_tolerance", "unit", "akb", "note"})
+_CONSTANT_OPTIONAL = frozenset({"printed", "printed_tolerance", "printed_also", "unit", "akb", "note"})
 
 
 @dataclass(frozen=True)
@@ -44,6 +44,8 @@ class Constant:
         What the paper prints, or None where it prints nothing.
     unit, akb, note : str
         Unit, Armstrong-Khatib-Burdick name, and what was corrected.
+    printed_duplicates : tuple of float
+        Other values Table 1 prints under the same name (stray duplicates).
     """
 
     name: str
@@ -54,6 +56,7 @@ class Constant:
     unit: str
     akb: str
     note: str
+    printed_duplicates: tuple[float, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -262,6 +265,12 @@ def _read_constant(entry: Any, name: str, source: str) -> Constant:
             raise ConfigError(
                 f"expected a tolerance >= 0, found {ptol!r}", file=source, key=f"{where}.printed_tolerance"
             )
+    dups: tuple[float, ...] = ()
+    if "printed_also" in entry:
+        raw = entry["printed_also"]
+        if not isinstance(raw, list):
+            raise ConfigError(f"expected a list of numbers, found {raw!r}", file=source, key=f"{where}.printed_also")
+        dups = tuple(get_number({"v": v}, "v", file=source, where=f"{where}.printed_also") for v in raw)
     return Constant(
         name=name,
         value=value,
@@ -271,4 +280,5 @@ def _read_constant(entry: Any, name: str, source: str) -> Constant:
         unit=get_string(entry, "unit", file=source, where=where),
         akb=get_string(entry, "akb", file=source, where=where),
         note=get_string(entry, "note", file=source, where=where),
+        printed_duplicates=dups,
     )

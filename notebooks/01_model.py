@@ -49,3 +49,22 @@ display(Markdown(tables.reference_table().to_markdown()))
 
 # %%
 display(Markdown(tables.torus_table(n_grid=n_grid).to_markdown()))
+
+# %% [markdown]
+# ## Audit against the derivation from link data
+#
+# The model derived by the Lagrangian from the AKB link table (joint 6 locked) is the ground
+# truth. Every form is audited against it; the constants are recomputed from the link data by
+# matching trig-monomial coefficients.
+
+# %%
+from exo_design.audit import render, run_audit
+
+audit = run_audit()
+display(Markdown(render.properties_table(audit)))
+
+# %%
+display(Markdown(render.findings_table(audit, limit=40)))
+
+# %%
+display(Markdown(render.constants_table(audit)))

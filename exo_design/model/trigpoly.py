@@ -104,6 +104,23 @@ class TrigRing:
         """d/dqd_k."""
         return p.diff(self.v(k))
 
+    def christoffel_matrix(self, M: Sequence[Sequence[PolyElement]]) -> tuple[tuple[PolyElement, ...], ...]:
+        """C_ij = sum_k Gamma_ijk qd_k, the Christoffel form of a symmetric M."""
+        n = self.n
+        dM = {(i, j, k): self.d_dq(M[i][j], k) for i in range(n) for j in range(i, n) for k in range(n)}
+
+        def d(i: int, j: int, k: int) -> PolyElement:
+            return dM[(i, j, k)] if i <= j else dM[(j, i, k)]
+
+        return tuple(
+            tuple(
+                self.reduce(sum(((d(i, j, k) + d(i, k, j) - d(j, k, i)) * self.v(k) for k in range(n)),
+                                self.ring.zero) / 2)
+                for j in range(n)
+            )
+            for i in range(n)
+        )  # fmt: skip
+
     def velocity_torque(self, M: Sequence[Sequence[PolyElement]]) -> tuple[PolyElement, ...]:
         """C(q, qd) qd of the Christoffel form of M: h_i = sum_jk Gamma_ijk qd_j qd_k."""
         n = self.n
