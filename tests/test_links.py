@@ -265,3 +265,60 @@ def test_shipped_table_is_exact_and_reports_its_waiver():
     assert table.links[1].d == Fraction(487, 2000)
     findings = table.findings()
     assert len(findings) == 1 and "link 3" in findings[0] and "0.0075" in findings[0]
+
+
+RPR = """
+gravity = [0.0, 0.0, -9.81]
+[[link]]
+joint = "revolute"
+alpha_deg = 0.0
+a = 0.0
+d = 0.3
+mass = 3.0
+com = [0.02, 0.01, 0.1]
+inertia = [0.05, 0.06, 0.04]
+motor_inertia = 1e-4
+gear_ratio = 50.0
+range_deg = [-170.0, 170.0]
+[[link]]
+joint = "prismatic"
+alpha_deg = -90.0
+a = 0.1
+d = 0.2
+theta_deg = 30.0
+mass = 2.0
+com = [0.0, 0.03, -0.15]
+inertia = [0.03, 0.03, 0.01, 0.001, 0.0, 0.002]
+motor_inertia = 2e-5
+gear_ratio = 20.0
+range = [0.0, 0.5]
+[[link]]
+joint = "revolute"
+alpha_deg = 90.0
+a = 0.0
+d = 0.05
+mass = 1.0
+com = [0.05, 0.0, 0.02]
+inertia = [0.004, 0.005, 0.006]
+motor_inertia = 1e-5
+gear_ratio = 30.0
+range_deg = [-120.0, 120.0]
+"""
+
+
+def test_prismatic_joint_and_offsets_match_newton_euler(tmp_path, rng):
+    """A revolute-prismatic-revolute arm with a twist, a joint-angle offset and inertia products."""
+    f = tmp_path / "rpr.toml"
+    f.write_text(RPR)
+    model = ex.build_model("links", links=f)
+    table = model.links
+    assert model.n_joints == 3 and table.links[1].range == (0.0, 0.5)
+    for _ in range(20):
+        q = rng.uniform(-1.5, 1.5, 3)
+        q[1] = rng.uniform(0.0, 0.5)
+        qd, qdd = rng.uniform(-2, 2, (2, 3))
+        np.testing.assert_allclose(model.fdyn(q, qd, rne(table, q, qd, qdd)), qdd, atol=1e-9, rtol=0)
+        np.testing.assert_allclose(model.gravload(q), rne(table, q, np.zeros(3), np.zeros(3)), atol=1e-10)
+    # The prismatic coordinate enters polynomially, never through a sine or cosine.
+    q2 = model.sym.q[1]
+    assert not any(a.has(q2) for a in model.sym.M.atoms(sp.sin, sp.cos))
