@@ -58,6 +58,10 @@ $(REPORTS)/audit.md: $(STAMP) $(PACKAGE_FILES)
 	@echo "==> Auditing the model forms against the derivation from link data"
 	@$(VENV)/bin/exo-design audit --json $(REPORTS)/audit.json --markdown $@ > /dev/null
 
+$(REPORTS)/certificate_paper.json: $(STAMP) $(PACKAGE_FILES)
+	@echo "==> Certifying the shipped design 'paper'"
+	@$(VENV)/bin/exo-design certify paper --json $@ > /dev/null
+
 $(BUILD)/%.ipynb: notebooks/%.py $(STAMP) $(PACKAGE_FILES)
 	@mkdir -p $(BUILD)
 	@echo "==> Executing notebook $< (papermill)"
@@ -66,7 +70,7 @@ $(BUILD)/%.ipynb: notebooks/%.py $(STAMP) $(PACKAGE_FILES)
 	@mv $@.tmp $@
 
 $(REPORTS)/design_report.pdf: $(patsubst notebooks/%.py,$(BUILD)/%.ipynb,$(NOTEBOOKS)) $(REPORTS)/model_tables.md \
-		$(REPORTS)/audit.md
+		$(REPORTS)/audit.md $(REPORTS)/certificate_paper.json
 	@$(MAKE) --no-print-directory tex
 	@echo "==> Rendering $@ (nbconvert, XeLaTeX)"
 	@$(PY) -m exo_design.report $(BUILD) $@

@@ -13,6 +13,12 @@ Derivation (issue 3):
   (derivation, Christoffel symbols, translation) beside the warm start from the cache.
 * the audit, end to end in a new process (``exo-design audit``), warm caches.
 
+Certification (issue 4):
+* one certificate of the shipped design "paper" (d optimised, rho interval), in-process after
+  warm-up, beside the same without optimising d (d fixed at its optimum);
+* ``exo-design certify paper`` end to end in a new process, beside ``python -c "import control"``;
+* ``certify_many`` of 1000 designs (random poles and bounds), beside a plain loop over ``certify``.
+
 Targets are printed next to the figures; nothing here asserts a time.
 """
 
@@ -122,6 +128,65 @@ def bench_links(quick: bool) -> list[dict]:
     ]  # fmt: skip
 
 
+def _random_designs(n: int, seed: int) -> list:
+    from exo_design.design.spec import load_design, parse_design
+
+    base = load_design("paper").to_dict()
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        doc = json.loads(json.dumps(base))
+        doc["gains"]["controller_poles"] = sorted(rng.uniform(-6, -0.5, 2).tolist())
+        doc["gains"]["observer_poles"] = sorted(rng.uniform(-20, -3, 2).tolist())
+        doc["uncertainty"]["c"] = float(rng.uniform(0, 2))
+        lo = float(rng.uniform(0.3, 1.0))
+        doc["uncertainty"]["rho_min"], doc["uncertainty"]["rho_max"] = lo, lo + float(rng.uniform(0, 0.8))
+        out.append(parse_design(doc, source="bench"))
+    return out
+
+
+def bench_certify(quick: bool) -> list[dict]:
+    import exo_design as ex
+    from exo_design.design.spec import load_design, parse_design
+
+    des = load_design("paper")
+    ex.certify(des)
+    fixed = des.to_dict()
+    fixed["lyapunov"] = {"d": ex.certify(des)["d"]}
+    fixed_design = parse_design(fixed, source="bench")
+    reps = 5 if quick else 15
+    t_opt = _median_time(lambda: ex.certify(des), number=3, repeat=reps)
+    t_fix = _median_time(lambda: ex.certify(fixed_design), number=3, repeat=reps)
+    cli, imp = [], []
+    for _ in range(2 if quick else 5):
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "exo_design.cli", "certify", "paper"], check=True,
+                       stdout=subprocess.DEVNULL)  # fmt: skip
+        cli.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-c", "import control"], check=True)
+        imp.append(time.perf_counter() - t0)
+    n = 200 if quick else 1000
+    designs = _random_designs(n, 3)
+    ex.certify_many(designs[:10])
+    t0 = time.perf_counter()
+    ex.certify_many(designs)
+    t_many = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    for d in designs:
+        ex.certify(d)
+    t_loop = time.perf_counter() - t0
+    return [
+        {"name": "certify 'paper', d optimised, in-process", "unit": "ms", "value": t_opt * 1e3,
+         "baseline": t_fix * 1e3, "baseline_name": "the same with d fixed at its optimum", "target": 50.0},
+        {"name": "exo-design certify paper, end to end", "unit": "s", "value": statistics.median(cli),
+         "baseline": statistics.median(imp), "baseline_name": "python -c 'import control' alone", "target": 2.0},
+        {"name": f"certify_many, {n} designs, designs per second", "unit": "/s", "value": n / t_many,
+         "baseline": n / t_loop, "baseline_name": "a plain loop over certify", "target": float("inf"),
+         "higher_is_better": True},
+    ]  # fmt: skip
+
+
 def bench_fdyn(quick: bool) -> list[dict]:
     import exo_design as ex
 
@@ -153,11 +218,12 @@ def main() -> int:
     ap.add_argument("--out", default=str(REPO / "reports" / "bench.json"))
     ap.add_argument("--quick", action="store_true", help="fewer repeats")
     args = ap.parse_args()
-    rows = bench_start(args.quick) + bench_fdyn(args.quick) + bench_links(args.quick)
+    rows = bench_start(args.quick) + bench_fdyn(args.quick) + bench_links(args.quick) + bench_certify(args.quick)
     print(f"{'benchmark':50s} {'median':>10s} {'baseline':>10s} {'ratio':>7s} {'target':>8s}  baseline")
     for r in rows:
-        r["ratio"] = r["baseline"] / r["value"]
-        r["meets_target"] = r["value"] <= r["target"]
+        higher = r.pop("higher_is_better", False)
+        r["ratio"] = r["value"] / r["baseline"] if higher else r["baseline"] / r["value"]  # > 1: better than baseline
+        r["meets_target"] = r["value"] >= r["target"] if higher else r["value"] <= r["target"]
         target = "-" if r["target"] == float("inf") else "<=" + format(r["target"], "g") + r["unit"]
         print(f"{r['name']:50s} {r['value']:9.3g}{r['unit']:>1s} {r['baseline']:9.3g}{r['unit']:>1s} "
               f"{r['ratio']:6.1f}x {target:>8s}  {r['baseline_name']}")  # fmt: skip

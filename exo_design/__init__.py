@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-from .errors import ConfigError, ExoDesignError, ModelError, TranslationError, UnknownFormError
+from .errors import ConfigError, ExoDesignError, ModelError, NotHurwitzError, TranslationError, UnknownFormError
 
 __version__ = "0.1.0"
 
@@ -31,6 +31,7 @@ __all__ = [
     "ExoDesignError",
     "ConfigError",
     "UnknownFormError",
+    "NotHurwitzError",
     "ModelError",
     "TranslationError",
     "ParameterSet",
@@ -38,6 +39,12 @@ __all__ = [
     "Model",
     "build_model",
     "FORMS",
+    "Design",
+    "load_design",
+    "Certificate",
+    "certify",
+    "certify_many",
+    "verify",
 ]
 
 _LAZY = {
@@ -46,9 +53,17 @@ _LAZY = {
     "Model": ("exo_design.model.core", "Model"),
     "build_model": ("exo_design.model.core", "build_model"),
     "FORMS": ("exo_design.model.core", "FORMS"),
+    "Design": ("exo_design.design.spec", "Design"),
+    "load_design": ("exo_design.design.spec", "load_design"),
+    "Certificate": ("exo_design.design.certificate", "Certificate"),
+    "certify": ("exo_design.design.certificate", "certify"),
+    "certify_many": ("exo_design.design.certificate", "certify_many"),
+    "verify": ("exo_design.design.certificate", "verify"),
 }
 
 if TYPE_CHECKING:
+    from .design.certificate import Certificate, certify, certify_many, verify
+    from .design.spec import Design, load_design
     from .model.core import FORMS, Model, build_model
     from .parameters import ParameterSet, load_parameters
 

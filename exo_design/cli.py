@@ -112,6 +112,66 @@ def _cmd_audit(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _certificate_summary(cert: object) -> list[str]:
+    d = cert.to_dict()  # type: ignore[attr-defined]
+    g, nm, sw, lc = d["gains"], d["norms"], d["switching"], d["linear_check"]
+    eps = "unbounded" if d["eps_star"] is None else f"{d['eps_star']:.6g}"
+    cf = "unbounded" if d["eps_star_closed_form"] is None else f"{d['eps_star_closed_form']:.6g}"
+    lin = ("stable for every eps scanned" if lc["eps_max_stable"] is None
+           else f"stable up to eps = {lc['eps_max_stable']:.6g}")  # fmt: skip
+    rows = [
+        ("design", f"{d['design']['about']['name']} ({d['source']})"),
+        ("gains", f"k1 = {g['k1']:.6g}, k2 = {g['k2']:.6g}, l1 = {g['l1']:.6g}, l2 = {g['l2']:.6g}"),
+        ("norms", f"||P_K|| = {nm['P_K']:.6g}, ||P_L|| = {nm['P_L']:.6g}, ||K|| = ||BK|| = {nm['K']:.6g}"),
+        ("M, m", f"{d['M']:.6g}, {d['m']:.6g}"),
+        ("sigma", f"{d['sigma']:.6g}"),
+        ("Lyapunov residual", f"{d['lyapunov_residual']:.3g}"),
+        ("eps* (casadi)", eps),
+        ("eps* (closed form)", f"{cf} (relative difference {d['eps_star_relative_difference']:.2g})"),
+        ("worst case", f"rho = {d['worst_rho']:.6g}, c' = {d['worst_c']:.6g}"),
+        ("d", f"{d['d']:.6g}" + (" (optimised" + (", at a bound)" if d["d_at_bound"] else ")") if d["d_optimized"]
+                                 else "")),
+        ("switching", f"theta0 = {sw['theta0']:.6g}; eps < eps* after {sw['switches_to_certified']} switch(es); "
+                      f"dead zone 2 M varsigma = {sw['dead_zone_constant']:.6g}"),
+        ("linear closed loop", lin),
+        ("operating eps", "-" if d["operating_eps"] is None else f"{d['operating_eps']:g}"),
+        ("verdict", d["verdict"].upper()),
+    ]  # fmt: skip
+    width = max(len(k) for k, _ in rows)
+    lines = [f"{k:<{width}}  {v}" for k, v in rows]
+    lines += [f"{'':<{width}}  - {r}" for r in d["reasons"]]
+    return lines
+
+
+def _cmd_certify(args: argparse.Namespace) -> int:
+    from .design.certificate import certify
+    from .design.spec import load_design
+
+    cert = certify(load_design(args.design, args.set or ()))
+    for line in _certificate_summary(cert):
+        print(line)
+    if args.json:
+        from .io import atomic_write_text
+
+        atomic_write_text(args.json, cert.to_json())
+        print(f"wrote {args.json}")
+    return EXIT_OK if cert.certified else EXIT_NEGATIVE
+
+
+def _cmd_verify(args: argparse.Namespace) -> int:
+    from .design.certificate import verify
+
+    diffs = verify(args.certificate)
+    failures = [x for x in diffs if not x.startswith("note:")]
+    for x in diffs:
+        print(x)
+    if failures:
+        print(f"{args.certificate}: INVALID: {len(failures)} field(s) differ from the recomputation", file=sys.stderr)
+        return EXIT_NEGATIVE
+    print(f"{args.certificate}: valid (every number recomputed from the embedded design)")
+    return EXIT_OK
+
+
 def _cmd_forms(args: argparse.Namespace) -> int:
     from .model.forms import FORM_BUILDERS
 
@@ -146,6 +206,16 @@ def _parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("forms", help="list the model forms")
     s.set_defaults(run=_cmd_forms)
+
+    s = sub.add_parser("certify", help="certify a design (Lemma 1, eps*, switching); exit 0 certified, 1 not")
+    s.add_argument("design", help="a design TOML file, or a shipped design name (paper)")
+    s.add_argument("--json", metavar="OUT", help="write the certificate as JSON")
+    s.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE", help="override a design field (TOML value)")
+    s.set_defaults(run=_cmd_certify)
+
+    s = sub.add_parser("verify", help="recompute a certificate from its embedded design; exit 1 if any number differs")
+    s.add_argument("certificate", help="a certificate JSON written by exo-design certify --json")
+    s.set_defaults(run=_cmd_verify)
 
     s = sub.add_parser("audit", help="audit the model forms against the derivation from link data")
     s.add_argument("--links", help="a link table TOML (default: the shipped AKB PUMA 560, joint 6 locked)")

@@ -16,6 +16,7 @@ __all__ = [
     "ExoDesignError",
     "ConfigError",
     "UnknownFormError",
+    "NotHurwitzError",
     "ModelError",
     "TranslationError",
 ]
@@ -57,6 +58,10 @@ class ConfigError(ExoDesignError, ValueError):
 
 class UnknownFormError(ConfigError):
     """A model form that does not exist; the message lists the valid ones."""
+
+
+class NotHurwitzError(ConfigError):
+    """Gains for which A_K = A + BK or A_L = A + LC is not Hurwitz; the message names the eigenvalues."""
 
 
 class ModelError(ExoDesignError):

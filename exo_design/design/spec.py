@@ -1,0 +1,287 @@
+"""Design files: the gains, uncertainty bounds, Lyapunov weight and switching law of a controller.
+
+Layout (TOML; the README has the schema with units)::
+
+    [about]        name = "..."  rationale = "..."                       # optional
+    [gains]        controller_poles = [p1, p2]   or  k1 = ..  k2 = ..       # A_K per joint
+                   observer_poles   = [p1, p2]   or  l1 = ..  l2 = ..       # A_L per joint
+    [uncertainty]  c = ..  v = ..  rho_min = ..  rho_max = ..               # Assumptions 1 and 2
+    [lyapunov]     d = <number> or "optimize"   d_bounds = [lo, hi]
+    [switching]    eps0 = ..  a = ..  mu = ..
+    [check]        eps = ..                                                # optional operating eps
+
+Poles are real numbers or a complex-conjugate pair written as [re, im] pairs
+(``observer_poles = [[-3.0, 2.0], [-3.0, -2.0]]``). A shipped design is addressable by name
+(``paper``). Every invalid field raises :class:`~exo_design.errors.ConfigError` naming the file and
+the field.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import tomllib
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from ..config import check_keys, get_number, get_string, parse_toml
+from ..errors import ConfigError
+
+__all__ = ["Design", "load_design", "parse_design", "shipped_designs", "apply_overrides"]
+
+_SECTIONS = {
+    "about": (set(), {"name", "rationale"}),
+    "gains": (set(), {"controller_poles", "k1", "k2", "observer_poles", "l1", "l2"}),
+    "uncertainty": ({"c", "v", "rho_min", "rho_max"}, set()),
+    "lyapunov": ({"d"}, {"d_bounds"}),
+    "switching": ({"eps0", "a", "mu"}, set()),
+    "check": (set(), {"eps"}),
+}
+
+
+@dataclass(frozen=True)
+class Design:
+    """A parsed, checked design.
+
+    Attributes
+    ----------
+    name, rationale : str
+        From ``[about]`` (the file stem when absent).
+    controller_poles, observer_poles : tuple of complex or None
+        Per-joint poles of A_K and A_L, when given as poles.
+    k, l : tuple of float or None
+        (k1, k2) and (l1, l2), when given as coefficients.
+    c, v : float
+        Assumption 1: ||delta|| <= c (||x1|| + ||x2||) + v.
+    rho_min, rho_max : float
+        Assumption 2 and the fault model: rho(t) in [rho_min, rho_max], rho_min > 0.
+    d : float or None
+        Weight of the observer's Lyapunov function (None: optimise within ``d_bounds``).
+    d_bounds : tuple of float or None
+    eps0, a, mu : float
+        Switching law: initial gain, growth factor of the thresholds T_i, rate of theta.
+    eps : float or None
+        An operating gain to certify (``[check]``).
+    source : str
+        The file (or "certificate", or a shipped name).
+    sha256 : str
+        SHA-256 of the input bytes as read.
+    """
+
+    name: str
+    rationale: str
+    controller_poles: tuple[complex, complex] | None
+    k: tuple[float, float] | None
+    observer_poles: tuple[complex, complex] | None
+    l: tuple[float, float] | None
+    c: float
+    v: float
+    rho_min: float
+    rho_max: float
+    d: float | None
+    d_bounds: tuple[float, float] | None
+    eps0: float
+    a: float
+    mu: float
+    eps: float | None
+    source: str
+    sha256: str
+
+    def to_dict(self) -> dict[str, Any]:
+        """The design in the layout of its TOML file (JSON-ready; poles as numbers or [re, im])."""
+
+        def poles(p: tuple[complex, complex]) -> list[Any]:
+            return [z.real if z.imag == 0 else [z.real, z.imag] for z in p]
+
+        gains: dict[str, Any] = {}
+        if self.controller_poles is not None:
+            gains["controller_poles"] = poles(self.controller_poles)
+        else:
+            gains["k1"], gains["k2"] = self.k  # type: ignore[misc]
+        if self.observer_poles is not None:
+            gains["observer_poles"] = poles(self.observer_poles)
+        else:
+            gains["l1"], gains["l2"] = self.l  # type: ignore[misc]
+        lyap: dict[str, Any] = {"d": "optimize" if self.d is None else self.d}
+        if self.d_bounds is not None:
+            lyap["d_bounds"] = list(self.d_bounds)
+        out: dict[str, Any] = {
+            "about": {"name": self.name, "rationale": self.rationale},
+            "gains": gains,
+            "uncertainty": {"c": self.c, "v": self.v, "rho_min": self.rho_min, "rho_max": self.rho_max},
+            "lyapunov": lyap,
+            "switching": {"eps0": self.eps0, "a": self.a, "mu": self.mu},
+        }
+        if self.eps is not None:
+            out["check"] = {"eps": self.eps}
+        return out
+
+
+def shipped_designs() -> tuple[str, ...]:
+    """Names of the designs shipped in ``exo_design/data/designs``."""
+    folder = resources.files("exo_design.data").joinpath("designs")
+    return tuple(sorted(p.name.removesuffix(".toml") for p in folder.iterdir() if p.name.endswith(".toml")))
+
+
+def _poles(value: Any, *, file: str, key: str) -> tuple[complex, complex]:
+    if not isinstance(value, list) or len(value) != 2:
+        raise ConfigError(f"expected two poles, found {value!r}", file=file, key=key)
+    out = []
+    for i, p in enumerate(value):
+        if isinstance(p, list):
+            if len(p) != 2:
+                raise ConfigError(f"pole {i + 1}: expected a number or [re, im], found {p!r}", file=file, key=key)
+            re_, im_ = (_finite(x, file=file, key=key, what=f"pole {i + 1}") for x in p)
+            out.append(complex(re_, im_))
+        else:
+            out.append(complex(_finite(p, file=file, key=key, what=f"pole {i + 1}"), 0.0))
+    z1, z2 = out
+    if (z1.imag != 0 or z2.imag != 0) and not (z1.real == z2.real and z1.imag == -z2.imag):
+        raise ConfigError(f"complex poles must be a conjugate pair, found {z1} and {z2}", file=file, key=key)
+    return z1, z2
+
+
+def _finite(x: Any, *, file: str, key: str, what: str) -> float:
+    if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(float(x)):
+        raise ConfigError(f"{what}: expected a finite number, found {x!r}", file=file, key=key)
+    return float(x)
+
+
+def _pair(table: Mapping[str, Any], keys: tuple[str, str], poles_key: str, *, file: str) -> tuple[Any, Any]:
+    has_poles = poles_key in table
+    has_coef = any(k in table for k in keys)
+    if has_poles and has_coef:
+        raise ConfigError(f"give {poles_key} or {keys[0]}, {keys[1]}, not both", file=file, key=f"gains.{poles_key}")
+    if has_poles:
+        return _poles(table[poles_key], file=file, key=f"gains.{poles_key}"), None
+    if not has_coef:
+        raise ConfigError(f"missing: give {poles_key} or {keys[0]}, {keys[1]}", file=file, key=f"gains.{poles_key}")
+    return None, tuple(get_number(table, k, file=file, where="gains") for k in keys)
+
+
+def _positive(table: Mapping[str, Any], key: str, where: str, file: str, *, strict: bool = True) -> float:
+    v = get_number(table, key, file=file, where=where)
+    if (strict and v <= 0) or (not strict and v < 0):
+        raise ConfigError(f"expected a number {'> 0' if strict else '>= 0'}, found {v!r}", file=file,
+                          key=f"{where}.{key}")  # fmt: skip
+    return v
+
+
+def parse_design(doc: Mapping[str, Any], *, source: str, sha256: str = "") -> Design:
+    """Check a parsed design document and return the :class:`Design`.
+
+    Raises
+    ------
+    ConfigError
+        Naming ``source`` and the field, for every invalid or missing entry.
+    """
+    required = {"gains", "uncertainty", "lyapunov", "switching"}
+    check_keys(doc, file=source, where="", required=required, optional={"about", "check"})
+    for section, (req, opt) in _SECTIONS.items():
+        if section in doc:
+            check_keys(doc[section], file=source, where=section, required=req, optional=opt)
+    g = doc["gains"]
+    cpoles, k = _pair(g, ("k1", "k2"), "controller_poles", file=source)
+    opoles, l_ = _pair(g, ("l1", "l2"), "observer_poles", file=source)
+    u = doc["uncertainty"]
+    c = _positive(u, "c", "uncertainty", source, strict=False)
+    v = _positive(u, "v", "uncertainty", source, strict=False)
+    rho_min = _positive(u, "rho_min", "uncertainty", source)
+    rho_max = get_number(u, "rho_max", file=source, where="uncertainty")
+    if rho_max < rho_min:
+        raise ConfigError(f"expected rho_max >= rho_min = {rho_min!r}, found {rho_max!r}", file=source,
+                          key="uncertainty.rho_max")  # fmt: skip
+    ly = doc["lyapunov"]
+    d_raw = ly["d"]
+    d_bounds = None
+    if "d_bounds" in ly:
+        b = ly["d_bounds"]
+        if not (isinstance(b, list) and len(b) == 2):
+            raise ConfigError(f"expected [lo, hi], found {b!r}", file=source, key="lyapunov.d_bounds")
+        lo, hi = (_finite(x, file=source, key="lyapunov.d_bounds", what="bound") for x in b)
+        if not (0 < lo < hi):
+            raise ConfigError(f"expected 0 < lo < hi, found [{lo!r}, {hi!r}]", file=source, key="lyapunov.d_bounds")
+        d_bounds = (lo, hi)
+    if isinstance(d_raw, str):
+        if d_raw != "optimize":
+            raise ConfigError(f'expected a number > 0 or "optimize", found {d_raw!r}', file=source, key="lyapunov.d")
+        if d_bounds is None:
+            raise ConfigError('d = "optimize" needs d_bounds = [lo, hi]', file=source, key="lyapunov.d_bounds")
+        d = None
+    else:
+        d = _positive(ly, "d", "lyapunov", source)
+    sw = doc["switching"]
+    eps0 = _positive(sw, "eps0", "switching", source)
+    a = get_number(sw, "a", file=source, where="switching")
+    if a <= 1:
+        raise ConfigError(f"expected a > 1, found {a!r}", file=source, key="switching.a")
+    mu = _positive(sw, "mu", "switching", source)
+    eps = _positive(doc["check"], "eps", "check", source) if "check" in doc and "eps" in doc["check"] else None
+    about = doc.get("about", {})
+    return Design(
+        name=get_string(about, "name", file=source, where="about", default=Path(source).stem),
+        rationale=get_string(about, "rationale", file=source, where="about"),
+        controller_poles=cpoles, k=k, observer_poles=opoles, l=l_,  # type: ignore[arg-type]
+        c=c, v=v, rho_min=rho_min, rho_max=rho_max, d=d, d_bounds=d_bounds, eps0=eps0, a=a, mu=mu, eps=eps,
+        source=source, sha256=sha256,
+    )  # fmt: skip
+
+
+def apply_overrides(doc: dict[str, Any], overrides: Iterable[str], *, source: str) -> dict[str, Any]:
+    """Apply ``section.key=value`` overrides; values are read as TOML values (a bare word as text)."""
+    out = json.loads(json.dumps(doc))  # a deep copy of plain data
+    for item in overrides:
+        if "=" not in item:
+            raise ConfigError(f"expected section.key=value, found {item!r}", file=source, key="--set")
+        path, text = item.split("=", 1)
+        parts = path.strip().split(".")
+        if len(parts) != 2 or not all(parts):
+            raise ConfigError(f"expected section.key=value, found {item!r}", file=source, key="--set")
+        try:
+            value = tomllib.loads(f"v = {text.strip()}")["v"]
+        except tomllib.TOMLDecodeError:
+            value = text.strip()
+        section, key = parts
+        if section not in _SECTIONS:
+            raise ConfigError(f"unknown section {section!r} (expected one of: {', '.join(_SECTIONS)})", file=source,
+                              key=f"--set {path}")  # fmt: skip
+        table = out.setdefault(section, {})
+        if key in ("controller_poles", "k1", "k2", "observer_poles", "l1", "l2"):  # the other form goes away
+            partner = {"controller_poles": ("k1", "k2"), "k1": ("controller_poles",), "k2": ("controller_poles",),
+                       "observer_poles": ("l1", "l2"), "l1": ("observer_poles",), "l2": ("observer_poles",)}[key]
+            for p in partner:
+                table.pop(p, None)
+        table[key] = value
+    return out
+
+
+def load_design(design: str | Path, overrides: Iterable[str] = ()) -> Design:
+    """Load a design file, or a shipped design by name, with optional ``section.key=value`` overrides.
+
+    Raises
+    ------
+    ConfigError
+        For a missing file or unknown name (listing the shipped ones), malformed TOML, or any
+        invalid field (naming the file and the field).
+    """
+    path = Path(design)
+    if path.is_file():
+        raw = path.read_bytes()
+        source = str(path)
+    elif str(design) in shipped_designs():
+        ref = resources.files("exo_design.data").joinpath("designs", f"{design}.toml")
+        raw = ref.read_bytes()
+        source = str(design)
+    else:
+        names = ", ".join(shipped_designs())
+        raise ConfigError(f"no such file, and not a shipped design (shipped: {names})", file=str(design))
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"not UTF-8 text ({exc.reason})", file=source) from None
+    doc = apply_overrides(parse_toml(text, source), overrides, source=source)
+    return parse_design(doc, source=source, sha256=hashlib.sha256(raw).hexdigest())

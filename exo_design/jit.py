@@ -1,0 +1,96 @@
+"""Compile casadi Functions to C once per machine, and load them from a disk cache.
+
+``compiled(f)`` generates C code for ``f`` with casadi's code generator, builds a shared library
+with the system C compiler (``$CC``, else ``cc``) and returns the library's function through
+``casadi.external``: the same inputs, outputs and numbers, about twice as fast as casadi's
+virtual machine on the package's kernels. The library is cached in the package cache
+(``<cache>/jit/<key>.so``), keyed by a hash of the function's casadi serialisation, the compiler
+command and the casadi version, and written atomically. Without a working compiler, or with
+``EXO_DESIGN_JIT=0``, the function is returned unchanged: slower, never wrong.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+import threading
+from pathlib import Path
+from typing import Any
+
+__all__ = ["compiled", "jit_enabled"]
+
+_FLAGS = ("-O2", "-shared", "-fPIC")
+_lock = threading.Lock()
+_loaded: dict[str, Any] = {}
+
+
+def _compiler() -> str | None:
+    cc = os.environ.get("CC", "cc")
+    return cc if shutil.which(cc) else None
+
+
+def jit_enabled() -> bool:
+    """True when functions are compiled to C (a compiler exists and EXO_DESIGN_JIT is not 0)."""
+    return os.environ.get("EXO_DESIGN_JIT", "1") != "0" and _compiler() is not None
+
+
+def compiled(f: Any) -> Any:
+    """``f`` compiled to C and loaded from the cache (``f`` itself when compilation is unavailable).
+
+    Parameters
+    ----------
+    f : casadi.Function
+
+    Returns
+    -------
+    casadi.Function
+    """
+    import casadi as ca
+
+    from .model.compiled import cache_dir
+
+    cc = _compiler()
+    if cc is None or not jit_enabled():
+        return f
+    h = hashlib.sha256()
+    for part in (f.serialize(), cc, " ".join(_FLAGS), ca.__version__):
+        h.update(part.encode())
+        h.update(b"\x00")
+    key = h.hexdigest()[:32]
+    with _lock:
+        if key in _loaded:
+            return _loaded[key]
+        folder = cache_dir() / "jit"
+        lib = folder / f"{f.name()}-{key}.so"
+        if not lib.exists() and not _build(f, cc, folder, lib):
+            return f
+        try:
+            out = ca.external(f.name(), str(lib))
+        except RuntimeError:
+            lib.unlink(missing_ok=True)  # a damaged library: rebuild next time, use the VM now
+            return f
+        _loaded[key] = out
+        return out
+
+
+def _build(f: Any, cc: str, folder: Path, lib: Path) -> bool:
+    import casadi as ca
+
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=folder, prefix=".build-") as tmp:
+            src = Path(tmp) / f"{f.name()}.c"
+            gen = ca.CodeGenerator(src.name, {"with_header": False})
+            gen.add(f)
+            gen.generate(str(Path(tmp)) + os.sep)
+            out = Path(tmp) / lib.name
+            proc = subprocess.run([cc, *_FLAGS, str(src), "-o", str(out), "-lm"], capture_output=True, text=True)
+            if proc.returncode != 0:
+                return False
+            os.replace(out, lib)
+        return True
+    except (OSError, RuntimeError):
+        return False
