@@ -283,3 +283,11 @@ def test_invalid_files_exit_2(tmp_path):
     r = _cli("verify", str(tmp_path / "x.toml"))
     assert r.returncode == 2 and "not valid JSON" in r.stderr
     assert toml.name == "paper"
+
+
+def test_non_hurwitz_error_names_the_eigenvalues():
+    with pytest.raises(ex.NotHurwitzError) as info:
+        design_gains(design(gains__controller_poles=[-2.0, 3.0]))
+    assert "eigenvalue(s) 3" in str(info.value) and info.value.key == "gains.controller_poles"
+    with pytest.raises(ex.NotHurwitzError, match=r"A_L = A \+ LC is not Hurwitz: eigenvalue\(s\) 1\+2j, 1-2j"):
+        design_gains(design(gains__observer_poles=[[1.0, 2.0], [1.0, -2.0]]))
