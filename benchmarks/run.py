@@ -19,6 +19,12 @@ Certification (issue 4):
 * ``exo-design certify paper`` end to end in a new process, beside ``python -c "import control"``;
 * ``certify_many`` of 1000 designs (random poles and bounds), beside a plain loop over ``certify``.
 
+Simulation (issue 5):
+* the ``paper`` scenario (20 s, full plant, switching and the fault), in-process after warm-up;
+* beside it the same loop with eps fixed (``paper-no-adaptation``), once by exo_design and once
+  written as a python-control nonlinear I/O system (its update function evaluates the package's
+  plant and controller models) and simulated by ``control.input_output_response``; the ratio.
+
 Targets are printed next to the figures; nothing here asserts a time.
 """
 
@@ -187,6 +193,88 @@ def bench_certify(quick: bool) -> list[dict]:
     ]  # fmt: skip
 
 
+def _python_control_run(horizon: float, method: str | None = None, rtol: float | None = None,
+                        atol: float | None = None) -> tuple[float, float]:  # fmt: skip
+    """The fixed-eps loop of paper-no-adaptation as a python-control NonlinearIOSystem.
+
+    Returns (wall time, final ||x1||). The update function uses the package's numeric models
+    (one fdyn and one M, C, G evaluation per call, a few microseconds each)."""
+    import control
+
+    import exo_design as ex
+    from exo_design.sim import load_scenario
+    from exo_design.sim.hybrid import controller_model, plant_model
+
+    sc = load_scenario("paper-no-adaptation")
+    cert = ex.certify(sc.design)
+    g = cert["gains"]
+    k1, k2, l1, l2 = g["k1"], g["k2"], g["l1"], g["l2"]
+    eps = 0.5
+    plant, ctrl = plant_model(sc), controller_model(sc)
+    i = np.arange(1, 6)
+    ph = i * np.pi / 5
+    rho1, f1, vs = 1.2, 0.5, 0.01
+
+    def update(t, x, u_in, params):
+        q, qd, xh1, xh2 = x[0:5], x[5:10], x[10:15], x[15:20]
+        qdes, qddes, qdddes = np.sin(t + ph), np.cos(t + ph), -np.sin(t + ph)
+        y = qdes - q
+        u = (k1 / eps**2) * xh1 + (k2 / eps) * xh2
+        qdh = qddes - xh2
+        tau = ctrl.inertia(q) @ (qdddes - u) + ctrl.coriolis(q, qdh) @ qdh + ctrl.gravload(q)
+        faulty = t >= 4.0
+        rho = rho1 if faulty else 1.0
+        tau_f = (f1 if faulty else 0.0) * np.tanh(qd / vs)
+        qdd = plant.fdyn(q, qd, rho * tau - tau_f)
+        e = y - xh1
+        return np.concatenate([qd, qdd, xh2 - (l1 / eps) * e, u - (l2 / eps**2) * e])
+
+    sys_ = control.nlsys(update, None, inputs=0, outputs=20, states=20, name="exoskeleton")
+    T = np.linspace(0.0, horizon, int(horizon * 1000) + 1)
+    x0 = np.concatenate([sc.q0, np.zeros(15)])
+    t0 = time.perf_counter()
+    kw: dict = {} if method is None else {"solve_ivp_method": method}
+    if rtol is not None:
+        kw["solve_ivp_kwargs"] = {"rtol": rtol, "atol": atol}
+    resp = control.input_output_response(sys_, T, 0, x0, **kw)
+    wall = time.perf_counter() - t0
+    xf = resp.states[:, -1]
+    return wall, float(np.linalg.norm(np.sin(horizon + ph) - xf[:5]))
+
+
+def bench_simulate(quick: bool) -> list[dict]:
+    from exo_design.sim import load_scenario, simulate
+
+    sc = load_scenario("paper")
+    simulate(scenario=sc)
+    reps = 3 if quick else 7
+    t_paper = _median_time(lambda: simulate(scenario=sc), number=1, repeat=reps)
+    fixed = load_scenario("paper-no-adaptation")
+    simulate(scenario=fixed)
+    t_fixed = _median_time(lambda: simulate(scenario=fixed), number=1, repeat=reps)
+    ours = simulate(scenario=fixed)
+    our_err = float(np.linalg.norm(ours.x1[-1]))
+    n = 1 if quick else 3
+    rt, at = fixed.reltol, fixed.abstol
+    same, same_err = zip(*[_python_control_run(fixed.horizon, "RK45", rt, at) for _ in range(n)], strict=True)
+    lsoda, lsoda_err = zip(*[_python_control_run(fixed.horizon, "LSODA", rt, at) for _ in range(n)], strict=True)
+    loose, loose_err = zip(*[_python_control_run(fixed.horizon) for _ in range(n)], strict=True)
+    return [
+        {"name": "simulate 'paper' (20 s, switching, fault)", "unit": "s", "value": t_paper, "baseline": t_fixed,
+         "baseline_name": "the fixed-eps loop (paper-no-adaptation) by exo_design", "target": 0.2},
+        {"name": "fixed-eps loop, 20 s: python-control at equal tolerance", "unit": "s", "value": t_fixed,
+         "baseline": statistics.median(same), "target": float("inf"), "ratio_target": 20.0,
+         "baseline_name": f"control.input_output_response (its default RK45) at rtol {rt:g}; final ||x1|| "
+                          f"{same_err[0]:.6g} vs {our_err:.6g} rad"},
+        {"name": "fixed-eps loop, 20 s: python-control, LSODA", "unit": "s", "value": t_fixed,
+         "baseline": statistics.median(lsoda), "target": float("inf"),
+         "baseline_name": f"the same with LSODA at rtol {rt:g} (the fastest peer); final ||x1|| {lsoda_err[0]:.6g}"},
+        {"name": "fixed-eps loop, 20 s: python-control, its defaults", "unit": "s", "value": t_fixed,
+         "baseline": statistics.median(loose), "target": float("inf"),
+         "baseline_name": f"RK45 at scipy's rtol 1e-3 (a million times looser); final ||x1|| {loose_err[0]:.6g}"},
+    ]  # fmt: skip
+
+
 def bench_fdyn(quick: bool) -> list[dict]:
     import exo_design as ex
 
@@ -218,7 +306,8 @@ def main() -> int:
     ap.add_argument("--out", default=str(REPO / "reports" / "bench.json"))
     ap.add_argument("--quick", action="store_true", help="fewer repeats")
     args = ap.parse_args()
-    rows = bench_start(args.quick) + bench_fdyn(args.quick) + bench_links(args.quick) + bench_certify(args.quick)
+    rows = (bench_start(args.quick) + bench_fdyn(args.quick) + bench_links(args.quick) + bench_certify(args.quick)
+            + bench_simulate(args.quick))  # fmt: skip
     print(f"{'benchmark':50s} {'median':>10s} {'baseline':>10s} {'ratio':>7s} {'target':>8s}  baseline")
     for r in rows:
         higher = r.pop("higher_is_better", False)

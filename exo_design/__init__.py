@@ -22,7 +22,15 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-from .errors import ConfigError, ExoDesignError, ModelError, NotHurwitzError, TranslationError, UnknownFormError
+from .errors import (
+    ConfigError,
+    ExoDesignError,
+    ModelError,
+    NotHurwitzError,
+    SimulationError,
+    TranslationError,
+    UnknownFormError,
+)
 
 __version__ = "0.1.0"
 
@@ -34,6 +42,7 @@ __all__ = [
     "NotHurwitzError",
     "ModelError",
     "TranslationError",
+    "SimulationError",
     "ParameterSet",
     "load_parameters",
     "Model",
@@ -45,6 +54,11 @@ __all__ = [
     "certify",
     "certify_many",
     "verify",
+    "Scenario",
+    "load_scenario",
+    "simulate",
+    "SimulationResult",
+    "load_result",
 ]
 
 _LAZY = {
@@ -59,6 +73,11 @@ _LAZY = {
     "certify": ("exo_design.design.certificate", "certify"),
     "certify_many": ("exo_design.design.certificate", "certify_many"),
     "verify": ("exo_design.design.certificate", "verify"),
+    "Scenario": ("exo_design.sim.scenario", "Scenario"),
+    "load_scenario": ("exo_design.sim.scenario", "load_scenario"),
+    "simulate": ("exo_design.sim.hybrid", "simulate"),
+    "SimulationResult": ("exo_design.sim.results", "SimulationResult"),
+    "load_result": ("exo_design.sim.results", "load_result"),
 }
 
 if TYPE_CHECKING:
@@ -66,6 +85,9 @@ if TYPE_CHECKING:
     from .design.spec import Design, load_design
     from .model.core import FORMS, Model, build_model
     from .parameters import ParameterSet, load_parameters
+    from .sim.hybrid import simulate
+    from .sim.results import SimulationResult, load_result
+    from .sim.scenario import Scenario, load_scenario
 
 
 def __getattr__(name: str) -> Any:

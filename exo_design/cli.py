@@ -172,6 +172,84 @@ def _cmd_verify(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _metrics_lines(m: dict) -> list[str]:
+    def fmt(x: object, unit: str = "") -> str:
+        if x is None:
+            return "never"
+        if isinstance(x, float):
+            return f"{x:.4g}{unit}"
+        return f"{x}{unit}"
+
+    rows = [
+        ("settled (||x1|| stays below the bound)", fmt(m["settle_time"], " s") + f" (bound {m['bound']:g} rad)"),
+        ("max ||x1||, last 5 s", fmt(m["max_x1_last_5s"], " rad")),
+        ("switches", f"{m['n_switches']}" + (f" at {', '.join(f'{t:.4g}' for t in m['switch_times'][:6])} s"
+                                              if m["switch_times"] else "")),
+        ("final eps", f"{m['final_eps']:.4g} (certified eps* {fmt(m['eps_star'])})"),
+        ("peak |tau| per joint", ", ".join(f"{x:.4g}" for x in m["peak_abs_tau"]) + " N m"),
+        ("peak observer error ||x - x_hat||", fmt(m["peak_observer_error"])),
+        ("estimates converged", fmt(m["estimation_settle_time"], " s") + f" (bound {m['estimation_bound']:g})"),
+    ]  # fmt: skip
+    for f in m["faults"]:
+        rows.append((f"fault at {f['fault_time']:g} s", f"re-entry {fmt(f['reentry_time'], ' s')}, max ||x1|| after "
+                     f"{f['max_x1_after']:.4g} rad, {f['switches_after']} switch(es) after"))  # fmt: skip
+    rows.append(("wall time", f"{m['wall_time']:.3g} s for {m['samples']} samples"))
+    width = max(len(k) for k, _ in rows)
+    return [f"{k:<{width}}  {v}" for k, v in rows]
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from .sim import load_scenario, simulate
+
+    scenario = load_scenario(args.scenario, args.set or ())
+    bar = None
+    if not args.quiet:
+        from tqdm import tqdm
+
+        bar = tqdm(total=round(scenario.horizon, 3), unit="s", desc=f"simulating {scenario.name}", file=sys.stderr,
+                   bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.2f}/{total:.2f} s simulated [{elapsed}]")
+
+        def progress(t: float, horizon: float) -> None:
+            bar.n = round(t, 3)
+            bar.refresh()
+    else:
+        progress = None  # type: ignore[assignment]
+    try:
+        result = simulate(scenario=scenario, progress=progress)
+    finally:
+        if bar is not None:
+            bar.close()
+    for line in _metrics_lines(dict(result.metrics)):
+        print(line)
+    if args.out:
+        for path in result.to_netcdf(args.out):
+            print(f"wrote {path}")
+    return EXIT_OK
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from .plotting import write_figures
+    from .sim import load_result
+
+    result = load_result(args.result)
+    paths = write_figures(result, args.out)
+    print(f"wrote {len(paths)} files into {args.out}")
+    return EXIT_OK
+
+
+def _cmd_claims(args: argparse.Namespace) -> int:
+    from .claims import claims_table, run_claims, to_dict
+
+    claims, _, _ = run_claims()
+    print(claims_table(claims))
+    if args.json:
+        from .io import atomic_write_json
+
+        atomic_write_json(args.json, to_dict(claims))
+        print(f"wrote {args.json}")
+    return EXIT_OK
+
+
 def _cmd_forms(args: argparse.Namespace) -> int:
     from .model.forms import FORM_BUILDERS
 
@@ -216,6 +294,23 @@ def _parser() -> argparse.ArgumentParser:
     s = sub.add_parser("verify", help="recompute a certificate from its embedded design; exit 1 if any number differs")
     s.add_argument("certificate", help="a certificate JSON written by exo-design certify --json")
     s.set_defaults(run=_cmd_verify)
+
+    s = sub.add_parser("simulate", help="simulate a scenario (closed loop, switching, faults); print the metrics")
+    s.add_argument("scenario", help="a scenario TOML file, or a shipped name (paper, paper-no-adaptation, nominal, "
+                                    "clinical)")  # fmt: skip
+    s.add_argument("--out", metavar="RUN.nc", help="write the result as NetCDF (and RUN.nc.metrics.json)")
+    s.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE", help="override a scenario field (TOML value)")
+    s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.set_defaults(run=_cmd_simulate)
+
+    s = sub.add_parser("plot", help="write the paper's figures (Figs. 3-16) of a result as PNG and PDF")
+    s.add_argument("result", metavar="RUN.nc", help="a result written by exo-design simulate --out")
+    s.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    s.set_defaults(run=_cmd_plot)
+
+    s = sub.add_parser("claims", help="the paper's claims beside what the shipped scenarios measure")
+    s.add_argument("--json", metavar="FILE", help="also write the table as JSON")
+    s.set_defaults(run=_cmd_claims)
 
     s = sub.add_parser("audit", help="audit the model forms against the derivation from link data")
     s.add_argument("--links", help="a link table TOML (default: the shipped AKB PUMA 560, joint 6 locked)")

@@ -7,7 +7,7 @@ attribute (documented in the README):
 * 0: success (a certificate, when one is asked for, holds);
 * 1: the command ran and its verdict is negative (reserved for certification and verification);
 * 2: invalid input (:class:`ConfigError`, :class:`UnknownFormError`, ...);
-* 3: a computation failed (:class:`ModelError`, :class:`TranslationError`).
+* 3: a computation failed (:class:`ModelError`, :class:`TranslationError`, :class:`SimulationError`).
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ __all__ = [
     "NotHurwitzError",
     "ModelError",
     "TranslationError",
+    "SimulationError",
 ]
 
 
@@ -70,3 +71,20 @@ class ModelError(ExoDesignError):
 
 class TranslationError(ExoDesignError):
     """A sympy expression holds a construct the sympy-to-casadi translator does not support."""
+
+
+class SimulationError(ExoDesignError):
+    """An integration that failed or blew up; carries the time (s) and the state there.
+
+    Attributes
+    ----------
+    time : float
+    state : tuple of float
+        The closed-loop state z = (q, qd, x1_hat, x2_hat, theta, T) at (or just before) ``time``.
+    """
+
+    def __init__(self, message: str, *, time: float, state: object) -> None:
+        self.time = float(time)
+        self.state = tuple(float(x) for x in state)  # type: ignore[attr-defined]
+        q = ", ".join(f"{x:.4g}" for x in self.state[:5])
+        super().__init__(f"{message} (t = {self.time:.6g} s, q = [{q}] rad)")

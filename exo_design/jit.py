@@ -37,12 +37,15 @@ def jit_enabled() -> bool:
     return os.environ.get("EXO_DESIGN_JIT", "1") != "0" and _compiler() is not None
 
 
-def compiled(f: Any) -> Any:
+def compiled(f: Any, *, jacobian: bool = False) -> Any:
     """``f`` compiled to C and loaded from the cache (``f`` itself when compilation is unavailable).
 
     Parameters
     ----------
     f : casadi.Function
+    jacobian : bool
+        Also compile ``f.jacobian()`` into the library, so that solvers that need derivatives of
+        the loaded function (an integrator's Newton iterations) find them.
 
     Returns
     -------
@@ -56,7 +59,7 @@ def compiled(f: Any) -> Any:
     if cc is None or not jit_enabled():
         return f
     h = hashlib.sha256()
-    for part in (f.serialize(), cc, " ".join(_FLAGS), ca.__version__):
+    for part in (f.serialize(), cc, " ".join(_FLAGS), ca.__version__, str(jacobian)):
         h.update(part.encode())
         h.update(b"\x00")
     key = h.hexdigest()[:32]
@@ -65,7 +68,7 @@ def compiled(f: Any) -> Any:
             return _loaded[key]
         folder = cache_dir() / "jit"
         lib = folder / f"{f.name()}-{key}.so"
-        if not lib.exists() and not _build(f, cc, folder, lib):
+        if not lib.exists() and not _build(f, cc, folder, lib, jacobian):
             return f
         try:
             out = ca.external(f.name(), str(lib))
@@ -76,7 +79,7 @@ def compiled(f: Any) -> Any:
         return out
 
 
-def _build(f: Any, cc: str, folder: Path, lib: Path) -> bool:
+def _build(f: Any, cc: str, folder: Path, lib: Path, jacobian: bool) -> bool:
     import casadi as ca
 
     try:
@@ -85,6 +88,8 @@ def _build(f: Any, cc: str, folder: Path, lib: Path) -> bool:
             src = Path(tmp) / f"{f.name()}.c"
             gen = ca.CodeGenerator(src.name, {"with_header": False})
             gen.add(f)
+            if jacobian:
+                gen.add(f.jacobian())
             gen.generate(str(Path(tmp)) + os.sep)
             out = Path(tmp) / lib.name
             proc = subprocess.run([cc, *_FLAGS, str(src), "-o", str(out), "-lm"], capture_output=True, text=True)

@@ -31,7 +31,7 @@ from typing import Any
 from ..config import check_keys, get_number, get_string, parse_toml
 from ..errors import ConfigError
 
-__all__ = ["Design", "load_design", "parse_design", "shipped_designs", "apply_overrides"]
+__all__ = ["Design", "load_design", "parse_design", "shipped_designs", "apply_overrides", "set_fields"]
 
 _SECTIONS = {
     "about": (set(), {"name", "rationale"}),
@@ -231,32 +231,58 @@ def parse_design(doc: Mapping[str, Any], *, source: str, sha256: str = "") -> De
     )  # fmt: skip
 
 
-def apply_overrides(doc: dict[str, Any], overrides: Iterable[str], *, source: str) -> dict[str, Any]:
-    """Apply ``section.key=value`` overrides; values are read as TOML values (a bare word as text)."""
+_GAIN_PARTNERS = {"controller_poles": ("k1", "k2"), "k1": ("controller_poles",), "k2": ("controller_poles",),
+                  "observer_poles": ("l1", "l2"), "l1": ("observer_poles",), "l2": ("observer_poles",)}  # fmt: skip
+
+
+def set_fields(
+    doc: Mapping[str, Any],
+    overrides: Iterable[str],
+    *,
+    source: str,
+    sections: Iterable[str],
+    top_level: bool = False,
+    partners: Mapping[str, tuple[str, ...]] | None = None,
+) -> dict[str, Any]:
+    """Apply ``section.key=value`` overrides to a parsed TOML document (a copy is returned).
+
+    Values are read as TOML values (``[1, 2]``, ``true``, ``"text"``); a bare word that is not
+    valid TOML is taken as text. ``sections`` are the tables that may be set; with ``top_level``
+    a plain ``key=value`` sets a top-level key. ``partners`` lists keys that replace others of
+    the same table (``controller_poles`` replaces ``k1``, ``k2``). Nothing is evaluated.
+    """
     out = json.loads(json.dumps(doc))  # a deep copy of plain data
+    allowed = set(sections)
     for item in overrides:
         if "=" not in item:
             raise ConfigError(f"expected section.key=value, found {item!r}", file=source, key="--set")
         path, text = item.split("=", 1)
         parts = path.strip().split(".")
-        if len(parts) != 2 or not all(parts):
+        if not all(parts) or len(parts) > 2 or (len(parts) == 1 and not top_level):
             raise ConfigError(f"expected section.key=value, found {item!r}", file=source, key="--set")
         try:
             value = tomllib.loads(f"v = {text.strip()}")["v"]
         except tomllib.TOMLDecodeError:
             value = text.strip()
+        if len(parts) == 1:
+            out[parts[0]] = value
+            continue
         section, key = parts
-        if section not in _SECTIONS:
-            raise ConfigError(f"unknown section {section!r} (expected one of: {', '.join(_SECTIONS)})", file=source,
-                              key=f"--set {path}")  # fmt: skip
+        if section not in allowed:
+            raise ConfigError(f"unknown section {section!r} (expected one of: {', '.join(sorted(allowed))})",
+                              file=source, key=f"--set {path}")  # fmt: skip
         table = out.setdefault(section, {})
-        if key in ("controller_poles", "k1", "k2", "observer_poles", "l1", "l2"):  # the other form goes away
-            partner = {"controller_poles": ("k1", "k2"), "k1": ("controller_poles",), "k2": ("controller_poles",),
-                       "observer_poles": ("l1", "l2"), "l1": ("observer_poles",), "l2": ("observer_poles",)}[key]
-            for p in partner:
-                table.pop(p, None)
+        if not isinstance(table, dict):
+            raise ConfigError(f"{section} is not a table", file=source, key=f"--set {path}")
+        for p in (partners or {}).get(key, ()):
+            table.pop(p, None)
         table[key] = value
     return out
+
+
+def apply_overrides(doc: Mapping[str, Any], overrides: Iterable[str], *, source: str) -> dict[str, Any]:
+    """:func:`set_fields` for design files (the sections of the design layout)."""
+    return set_fields(doc, overrides, source=source, sections=_SECTIONS, partners=_GAIN_PARTNERS)
 
 
 def load_design(design: str | Path, overrides: Iterable[str] = ()) -> Design:

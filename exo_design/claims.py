@@ -1,0 +1,90 @@
+"""The reviewer's question: what the paper claims (section 4, Figs. 3-16) against what we measure.
+
+Each claim is checked on the shipped scenarios "paper" and "paper-no-adaptation" with the shipped
+design; a claim that does not reproduce is reported as such (a finding, not a bug to tune away).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .sim.results import BOUND, EST_BOUND, SimulationResult
+
+__all__ = ["Claim", "evaluate_claims", "claims_table", "run_claims"]
+
+
+@dataclass(frozen=True)
+class Claim:
+    """One claim: what the paper says, what was measured, and the verdict."""
+
+    claim: str
+    paper: str
+    measured: str
+    verdict: str  # "reproduced" or "not reproduced"
+
+
+def _first_below(r: SimulationResult, values: np.ndarray, bound: float, before: float) -> float | None:
+    sel = np.nonzero((values < bound) & (r.t < before))[0]
+    return float(r.t[sel[0]]) if sel.size else None
+
+
+def evaluate_claims(adaptive: SimulationResult, fixed: SimulationResult) -> list[Claim]:
+    """The claims of section 4, from the runs with and without adaptation."""
+    nx1 = np.linalg.norm(adaptive.x1, axis=1)
+    est = np.linalg.norm(np.concatenate([adaptive.x1, adaptive.x2], axis=1) - adaptive.x_hat, axis=1)
+    tf = adaptive.fault_times[0] if adaptive.fault_times else adaptive.horizon
+    t_acc = _first_below(adaptive, nx1, BOUND, tf)
+    t_est = _first_below(adaptive, est, EST_BOUND, adaptive.horizon + 1)
+    fault = adaptive.metrics["faults"][0] if adaptive.metrics["faults"] else None
+    sw_after = fault["switches_after"] if fault else 0
+    last_a, last_f = adaptive.metrics["max_x1_last_5s"], fixed.metrics["max_x1_last_5s"]
+
+    def fmt(x: float | None, unit: str = "s") -> str:
+        return "never" if x is None else f"{x:.3g} {unit}"
+
+    return [
+        Claim("uncertainties accommodated", "in less than 3.5 s (||x1|| inside the 0.1 mm bound)",
+              f"||x1|| first below {BOUND:g} rad at {fmt(t_acc)} (before the fault at {tf:g} s)",
+              "reproduced" if t_acc is not None and t_acc <= 3.5 else "not reproduced"),
+        Claim("rates estimated", "in less than 10 s",
+              f"||x - x_hat|| first below {EST_BOUND:g} at {fmt(t_est)}",
+              "reproduced" if t_est is not None and t_est <= 10 else "not reproduced"),
+        Claim("eps re-adjusted after the fault", f"at t = {tf:g} s, eps is readjusted and stability recovered",
+              f"{sw_after} switch(es) after the fault; eps stays {adaptive.eps[-1]:.4g}; max ||x1|| after it "
+              f"{fault['max_x1_after']:.3g} rad" if fault else "no fault in the scenario",
+              "reproduced" if sw_after > 0 else "not reproduced"),
+        Claim("the 0.1 mm bound kept", "the tracking error bound is guaranteed in the stationary situation",
+              f"max ||x1|| over the last 5 s: {last_a:.3g} rad (bound {BOUND:g} rad)",
+              "reproduced" if last_a <= BOUND else "not reproduced"),
+        Claim("degraded tracking without adaptation (Fig. 16)", "q1 - q_d1 is worse without the mechanism",
+              f"max ||x1|| over the last 5 s: {last_f:.3g} rad without, {last_a:.3g} rad with adaptation",
+              "reproduced" if last_f > last_a else "not reproduced"),
+        Claim("all signals bounded", "all the signals remain bounded during operation",
+              f"peak |tau| {max(adaptive.metrics['peak_abs_tau']):.4g} N m, peak ||x - x_hat|| "
+              f"{adaptive.metrics['peak_observer_error']:.4g} (observer peaking)",
+              "reproduced" if np.isfinite(adaptive.tau).all() else "not reproduced"),
+    ]  # fmt: skip
+
+
+def run_claims() -> tuple[list[Claim], SimulationResult, SimulationResult]:
+    """Simulate the shipped scenarios and evaluate the claims."""
+    from .sim import load_scenario, simulate
+
+    adaptive = simulate(scenario=load_scenario("paper"))
+    fixed = simulate(scenario=load_scenario("paper-no-adaptation"))
+    return evaluate_claims(adaptive, fixed), adaptive, fixed
+
+
+def claims_table(claims: list[Claim]) -> str:
+    """The claims as a Markdown table."""
+    rows = ["| claim | the paper says | measured | verdict |", "|---|---|---|---|"]
+    rows += [f"| {c.claim} | {c.paper} | {c.measured} | {c.verdict} |" for c in claims]
+    return "\n".join(rows) + "\n"
+
+
+def to_dict(claims: list[Claim]) -> list[dict[str, Any]]:
+    """JSON-ready claims."""
+    return [c.__dict__ for c in claims]

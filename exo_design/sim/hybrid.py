@@ -1,0 +1,296 @@
+"""Hybrid integration of the closed loop: CVODES inside casadi between switching events.
+
+The horizon is cut at the fault times (the fault parameters are constant in between) and into
+windows of ``solver.window`` seconds; each window is one call of a casadi CVODES integrator
+(on the C-compiled right-hand side) with samples every ``output_dt`` or finer. The switching
+condition theta = a T is an event: theta is non-decreasing, so a crossing inside a window shows as
+theta_k - a T changing sign between two samples and cannot hide; it is then located by a
+bracketed root solve (Illinois' regula falsi) on short integrations from the sample before, to
+|theta - a T| <= 1e-12 (1 + a T). The state continues from the event with T <- a T (eps =
+1/(sigma T)); every other state is continuous across the switch. (casadi's own zero-crossing
+support is experimental: on this stiff loop CVODES failed at the first event.)
+
+A failed integration or a blow-up raises :class:`~exo_design.errors.SimulationError` with the
+time and the state; a result never holds NaN.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import math
+import time as _time
+from collections.abc import Callable
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from ..design.certificate import Certificate, certify
+from ..errors import SimulationError
+from ..model.core import Model, build_model
+from ..parameters import load_parameters
+from .loop import STATE, ClosedLoop, build_loop, initial_state
+from .results import SimulationResult, Switch, compute_metrics
+from .scenario import N, Scenario
+
+__all__ = ["simulate", "plant_model", "controller_model"]
+
+_BLOWUP = 1e6  # |q|, |qd| or |x_hat| beyond this is a blow-up, not a trajectory
+_MAX_STEPS = 50000  # CVODES steps per window (a 1 s window of the paper scenario needs a few thousand)
+
+
+def plant_model(scenario: Scenario) -> Model:
+    """The simulated plant: its form, with nominal, sampled or overridden constants."""
+    if scenario.plant_form == "links":
+        return build_model("links")
+    which = "printed" if scenario.plant_form == "printed" else "corrected"
+    params = load_parameters(scenario.plant_file, which=which)  # type: ignore[arg-type]
+    if scenario.plant_parameters == "sampled":
+        params = params.sample(np.random.default_rng(scenario.plant_seed))
+    if scenario.plant_overrides:
+        params = params.replace(**dict(scenario.plant_overrides))
+    return build_model(scenario.plant_form, params)
+
+
+def controller_model(scenario: Scenario) -> Model:
+    """The controller's nominal model."""
+    return build_model(scenario.controller_form) if scenario.controller_form != "links" else build_model("links")
+
+
+@lru_cache(maxsize=64)
+def _certify(design: Any) -> Certificate:
+    """certify, cached per design (a frozen, hashable dataclass)."""
+    return certify(design)
+
+
+_loops: dict[str, ClosedLoop] = {}
+
+
+def _loop(scenario: Scenario, cert: Certificate, plant: Model, ctrl: Model, compile_c: bool) -> ClosedLoop:
+    """build_loop, cached in-process by everything the loop's expression depends on."""
+    sc = dataclasses.replace(scenario, design=None, horizon=0.0, output_dt=0.0, source="", sha256="", name="",
+                             description="", q0=(), qd0=(), x_hat0=(), reltol=0.0, abstol=0.0, window=0.0)  # fmt: skip
+    key_parts = (repr(sc), repr(cert["gains"]), cert["sigma"], repr(cert["switching"]), plant.form,
+                 plant.params.values, ctrl.form, ctrl.params.values, compile_c)  # fmt: skip
+    key = hashlib.sha256(repr(key_parts).encode()).hexdigest()
+    if key not in _loops:
+        if len(_loops) > 32:
+            _loops.clear()
+        _loops[key] = build_loop(scenario, cert, plant, ctrl, compile_c=compile_c)
+    return _loops[key]
+
+
+@dataclass
+class _Integrators:
+    loop: ClosedLoop
+    reltol: float
+    abstol: float
+
+    def __post_init__(self) -> None:
+        self._by_k: dict[int, Any] = {}
+
+    def window(self, k: int) -> Any:
+        """An integrator over s in [0, 1] with k + 1 samples."""
+        if k not in self._by_k:
+            opts = {"reltol": self.reltol, "abstol": self.abstol, "max_num_steps": _MAX_STEPS}
+            grid = np.linspace(0.0, 1.0, k + 1)
+            self._by_k[k] = ca.integrator(f"window{k}", "cvodes", self.loop.dae, 0.0, grid, opts)
+        return self._by_k[k]
+
+
+def _fault_params(scenario: Scenario, t: float) -> np.ndarray:
+    """(rho, f) in force just after time t (the latest fault of each kind that has started)."""
+    rho, f = np.ones(N), np.zeros(N)
+    for fault in scenario.faults:
+        if fault.time <= t + 1e-12:
+            if fault.kind == "effectiveness":
+                rho = np.array(fault.rho)
+            else:
+                f = np.array(fault.f)
+    return np.concatenate([rho, f])
+
+
+def _integrate(ig: _Integrators, z0: np.ndarray, fault: np.ndarray, t0: float, h: float, k: int) -> np.ndarray:
+    p = np.concatenate([fault, [t0, h]])
+    try:
+        out = ig.window(k)(x0=z0, p=p)["xf"]
+    except RuntimeError as exc:
+        msg = str(exc).splitlines()[-1][:200]
+        where = f"[{t0:.6g}, {t0 + h:.6g}] s"
+        raise SimulationError(f"the integrator failed in {where}: {msg}", time=t0, state=z0) from None
+    Z = out.full().T  # (k + 1, 22)
+    bad = ~np.isfinite(Z).all(axis=1) | (np.abs(Z[:, :20]).max(axis=1) > _BLOWUP)
+    if bad.any():
+        j = int(np.argmax(bad))
+        tb = t0 + h * j / k
+        raise SimulationError(f"the closed loop blew up at t = {tb:.6g} s", time=tb, state=Z[max(j - 1, 0)])
+    return Z
+
+
+def _locate(
+    ig: _Integrators, z0: np.ndarray, fault: np.ndarray, t0: float, dt: float, level: float
+) -> tuple[float, np.ndarray]:
+    """The time in (t0, t0 + dt] where theta reaches ``level``, and the state there."""
+    th = STATE["theta"].start
+
+    def phi(hh: float) -> tuple[float, np.ndarray]:
+        zz = _integrate(ig, z0, fault, t0, hh, 1)[-1]
+        return zz[th] - level, zz
+
+    lo, f_lo = 0.0, z0[th] - level
+    hi, (f_hi, z_hi) = dt, phi(dt)
+    z_best, h_best = z_hi, hi
+    side = 0
+    tol = 1e-12 * (1.0 + abs(level))
+    for _ in range(100):
+        m = hi - f_hi * (hi - lo) / (f_hi - f_lo) if f_hi != f_lo else 0.5 * (lo + hi)
+        if not lo < m < hi:
+            m = 0.5 * (lo + hi)
+        f_m, z_m = phi(m)
+        h_best, z_best = m, z_m
+        if abs(f_m) <= tol or hi - lo <= 1e-15 * max(1.0, t0):
+            break
+        if f_m > 0:
+            hi, f_hi = m, f_m
+            if side == -1:
+                f_lo *= 0.5  # Illinois: halve the stale end
+            side = -1
+        else:
+            lo, f_lo = m, f_m
+            if side == 1:
+                f_hi *= 0.5
+            side = 1
+    return t0 + h_best, z_best
+
+
+def simulate(*, design: Any = None, scenario: Scenario, progress: Callable[[float, float], None] | None = None,
+             compile_c: bool = True) -> SimulationResult:  # fmt: skip
+    """Simulate a scenario.
+
+    Parameters
+    ----------
+    design : Design, optional
+        Overrides the scenario's design.
+    scenario : Scenario
+    progress : callable, optional
+        Called as progress(t, horizon) after every window.
+    compile_c : bool
+        Compile the loop to C (default; identical numbers, faster).
+
+    Returns
+    -------
+    SimulationResult
+
+    Raises
+    ------
+    SimulationError
+        When the integration fails or the state blows up (with the time and the state).
+    """
+    wall0 = _time.perf_counter()
+    des = design if design is not None else scenario.design
+    cert = _certify(des)
+    plant, ctrl = plant_model(scenario), controller_model(scenario)
+    loop = _loop(scenario, cert, plant, ctrl, compile_c)
+    ig = _Integrators(loop, scenario.reltol, scenario.abstol)
+    z = initial_state(scenario, cert, loop)
+    if not np.isfinite(z).all() or np.abs(z[:20]).max() > _BLOWUP:
+        raise SimulationError("the initial state is already a blow-up (|state| > 1e6)", time=0.0, state=z)
+    t, t_end = 0.0, scenario.horizon
+    boundaries = sorted({f.time for f in scenario.faults if f.time > 0} | {t_end})
+    times, states, params = [np.array([0.0])], [z[None, :]], [_fault_params(scenario, 0.0)[None, :]]
+    switches: list[Switch] = []
+    th, Ti = STATE["theta"].start, STATE["T"].start
+    while t < t_end - 1e-12:
+        fault = _fault_params(scenario, t)
+        nxt = min(b for b in boundaries if b > t + 1e-12)
+        h = min(scenario.window, nxt - t)
+        k = max(1, math.ceil(h / scenario.output_dt - 1e-9))
+        Z = _integrate(ig, z, fault, t, h, k)
+        ts = t + h * np.arange(k + 1) / k
+        level = loop.a * z[Ti]
+        crossing = np.nonzero(Z[1:, th] > level)[0] if loop.adaptation and _may_switch(loop, z[Ti]) else []
+        if len(crossing):
+            j = int(crossing[0])  # crossing in (ts[j], ts[j + 1]]
+            t_sw, z_sw = _locate(ig, Z[j], fault, float(ts[j]), float(ts[j + 1] - ts[j]), level)
+            T_old = z_sw[Ti]
+            switches.append(Switch(time=t_sw, theta=float(z_sw[th]), T_old=float(T_old), T_new=float(level),
+                                   eps_new=loop.eps_of_T(level)))  # fmt: skip
+            z_sw = z_sw.copy()
+            z_sw[Ti] = level
+            times += [ts[1 : j + 1], np.array([t_sw])]
+            states += [Z[1 : j + 1], z_sw[None, :]]
+            params += [np.repeat(fault[None, :], j + 1, axis=0)]
+            t, z = t_sw, z_sw
+        else:
+            times.append(ts[1:])
+            states.append(Z[1:])
+            params.append(np.repeat(fault[None, :], k, axis=0))
+            t, z = float(ts[-1]), Z[-1]
+            if abs(t - nxt) < 1e-9:
+                t = nxt
+        if progress is not None:
+            progress(t, t_end)
+    tt = np.concatenate(times)
+    ZZ = np.concatenate(states)
+    PP = np.concatenate(params)
+    return _assemble(scenario, des, cert, loop, tt, ZZ, PP, switches, _time.perf_counter() - wall0)
+
+
+_OUT_CHUNK = 4096
+
+
+def _outputs(loop: ClosedLoop, Z: np.ndarray, pw: np.ndarray) -> list[np.ndarray]:
+    """The loop's output signals at every sample, through one cached map of fixed width."""
+    fm = _output_map(loop.outputs)
+    n = Z.shape[0]
+    parts: list[list[np.ndarray]] = []
+    for lo in range(0, n, _OUT_CHUNK):
+        z, p = Z[lo : lo + _OUT_CHUNK], pw[lo : lo + _OUT_CHUNK]
+        m = z.shape[0]
+        if m < _OUT_CHUNK:
+            z = np.concatenate([z, np.repeat(z[-1:], _OUT_CHUNK - m, axis=0)])
+            p = np.concatenate([p, np.repeat(p[-1:], _OUT_CHUNK - m, axis=0)])
+        res = fm(np.zeros((1, _OUT_CHUNK)), z.T, p.T)
+        parts.append([r.full()[:, :m] for r in res])
+    return [np.concatenate([part[i] for part in parts], axis=1) for i in range(len(parts[0]))]
+
+
+_output_maps: dict[int, tuple[Any, Any]] = {}
+
+
+def _output_map(f: Any) -> Any:
+    key = id(f)
+    hit = _output_maps.get(key)
+    if hit is None or hit[0] is not f:
+        hit = (f, f.map(_OUT_CHUNK, "serial"))
+        _output_maps[key] = hit
+    return hit[1]
+
+
+def _may_switch(loop: ClosedLoop, T: float) -> bool:
+    """No switch once eps sits at its floor (the tracking supervisor's eps_min)."""
+    return not (loop.eps_floor > 0 and 1.0 / (loop.sigma * loop.a * T) <= loop.eps_floor)
+
+
+def _assemble(scenario: Scenario, design: Any, cert: Certificate, loop: ClosedLoop, t: np.ndarray, Z: np.ndarray,
+              P: np.ndarray, switches: list[Switch], wall: float) -> SimulationResult:  # fmt: skip
+    n = t.size
+    pw = np.concatenate([P, t[:, None], np.zeros((n, 1))], axis=1)  # s = 0, t0 = t, h = 0: outputs at t
+    q_d, qd_d, u, tau, eps = _outputs(loop, Z, pw)
+    x1 = q_d.T - Z[:, STATE["q"]]
+    x2 = qd_d.T - Z[:, STATE["qd"]]
+    mode = np.searchsorted(np.array([s.time for s in switches]), t, side="right")
+    result = SimulationResult(
+        scenario=scenario.name, design=design.name, t=t, q=Z[:, STATE["q"]], qd=Z[:, STATE["qd"]], q_d=q_d.T,
+        qd_d=qd_d.T, x1=x1, x2=x2, x_hat=Z[:, 10:20], u=u.T, tau=tau.T, eps=eps.ravel(),
+        theta=Z[:, STATE["theta"].start], T=Z[:, STATE["T"].start], rho=P[:, :N], friction=P[:, N:2 * N],
+        mode=mode.astype(np.int32), switches=tuple(switches), eps_star=cert.eps_star,
+        fault_times=tuple(sorted({f.time for f in scenario.faults})), horizon=scenario.horizon, wall_time=wall,
+        metrics={},
+    )  # fmt: skip
+    if not all(np.isfinite(x).all() for x in (result.u, result.tau, result.eps)):
+        raise SimulationError("non-finite signals in the result", time=float(t[-1]), state=Z[-1])
+    return result.with_metrics(compute_metrics(result))

@@ -1,0 +1,139 @@
+"""The closed loop of sections 3.1-3.3 as one casadi expression: plant, observer, control, supervisor.
+
+Signals (n = 5 joints, SI units):
+
+* tracking error x1 = q_d - q, x2 = qd_d - qd; the measurement is y = x1 only (C = [I 0]);
+* observer, eq. (3)/(4): x1_hat' = x2_hat - (l1/eps)(y - x1_hat), x2_hat' = u - (l2/eps^2)(y - x1_hat);
+* control law u = K(eps) x_hat = (k1/eps^2) x1_hat + (k2/eps) x2_hat;
+* torque, our reading of the paper's u = -M^-1 [C x2 + G + tau_d - tau]: computed torque on the
+  controller's nominal model with the estimated rate qd_hat = qd_d - x2_hat,
+  tau = M^(q) (qdd_d - u) + C^(q, qd_hat) qd_hat + G^(q), clipped to the torque limits; with a
+  perfect model and qd_hat = qd this gives x2' = u exactly, and everything else (model error,
+  rate-estimate error, friction, rho) is the paper's delta(t, x) and rho(t);
+* plant: M(q) qdd + C(q, qd) qd + G(q) + tau_f = rho tau, tau_f = f tanh(qd / v_s);
+* supervisor: theta' = mu max(0, ||y - x1_hat|| - w) (+ mu_track max(0, ||x1|| - bound) for the
+  tracking kind), w = 2 M varsigma eps (the certificate's dead-zone constant times eps) or a
+  given constant; eps = 1/(sigma T) with T the current threshold (eps >= eps_min for the
+  tracking kind). T is a state with zero rate; a switch multiplies it by a.
+
+The state is z = (q, qd, x1_hat, x2_hat, theta, T) (22); the parameters p = (rho, f, t0, h) hold
+the fault in force and the window [t0, t0 + h], integrated in normalised time s = (t - t0)/h.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from ..design.certificate import Certificate
+from ..model.core import Model
+from .reference import reference_expressions
+from .scenario import N, Scenario
+
+__all__ = ["ClosedLoop", "build_loop", "observer_rhs", "STATE", "N_STATE"]
+
+STATE = {"q": slice(0, 5), "qd": slice(5, 10), "x1_hat": slice(10, 15), "x2_hat": slice(15, 20),
+         "theta": slice(20, 21), "T": slice(21, 22)}  # fmt: skip
+N_STATE = 22
+N_PARAM = 2 * N + 2
+
+
+def observer_rhs(x_hat: Any, y: Any, u: Any, eps: Any, l1: float, l2: float) -> Any:
+    """The observer of eq. (3)/(4): d/dt x_hat = A x_hat + B u - L(eps)(y - C x_hat), stacked (x1, x2)."""
+    e = y - x_hat[:N]
+    return ca.vertcat(x_hat[N:] - (l1 / eps) * e, u - (l2 / eps**2) * e)
+
+
+@dataclass(frozen=True)
+class ClosedLoop:
+    """The compiled closed loop of one scenario.
+
+    Attributes
+    ----------
+    dae : casadi.Function
+        The right-hand side in casadi's DAE signature (t = s, x = z, p), compiled to C when possible.
+    outputs : casadi.Function
+        (s, z, p) -> (q_d, qd_d, u, tau, eps): the signals stored with the states.
+    sigma, a : float
+        The switching law's sigma and growth factor.
+    adaptation : bool
+    eps_floor : float
+    """
+
+    dae: Any
+    outputs: Any
+    sigma: float
+    a: float
+    adaptation: bool
+    eps_floor: float
+
+    def eps_of_T(self, T: float) -> float:
+        return max(1.0 / (self.sigma * T), self.eps_floor)
+
+
+def build_loop(scenario: Scenario, cert: Certificate, plant: Model, controller: Model, *,
+               compile_c: bool = True) -> ClosedLoop:  # fmt: skip
+    """Build the closed loop of ``scenario`` (see the module docstring)."""
+    g = cert["gains"]
+    k1, k2, l1, l2 = g["k1"], g["k2"], g["l1"], g["l2"]
+    sigma = float(cert["sigma"])
+    sw = cert["switching"]
+    a, mu = float(sw["a"]), float(sw["mu"])
+    sup = scenario.supervisor
+    eps_floor = sup.eps_min if sup.kind == "tracking" else 0.0
+
+    s = ca.SX.sym("s")
+    z = ca.SX.sym("z", N_STATE)
+    p = ca.SX.sym("p", N_PARAM)
+    rho, fric, t0, h = p[0:N], p[N : 2 * N], p[2 * N], p[2 * N + 1]
+    t = t0 + s * h
+    q, qd = z[STATE["q"]], z[STATE["qd"]]
+    x_hat = z[10:20]
+    T = z[21]
+    q_d, qd_d, qdd_d = reference_expressions(scenario.reference, t)
+    eps = ca.fmax(1.0 / (sigma * T), eps_floor) if eps_floor > 0 else 1.0 / (sigma * T)
+    x1 = q_d - q
+    y = x1
+    u = (k1 / eps**2) * x_hat[:N] + (k2 / eps) * x_hat[N:]
+    qd_hat = qd_d - x_hat[N:]
+    pc = ca.DM(controller.p)
+    Mh = controller.function("inertia")(q, pc)
+    Ch = controller.function("coriolis")(q, qd_hat, pc)
+    Gh = controller.function("gravload")(q, pc)
+    tau = ca.mtimes(Mh, qdd_d - u) + ca.mtimes(Ch, qd_hat) + Gh
+    if scenario.torque_limits is not None:
+        lim = ca.DM(scenario.torque_limits)
+        tau = ca.fmin(ca.fmax(tau, -lim), lim)
+    v_s = next((f.v_s for f in reversed(scenario.faults) if f.kind == "friction"), 1.0)
+    tau_f = fric * ca.tanh(qd / v_s)
+    qdd = plant.function("fdyn")(q, qd, rho * tau - tau_f, ca.DM(plant.p))
+    dx_hat = observer_rhs(x_hat, y, u, eps, l1, l2)
+    if sup.adaptation:
+        w = (float(sw["dead_zone_constant"]) * eps) if sup.dead_zone is None else sup.dead_zone
+        dtheta = mu * ca.fmax(0.0, ca.norm_2(y - x_hat[:N]) - w)
+        if sup.kind == "tracking":
+            dtheta = dtheta + sup.mu_track * ca.fmax(0.0, ca.norm_2(x1) - float(sup.bound))
+    else:
+        dtheta = ca.SX(0.0)
+    ode = h * ca.vertcat(qd, qdd, dx_hat, dtheta, 0.0)
+    empty = ca.SX(0, 1)
+    dae = ca.Function("closed_loop", [s, z, empty, p, empty], [ode, empty, empty, empty], ca.dyn_in(), ca.dyn_out())
+    outputs = ca.Function("loop_outputs", [s, z, p], [q_d, qd_d, u, tau, eps], ["s", "z", "p"],
+                          ["q_d", "qd_d", "u", "tau", "eps"])  # fmt: skip
+    if compile_c:
+        from ..jit import compiled
+
+        dae = compiled(dae, jacobian=True)
+        outputs = compiled(outputs)
+    return ClosedLoop(dae=dae, outputs=outputs, sigma=sigma, a=a, adaptation=sup.adaptation, eps_floor=eps_floor)
+
+
+def initial_state(scenario: Scenario, cert: Certificate, loop: ClosedLoop) -> np.ndarray:
+    """z(0): q0, qd0, x_hat0, theta0 = T0 = 1/(sigma eps0) (or the fixed eps without adaptation)."""
+    sup = scenario.supervisor
+    eps0 = float(cert["switching"]["eps0"]) if sup.adaptation else float(sup.eps or cert["switching"]["eps0"])
+    T0 = 1.0 / (loop.sigma * eps0)
+    return np.concatenate([scenario.q0, scenario.qd0, scenario.x_hat0, [T0, T0]])

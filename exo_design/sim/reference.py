@@ -1,0 +1,67 @@
+"""Reference trajectories q_d(t) with analytic derivatives, as casadi expressions of time."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .scenario import N, Reference
+
+__all__ = ["reference_expressions", "reference_values"]
+
+
+def _quintic(u: Any, lib: Any) -> tuple[Any, Any, Any]:
+    """Minimum-jerk blend s(u) = 10u^3 - 15u^4 + 6u^5 on u in [0, 1], and its first two derivatives."""
+    u = lib.fmin(lib.fmax(u, 0.0), 1.0) if lib is not np else np.clip(u, 0.0, 1.0)
+    s = u**3 * (10 - 15 * u + 6 * u**2)
+    ds = 30 * u**2 * (1 - u) ** 2
+    dds = 60 * u * (1 - u) * (1 - 2 * u)
+    return s, ds, dds
+
+
+def _evaluate(ref: Reference, t: Any, lib: Any) -> tuple[list[Any], list[Any], list[Any]]:
+    """q_d, its rate and acceleration per joint, with ``lib`` casadi (symbolic t) or numpy."""
+    if ref.kind == "sinusoid":
+        q, qd, qdd = [], [], []
+        for a, w, ph, off in zip(ref.amplitude, ref.frequency, ref.phase, ref.offset, strict=True):
+            arg = w * t + ph
+            q.append(off + a * lib.sin(arg))
+            qd.append(a * w * lib.cos(arg))
+            qdd.append(-a * w * w * lib.sin(arg))
+        return q, qd, qdd
+    if ref.kind == "hold":
+        zero = 0.0 * t
+        return [v + zero for v in ref.q], [zero] * N, [zero] * N
+    # minimum jerk between waypoints: every segment contributes its blend (zero outside it)
+    times, wps = ref.times, ref.waypoints
+    q = [wps[0][j] + 0.0 * t for j in range(N)]
+    qd = [0.0 * t for _ in range(N)]
+    qdd = [0.0 * t for _ in range(N)]
+    for k in range(len(times) - 1):
+        T = times[k + 1] - times[k]
+        s, ds, dds = _quintic((t - times[k]) / T, lib)
+        inside = (t >= times[k]) * (t <= times[k + 1]) if lib is np else lib.logic_and(t >= times[k], t <= times[k + 1])
+        for j in range(N):
+            delta = wps[k + 1][j] - wps[k][j]
+            q[j] = q[j] + delta * s
+            qd[j] = qd[j] + delta * ds / T * inside
+            qdd[j] = qdd[j] + delta * dds / T**2 * inside
+    return q, qd, qdd
+
+
+def reference_expressions(ref: Reference, t: Any) -> tuple[Any, Any, Any]:
+    """casadi column vectors (q_d, qd_d, qdd_d) of a symbolic time ``t`` (rad, rad/s, rad/s^2)."""
+    import casadi as ca
+
+    q, qd, qdd = _evaluate(ref, t, ca)
+    return ca.vertcat(*q), ca.vertcat(*qd), ca.vertcat(*qdd)
+
+
+def reference_values(ref: Reference, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The same, numerically, at times ``t`` (shape (n,)): arrays of shape (n, 5)."""
+    t = np.asarray(t, dtype=float)
+    q, qd, qdd = _evaluate(ref, t, np)
+    return (np.stack([np.broadcast_to(x, t.shape) for x in q], axis=-1),
+            np.stack([np.broadcast_to(x, t.shape) for x in qd], axis=-1),
+            np.stack([np.broadcast_to(x, t.shape) for x in qdd], axis=-1))  # fmt: skip

@@ -1,0 +1,231 @@
+"""Simulation results: time series, the switch log, metrics, and self-describing files.
+
+A result is written as NetCDF (through xarray, with units and long names; NetCDF-3 by scipy's
+engine, so no extra library is needed) and its metrics as JSON, each through a temporary file and
+a rename: a half-written file is never left behind.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import tempfile
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+
+from .. import __version__
+from ..errors import ConfigError
+from ..io import atomic_write_json
+
+__all__ = ["Switch", "SimulationResult", "compute_metrics", "BOUND", "load_result"]
+
+BOUND = 1e-4  # rad: the paper's 0.1 mm tracking bound, read in the joint unit
+EST_BOUND = 1e-3  # bound on ||x - x_hat|| for "the estimates have converged"
+
+_SERIES = {  # name: (dims, units, long name)
+    "q": (("time", "joint"), "rad", "joint angle"),
+    "qd": (("time", "joint"), "rad/s", "joint rate"),
+    "q_d": (("time", "joint"), "rad", "desired joint angle q_d"),
+    "qd_d": (("time", "joint"), "rad/s", "desired joint rate"),
+    "x1": (("time", "joint"), "rad", "tracking error x1 = q_d - q (the measurement y)"),
+    "x2": (("time", "joint"), "rad/s", "rate error x2 = qd_d - qd"),
+    "x_hat": (("time", "state"), "rad, rad/s", "observer state (x1_hat, x2_hat)"),
+    "u": (("time", "joint"), "rad/s^2", "control law u = K(eps) x_hat"),
+    "tau": (("time", "joint"), "N m", "applied joint torque (after limits)"),
+    "eps": (("time",), "1", "high-gain parameter eps(t)"),
+    "theta": (("time",), "1", "switching variable theta(t)"),
+    "T": (("time",), "1", "current threshold T_i"),
+    "rho": (("time", "joint"), "1", "actuator effectiveness rho(t)"),
+    "friction": (("time", "joint"), "N m", "Coulomb friction level f(t)"),
+    "mode": (("time",), "1", "switch index i (number of switches so far)"),
+}
+
+
+@dataclass(frozen=True)
+class Switch:
+    """One switch of the supervisor: at ``time`` (s) theta reached T_new = a T_old; eps became eps_new."""
+
+    time: float
+    theta: float
+    T_old: float
+    T_new: float
+    eps_new: float
+
+
+@dataclass(frozen=True, eq=False)
+class SimulationResult:
+    """The time series of one run (arrays read-only), the switch log and the metrics.
+
+    Arrays have shape (n,) or (n, 5) ((n, 10) for ``x_hat``) over the sample times ``t`` (s).
+    """
+
+    scenario: str
+    design: str
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    q_d: np.ndarray
+    qd_d: np.ndarray
+    x1: np.ndarray
+    x2: np.ndarray
+    x_hat: np.ndarray
+    u: np.ndarray
+    tau: np.ndarray
+    eps: np.ndarray
+    theta: np.ndarray
+    T: np.ndarray
+    rho: np.ndarray
+    friction: np.ndarray
+    mode: np.ndarray
+    switches: tuple[Switch, ...]
+    eps_star: float
+    fault_times: tuple[float, ...]
+    horizon: float
+    wall_time: float
+    metrics: Mapping[str, Any]
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, np.ndarray):
+                v.setflags(write=False)
+        object.__setattr__(self, "metrics", MappingProxyType(dict(self.metrics)))
+
+    def with_metrics(self, metrics: Mapping[str, Any]) -> SimulationResult:
+        """A copy with ``metrics`` attached."""
+        return dataclasses.replace(self, metrics=metrics)
+
+    # files ------------------------------------------------------------------------------------
+    def to_dataset(self) -> Any:
+        """The result as a self-describing ``xarray.Dataset``."""
+        import xarray as xr
+
+        data = {}
+        for name, (dims, units, long) in _SERIES.items():
+            data[name] = xr.Variable(dims, np.asarray(getattr(self, name)), {"units": units, "long_name": long})
+        sw = self.switches
+        data["switch_time"] = xr.Variable(("switch",), np.array([s.time for s in sw]), {"units": "s",
+                                          "long_name": "time of the switch (theta = T_new)"})  # fmt: skip
+        data["switch_theta"] = xr.Variable(("switch",), np.array([s.theta for s in sw]), {"units": "1"})
+        data["switch_T_old"] = xr.Variable(("switch",), np.array([s.T_old for s in sw]), {"units": "1"})
+        data["switch_T_new"] = xr.Variable(("switch",), np.array([s.T_new for s in sw]), {"units": "1"})
+        data["switch_eps_new"] = xr.Variable(("switch",), np.array([s.eps_new for s in sw]), {"units": "1"})
+        coords = {"time": ("time", self.t, {"units": "s", "long_name": "time"}),
+                  "joint": ("joint", np.arange(1, 6, dtype=np.int32), {"long_name": "joint number"}),
+                  "state": ("state", np.arange(10, dtype=np.int32), {"long_name": "x1 (0-4), x2 (5-9)"})}  # fmt: skip
+        attrs = {
+            "title": f"exo_design simulation of scenario {self.scenario!r}",
+            "scenario": self.scenario, "design": self.design, "exo_design_version": __version__,
+            "eps_star": self.eps_star if math.isfinite(self.eps_star) else -1.0,
+            "fault_times": json.dumps(list(self.fault_times)), "horizon": self.horizon, "wall_time": self.wall_time,
+            "metrics": json.dumps(_jsonable(self.metrics)), "Conventions": "CF-1.8 (units and long names)",
+        }  # fmt: skip
+        return xr.Dataset(data, coords=coords, attrs=attrs)
+
+    def to_netcdf(self, path: str | Path, *, metrics: str | Path | None = None) -> list[Path]:
+        """Write the NetCDF file (and the metrics JSON, default ``<path>.metrics.json``), atomically."""
+        target = Path(path)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+        os.close(fd)
+        try:
+            self.to_dataset().to_netcdf(tmp, engine="scipy")
+            os.chmod(tmp, 0o644)
+            os.replace(tmp, target)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        mpath = Path(metrics) if metrics is not None else target.with_name(target.name + ".metrics.json")
+        atomic_write_json(mpath, _jsonable(self.metrics))
+        return [target, mpath]
+
+
+def load_result(path: str | Path) -> SimulationResult:
+    """Read a result written by :meth:`SimulationResult.to_netcdf`."""
+    import xarray as xr
+
+    try:
+        ds = xr.load_dataset(path, engine="scipy")
+    except FileNotFoundError:
+        raise ConfigError("no such file", file=str(path)) from None
+    except (OSError, ValueError, TypeError) as exc:
+        raise ConfigError(f"not an exo_design result file ({exc})", file=str(path)) from None
+    if "scenario" not in ds.attrs or "eps" not in ds:
+        raise ConfigError("not an exo_design result file (no scenario attribute)", file=str(path))
+    sw = tuple(Switch(*(float(ds[f"switch_{k}"].values[i]) for k in ("time", "theta", "T_old", "T_new", "eps_new")))
+               for i in range(ds.sizes.get("switch", 0)))  # fmt: skip
+    eps_star = float(ds.attrs["eps_star"])
+    return SimulationResult(
+        scenario=str(ds.attrs["scenario"]), design=str(ds.attrs["design"]), t=ds["time"].values,
+        **{k: ds[k].values for k in _SERIES},
+        switches=sw, eps_star=math.inf if eps_star < 0 else eps_star,
+        fault_times=tuple(json.loads(ds.attrs["fault_times"])), horizon=float(ds.attrs["horizon"]),
+        wall_time=float(ds.attrs["wall_time"]), metrics=json.loads(ds.attrs["metrics"]),
+    )  # fmt: skip
+
+
+def _jsonable(x: Any) -> Any:
+    if isinstance(x, Mapping):
+        return {k: _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, (np.floating, float)):
+        return None if not math.isfinite(float(x)) else float(x)
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, np.bool_):
+        return bool(x)
+    return x
+
+
+def _settle(t: np.ndarray, norm: np.ndarray, bound: float, start: float = 0.0) -> float | None:
+    """The time from which norm stays below bound to the end (None if it ends above it)."""
+    sel = t >= start
+    tt, nn = t[sel], norm[sel]
+    if nn.size == 0 or nn[-1] >= bound:
+        return None
+    above = np.nonzero(nn >= bound)[0]
+    return float(tt[0]) if above.size == 0 else float(tt[above[-1] + 1])
+
+
+def compute_metrics(r: SimulationResult, bound: float = BOUND) -> dict[str, Any]:
+    """The summary metrics of a run (times in s, angles in rad, torques in N m)."""
+    nx1 = np.linalg.norm(r.x1, axis=1)
+    est = np.linalg.norm(np.concatenate([r.x1, r.x2], axis=1) - r.x_hat, axis=1)
+    last = r.t >= r.horizon - 5.0
+    reentry = []
+    for tf in r.fault_times:
+        after = r.t >= tf
+        s = _settle(r.t, nx1, bound, tf)
+        reentry.append({
+            "fault_time": tf, "left_bound": bool((nx1[after] >= bound).any()),
+            "max_x1_after": float(nx1[after].max()) if after.any() else 0.0,
+            "reentry_time": None if s is None else s - tf,
+            "switches_after": sum(1 for sw in r.switches if sw.time >= tf),
+        })  # fmt: skip
+    return {
+        "bound": bound,
+        "settle_time": _settle(r.t, nx1, bound),
+        "max_x1_last_5s": float(nx1[last].max()),
+        "max_x1": float(nx1.max()),
+        "n_switches": len(r.switches),
+        "switch_times": [s.time for s in r.switches],
+        "final_eps": float(r.eps[-1]),
+        "eps_star": r.eps_star,
+        "final_eps_below_eps_star": bool(r.eps[-1] < r.eps_star),
+        "peak_abs_tau": [float(x) for x in np.abs(r.tau).max(axis=0)],
+        "peak_observer_error": float(est.max()),
+        "peak_abs_x2_hat": float(np.abs(r.x_hat[:, 5:]).max()),
+        "estimation_settle_time": _settle(r.t, est, EST_BOUND),
+        "estimation_bound": EST_BOUND,
+        "faults": reentry,
+        "samples": int(r.t.size),
+        "wall_time": r.wall_time,
+    }

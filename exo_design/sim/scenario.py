@@ -1,0 +1,372 @@
+"""Scenario files: what is simulated (plant, controller model, reference, faults, supervisor).
+
+Layout (TOML; the README has the schema; shipped examples in ``exo_design/data/scenarios``)::
+
+    [about]       name = "..."  description = "..."          # optional
+    design = "paper"                  # a design file (relative to the scenario) or shipped name,
+                                      # or an inline [design] table in the design-file layout
+    horizon = 20.0                    # s
+    output_dt = 0.001                 # s, optional: spacing of the stored samples
+    [plant]       form = "full"  parameters = "nominal" | "sampled"  seed = 0
+                  file = "my_constants.toml"   overrides = { I13 = 0.7 }      # optional
+    [controller]  form = "paper"  parameters = "nominal"                      # its own model
+    [reference]   kind = "sinusoid"  amplitude = 1.0  frequency = 1.0  phase = [..] or phase_over_pi = [..]
+                                     offset = 0.0                 # q_di = offset + amplitude sin(frequency t + phase)
+                  kind = "hold"      q = [..]
+                  kind = "minimum_jerk"  times = [..]  waypoints = [[..], ..]
+    [initial]     q = [..]  qd = [..]  x_hat = [..]               # rad, rad/s; x_hat (10,) optional
+    [[fault]]     time = 4.0  kind = "effectiveness"  rho = 1.2   # scalar or per joint
+    [[fault]]     time = 4.0  kind = "friction"  f = 0.5  v_s = 0.01   # tau_f = f tanh(qd / v_s)
+    [supervisor]  kind = "estimation" | "tracking"  adaptation = true
+                  eps = 0.5                   # the fixed eps when adaptation = false (default eps0)
+                  dead_zone = "certificate"   # or a number (rad): w in theta-dot
+                  bound = 0.02  mu_track = 1.0  eps_min = 0.01      # kind "tracking" only
+    [limits]      torque = [..]               # N m per joint, optional
+    [solver]      reltol = 1e-9  abstol = 1e-11  window = 1.0       # optional (CVODES; window in s)
+
+Scalars given for a per-joint quantity apply to every joint. Every invalid field raises
+:class:`~exo_design.errors.ConfigError` naming the file and the field; nothing is evaluated.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from ..config import check_keys, get_number, get_string, parse_toml
+from ..design.spec import Design, load_design, parse_design, set_fields
+from ..errors import ConfigError
+from ..parameters import load_parameters
+
+__all__ = ["Scenario", "Reference", "Fault", "Supervisor", "load_scenario", "shipped_scenarios", "N"]
+
+N = 5
+_TOP = {"about", "design", "horizon", "output_dt", "plant", "controller", "reference", "initial", "fault",
+        "supervisor", "limits", "solver"}  # fmt: skip
+_FORMS = ("full", "paper", "printed", "links")
+
+
+@dataclass(frozen=True)
+class Reference:
+    """The desired trajectory q_d(t) (rad), with analytic first and second derivatives.
+
+    ``kind`` is "sinusoid" (offset + amplitude sin(frequency t + phase), per joint), "hold"
+    (constant ``q``) or "minimum_jerk" (quintic segments with zero velocity and acceleration at
+    each waypoint, ``times`` increasing, held after the last).
+    """
+
+    kind: str
+    amplitude: tuple[float, ...] = ()
+    frequency: tuple[float, ...] = ()
+    phase: tuple[float, ...] = ()
+    offset: tuple[float, ...] = ()
+    q: tuple[float, ...] = ()
+    times: tuple[float, ...] = ()
+    waypoints: tuple[tuple[float, ...], ...] = ()
+
+
+@dataclass(frozen=True)
+class Fault:
+    """A fault from ``time`` on: actuator effectiveness ``rho`` (per joint) or Coulomb friction
+    ``f`` (N m per joint) smoothed by ``v_s`` (rad/s)."""
+
+    time: float
+    kind: str
+    rho: tuple[float, ...] = ()
+    f: tuple[float, ...] = ()
+    v_s: float = 0.0
+
+
+@dataclass(frozen=True)
+class Supervisor:
+    """The switching mechanism.
+
+    ``kind`` "estimation": theta-dot = mu max(0, ||x1 - x1_hat|| - w), the paper's law.
+    ``kind`` "tracking": in addition mu_track max(0, ||x1|| - bound), with eps never below eps_min.
+    ``dead_zone`` is None for w = 2 M varsigma eps from the certificate, or a constant (rad).
+    """
+
+    kind: str
+    adaptation: bool
+    eps: float | None
+    dead_zone: float | None
+    bound: float | None
+    mu_track: float
+    eps_min: float
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A parsed, checked scenario (see the module docstring for the fields)."""
+
+    name: str
+    description: str
+    design: Design
+    horizon: float
+    output_dt: float
+    plant_form: str
+    plant_parameters: str
+    plant_seed: int
+    plant_file: str | None
+    plant_overrides: tuple[tuple[str, float], ...]
+    controller_form: str
+    reference: Reference
+    q0: tuple[float, ...]
+    qd0: tuple[float, ...]
+    x_hat0: tuple[float, ...]
+    faults: tuple[Fault, ...]
+    supervisor: Supervisor
+    torque_limits: tuple[float, ...] | None
+    reltol: float
+    abstol: float
+    window: float
+    source: str
+    sha256: str
+
+
+def shipped_scenarios() -> tuple[str, ...]:
+    """Names of the scenarios shipped in ``exo_design/data/scenarios``."""
+    folder = resources.files("exo_design.data").joinpath("scenarios")
+    return tuple(sorted(p.name.removesuffix(".toml") for p in folder.iterdir() if p.name.endswith(".toml")))
+
+
+def _vector(table: Mapping[str, Any], key: str, *, file: str, where: str, n: int = N,
+            default: tuple[float, ...] | None = None) -> tuple[float, ...]:  # fmt: skip
+    dotted = f"{where}.{key}"
+    if key not in table:
+        if default is not None:
+            return default
+        raise ConfigError("missing", file=file, key=dotted)
+    v = table[key]
+    if isinstance(v, (int, float)) and not isinstance(v, bool):
+        v = [v] * n
+    if not isinstance(v, list) or len(v) != n:
+        raise ConfigError(f"expected a number or a list of {n} numbers, found {v!r}", file=file, key=dotted)
+    out = []
+    for x in v:
+        if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(float(x)):
+            raise ConfigError(f"expected finite numbers, found {x!r}", file=file, key=dotted)
+        out.append(float(x))
+    return tuple(out)
+
+
+def _reference(t: Any, file: str) -> Reference:
+    if not isinstance(t, Mapping):
+        raise ConfigError("expected a table", file=file, key="reference")
+    kind = get_string(t, "kind", file=file, where="reference")
+    if kind == "sinusoid":
+        optional = {"amplitude", "frequency", "phase", "phase_over_pi", "offset"}
+        check_keys(t, file=file, where="reference", required={"kind"}, optional=optional)
+        if "phase" in t and "phase_over_pi" in t:
+            raise ConfigError("give phase or phase_over_pi, not both", file=file, key="reference.phase")
+        if "phase_over_pi" in t:
+            phase = tuple(math.pi * x for x in _vector(t, "phase_over_pi", file=file, where="reference"))
+        else:
+            phase = _vector(t, "phase", file=file, where="reference", default=(0.0,) * N)
+        ones, zeros = (1.0,) * N, (0.0,) * N
+        return Reference(kind=kind, amplitude=_vector(t, "amplitude", file=file, where="reference", default=ones),
+                         frequency=_vector(t, "frequency", file=file, where="reference", default=ones),
+                         phase=phase, offset=_vector(t, "offset", file=file, where="reference", default=zeros))
+    if kind == "hold":
+        check_keys(t, file=file, where="reference", required={"kind", "q"})
+        return Reference(kind=kind, q=_vector(t, "q", file=file, where="reference"))
+    if kind == "minimum_jerk":
+        check_keys(t, file=file, where="reference", required={"kind", "times", "waypoints"})
+        times, wps = t["times"], t["waypoints"]
+        if not isinstance(times, list) or len(times) < 2:
+            raise ConfigError(f"expected two or more times, found {times!r}", file=file, key="reference.times")
+        tt = _vector({"times": times}, "times", file=file, where="reference", n=len(times))
+        if any(b <= a for a, b in itertools.pairwise(tt)):
+            raise ConfigError(f"expected increasing times, found {list(tt)}", file=file, key="reference.times")
+        if not isinstance(wps, list) or len(wps) != len(tt):
+            raise ConfigError(f"expected {len(tt)} waypoints (one per time), found {wps!r}", file=file,
+                              key="reference.waypoints")  # fmt: skip
+        pts = tuple(_vector({"w": w}, "w", file=file, where="reference.waypoints") for w in wps)
+        return Reference(kind=kind, times=tt, waypoints=pts)
+    raise ConfigError(f"expected one of sinusoid, hold, minimum_jerk, found {kind!r}", file=file, key="reference.kind")
+
+
+def _faults(rows: Any, file: str) -> tuple[Fault, ...]:
+    if not isinstance(rows, list):
+        raise ConfigError("expected [[fault]] tables", file=file, key="fault")
+    out = []
+    for i, row in enumerate(rows, 1):
+        where = f"fault[{i}]"
+        kind = get_string(row, "kind", file=file, where=where) if isinstance(row, Mapping) else None
+        if kind == "effectiveness":
+            check_keys(row, file=file, where=where, required={"time", "kind", "rho"})
+            rho = _vector(row, "rho", file=file, where=where)
+            if any(r <= 0 for r in rho):
+                raise ConfigError(f"expected rho > 0 (Assumption 2), found {list(rho)}", file=file, key=f"{where}.rho")
+            fault = Fault(time=get_number(row, "time", file=file, where=where), kind=kind, rho=rho)
+        elif kind == "friction":
+            check_keys(row, file=file, where=where, required={"time", "kind", "f", "v_s"})
+            f = _vector(row, "f", file=file, where=where)
+            if any(x < 0 for x in f):
+                raise ConfigError(f"expected f >= 0 (N m), found {list(f)}", file=file, key=f"{where}.f")
+            v_s = get_number(row, "v_s", file=file, where=where)
+            if v_s <= 0:
+                raise ConfigError(f"expected v_s > 0 (rad/s), found {v_s!r}", file=file, key=f"{where}.v_s")
+            fault = Fault(time=get_number(row, "time", file=file, where=where), kind=kind, f=f, v_s=v_s)
+        else:
+            raise ConfigError(f"expected kind effectiveness or friction, found {kind!r}", file=file,
+                              key=f"{where}.kind")  # fmt: skip
+        if fault.time < 0:
+            raise ConfigError(f"expected a time >= 0 (s), found {fault.time!r}", file=file, key=f"{where}.time")
+        out.append(fault)
+    return tuple(sorted(out, key=lambda f: f.time))
+
+
+def _supervisor(t: Any, file: str) -> Supervisor:
+    check_keys(t, file=file, where="supervisor", required={"kind"},
+               optional={"adaptation", "eps", "dead_zone", "bound", "mu_track", "eps_min"})  # fmt: skip
+    kind = get_string(t, "kind", file=file, where="supervisor")
+    if kind not in ("estimation", "tracking"):
+        raise ConfigError(f"expected estimation or tracking, found {kind!r}", file=file, key="supervisor.kind")
+    adaptation = t.get("adaptation", True)
+    if not isinstance(adaptation, bool):
+        raise ConfigError(f"expected true or false, found {adaptation!r}", file=file, key="supervisor.adaptation")
+
+    def positive(key: str, default: float | None) -> float | None:
+        if key not in t:
+            return default
+        v = get_number(t, key, file=file, where="supervisor")
+        if v <= 0:
+            raise ConfigError(f"expected a number > 0, found {v!r}", file=file, key=f"supervisor.{key}")
+        return v
+
+    dz_raw = t.get("dead_zone", "certificate")
+    if dz_raw == "certificate":
+        dz = None
+    elif isinstance(dz_raw, (int, float)) and not isinstance(dz_raw, bool) and math.isfinite(dz_raw) and dz_raw >= 0:
+        dz = float(dz_raw)
+    else:
+        raise ConfigError(f'expected "certificate" or a number >= 0 (rad), found {dz_raw!r}', file=file,
+                          key="supervisor.dead_zone")  # fmt: skip
+    if kind == "estimation" and any(k in t for k in ("bound", "mu_track", "eps_min")):
+        extra = next(k for k in ("bound", "mu_track", "eps_min") if k in t)
+        raise ConfigError("only the tracking supervisor takes this", file=file, key=f"supervisor.{extra}")
+    bound = positive("bound", None)
+    if kind == "tracking" and bound is None:
+        raise ConfigError("missing: the tracking supervisor needs its clinical bound (rad)", file=file,
+                          key="supervisor.bound")  # fmt: skip
+    return Supervisor(kind=kind, adaptation=adaptation, eps=positive("eps", None), dead_zone=dz, bound=bound,
+                      mu_track=positive("mu_track", 1.0) or 1.0, eps_min=positive("eps_min", 0.0) or 0.0)  # fmt: skip
+
+
+def parse_scenario(doc: Mapping[str, Any], *, source: str, base: Path | None = None, sha256: str = "") -> Scenario:
+    """Check a parsed scenario document (``base``: the folder design/parameter paths are relative to)."""
+    check_keys(doc, file=source, where="", required={"design", "horizon", "plant", "reference", "initial",
+                                                     "supervisor"}, optional=_TOP)  # fmt: skip
+    d = doc["design"]
+    if isinstance(d, Mapping):
+        design = parse_design(d, source=f"{source}: design")
+    elif isinstance(d, str):
+        path = (base / d) if base is not None and not Path(d).is_absolute() else Path(d)
+        design = load_design(path if path.is_file() else d)
+    else:
+        raise ConfigError(f"expected a design file, a shipped name or a [design] table, found {d!r}", file=source,
+                          key="design")  # fmt: skip
+    horizon = get_number(doc, "horizon", file=source, where="")
+    if horizon <= 0:
+        raise ConfigError(f"expected a horizon > 0 (s), found {horizon!r}", file=source, key="horizon")
+    output_dt = get_number(doc, "output_dt", file=source, where="") if "output_dt" in doc else 1e-3
+    if not 0 < output_dt <= horizon:
+        raise ConfigError(f"expected 0 < output_dt <= horizon, found {output_dt!r}", file=source, key="output_dt")
+    pl = doc["plant"]
+    check_keys(pl, file=source, where="plant", required={"form"}, optional={"parameters", "seed", "file", "overrides"})
+    form = get_string(pl, "form", file=source, where="plant")
+    if form not in _FORMS:
+        raise ConfigError(f"expected one of {', '.join(_FORMS)}, found {form!r}", file=source, key="plant.form")
+    which = get_string(pl, "parameters", file=source, where="plant", default="nominal")
+    if which not in ("nominal", "sampled"):
+        raise ConfigError(f"expected nominal or sampled, found {which!r}", file=source, key="plant.parameters")
+    seed = pl.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigError(f"expected an integer >= 0, found {seed!r}", file=source, key="plant.seed")
+    pfile = get_string(pl, "file", file=source, where="plant", default="") or None
+    if pfile is not None and base is not None and not Path(pfile).is_absolute():
+        pfile = str(base / pfile)
+    ov = pl.get("overrides", {})
+    if not isinstance(ov, Mapping):
+        raise ConfigError(f"expected a table of constants, found {ov!r}", file=source, key="plant.overrides")
+    overrides = tuple((k, get_number(ov, k, file=source, where="plant.overrides")) for k in ov)
+    known = load_parameters().names
+    for k, _ in overrides:
+        if k not in known:
+            raise ConfigError(f"unknown constant (expected one of: {', '.join(known)})", file=source,
+                              key=f"plant.overrides.{k}")  # fmt: skip
+    if form == "links" and (overrides or pfile or which == "sampled"):
+        raise ConfigError("the links form takes its numbers from the link table", file=source, key="plant.parameters")
+    ct = doc.get("controller", {"form": "paper"})
+    check_keys(ct, file=source, where="controller", required={"form"}, optional={"parameters"})
+    cform = get_string(ct, "form", file=source, where="controller")
+    if cform not in _FORMS:
+        raise ConfigError(f"expected one of {', '.join(_FORMS)}, found {cform!r}", file=source, key="controller.form")
+    if get_string(ct, "parameters", file=source, where="controller", default="nominal") != "nominal":
+        raise ConfigError("the controller uses its model's nominal constants", file=source, key="controller.parameters")
+    ini = doc["initial"]
+    check_keys(ini, file=source, where="initial", required={"q"}, optional={"qd", "x_hat"})
+    q0 = _vector(ini, "q", file=source, where="initial")
+    qd0 = _vector(ini, "qd", file=source, where="initial", default=(0.0,) * N)
+    xh0 = _vector(ini, "x_hat", file=source, where="initial", n=2 * N, default=(0.0,) * (2 * N))
+    lim = doc.get("limits", {})
+    check_keys(lim, file=source, where="limits", optional={"torque"})
+    limits = _vector(lim, "torque", file=source, where="limits") if "torque" in lim else None
+    if limits is not None and any(x <= 0 for x in limits):
+        raise ConfigError(f"expected torque limits > 0 (N m), found {list(limits)}", file=source, key="limits.torque")
+    sv = doc.get("solver", {})
+    check_keys(sv, file=source, where="solver", optional={"reltol", "abstol", "window"})
+    tol = {}
+    for k, default in (("reltol", 1e-9), ("abstol", 1e-11), ("window", 1.0)):
+        v = get_number(sv, k, file=source, where="solver") if k in sv else default
+        if v <= 0:
+            raise ConfigError(f"expected a number > 0, found {v!r}", file=source, key=f"solver.{k}")
+        tol[k] = v
+    faults = _faults(doc.get("fault", []), source)
+    for f in faults:
+        if f.time >= horizon:
+            raise ConfigError(f"fault at {f.time} s is not before the horizon {horizon} s", file=source, key="fault")
+    about = doc.get("about", {})
+    check_keys(about, file=source, where="about", optional={"name", "description"})
+    return Scenario(
+        name=get_string(about, "name", file=source, where="about", default=Path(source).stem),
+        description=get_string(about, "description", file=source, where="about"),
+        design=design, horizon=horizon, output_dt=output_dt, plant_form=form, plant_parameters=which,
+        plant_seed=int(seed), plant_file=pfile, plant_overrides=overrides, controller_form=cform,
+        reference=_reference(doc["reference"], source), q0=q0, qd0=qd0, x_hat0=xh0, faults=faults,
+        supervisor=_supervisor(doc["supervisor"], source), torque_limits=limits, reltol=tol["reltol"],
+        abstol=tol["abstol"], window=tol["window"], source=source, sha256=sha256,
+    )  # fmt: skip
+
+
+def load_scenario(scenario: str | Path, overrides: Iterable[str] = ()) -> Scenario:
+    """Load a scenario file, or a shipped scenario by name, with ``section.key=value`` overrides."""
+    path = Path(scenario)
+    if path.is_file():
+        raw, source, base = path.read_bytes(), str(path), path.parent
+    elif str(scenario) in shipped_scenarios():
+        raw = resources.files("exo_design.data").joinpath("scenarios", f"{scenario}.toml").read_bytes()
+        source, base = str(scenario), None
+    else:
+        raise ConfigError(f"no such file, and not a shipped scenario (shipped: {', '.join(shipped_scenarios())})",
+                          file=str(scenario))  # fmt: skip
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"not UTF-8 text ({exc.reason})", file=source) from None
+    doc = parse_toml(text, source)
+    doc = _scenario_overrides(doc, list(overrides), source)
+    return parse_scenario(doc, source=source, base=base, sha256=hashlib.sha256(raw).hexdigest())
+
+
+def _scenario_overrides(doc: dict[str, Any], overrides: list[str], source: str) -> dict[str, Any]:
+    """``section.key=value`` (or ``key=value`` at the top) overrides, values read as TOML."""
+    tables = {"about", "plant", "controller", "reference", "initial", "supervisor", "limits", "solver"}
+    return set_fields(doc, overrides, source=source, sections=tables, top_level=True)

@@ -1,0 +1,247 @@
+"""The closed-loop simulation: convergence, switching, the observer, determinism, files, errors."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import subprocess
+import sys
+
+import casadi as ca
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+from exo_design import SimulationError
+from exo_design.design.spec import load_design
+from exo_design.sim import load_result, load_scenario, simulate
+from exo_design.sim.loop import observer_rhs
+from exo_design.sim.reference import reference_values
+from exo_design.sim.results import BOUND
+
+
+@pytest.fixture(scope="module")
+def paper_run():
+    return simulate(scenario=load_scenario("paper"))
+
+
+@pytest.fixture(scope="module")
+def fixed_run():
+    return simulate(scenario=load_scenario("paper-no-adaptation"))
+
+
+def test_perfect_model_without_fault_converges_below_the_bound():
+    """Plant = controller model ("paper"), no fault: ||x1|| falls below 1e-4 rad and stays there.
+    Measured: below the bound from 0.83 s on (the paper says within 3.5 s)."""
+    r = simulate(scenario=load_scenario("nominal", ["plant.form=paper"]))
+    m = r.metrics
+    assert m["settle_time"] is not None and m["settle_time"] < 3.5
+    assert m["max_x1_last_5s"] < 1e-6
+    nx1 = np.linalg.norm(r.x1, axis=1)
+    assert (nx1[r.t >= m["settle_time"]] < BOUND).all()
+
+
+def test_switching_invariants(paper_run):
+    r = paper_run
+    # theta is non-decreasing (theta' >= 0) to the integrator's accuracy: reltol 1e-9 times theta.
+    assert np.diff(r.theta).min() >= -100 * 1e-9 * r.theta.max()
+    assert (np.diff(r.eps) <= 0).all()  # eps only decreases
+    a = 2.0
+    assert r.switches, "the paper scenario switches"
+    for s in r.switches:
+        assert s.T_new == pytest.approx(a * s.T_old, rel=1e-15)
+        assert abs(s.theta - s.T_new) <= 1e-9 * (1 + s.T_new)  # each switch lies on theta = T_{i+1}
+        assert s.eps_new == pytest.approx(1 / (r.metrics["eps_star"] * 0 + 153.83094486388688 * s.T_new), rel=1e-9)
+        before = r.t < s.time
+        assert (r.theta[before] < s.T_new + 1e-12).all()  # not crossed earlier: the first crossing
+    # The mode index counts the switches; eps is constant between them.
+    assert r.mode[-1] == len(r.switches) and r.mode[0] == 0
+    # Continuity: states do not jump across a switch (only T and eps).
+    for s in r.switches:
+        k = int(np.searchsorted(r.t, s.time))
+        assert np.abs(r.q[k] - r.q[k - 1]).max() < 1e-2
+
+
+def test_without_adaptation_no_switch(fixed_run):
+    assert fixed_run.switches == () and (fixed_run.eps == 0.5).all() and (fixed_run.theta == fixed_run.theta[0]).all()
+
+
+def test_observer_alone_converges_at_the_rate_of_A_L():
+    """Fed x1 = sin(2t), x2 = 2 cos(2t), u = x2' exactly, the error e = x - x_hat obeys
+    e' = A_L(eps) e: it equals expm(A_L(eps) t) e(0), and decays at max Re eig(A_L)/eps."""
+    des = load_design("paper")
+    l1, l2 = -14.0, -48.0
+    eps = 0.25
+    t = ca.SX.sym("t")
+    xh = ca.SX.sym("xh", 10)
+    y = ca.sin(2 * t) * ca.DM.ones(5)
+    u = -4 * ca.sin(2 * t) * ca.DM.ones(5)
+    ode = observer_rhs(xh, y, u, eps, l1, l2)
+    ts = np.linspace(0, 2, 41)
+    F = ca.integrator("obs", "cvodes", {"x": xh, "t": t, "ode": ode}, 0.0, ts, {"reltol": 1e-12, "abstol": 1e-14})
+    xh0 = np.zeros(10)
+    X = np.array(F(x0=xh0)["xf"]).T
+    x_true = np.column_stack([np.sin(2 * ts)] * 5 + [2 * np.cos(2 * ts)] * 5)
+    e = x_true - X
+    A_L = np.array([[l1 / eps, 1.0], [l2 / eps**2, 0.0]])
+    e0 = np.array([0.0, 2.0])  # joint 1: x(0) - x_hat(0)
+    pred = np.array([expm(A_L * tt) @ e0 for tt in ts])
+    np.testing.assert_allclose(e[:, [0, 5]], pred, atol=1e-9)
+    rate = np.linalg.eigvals(A_L).real.max()
+    assert rate == pytest.approx(-6.0 / eps)  # the slower observer pole -6 scaled by 1/eps
+    assert des.eps0 == 0.5
+
+
+def test_determinism_and_seeded_plants():
+    sc = load_scenario("nominal", ["plant.parameters=sampled", "plant.seed=3", "horizon=2.0"])
+    a, b = simulate(scenario=sc), simulate(scenario=sc)
+    np.testing.assert_array_equal(a.q, b.q)
+    assert dict(a.metrics) | {"wall_time": 0} == dict(b.metrics) | {"wall_time": 0}
+    c = simulate(scenario=load_scenario("nominal", ["plant.parameters=sampled", "plant.seed=4", "horizon=2.0"]))
+    assert not np.array_equal(a.q, c.q)
+
+
+def test_result_round_trip_and_atomic_files(paper_run, tmp_path):
+    out = tmp_path / "run.nc"
+    paths = paper_run.to_netcdf(out)
+    assert [p.name for p in paths] == ["run.nc", "run.nc.metrics.json"]
+    assert not list(tmp_path.glob(".*tmp"))
+    back = load_result(out)
+    np.testing.assert_array_equal(back.q, paper_run.q)
+    np.testing.assert_array_equal(back.eps, paper_run.eps)
+    assert back.switches == paper_run.switches and back.metrics["n_switches"] == len(paper_run.switches)
+    import xarray as xr
+
+    ds = xr.load_dataset(out, engine="scipy")
+    assert ds["tau"].attrs["units"] == "N m" and "long_name" in ds["x1"].attrs and ds["time"].attrs["units"] == "s"
+    assert json.loads((tmp_path / "run.nc.metrics.json").read_text())["n_switches"] == len(paper_run.switches)
+
+
+def test_torque_limits_hold_and_the_tracking_supervisor_sees_the_fault():
+    sc = load_scenario("clinical")
+    r = simulate(scenario=sc)
+    lim = np.array(sc.torque_limits)
+    assert (np.abs(r.tau) <= lim + 1e-9).all()
+    est = dataclasses.replace(sc, supervisor=dataclasses.replace(sc.supervisor, kind="estimation", bound=None,
+                                                                     eps_min=0.0))  # fmt: skip
+    r2 = simulate(scenario=est)
+    assert r.metrics["faults"][0]["switches_after"] > 0 and r2.metrics["faults"][0]["switches_after"] == 0
+    assert r.metrics["faults"][0]["max_x1_after"] < r2.metrics["faults"][0]["max_x1_after"]
+    assert (r.eps >= sc.supervisor.eps_min).all()
+
+
+def test_minimum_jerk_reference_derivatives():
+    ref = load_scenario("clinical").reference
+    t = np.linspace(0, 8, 1601)
+    q, qd, qdd = reference_values(ref, t)
+    h = 1e-6
+    np.testing.assert_allclose((reference_values(ref, t + h)[0] - reference_values(ref, t - h)[0]) / (2 * h), qd,
+                               atol=1e-7)  # fmt: skip
+    np.testing.assert_allclose(q[0], ref.waypoints[0]) and np.testing.assert_allclose(q[600], ref.waypoints[1])
+    assert np.abs(qd[[0, 600, 800, 1400]]).max() < 1e-12 and np.abs(qdd[[0, 600, 1400]]).max() < 1e-9
+
+
+def test_a_blow_up_raises_with_time_and_state():
+    with pytest.raises(SimulationError) as info:
+        simulate(scenario=load_scenario("nominal", ["initial.qd=[1e7, 0, 0, 0, 0]", "horizon=1.0"]))
+    assert info.value.time == 0.0 and len(info.value.state) == 22 and "blow-up" in str(info.value)
+
+
+
+def test_an_integrator_failure_becomes_a_simulation_error(monkeypatch):
+    from exo_design.sim import hybrid as sim_module
+
+    def failing(self, k):
+        def call(**kwargs):
+            raise RuntimeError('Error in Function::call for \'window\'\nCVode returned "CV_CONV_FAILURE".')
+
+        return call
+
+    monkeypatch.setattr(sim_module._Integrators, "window", failing)
+    with pytest.raises(SimulationError) as info:
+        simulate(scenario=load_scenario("nominal", ["horizon=1.0"]))
+    assert info.value.time == 0.0 and "CV_CONV_FAILURE" in str(info.value) and len(info.value.state) == 22
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "exo_design.cli", *args], capture_output=True, text=True)
+
+
+def test_cli_simulate_plot_and_errors(tmp_path):
+    out = tmp_path / "run.nc"
+    r = _cli("simulate", "nominal", "--set", "horizon=1.0", "--out", str(out), "--quiet")
+    assert r.returncode == 0, r.stderr
+    assert "max ||x1||" in r.stdout and out.exists()
+    figs = tmp_path / "figs"
+    r = _cli("plot", str(out), "--out", str(figs))
+    assert r.returncode == 0 and len(list(figs.glob("*.png"))) == 14 and len(list(figs.glob("*.pdf"))) == 14
+    r = _cli("simulate", "nominal", "--set", "initial.qd=[1e7, 0, 0, 0, 0]", "--quiet")
+    assert r.returncode == 3 and "blow-up" in r.stderr and "Traceback" not in r.stderr
+    r = _cli("plot", str(tmp_path / "nothing.nc"), "--out", str(figs))
+    assert r.returncode == 2 and "no such file" in r.stderr
+
+
+BAD = {
+    "horizon <= 0": ("horizon=0", "horizon"),
+    "unknown plant form": ("plant.form=ideal", "plant.form"),
+    "unknown parameters": ("plant.parameters=best", "plant.parameters"),
+    "negative seed": ("plant.seed=-1", "plant.seed"),
+    "unknown constant override": ("plant.overrides={I99 = 1.0}", "plant.overrides.I99"),
+    "nan override": ("plant.overrides={I13 = nan}", "plant.overrides.I13"),
+    "unknown reference kind": ("reference.kind=spline", "reference.kind"),
+    "wrong amplitude length": ("reference.amplitude=[1, 2]", "reference.amplitude"),
+    "initial q not a number": ('initial.q=[0, 1, 2, 3, "x"]', "initial.q"),
+    "unknown supervisor": ("supervisor.kind=oracle", "supervisor.kind"),
+    "adaptation not a boolean": ("supervisor.adaptation=1", "supervisor.adaptation"),
+    "negative dead zone": ("supervisor.dead_zone=-1", "supervisor.dead_zone"),
+    "tracking option on estimation": ("supervisor.eps_min=0.1", "supervisor.eps_min"),
+    "unknown top-level key": ("speed=2", "speed"),
+    "unknown section key": ("solver.method=rk4", "solver.method"),
+    "non-positive tolerance": ("solver.reltol=0", "solver.reltol"),
+    "torque limit <= 0": ("limits.torque=[1, 1, 0, 1, 1]", "limits.torque"),
+    "output_dt > horizon": ("output_dt=100", "output_dt"),
+    "unknown design": ("design=nope", "nope"),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("case", sorted(BAD))
+def test_invalid_scenario_field_exits_2_naming_it(case):
+    override, field = BAD[case]
+    r = _cli("simulate", "paper", "--set", override, "--quiet")
+    assert r.returncode == 2, (r.stdout, r.stderr)
+    assert field in r.stderr and "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_invalid_faults_exit_2(tmp_path):
+    text = load_scenario("paper").source
+    assert text == "paper"
+    from importlib import resources
+
+    base = resources.files("exo_design.data").joinpath("scenarios", "paper.toml").read_text()
+    for bad, field in ((base.replace("rho = 1.2", "rho = -1.2"), "fault[2].rho"),
+                       (base.replace("v_s = 0.01", "v_s = 0.0"), "fault[1].v_s"),
+                       (base.replace('kind = "friction"', 'kind = "backlash"'), "fault[1].kind"),
+                       (base.replace("time = 4.0\nkind = \"friction\"", "time = 40.0\nkind = \"friction\""), "fault")):  # fmt: skip
+        f = tmp_path / "s.toml"
+        f.write_text(bad)
+        r = _cli("simulate", str(f), "--quiet")
+        assert r.returncode == 2 and field in r.stderr, (field, r.stderr)
+
+
+def test_claims_verdicts_follow_from_the_measurements(paper_run, fixed_run, tmp_path):
+    from exo_design.claims import claims_table, evaluate_claims
+
+    claims = evaluate_claims(paper_run, fixed_run)
+    by = {c.claim: c for c in claims}
+    assert len(claims) == 6 and all(c.verdict in ("reproduced", "not reproduced") for c in claims)
+    nx1 = np.linalg.norm(paper_run.x1, axis=1)
+    first = paper_run.t[np.nonzero((nx1 < BOUND) & (paper_run.t < 4.0))[0]]
+    assert (by["uncertainties accommodated"].verdict == "reproduced") == (first.size > 0 and first[0] <= 3.5)
+    after = paper_run.metrics["faults"][0]["switches_after"]
+    assert (by["eps re-adjusted after the fault"].verdict == "reproduced") == (after > 0)
+    assert (by["the 0.1 mm bound kept"].verdict == "reproduced") == (paper_run.metrics["max_x1_last_5s"] <= BOUND)
+    degraded = fixed_run.metrics["max_x1_last_5s"] > paper_run.metrics["max_x1_last_5s"]
+    assert (by["degraded tracking without adaptation (Fig. 16)"].verdict == "reproduced") == degraded
+    assert "| claim |" in claims_table(claims)
+    r = _cli("claims", "--json", str(tmp_path / "claims.json"))
+    assert r.returncode == 0 and len(json.loads((tmp_path / "claims.json").read_text())) == 6
