@@ -80,8 +80,11 @@ def run_claims() -> tuple[list[Claim], SimulationResult, SimulationResult]:
 
 def claims_table(claims: list[Claim]) -> str:
     """The claims as a Markdown table."""
+    def cell(text: str) -> str:
+        return text.replace("|", "\\|")  # ||x1|| would end the cell
+
     rows = ["| claim | the paper says | measured | verdict |", "|---|---|---|---|"]
-    rows += [f"| {c.claim} | {c.paper} | {c.measured} | {c.verdict} |" for c in claims]
+    rows += [f"| {cell(c.claim)} | {cell(c.paper)} | {cell(c.measured)} | {c.verdict} |" for c in claims]
     return "\n".join(rows) + "\n"
 
 
