@@ -245,3 +245,15 @@ def test_claims_verdicts_follow_from_the_measurements(paper_run, fixed_run, tmp_
     assert "| claim |" in claims_table(claims)
     r = _cli("claims", "--json", str(tmp_path / "claims.json"))
     assert r.returncode == 0 and len(json.loads((tmp_path / "claims.json").read_text())) == 6
+
+
+def test_plant_and_controller_default_to_full_and_paper(tmp_path):
+    from importlib import resources
+
+    text = resources.files("exo_design.data").joinpath("scenarios", "nominal.toml").read_text()
+    text = text.replace('[plant]\nform = "full"\nparameters = "nominal"\n', "").replace('[controller]\nform = "paper"\n', "")
+    assert "[plant]" not in text and "[controller]" not in text
+    f = tmp_path / "minimal.toml"
+    f.write_text(text)
+    sc = load_scenario(f)
+    assert sc.plant_form == "full" and sc.controller_form == "paper" and sc.plant_parameters == "nominal"

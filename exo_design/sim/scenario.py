@@ -7,9 +7,9 @@ Layout (TOML; the README has the schema; shipped examples in ``exo_design/data/s
                                       # or an inline [design] table in the design-file layout
     horizon = 20.0                    # s
     output_dt = 0.001                 # s, optional: spacing of the stored samples
-    [plant]       form = "full"  parameters = "nominal" | "sampled"  seed = 0
+    [plant]       form = "full"  parameters = "nominal" | "sampled"  seed = 0     # optional (these defaults)
                   file = "my_constants.toml"   overrides = { I13 = 0.7 }      # optional
-    [controller]  form = "paper"  parameters = "nominal"                      # its own model
+    [controller]  form = "paper"                                              # optional: its own model
     [reference]   kind = "sinusoid"  amplitude = 1.0  frequency = 1.0  phase = [..] or phase_over_pi = [..]
                                      offset = 0.0                 # q_di = offset + amplitude sin(frequency t + phase)
                   kind = "hold"      q = [..]
@@ -262,8 +262,8 @@ def _supervisor(t: Any, file: str) -> Supervisor:
 
 def parse_scenario(doc: Mapping[str, Any], *, source: str, base: Path | None = None, sha256: str = "") -> Scenario:
     """Check a parsed scenario document (``base``: the folder design/parameter paths are relative to)."""
-    check_keys(doc, file=source, where="", required={"design", "horizon", "plant", "reference", "initial",
-                                                     "supervisor"}, optional=_TOP)  # fmt: skip
+    check_keys(doc, file=source, where="", required={"design", "horizon", "reference", "initial", "supervisor"},
+               optional=_TOP)  # fmt: skip
     d = doc["design"]
     if isinstance(d, Mapping):
         design = parse_design(d, source=f"{source}: design")
@@ -279,9 +279,9 @@ def parse_scenario(doc: Mapping[str, Any], *, source: str, base: Path | None = N
     output_dt = get_number(doc, "output_dt", file=source, where="") if "output_dt" in doc else 1e-3
     if not 0 < output_dt <= horizon:
         raise ConfigError(f"expected 0 < output_dt <= horizon, found {output_dt!r}", file=source, key="output_dt")
-    pl = doc["plant"]
-    check_keys(pl, file=source, where="plant", required={"form"}, optional={"parameters", "seed", "file", "overrides"})
-    form = get_string(pl, "form", file=source, where="plant")
+    pl = doc.get("plant", {})
+    check_keys(pl, file=source, where="plant", optional={"form", "parameters", "seed", "file", "overrides"})
+    form = get_string(pl, "form", file=source, where="plant", default="full")
     if form not in _FORMS:
         raise ConfigError(f"expected one of {', '.join(_FORMS)}, found {form!r}", file=source, key="plant.form")
     which = get_string(pl, "parameters", file=source, where="plant", default="nominal")
@@ -304,9 +304,9 @@ def parse_scenario(doc: Mapping[str, Any], *, source: str, base: Path | None = N
                               key=f"plant.overrides.{k}")  # fmt: skip
     if form == "links" and (overrides or pfile or which == "sampled"):
         raise ConfigError("the links form takes its numbers from the link table", file=source, key="plant.parameters")
-    ct = doc.get("controller", {"form": "paper"})
-    check_keys(ct, file=source, where="controller", required={"form"}, optional={"parameters"})
-    cform = get_string(ct, "form", file=source, where="controller")
+    ct = doc.get("controller", {})
+    check_keys(ct, file=source, where="controller", optional={"form", "parameters"})
+    cform = get_string(ct, "form", file=source, where="controller", default="paper")
     if cform not in _FORMS:
         raise ConfigError(f"expected one of {', '.join(_FORMS)}, found {cform!r}", file=source, key="controller.form")
     if get_string(ct, "parameters", file=source, where="controller", default="nominal") != "nominal":
