@@ -53,7 +53,7 @@ def compiled(f: Any, *, jacobian: bool = False) -> Any:
     """
     import casadi as ca
 
-    from .model.compiled import cache_dir
+    from .cache import cache_dir
 
     cc = _compiler()
     if cc is None or not jit_enabled():

@@ -26,3 +26,10 @@ def test_import_is_light():
     code = "import sys, exo_design; print(' '.join(m for m in ('sympy', 'casadi', 'matplotlib') if m in sys.modules))"
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert r.stdout.strip() == ""
+
+
+def test_certification_does_not_import_sympy():
+    """The design side needs casadi and python-control only; sympy is for the models (start-up time)."""
+    code = "import sys, exo_design as ex; ex.certify('paper'); print('sympy' in sys.modules)"
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert r.stdout.strip() == "False"

@@ -38,6 +38,7 @@ from types import MappingProxyType
 
 import casadi as ca
 
+from ..cache import cache_dir
 from .symbolic import SymbolicModel
 from .translate import TRANSLATOR_VERSION, to_casadi
 
@@ -74,16 +75,6 @@ class CompiledModel:
     key: str
     functions: Mapping[str, ca.Function]
     from_cache: bool
-
-
-def cache_dir() -> Path:
-    """The root of the on-disk cache (created on first write)."""
-    env = os.environ.get("EXO_DESIGN_CACHE")
-    if env:
-        return Path(env)
-    xdg = os.environ.get("XDG_CACHE_HOME")
-    base = Path(xdg) if xdg else Path.home() / ".cache"
-    return base / "exo_design"
 
 
 def cache_key(sym: SymbolicModel) -> str:
