@@ -17,7 +17,7 @@ NOTEBOOKS := $(wildcard notebooks/*.py)
 PIPFILTER := { grep -v "^WARNING: Location 'file://" || true; }
 PACKAGE_FILES := $(shell find exo_design -name '*.py' -o -name '*.toml' 2>/dev/null)
 
-.PHONY: all venv test report bench lint clean tex help
+.PHONY: all venv test report bench lint clean tex help FORCE
 .DEFAULT_GOAL := help
 
 help:
@@ -38,6 +38,7 @@ tex:
 	@tools/ensure_tex.sh
 
 test: $(STAMP)
+	@$(MAKE) --no-print-directory tex
 	@echo "==> Running the test suite (pytest)"
 	@$(PY) -m pytest -q
 
@@ -49,35 +50,64 @@ bench: $(STAMP)
 	@echo "==> Running the benchmarks (medians; see benchmarks/README.md)"
 	@$(PY) benchmarks/run.py --out $(REPORTS)/bench.json
 
-# The report: model reference tables, then the notebooks executed and rendered to one PDF.
+# The report. `make report DESIGN=my.toml SCENARIOS="a.toml b.toml"` builds it for another design.
+DESIGN ?= paper
+SCENARIOS ?= paper paper-no-adaptation nominal clinical
+RUNS := $(REPORTS)/runs
+PARAMS := $(BUILD)/params.txt
+DESIGN_FILE := $(wildcard $(DESIGN))
+SCENARIO_FILES := $(wildcard $(SCENARIOS))
+EXECUTED := $(patsubst notebooks/%.py,$(BUILD)/%.ipynb,$(NOTEBOOKS))
+# Notebook parameters (papermill): every notebook gets its own.
+NB_01_model := -p fast False
+NB_02_gains := -p design $(DESIGN) -p fast False
+NB_03_closed_loop := -p design $(DESIGN) -p runs_dir $(RUNS) -p fast False
+NB_04_safety := -p design $(DESIGN) -p runs_dir $(RUNS) -p fast False
+
+# Changes only when DESIGN or SCENARIOS change, so that a second `make report` redoes nothing.
+$(PARAMS): FORCE
+	@mkdir -p $(BUILD)
+	@echo "DESIGN=$(DESIGN) SCENARIOS=$(SCENARIOS)" > $@.tmp
+	@if cmp -s $@.tmp $@; then rm $@.tmp; else mv $@.tmp $@; fi
+
 $(REPORTS)/model_tables.md: $(STAMP) $(PACKAGE_FILES)
 	@echo "==> Writing the model's reference tables into $(REPORTS)/"
-	@$(VENV)/bin/exo-design tables --out $(REPORTS)
+	@$(VENV)/bin/exo-design tables --out $(REPORTS) > /dev/null
 
 $(REPORTS)/audit.md: $(STAMP) $(PACKAGE_FILES)
 	@echo "==> Auditing the model forms against the derivation from link data"
 	@$(VENV)/bin/exo-design audit --json $(REPORTS)/audit.json --markdown $@ > /dev/null
 
-$(REPORTS)/certificate_paper.json: $(STAMP) $(PACKAGE_FILES)
-	@echo "==> Certifying the shipped design 'paper'"
-	@$(VENV)/bin/exo-design certify paper --json $@ > /dev/null
-
-$(BUILD)/%.ipynb: notebooks/%.py $(STAMP) $(PACKAGE_FILES)
-	@mkdir -p $(BUILD)
-	@echo "==> Executing notebook $< (papermill)"
-	@$(VENV)/bin/jupytext --quiet --to ipynb --output $(BUILD)/$*.source.ipynb $<
-	@$(VENV)/bin/papermill --log-level WARNING $(BUILD)/$*.source.ipynb $@.tmp -p fast False
+# exo-design certify exits 1 for "not certified": that is a result for the report, not a failure.
+$(REPORTS)/certificate.json: $(STAMP) $(PACKAGE_FILES) $(PARAMS) $(DESIGN_FILE)
+	@echo "==> Certifying the design $(DESIGN)"
+	@$(VENV)/bin/exo-design certify $(DESIGN) --json $@.tmp > /dev/null || [ $$? -eq 1 ]
 	@mv $@.tmp $@
 
-$(REPORTS)/design_report.pdf: $(patsubst notebooks/%.py,$(BUILD)/%.ipynb,$(NOTEBOOKS)) $(REPORTS)/model_tables.md \
-		$(REPORTS)/audit.md $(REPORTS)/certificate_paper.json
+$(RUNS)/.done: $(STAMP) $(PACKAGE_FILES) $(PARAMS) $(DESIGN_FILE) $(SCENARIO_FILES)
+	@mkdir -p $(RUNS)
+	@for s in $(SCENARIOS); do \
+	  echo "==> Simulating the scenario $$s"; \
+	  $(VENV)/bin/exo-design simulate $$s --design $(DESIGN) --out $(RUNS)/$$(basename $$s .toml).nc --quiet > /dev/null || exit $$?; \
+	done
+	@touch $@
+
+$(BUILD)/%.ipynb: notebooks/%.py $(STAMP) $(PACKAGE_FILES) $(PARAMS) $(RUNS)/.done
+	@echo "==> Executing notebook $< (papermill)"
+	@$(VENV)/bin/jupytext --quiet --to ipynb --output $(BUILD)/$*.source.ipynb $<
+	@set -o pipefail; $(VENV)/bin/papermill --no-progress-bar --log-level WARNING --cwd . $(BUILD)/$*.source.ipynb \
+	  $@.tmp.ipynb $(NB_$*) 2>&1 | { grep -v "Kernel is running over TCP without encryption" || true; }
+	@mv $@.tmp.ipynb $@
+
+$(REPORTS)/design_report.pdf: $(EXECUTED) $(REPORTS)/model_tables.md $(REPORTS)/audit.md $(REPORTS)/certificate.json
 	@$(MAKE) --no-print-directory tex
 	@echo "==> Rendering $@ (nbconvert, XeLaTeX)"
-	@$(PY) -m exo_design.report $(BUILD) $@
+	@$(PY) -m exo_design.report $(BUILD) $@ --design "$(DESIGN)" --scenarios "$(SCENARIOS)"
 
 report: $(REPORTS)/design_report.pdf
 	@echo "==> Report ready: $(REPORTS)/design_report.pdf"
 
 clean:
-	rm -rf $(VENV) $(REPORTS)/build $(REPORTS)/*.pdf $(REPORTS)/*.md $(REPORTS)/*.json .pytest_cache .ruff_cache .hypothesis
+	rm -rf $(VENV) $(REPORTS)/build $(REPORTS)/runs $(REPORTS)/latex $(REPORTS)/*.pdf $(REPORTS)/*.md $(REPORTS)/*.json \
+	  .pytest_cache .ruff_cache .hypothesis
 	find . -name __pycache__ -type d -prune -exec rm -rf {} +

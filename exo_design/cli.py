@@ -202,6 +202,11 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     from .sim import load_scenario, simulate
 
     scenario = load_scenario(args.scenario, args.set or ())
+    design = None
+    if args.design:
+        from .design.spec import load_design
+
+        design = load_design(args.design)
     bar = None
     if not args.quiet:
         from tqdm import tqdm
@@ -215,7 +220,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     else:
         progress = None  # type: ignore[assignment]
     try:
-        result = simulate(scenario=scenario, progress=progress)
+        result = simulate(design=design, scenario=scenario, progress=progress)
     finally:
         if bar is not None:
             bar.close()
@@ -299,6 +304,7 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("scenario", help="a scenario TOML file, or a shipped name (paper, paper-no-adaptation, nominal, "
                                     "clinical)")  # fmt: skip
     s.add_argument("--out", metavar="RUN.nc", help="write the result as NetCDF (and RUN.nc.metrics.json)")
+    s.add_argument("--design", help="use this design (file or shipped name) instead of the scenario's")
     s.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE", help="override a scenario field (TOML value)")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.set_defaults(run=_cmd_simulate)

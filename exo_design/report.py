@@ -1,24 +1,34 @@
-"""Render executed notebooks into one PDF with nbconvert through XeLaTeX.
+"""Render the executed review notebooks into one PDF: nbconvert's LaTeX, then XeLaTeX.
 
-Used by ``make report``: ``python -m exo_design.report BUILD_DIR OUT.pdf`` takes the executed
-notebooks ``BUILD_DIR/NN_*.ipynb`` (not the ``*.source.ipynb`` inputs), in name order, joins them,
-hides the code, and writes ``OUT.pdf`` atomically. Needs the ``notebooks`` extra and a TeX
-installation with XeLaTeX (``tools/ensure_tex.sh``).
+Used by ``make report``: ``python -m exo_design.report BUILD_DIR OUT.pdf [--design NAME]
+[--scenarios "a b"]`` joins the executed notebooks ``BUILD_DIR/NN_*.ipynb`` (not the
+``*.source.ipynb`` inputs) in name order, hides the code, and renders them with the template in
+``exo_design/report_template`` (title page with the package version, the git commit and the
+date; table of contents; numbered sections; captioned figures; DejaVu fonts, which have the Greek
+letters). XeLaTeX runs twice (for the contents) in ``BUILD_DIR/latex``, its log is kept there,
+and the PDF is moved into place only when the run succeeded. A failure prints the end of the log.
 """
 
 from __future__ import annotations
 
+import argparse
 import datetime as _dt
 import os
+import shutil
 import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
 from . import __version__
-from .errors import ConfigError
+from .errors import ConfigError, ExoDesignError
 
-__all__ = ["executed_notebooks", "render_pdf", "main"]
+__all__ = ["executed_notebooks", "render_pdf", "main", "ReportError"]
+
+TEMPLATE_DIR = Path(__file__).parent / "report_template"
+
+
+class ReportError(ExoDesignError):
+    """The LaTeX run failed; the message holds the end of the log."""
 
 
 def executed_notebooks(build_dir: str | Path) -> list[Path]:
@@ -31,51 +41,76 @@ def executed_notebooks(build_dir: str | Path) -> list[Path]:
 
 def _git_commit() -> str:
     try:
-        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True)
-        return out.stdout.strip()
+        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True,
+                             cwd=Path(__file__).parent)  # fmt: skip
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
+                               text=True, cwd=Path(__file__).parent).stdout.strip()  # fmt: skip
+        return out.stdout.strip() + (" (with local changes)" if dirty else "")
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
 
 
-def render_pdf(notebooks: list[Path], out: str | Path) -> Path:
-    """Join ``notebooks`` and render them to ``out`` (PDF, code hidden)."""
+def render_pdf(notebooks: list[Path], out: str | Path, *, design: str = "paper", scenarios: str = "",
+               workdir: str | Path | None = None) -> Path:  # fmt: skip
+    """Join ``notebooks`` and render them to ``out`` (PDF, code hidden); returns ``out``."""
     import nbformat
-    from nbconvert import PDFExporter
+    from nbconvert import LatexExporter
 
     parts = [nbformat.read(str(p), as_version=4) for p in notebooks]
     book = parts[0]
     for nb in parts[1:]:
         book.cells.extend(nb.cells)
-    date = _dt.date.today().isoformat()
-    book.metadata["title"] = f"exo_design design report (version {__version__}, commit {_git_commit()}, {date})"
-    # nbconvert escapes the title but not the authors: write the underscore for LaTeX.
-    book.metadata["authors"] = [{"name": r"exo\_design"}]
-    exporter = PDFExporter()
+    book.metadata["title"] = "exo_design design review"
+    book.metadata["subtitle"] = "Adaptive output-feedback control of a 5-DOF upper-limb exoskeleton (Kang & Wang 2013)"
+    book.metadata["report_facts"] = {
+        "design": design, "scenarios": scenarios or "-", "exo_design version": __version__,
+        "git commit": _git_commit(), "date": _dt.date.today().isoformat(),
+    }  # fmt: skip
+    exporter = LatexExporter(template_name="exo_report", extra_template_basedirs=[str(TEMPLATE_DIR)])
     exporter.exclude_input = True
     exporter.exclude_input_prompt = True
     exporter.exclude_output_prompt = True
-    pdf, _ = exporter.from_notebook_node(book)
+    body, resources = exporter.from_notebook_node(book, resources={"output_files_dir": "figures"})
+    work = Path(workdir) if workdir is not None else Path(out).parent / "latex"
+    if work.exists():
+        shutil.rmtree(work)
+    (work / "figures").mkdir(parents=True)
+    (work / "report.tex").write_text(body, encoding="utf-8")
+    for name, data in resources.get("outputs", {}).items():
+        (work / name).parent.mkdir(parents=True, exist_ok=True)
+        (work / name).write_bytes(data)
+    for _ in range(2):  # twice: the table of contents
+        proc = subprocess.run(["xelatex", "-interaction=nonstopmode", "-halt-on-error", "report.tex"], cwd=work,
+                              capture_output=True, text=True)  # fmt: skip
+        if proc.returncode != 0:
+            log = (work / "report.log").read_text(errors="replace") if (work / "report.log").exists() else proc.stdout
+            tail = "\n".join(log.splitlines()[-40:])
+            raise ReportError(f"xelatex failed (log: {work / 'report.log'}):\n{tail}")
     target = Path(out)
     target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", dir=target.parent)
-    with os.fdopen(fd, "wb") as fh:
-        fh.write(pdf)
+    tmp = target.with_name(f".{target.name}.tmp")
+    shutil.copyfile(work / "report.pdf", tmp)
     os.chmod(tmp, 0o644)
     os.replace(tmp, target)
     return target
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m exo_design.report BUILD_DIR OUT.pdf``."""
-    args = sys.argv[1:] if argv is None else argv
-    if len(args) != 2:
-        print("usage: python -m exo_design.report BUILD_DIR OUT.pdf", file=sys.stderr)
-        return 2
+    """``python -m exo_design.report BUILD_DIR OUT.pdf [--design NAME] [--scenarios "a b"]``."""
+    ap = argparse.ArgumentParser(prog="python -m exo_design.report", description=__doc__.splitlines()[0])
+    ap.add_argument("build_dir")
+    ap.add_argument("out")
+    ap.add_argument("--design", default="paper")
+    ap.add_argument("--scenarios", default="")
+    args = ap.parse_args(argv)
     try:
-        path = render_pdf(executed_notebooks(args[0]), args[1])
+        path = render_pdf(executed_notebooks(args.build_dir), args.out, design=args.design, scenarios=args.scenarios)
     except ConfigError as exc:
         print(f"exo_design.report: error: {exc}", file=sys.stderr)
         return 2
+    except ReportError as exc:
+        print(f"exo_design.report: error: {exc}", file=sys.stderr)
+        return 3
     print(f"wrote {path}")
     return 0
 

@@ -13,21 +13,31 @@
 # %% [markdown]
 # # The exoskeleton model
 #
-# The rigid-body model of eq. (1), $M(q)\ddot q + C(q,\dot q)\dot q + G(q) = \tau$, in three
-# forms: `full` (consistent, wrist-dependent; $C$ from the Christoffel symbols of $M$,
-# $G = \partial V/\partial q$), `paper` (the printed model with its typos corrected, the paper's
-# own $C$) and `printed` (the paper read literally). Every number below is computed by
-# `exo_design` from the shipped data.
+# The rigid-body model of eq. (1), $M(q)\ddot q + C(q,\dot q)\dot q + G(q) = \tau$, in four
+# forms: `links`, derived by the Lagrangian from the Armstrong–Khatib–Burdick link table (the
+# ground truth); `full`, the consistent wrist-dependent model in the paper's constants ($C$ from
+# the Christoffel symbols of $M$, $G = \partial V/\partial q$); `paper`, the printed model with its
+# typos corrected (the paper's own $C$); and `printed`, the paper read literally. Every number
+# below is computed by `exo_design` from the shipped data.
 
 # %% tags=["parameters"]
 fast = False
+grid = 73
 
 # %%
-from IPython.display import Markdown, display
+from exo_design import review, review_plots, tables
+from exo_design.audit import render, run_audit
+from exo_design.model.forms import FORM_BUILDERS
 
-from exo_design import tables
+n_grid = 19 if fast else grid
 
-n_grid = 19 if fast else 73
+# %% [markdown]
+# ## The forms
+
+# %%
+review.show_table("| form | what it is |\n|---|---|\n" + "\n".join(
+    f"| {name} | {builder().description} |" for name, builder in FORM_BUILDERS.items())
+    + "\n| links | derived from the link table by the Lagrangian (kinetic energy, potential, Christoffel) |\n")
 
 # %% [markdown]
 # ## Constants
@@ -36,35 +46,48 @@ n_grid = 19 if fast else 73
 # (1986), with the tolerances used for sampling.
 
 # %%
-display(Markdown(tables.constants_table().to_markdown()))
+review.show_table(tables.constants_table().to_markdown())
 
 # %% [markdown]
 # ## The forms at the reference states
 
 # %%
-display(Markdown(tables.reference_table().to_markdown()))
+review.show_table(tables.reference_table().to_markdown())
 
 # %% [markdown]
 # ## Positive definiteness over the joint torus
 
 # %%
-display(Markdown(tables.torus_table(n_grid=n_grid).to_markdown()))
+review.show_table(tables.torus_table(n_grid=n_grid).to_markdown())
+
+# %%
+q2, q3, ev, arm = review.min_eigenvalue_grid("paper", n_grid)
+review.show(review_plots.fig_min_eigenvalue(q2, q3, ev, arm, "paper"),
+            "Smallest eigenvalue of M and of its arm block over the (q2, q3) torus, form 'paper'.")
+
+# %% [markdown]
+# ## Energy and skew-symmetry
+#
+# Unforced and frictionless under gravity, the consistent form conserves $E = T + V$; its
+# $\dot M - 2C$ is skew-symmetric (proved in the audit below).
+
+# %%
+check = review.energy_check("full", horizon=1.0 if fast else 5.0)
+review.show(review_plots.fig_energy(check, "full"),
+            f"Energy of the unforced form 'full': relative drift {check.drift:.1e} over {check.t[-1]:g} s.")
 
 # %% [markdown]
 # ## Audit against the derivation from link data
 #
-# The model derived by the Lagrangian from the AKB link table (joint 6 locked) is the ground
-# truth. Every form is audited against it; the constants are recomputed from the link data by
-# matching trig-monomial coefficients.
+# The model derived from the link table is the ground truth; every form is audited against it,
+# and the constants are recomputed from the link data by matching trig-monomial coefficients.
 
 # %%
-from exo_design.audit import render, run_audit
-
 audit = run_audit()
-display(Markdown(render.properties_table(audit)))
+review.show_table(render.properties_table(audit))
 
 # %%
-display(Markdown(render.findings_table(audit, limit=40)))
+review.show_table(render.findings_table(audit, limit=40))
 
 # %%
-display(Markdown(render.constants_table(audit)))
+review.show_table(render.constants_table(audit))

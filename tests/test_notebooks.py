@@ -1,6 +1,11 @@
-"""Every notebook executes (jupytext source -> papermill, with its fast parameters)."""
+"""Every notebook executes with its fast parameters, and the PDF report builds from them."""
 
 from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+import sys
 
 import jupytext
 import nbformat
@@ -11,19 +16,63 @@ from conftest import REPO
 NOTEBOOKS = sorted((REPO / "notebooks").glob("*.py"))
 
 
-def test_there_are_notebooks():
-    assert NOTEBOOKS
+@pytest.fixture(scope="module")
+def executed(tmp_path_factory):
+    """Execute every notebook once (fast); name -> executed notebook path."""
+    build = tmp_path_factory.mktemp("build")
+    out = {}
+    for path in NOTEBOOKS:
+        nb = jupytext.read(path)
+        src = build / f"{path.stem}.source.ipynb"
+        nbformat.write(nb, src)
+        dst = build / f"{path.stem}.ipynb"
+        papermill.execute_notebook(str(src), str(dst), parameters={"fast": True}, progress_bar=False, cwd=str(REPO))
+        out[path.stem] = dst
+    return build, out
+
+
+def test_there_are_the_four_notebooks():
+    assert [p.stem for p in NOTEBOOKS] == ["01_model", "02_gains", "03_closed_loop", "04_safety"]
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
-def test_notebook_executes(path, tmp_path):
+def test_notebook_is_a_clean_thin_source(path):
     nb = jupytext.read(path)
     assert any("parameters" in c.metadata.get("tags", []) for c in nb.cells), "no parameters cell"
     assert not any(c.get("outputs") for c in nb.cells if c.cell_type == "code")
-    src = tmp_path / f"{path.stem}.ipynb"
-    nbformat.write(nb, src)
-    out = tmp_path / f"{path.stem}.out.ipynb"
-    papermill.execute_notebook(str(src), str(out), parameters={"fast": True}, progress_bar=False, cwd=str(REPO))
-    executed = nbformat.read(out, as_version=4)
-    errors = [o for c in executed.cells for o in c.get("outputs", []) if o.get("output_type") == "error"]
-    assert not errors
+    code = "\n".join(c.source for c in nb.cells if c.cell_type == "code")
+    assert not re.search(r"^\s*(def|class) ", code, re.M), "a notebook owns no logic: no functions or classes"
+
+
+def test_notebooks_execute_without_errors(executed):
+    _, paths = executed
+    for name, path in paths.items():
+        nb = nbformat.read(path, as_version=4)
+        errors = [o for c in nb.cells for o in c.get("outputs", []) if o.get("output_type") == "error"]
+        assert not errors, name
+        figures = sum("image/png" in o.get("data", {}) for c in nb.cells for o in c.get("outputs", []))
+        assert figures >= 1, name
+
+
+def test_the_pdf_report_builds_and_holds_what_it_should(executed, tmp_path):
+    if not shutil.which("xelatex") or not shutil.which("pdftotext"):
+        pytest.fail("xelatex and pdftotext are needed (make test installs them: tools/ensure_tex.sh)")
+    build, _ = executed
+    pdf = tmp_path / "report.pdf"
+    r = subprocess.run([sys.executable, "-m", "exo_design.report", str(build), str(pdf), "--design", "paper",
+                        "--scenarios", "paper"], capture_output=True, text=True)  # fmt: skip
+    assert r.returncode == 0, r.stderr[-3000:]
+    info = subprocess.run(["pdfinfo", str(pdf)], capture_output=True, text=True, check=True).stdout
+    pages = int(re.search(r"Pages:\s+(\d+)", info).group(1))
+    assert 10 <= pages <= 80, pages
+    text = subprocess.run(["pdftotext", str(pdf), "-"], capture_output=True, text=True, check=True).stdout
+    for title in ("Contents", "The exoskeleton model", "Gains and certificate", "experiment", "Safety",
+                  "Audit against the derivation from link data", "claims against the measurements"):  # fmt: skip
+        assert title in text, title
+    cert = subprocess.run([sys.executable, "-m", "exo_design.cli", "certify", "paper"], capture_output=True, text=True)
+    eps = re.search(r"eps\* \(casadi\)\s+(\S+)", cert.stdout).group(1)
+    assert eps in text, f"the certified eps* {eps} is not in the report"
+    assert "ε" in text and "θ" in text  # Greek letters survive in the prose
+    assert "exo_design version" in text and "git commit" in text
+    log = (tmp_path / "latex" / "report.log").read_text(errors="replace")
+    assert "Missing character" not in log

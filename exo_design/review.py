@@ -1,0 +1,167 @@
+"""What the design-review notebooks show: the numbers behind their figures, and how to display them.
+
+The notebooks only call these functions (they own no logic). Numbers come from the package's
+models, certificate and simulations; ``show`` and ``show_table`` put figures (with captions the
+PDF report keeps) and Markdown tables into a notebook.
+"""
+
+from __future__ import annotations
+
+import io
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["show", "show_table", "min_eigenvalue_grid", "energy_check", "t_minors", "eps_star_vs_d",
+           "eps_star_map", "linear_vs_lemma", "load_runs", "supervisor_comparison", "EnergyCheck"]  # fmt: skip
+
+
+def show(fig: Any, caption: str) -> None:
+    """Display a matplotlib Figure as PNG with a caption (kept as a LaTeX figure caption in the PDF)."""
+    from IPython.display import Image, display
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=130)
+    display(Image(data=buf.getvalue(), format="png"), metadata={"caption": caption})
+
+
+def show_table(markdown: str) -> None:
+    """Display a Markdown table (or any Markdown)."""
+    from IPython.display import Markdown, display
+
+    display(Markdown(markdown))
+
+
+# -- the model ---------------------------------------------------------------------------------
+
+
+def min_eigenvalue_grid(form: str = "paper", n: int = 73, block: slice = slice(0, 3)) -> tuple[np.ndarray, ...]:
+    """The smallest eigenvalue of M (and of its arm block, joints 1-3) over the (q2, q3) torus.
+
+    Returns (q2 grid, q3 grid, min eig of M, min eig of the arm block), kg m^2, on an n x n grid.
+    """
+    from .model import build_model
+
+    g = np.linspace(-np.pi, np.pi, n)
+    q = np.zeros((n, n, 5))
+    q[..., 1], q[..., 2] = np.meshgrid(g, g, indexing="ij")
+    M = build_model(form).inertia(q)
+    return g, g, np.linalg.eigvalsh(M)[..., 0], np.linalg.eigvalsh(M[..., block, block])[..., 0]
+
+
+@dataclass(frozen=True)
+class EnergyCheck:
+    """An unforced, frictionless run under gravity: energy and its largest relative drift."""
+
+    t: np.ndarray
+    energy: np.ndarray
+    kinetic: np.ndarray
+    drift: float
+
+
+def energy_check(form: str = "full", horizon: float = 5.0, samples: int = 501) -> EnergyCheck:
+    """Integrate the unforced model from a swinging state (DOP853, rtol 1e-12) and track E = T + V."""
+    from scipy.integrate import solve_ivp
+
+    from .model import build_model
+
+    model = build_model(form)
+    x0 = np.array([0.3, 0.8, -0.5, 0.7, -0.6, 0.5, -0.3, 0.4, 1.0, -0.8])
+
+    def rhs(_t: float, x: np.ndarray) -> np.ndarray:
+        return np.concatenate([x[5:], model.fdyn(x[:5], x[5:], np.zeros(5))])
+
+    sol = solve_ivp(rhs, (0.0, horizon), x0, method="DOP853", rtol=1e-12, atol=1e-12,
+                    t_eval=np.linspace(0.0, horizon, samples))  # fmt: skip
+    q, qd = sol.y[:5].T, sol.y[5:].T
+    E, T = model.energy(q, qd), model.kinetic(q, qd)
+    return EnergyCheck(t=sol.t, energy=E, kinetic=T, drift=float(np.abs(E - E[0]).max() / abs(E[0])))
+
+
+# -- the certificate ---------------------------------------------------------------------------
+
+
+def _norms(cert: Any) -> np.ndarray:
+    n = cert["norms"]
+    return np.array([n["P_K"], n["P_L"], n["K"], n["BK"]])
+
+
+def t_minors(cert: Any, eps: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """T11, T22 and det T of Lemma 1 along ``eps`` at the certificate's worst case (rho, c', d)."""
+    from .design.lemma1 import _functions
+
+    f = _functions()["T"]
+    n = cert["norms"]
+    out = [f(e, cert["d"], cert["worst_c"], cert["worst_rho"], n["P_K"], n["P_L"], n["K"], n["BK"], 5.0) for e in eps]
+    T = np.array([np.array(o[0]) for o in out])
+    return T[:, 0, 0], T[:, 1, 1], np.array([float(o[2]) for o in out])
+
+
+def eps_star_vs_d(design: Any, cert: Any, d: np.ndarray) -> np.ndarray:
+    """The worst-case eps* (over rho and c') for each weight d."""
+    from .design.lemma1 import worst_case_many
+
+    N = d.size
+    e, _, _ = worst_case_many(np.repeat(_norms(cert)[None], N, axis=0), d, np.full(N, design.c),
+                              np.full(N, design.rho_min), np.full(N, design.rho_max))  # fmt: skip
+    return e
+
+
+def eps_star_map(cert: Any, c: np.ndarray, rho: np.ndarray) -> np.ndarray:
+    """eps*(d, c, rho) at the certificate's d on a (c, rho) grid: shape (len(c), len(rho))."""
+    from .design.lemma1 import eps_star_casadi
+
+    cc, rr = np.meshgrid(c, rho, indexing="ij")
+    return eps_star_casadi(cert["d"], cc, rr, _norms(cert))
+
+
+def linear_vs_lemma(design: Any, rates: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For each uncertainty rate c: Lemma 1's certified eps* and the linear loop's largest stable eps."""
+    import dataclasses
+
+    from .design.certificate import certify_many
+
+    ds = [dataclasses.replace(design, c=float(c), eps=None) for c in rates]
+    certs = certify_many(ds)
+    lemma = np.array([c.eps_star for c in certs])
+    lin = np.array([np.nan if c["linear_check"]["eps_max_stable"] is None else c["linear_check"]["eps_max_stable"]
+                    for c in certs])  # fmt: skip
+    return lemma, lin
+
+
+# -- the closed loop -----------------------------------------------------------------------------
+
+
+def load_runs(runs_dir: str | Path | None, scenarios: list[str], *, design: Any = None, fast: bool = False,
+              horizon: float | None = None) -> dict[str, Any]:  # fmt: skip
+    """The results of ``scenarios``: read from ``runs_dir/<name>.nc`` when there (as written by
+    ``make report``), simulated otherwise (with ``horizon`` when given, for a fast review)."""
+    from .sim import load_result, load_scenario, simulate
+
+    out = {}
+    for name in scenarios:
+        path = Path(runs_dir) / f"{Path(name).stem}.nc" if runs_dir else None
+        if path is not None and path.exists() and not fast:
+            out[Path(name).stem] = load_result(path)
+        else:
+            sets = [f"horizon={horizon}"] if horizon else []
+            sc = load_scenario(name, sets)
+            out[Path(name).stem] = simulate(design=design, scenario=sc)
+    return out
+
+
+def supervisor_comparison(scenario: Any, *, design: Any = None) -> dict[str, Any]:
+    """The scenario with its tracking supervisor and with the paper's estimation supervisor."""
+    import dataclasses
+
+    from .sim import simulate
+
+    sup = scenario.supervisor
+    est = dataclasses.replace(sup, kind="estimation", bound=None, eps_min=0.0)
+    track = sup if sup.kind == "tracking" else dataclasses.replace(sup, kind="tracking", bound=0.02, eps_min=0.01)
+    return {
+        "tracking": simulate(design=design, scenario=dataclasses.replace(scenario, supervisor=track)),
+        "estimation": simulate(design=design, scenario=dataclasses.replace(scenario, supervisor=est)),
+    }

@@ -1,0 +1,154 @@
+"""Figures of the design review (model, certificate, supervisors): pure functions, data -> Figure."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .plotting import _faults, _figure
+
+__all__ = [
+    "fig_min_eigenvalue", "fig_energy", "fig_t_minors", "fig_eps_vs_d", "fig_eps_map", "fig_linear_vs_lemma",
+    "fig_tracking_all", "fig_supervisors", "fig_peaking", "fig_torque_limits",
+]  # fmt: skip
+
+
+def fig_min_eigenvalue(q2: np.ndarray, q3: np.ndarray, ev: np.ndarray, arm: np.ndarray, form: str) -> Any:
+    """The smallest eigenvalue of M and of its arm block over the (q2, q3) torus."""
+    fig = _figure(7.0, 3.0)
+    for k, (data, title) in enumerate(((ev, "M"), (arm, "arm block (joints 1-3)"))):
+        ax = fig.add_subplot(1, 2, k + 1)
+        im = ax.pcolormesh(q3, q2, data, shading="auto", cmap="viridis")
+        fig.colorbar(im, ax=ax, label="kg m$^2$")
+        ax.set_xlabel("$q_3$ (rad)")
+        ax.set_ylabel("$q_2$ (rad)")
+        ax.set_title(f"min eigenvalue of {title} ({form})", fontsize=9)
+    return fig
+
+
+def fig_energy(check: Any, form: str) -> Any:
+    """Energy of the unforced model: total (constant) and kinetic (swinging)."""
+    fig = _figure()
+    ax = fig.add_subplot()
+    ax.plot(check.t, check.kinetic, label="kinetic T")
+    ax.plot(check.t, check.energy, label="total T + V")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("J")
+    ax.set_title(f"Unforced motion of '{form}' under gravity: relative drift {check.drift:.1e}", fontsize=9)
+    ax.legend(fontsize=8)
+    return fig
+
+
+def fig_t_minors(eps: np.ndarray, T11: np.ndarray, T22: np.ndarray, det: np.ndarray, eps_star: float) -> Any:
+    """T(eps)'s leading minors against eps, with eps* marked."""
+    fig = _figure()
+    ax = fig.add_subplot()
+    for y, label in ((T11, "$T_{11}$"), (T22, "$T_{22}$"), (det, r"$\det T$")):
+        ax.plot(eps, np.sign(y) * np.log10(1 + np.abs(y)), label=label)
+    ax.axhline(0, color="0.3", lw=0.6)
+    ax.axvline(eps_star, color="C3", ls="--", lw=0.9, label=r"$\varepsilon^*$")
+    ax.set_xscale("log")
+    ax.set_xlabel(r"$\varepsilon$")
+    ax.set_ylabel(r"sign $\cdot\,\log_{10}(1 + |\cdot|)$")
+    ax.set_title(r"Leading minors of $T(\varepsilon)$ at the worst case", fontsize=9)
+    ax.legend(fontsize=8)
+    return fig
+
+
+def fig_eps_vs_d(d: np.ndarray, eps: np.ndarray, d_opt: float) -> Any:
+    """The worst-case eps* against the Lyapunov weight d."""
+    fig = _figure()
+    ax = fig.add_subplot()
+    ax.plot(d, eps)
+    ax.axvline(d_opt, color="C3", ls="--", lw=0.9, label=f"optimal d = {d_opt:.4g}")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("d")
+    ax.set_ylabel(r"worst-case $\varepsilon^*$")
+    ax.legend(fontsize=8)
+    return fig
+
+
+def fig_eps_map(c: np.ndarray, rho: np.ndarray, values: np.ndarray, worst: tuple[float, float]) -> Any:
+    """eps* over the (c, rho) box at the certified d, with the worst case marked."""
+    fig = _figure(5.6, 3.6)
+    ax = fig.add_subplot()
+    im = ax.pcolormesh(rho, c, np.log10(values), shading="auto", cmap="magma")
+    fig.colorbar(im, ax=ax, label=r"$\log_{10}\varepsilon^*$")
+    ax.plot(worst[1], worst[0], "c*", ms=12, label="worst case")
+    ax.set_xlabel(r"$\rho$")
+    ax.set_ylabel("c'")
+    ax.legend(fontsize=8, loc="upper right")
+    return fig
+
+
+def fig_linear_vs_lemma(rates: np.ndarray, lemma: np.ndarray, lin: np.ndarray) -> Any:
+    """Lemma 1's eps* against the linear closed loop's largest stable eps, per uncertainty rate."""
+    fig = _figure()
+    ax = fig.add_subplot()
+    ax.plot(rates, lemma, "o-", label=r"Lemma 1: certified $\varepsilon^*$")
+    ax.plot(rates, lin, "s-", label=r"linear loop: largest stable $\varepsilon$")
+    ax.set_yscale("log")
+    ax.set_xlabel("uncertainty rate c")
+    ax.set_ylabel(r"$\varepsilon$")
+    ax.legend(fontsize=8)
+    return fig
+
+
+def fig_tracking_all(r: Any) -> Any:
+    """Figs. 3-7 in one: every joint against its reference."""
+    fig = _figure(7.0, 6.0)
+    for j in range(5):
+        ax = fig.add_subplot(5, 1, j + 1)
+        ax.plot(r.t, r.q_d[:, j], color="0.6", lw=1.6)
+        ax.plot(r.t, r.q[:, j], color="C0", lw=0.9)
+        _faults(ax, r)
+        ax.set_ylabel(f"$q_{j + 1}$")
+        if j < 4:
+            ax.set_xticklabels([])
+    ax.set_xlabel("t (s)")
+    return fig
+
+
+def fig_supervisors(results: dict[str, Any]) -> Any:
+    """||x1|| of the same scenario under different supervisors."""
+    fig = _figure()
+    ax = fig.add_subplot()
+    for name, r in results.items():
+        ax.plot(r.t, np.linalg.norm(r.x1, axis=1), lw=1.0, label=f"{name} ({len(r.switches)} switches)")
+    _faults(ax, next(iter(results.values())))
+    ax.set_yscale("log")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel(r"$\|x_1\|$ (rad)")
+    ax.legend(fontsize=8)
+    return fig
+
+
+def fig_peaking(r: Any, t_max: float = 0.5) -> Any:
+    """The observer's peaking: the estimated rate errors at the start."""
+    fig = _figure()
+    ax = fig.add_subplot()
+    sel = r.t <= t_max
+    for j in range(5):
+        ax.plot(r.t[sel], r.x_hat[sel, 5 + j], lw=0.9, label=rf"$\hat x_{{2,{j + 1}}}$")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("rad/s")
+    ax.set_title(f"Observer peaking ({r.scenario}): peak {np.abs(r.x_hat[:, 5:]).max():.3g} rad/s", fontsize=9)
+    ax.legend(fontsize=8, ncol=3)
+    return fig
+
+
+def fig_torque_limits(r: Any, limits: Any) -> Any:
+    """Torques against their limits."""
+    fig = _figure(7.0, 4.0)
+    for j in range(5):
+        ax = fig.add_subplot(1, 5, j + 1)
+        ax.plot(r.t, r.tau[:, j], lw=0.8)
+        if limits is not None:
+            for s in (-1, 1):
+                ax.axhline(s * limits[j], color="C3", ls="--", lw=0.8)
+        ax.set_title(rf"$\tau_{j + 1}$ (N m)", fontsize=8)
+        ax.set_xlabel("t (s)", fontsize=8)
+        ax.tick_params(labelsize=7)
+    return fig

@@ -1,0 +1,104 @@
+# ---
+# jupyter:
+#   jupytext:
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # Gains and certificate
+#
+# The controller $u = K(\varepsilon)\hat x$ with the observer of eq. (3); Lemma 1 certifies every
+# $\varepsilon$ below $\varepsilon^*$, the first $\varepsilon$ at which its matrix $T(\varepsilon)$
+# stops being positive definite, in the worst case over $\rho \in [\rho_{\min}, \rho_{\max}]$ and
+# every uncertainty rate $c' \in [0, c]$.
+
+# %% tags=["parameters"]
+design = "paper"
+fast = False
+
+# %%
+import numpy as np
+
+import exo_design as ex
+from exo_design import review, review_plots
+
+des = ex.load_design(design)
+cert = ex.certify(des)
+n = 12 if fast else 60
+
+# %% [markdown]
+# ## The certificate
+
+# %%
+g, nm, sw, lc = cert["gains"], cert["norms"], cert["switching"], cert["linear_check"]
+review.show_table(f"""| quantity | value |
+|---|---|
+| design | {des.name} ({des.source}) |
+| controller gains $k_1, k_2$ | {g['k1']:.6g}, {g['k2']:.6g} |
+| observer gains $l_1, l_2$ | {g['l1']:.6g}, {g['l2']:.6g} |
+| $\\|P_K\\|$, $\\|P_L\\|$, $\\|K\\|$ | {nm['P_K']:.6g}, {nm['P_L']:.6g}, {nm['K']:.6g} |
+| $M$, $m$ | {cert['M']:.6g}, {cert['m']:.6g} |
+| $\\sigma$ | {cert['sigma']:.6g} |
+| Lyapunov residual | {cert['lyapunov_residual']:.2g} |
+| $\\varepsilon^*$ (casadi) | {cert.eps_star:.6g} |
+| $\\varepsilon^*$ (closed form) | {cert['eps_star_closed_form']:.6g} (relative difference {cert['eps_star_relative_difference']:.1g}) |
+| worst case $\\rho$, $c'$ | {cert['worst_rho']:.6g}, {cert['worst_c']:.6g} |
+| $d$ | {cert['d']:.6g}{' (optimised)' if cert['d_optimized'] else ''} |
+| switches to reach $\\varepsilon^*$ | {sw['switches_to_certified']} (from $\\varepsilon_0$ = {sw['eps0']:g}, $a$ = {sw['a']:g}) |
+| dead zone $2M\\varsigma$ | {sw['dead_zone_constant']:.6g} |
+| linear loop: largest stable $\\varepsilon$ | {"stable for every eps scanned" if lc['eps_max_stable'] is None else format(lc['eps_max_stable'], '.4g')} |
+| verdict | **{cert.verdict}** |
+""")
+review.show_table("\n".join(f"- {r}" for r in cert.reasons))
+
+# %% [markdown]
+# ## The Lyapunov matrices (one joint's 2 x 2 block; the 10 x 10 matrices are these times $I_5$)
+
+# %%
+from exo_design.design.gains import design_gains
+from exo_design.design.lemma1 import solve_lyapunov
+
+ly = solve_lyapunov(design_gains(des))
+idx = np.ix_([0, 5], [0, 5])
+review.show_table("| | $P_K$ | $P_L$ |\n|---|---|---|\n" + "\n".join(
+    f"| row {i + 1} | {ly.P_K[idx][i, 0]:.6g}, {ly.P_K[idx][i, 1]:.6g} | {ly.P_L[idx][i, 0]:.6g}, "
+    f"{ly.P_L[idx][i, 1]:.6g} |" for i in range(2)))
+
+# %% [markdown]
+# ## $T(\varepsilon)$ and $\varepsilon^*$
+
+# %%
+eps = np.geomspace(cert.eps_star / 100, cert.eps_star * 30, 10 * n)
+T11, T22, det = review.t_minors(cert, eps)
+review.show(review_plots.fig_t_minors(eps, T11, T22, det, cert.eps_star),
+            "Leading minors of T(ε) at the worst case; T is positive definite left of ε*.")
+
+# %%
+d = np.geomspace(*(des.d_bounds or (cert["d"] / 100, cert["d"] * 100)), 2 * n)
+review.show(review_plots.fig_eps_vs_d(d, review.eps_star_vs_d(des, cert, d), cert["d"]),
+            "Worst-case ε* against the weight d of the observer's Lyapunov function.")
+
+# %%
+c = np.linspace(0.0, max(des.c, 1e-9), n)
+rho = np.linspace(des.rho_min, des.rho_max, n)
+review.show(review_plots.fig_eps_map(c, rho, review.eps_star_map(cert, c, rho), (cert["worst_c"], cert["worst_rho"])),
+            "ε* over the uncertainty box (c′, ρ) at the certified d; the star marks the worst case.")
+
+# %% [markdown]
+# ## How conservative is Lemma 1?
+#
+# Beyond the paper: the linear closed loop (double integrator with input gain $\rho$, the
+# observer, $u = K(\varepsilon)\hat x$, and the admissible linear uncertainties
+# $\delta = c(\pm x_1 \pm x_2)$) against Lemma 1, as the uncertainty rate grows.
+
+# %%
+rates = np.linspace(0.05, 2.0, 6 if fast else 14)
+lemma, lin = review.linear_vs_lemma(des, rates)
+review.show(review_plots.fig_linear_vs_lemma(rates, lemma, lin),
+            "Lemma 1's certified ε* against the largest ε for which the linear loop is stable.")

@@ -1,0 +1,76 @@
+# ---
+# jupyter:
+#   jupytext:
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # The paper's experiment
+#
+# Section 4 of the paper: $q_{di} = \sin(t + i\pi/5)$, $q(0) = (0, 4, 5.5, 5.5, 5)$,
+# $\varepsilon(0) = 0.5$, and at $t = 4$ s a friction torque of 0.5 N m and an actuator
+# effectiveness $\rho = 1.2$; 20 s, with the adaptive switching mechanism and without it. The plant
+# is the consistent model `full`, the controller uses the corrected printed model `paper`.
+
+# %% tags=["parameters"]
+design = "paper"
+runs_dir = "reports/runs"
+fast = False
+
+# %%
+import exo_design as ex
+from exo_design import plotting, review, review_plots
+from exo_design.claims import claims_table, evaluate_claims
+
+runs = review.load_runs(runs_dir, ["paper", "paper-no-adaptation"], design=ex.load_design(design), fast=fast,
+                        horizon=5.0 if fast else None)
+adaptive, fixed = runs["paper"], runs["paper-no-adaptation"]
+
+# %% [markdown]
+# ## Position tracking (Figs. 3-7)
+
+# %%
+review.show(review_plots.fig_tracking_all(adaptive), "Figs. 3-7: each joint (blue) against its reference (grey).")
+
+# %% [markdown]
+# ## Rate errors and their estimates (Figs. 8-12)
+
+# %%
+for j in (1, 2):
+    review.show(plotting.fig_rate_estimate(adaptive, j),
+                f"Fig. {7 + j}: the rate error of joint {j} and the observer's estimate.")
+
+# %% [markdown]
+# ## The switching mechanism (Figs. 13-14) and the input (Fig. 15)
+
+# %%
+review.show(plotting.fig_switching(adaptive), "Fig. 13: the threshold T(t) and the switching variable θ(t).")
+review.show(plotting.fig_gain(adaptive), "Fig. 14: the gain ε(t) with the certified ε*.")
+review.show(plotting.fig_torque(adaptive), "Fig. 15: the input torques.")
+
+# %% [markdown]
+# ## Without adaptation (Fig. 16)
+
+# %%
+review.show(plotting.fig_joint1_error(fixed), "Fig. 16: q₁ − q_d1 with ε fixed at 0.5.")
+review.show(review_plots.fig_supervisors({"adaptive": adaptive, "eps fixed": fixed}),
+            "The tracking error with and without the adaptive mechanism.")
+
+# %% [markdown]
+# ## The paper's claims against the measurements
+
+# %%
+review.show_table(claims_table(evaluate_claims(adaptive, fixed)))
+
+# %%
+rows = ["| metric | adaptive | eps fixed |", "|---|---|---|"]
+for key in ("settle_time", "max_x1_last_5s", "n_switches", "final_eps", "peak_observer_error",
+            "estimation_settle_time"):
+    rows.append(f"| {key.replace('_', ' ')} | {adaptive.metrics[key]} | {fixed.metrics[key]} |")
+review.show_table("\n".join(rows))

@@ -1,0 +1,66 @@
+# ---
+# jupyter:
+#   jupytext:
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # Safety
+#
+# A rehabilitation movement (the `clinical` scenario): a minimum-jerk reach and return within
+# human joint ranges, with torque limits, and a 25 % loss of actuator effectiveness at $t = 5$ s.
+# The paper's supervisor watches only the estimation error $\|x_1 - \hat x_1\|$; the second kind
+# (beyond the paper) also watches the tracking error against a clinical bound, with a floor
+# $\varepsilon_{\min}$.
+
+# %% tags=["parameters"]
+design = "paper"
+runs_dir = "reports/runs"
+scenario = "clinical"
+fast = False
+
+# %%
+import exo_design as ex
+from exo_design import review, review_plots
+
+sc = ex.load_scenario(scenario, ["horizon=6.0"] if fast else [])
+both = review.supervisor_comparison(sc, design=ex.load_design(design))
+paper_run = review.load_runs(runs_dir, ["paper"], design=ex.load_design(design), fast=fast, horizon=4.5)["paper"]
+
+# %% [markdown]
+# ## Both supervisor kinds
+
+# %%
+review.show(review_plots.fig_supervisors(both), f"Tracking error of '{sc.name}' under both supervisor kinds.")
+
+# %%
+rows = ["| metric | tracking supervisor | estimation supervisor |", "|---|---|---|"]
+for key in ("max_x1", "n_switches", "final_eps", "peak_observer_error"):
+    rows.append(f"| {key.replace('_', ' ')} | {both['tracking'].metrics[key]:.4g} | "
+                f"{both['estimation'].metrics[key]:.4g} |")
+for key in ("max_x1_after", "switches_after"):
+    rows.append(f"| {key.replace('_', ' ')} the fault | {both['tracking'].metrics['faults'][0][key]:.4g} | "
+                f"{both['estimation'].metrics['faults'][0][key]:.4g} |")
+review.show_table("\n".join(rows))
+
+# %% [markdown]
+# ## Torque limits
+
+# %%
+review.show(review_plots.fig_torque_limits(both["tracking"], sc.torque_limits),
+            "Joint torques (tracking supervisor) against the torque limits (dashed).")
+
+# %% [markdown]
+# ## Peaking
+#
+# A high-gain observer started far from the state peaks: the paper's initial error of several
+# radians drives the estimated rates, and the torques, to very large values at the start.
+
+# %%
+review.show(review_plots.fig_peaking(paper_run), "The estimated rate errors in the first half second of 'paper'.")
