@@ -61,7 +61,7 @@ EXECUTED := $(patsubst notebooks/%.py,$(BUILD)/%.ipynb,$(NOTEBOOKS))
 # Notebook parameters (papermill): every notebook gets its own.
 NB_01_model := -p fast False
 NB_02_gains := -p design $(DESIGN) -p fast False
-NB_03_closed_loop := -p design $(DESIGN) -p runs_dir $(RUNS) -p fast False
+NB_03_closed_loop := -p design $(DESIGN) -p runs_dir $(RUNS) -p scenarios "$(SCENARIOS)" -p fast False
 NB_04_safety := -p design $(DESIGN) -p runs_dir $(RUNS) -p fast False
 
 # Changes only when DESIGN or SCENARIOS change, so that a second `make report` redoes nothing.

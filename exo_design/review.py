@@ -14,8 +14,10 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["show", "show_table", "min_eigenvalue_grid", "energy_check", "t_minors", "eps_star_vs_d",
-           "eps_star_map", "linear_vs_lemma", "load_runs", "supervisor_comparison", "EnergyCheck"]  # fmt: skip
+__all__ = [
+    "show", "show_table", "min_eigenvalue_grid", "energy_check", "t_minors", "eps_star_vs_d", "eps_star_map",
+    "linear_vs_lemma", "load_runs", "metrics_table", "supervisor_comparison", "EnergyCheck",
+]  # fmt: skip
 
 
 def show(fig: Any, caption: str) -> None:
@@ -137,7 +139,8 @@ def linear_vs_lemma(design: Any, rates: np.ndarray) -> tuple[np.ndarray, np.ndar
 def load_runs(runs_dir: str | Path | None, scenarios: list[str], *, design: Any = None, fast: bool = False,
               horizon: float | None = None) -> dict[str, Any]:  # fmt: skip
     """The results of ``scenarios``: read from ``runs_dir/<name>.nc`` when there (as written by
-    ``make report``), simulated otherwise (with ``horizon`` when given, for a fast review)."""
+    ``make report``), simulated otherwise. A ``horizon`` (s) shortens each run for a fast review,
+    but never to less than one second past its last fault (nor beyond its own horizon)."""
     from .sim import load_result, load_scenario, simulate
 
     out = {}
@@ -146,10 +149,28 @@ def load_runs(runs_dir: str | Path | None, scenarios: list[str], *, design: Any 
         if path is not None and path.exists() and not fast:
             out[Path(name).stem] = load_result(path)
         else:
-            sets = [f"horizon={horizon}"] if horizon else []
-            sc = load_scenario(name, sets)
+            sc = load_scenario(name)
+            if horizon:
+                last_fault = max((f.time for f in sc.faults), default=0.0)
+                sc = load_scenario(name, [f"horizon={min(sc.horizon, max(horizon, last_fault + 1.0))}"])
             out[Path(name).stem] = simulate(design=design, scenario=sc)
     return out
+
+
+def metrics_table(runs: dict[str, Any]) -> str:
+    """The main metrics of several runs as a Markdown table (a column per run)."""
+
+    def cell(x: Any) -> str:
+        return "never" if x is None else (f"{x:.4g}" if isinstance(x, float) else str(x))
+
+    keys = ("settle_time", "max_x1_last_5s", "max_x1", "n_switches", "final_eps", "peak_observer_error",
+            "estimation_settle_time", "wall_time")  # fmt: skip
+    rows = ["| metric | " + " | ".join(runs) + " |", "|---|" + "---|" * len(runs)]
+    for k in keys:
+        rows.append(f"| {k.replace('_', ' ')} | " + " | ".join(cell(r.metrics[k]) for r in runs.values()) + " |")
+    rows.append("| peak abs tau (N m) | " + " | ".join(", ".join(f"{x:.3g}" for x in r.metrics["peak_abs_tau"])
+                                                     for r in runs.values()) + " |")  # fmt: skip
+    return "\n".join(rows) + "\n"
 
 
 def supervisor_comparison(scenario: Any, *, design: Any = None) -> dict[str, Any]:

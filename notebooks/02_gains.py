@@ -40,6 +40,7 @@ g, nm, sw, lc = cert["gains"], cert["norms"], cert["switching"], cert["linear_ch
 review.show_table(f"""| quantity | value |
 |---|---|
 | design | {des.name} ({des.source}) |
+| poles of $A_K$, $A_L$ (per joint) | {", ".join(f"{z[0]:.4g}{z[1]:+.3g}j" if z[1] else f"{z[0]:.4g}" for z in cert['eigenvalues']['A_K'])}; {", ".join(f"{z[0]:.4g}{z[1]:+.3g}j" if z[1] else f"{z[0]:.4g}" for z in cert['eigenvalues']['A_L'])} |
 | controller gains $k_1, k_2$ | {g['k1']:.6g}, {g['k2']:.6g} |
 | observer gains $l_1, l_2$ | {g['l1']:.6g}, {g['l2']:.6g} |
 | $\\|P_K\\|$, $\\|P_L\\|$, $\\|K\\|$ | {nm['P_K']:.6g}, {nm['P_L']:.6g}, {nm['K']:.6g} |

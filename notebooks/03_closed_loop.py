@@ -21,6 +21,7 @@
 # %% tags=["parameters"]
 design = "paper"
 runs_dir = "reports/runs"
+scenarios = "paper paper-no-adaptation nominal clinical"
 fast = False
 
 # %%
@@ -31,6 +32,8 @@ from exo_design.claims import claims_table, evaluate_claims
 runs = review.load_runs(runs_dir, ["paper", "paper-no-adaptation"], design=ex.load_design(design), fast=fast,
                         horizon=5.0 if fast else None)
 adaptive, fixed = runs["paper"], runs["paper-no-adaptation"]
+others = review.load_runs(runs_dir, scenarios.split(), design=ex.load_design(design), fast=fast,
+                          horizon=5.0 if fast else None)
 
 # %% [markdown]
 # ## Position tracking (Figs. 3-7)
@@ -74,3 +77,10 @@ for key in ("settle_time", "max_x1_last_5s", "n_switches", "final_eps", "peak_ob
             "estimation_settle_time"):
     rows.append(f"| {key.replace('_', ' ')} | {adaptive.metrics[key]} | {fixed.metrics[key]} |")
 review.show_table("\n".join(rows))
+
+# %% [markdown]
+# ## Every scenario of this report
+
+# %%
+review.show_table(review.metrics_table(others))
+review.show(review_plots.fig_supervisors(others), "The tracking error ‖x₁‖ of every scenario of this report.")
