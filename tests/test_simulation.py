@@ -257,3 +257,16 @@ def test_plant_and_controller_default_to_full_and_paper(tmp_path):
     f.write_text(text)
     sc = load_scenario(f)
     assert sc.plant_form == "full" and sc.controller_form == "paper" and sc.plant_parameters == "nominal"
+
+
+def test_parametric_plant_loop_equals_the_baked_one_and_is_shared():
+    from exo_design.sim import hybrid
+
+    sc = load_scenario("nominal", ["horizon=2.0"])
+    baked = simulate(scenario=sc)
+    param = simulate(scenario=sc, parametric_plant=True)
+    np.testing.assert_allclose(param.q, baked.q, atol=1e-7)  # the same loop to the integrator's accuracy
+    before = len(hybrid._loops)
+    for seed in (11, 12, 13):
+        simulate(scenario=load_scenario("nominal", ["horizon=0.5", "plant.parameters=sampled", f"plant.seed={seed}"]))
+    assert len(hybrid._loops) - before <= 1  # one compiled loop serves every sampled plant

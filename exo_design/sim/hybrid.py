@@ -69,17 +69,24 @@ def _certify(design: Any) -> Certificate:
 _loops: dict[str, ClosedLoop] = {}
 
 
-def _loop(scenario: Scenario, cert: Certificate, plant: Model, ctrl: Model, compile_c: bool) -> ClosedLoop:
+def _loop(scenario: Scenario, cert: Certificate, plant: Model, ctrl: Model, compile_c: bool,
+          parametric: bool) -> ClosedLoop:  # fmt: skip
     """build_loop, cached in-process by everything the loop's expression depends on."""
+    # Only what enters the loop's expression: not the horizon, the initial state, the plant's constant
+    # values (a runtime parameter), the fault times and levels (runtime parameters), the tolerances.
+    faults = tuple(dataclasses.replace(f, time=0.0, rho=(), f=()) for f in scenario.faults)
     sc = dataclasses.replace(scenario, design=None, horizon=0.0, output_dt=0.0, source="", sha256="", name="",
-                             description="", q0=(), qd0=(), x_hat0=(), reltol=0.0, abstol=0.0, window=0.0)  # fmt: skip
-    key_parts = (repr(sc), repr(cert["gains"]), cert["sigma"], repr(cert["switching"]), plant.form,
-                 plant.params.values, ctrl.form, ctrl.params.values, compile_c)  # fmt: skip
+                             description="", q0=(), qd0=(), x_hat0=(), reltol=0.0, abstol=0.0, window=0.0,
+                             plant_parameters="", plant_seed=0, plant_file=None, plant_overrides=(),
+                             faults=faults)  # fmt: skip
+    plant_values = () if parametric else plant.params.values
+    key_parts = (repr(sc), repr(cert["gains"]), cert["sigma"], repr(cert["switching"]), plant.form, plant.p.size,
+                 plant.compiled.key, plant_values, ctrl.form, ctrl.params.values, compile_c, parametric)  # fmt: skip
     key = hashlib.sha256(repr(key_parts).encode()).hexdigest()
     if key not in _loops:
         if len(_loops) > 32:
             _loops.clear()
-        _loops[key] = build_loop(scenario, cert, plant, ctrl, compile_c=compile_c)
+        _loops[key] = build_loop(scenario, cert, plant, ctrl, compile_c=compile_c, parametric_plant=parametric)
     return _loops[key]
 
 
@@ -88,6 +95,7 @@ class _Integrators:
     loop: ClosedLoop
     reltol: float
     abstol: float
+    plant_p: np.ndarray
 
     def __post_init__(self) -> None:
         self._by_k: dict[int, Any] = {}
@@ -114,7 +122,7 @@ def _fault_params(scenario: Scenario, t: float) -> np.ndarray:
 
 
 def _integrate(ig: _Integrators, z0: np.ndarray, fault: np.ndarray, t0: float, h: float, k: int) -> np.ndarray:
-    p = np.concatenate([fault, [t0, h]])
+    p = np.concatenate([fault, [t0, h], ig.plant_p])
     try:
         out = ig.window(k)(x0=z0, p=p)["xf"]
     except RuntimeError as exc:
@@ -167,7 +175,7 @@ def _locate(
 
 
 def simulate(*, design: Any = None, scenario: Scenario, progress: Callable[[float, float], None] | None = None,
-             compile_c: bool = True) -> SimulationResult:  # fmt: skip
+             compile_c: bool = True, parametric_plant: bool | None = None) -> SimulationResult:  # fmt: skip
     """Simulate a scenario.
 
     Parameters
@@ -179,6 +187,9 @@ def simulate(*, design: Any = None, scenario: Scenario, progress: Callable[[floa
         Called as progress(t, horizon) after every window.
     compile_c : bool
         Compile the loop to C (default; identical numbers, faster).
+    parametric_plant : bool, optional
+        Read the plant's constants at run time, so that one compiled loop serves many plants (a
+        campaign). Default: only when the scenario samples its plant.
 
     Returns
     -------
@@ -193,8 +204,10 @@ def simulate(*, design: Any = None, scenario: Scenario, progress: Callable[[floa
     des = design if design is not None else scenario.design
     cert = _certify(des)
     plant, ctrl = plant_model(scenario), controller_model(scenario)
-    loop = _loop(scenario, cert, plant, ctrl, compile_c)
-    ig = _Integrators(loop, scenario.reltol, scenario.abstol)
+    if parametric_plant is None:
+        parametric_plant = scenario.plant_parameters == "sampled"
+    loop = _loop(scenario, cert, plant, ctrl, compile_c, parametric_plant)
+    ig = _Integrators(loop, scenario.reltol, scenario.abstol, np.asarray(plant.p, dtype=float))
     z = initial_state(scenario, cert, loop)
     if not np.isfinite(z).all() or np.abs(z[:20]).max() > _BLOWUP:
         raise SimulationError("the initial state is already a blow-up (|state| > 1e6)", time=0.0, state=z)
@@ -242,18 +255,18 @@ def simulate(*, design: Any = None, scenario: Scenario, progress: Callable[[floa
 _OUT_CHUNK = 4096
 
 
-def _outputs(loop: ClosedLoop, Z: np.ndarray, pw: np.ndarray) -> list[np.ndarray]:
+def _outputs(loop: ClosedLoop, t: np.ndarray, Z: np.ndarray) -> list[np.ndarray]:
     """The loop's output signals at every sample, through one cached map of fixed width."""
     fm = _output_map(loop.outputs)
     n = Z.shape[0]
     parts: list[list[np.ndarray]] = []
     for lo in range(0, n, _OUT_CHUNK):
-        z, p = Z[lo : lo + _OUT_CHUNK], pw[lo : lo + _OUT_CHUNK]
+        z, tt = Z[lo : lo + _OUT_CHUNK], t[lo : lo + _OUT_CHUNK]
         m = z.shape[0]
         if m < _OUT_CHUNK:
             z = np.concatenate([z, np.repeat(z[-1:], _OUT_CHUNK - m, axis=0)])
-            p = np.concatenate([p, np.repeat(p[-1:], _OUT_CHUNK - m, axis=0)])
-        res = fm(np.zeros((1, _OUT_CHUNK)), z.T, p.T)
+            tt = np.concatenate([tt, np.repeat(tt[-1:], _OUT_CHUNK - m)])
+        res = fm(tt[None, :], z.T)
         parts.append([r.full()[:, :m] for r in res])
     return [np.concatenate([part[i] for part in parts], axis=1) for i in range(len(parts[0]))]
 
@@ -275,11 +288,11 @@ def _may_switch(loop: ClosedLoop, T: float) -> bool:
     return not (loop.eps_floor > 0 and 1.0 / (loop.sigma * loop.a * T) <= loop.eps_floor)
 
 
-def _assemble(scenario: Scenario, design: Any, cert: Certificate, loop: ClosedLoop, t: np.ndarray, Z: np.ndarray,
-              P: np.ndarray, switches: list[Switch], wall: float) -> SimulationResult:  # fmt: skip
-    n = t.size
-    pw = np.concatenate([P, t[:, None], np.zeros((n, 1))], axis=1)  # s = 0, t0 = t, h = 0: outputs at t
-    q_d, qd_d, u, tau, eps = _outputs(loop, Z, pw)
+def _assemble(
+    scenario: Scenario, design: Any, cert: Certificate, loop: ClosedLoop, t: np.ndarray, Z: np.ndarray,
+    P: np.ndarray, switches: list[Switch], wall: float,
+) -> SimulationResult:
+    q_d, qd_d, u, tau, eps = _outputs(loop, t, Z)
     x1 = q_d.T - Z[:, STATE["q"]]
     x2 = qd_d.T - Z[:, STATE["qd"]]
     mode = np.searchsorted(np.array([s.time for s in switches]), t, side="right")

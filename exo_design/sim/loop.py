@@ -16,8 +16,10 @@ Signals (n = 5 joints, SI units):
   given constant; eps = 1/(sigma T) with T the current threshold (eps >= eps_min for the
   tracking kind). T is a state with zero rate; a switch multiplies it by a.
 
-The state is z = (q, qd, x1_hat, x2_hat, theta, T) (22); the parameters p = (rho, f, t0, h) hold
-the fault in force and the window [t0, t0 + h], integrated in normalised time s = (t - t0)/h.
+The state is z = (q, qd, x1_hat, x2_hat, theta, T) (22); the parameters p = (rho, f, t0, h,
+plant constants) hold the fault in force, the window [t0, t0 + h] (integrated in normalised
+time s = (t - t0)/h) and the plant's constants, so that one compiled loop serves every sampled
+plant of a campaign.
 """
 
 from __future__ import annotations
@@ -33,12 +35,12 @@ from ..model.core import Model
 from .reference import reference_expressions
 from .scenario import N, Scenario
 
-__all__ = ["ClosedLoop", "build_loop", "observer_rhs", "STATE", "N_STATE"]
+__all__ = ["ClosedLoop", "build_loop", "observer_rhs", "STATE", "N_STATE", "N_FIXED_PARAM"]
 
 STATE = {"q": slice(0, 5), "qd": slice(5, 10), "x1_hat": slice(10, 15), "x2_hat": slice(15, 20),
          "theta": slice(20, 21), "T": slice(21, 22)}  # fmt: skip
 N_STATE = 22
-N_PARAM = 2 * N + 2
+N_FIXED_PARAM = 2 * N + 2  # rho, f, t0, h; the plant's constants follow
 
 
 def observer_rhs(x_hat: Any, y: Any, u: Any, eps: Any, l1: float, l2: float) -> Any:
@@ -56,7 +58,7 @@ class ClosedLoop:
     dae : casadi.Function
         The right-hand side in casadi's DAE signature (t = s, x = z, p), compiled to C when possible.
     outputs : casadi.Function
-        (s, z, p) -> (q_d, qd_d, u, tau, eps): the signals stored with the states.
+        (t, z) -> (q_d, qd_d, u, tau, eps): the signals stored with the states.
     sigma, a : float
         The switching law's sigma and growth factor.
     adaptation : bool
@@ -75,8 +77,13 @@ class ClosedLoop:
 
 
 def build_loop(scenario: Scenario, cert: Certificate, plant: Model, controller: Model, *,
-               compile_c: bool = True) -> ClosedLoop:  # fmt: skip
-    """Build the closed loop of ``scenario`` (see the module docstring)."""
+               compile_c: bool = True, parametric_plant: bool = False) -> ClosedLoop:  # fmt: skip
+    """Build the closed loop of ``scenario`` (see the module docstring).
+
+    With ``parametric_plant`` the plant's constants are read from ``p`` at run time (one compiled
+    loop serves every sampled plant); otherwise they are folded into the expression (faster for a
+    single plant; ``p`` still carries them, unused).
+    """
     g = cert["gains"]
     k1, k2, l1, l2 = g["k1"], g["k2"], g["l1"], g["l2"]
     sigma = float(cert["sigma"])
@@ -85,31 +92,39 @@ def build_loop(scenario: Scenario, cert: Certificate, plant: Model, controller: 
     sup = scenario.supervisor
     eps_floor = sup.eps_min if sup.kind == "tracking" else 0.0
 
+    pc = ca.DM(controller.p)
+    lim = ca.DM(scenario.torque_limits) if scenario.torque_limits is not None else None
+
+    def signals(t: Any, z: Any) -> tuple[Any, ...]:
+        """q_d, qd_d, x1, u, tau, eps at time t and state z (the controller's side of the loop)."""
+        q = z[STATE["q"]]
+        x_hat = z[10:20]
+        q_d, qd_d, qdd_d = reference_expressions(scenario.reference, t)
+        T = z[21]
+        eps = ca.fmax(1.0 / (sigma * T), eps_floor) if eps_floor > 0 else 1.0 / (sigma * T)
+        x1 = q_d - q
+        u = (k1 / eps**2) * x_hat[:N] + (k2 / eps) * x_hat[N:]
+        qd_hat = qd_d - x_hat[N:]
+        Mh = controller.function("inertia")(q, pc)
+        Ch = controller.function("coriolis")(q, qd_hat, pc)
+        Gh = controller.function("gravload")(q, pc)
+        tau = ca.mtimes(Mh, qdd_d - u) + ca.mtimes(Ch, qd_hat) + Gh
+        if lim is not None:
+            tau = ca.fmin(ca.fmax(tau, -lim), lim)
+        return q_d, qd_d, x1, u, tau, eps
+
     s = ca.SX.sym("s")
     z = ca.SX.sym("z", N_STATE)
-    p = ca.SX.sym("p", N_PARAM)
+    p = ca.SX.sym("p", N_FIXED_PARAM + plant.p.size)
     rho, fric, t0, h = p[0:N], p[N : 2 * N], p[2 * N], p[2 * N + 1]
-    t = t0 + s * h
+    plant_p = p[N_FIXED_PARAM:]
     q, qd = z[STATE["q"]], z[STATE["qd"]]
     x_hat = z[10:20]
-    T = z[21]
-    q_d, qd_d, qdd_d = reference_expressions(scenario.reference, t)
-    eps = ca.fmax(1.0 / (sigma * T), eps_floor) if eps_floor > 0 else 1.0 / (sigma * T)
-    x1 = q_d - q
+    _, _, x1, u, tau, eps = signals(t0 + s * h, z)
     y = x1
-    u = (k1 / eps**2) * x_hat[:N] + (k2 / eps) * x_hat[N:]
-    qd_hat = qd_d - x_hat[N:]
-    pc = ca.DM(controller.p)
-    Mh = controller.function("inertia")(q, pc)
-    Ch = controller.function("coriolis")(q, qd_hat, pc)
-    Gh = controller.function("gravload")(q, pc)
-    tau = ca.mtimes(Mh, qdd_d - u) + ca.mtimes(Ch, qd_hat) + Gh
-    if scenario.torque_limits is not None:
-        lim = ca.DM(scenario.torque_limits)
-        tau = ca.fmin(ca.fmax(tau, -lim), lim)
     v_s = next((f.v_s for f in reversed(scenario.faults) if f.kind == "friction"), 1.0)
     tau_f = fric * ca.tanh(qd / v_s)
-    qdd = plant.function("fdyn")(q, qd, rho * tau - tau_f, ca.DM(plant.p))
+    qdd = plant.function("fdyn")(q, qd, rho * tau - tau_f, plant_p if parametric_plant else ca.DM(plant.p))
     dx_hat = observer_rhs(x_hat, y, u, eps, l1, l2)
     if sup.adaptation:
         w = (float(sw["dead_zone_constant"]) * eps) if sup.dead_zone is None else sup.dead_zone
@@ -121,7 +136,9 @@ def build_loop(scenario: Scenario, cert: Certificate, plant: Model, controller: 
     ode = h * ca.vertcat(qd, qdd, dx_hat, dtheta, 0.0)
     empty = ca.SX(0, 1)
     dae = ca.Function("closed_loop", [s, z, empty, p, empty], [ode, empty, empty, empty], ca.dyn_in(), ca.dyn_out())
-    outputs = ca.Function("loop_outputs", [s, z, p], [q_d, qd_d, u, tau, eps], ["s", "z", "p"],
+    t_out = ca.SX.sym("t")
+    o_qd, o_qdd, _, o_u, o_tau, o_eps = signals(t_out, z)
+    outputs = ca.Function("loop_outputs", [t_out, z], [o_qd, o_qdd, o_u, o_tau, o_eps], ["t", "z"],
                           ["q_d", "qd_d", "u", "tau", "eps"])  # fmt: skip
     if compile_c:
         from ..jit import compiled
