@@ -63,11 +63,14 @@ NB_01_model := -p fast False
 NB_02_gains := -p design $(DESIGN) -p fast False
 NB_03_closed_loop := -p design $(DESIGN) -p runs_dir $(RUNS) -p scenarios "$(SCENARIOS)" -p fast False
 NB_04_safety := -p design $(DESIGN) -p runs_dir $(RUNS) -p fast False
+CAMPAIGN ?= paper-tolerances
+CAMPAIGN_RUNS ?= 100
+NB_05_robustness := -p campaign $(CAMPAIGN) -p runs $(CAMPAIGN_RUNS) -p campaign_dir $(REPORTS)/campaign -p fast False
 
 # Changes only when DESIGN or SCENARIOS change, so that a second `make report` redoes nothing.
 $(PARAMS): FORCE
 	@mkdir -p $(BUILD)
-	@echo "DESIGN=$(DESIGN) SCENARIOS=$(SCENARIOS)" > $@.tmp
+	@echo "DESIGN=$(DESIGN) SCENARIOS=$(SCENARIOS) CAMPAIGN=$(CAMPAIGN) CAMPAIGN_RUNS=$(CAMPAIGN_RUNS)" > $@.tmp
 	@if cmp -s $@.tmp $@; then rm $@.tmp; else mv $@.tmp $@; fi
 
 $(REPORTS)/model_tables.md: $(STAMP) $(PACKAGE_FILES)
@@ -92,7 +95,11 @@ $(RUNS)/.done: $(STAMP) $(PACKAGE_FILES) $(PARAMS) $(DESIGN_FILE) $(SCENARIO_FIL
 	done
 	@touch $@
 
-$(BUILD)/%.ipynb: notebooks/%.py $(STAMP) $(PACKAGE_FILES) $(PARAMS) $(RUNS)/.done
+$(REPORTS)/campaign/summary.json: $(STAMP) $(PACKAGE_FILES) $(PARAMS)
+	@echo "==> Running the campaign $(CAMPAIGN) ($(CAMPAIGN_RUNS) runs, Dask, all cores)"
+	@$(VENV)/bin/exo-design campaign $(CAMPAIGN) --out $(REPORTS)/campaign --set runs=$(CAMPAIGN_RUNS) --quiet > /dev/null
+
+$(BUILD)/%.ipynb: notebooks/%.py $(STAMP) $(PACKAGE_FILES) $(PARAMS) $(RUNS)/.done $(REPORTS)/campaign/summary.json
 	@echo "==> Executing notebook $< (papermill)"
 	@$(VENV)/bin/jupytext --quiet --to ipynb --output $(BUILD)/$*.source.ipynb $<
 	@set -o pipefail; $(VENV)/bin/papermill --no-progress-bar --log-level WARNING --cwd . $(BUILD)/$*.source.ipynb \

@@ -25,6 +25,11 @@ Simulation (issue 5):
   written as a python-control nonlinear I/O system (its update function evaluates the package's
   plant and controller models) and simulated by ``control.input_output_response``; the ratio.
 
+Campaign (issue 7):
+* runs per second of ``paper-tolerances`` (the paper scenario, 20 s each) on a LocalCluster of 1
+  and of 2 worker processes, after a warm-up campaign on the same cluster; the 2-worker figure
+  beside the 1-worker one (target: at least 1.7 times, and at least 4 runs per second).
+
 Targets are printed next to the figures; nothing here asserts a time.
 """
 
@@ -275,6 +280,32 @@ def bench_simulate(quick: bool) -> list[dict]:
     ]  # fmt: skip
 
 
+def _campaign_rate(workers: int, runs: int) -> float:
+    from dask.distributed import LocalCluster
+
+    from exo_design.campaign import load_campaign, run_campaign
+
+    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        with tempfile.TemporaryDirectory() as tmp:
+            warm = load_campaign("paper-tolerances", [f"runs={2 * workers}", "seed=1"])
+            run_campaign(warm, Path(tmp) / "warm", scheduler=cluster.scheduler_address)
+            timed = load_campaign("paper-tolerances", [f"runs={runs}", "seed=2"])
+            t0 = time.perf_counter()
+            run_campaign(timed, Path(tmp) / "timed", scheduler=cluster.scheduler_address)
+            return runs / (time.perf_counter() - t0)
+
+
+def bench_campaign(quick: bool) -> list[dict]:
+    runs = 16 if quick else 60
+    one = _campaign_rate(1, runs)
+    two = _campaign_rate(2, runs)
+    return [
+        {"name": "campaign paper-tolerances, runs per second, 2 workers", "unit": "/s", "value": two,
+         "baseline": one, "baseline_name": "the same with 1 worker", "target": 4.0, "higher_is_better": True,
+         "ratio_target": 1.7},
+    ]  # fmt: skip
+
+
 def bench_fdyn(quick: bool) -> list[dict]:
     import exo_design as ex
 
@@ -307,7 +338,7 @@ def main() -> int:
     ap.add_argument("--quick", action="store_true", help="fewer repeats")
     args = ap.parse_args()
     rows = (bench_start(args.quick) + bench_fdyn(args.quick) + bench_links(args.quick) + bench_certify(args.quick)
-            + bench_simulate(args.quick))  # fmt: skip
+            + bench_simulate(args.quick) + bench_campaign(args.quick))  # fmt: skip
     print(f"{'benchmark':50s} {'median':>10s} {'baseline':>10s} {'ratio':>7s} {'target':>8s}  baseline")
     for r in rows:
         higher = r.pop("higher_is_better", False)

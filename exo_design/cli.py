@@ -12,9 +12,11 @@ Exit codes (also in the README):
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 from . import __version__
 from .errors import ConfigError, ExoDesignError
@@ -255,6 +257,32 @@ def _cmd_claims(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_campaign(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from .campaign import load_campaign, run_campaign, write_outputs
+
+    camp = load_campaign(args.campaign, args.set or ())
+    bar = tqdm(total=camp.runs, unit="run", desc=f"campaign {camp.name}", file=sys.stderr, disable=args.quiet)
+
+    def progress(done: int, total: int) -> None:
+        bar.n = done
+        bar.refresh()
+
+    try:
+        rows = run_campaign(camp, args.out, scheduler=args.scheduler, workers=args.workers, progress=progress)
+    finally:
+        bar.close()
+    paths = write_outputs(rows, args.out)
+    summary = json.loads(Path(args.out, "summary.json").read_text())
+    print(f"{summary['runs']} runs, {summary['failed']} failed; {100 * summary['within_bound']:.1f} % within the "
+          f"bound over the last 5 s; final eps in [{summary['eps_reached'][0]:.4g}, {summary['eps_reached'][2]:.4g}] "
+          f"(eps* {summary['eps_star']:.4g})")  # fmt: skip
+    print("worst runs: " + ", ".join(f"{i} ({v:.3g} rad)" for i, v in summary["worst"]))
+    print(f"wrote {len(paths)} files into {args.out}")
+    return EXIT_OK
+
+
 def _cmd_forms(args: argparse.Namespace) -> int:
     from .model.forms import FORM_BUILDERS
 
@@ -317,6 +345,15 @@ def _parser() -> argparse.ArgumentParser:
     s = sub.add_parser("claims", help="the paper's claims beside what the shipped scenarios measure")
     s.add_argument("--json", metavar="FILE", help="also write the table as JSON")
     s.set_defaults(run=_cmd_claims)
+
+    s = sub.add_parser("campaign", help="a Monte Carlo campaign over tolerances and faults, on Dask (resumable)")
+    s.add_argument("campaign", help="a campaign TOML file, or a shipped name (paper-tolerances)")
+    s.add_argument("--out", required=True, metavar="DIR", help="output folder (per-run rows, table, plots)")
+    s.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, tcp://host:port")
+    s.add_argument("--workers", type=int, help="workers of the local cluster (default: the cores; 0: no Dask)")
+    s.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a campaign field (runs=20)")
+    s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.set_defaults(run=_cmd_campaign)
 
     s = sub.add_parser("audit", help="audit the model forms against the derivation from link data")
     s.add_argument("--links", help="a link table TOML (default: the shipped AKB PUMA 560, joint 6 locked)")

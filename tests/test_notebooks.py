@@ -26,13 +26,16 @@ def executed(tmp_path_factory):
         src = build / f"{path.stem}.source.ipynb"
         nbformat.write(nb, src)
         dst = build / f"{path.stem}.ipynb"
-        papermill.execute_notebook(str(src), str(dst), parameters={"fast": True}, progress_bar=False, cwd=str(REPO))
+        params = {"fast": True}
+        if path.stem == "05_robustness":
+            params["campaign_dir"] = str(build / "campaign")
+        papermill.execute_notebook(str(src), str(dst), parameters=params, progress_bar=False, cwd=str(REPO))
         out[path.stem] = dst
     return build, out
 
 
 def test_there_are_the_four_notebooks():
-    assert [p.stem for p in NOTEBOOKS] == ["01_model", "02_gains", "03_closed_loop", "04_safety"]
+    assert [p.stem for p in NOTEBOOKS] == ["01_model", "02_gains", "03_closed_loop", "04_safety", "05_robustness"]
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
@@ -66,7 +69,7 @@ def test_the_pdf_report_builds_and_holds_what_it_should(executed, tmp_path):
     pages = int(re.search(r"Pages:\s+(\d+)", info).group(1))
     assert 10 <= pages <= 80, pages
     text = subprocess.run(["pdftotext", str(pdf), "-"], capture_output=True, text=True, check=True).stdout
-    for title in ("Contents", "The exoskeleton model", "Gains and certificate", "experiment", "Safety",
+    for title in ("Contents", "The exoskeleton model", "Gains and certificate", "experiment", "Safety", "Robustness",
                   "Audit against the derivation from link data", "claims against the measurements"):  # fmt: skip
         assert title in text, title
     cert = subprocess.run([sys.executable, "-m", "exo_design.cli", "certify", "paper"], capture_output=True, text=True)

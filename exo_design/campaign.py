@@ -1,0 +1,374 @@
+"""Robustness campaigns: many runs of a scenario with varied plants, faults and initial states, on Dask.
+
+A campaign file (TOML; shipped example ``paper-tolerances``)::
+
+    [about]   name = "..."  description = "..."
+    scenario = "paper"                 # a scenario file (relative to the campaign) or shipped name
+    scenario_set = ["horizon=10.0"]    # optional overrides of the scenario (section.key=value)
+    runs = 100
+    seed = 2013
+    [vary]
+    plant = "tolerances"               # or "nominal": the plant's constants uniform within Tables 1-2
+    fault_time = [3.0, 6.0]            # s, uniform: every fault of the scenario moves to this time
+    rho = [1.0, 1.4]                   # the effectiveness fault's level (all joints), uniform
+    friction = [0.0, 1.0]              # N m, the friction fault's level (all joints), uniform
+    initial_q = 0.2                    # rad, uniform spread around the scenario's q0, per joint
+
+Run i draws its values, in a fixed order, from ``numpy.random.default_rng(SeedSequence([seed, i]))``,
+so every run is the same whichever worker runs it and however many there are. Runs execute on a
+Dask cluster (an in-process ``LocalCluster`` sized to the machine by default, or an existing
+scheduler); the driver writes each run's row as JSON into ``DIR/runs/`` (atomically) as it
+completes, so an interrupted campaign resumes with the same command and redoes only the missing
+runs. A run that raises :class:`~exo_design.errors.SimulationError` is recorded as failed, with
+its seed and the reason, and the campaign goes on.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import os
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .config import check_keys, get_number, get_string, parse_toml
+from .design.spec import set_fields
+from .errors import ConfigError, SimulationError
+from .io import atomic_write_json
+from .sim.results import BOUND
+
+__all__ = ["Campaign", "load_campaign", "shipped_campaigns", "run_campaign", "run_one", "campaign_table",
+           "load_rows", "write_outputs", "CampaignSummary"]  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Campaign:
+    """A parsed, checked campaign (see the module docstring)."""
+
+    name: str
+    description: str
+    scenario: str
+    scenario_set: tuple[str, ...]
+    runs: int
+    seed: int
+    vary_plant: bool
+    fault_time: tuple[float, float] | None
+    rho: tuple[float, float] | None
+    friction: tuple[float, float] | None
+    initial_q: float
+    source: str
+    sha256: str
+
+
+def shipped_campaigns() -> tuple[str, ...]:
+    """Names of the campaigns shipped in ``exo_design/data/campaigns``."""
+    folder = resources.files("exo_design.data").joinpath("campaigns")
+    return tuple(sorted(p.name.removesuffix(".toml") for p in folder.iterdir() if p.name.endswith(".toml")))
+
+
+def _range(t: dict[str, Any], key: str, file: str, *, low: float | None = None) -> tuple[float, float] | None:
+    if key not in t:
+        return None
+    v = t[key]
+    if not isinstance(v, list) or len(v) != 2:
+        raise ConfigError(f"expected [low, high], found {v!r}", file=file, key=f"vary.{key}")
+    lo, hi = (get_number({"v": x}, "v", file=file, where=f"vary.{key}") for x in v)
+    if hi < lo or (low is not None and lo < low):
+        bound = f" and low >= {low:g}" if low is not None else ""
+        raise ConfigError(f"expected low <= high{bound}, found [{lo}, {hi}]", file=file, key=f"vary.{key}")
+    return (lo, hi)
+
+
+def parse_campaign(doc: dict[str, Any], *, source: str, base: Path | None, sha256: str = "") -> Campaign:
+    """Check a parsed campaign document."""
+    check_keys(doc, file=source, where="", required={"scenario", "runs"},
+               optional={"about", "scenario_set", "seed", "vary"})  # fmt: skip
+    scen = get_string(doc, "scenario", file=source, where="")
+    if base is not None and (base / scen).is_file():
+        scen = str(base / scen)
+    sset = doc.get("scenario_set", [])
+    if not isinstance(sset, list) or not all(isinstance(x, str) for x in sset):
+        raise ConfigError(f"expected a list of section.key=value strings, found {sset!r}", file=source,
+                          key="scenario_set")  # fmt: skip
+    runs = doc["runs"]
+    if isinstance(runs, bool) or not isinstance(runs, int) or runs < 1:
+        raise ConfigError(f"expected an integer >= 1, found {runs!r}", file=source, key="runs")
+    seed = doc.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigError(f"expected an integer >= 0, found {seed!r}", file=source, key="seed")
+    vary = doc.get("vary", {})
+    check_keys(vary, file=source, where="vary", optional={"plant", "fault_time", "rho", "friction", "initial_q"})
+    plant = get_string(vary, "plant", file=source, where="vary", default="nominal")
+    if plant not in ("nominal", "tolerances"):
+        raise ConfigError(f"expected nominal or tolerances, found {plant!r}", file=source, key="vary.plant")
+    initial_q = get_number(vary, "initial_q", file=source, where="vary") if "initial_q" in vary else 0.0
+    if initial_q < 0:
+        raise ConfigError(f"expected a spread >= 0 (rad), found {initial_q!r}", file=source, key="vary.initial_q")
+    about = doc.get("about", {})
+    check_keys(about, file=source, where="about", optional={"name", "description"})
+    camp = Campaign(
+        name=get_string(about, "name", file=source, where="about", default=Path(source).stem),
+        description=get_string(about, "description", file=source, where="about"), scenario=scen,
+        scenario_set=tuple(sset), runs=runs, seed=seed, vary_plant=plant == "tolerances",
+        fault_time=_range(vary, "fault_time", source, low=0.0), rho=_range(vary, "rho", source, low=1e-9),
+        friction=_range(vary, "friction", source, low=0.0), initial_q=initial_q, source=source, sha256=sha256,
+    )  # fmt: skip
+    sc = _scenario(camp)  # the scenario must load, and the varied faults must exist in it
+    kinds = {f.kind for f in sc.faults}
+    for key, kind in (("rho", "effectiveness"), ("friction", "friction"), ("fault_time", None)):
+        if getattr(camp, key) is not None and ((kind and kind not in kinds) or not sc.faults):
+            raise ConfigError(f"the scenario {camp.scenario!r} has no {kind or ''} fault to vary".replace("  ", " "),
+                              file=source, key=f"vary.{key}")  # fmt: skip
+    if camp.fault_time is not None and camp.fault_time[1] >= sc.horizon:
+        raise ConfigError(f"fault times must end before the horizon {sc.horizon} s", file=source, key="vary.fault_time")
+    return camp
+
+
+def load_campaign(campaign: str | Path, overrides: Iterable[str] = ()) -> Campaign:
+    """Load a campaign file, or a shipped campaign by name, with ``key=value`` overrides (``runs=20``)."""
+    path = Path(campaign)
+    if path.is_file():
+        raw, source, base = path.read_bytes(), str(path), path.parent
+    elif str(campaign) in shipped_campaigns():
+        raw = resources.files("exo_design.data").joinpath("campaigns", f"{campaign}.toml").read_bytes()
+        source, base = str(campaign), None
+    else:
+        raise ConfigError(f"no such file, and not a shipped campaign (shipped: {', '.join(shipped_campaigns())})",
+                          file=str(campaign))  # fmt: skip
+    doc = parse_toml(raw.decode("utf-8", errors="strict"), source)
+    doc = set_fields(doc, overrides, source=source, sections={"about", "vary"}, top_level=True)
+    return parse_campaign(doc, source=source, base=base, sha256=hashlib.sha256(raw).hexdigest())
+
+
+def _scenario(c: Campaign) -> Any:
+    from .sim.scenario import load_scenario
+
+    return load_scenario(c.scenario, c.scenario_set)
+
+
+def draw(c: Campaign, i: int) -> dict[str, Any]:
+    """The varied inputs of run ``i`` (deterministic: its own seed sequence, a fixed draw order)."""
+    from .parameters import load_parameters
+
+    rng = np.random.default_rng(np.random.SeedSequence([c.seed, i]))
+    out: dict[str, Any] = {"run": i, "seed": [c.seed, i]}
+    params = load_parameters()
+    out["plant"] = dict(zip(params.names, params.sample(rng).values, strict=True)) if c.vary_plant else None
+    out["fault_time"] = float(rng.uniform(*c.fault_time)) if c.fault_time else None
+    out["rho"] = float(rng.uniform(*c.rho)) if c.rho else None
+    out["friction"] = float(rng.uniform(*c.friction)) if c.friction else None
+    out["dq0"] = rng.uniform(-c.initial_q, c.initial_q, 5).tolist() if c.initial_q > 0 else [0.0] * 5
+    return out
+
+
+def _variant(c: Campaign, inputs: dict[str, Any]) -> Any:
+    sc = _scenario(c)
+    faults = []
+    for f in sc.faults:
+        if inputs["fault_time"] is not None:
+            f = dataclasses.replace(f, time=inputs["fault_time"])
+        if f.kind == "effectiveness" and inputs["rho"] is not None:
+            f = dataclasses.replace(f, rho=(inputs["rho"],) * 5)
+        if f.kind == "friction" and inputs["friction"] is not None:
+            f = dataclasses.replace(f, f=(inputs["friction"],) * 5)
+        faults.append(f)
+    q0 = tuple(float(a + b) for a, b in zip(sc.q0, inputs["dq0"], strict=True))
+    overrides = tuple(inputs["plant"].items()) if inputs["plant"] else sc.plant_overrides
+    return dataclasses.replace(sc, faults=tuple(faults), q0=q0, plant_overrides=overrides)
+
+
+def run_one(c: Campaign, i: int) -> dict[str, Any]:
+    """Run ``i`` of the campaign: its inputs, and its metrics or the reason it failed (a JSON row)."""
+    from .sim import simulate
+
+    inputs = draw(c, i)
+    row = {"campaign": c.name, "inputs": inputs}
+    try:
+        result = simulate(scenario=_variant(c, inputs), parametric_plant=True)
+    except SimulationError as exc:
+        row.update(status="failed", reason=str(exc), failure_time=exc.time)
+        return row
+    m = dict(result.metrics)
+    m.pop("wall_time", None)
+    row.update(status="ok", metrics=json.loads(json.dumps(m)), eps_star=result.eps_star)
+    return row
+
+
+def _row_path(out: Path, i: int) -> Path:
+    return out / "runs" / f"run_{i:06d}.json"
+
+
+def _done(out: Path, c: Campaign) -> set[int]:
+    """Runs already written for this campaign (a row from another campaign file is not reused)."""
+    done = set()
+    for i in range(c.runs):
+        p = _row_path(out, i)
+        if p.exists():
+            try:
+                row = json.loads(p.read_text())
+            except (OSError, ValueError):
+                continue  # a damaged row is redone
+            if row.get("campaign_sha256") == c.sha256 and row.get("inputs", {}).get("run") == i:
+                done.add(i)
+    return done
+
+
+def run_campaign(c: Campaign, out: str | Path, *, scheduler: str | None = None, workers: int | None = None,
+                 progress: Callable[[int, int], None] | None = None) -> list[dict[str, Any]]:  # fmt: skip
+    """Run (or resume) a campaign into ``out``; return every row, in run order.
+
+    Parameters
+    ----------
+    c : Campaign
+    out : path
+        The output folder (``runs/`` per-run rows, then the table and the plots).
+    scheduler : str, optional
+        Address of an existing Dask scheduler (``tcp://host:port``).
+    workers : int, optional
+        Workers of the in-process LocalCluster (default: the machine's cores); 0 runs in this
+        process without Dask (a reference for the tests).
+    progress : callable, optional
+        progress(completed, total), called as runs complete.
+    """
+    outp = Path(out)
+    (outp / "runs").mkdir(parents=True, exist_ok=True)
+    atomic_write_json(outp / "campaign.json", {**dataclasses.asdict(c), "exo_design_campaign": 1})
+    todo = [i for i in range(c.runs) if i not in _done(outp, c)]
+    completed = c.runs - len(todo)
+    if progress:
+        progress(completed, c.runs)
+
+    def record(row: dict[str, Any]) -> None:
+        nonlocal completed
+        row["campaign_sha256"] = c.sha256
+        atomic_write_json(_row_path(outp, row["inputs"]["run"]), row)
+        completed += 1
+        if progress:
+            progress(completed, c.runs)
+
+    if todo and workers == 0 and scheduler is None:
+        for i in todo:
+            record(run_one(c, i))
+    elif todo:
+        from dask.distributed import Client, LocalCluster, as_completed
+
+        cluster = None
+        if scheduler is None:
+            n = workers or os.cpu_count() or 1
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None)
+            client = Client(cluster)
+        else:
+            client = Client(scheduler)
+        try:
+            futures = client.map(run_one, [c] * len(todo), todo, pure=False)
+            for fut in as_completed(futures):
+                record(fut.result())
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    return [json.loads(_row_path(outp, i).read_text()) for i in range(c.runs)]
+
+
+def load_rows(out: str | Path, c: Campaign) -> list[dict[str, Any]]:
+    """The rows of a finished campaign in ``out`` (``ConfigError`` when runs are missing)."""
+    outp = Path(out)
+    done = _done(outp, c)
+    missing = [i for i in range(c.runs) if i not in done]
+    if missing:
+        raise ConfigError(f"{len(missing)} of {c.runs} runs are missing (run the campaign first)", file=str(outp))
+    return [json.loads(_row_path(outp, i).read_text()) for i in range(c.runs)]
+
+
+@dataclass(frozen=True)
+class CampaignSummary:
+    """The headline numbers of a campaign."""
+
+    runs: int
+    failed: int
+    within_bound: float  # fraction of the successful runs whose ||x1|| stays below the bound over the last 5 s
+    worst: tuple[tuple[int, float], ...]  # (run, max ||x1|| over the last 5 s), worst first
+    eps_star: float
+    eps_reached: tuple[float, float, float]  # min, median, max of the final eps
+    below_eps_star: float  # fraction of the successful runs that end with eps < eps*
+
+
+def campaign_table(rows: list[dict[str, Any]]) -> tuple[Any, CampaignSummary]:
+    """The per-run table (an ``xarray.Dataset`` over ``run``) and the summary."""
+    import xarray as xr
+
+    n = len(rows)
+    ok = np.array([r["status"] == "ok" for r in rows])
+
+    def metric(key: str) -> np.ndarray:
+        vals = [r["metrics"][key] if r["status"] == "ok" else None for r in rows]
+        return np.array([np.nan if v is None else float(v) for v in vals])
+
+    def inp(key: str) -> np.ndarray:
+        return np.array([np.nan if r["inputs"][key] is None else float(r["inputs"][key]) for r in rows])
+
+    peak = np.array([max(r["metrics"]["peak_abs_tau"]) if r["status"] == "ok" else np.nan for r in rows])
+    data = {
+        "status": ("run", np.where(ok, 0, 1).astype(np.int32), {"long_name": "0 ok, 1 failed (SimulationError)"}),
+        "fault_time": ("run", inp("fault_time"), {"units": "s", "long_name": "fault time (NaN: not varied)"}),
+        "rho": ("run", inp("rho"), {"units": "1", "long_name": "actuator effectiveness after the fault"}),
+        "friction": ("run", inp("friction"), {"units": "N m", "long_name": "Coulomb friction after the fault"}),
+        "dq0": (("run", "joint"), np.array([r["inputs"]["dq0"] for r in rows]),
+                {"units": "rad", "long_name": "offset of the initial joint angles"}),
+        "max_x1_last_5s": ("run", metric("max_x1_last_5s"),
+                           {"units": "rad", "long_name": "max ||x1|| over the last 5 s"}),
+        "max_x1": ("run", metric("max_x1"), {"units": "rad", "long_name": "max ||x1||"}),
+        "settle_time": ("run", metric("settle_time"),
+                        {"units": "s", "long_name": "||x1|| below 1e-4 rad from (NaN: never)"}),
+        "n_switches": ("run", metric("n_switches"), {"units": "1", "long_name": "number of switches"}),
+        "final_eps": ("run", metric("final_eps"), {"units": "1", "long_name": "eps at the end of the run"}),
+        "peak_abs_tau": ("run", peak, {"units": "N m", "long_name": "largest |tau| over the joints"}),
+        "peak_observer_error": ("run", metric("peak_observer_error"), {"units": "1", "long_name": "max ||x - x_hat||"}),
+    }  # fmt: skip
+    plants = [r["inputs"]["plant"] for r in rows]
+    if all(p is not None for p in plants) and plants:
+        names = list(plants[0])
+        data["plant"] = (("run", "constant"), np.array([[p[k] for k in names] for p in plants]),
+                         {"long_name": "the plant's constants (kg m^2 or N m)"})  # fmt: skip
+    coords = {"run": np.arange(n, dtype=np.int32), "joint": np.arange(1, 6, dtype=np.int32)}
+    if "plant" in data:
+        coords["constant"] = np.array(names)
+    ds = xr.Dataset({k: xr.Variable(*v) for k, v in data.items()}, coords=coords)
+    last = metric("max_x1_last_5s")
+    eps_star = next((r["eps_star"] for r in rows if r["status"] == "ok"), math.nan)
+    fe = metric("final_eps")[ok]
+    order = np.argsort(-np.nan_to_num(last, nan=-1.0))
+    summary = CampaignSummary(
+        runs=n, failed=int((~ok).sum()),
+        within_bound=float((last[ok] <= BOUND).mean()) if ok.any() else 0.0,
+        worst=tuple((int(i), float(last[i])) for i in order[:5] if ok[i]),
+        eps_star=float(eps_star),
+        eps_reached=(float(fe.min()), float(np.median(fe)), float(fe.max())) if fe.size else (math.nan,) * 3,
+        below_eps_star=float((fe < eps_star).mean()) if fe.size else 0.0,
+    )  # fmt: skip
+    reasons = [r.get("reason", "") for r in rows]
+    ds["reason"] = xr.Variable(("run",), np.array(reasons, dtype=f"S{max(1, max(len(x) for x in reasons))}"),
+                               {"long_name": "why a failed run failed"})  # fmt: skip
+    ds.attrs.update({"title": f"exo_design campaign {rows[0]['campaign']!r}" if rows else "exo_design campaign",
+                     "summary": json.dumps(dataclasses.asdict(summary))})  # fmt: skip
+    return ds, summary
+
+
+def write_outputs(rows: list[dict[str, Any]], out: str | Path) -> list[Path]:
+    """The table (NetCDF), the summary (JSON) and the summary plots (PNG) into ``out``."""
+    from .campaign_plots import write_campaign_figures
+
+    outp = Path(out)
+    ds, summary = campaign_table(rows)
+    tmp = outp / ".table.nc.tmp"
+    ds.to_netcdf(tmp, engine="scipy")
+    os.replace(tmp, outp / "table.nc")
+    paths = [outp / "table.nc", atomic_write_json(outp / "summary.json", dataclasses.asdict(summary))]
+    return paths + write_campaign_figures(ds, summary, outp)
