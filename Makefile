@@ -15,7 +15,7 @@ BUILD := $(REPORTS)/build
 NOTEBOOKS := $(wildcard notebooks/*.py)
 # pip's notes about find-links folders absent on this machine are noise; everything else is shown.
 PIPFILTER := { grep -v "^WARNING: Location 'file://" || true; }
-PACKAGE_FILES := $(shell find exo_design -name '*.py' -o -name '*.toml' 2>/dev/null)
+PACKAGE_FILES := $(shell find exo_design -name '*.py' -o -name '*.toml' -o -name '*.j2' -o -name '*.json' 2>/dev/null)
 
 .PHONY: all venv test report bench lint clean tex help FORCE
 .DEFAULT_GOAL := help
@@ -44,10 +44,9 @@ test: $(STAMP)
 
 lint: $(STAMP)
 	@$(VENV)/bin/ruff check exo_design tests notebooks benchmarks
-	@$(VENV)/bin/ruff format --check exo_design tests notebooks benchmarks || true
 
 bench: $(STAMP)
-	@echo "==> Running the benchmarks (medians; see benchmarks/README.md)"
+	@echo "==> Running the benchmarks (medians beside their baselines; what each measures: benchmarks/run.py)"
 	@$(PY) benchmarks/run.py --out $(REPORTS)/bench.json
 
 # The report. `make report DESIGN=my.toml SCENARIOS="a.toml b.toml"` builds it for another design.

@@ -32,13 +32,12 @@ import math
 import os
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .config import check_keys, get_number, get_string, parse_toml
+from .config import check_keys, get_number, get_string, read_input, shipped_names
 from .design.spec import set_fields
 from .errors import ConfigError, SimulationError
 from .io import atomic_write_json
@@ -69,8 +68,7 @@ class Campaign:
 
 def shipped_campaigns() -> tuple[str, ...]:
     """Names of the campaigns shipped in ``exo_design/data/campaigns``."""
-    folder = resources.files("exo_design.data").joinpath("campaigns")
-    return tuple(sorted(p.name.removesuffix(".toml") for p in folder.iterdir() if p.name.endswith(".toml")))
+    return shipped_names("campaigns")
 
 
 def _range(t: dict[str, Any], key: str, file: str, *, low: float | None = None) -> tuple[float, float] | None:
@@ -133,16 +131,7 @@ def parse_campaign(doc: dict[str, Any], *, source: str, base: Path | None, sha25
 
 def load_campaign(campaign: str | Path, overrides: Iterable[str] = ()) -> Campaign:
     """Load a campaign file, or a shipped campaign by name, with ``key=value`` overrides (``runs=20``)."""
-    path = Path(campaign)
-    if path.is_file():
-        raw, source, base = path.read_bytes(), str(path), path.parent
-    elif str(campaign) in shipped_campaigns():
-        raw = resources.files("exo_design.data").joinpath("campaigns", f"{campaign}.toml").read_bytes()
-        source, base = str(campaign), None
-    else:
-        raise ConfigError(f"no such file, and not a shipped campaign (shipped: {', '.join(shipped_campaigns())})",
-                          file=str(campaign))  # fmt: skip
-    doc = parse_toml(raw.decode("utf-8", errors="strict"), source)
+    doc, raw, source, base = read_input(campaign, "campaigns", "campaign")
     doc = set_fields(doc, overrides, source=source, sections={"about", "vary"}, top_level=True)
     return parse_campaign(doc, source=source, base=base, sha256=hashlib.sha256(raw).hexdigest())
 

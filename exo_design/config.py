@@ -16,7 +16,7 @@ from typing import Any
 
 from .errors import ConfigError
 
-__all__ = ["read_toml", "read_data_toml", "get_number", "get_string", "check_keys"]
+__all__ = ["read_toml", "read_data_toml", "get_number", "get_string", "check_keys", "shipped_names", "read_input"]
 
 
 def read_toml(path: str | Path) -> dict[str, Any]:
@@ -58,6 +58,40 @@ def read_data_toml(name: str) -> tuple[dict[str, Any], str]:
     """Read a TOML file shipped in ``exo_design/data``; return the document and its path."""
     ref = resources.files("exo_design.data").joinpath(name)
     return parse_toml(ref.read_text(encoding="utf-8"), str(ref)), str(ref)
+
+
+def shipped_names(folder: str) -> tuple[str, ...]:
+    """Names of the TOML files shipped in ``exo_design/data/<folder>`` (without the extension)."""
+    ref = resources.files("exo_design.data").joinpath(folder)
+    return tuple(sorted(p.name.removesuffix(".toml") for p in ref.iterdir() if p.name.endswith(".toml")))
+
+
+def read_input(arg: str | Path, folder: str, what: str) -> tuple[dict[str, Any], bytes, str, Path | None]:
+    """Read an input given as a file path or as the name of a shipped file of ``folder``.
+
+    Returns the parsed document, the raw bytes (for the input's hash), the source label (the path,
+    or the shipped name) and the folder relative paths in the input refer to (None if shipped).
+
+    Raises
+    ------
+    ConfigError
+        For a path that is no file and no shipped name (the shipped ones are listed), text that
+        is not UTF-8, or malformed TOML.
+    """
+    path = Path(arg)
+    if path.is_file():
+        raw, source, base = path.read_bytes(), str(path), path.parent
+    elif str(arg) in shipped_names(folder):
+        raw = resources.files("exo_design.data").joinpath(folder, f"{arg}.toml").read_bytes()
+        source, base = str(arg), None
+    else:
+        names = ", ".join(shipped_names(folder))
+        raise ConfigError(f"no such file, and not a shipped {what} (shipped: {names})", file=str(arg))
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"not UTF-8 text ({exc.reason})", file=source) from None
+    return parse_toml(text, source), raw, source, base
 
 
 def check_keys(

@@ -24,11 +24,10 @@ import math
 import tomllib
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from ..config import check_keys, get_number, get_string, parse_toml
+from ..config import check_keys, get_number, get_string, read_input, shipped_names
 from ..errors import ConfigError
 
 __all__ = ["Design", "load_design", "parse_design", "shipped_designs", "apply_overrides", "set_fields"]
@@ -123,8 +122,7 @@ class Design:
 
 def shipped_designs() -> tuple[str, ...]:
     """Names of the designs shipped in ``exo_design/data/designs``."""
-    folder = resources.files("exo_design.data").joinpath("designs")
-    return tuple(sorted(p.name.removesuffix(".toml") for p in folder.iterdir() if p.name.endswith(".toml")))
+    return shipped_names("designs")
 
 
 def _poles(value: Any, *, file: str, key: str) -> tuple[complex, complex]:
@@ -294,20 +292,6 @@ def load_design(design: str | Path, overrides: Iterable[str] = ()) -> Design:
         For a missing file or unknown name (listing the shipped ones), malformed TOML, or any
         invalid field (naming the file and the field).
     """
-    path = Path(design)
-    if path.is_file():
-        raw = path.read_bytes()
-        source = str(path)
-    elif str(design) in shipped_designs():
-        ref = resources.files("exo_design.data").joinpath("designs", f"{design}.toml")
-        raw = ref.read_bytes()
-        source = str(design)
-    else:
-        names = ", ".join(shipped_designs())
-        raise ConfigError(f"no such file, and not a shipped design (shipped: {names})", file=str(design))
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise ConfigError(f"not UTF-8 text ({exc.reason})", file=source) from None
-    doc = apply_overrides(parse_toml(text, source), overrides, source=source)
+    doc, raw, source, _ = read_input(design, "designs", "design")
+    doc = apply_overrides(doc, overrides, source=source)
     return parse_design(doc, source=source, sha256=hashlib.sha256(raw).hexdigest())

@@ -35,11 +35,10 @@ import itertools
 import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from ..config import check_keys, get_number, get_string, parse_toml
+from ..config import check_keys, get_number, get_string, read_input, shipped_names
 from ..design.spec import Design, load_design, parse_design, set_fields
 from ..errors import ConfigError
 from ..parameters import load_parameters
@@ -132,8 +131,7 @@ class Scenario:
 
 def shipped_scenarios() -> tuple[str, ...]:
     """Names of the scenarios shipped in ``exo_design/data/scenarios``."""
-    folder = resources.files("exo_design.data").joinpath("scenarios")
-    return tuple(sorted(p.name.removesuffix(".toml") for p in folder.iterdir() if p.name.endswith(".toml")))
+    return shipped_names("scenarios")
 
 
 def _vector(table: Mapping[str, Any], key: str, *, file: str, where: str, n: int = N,
@@ -348,20 +346,7 @@ def parse_scenario(doc: Mapping[str, Any], *, source: str, base: Path | None = N
 
 def load_scenario(scenario: str | Path, overrides: Iterable[str] = ()) -> Scenario:
     """Load a scenario file, or a shipped scenario by name, with ``section.key=value`` overrides."""
-    path = Path(scenario)
-    if path.is_file():
-        raw, source, base = path.read_bytes(), str(path), path.parent
-    elif str(scenario) in shipped_scenarios():
-        raw = resources.files("exo_design.data").joinpath("scenarios", f"{scenario}.toml").read_bytes()
-        source, base = str(scenario), None
-    else:
-        raise ConfigError(f"no such file, and not a shipped scenario (shipped: {', '.join(shipped_scenarios())})",
-                          file=str(scenario))  # fmt: skip
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise ConfigError(f"not UTF-8 text ({exc.reason})", file=source) from None
-    doc = parse_toml(text, source)
+    doc, raw, source, base = read_input(scenario, "scenarios", "scenario")
     doc = _scenario_overrides(doc, list(overrides), source)
     return parse_scenario(doc, source=source, base=base, sha256=hashlib.sha256(raw).hexdigest())
 
