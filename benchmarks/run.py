@@ -344,7 +344,8 @@ def main() -> int:
         higher = r.pop("higher_is_better", False)
         r["ratio"] = r["value"] / r["baseline"] if higher else r["baseline"] / r["value"]  # > 1: better than baseline
         r["meets_target"] = r["value"] >= r["target"] if higher else r["value"] <= r["target"]
-        target = "-" if r["target"] == float("inf") else "<=" + format(r["target"], "g") + r["unit"]
+        sign = ">=" if higher else "<="
+        target = "-" if r["target"] == float("inf") else sign + format(r["target"], "g") + r["unit"]
         print(f"{r['name']:50s} {r['value']:9.3g}{r['unit']:>1s} {r['baseline']:9.3g}{r['unit']:>1s} "
               f"{r['ratio']:6.1f}x {target:>8s}  {r['baseline_name']}")  # fmt: skip
         if r["target"] == float("inf"):
