@@ -123,19 +123,10 @@ def _entry_findings(form: str, comparisons: list[EntryComparison], moved: list[t
             aspects["pure number"] = ("a term with no constant on " + ", ".join(c.pure_numbers[:4]),
                                       "every coefficient a constant", "a dimensionless number where an inertia "
                                       "belongs (a lost bracket or a dropped constant)")  # fmt: skip
-        if c.entry not in moved_from:
-            for line in c.constants:
-                name, rest = line.split(": ", 1)
-                form_part, der_part = rest.removeprefix("form ").split("; derivation ")
-                if name == "1" or form_part == "0" or der_part == "0":
-                    continue
-                f_mon = {t.strip().lstrip("-0123456789*/ ") for t in form_part.replace(" - ", " + ").split(" + ")}
-                d_mon = {t.strip().lstrip("-0123456789*/ ") for t in der_part.replace(" - ", " + ").split(" + ")}
-                if not f_mon & d_mon:
-                    prev = aspects.get("wrong angle", ("", "", ""))
-                    aspects["wrong angle"] = ((prev[0] + "; " if prev[0] else "") + f"{name}*({form_part})",
-                                              (prev[1] + "; " if prev[1] else "") + f"{name}*({der_part})",
-                                              "a constant multiplies other trig monomials than in the derivation")
+        if c.wrong_angles and c.entry not in moved_from:  # a moved term's angles are the target's business
+            aspects["wrong angle"] = ("; ".join(f"{n}*({f})" for n, f, _ in c.wrong_angles),
+                                      "; ".join(f"{n}*({r})" for n, _, r in c.wrong_angles),
+                                      "a constant multiplies other trig monomials than in the derivation")  # fmt: skip
         if c.extra_constants or c.lacking_constants:
             clash = [f"name clash: the paper's {x} here is AKB's {x} ({y} in this package); read so, the entry is "
                      "right" for x, y in c.name_clashes]  # fmt: skip

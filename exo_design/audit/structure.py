@@ -85,6 +85,7 @@ class EntryComparison:
     pure_numbers: tuple[str, ...] = ()  # monomials whose coefficient has a pure-number part
     constants: tuple[str, ...] = ()  # per-constant differences against "full"
     factors: tuple[str, ...] = ()  # constants whose terms are all a fixed multiple of the derivation's
+    wrong_angles: tuple[tuple[str, str, str], ...] = ()  # (constant, form's terms, derivation's terms), disjoint
     extra_constants: tuple[str, ...] = ()  # constants the form uses here and the derivation does not
     lacking_constants: tuple[str, ...] = ()  # the reverse
     name_clashes: tuple[tuple[str, str], ...] = ()  # (paper's name, constant it must be) confirmed numerically
@@ -268,16 +269,20 @@ def compare_form(ar: AuditRing, fp: FormPolys, recomputed: np.ndarray, *, akb: d
             elif abs(rv - dv) > 1e-9 * sc:
                 wrong.append(term)
         # Constant by constant against "full" (the derivation's terms with names).
-        consts, extra, lacking = [], [], []
+        consts, extra, lacking, angles = [], [], [], []
         fb, rb = _by_constant(f_content), _by_constant(r_content)
         for con in sorted(set(fb) | set(rb), key=lambda c: ar.tr.const_label(c)):
             if fb.get(con) != rb.get(con):
                 name = ar.tr.const_label(con)
-                consts.append(f"{name}: form {_trig_text(ar, fb.get(con))}; derivation {_trig_text(ar, rb.get(con))}")
+                f_text, r_text = _trig_text(ar, fb.get(con)), _trig_text(ar, rb.get(con))
+                consts.append(f"{name}: form {f_text}; derivation {r_text}")
                 if con not in rb and sum(con) == 1:
                     extra.append(name)
                 if con not in fb and sum(con) == 1:
                     lacking.append(name)
+                # A wrong angle: the constant multiplies only monomials the derivation gives it none of.
+                if sum(con) == 1 and fb.get(con) and rb.get(con) and not set(fb[con]) & set(rb[con]):
+                    angles.append((name, f_text, r_text))
         factors = tuple(factor_differences(ar, fb, rb))
         clashes: list[tuple[str, str]] = []
         if wrong and akb:  # read every extra constant as the one whose AKB name it bears, all at once
@@ -302,6 +307,7 @@ def compare_form(ar: AuditRing, fp: FormPolys, recomputed: np.ndarray, *, akb: d
             out.append(EntryComparison(
                 form=fp.name, entry=label, kind=kind, spurious=tuple(spurious), missing=tuple(missing),
                 wrong=tuple(wrong), pure_numbers=tuple(pure), constants=tuple(consts), factors=factors,
+                wrong_angles=tuple(angles),
                 extra_constants=tuple(extra), lacking_constants=tuple(lacking), effect=float(np.abs(delta).max()),
                 at_zero=(float(f0), float(d0)), name_clashes=tuple(clashes),
             ))  # fmt: skip

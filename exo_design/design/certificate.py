@@ -174,7 +174,7 @@ def certify_many(designs: Sequence[Design | str | Path]) -> list[Certificate]:
         d_opt, at = optimize_d_many(norms[opt], lo, hi, c[opt], rlo[opt], rhi[opt])
         dval[opt], at_bound[opt] = d_opt, at
     eps_w, rho_w, c_w = worst_case_many(norms, dval, c, rlo, rhi)
-    eps_cas, resid = eps_star_casadi(dval, c_w, rho_w, norms, residual=True)
+    _, resid = eps_star_casadi(dval, c_w, rho_w, norms, residual=True)  # Newton's g(eps*) at the worst case
     eps_cf = eps_star_closed_form(dval, c_w, rho_w, norms)
     operating = np.array([d.eps if d.eps is not None else np.nan for d in ds])
     check_at = np.where(np.isnan(operating), np.where(np.isfinite(eps_w), eps_w, 1.0), operating)
@@ -234,7 +234,6 @@ def certify_many(designs: Sequence[Design | str | Path]) -> list[Certificate]:
             "eps_star_closed_form": _num(float(eps_cf[i])),
             "eps_star_relative_difference": diff,
             "eps_star_newton_residual": float(abs(resid[i])) if math.isfinite(float(resid[i])) else None,
-            "eps_star_recheck": _num(float(eps_cas[i])),
             "worst_rho": float(rho_w[i]), "worst_c": float(c_w[i]),
             "d": float(dval[i]), "d_optimized": bool(opt[i]), "d_at_bound": bool(at_bound[i]),
             "operating_eps": des.eps,
