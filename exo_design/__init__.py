@@ -31,8 +31,7 @@ from .errors import (
     TranslationError,
     UnknownFormError,
 )
-
-__version__ = "0.1.0"
+from .version import __version__
 
 __all__ = [
     "__version__",

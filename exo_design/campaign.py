@@ -20,7 +20,18 @@ Dask cluster (an in-process ``LocalCluster`` sized to the machine by default, or
 scheduler); the driver writes each run's row as JSON into ``DIR/runs/`` (atomically) as it
 completes, so an interrupted campaign resumes with the same command and redoes only the missing
 runs. A run that raises :class:`~exo_design.errors.SimulationError` is recorded as failed, with
-its seed and the reason, and the campaign goes on.
+its seed and the reason, and the campaign goes on; so does any other error inside a run (recorded
+with its type), so that no worker prints a traceback.
+
+A resumed campaign proves that the rows in ``DIR`` are its own: every row and ``DIR/campaign.json``
+carry the campaign's key, the SHA-256 of the *effective* campaign (after ``--set``: the seed, the
+variations, the scenario's content and overrides, the design's content; everything but ``runs``,
+since row i depends only on the rest and on i). A folder that holds rows of another campaign is
+refused with exit code 2 instead of being mixed into the table.
+
+Limits (README): runs <= :data:`MAX_RUNS`; workers in [0, :data:`MAX_WORKERS`]; a scheduler address
+``tcp://host:port`` that answers within :data:`SCHEDULER_TIMEOUT` seconds; rho within (0, 1e3],
+friction within [0, 1e4] N m, initial_q within 10 rad.
 """
 
 from __future__ import annotations
@@ -28,8 +39,11 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import logging
 import math
 import os
+import re
+import warnings
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -37,14 +51,20 @@ from typing import Any
 
 import numpy as np
 
-from .config import check_keys, get_number, get_string, read_input, shipped_names
+from .config import check_keys, describe, get_number, get_range, get_string, read_input, shipped_names
 from .design.spec import set_fields
-from .errors import ConfigError, SimulationError
-from .io import atomic_write_json
+from .errors import ConfigError, ExoDesignError, SimulationError
+from .io import atomic_write_json, atomic_write_with, check_output_dir
 from .sim.results import BOUND
 
 __all__ = ["Campaign", "load_campaign", "shipped_campaigns", "run_campaign", "run_one", "campaign_table",
            "load_rows", "write_outputs", "CampaignSummary"]  # fmt: skip
+
+
+MAX_RUNS = 100_000
+MAX_WORKERS = 64
+SCHEDULER_TIMEOUT = 5.0  # s
+_LIMITS = {"rho": (1e-9, 1e3), "friction": (0.0, 1e4), "fault_time": (0.0, 3600.0), "initial_q": (0.0, 10.0)}
 
 
 @dataclass(frozen=True)
@@ -64,6 +84,7 @@ class Campaign:
     initial_q: float
     source: str
     sha256: str
+    key: str = ""  # SHA-256 of the effective campaign (everything but runs); rows carry it
 
 
 def shipped_campaigns() -> tuple[str, ...]:
@@ -78,9 +99,9 @@ def _range(t: dict[str, Any], key: str, file: str, *, low: float | None = None) 
     if not isinstance(v, list) or len(v) != 2:
         raise ConfigError(f"expected [low, high], found {v!r}", file=file, key=f"vary.{key}")
     lo, hi = (get_number({"v": x}, "v", file=file, where=f"vary.{key}") for x in v)
-    if hi < lo or (low is not None and lo < low):
-        bound = f" and low >= {low:g}" if low is not None else ""
-        raise ConfigError(f"expected low <= high{bound}, found [{lo}, {hi}]", file=file, key=f"vary.{key}")
+    a, b = _LIMITS[key]
+    if hi < lo or lo < a or hi > b:
+        raise ConfigError(f"expected {a:g} <= low <= high <= {b:g}, found [{lo}, {hi}]", file=file, key=f"vary.{key}")
     return (lo, hi)
 
 
@@ -96,29 +117,32 @@ def parse_campaign(doc: dict[str, Any], *, source: str, base: Path | None, sha25
         raise ConfigError(f"expected a list of section.key=value strings, found {sset!r}", file=source,
                           key="scenario_set")  # fmt: skip
     runs = doc["runs"]
-    if isinstance(runs, bool) or not isinstance(runs, int) or runs < 1:
-        raise ConfigError(f"expected an integer >= 1, found {runs!r}", file=source, key="runs")
+    if isinstance(runs, bool) or not isinstance(runs, int) or not 1 <= runs <= MAX_RUNS:
+        raise ConfigError(f"expected an integer in [1, {MAX_RUNS}], found {describe(runs)}", file=source, key="runs")
     seed = doc.get("seed", 0)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ConfigError(f"expected an integer >= 0, found {seed!r}", file=source, key="seed")
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
+        raise ConfigError(f"expected an integer in [0, 2^63), found {describe(seed)}", file=source, key="seed")
     vary = doc.get("vary", {})
     check_keys(vary, file=source, where="vary", optional={"plant", "fault_time", "rho", "friction", "initial_q"})
     plant = get_string(vary, "plant", file=source, where="vary", default="nominal")
     if plant not in ("nominal", "tolerances"):
         raise ConfigError(f"expected nominal or tolerances, found {plant!r}", file=source, key="vary.plant")
-    initial_q = get_number(vary, "initial_q", file=source, where="vary") if "initial_q" in vary else 0.0
-    if initial_q < 0:
-        raise ConfigError(f"expected a spread >= 0 (rad), found {initial_q!r}", file=source, key="vary.initial_q")
+    initial_q = (get_range(vary, "initial_q", file=source, where="vary", low=0.0, high=_LIMITS["initial_q"][1],
+                           unit="rad") if "initial_q" in vary else 0.0)  # fmt: skip
     about = doc.get("about", {})
     check_keys(about, file=source, where="about", optional={"name", "description"})
     camp = Campaign(
         name=get_string(about, "name", file=source, where="about", default=Path(source).stem),
         description=get_string(about, "description", file=source, where="about"), scenario=scen,
         scenario_set=tuple(sset), runs=runs, seed=seed, vary_plant=plant == "tolerances",
-        fault_time=_range(vary, "fault_time", source, low=0.0), rho=_range(vary, "rho", source, low=1e-9),
-        friction=_range(vary, "friction", source, low=0.0), initial_q=initial_q, source=source, sha256=sha256,
+        fault_time=_range(vary, "fault_time", source), rho=_range(vary, "rho", source),
+        friction=_range(vary, "friction", source), initial_q=initial_q, source=source, sha256=sha256,
     )  # fmt: skip
-    sc = _scenario(camp)  # the scenario must load, and the varied faults must exist in it
+    try:
+        sc = _scenario(camp)  # the scenario must load, and the varied faults must exist in it
+    except ConfigError as exc:
+        raise ConfigError(f"names a scenario that cannot be used: {exc}", file=source, key="scenario") from None
+    camp = dataclasses.replace(camp, key=_effective_key(camp, sc))
     kinds = {f.kind for f in sc.faults}
     for key, kind in (("rho", "effectiveness"), ("friction", "friction"), ("fault_time", None)):
         if getattr(camp, key) is not None and ((kind and kind not in kinds) or not sc.faults):
@@ -127,6 +151,18 @@ def parse_campaign(doc: dict[str, Any], *, source: str, base: Path | None, sha25
     if camp.fault_time is not None and camp.fault_time[1] >= sc.horizon:
         raise ConfigError(f"fault times must end before the horizon {sc.horizon} s", file=source, key="vary.fault_time")
     return camp
+
+
+def _effective_key(c: Campaign, sc: Any) -> str:
+    """SHA-256 of what a run's row depends on: the campaign after overrides (but runs), the scenario, the design."""
+    fields = dataclasses.asdict(c)
+    for k in ("runs", "source", "sha256", "key", "scenario"):
+        fields.pop(k)
+    fields["scenario_content"] = sc.sha256
+    fields["scenario_source"] = sc.source
+    fields["design"] = sc.design.canonical_sha256()
+    text = json.dumps(fields, sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def load_campaign(campaign: str | Path, overrides: Iterable[str] = ()) -> Campaign:
@@ -180,12 +216,21 @@ def run_one(c: Campaign, i: int) -> dict[str, Any]:
     inputs = draw(c, i)
     row = {"campaign": c.name, "inputs": inputs}
     try:
-        result = simulate(scenario=_variant(c, inputs), parametric_plant=True)
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore")
+            result = simulate(scenario=_variant(c, inputs), parametric_plant=True)
     except SimulationError as exc:
         row.update(status="failed", reason=str(exc), failure_time=exc.time)
         return row
+    except ExoDesignError as exc:  # a sampled plant refused (M not positive definite), a failed computation
+        row.update(status="failed", reason=f"{type(exc).__name__}: {exc}", failure_time=None)
+        return row
+    except Exception as exc:
+        row.update(status="failed", reason=f"internal error: {type(exc).__name__}: {exc}", failure_time=None)
+        return row
     m = dict(result.metrics)
     m.pop("wall_time", None)
+    m.pop("integration_time", None)  # timings are not results: rows are equal whatever the machine
     row.update(status="ok", metrics=json.loads(json.dumps(m)), eps_star=result.eps_star)
     return row
 
@@ -194,19 +239,50 @@ def _row_path(out: Path, i: int) -> Path:
     return out / "runs" / f"run_{i:06d}.json"
 
 
+def _read_row(p: Path) -> dict[str, Any] | None:
+    try:
+        row = json.loads(p.read_text())
+    except (OSError, ValueError):
+        return None  # a damaged row (a kill mid-write cannot make one: rows are renamed into place)
+    return row if isinstance(row, dict) else None
+
+
 def _done(out: Path, c: Campaign) -> set[int]:
-    """Runs already written for this campaign (a row from another campaign file is not reused)."""
+    """Runs already written for this campaign (their rows carry its key)."""
     done = set()
     for i in range(c.runs):
-        p = _row_path(out, i)
-        if p.exists():
-            try:
-                row = json.loads(p.read_text())
-            except (OSError, ValueError):
-                continue  # a damaged row is redone
-            if row.get("campaign_sha256") == c.sha256 and row.get("inputs", {}).get("run") == i:
-                done.add(i)
+        row = _read_row(_row_path(out, i))
+        if row is not None and row.get("campaign_key") == c.key and row.get("inputs", {}).get("run") == i:
+            done.add(i)
     return done
+
+
+def check_resumable(c: Campaign, out: str | Path) -> None:
+    """Refuse an output folder that holds another campaign's rows (exit 2), before any run.
+
+    Raises
+    ------
+    ConfigError
+        Naming the folder, when ``campaign.json`` or any row there carries another key.
+    """
+    outp = Path(out)
+    meta = outp / "campaign.json"
+    if meta.exists():
+        try:
+            old = json.loads(meta.read_text())
+        except (OSError, ValueError):
+            old = {}
+        if not isinstance(old, dict) or old.get("key") != c.key:
+            raise ConfigError("holds the rows of another campaign (another seed, variation, scenario or design "
+                              "than this one after --set): give another --out, or remove the folder",
+                              file=str(outp), key="--out")  # fmt: skip
+    rows = outp / "runs"
+    if rows.is_dir():
+        for p in sorted(rows.glob("run_*.json")):
+            row = _read_row(p)
+            if row is not None and row.get("campaign_key") != c.key:
+                raise ConfigError(f"holds a row of another campaign ({p.name}): give another --out, or remove the "
+                                  "folder", file=str(outp), key="--out")  # fmt: skip
 
 
 def run_campaign(c: Campaign, out: str | Path, *, scheduler: str | None = None, workers: int | None = None,
@@ -227,8 +303,17 @@ def run_campaign(c: Campaign, out: str | Path, *, scheduler: str | None = None, 
         progress(completed, total), called as runs complete.
     """
     outp = Path(out)
-    (outp / "runs").mkdir(parents=True, exist_ok=True)
-    atomic_write_json(outp / "campaign.json", {**dataclasses.asdict(c), "exo_design_campaign": 1})
+    check_output_dir(outp, field="--out")
+    check_resumable(c, outp)
+    if workers is not None and not 0 <= workers <= MAX_WORKERS:
+        raise ConfigError(f"expected a number of workers in [0, {MAX_WORKERS}], found {workers}", key="--workers")
+    if scheduler is not None and not re.fullmatch(r"(tcp|tls)://[A-Za-z0-9_.\-\[\]:]+:\d{1,5}", scheduler):
+        raise ConfigError(f"expected a Dask scheduler address tcp://host:port, found {scheduler!r}", key="--scheduler")
+    try:
+        (outp / "runs").mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigError(f"cannot create the folder ({exc.strerror})", file=str(outp), key="--out") from None
+    atomic_write_json(outp / "campaign.json", {**dataclasses.asdict(c), "exo_design_campaign": 2})
     todo = [i for i in range(c.runs) if i not in _done(outp, c)]
     completed = c.runs - len(todo)
     if progress:
@@ -237,6 +322,7 @@ def run_campaign(c: Campaign, out: str | Path, *, scheduler: str | None = None, 
     def record(row: dict[str, Any]) -> None:
         nonlocal completed
         row["campaign_sha256"] = c.sha256
+        row["campaign_key"] = c.key
         atomic_write_json(_row_path(outp, row["inputs"]["run"]), row)
         completed += 1
         if progress:
@@ -251,10 +337,15 @@ def run_campaign(c: Campaign, out: str | Path, *, scheduler: str | None = None, 
         cluster = None
         if scheduler is None:
             n = workers or os.cpu_count() or 1
-            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None)
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                                   silence_logs=logging.CRITICAL)  # fmt: skip
             client = Client(cluster)
         else:
-            client = Client(scheduler)
+            try:
+                client = Client(scheduler, timeout=f"{SCHEDULER_TIMEOUT}s")
+            except (OSError, TimeoutError, ValueError) as exc:
+                raise ConfigError(f"no Dask scheduler answered within {SCHEDULER_TIMEOUT:g} s "
+                                  f"({type(exc).__name__})", file=scheduler, key="--scheduler") from None  # fmt: skip
         try:
             futures = client.map(run_one, [c] * len(todo), todo, pure=False)
             for fut in as_completed(futures):
@@ -284,8 +375,8 @@ class CampaignSummary:
     failed: int
     within_bound: float  # fraction of the successful runs whose ||x1|| stays below the bound over the last 5 s
     worst: tuple[tuple[int, float], ...]  # (run, max ||x1|| over the last 5 s), worst first
-    eps_star: float
-    eps_reached: tuple[float, float, float]  # min, median, max of the final eps
+    eps_star: float | None  # None when no run succeeded
+    eps_reached: tuple[float, float, float] | None  # min, median, max of the final eps (None: no run succeeded)
     below_eps_star: float  # fraction of the successful runs that end with eps < eps*
 
 
@@ -331,16 +422,16 @@ def campaign_table(rows: list[dict[str, Any]]) -> tuple[Any, CampaignSummary]:
         coords["constant"] = np.array(names)
     ds = xr.Dataset({k: xr.Variable(*v) for k, v in data.items()}, coords=coords)
     last = metric("max_x1_last_5s")
-    eps_star = next((r["eps_star"] for r in rows if r["status"] == "ok"), math.nan)
+    eps_star = next((r["eps_star"] for r in rows if r["status"] == "ok"), None)
     fe = metric("final_eps")[ok]
     order = np.argsort(-np.nan_to_num(last, nan=-1.0))
     summary = CampaignSummary(
         runs=n, failed=int((~ok).sum()),
         within_bound=float((last[ok] <= BOUND).mean()) if ok.any() else 0.0,
         worst=tuple((int(i), float(last[i])) for i in order[:5] if ok[i]),
-        eps_star=float(eps_star),
-        eps_reached=(float(fe.min()), float(np.median(fe)), float(fe.max())) if fe.size else (math.nan,) * 3,
-        below_eps_star=float((fe < eps_star).mean()) if fe.size else 0.0,
+        eps_star=float(eps_star) if eps_star is not None and math.isfinite(eps_star) else None,
+        eps_reached=(float(fe.min()), float(np.median(fe)), float(fe.max())) if fe.size else None,
+        below_eps_star=float((fe < eps_star).mean()) if fe.size and eps_star is not None else 0.0,
     )  # fmt: skip
     reasons = [r.get("reason", "") for r in rows]
     ds["reason"] = xr.Variable(("run",), np.array(reasons, dtype=f"S{max(1, max(len(x) for x in reasons))}"),
@@ -356,8 +447,6 @@ def write_outputs(rows: list[dict[str, Any]], out: str | Path) -> list[Path]:
 
     outp = Path(out)
     ds, summary = campaign_table(rows)
-    tmp = outp / ".table.nc.tmp"
-    ds.to_netcdf(tmp, engine="scipy")
-    os.replace(tmp, outp / "table.nc")
+    atomic_write_with(outp / "table.nc", lambda tmp: ds.to_netcdf(tmp, engine="h5netcdf"))
     paths = [outp / "table.nc", atomic_write_json(outp / "summary.json", dataclasses.asdict(summary))]
     return paths + write_campaign_figures(ds, summary, outp)

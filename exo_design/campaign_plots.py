@@ -46,7 +46,8 @@ def fig_eps_reached(ds: Any, summary: Any) -> Any:
     fig = _figure()
     ax = fig.add_subplot()
     ax.plot(ds["run"].values, ds["final_eps"].values, ".", label=r"final $\varepsilon$")
-    ax.axhline(summary.eps_star, color="C3", ls="--", label=r"certified $\varepsilon^*$")
+    if summary.eps_star is not None:
+        ax.axhline(summary.eps_star, color="C3", ls="--", label=r"certified $\varepsilon^*$")
     ax.set_yscale("log")
     ax.set_xlabel("run")
     ax.legend(fontsize=8)
@@ -75,7 +76,15 @@ def write_campaign_figures(ds: Any, summary: Any, out: str | Path) -> list[Path]
     paths = []
     for name, make in (("error_distribution", fig_error_distribution), ("torque_distribution", fig_torque_distribution),
                        ("eps_reached", fig_eps_reached), ("worst_runs", fig_worst_runs)):  # fmt: skip
+        import matplotlib.pyplot as plt
+
+        from .io import atomic_write_with
+
         path = outp / f"{name}.png"
-        make(ds, summary).savefig(path, dpi=130)
+        fig = make(ds, summary)
+        try:
+            atomic_write_with(path, lambda tmp, fig=fig: fig.savefig(tmp, dpi=130, format="png"))  # type: ignore[misc]
+        finally:
+            plt.close(fig)
         paths.append(path)
     return paths

@@ -6,7 +6,13 @@ Exit codes (also in the README):
 * 1  the command ran and its verdict is negative (certification and verification commands);
 * 2  invalid input: a bad file, field or argument, named in one line on standard error;
 * 3  a computation failed (named in one line);
-* 4  an internal error (a bug: one line, and the traceback with ``EXO_DESIGN_DEBUG=1``).
+* 4  an internal error (a bug: one line, and the traceback with ``EXO_DESIGN_DEBUG=1``);
+* 130  interrupted by SIGINT (Ctrl-C) or SIGTERM; temporary files are removed, nothing
+  half-written is left.
+
+An output path that cannot be written (``--out``, ``--json``, ``--markdown``) is refused with
+exit 2 before any work; standard output closed by its reader (a pipe into ``head``) is exit 2
+too, in one line.
 """
 
 from __future__ import annotations
@@ -15,15 +21,19 @@ import argparse
 import json
 import os
 import sys
+import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from . import __version__
-from .errors import ConfigError, ExoDesignError
+from .errors import ComputationError, ConfigError, ExoDesignError
+from .io import check_output, check_output_dir
+from .version import __version__
 
 __all__ = ["main"]
 
-EXIT_OK, EXIT_NEGATIVE, EXIT_INPUT, EXIT_COMPUTE, EXIT_INTERNAL = 0, 1, 2, 3, 4
+_STARTED = time.perf_counter()  # the command's start, for the total wall time simulate prints
+
+EXIT_OK, EXIT_NEGATIVE, EXIT_INPUT, EXIT_COMPUTE, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 1, 2, 3, 4, 130
 
 
 class _Parser(argparse.ArgumentParser):
@@ -51,6 +61,8 @@ def _cmd_parameters(args: argparse.Namespace) -> int:
     from .parameters import load_parameters
     from .tables import constants_table
 
+    if args.json:
+        check_output(args.json, field="--json")
     params = load_parameters(args.file, which=args.which)
     if args.json:
         from .io import atomic_write_json
@@ -74,6 +86,7 @@ def _cmd_model(args: argparse.Namespace) -> int:
     import numpy as np
 
     from .model import build_model
+    from .model.validity import check_finite, check_inertia
     from .parameters import load_parameters
 
     params = None
@@ -82,21 +95,32 @@ def _cmd_model(args: argparse.Namespace) -> int:
     model = build_model(args.form, params, links=args.links) if args.links else build_model(args.form, params)
     q = np.asarray(args.q)
     qd = np.asarray(args.qd)
-    with np.printoptions(precision=6, suppress=True, linewidth=120):
-        print(f"form {model.form!r}: {model.sym.spec.description}")
-        print(f"q  = {q} rad\nqd = {qd} rad/s")
-        print(f"M(q) [kg m^2] =\n{model.inertia(q)}")
-        print(f"C(q, qd) qd [N m] = {model.coriolis(q, qd) @ qd}")
-        print(f"G(q) [N m] = {model.gravload(q)}")
-        print(f"kinetic energy [J] = {float(model.kinetic(q, qd)):.6g}")
+    if args.params:
+        check_inertia(model, file=args.params, key="constants", extra=[q])
+    with np.errstate(all="ignore"):
+        values = {"M(q)": model.inertia(q), "C(q, qd) qd": model.coriolis(q, qd) @ qd, "G(q)": model.gravload(q),
+                  "kinetic energy": model.kinetic(q, qd)}  # fmt: skip
         if model.has_potential:
-            print(f"total energy [J] = {float(model.energy(q, qd)):.6g}")
+            values["total energy"] = model.energy(q, qd)
+    check_finite(values, what=f"form {model.form!r} at q = {list(args.q)}")
+    with np.printoptions(precision=6, suppress=True, linewidth=120):
+        print(f"form {model.form!r}: {model.description}")
+        print(f"q  = {q} rad\nqd = {qd} rad/s")
+        print(f"M(q) [kg m^2] =\n{values['M(q)']}")
+        print(f"C(q, qd) qd [N m] = {values['C(q, qd) qd']}")
+        print(f"G(q) [N m] = {values['G(q)']}")
+        print(f"kinetic energy [J] = {float(values['kinetic energy']):.6g}")
+        if model.has_potential:
+            print(f"total energy [J] = {float(values['total energy']):.6g}")
     return EXIT_OK
 
 
 def _cmd_tables(args: argparse.Namespace) -> int:
     from .tables import write_model_tables
 
+    if not 2 <= args.grid <= 1001:
+        raise ConfigError(f"expected points per axis in [2, 1001], found {args.grid}", key="--grid")
+    check_output_dir(args.out, field="--out")
     for path in write_model_tables(args.out, n_grid=args.grid):
         print(f"wrote {path}")
     return EXIT_OK
@@ -106,6 +130,9 @@ def _cmd_audit(args: argparse.Namespace) -> int:
     from .audit import run_audit
     from .audit.render import summary_lines, write_report
 
+    for path, field in ((args.json, "--json"), (args.markdown, "--markdown")):
+        if path:
+            check_output(path, field=field)
     report = run_audit(args.links)
     for line in summary_lines(report):
         print(line)
@@ -149,6 +176,8 @@ def _cmd_certify(args: argparse.Namespace) -> int:
     from .design.certificate import certify
     from .design.spec import load_design
 
+    if args.json:
+        check_output(args.json, field="--json")
     cert = certify(load_design(args.design, args.set or ()))
     for line in _certificate_summary(cert):
         print(line)
@@ -195,7 +224,7 @@ def _metrics_lines(m: dict) -> list[str]:
     for f in m["faults"]:
         rows.append((f"fault at {f['fault_time']:g} s", f"re-entry {fmt(f['reentry_time'], ' s')}, max ||x1|| after "
                      f"{f['max_x1_after']:.4g} rad, {f['switches_after']} switch(es) after"))  # fmt: skip
-    rows.append(("wall time", f"{m['wall_time']:.3g} s for {m['samples']} samples"))
+
     width = max(len(k) for k, _ in rows)
     return [f"{k:<{width}}  {v}" for k, v in rows]
 
@@ -204,6 +233,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     from .sim import load_scenario, simulate
 
     scenario = load_scenario(args.scenario, args.set or ())
+    if args.out:
+        check_output(args.out, field="--out")
+        check_output(args.out + ".metrics.json", field="--out")
     design = None
     if args.design:
         from .design.spec import load_design
@@ -226,11 +258,15 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     finally:
         if bar is not None:
             bar.close()
-    for line in _metrics_lines(dict(result.metrics)):
+    m = dict(result.metrics)
+    for line in _metrics_lines(m):
         print(line)
     if args.out:
         for path in result.to_netcdf(args.out):
             print(f"wrote {path}")
+    total = time.perf_counter() - _STARTED
+    print(f"wall time: integration {m['integration_time']:.3g} s for {m['samples']} samples; simulate() "
+          f"{m['wall_time']:.3g} s; the whole command {total:.3g} s")  # fmt: skip
     return EXIT_OK
 
 
@@ -238,6 +274,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     from .plotting import write_figures
     from .sim import load_result
 
+    check_output_dir(args.out, field="--out")
     result = load_result(args.result)
     paths = write_figures(result, args.out)
     print(f"wrote {len(paths)} files into {args.out}")
@@ -247,6 +284,8 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 def _cmd_claims(args: argparse.Namespace) -> int:
     from .claims import claims_table, run_claims, to_dict
 
+    if args.json:
+        check_output(args.json, field="--json")
     claims, _, _ = run_claims()
     print(claims_table(claims))
     if args.json:
@@ -260,9 +299,11 @@ def _cmd_claims(args: argparse.Namespace) -> int:
 def _cmd_campaign(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from .campaign import load_campaign, run_campaign, write_outputs
+    from .campaign import check_resumable, load_campaign, run_campaign, write_outputs
 
     camp = load_campaign(args.campaign, args.set or ())
+    check_output_dir(args.out, field="--out")
+    check_resumable(camp, args.out)
     bar = tqdm(total=camp.runs, unit="run", desc=f"campaign {camp.name}", file=sys.stderr, disable=args.quiet)
 
     def progress(done: int, total: int) -> None:
@@ -275,11 +316,15 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
         bar.close()
     paths = write_outputs(rows, args.out)
     summary = json.loads(Path(args.out, "summary.json").read_text())
+    print(f"wrote {len(paths)} files into {args.out}")
+    if summary["eps_reached"] is None:
+        reasons = sorted({str(r.get("reason", ""))[:160] for r in rows})
+        raise ComputationError(f"every one of the {summary['runs']} runs failed (the table and summary are written); "
+                               f"first reason: {reasons[0]}")  # fmt: skip
     print(f"{summary['runs']} runs, {summary['failed']} failed; {100 * summary['within_bound']:.1f} % within the "
           f"bound over the last 5 s; final eps in [{summary['eps_reached'][0]:.4g}, {summary['eps_reached'][2]:.4g}] "
           f"(eps* {summary['eps_star']:.4g})")  # fmt: skip
     print("worst runs: " + ", ".join(f"{i} ({v:.3g} rad)" for i, v in summary["worst"]))
-    print(f"wrote {len(paths)} files into {args.out}")
     return EXIT_OK
 
 
@@ -288,6 +333,8 @@ def _cmd_forms(args: argparse.Namespace) -> int:
 
     for name, builder in FORM_BUILDERS.items():
         print(f"{name:8s} {builder().description}")
+    print(f"{'links':8s} derived by the Lagrangian from a link table (modified DH; default: the shipped AKB PUMA 560, "
+          "joint 6 locked); --links FILE for another arm")  # fmt: skip
     return EXIT_OK
 
 
@@ -368,25 +415,71 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+def _quiet_libraries() -> None:
+    """Keep the libraries' own chatter (numpy RuntimeWarnings, casadi, Dask's logs) off the terminal.
+
+    Every condition they warn about is checked by the package and reported in its one line.
+    """
+    import logging
+    import warnings
+
+    if not os.environ.get("EXO_DESIGN_DEBUG"):
+        warnings.simplefilter("ignore")
+        for name in ("distributed", "tornado", "asyncio", "bokeh", "h5py", "matplotlib"):
+            logging.getLogger(name).setLevel(logging.CRITICAL)
+
+
+def _one_line(exc: BaseException) -> str:
+    """An error's message on one line (libraries' messages may hold newlines)."""
+    return " ".join(str(exc).split())
+
+
+def _closed_stdout() -> int:
+    """Standard output was closed by its reader (``exo-design audit | head -1``): one line, exit 2."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
+    print("exo-design: error: standard output was closed by its reader (broken pipe); the rest of the output was "
+          "not written", file=sys.stderr)  # fmt: skip
+    return EXIT_INPUT
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; return the exit code (see the module docstring)."""
+    from . import signals
+
     parser = _parser()
     args = parser.parse_args(argv)
+    if argv is None:
+        signals.install()
+    _quiet_libraries()
     try:
-        return int(args.run(args))
+        code = int(args.run(args))
+        sys.stdout.flush()
+        return code
+    except BrokenPipeError:
+        return _closed_stdout()
     except ConfigError as exc:
-        print(f"exo-design: error: {exc}", file=sys.stderr)
+        print(f"exo-design: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_INPUT
     except ExoDesignError as exc:
-        print(f"exo-design: error: {exc}", file=sys.stderr)
+        print(f"exo-design: error: {_one_line(exc)}", file=sys.stderr)
         return exc.exit_code
-    except KeyboardInterrupt:
-        print("exo-design: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        name = exc.args[0] if isinstance(exc, signals.Interrupted) else "SIGINT"
+        print(f"exo-design: interrupted ({name}); nothing half-written was left behind", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except MemoryError:
+        print("exo-design: error: out of memory (a limit in the README was not enough here; lower the size of the "
+              "run)", file=sys.stderr)  # fmt: skip
+        return EXIT_COMPUTE
     except Exception as exc:  # a bug: one line unless debugging
         if os.environ.get("EXO_DESIGN_DEBUG"):
             raise
-        print(f"exo-design: internal error: {type(exc).__name__}: {exc} (set EXO_DESIGN_DEBUG=1 for the traceback)",
+        print(f"exo-design: internal error: {type(exc).__name__}: {_one_line(exc)} (set EXO_DESIGN_DEBUG=1 for the "
+              "traceback)",
               file=sys.stderr)  # fmt: skip
         return EXIT_INTERNAL
 

@@ -16,7 +16,8 @@ from typing import Any
 
 from .errors import ConfigError
 
-__all__ = ["read_toml", "read_data_toml", "get_number", "get_string", "check_keys", "shipped_names", "read_input"]
+__all__ = ["read_toml", "describe", "read_bytes", "get_range", "get_number", "get_string", "check_keys",
+           "shipped_names", "read_input", "read_data_toml"]  # fmt: skip
 
 
 def read_toml(path: str | Path) -> dict[str, Any]:
@@ -34,16 +35,39 @@ def read_toml(path: str | Path) -> dict[str, Any]:
     """
     p = Path(path)
     try:
-        text = p.read_bytes().decode("utf-8")
-    except FileNotFoundError:
-        raise ConfigError("no such file", file=str(p)) from None
-    except IsADirectoryError:
-        raise ConfigError("is a directory, expected a TOML file", file=str(p)) from None
+        text = read_bytes(p).decode("utf-8")
     except UnicodeDecodeError as exc:
         raise ConfigError(f"not UTF-8 text ({exc.reason})", file=str(p)) from None
-    except OSError as exc:
-        raise ConfigError(f"cannot be read ({exc.strerror})", file=str(p)) from None
     return parse_toml(text, str(p))
+
+
+MAX_INPUT_BYTES = 16 * 2**20  # an input file (TOML, JSON) larger than 16 MiB is refused unread
+
+
+def read_bytes(path: str | Path, *, what: str = "file") -> bytes:
+    """The bytes of an input file, every failure a :class:`ConfigError` naming the file.
+
+    Refuses folders, devices and other non-regular files, files larger than
+    :data:`MAX_INPUT_BYTES`, and files that cannot be read (permissions, ``/proc/self/mem``).
+    """
+    p = Path(path)
+    try:
+        if not p.exists():
+            raise ConfigError("no such file", file=str(p))
+        if p.is_dir():
+            raise ConfigError(f"is a directory, expected a {what}", file=str(p))
+        if not p.is_file():
+            raise ConfigError(f"is not a regular file, expected a {what}", file=str(p))
+        size = p.stat().st_size
+        if size > MAX_INPUT_BYTES:
+            raise ConfigError(f"is {size} bytes, more than the {MAX_INPUT_BYTES} an input may have", file=str(p))
+        with open(p, "rb") as fh:
+            data = fh.read(MAX_INPUT_BYTES + 1)
+    except OSError as exc:
+        raise ConfigError(f"cannot be read ({exc.strerror or type(exc).__name__})", file=str(p)) from None
+    if len(data) > MAX_INPUT_BYTES:
+        raise ConfigError(f"is larger than the {MAX_INPUT_BYTES} bytes an input may have", file=str(p))
+    return data
 
 
 def parse_toml(text: str, source: str) -> dict[str, Any]:
@@ -80,7 +104,9 @@ def read_input(arg: str | Path, folder: str, what: str) -> tuple[dict[str, Any],
     """
     path = Path(arg)
     if path.is_file():
-        raw, source, base = path.read_bytes(), str(path), path.parent
+        raw, source, base = read_bytes(path), str(path), path.parent
+    elif path.exists():
+        raise ConfigError(f"is not a regular file, expected a {what} TOML file", file=str(arg))
     elif str(arg) in shipped_names(folder):
         raw = resources.files("exo_design.data").joinpath(folder, f"{arg}.toml").read_bytes()
         source, base = str(arg), None
@@ -138,11 +164,42 @@ def get_number(table: Mapping[str, Any], key: str, *, file: str, where: str) -> 
         raise ConfigError("missing", file=file, key=dotted)
     value = table[key]
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(f"expected a number, found {value!r}", file=file, key=dotted)
+        raise ConfigError(f"expected a number, found {describe(value)}", file=file, key=dotted)
     value = float(value)
     if not math.isfinite(value):
         raise ConfigError(f"expected a finite number, found {value!r}", file=file, key=dotted)
     return value
+
+
+def get_range(
+    table: Mapping[str, Any], key: str, *, file: str, where: str, low: float, high: float,
+    low_open: bool = False, unit: str = "",
+) -> float:
+    """``table[key]`` as a finite float in [low, high] (``(low, high]`` with ``low_open``).
+
+    The package's documented limits go through here, so that an extreme number (1e308,
+    1e-300) is refused naming the field and the range, instead of overflowing later.
+    """
+    v = get_number(table, key, file=file, where=where)
+    ok = (v > low if low_open else v >= low) and v <= high
+    if not ok:
+        dotted = f"{where}.{key}" if where else key
+        lb = "(" if low_open else "["
+        u = f" {unit}" if unit else ""
+        raise ConfigError(f"expected a number in {lb}{low:g}, {high:g}]{u}, found {v!r}", file=file, key=dotted)
+    return v
+
+
+def describe(value: Any) -> str:
+    """A TOML value as a message shows it (a date or time as TOML writes it, not as Python's repr)."""
+    import datetime as _dt
+
+    if isinstance(value, (_dt.datetime, _dt.date, _dt.time)):
+        kind = "date-time" if isinstance(value, _dt.datetime) else type(value).__name__
+        return f"a TOML {kind} {value.isoformat()}"
+    if isinstance(value, Mapping):
+        return "a table"
+    return repr(value)
 
 
 def get_string(table: Mapping[str, Any], key: str, *, file: str, where: str, default: str = "") -> str:
@@ -152,5 +209,5 @@ def get_string(table: Mapping[str, Any], key: str, *, file: str, where: str, def
     value = table[key]
     if not isinstance(value, str):
         dotted = f"{where}.{key}" if where else key
-        raise ConfigError(f"expected a string, found {value!r}", file=file, key=dotted)
+        raise ConfigError(f"expected a string, found {describe(value)}", file=file, key=dotted)
     return value

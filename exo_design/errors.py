@@ -17,7 +17,9 @@ __all__ = [
     "ConfigError",
     "UnknownFormError",
     "NotHurwitzError",
+    "OutputError",
     "ModelError",
+    "ComputationError",
     "TranslationError",
     "SimulationError",
 ]
@@ -63,6 +65,18 @@ class UnknownFormError(ConfigError):
 
 class NotHurwitzError(ConfigError):
     """Gains for which A_K = A + BK or A_L = A + LC is not Hurwitz; the message names the eigenvalues."""
+
+
+class OutputError(ConfigError):
+    """An output path that cannot be written (a folder, a file as its parent, a read-only place).
+
+    Exit code 2, like every bad input: the user named the path.
+    """
+
+
+class ComputationError(ExoDesignError):
+    """A computation whose result cannot be trusted: an overflow, a NaN, a solver that did not
+    converge, a recomputation that disagrees. Exit code 3; never turned into a verdict."""
 
 
 class ModelError(ExoDesignError):

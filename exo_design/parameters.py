@@ -21,9 +21,10 @@ import numpy as np
 from .config import check_keys, get_number, get_string, read_data_toml, read_toml
 from .errors import ConfigError
 
-__all__ = ["Constant", "ParameterSet", "load_parameters", "CONSTANTS_FILE", "WHICH"]
+__all__ = ["Constant", "ParameterSet", "load_parameters", "CONSTANTS_FILE", "WHICH", "MAX_CONSTANT"]
 
 CONSTANTS_FILE = "constants.toml"
+MAX_CONSTANT = 1e6  # |value| and tolerance of a constant, kg m^2 or N m: beyond it M(q) overflows nothing useful
 WHICH = ("corrected", "printed")
 
 _CONSTANT_REQUIRED = frozenset({"value", "tolerance"})
@@ -160,6 +161,8 @@ class ParameterSet:
                 raise ConfigError(f"expected a number, found {value!r}", key=name)
             if not math.isfinite(float(value)):
                 raise ConfigError(f"expected a finite number, found {value!r}", key=name)
+            if abs(float(value)) > MAX_CONSTANT:
+                raise ConfigError(f"expected |value| <= {MAX_CONSTANT:g}, found {value!r}", key=name)
             new[name] = float(value)
         changed = ", ".join(sorted(values))
         return ParameterSet(
@@ -255,6 +258,9 @@ def _read_constant(entry: Any, name: str, source: str) -> Constant:
     check_keys(entry, file=source, where=where, required=_CONSTANT_REQUIRED, optional=_CONSTANT_OPTIONAL)
     value = get_number(entry, "value", file=source, where=where)
     tol = get_number(entry, "tolerance", file=source, where=where)
+    for key, v in (("value", value), ("tolerance", tol)):
+        if abs(v) > MAX_CONSTANT:
+            raise ConfigError(f"expected |{key}| <= {MAX_CONSTANT:g}, found {v!r}", file=source, key=f"{where}.{key}")
     if tol < 0:
         raise ConfigError(f"expected a tolerance >= 0, found {tol!r}", file=source, key=f"{where}.tolerance")
     printed = get_number(entry, "printed", file=source, where=where) if "printed" in entry else None

@@ -130,13 +130,19 @@ FIGURES: dict[str, Callable[[Any], Any]] = {
 
 def write_figures(r: Any, out_dir: str | Path, formats: tuple[str, ...] = ("png", "pdf")) -> list[Path]:
     """Write every figure of :data:`FIGURES` in ``formats`` into ``out_dir``; return the paths."""
+    import matplotlib.pyplot as plt
+
+    from .io import atomic_write_with
+
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     paths = []
     for name, make in FIGURES.items():
         fig = make(r)
-        for ext in formats:
-            path = out / f"{name}.{ext}"
-            fig.savefig(path, dpi=150)
-            paths.append(path)
+        try:
+            for ext in formats:
+                path = out / f"{name}.{ext}"
+                atomic_write_with(path, lambda tmp, ext=ext, fig=fig: fig.savefig(tmp, dpi=150, format=ext))
+                paths.append(path)
+        finally:
+            plt.close(fig)
     return paths

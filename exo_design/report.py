@@ -19,8 +19,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-from . import __version__
 from .errors import ConfigError, ExoDesignError
+from .version import __version__
 
 __all__ = ["executed_notebooks", "render_pdf", "main", "ReportError"]
 

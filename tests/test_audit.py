@@ -144,6 +144,7 @@ def test_per_form_properties(report):
     for form in ("links", "full"):
         c = by[form]
         assert c.symmetric.holds and c.positive_definite.holds and c.skew.holds and c.gradient.holds
+        # exact: the identity is proved in the rational ring, so the recorded deviation is 0 exactly
         assert c.velocity_torque.holds and c.velocity_torque.deviation == 0.0
     assert by["paper"].positive_definite.deviation == pytest.approx(0.1796, abs=1e-4)
     assert by["paper"].velocity_torque.deviation < 0.01  # AKB's simplification, small

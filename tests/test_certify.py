@@ -4,6 +4,7 @@ certificate's JSON, verify, and every invalid input."""
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import subprocess
@@ -218,10 +219,16 @@ def test_cli_certify_verify_and_exit_codes(tmp_path):
     r = _cli("verify", str(bad))
     assert r.returncode == 1 and "eps_star" in r.stdout
     data["eps_star"] /= 1.5
-    data["design"]["uncertainty"]["c"] = 0.7  # a stale certificate: the design no longer gives these numbers
+    data["design"]["uncertainty"]["c"] = 0.7  # an edited design: its recorded input does not give it
     bad.write_text(json.dumps(data))
     r = _cli("verify", str(bad))
-    assert r.returncode == 1 and "eps_star" in r.stdout
+    assert r.returncode == 1 and "design: differs" in r.stdout and "design.uncertainty.c" in r.stdout
+    # Without the recorded input (a design built in Python), the numbers still have to follow from the design.
+    del data["input"]
+    data["input_sha256"] = data["design_sha256"] = hashlib.sha256(b"x").hexdigest()
+    bad.write_text(json.dumps(data))
+    r = _cli("verify", str(bad))
+    assert r.returncode == 1 and "eps_star" in r.stdout and "input_sha256" in r.stdout
     # An operating eps below eps* is certified, above it not.
     assert _cli("certify", "paper", "--set", "check.eps=0.01").returncode == 0
     r = _cli("certify", "paper", "--set", "check.eps=0.1")

@@ -117,7 +117,7 @@ def test_paper_gravity_is_not_a_gradient(paper):
     e2, e5 = np.eye(5)[1] * h, np.eye(5)[4] * h
     d5_2 = (paper.gravload(Q_TEST + e2)[4] - paper.gravload(Q_TEST - e2)[4]) / (2 * h)
     d2_5 = (paper.gravload(Q_TEST + e5)[1] - paper.gravload(Q_TEST - e5)[1]) / (2 * h)
-    assert d2_5 == 0.0
+    assert d2_5 == 0.0  # exact: G2 of the paper form does not contain q5 at all
     assert d5_2 == pytest.approx(paper.params["g5"] * np.cos(Q_TEST[1] + Q_TEST[2]), rel=1e-6)
 
 
@@ -133,18 +133,20 @@ def test_fdyn_solves_the_equation_of_motion_in_batches(form, request, rng):
     assert M.shape == (4, 50, 5, 5) and C.shape == (4, 50, 5, 5) and G.shape == (4, 50, 5)
     res = np.einsum("...ij,...j->...i", M, qdd) + np.einsum("...ij,...j->...i", C, qd) + G - tau
     assert np.abs(res).max() < 1e-10
-    # The batch equals the state-by-state evaluation exactly (same compiled arithmetic).
+    # The batch equals the state-by-state evaluation (the same expressions; to 1e-14 relative, not
+    # bit for bit, since the single and the mapped function may be compiled on different paths).
+    close = {"rtol": 1e-14, "atol": 1e-13}
     for idx in [(0, 0), (3, 49), (2, 17)]:
-        np.testing.assert_array_equal(model.fdyn(q[idx], qd[idx], tau[idx]), qdd[idx])
-        np.testing.assert_array_equal(model.coriolis(q[idx], qd[idx]), C[idx])
-        np.testing.assert_array_equal(model.inertia(q[idx]), M[idx])
+        np.testing.assert_allclose(model.fdyn(q[idx], qd[idx], tau[idx]), qdd[idx], **close)
+        np.testing.assert_allclose(model.coriolis(q[idx], qd[idx]), C[idx], **close)
+        np.testing.assert_allclose(model.inertia(q[idx]), M[idx], **close)
 
 
 def test_batch_arguments_broadcast(full, rng):
     q = rng.uniform(-np.pi, np.pi, (7, 5))
     out = full.fdyn(q, QD_TEST, np.zeros(5))
     assert out.shape == (7, 5)
-    np.testing.assert_array_equal(out[3], full.fdyn(q[3], QD_TEST, np.zeros(5)))
+    np.testing.assert_allclose(out[3], full.fdyn(q[3], QD_TEST, np.zeros(5)), rtol=1e-14, atol=1e-13)
     assert full.kinetic(q, QD_TEST).shape == (7,)
     assert full.energy(q[None], QD_TEST).shape == (1, 7)
 

@@ -24,7 +24,8 @@ def test_compiled_function_equals_the_vm_and_is_cached(rng):
     assert g is not f and "External" in repr(g)
     for _ in range(50):
         x, p = rng.uniform(-2, 2, 3), rng.uniform(-2, 2)
-        np.testing.assert_array_equal(np.array(f(x, p)), np.array(g(x, p)))
+        # The C compiler may contract a*b+c into one fused multiply-add on another CPU: 1e-14, not bits.
+        np.testing.assert_allclose(np.array(g(x, p)), np.array(f(x, p)), rtol=1e-14, atol=1e-15)
     assert jit.compiled(f) is g  # loaded once per process
     assert list((cache_dir() / "jit").glob("kernel-*.so"))
 

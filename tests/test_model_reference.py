@@ -23,7 +23,7 @@ def test_paper_at_zero(paper):
     for i in range(5):
         for j in range(5):
             if (i, j) not in listed:
-                assert M[i, j] == 0.0, (i, j)
+                assert M[i, j] == 0.0, (i, j)  # exact: a structural zero of the model
     np.testing.assert_allclose(paper.gravload(np.zeros(5)), [0, -36.951, 0.249, 0, 0], atol=ABS)
 
 

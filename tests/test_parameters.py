@@ -27,6 +27,7 @@ PRINTED = {"I11": -0.0124, "I12": 0.000058, "I13": -0.69, "I14": 0.134, "I15": 0
 def test_shipped_corrected_values_match_the_notes():
     p = ex.load_parameters()
     assert len(p) == 32 and p.which == "corrected"
+    # Exact comparisons in this file: numbers read from a TOML file are the decimal literals themselves.
     for name, (value, tol) in CORRECTED.items():
         assert p[name] == value and p.tolerance[name] == tol, name
     # Untouched constants keep the printed value.

@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from exo_design import SimulationError
+from exo_design import ConfigError, SimulationError
+from exo_design.design.certificate import certify
 from exo_design.design.spec import load_design
 from exo_design.sim import load_result, load_scenario, simulate
 from exo_design.sim.loop import observer_rhs
@@ -51,7 +52,8 @@ def test_switching_invariants(paper_run):
     for s in r.switches:
         assert s.T_new == pytest.approx(a * s.T_old, rel=1e-15)
         assert abs(s.theta - s.T_new) <= 1e-9 * (1 + s.T_new)  # each switch lies on theta = T_{i+1}
-        assert s.eps_new == pytest.approx(1 / (r.metrics["eps_star"] * 0 + 153.83094486388688 * s.T_new), rel=1e-9)
+        # eps_i = 1 / (sigma T_i) (section 3.3), sigma from the certificate the run used.
+        assert s.eps_new == pytest.approx(1 / (certify("paper")["sigma"] * s.T_new), rel=1e-9)
         before = r.t < s.time
         assert (r.theta[before] < s.T_new + 1e-12).all()  # not crossed earlier: the first crossing
     # The mode index counts the switches; eps is constant between them.
@@ -63,7 +65,12 @@ def test_switching_invariants(paper_run):
 
 
 def test_without_adaptation_no_switch(fixed_run):
-    assert fixed_run.switches == () and (fixed_run.eps == 0.5).all() and (fixed_run.theta == fixed_run.theta[0]).all()
+    # eps is eps0 = 0.5 up to rounding: it round-trips as 1 / (sigma (1 / (sigma eps0))), and sigma's
+    # spectral norms round differently on other BLAS builds (0.5000000000000001 was seen), so 1e-12.
+    assert fixed_run.switches == ()
+    np.testing.assert_allclose(fixed_run.eps, 0.5, rtol=1e-12, atol=0)
+    # theta does not move without adaptation: exact, since its right-hand side is multiplied by 0.
+    assert (fixed_run.theta == fixed_run.theta[0]).all()
 
 
 def test_observer_alone_converges_at_the_rate_of_A_L():
@@ -89,14 +96,15 @@ def test_observer_alone_converges_at_the_rate_of_A_L():
     np.testing.assert_allclose(e[:, [0, 5]], pred, atol=1e-9)
     rate = np.linalg.eigvals(A_L).real.max()
     assert rate == pytest.approx(-6.0 / eps)  # the slower observer pole -6 scaled by 1/eps
-    assert des.eps0 == 0.5
+    assert des.eps0 == 0.5  # exact: the number read from the shipped design file
 
 
 def test_determinism_and_seeded_plants():
     sc = load_scenario("nominal", ["plant.parameters=sampled", "plant.seed=3", "horizon=2.0"])
     a, b = simulate(scenario=sc), simulate(scenario=sc)
-    np.testing.assert_array_equal(a.q, b.q)
-    assert dict(a.metrics) | {"wall_time": 0} == dict(b.metrics) | {"wall_time": 0}
+    np.testing.assert_array_equal(a.q, b.q)  # exact: determinism is the point (same process, same inputs)
+    timings = {"wall_time": 0, "integration_time": 0}
+    assert dict(a.metrics) | timings == dict(b.metrics) | timings
     c = simulate(scenario=load_scenario("nominal", ["plant.parameters=sampled", "plant.seed=4", "horizon=2.0"]))
     assert not np.array_equal(a.q, c.q)
 
@@ -107,13 +115,24 @@ def test_result_round_trip_and_atomic_files(paper_run, tmp_path):
     assert [p.name for p in paths] == ["run.nc", "run.nc.metrics.json"]
     assert not list(tmp_path.glob(".*tmp"))
     back = load_result(out)
-    np.testing.assert_array_equal(back.q, paper_run.q)
+    np.testing.assert_array_equal(back.q, paper_run.q)  # exact: float64 is stored losslessly
     np.testing.assert_array_equal(back.eps, paper_run.eps)
     assert back.switches == paper_run.switches and back.metrics["n_switches"] == len(paper_run.switches)
+    # Another engine reads the file back: netCDF4-python (the Unidata C library) through xarray.
+    import netCDF4
     import xarray as xr
 
-    ds = xr.load_dataset(out, engine="scipy")
+    ds = xr.load_dataset(out, engine="netcdf4")
     assert ds["tau"].attrs["units"] == "N m" and "long_name" in ds["x1"].attrs and ds["time"].attrs["units"] == "s"
+    np.testing.assert_array_equal(ds["q"].values, paper_run.q)  # exact: lossless compression
+    assert ds.attrs["scenario"] == paper_run.scenario and ds.sizes["switch"] == len(paper_run.switches)
+    with netCDF4.Dataset(out) as nc:
+        assert nc.data_model == "NETCDF4"
+        filt = nc["q"].filters()
+        assert filt["zlib"] and filt["shuffle"]  # compressed
+    raw = sum(np.asarray(getattr(paper_run, k)).nbytes for k in ("q", "qd", "q_d", "qd_d", "x1", "x2", "x_hat", "u",
+                                                                  "tau", "eps", "theta", "T", "rho", "friction"))
+    assert out.stat().st_size < 0.7 * raw  # compressed: well below the raw bytes of the series
     assert json.loads((tmp_path / "run.nc.metrics.json").read_text())["n_switches"] == len(paper_run.switches)
 
 
@@ -141,9 +160,17 @@ def test_minimum_jerk_reference_derivatives():
     assert np.abs(qd[[0, 600, 800, 1400]]).max() < 1e-12 and np.abs(qdd[[0, 600, 1400]]).max() < 1e-9
 
 
-def test_a_blow_up_raises_with_time_and_state():
+def test_a_blow_up_raises_with_time_and_state(monkeypatch):
+    from exo_design.sim import hybrid as sim_module
+
+    # Initial states beyond the documented limits are refused on load (exit 2), so the blow-up test
+    # lowers the blow-up threshold below the scenario's own initial state instead.
+    with pytest.raises(ConfigError, match="initial.qd"):
+        load_scenario("nominal", ["initial.qd=[1e7, 0, 0, 0, 0]"])
+    monkeypatch.setattr(sim_module, "_BLOWUP", 1.0)
     with pytest.raises(SimulationError) as info:
-        simulate(scenario=load_scenario("nominal", ["initial.qd=[1e7, 0, 0, 0, 0]", "horizon=1.0"]))
+        simulate(scenario=load_scenario("nominal", ["initial.qd=[3.0, 0, 0, 0, 0]", "horizon=1.0"]))
+    # exact: the refusal happens at the initial time, t = 0 itself
     assert info.value.time == 0.0 and len(info.value.state) == 22 and "blow-up" in str(info.value)
 
 
@@ -160,6 +187,7 @@ def test_an_integrator_failure_becomes_a_simulation_error(monkeypatch):
     monkeypatch.setattr(sim_module._Integrators, "window", failing)
     with pytest.raises(SimulationError) as info:
         simulate(scenario=load_scenario("nominal", ["horizon=1.0"]))
+    # exact: the failing window starts at t = 0 itself
     assert info.value.time == 0.0 and "CV_CONV_FAILURE" in str(info.value) and len(info.value.state) == 22
 
 
@@ -176,7 +204,7 @@ def test_cli_simulate_plot_and_errors(tmp_path):
     r = _cli("plot", str(out), "--out", str(figs))
     assert r.returncode == 0 and len(list(figs.glob("*.png"))) == 14 and len(list(figs.glob("*.pdf"))) == 14
     r = _cli("simulate", "nominal", "--set", "initial.qd=[1e7, 0, 0, 0, 0]", "--quiet")
-    assert r.returncode == 3 and "blow-up" in r.stderr and "Traceback" not in r.stderr
+    assert r.returncode == 2 and "initial.qd" in r.stderr and "Traceback" not in r.stderr
     r = _cli("plot", str(tmp_path / "nothing.nc"), "--out", str(figs))
     assert r.returncode == 2 and "no such file" in r.stderr
 

@@ -17,12 +17,25 @@ What is computed (section 3.2, Lemma 1 and the switching law of section 3.3; n =
    max(eps0 ||P_L||, ||P_K||);
 5. the linear closed-loop check (:mod:`exo_design.design.linear`).
 
-Verdict: "certified" when eps* > 0 and, if an operating eps is given, eps < eps* and the linear
-closed loop is stable there; "not certified" otherwise. The reasons say which.
+Verdict: "certified" only when eps* is a finite positive number that a recomputation confirms
+(the closed form agrees to :data:`CONFIRM_RTOL`, and T(eps) is positive definite by float64
+eigenvalues at eps*/1000, eps*/2 and eps* (1 - 1e-6)), and, if an operating eps is given,
+eps < eps* and the linear closed loop is stable there; "not certified" otherwise. The reasons
+say which. A number that overflowed or a NaN anywhere in the chain never becomes a verdict: it
+raises :class:`~exo_design.errors.ComputationError` (exit code 3), and the design's documented
+ranges (:data:`~exo_design.design.spec.LIMITS`) keep the chain in float64's range.
+
+Provenance: ``input_sha256`` is the SHA-256 of the design file as read (of the canonical design
+when it was built in Python), ``design_sha256`` that of the canonical design content, and
+``input`` the file's text with the ``--set`` overrides applied to it; :func:`verify` rebuilds the
+design from that input and refuses a certificate whose hashes, design, verdict or numbers do not
+follow from it.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 import json
 import math
 from collections.abc import Iterable, Mapping, Sequence
@@ -33,8 +46,8 @@ from typing import Any
 
 import numpy as np
 
-from .. import __version__
-from ..errors import ConfigError
+from ..errors import ComputationError, ConfigError
+from ..version import __version__
 from .gains import N_JOINTS, design_gains
 from .lemma1 import (
     eps_star_casadi,
@@ -45,13 +58,16 @@ from .lemma1 import (
     worst_case_many,
 )
 from .linear import linear_check_many
-from .spec import Design, load_design, parse_design
+from .spec import Design, load_design, parse_design, parse_design_text
 
-__all__ = ["Certificate", "certify", "certify_many", "verify", "SCHEMA", "VERIFY_RTOL"]
+__all__ = ["Certificate", "certify", "certify_many", "certify_cached", "verify", "SCHEMA", "VERIFY_RTOL",
+           "CONFIRM_RTOL"]  # fmt: skip
 
 SCHEMA = "exo_design.certificate/1"
 VERIFY_RTOL = 1e-9  # relative tolerance of verify on every number (machine-to-machine rounding)
-_NOT_RECOMPUTED = ("input_sha256", "exo_design_version", "source")
+LYAPUNOV_RTOL = 1e-10  # |A^T P + P A + I| relative to 1 + 2 ||A|| ||P||: beyond it P is not trusted
+CONFIRM_RTOL = 1e-9  # the closed form must agree with casadi's eps* this closely for a "certified" verdict
+_NOT_RECOMPUTED = ("input_sha256", "exo_design_version", "source", "input")
 
 
 def _freeze(x: Any) -> Any:
@@ -119,14 +135,51 @@ class Certificate:
 
     @classmethod
     def from_json(cls, text: str, *, source: str = "certificate") -> Certificate:
-        """Read a certificate; raises :class:`ConfigError` for invalid JSON or another schema."""
+        """Read a certificate; raises :class:`ConfigError` for invalid JSON, NaN or infinity, or another schema."""
+
+        def no_constant(name: str) -> Any:
+            raise ConfigError(f"holds {name}, which a certificate never does (JSON has no such number)", file=source)
+
         try:
-            data = json.loads(text)
+            data = json.loads(text, parse_constant=no_constant)
         except json.JSONDecodeError as exc:
             raise ConfigError(f"not valid JSON ({exc.msg}, line {exc.lineno})", file=source) from None
+        except RecursionError:
+            raise ConfigError("not valid JSON (nested too deeply)", file=source) from None
         if not isinstance(data, dict) or data.get("schema") != SCHEMA:
             raise ConfigError(f"not an exo_design certificate (expected schema {SCHEMA!r})", file=source, key="schema")
+        bad = _non_finite(data, "")
+        if bad:
+            raise ConfigError(f"holds a non-finite number ({bad[0]})", file=source, key=bad[0])
         return cls(data=_freeze(data))
+
+
+def _non_finite(x: Any, path: str) -> list[str]:
+    """Paths of the numbers in ``x`` that are not finite (an overflowed float is ``inf`` in Python)."""
+    if isinstance(x, Mapping):
+        return [p for k, v in x.items() for p in _non_finite(v, f"{path}.{k}" if path else str(k))]
+    if isinstance(x, (list, tuple)):
+        return [p for i, v in enumerate(x) for p in _non_finite(v, f"{path}[{i}]")]
+    if isinstance(x, float) and not math.isfinite(x):
+        return [path]
+    return []
+
+
+def _confirm(e_star: float, e_cf: float, d: float, c: float, rho: float, ly: Any) -> str | None:
+    """None when eps* is confirmed; otherwise why not (a reason for "not certified")."""
+    from .lemma1 import t_matrix
+
+    if not math.isfinite(e_star) or e_star <= 0:
+        return f"eps* = {e_star!r} is not a finite positive number: nothing is certified"
+    if not (math.isfinite(e_cf) and math.isclose(e_star, e_cf, rel_tol=CONFIRM_RTOL)):
+        return f"casadi's eps* {e_star!r} and the closed form {e_cf!r} disagree beyond {CONFIRM_RTOL:g}"
+    for frac in (1e-3, 0.5, 1.0 - 1e-6):
+        T = t_matrix(e_star * frac, d, c, rho, ly)
+        ev = np.linalg.eigvalsh(T) if np.isfinite(T).all() else np.array([np.nan])
+        if not (np.isfinite(ev).all() and ev.min() > 0):
+            return (f"T(eps) is not positive definite by its float64 eigenvalues at eps = {e_star * frac:.6g} "
+                    f"(min {ev.min():.3g}): the recomputation does not confirm eps*")  # fmt: skip
+    return None
 
 
 def _resolve(designs: Iterable[Design | str | Path]) -> list[Design]:
@@ -184,13 +237,24 @@ def certify_many(designs: Sequence[Design | str | Path]) -> list[Certificate]:
     for i, (des, g, ly) in enumerate(zip(ds, gains, lys, strict=True)):
         sig = sigma(ly)
         e_star = float(eps_w[i])
-        diff = abs(e_star - float(eps_cf[i])) / float(eps_cf[i]) if math.isfinite(e_star) else 0.0
+        chain = {"P_K": ly.norm_PK, "P_L": ly.norm_PL, "K": ly.norm_K, "M": ly.M, "m": ly.m, "sigma": sig,
+                 "lyapunov residual": ly.residual, "d": float(dval[i]), "eps*": e_star}  # fmt: skip
+        bad = [k for k, v in chain.items() if not math.isfinite(v)]
+        scale = 1.0 + 2.0 * max(float(np.linalg.norm(g.A_K, 2)), float(np.linalg.norm(g.A_L, 2))) * ly.M
+        if not bad and ly.residual > LYAPUNOV_RTOL * scale:
+            bad = [f"the Lyapunov residual {ly.residual:.3g} (relative {ly.residual / scale:.3g})"]
+        if bad or ly.m <= 0:
+            what = ", ".join(bad) if bad else f"the smallest eigenvalue of P_K, P_L ({ly.m!r})"
+            raise ComputationError(f"{des.source}: the certificate's arithmetic failed ({what} not a finite "
+                                   "positive float64 number): no verdict")  # fmt: skip
+        diff = abs(e_star - float(eps_cf[i])) / abs(float(eps_cf[i])) if math.isfinite(float(eps_cf[i])) else math.inf
         lc = lin[i]
         reasons: list[str] = []
-        certified = e_star > 0
         where = f"worst case rho = {rho_w[i]:.6g}, c' = {c_w[i]:.6g}, d = {dval[i]:.6g}"
-        if not math.isfinite(e_star):
-            reasons.append(f"T(eps) is positive definite for every eps > 0 ({where})")
+        unconfirmed = _confirm(e_star, float(eps_cf[i]), float(dval[i]), float(c_w[i]), float(rho_w[i]), ly)
+        certified = unconfirmed is None
+        if unconfirmed is not None:
+            reasons.append(unconfirmed)
         else:
             reasons.append(f"Lemma 1 certifies every eps in (0, {e_star:.6g}) ({where})")
         if des.eps is not None:
@@ -219,10 +283,12 @@ def certify_many(designs: Sequence[Design | str | Path]) -> list[Certificate]:
         reasons.append(f"the switching law reaches eps < eps* after {sw['switches_to_certified']} switch(es)")
         ev_k = np.linalg.eigvals(np.array([[0.0, 1.0], [g.k1, g.k2]]))
         ev_l = np.linalg.eigvals(np.array([[g.l1, 1.0], [g.l2, 0.0]]))
+        design_sha = des.canonical_sha256()
         data = {
             "schema": SCHEMA,
             "exo_design_version": __version__,
-            "input_sha256": des.sha256,
+            "input_sha256": des.sha256 or design_sha,
+            "design_sha256": design_sha,
             "source": des.source,
             "design": des.to_dict(),
             "gains": {"k1": g.k1, "k2": g.k2, "l1": g.l1, "l2": g.l2},
@@ -232,7 +298,7 @@ def certify_many(designs: Sequence[Design | str | Path]) -> list[Certificate]:
             "lyapunov_residual": ly.residual,
             "eps_star": _num(e_star),
             "eps_star_closed_form": _num(float(eps_cf[i])),
-            "eps_star_relative_difference": diff,
+            "eps_star_relative_difference": _num(diff),
             "eps_star_newton_residual": float(abs(resid[i])) if math.isfinite(float(resid[i])) else None,
             "worst_rho": float(rho_w[i]), "worst_c": float(c_w[i]),
             "d": float(dval[i]), "d_optimized": bool(opt[i]), "d_at_bound": bool(at_bound[i]),
@@ -247,6 +313,12 @@ def certify_many(designs: Sequence[Design | str | Path]) -> list[Certificate]:
             "verdict": "certified" if certified else "not certified",
             "reasons": reasons,
         }  # fmt: skip
+        if des.input_text:
+            data["input"] = {"text": des.input_text, "overrides": list(des.overrides)}
+        bad = _non_finite(data, "")
+        if bad:
+            raise ComputationError(f"{des.source}: the certificate holds non-finite numbers ({', '.join(bad[:3])}): "
+                                   "no verdict")  # fmt: skip
         out.append(Certificate(data=_freeze(json.loads(json.dumps(data, allow_nan=False)))))
     return out
 
@@ -279,29 +351,115 @@ def _compare(a: Any, b: Any, path: str, out: list[str]) -> None:
         out.append(f"{path}: {a!r}, recomputed {b!r}")
 
 
-def verify(certificate: Certificate | str | Path) -> list[str]:
-    """Recompute a certificate from its embedded design; return the fields that differ (empty: valid).
+def _read_certificate(path: str | Path) -> Certificate:
+    from ..config import read_bytes
 
-    Numbers are compared to :data:`VERIFY_RTOL` relative; strings and booleans exactly. The
-    input hash, version and source are not recomputed (the version is reported when it differs).
+    source = str(path)
+    raw = read_bytes(path, what="certificate JSON file")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"not UTF-8 text, so not a certificate ({exc.reason})", file=source) from None
+    return Certificate.from_json(text, source=source)
+
+
+def _provenance(cert: Certificate, source: str) -> tuple[Design, list[str]]:
+    """The design a certificate rests on, rebuilt from its recorded input, and what does not match."""
+    diffs: list[str] = []
+    design_doc = cert.data.get("design")
+    if not isinstance(design_doc, Mapping):
+        raise ConfigError("has no embedded design", file=source, key="design")
+    sha = cert.data.get("input_sha256")
+    if not isinstance(sha, str):
+        raise ConfigError(f"expected a SHA-256 string, found {sha!r}", file=source, key="input_sha256")
+    embedded = parse_design(_thaw(design_doc), source=f"{source}: design", sha256=sha)
+    inp = cert.data.get("input")
+    if inp is None:
+        if sha != embedded.canonical_sha256():
+            diffs.append("input_sha256: does not match the embedded design (and no input text is recorded)")
+        return embedded, diffs
+    if not (isinstance(inp, Mapping) and isinstance(inp.get("text"), str) and isinstance(inp.get("overrides"), tuple)
+            and all(isinstance(x, str) for x in inp["overrides"])):  # fmt: skip
+        raise ConfigError("expected {text: string, overrides: [strings]}", file=source, key="input")
+    text = inp["text"]
+    if hashlib.sha256(text.encode("utf-8")).hexdigest() != sha:
+        diffs.append("input_sha256: is not the SHA-256 of the recorded input text")
+    rebuilt = parse_design_text(text, inp["overrides"], source=f"{source}: input")
+    if rebuilt.to_dict() != embedded.to_dict():
+        diffs.append("design: differs from the design its recorded input (with its overrides) gives")
+    return dataclasses.replace(rebuilt, source=str(cert.data.get("source", rebuilt.source)), sha256=sha), diffs
+
+
+def verify(certificate: Certificate | str | Path) -> list[str]:
+    """Check a certificate: its provenance, its consistency, and every number recomputed.
+
+    The design is rebuilt from the recorded input (the file's text and overrides), whose SHA-256
+    must be ``input_sha256``; it must equal the embedded design, and ``design_sha256`` its
+    canonical hash. Then everything is recomputed from it and compared: numbers to
+    :data:`VERIFY_RTOL` relative, strings and booleans exactly. Non-finite numbers are refused on
+    reading. Returns the fields that differ (empty: valid; lines starting with "note:" are
+    information only).
+
+    Raises
+    ------
+    ConfigError
+        For a file that is not a readable certificate (naming the file and the field).
     """
     if isinstance(certificate, Certificate):
         cert, source = certificate, "certificate"
     else:
         source = str(certificate)
-        try:
-            text = Path(certificate).read_text(encoding="utf-8")
-        except OSError as exc:
-            raise ConfigError(f"cannot be read ({exc.strerror})", file=source) from None
-        cert = Certificate.from_json(text, source=source)
-    design_doc = cert.data.get("design")
-    if not isinstance(design_doc, Mapping):
-        raise ConfigError("has no embedded design", file=source, key="design")
-    sha = str(cert.data.get("input_sha256", ""))
-    design = parse_design(_thaw(design_doc), source=f"{source}: design", sha256=sha)
+        cert = _read_certificate(certificate)
+    design, diffs = _provenance(cert, source)
     fresh = certify(design)
-    diffs: list[str] = []
     _compare(cert.to_dict(), fresh.to_dict(), "", diffs)
+    verdict, eps = cert.data.get("verdict"), cert.data.get("eps_star")
+    if verdict == "certified" and not (isinstance(eps, (int, float)) and not isinstance(eps, bool) and eps > 0):
+        diffs.append(f"verdict: 'certified' with eps_star {eps!r}, which is not a finite positive number")
     if cert.data.get("exo_design_version") != __version__:
         diffs.append(f"note: written by exo_design {cert.data.get('exo_design_version')}, verified by {__version__}")
     return diffs
+
+
+# --- the certificate cache of simulate and campaign ------------------------------------------------------------------
+
+
+def _cache_key(design: Design) -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    parts = [SCHEMA, __version__, design.canonical_sha256(), design.source, design.sha256, design.input_text,
+             json.dumps(list(design.overrides))]  # fmt: skip
+    for pkg in ("control", "casadi", "numpy", "scipy"):
+        try:
+            parts.append(f"{pkg}={version(pkg)}")
+        except PackageNotFoundError:
+            parts.append(f"{pkg}=?")
+    return hashlib.sha256("\x00".join(parts).encode()).hexdigest()[:40]
+
+
+def certify_cached(design: Design) -> Certificate:
+    """:func:`certify`, cached on disk, content-addressed (for simulate and campaign).
+
+    The key is the SHA-256 of the design's canonical content and provenance, the certificate
+    schema, the package version and the versions of python-control, casadi, numpy and scipy, so a
+    change of any of them recomputes. A hit imports neither python-control nor casadi. A damaged
+    or inconsistent entry is recomputed; an unwritable cache is tolerated. ``exo-design certify``
+    never uses the cache.
+    """
+    from ..cache import cache_dir
+
+    path = cache_dir() / "certificates" / f"{_cache_key(design)}.json"
+    try:
+        cert = Certificate.from_json(path.read_text(encoding="utf-8"), source=str(path))
+        if cert.data.get("design") is not None and _thaw(cert.data["design"]) == design.to_dict():
+            return cert
+    except (OSError, UnicodeDecodeError, ConfigError):
+        pass
+    cert = certify(design)
+    try:
+        from ..io import atomic_write_text
+
+        atomic_write_text(path, cert.to_json())
+    except ConfigError:
+        pass  # a read-only cache: compute every time
+    return cert

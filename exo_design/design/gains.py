@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import NotHurwitzError
+from ..errors import ConfigError, NotHurwitzError
 from .spec import Design
 
 __all__ = ["Gains", "design_gains", "plant_matrices", "N_JOINTS"]
@@ -58,14 +58,32 @@ def plant_matrices(n: int = N_JOINTS) -> tuple[np.ndarray, np.ndarray, np.ndarra
     return np.kron(A1, eye), np.kron(B1, eye), np.kron(C1, eye)
 
 
-def _place(A: np.ndarray, B: np.ndarray, poles: tuple[complex, complex]) -> np.ndarray:
-    """State feedback F with eig(A - B F) = poles, by python-control."""
+def _place(A: np.ndarray, B: np.ndarray, poles: tuple[complex, complex], *, file: str, key: str) -> np.ndarray:
+    """State feedback F with eig(A - B F) = poles, by python-control.
+
+    Raises
+    ------
+    ConfigError
+        When python-control cannot place the poles, or the gains it returns are not finite
+        (naming the file and the field).
+    """
+    import warnings
+
     import control
 
     p = np.array(poles)
-    if np.isclose(p[0], p[1]):
-        return np.atleast_2d(np.asarray(control.acker(A, B, p), dtype=float))
-    return np.atleast_2d(np.asarray(control.place(A, B, p), dtype=float))
+    try:
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore")
+            if np.isclose(p[0], p[1]):
+                F = np.atleast_2d(np.asarray(control.acker(A, B, p), dtype=float))
+            else:
+                F = np.atleast_2d(np.asarray(control.place(A, B, p), dtype=float))
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+        raise ConfigError(f"python-control cannot place these poles ({exc})", file=file, key=key) from None
+    if not np.isfinite(F).all():
+        raise ConfigError(f"pole placement gave non-finite gains {F.ravel().tolist()}", file=file, key=key)
+    return F
 
 
 def design_gains(design: Design) -> Gains:
@@ -77,12 +95,12 @@ def design_gains(design: Design) -> Gains:
         When A_K or A_L is not Hurwitz; the message names the offending eigenvalues and the field.
     """
     if design.controller_poles is not None:
-        F = _place(A1, B1, design.controller_poles)  # eig(A1 - B1 F): K = -F
+        F = _place(A1, B1, design.controller_poles, file=design.source, key="gains.controller_poles")  # K = -F
         k1, k2 = (-F).ravel()
     else:
         k1, k2 = design.k  # type: ignore[misc]
     if design.observer_poles is not None:
-        F = _place(A1.T, C1.T, design.observer_poles)  # eig(A1^T - C1^T F): L = -F^T
+        F = _place(A1.T, C1.T, design.observer_poles, file=design.source, key="gains.observer_poles")  # L = -F^T
         l1, l2 = (-F).ravel()
     else:
         l1, l2 = design.l  # type: ignore[misc]

@@ -10,6 +10,11 @@ Layout (TOML; the README has the schema with units)::
     [switching]    eps0 = ..  a = ..  mu = ..
     [check]        eps = ..                                                # optional operating eps
 
+Every number has a documented range (:data:`LIMITS`), checked on load: beyond it the
+certificate's arithmetic overflows or underflows (eps* falls like 1/d, so d = 1e308 would
+round "almost nothing is certified" into "everything is"), and a number outside it is refused
+naming the field and the range.
+
 Poles are real numbers or a complex-conjugate pair written as [re, im] pairs
 (``observer_poles = [[-3.0, 2.0], [-3.0, -2.0]]``). A shipped design is addressable by name
 (``paper``). Every invalid field raises :class:`~exo_design.errors.ConfigError` naming the file and
@@ -18,6 +23,7 @@ the field.
 
 from __future__ import annotations
 
+import copy
 import hashlib
 import json
 import math
@@ -30,7 +36,23 @@ from typing import Any
 from ..config import check_keys, get_number, get_string, read_input, shipped_names
 from ..errors import ConfigError
 
-__all__ = ["Design", "load_design", "parse_design", "shipped_designs", "apply_overrides", "set_fields"]
+__all__ = ["Design", "LIMITS", "load_design", "parse_design", "parse_design_text", "shipped_designs",
+           "apply_overrides", "set_fields"]  # fmt: skip
+
+# (low, high, low is open): the documented ranges of the design's numbers (README, "Limits").
+LIMITS: dict[str, tuple[float, float, bool]] = {
+    "pole": (1e-6, 1e6, False),  # |p|, 1/s at eps = 1
+    "gain": (1e-12, 1e12, False),  # |k1|, |k2|, |l1|, |l2|
+    "uncertainty.c": (0.0, 1e6, False),
+    "uncertainty.v": (0.0, 1e6, False),
+    "uncertainty.rho_min": (1e-6, 1e3, False),
+    "uncertainty.rho_max": (1e-6, 1e3, False),
+    "lyapunov.d": (1e-9, 1e9, False),
+    "switching.eps0": (1e-6, 1e3, False),
+    "switching.a": (1.01, 1e6, False),  # thresholds grow by at least 1 % a switch
+    "switching.mu": (1e-9, 1e9, False),
+    "check.eps": (1e-9, 1e3, False),
+}
 
 _SECTIONS = {
     "about": (set(), {"name", "rationale"}),
@@ -89,6 +111,13 @@ class Design:
     eps: float | None
     source: str
     sha256: str
+    input_text: str = ""
+    overrides: tuple[str, ...] = ()
+
+    def canonical_sha256(self) -> str:
+        """SHA-256 of the design's content (:meth:`to_dict` as canonical JSON): what the numbers depend on."""
+        text = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"), allow_nan=False)
+        return hashlib.sha256(text.encode()).hexdigest()
 
     def to_dict(self) -> dict[str, Any]:
         """The design in the layout of its TOML file (JSON-ready; poles as numbers or [re, im])."""
@@ -137,6 +166,8 @@ def _poles(value: Any, *, file: str, key: str) -> tuple[complex, complex]:
             out.append(complex(re_, im_))
         else:
             out.append(complex(_finite(p, file=file, key=key, what=f"pole {i + 1}"), 0.0))
+    for i, z in enumerate(out):
+        _limit(abs(z), "pole", file=file, key=key, what=f"pole {i + 1}", magnitude=True)
     z1, z2 = out
     if (z1.imag != 0 or z2.imag != 0) and not (z1.real == z2.real and z1.imag == -z2.imag):
         raise ConfigError(f"complex poles must be a conjugate pair, found {z1} and {z2}", file=file, key=key)
@@ -149,6 +180,17 @@ def _finite(x: Any, *, file: str, key: str, what: str) -> float:
     return float(x)
 
 
+def _limit(v: float, name: str, *, file: str, key: str, what: str = "", magnitude: bool = False) -> float:
+    """Refuse ``v`` outside LIMITS[name] (of |v| with ``magnitude``), naming the field and the range."""
+    lo, hi, _ = LIMITS[name]
+    x = abs(v) if magnitude else v
+    if not lo <= x <= hi:
+        bar = "|" if magnitude else ""
+        lead = f"{what}: " if what else ""
+        raise ConfigError(f"{lead}expected {bar}value{bar} in [{lo:g}, {hi:g}], found {v!r}", file=file, key=key)
+    return v
+
+
 def _pair(table: Mapping[str, Any], keys: tuple[str, str], poles_key: str, *, file: str) -> tuple[Any, Any]:
     has_poles = poles_key in table
     has_coef = any(k in table for k in keys)
@@ -158,7 +200,10 @@ def _pair(table: Mapping[str, Any], keys: tuple[str, str], poles_key: str, *, fi
         return _poles(table[poles_key], file=file, key=f"gains.{poles_key}"), None
     if not has_coef:
         raise ConfigError(f"missing: give {poles_key} or {keys[0]}, {keys[1]}", file=file, key=f"gains.{poles_key}")
-    return None, tuple(get_number(table, k, file=file, where="gains") for k in keys)
+    vals = tuple(get_number(table, k, file=file, where="gains") for k in keys)
+    for k, v in zip(keys, vals, strict=True):
+        _limit(v, "gain", file=file, key=f"gains.{k}", magnitude=True)
+    return None, vals
 
 
 def _positive(table: Mapping[str, Any], key: str, where: str, file: str, *, strict: bool = True) -> float:
@@ -166,10 +211,12 @@ def _positive(table: Mapping[str, Any], key: str, where: str, file: str, *, stri
     if (strict and v <= 0) or (not strict and v < 0):
         raise ConfigError(f"expected a number {'> 0' if strict else '>= 0'}, found {v!r}", file=file,
                           key=f"{where}.{key}")  # fmt: skip
-    return v
+    name = f"{where}.{key}"
+    return _limit(v, name, file=file, key=name) if name in LIMITS else v
 
 
-def parse_design(doc: Mapping[str, Any], *, source: str, sha256: str = "") -> Design:
+def parse_design(doc: Mapping[str, Any], *, source: str, sha256: str = "", input_text: str = "",
+                 overrides: tuple[str, ...] = ()) -> Design:  # fmt: skip
     """Check a parsed design document and return the :class:`Design`.
 
     Raises
@@ -189,7 +236,7 @@ def parse_design(doc: Mapping[str, Any], *, source: str, sha256: str = "") -> De
     c = _positive(u, "c", "uncertainty", source, strict=False)
     v = _positive(u, "v", "uncertainty", source, strict=False)
     rho_min = _positive(u, "rho_min", "uncertainty", source)
-    rho_max = get_number(u, "rho_max", file=source, where="uncertainty")
+    rho_max = _positive(u, "rho_max", "uncertainty", source)
     if rho_max < rho_min:
         raise ConfigError(f"expected rho_max >= rho_min = {rho_min!r}, found {rho_max!r}", file=source,
                           key="uncertainty.rho_max")  # fmt: skip
@@ -203,6 +250,8 @@ def parse_design(doc: Mapping[str, Any], *, source: str, sha256: str = "") -> De
         lo, hi = (_finite(x, file=source, key="lyapunov.d_bounds", what="bound") for x in b)
         if not (0 < lo < hi):
             raise ConfigError(f"expected 0 < lo < hi, found [{lo!r}, {hi!r}]", file=source, key="lyapunov.d_bounds")
+        for x in (lo, hi):
+            _limit(x, "lyapunov.d", file=source, key="lyapunov.d_bounds", what="bound")
         d_bounds = (lo, hi)
     if isinstance(d_raw, str):
         if d_raw != "optimize":
@@ -217,6 +266,7 @@ def parse_design(doc: Mapping[str, Any], *, source: str, sha256: str = "") -> De
     a = get_number(sw, "a", file=source, where="switching")
     if a <= 1:
         raise ConfigError(f"expected a > 1, found {a!r}", file=source, key="switching.a")
+    _limit(a, "switching.a", file=source, key="switching.a")
     mu = _positive(sw, "mu", "switching", source)
     eps = _positive(doc["check"], "eps", "check", source) if "check" in doc and "eps" in doc["check"] else None
     about = doc.get("about", {})
@@ -225,7 +275,7 @@ def parse_design(doc: Mapping[str, Any], *, source: str, sha256: str = "") -> De
         rationale=get_string(about, "rationale", file=source, where="about"),
         controller_poles=cpoles, k=k, observer_poles=opoles, l=l_,  # type: ignore[arg-type]
         c=c, v=v, rho_min=rho_min, rho_max=rho_max, d=d, d_bounds=d_bounds, eps0=eps0, a=a, mu=mu, eps=eps,
-        source=source, sha256=sha256,
+        source=source, sha256=sha256, input_text=input_text, overrides=tuple(overrides),
     )  # fmt: skip
 
 
@@ -249,7 +299,7 @@ def set_fields(
     a plain ``key=value`` sets a top-level key. ``partners`` lists keys that replace others of
     the same table (``controller_poles`` replaces ``k1``, ``k2``). Nothing is evaluated.
     """
-    out = json.loads(json.dumps(doc))  # a deep copy of plain data
+    out = copy.deepcopy(dict(doc))  # TOML data (dates and times included) copies as is
     allowed = set(sections)
     for item in overrides:
         if "=" not in item:
@@ -293,5 +343,20 @@ def load_design(design: str | Path, overrides: Iterable[str] = ()) -> Design:
         invalid field (naming the file and the field).
     """
     doc, raw, source, _ = read_input(design, "designs", "design")
+    overrides = tuple(overrides)
     doc = apply_overrides(doc, overrides, source=source)
-    return parse_design(doc, source=source, sha256=hashlib.sha256(raw).hexdigest())
+    return parse_design(doc, source=source, sha256=hashlib.sha256(raw).hexdigest(),
+                        input_text=raw.decode("utf-8"), overrides=overrides)  # fmt: skip
+
+
+def parse_design_text(text: str, overrides: Iterable[str] = (), *, source: str) -> Design:
+    """A design from the text of its TOML file and the ``--set`` overrides that were applied to it.
+
+    ``verify`` uses it to rebuild the design a certificate embeds from the input it records.
+    """
+    from ..config import parse_toml
+
+    overrides = tuple(overrides)
+    doc = apply_overrides(parse_toml(text, source), overrides, source=source)
+    return parse_design(doc, source=source, sha256=hashlib.sha256(text.encode("utf-8")).hexdigest(),
+                        input_text=text, overrides=overrides)  # fmt: skip

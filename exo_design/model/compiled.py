@@ -35,14 +35,17 @@ from dataclasses import dataclass
 from hashlib import sha256
 from pathlib import Path
 from types import MappingProxyType
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 
 from ..cache import cache_dir
-from .symbolic import SymbolicModel
-from .translate import TRANSLATOR_VERSION, to_casadi
 
-__all__ = ["CompiledModel", "compile_model", "cache_dir", "FUNCTION_INPUTS"]
+if TYPE_CHECKING:
+    from .symbolic import SymbolicModel
+
+__all__ = ["CompiledModel", "compile_model", "cache_dir", "FUNCTION_INPUTS", "source_key", "load_by_source",
+           "record_source"]  # fmt: skip
 
 #: Bumped whenever the construction below changes (it is part of the cache key).
 COMPILE_VERSION = "1"
@@ -79,6 +82,8 @@ class CompiledModel:
 
 def cache_key(sym: SymbolicModel) -> str:
     """The key of a symbolic model's compiled set."""
+    from .translate import TRANSLATOR_VERSION
+
     h = sha256()
     for part in (sym.fingerprint, TRANSLATOR_VERSION, COMPILE_VERSION, ca.__version__):
         h.update(part.encode())
@@ -87,6 +92,8 @@ def cache_key(sym: SymbolicModel) -> str:
 
 
 def _build(sym: SymbolicModel) -> dict[str, ca.Function]:
+    from .translate import to_casadi
+
     n = len(sym.q)
     q = ca.SX.sym("q", n)
     qd = ca.SX.sym("qd", n)
@@ -172,3 +179,56 @@ def compile_model(sym: SymbolicModel, *, use_cache: bool = True) -> CompiledMode
     if use_cache:
         _store(root, folder, key, fns)
     return CompiledModel(key=key, functions=MappingProxyType(fns), from_cache=False)
+
+
+# --- the start-up path without sympy -------------------------------------------------------------------------------
+# The key above hashes the sympy expressions, so finding a compiled set by it means building them
+# (sympy's import and the forms: about 0.5 s of every start). The explicit forms are a function of
+# the package's source and of sympy's and casadi's versions only, so a second index maps a hash of
+# exactly those to the expression key and to what a Model needs without its expressions. Any edit
+# of a module that defines a form changes the source key, and the slow path rebuilds the entry.
+_FORM_SOURCES = ("forms.py", "symbols.py", "symbolic.py", "christoffel.py", "translate.py", "compiled.py")
+
+
+def source_key(form: str) -> str:
+    """A key of an explicit form from the package's defining source files and library versions (no sympy)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    h = sha256(f"{form}\x00{COMPILE_VERSION}".encode())
+    here = Path(__file__).parent
+    for name in _FORM_SOURCES:
+        h.update((here / name).read_bytes())
+        h.update(b"\x00")
+    for pkg in ("sympy", "casadi"):
+        try:
+            h.update(version(pkg).encode())
+        except PackageNotFoundError:
+            h.update(b"?")
+    return h.hexdigest()
+
+
+def load_by_source(form: str) -> tuple[CompiledModel, dict[str, Any]] | None:
+    """The compiled set and the model's description from the source index, or None (a miss)."""
+    try:
+        entry = cache_dir() / "models" / "by-source" / f"{source_key(form)}.json"
+        meta = json.loads(entry.read_text())
+        key = meta["key"]
+        fns = _load(cache_dir() / "models" / key, key)
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    if fns is None:
+        return None
+    return CompiledModel(key=key, functions=MappingProxyType(fns), from_cache=True), meta
+
+
+def record_source(form: str, key: str, meta: Mapping[str, Any]) -> None:
+    """Write the source-index entry of a form (atomically; an unwritable cache is tolerated)."""
+    folder = cache_dir() / "models" / "by-source"
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=".tmp-", dir=folder)
+        with os.fdopen(fd, "w") as fh:
+            json.dump({**meta, "key": key}, fh)
+        os.replace(tmp, folder / f"{source_key(form)}.json")
+    except OSError:
+        pass

@@ -13,23 +13,24 @@ from collections import OrderedDict
 from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 import numpy as np
 
 from ..errors import ConfigError, ModelError, UnknownFormError
 from ..parameters import ParameterSet, load_parameters
-from .compiled import FUNCTION_INPUTS, CompiledModel, compile_model
-from .forms import FORM_BUILDERS
+from .compiled import FUNCTION_INPUTS, CompiledModel, compile_model, load_by_source, record_source
 from .links import LinkTable, load_links
-from .symbolic import SymbolicModel
-from .symbols import Symbols
+
+if TYPE_CHECKING:
+    from .symbolic import SymbolicModel
 
 __all__ = ["Model", "build_model", "FORMS"]
 
-#: The model forms :func:`build_model` knows: the explicit ones, and "links" (derived).
-FORMS: tuple[str, ...] = (*FORM_BUILDERS, "links")
+#: The model forms :func:`build_model` knows: the explicit ones (``forms.FORM_BUILDERS``; a test
+#: holds the two lists equal), and "links" (derived). Spelled out so that the model starts without sympy.
+FORMS: tuple[str, ...] = ("full", "paper", "printed", "links")
 
 _MAX_BATCH_SIZES = 8  # mapped functions kept per evaluator (one per batch size seen)
 
@@ -135,21 +136,34 @@ class Model:
 
     form: str
     params: ParameterSet
-    sym: SymbolicModel
+    symbolic: SymbolicModel | None
     compiled: CompiledModel
     links: LinkTable | None = None
+    meta: dict[str, Any] = field(default_factory=dict, repr=False)
     _evals: dict[str, _Evaluator] = field(default_factory=dict, init=False, repr=False)
     _lock: threading.Lock = field(default_factory=threading.Lock, init=False, repr=False)
 
     @property
+    def sym(self) -> SymbolicModel:
+        """The sympy expressions (built on first use when the model came from the start-up index)."""
+        if self.symbolic is None:
+            object.__setattr__(self, "symbolic", _symbolic(self.form))
+        return self.symbolic  # type: ignore[return-value]
+
+    @property
+    def description(self) -> str:
+        """One line on what the form is."""
+        return str(self.meta["description"]) if "description" in self.meta else self.sym.spec.description
+
+    @property
     def n_joints(self) -> int:
         """Number of joints (5 for the exoskeleton)."""
-        return len(self.sym.q)
+        return int(self.meta["n_joints"]) if "n_joints" in self.meta else len(self.sym.q)
 
     @property
     def has_potential(self) -> bool:
         """True when G is the gradient of a potential, so :meth:`energy` exists."""
-        return self.sym.V is not None
+        return bool(self.meta["has_potential"]) if "has_potential" in self.meta else self.sym.V is not None
 
     @property
     def p(self) -> np.ndarray:
@@ -212,12 +226,44 @@ class Model:
     def with_params(self, params: ParameterSet) -> Model:
         """The same compiled form with other constants bound (no recompilation)."""
         _check_params(params, self.params.names)
-        return Model(form=self.form, params=params, sym=self.sym, compiled=self.compiled, links=self.links)
+        return Model(form=self.form, params=params, symbolic=self.symbolic, compiled=self.compiled, links=self.links,
+                     meta=self.meta)  # fmt: skip
 
 
 @cache
 def _symbolic(form: str) -> SymbolicModel:
+    from .forms import FORM_BUILDERS
+    from .symbolic import SymbolicModel
+
     return SymbolicModel.from_spec(FORM_BUILDERS[form]())
+
+
+def _meta(sym: SymbolicModel) -> dict[str, Any]:
+    return {"n_joints": len(sym.q), "has_potential": sym.V is not None, "constants": [c.name for c in sym.constants],
+            "default_parameters": sym.spec.default_parameters, "description": sym.spec.description}  # fmt: skip
+
+
+_quick: dict[str, tuple[CompiledModel, dict[str, Any]]] = {}
+
+
+def _explicit(form: str, use_cache: bool) -> tuple[SymbolicModel | None, CompiledModel, dict[str, Any]]:
+    """An explicit form: from the start-up index without sympy when it is there, else compiled and indexed."""
+    if use_cache:
+        with _lock:
+            hit = _quick.get(form)
+        if hit is None:
+            hit = load_by_source(form)
+            if hit is not None:
+                with _lock:
+                    _quick[form] = hit
+        if hit is not None:
+            return None, hit[0], hit[1]
+    sym = _symbolic(form)
+    compiled = _compile(form, sym, use_cache)
+    meta = _meta(sym)
+    if use_cache:
+        record_source(form, compiled.key, meta)
+    return sym, compiled, meta
 
 
 _lock = threading.Lock()
@@ -236,6 +282,8 @@ def _compile(tag: str, sym: SymbolicModel, use_cache: bool) -> CompiledModel:
 
 def _links_symbolic(table: LinkTable, use_cache: bool) -> SymbolicModel:
     from .derive import derived_form, joint_symbols
+    from .symbolic import SymbolicModel
+    from .symbols import Symbols
 
     key = (table.fingerprint(), use_cache)
     with _lock:
@@ -302,11 +350,12 @@ def build_model(
         table = links if isinstance(links, LinkTable) else load_links(links)
         sym = _links_symbolic(table, use_cache)
         compiled = _compile(f"links:{table.fingerprint()}", sym, use_cache)
-        return Model(form=form, params=ParameterSet.empty(table.source), sym=sym, compiled=compiled, links=table)
+        return Model(form=form, params=ParameterSet.empty(table.source), symbolic=sym, compiled=compiled, links=table,
+                     meta=_meta(sym))  # fmt: skip
     if links is not None:
         raise ConfigError(f"a link table is only used by the 'links' form, not {form!r}", key="links")
-    sym = _symbolic(form)
+    sym, compiled, meta = _explicit(form, use_cache)
     if params is None:
-        params = load_parameters(which=sym.spec.default_parameters)  # type: ignore[arg-type]
-    _check_params(params, tuple(s.name for s in sym.constants))
-    return Model(form=form, params=params, sym=sym, compiled=_compile(form, sym, use_cache))
+        params = load_parameters(which=meta["default_parameters"])
+    _check_params(params, tuple(meta["constants"]))
+    return Model(form=form, params=params, symbolic=sym, compiled=compiled, meta=meta)

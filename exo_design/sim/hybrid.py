@@ -28,9 +28,11 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from ..design.certificate import Certificate, certify
-from ..errors import SimulationError
+from .. import signals
+from ..design.certificate import Certificate, certify_cached
+from ..errors import ConfigError, SimulationError
 from ..model.core import Model, build_model
+from ..model.validity import check_inertia
 from ..parameters import load_parameters
 from .loop import STATE, ClosedLoop, build_loop, initial_state
 from .results import SimulationResult, Switch, compute_metrics
@@ -47,12 +49,24 @@ def plant_model(scenario: Scenario) -> Model:
     if scenario.plant_form == "links":
         return build_model("links")
     which = "printed" if scenario.plant_form == "printed" else "corrected"
-    params = load_parameters(scenario.plant_file, which=which)  # type: ignore[arg-type]
+    try:
+        params = load_parameters(scenario.plant_file, which=which)  # type: ignore[arg-type]
+    except ConfigError as exc:
+        raise ConfigError(f"names a parameter file that cannot be used: {exc}", file=scenario.source,
+                          key="plant.file") from None  # fmt: skip
     if scenario.plant_parameters == "sampled":
         params = params.sample(np.random.default_rng(scenario.plant_seed))
     if scenario.plant_overrides:
-        params = params.replace(**dict(scenario.plant_overrides))
-    return build_model(scenario.plant_form, params)
+        try:
+            params = params.replace(**dict(scenario.plant_overrides))
+        except ConfigError as exc:
+            raise ConfigError(exc.detail, file=scenario.source, key=f"plant.overrides.{exc.key}") from None
+    model = build_model(scenario.plant_form, params)
+    if scenario.plant_file or scenario.plant_overrides or scenario.plant_parameters == "sampled":
+        key = ("plant.overrides" if scenario.plant_overrides else "plant.file" if scenario.plant_file
+               else "plant.parameters")  # fmt: skip
+        check_inertia(model, file=scenario.source, key=key, extra=[scenario.q0])
+    return model
 
 
 def controller_model(scenario: Scenario) -> Model:
@@ -62,8 +76,9 @@ def controller_model(scenario: Scenario) -> Model:
 
 @lru_cache(maxsize=64)
 def _certify(design: Any) -> Certificate:
-    """certify, cached per design (a frozen, hashable dataclass)."""
-    return certify(design)
+    """The design's certificate: cached per design in-process, and on disk across processes
+    (:func:`~exo_design.design.certificate.certify_cached`, content-addressed)."""
+    return certify_cached(design)
 
 
 _loops: dict[str, ClosedLoop] = {}
@@ -103,7 +118,8 @@ class _Integrators:
     def window(self, k: int) -> Any:
         """An integrator over s in [0, 1] with k + 1 samples."""
         if k not in self._by_k:
-            opts = {"reltol": self.reltol, "abstol": self.abstol, "max_num_steps": _MAX_STEPS}
+            opts = {"reltol": self.reltol, "abstol": self.abstol, "max_num_steps": _MAX_STEPS,
+                    "disable_internal_warnings": True, "show_eval_warnings": False}  # failures are raised, not printed
             grid = np.linspace(0.0, 1.0, k + 1)
             self._by_k[k] = ca.integrator(f"window{k}", "cvodes", self.loop.dae, 0.0, grid, opts)
         return self._by_k[k]
@@ -124,8 +140,13 @@ def _fault_params(scenario: Scenario, t: float) -> np.ndarray:
 def _integrate(ig: _Integrators, z0: np.ndarray, fault: np.ndarray, t0: float, h: float, k: int) -> np.ndarray:
     p = np.concatenate([fault, [t0, h], ig.plant_p])
     try:
-        out = ig.window(k)(x0=z0, p=p)["xf"]
+        with signals.deferred():
+            out = ig.window(k)(x0=z0, p=p)["xf"]
     except RuntimeError as exc:
+        if signals.pending() is not None:
+            signals.raise_if_pending()  # an interrupt, not a failed integration
+        if "KeyboardInterrupt" in str(exc):
+            raise KeyboardInterrupt from None
         msg = str(exc).splitlines()[-1][:200]
         where = f"[{t0:.6g}, {t0 + h:.6g}] s"
         raise SimulationError(f"the integrator failed in {where}: {msg}", time=t0, state=z0) from None
@@ -200,7 +221,14 @@ def simulate(*, design: Any = None, scenario: Scenario, progress: Callable[[floa
     SimulationError
         When the integration fails or the state blows up (with the time and the state).
     """
+    with signals.deferred():  # casadi is never interrupted mid-call; the loop checks after every window
+        return _simulate(design, scenario, progress, compile_c, parametric_plant)
+
+
+def _simulate(design: Any, scenario: Scenario, progress: Callable[[float, float], None] | None, compile_c: bool,
+              parametric_plant: bool | None) -> SimulationResult:  # fmt: skip
     wall0 = _time.perf_counter()
+    _check_memory(scenario)
     des = design if design is not None else scenario.design
     cert = _certify(des)
     plant, ctrl = plant_model(scenario), controller_model(scenario)
@@ -216,6 +244,7 @@ def simulate(*, design: Any = None, scenario: Scenario, progress: Callable[[floa
     times, states, params = [np.array([0.0])], [z[None, :]], [_fault_params(scenario, 0.0)[None, :]]
     switches: list[Switch] = []
     th, Ti = STATE["theta"].start, STATE["T"].start
+    int0 = _time.perf_counter()
     while t < t_end - 1e-12:
         fault = _fault_params(scenario, t)
         nxt = min(b for b in boundaries if b > t + 1e-12)
@@ -225,6 +254,11 @@ def simulate(*, design: Any = None, scenario: Scenario, progress: Callable[[floa
         ts = t + h * np.arange(k + 1) / k
         level = loop.a * z[Ti]
         crossing = np.nonzero(Z[1:, th] > level)[0] if loop.adaptation and _may_switch(loop, z[Ti]) else []
+        if len(crossing) and len(switches) >= scenario.max_switches:
+            raise SimulationError(f"more than solver.max_switches = {scenario.max_switches} switches by t = "
+                                  f"{float(ts[int(crossing[0]) + 1]):.6g} s: the thresholds grow too slowly "
+                                  "(raise switching.a) or the limit is too low", time=float(ts[int(crossing[0])]),
+                                  state=Z[int(crossing[0])])  # fmt: skip
         if len(crossing):
             j = int(crossing[0])  # crossing in (ts[j], ts[j + 1]]
             t_sw, z_sw = _locate(ig, Z[j], fault, float(ts[j]), float(ts[j + 1] - ts[j]), level)
@@ -244,15 +278,42 @@ def simulate(*, design: Any = None, scenario: Scenario, progress: Callable[[floa
             t, z = float(ts[-1]), Z[-1]
             if abs(t - nxt) < 1e-9:
                 t = nxt
+        signals.raise_if_pending()
         if progress is not None:
             progress(t, t_end)
     tt = np.concatenate(times)
     ZZ = np.concatenate(states)
     PP = np.concatenate(params)
-    return _assemble(scenario, des, cert, loop, tt, ZZ, PP, switches, _time.perf_counter() - wall0)
+    integration = _time.perf_counter() - int0
+    result = _assemble(scenario, des, cert, loop, tt, ZZ, PP, switches, _time.perf_counter() - wall0)
+    return result.with_metrics({**result.metrics, "integration_time": integration})
 
 
 _OUT_CHUNK = 4096
+BYTES_PER_SAMPLE = 2048  # the series of one stored sample, their copies while assembling, and the writer's buffers
+
+
+def _available_memory() -> int | None:
+    """MemAvailable of /proc/meminfo in bytes (None where there is no such file)."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        return None
+    return None
+
+
+def _check_memory(scenario: Scenario) -> None:
+    """Refuse, before integrating, a run whose stored samples would not fit in the available memory."""
+    samples = math.ceil(scenario.horizon / scenario.output_dt) + 1
+    need = samples * BYTES_PER_SAMPLE
+    avail = _available_memory()
+    if avail is not None and need > 0.8 * avail:
+        raise ConfigError(f"{samples} samples need about {need / 2**30:.2f} GiB, and {avail / 2**30:.2f} GiB are "
+                          "available: raise output_dt or shorten the horizon", file=scenario.source,
+                          key="output_dt")  # fmt: skip
 
 
 def _outputs(loop: ClosedLoop, t: np.ndarray, Z: np.ndarray) -> list[np.ndarray]:

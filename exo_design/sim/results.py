@@ -1,8 +1,10 @@
 """Simulation results: time series, the switch log, metrics, and self-describing files.
 
-A result is written as NetCDF (through xarray, with units and long names; NetCDF-3 by scipy's
-engine, so no extra library is needed) and its metrics as JSON, each through a temporary file and
-a rename: a half-written file is never left behind.
+A result is written as NetCDF-4 (HDF5, through h5netcdf, with units and long names, every
+series compressed with zlib and byte shuffling) and its metrics as JSON, each through a
+temporary file and a rename: a half-written file is never left behind. Any NetCDF-4 reader opens
+the file (xarray with the netcdf4 or h5netcdf engine, netCDF4-python, ncdump); writing and
+reading need neither xarray nor pandas, which keeps ``exo-design simulate`` quick to start.
 """
 
 from __future__ import annotations
@@ -10,8 +12,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import os
-import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,9 +20,9 @@ from typing import Any
 
 import numpy as np
 
-from .. import __version__
 from ..errors import ConfigError
-from ..io import atomic_write_json
+from ..io import atomic_write_json, atomic_write_with
+from ..version import __version__
 
 __all__ = ["Switch", "SimulationResult", "compute_metrics", "BOUND", "load_result"]
 
@@ -103,72 +103,131 @@ class SimulationResult:
         return dataclasses.replace(self, metrics=metrics)
 
     # files ------------------------------------------------------------------------------------
-    def to_dataset(self) -> Any:
-        """The result as a self-describing ``xarray.Dataset``."""
-        import xarray as xr
-
-        data = {}
-        for name, (dims, units, long) in _SERIES.items():
-            data[name] = xr.Variable(dims, np.asarray(getattr(self, name)), {"units": units, "long_name": long})
+    def _switch_series(self) -> dict[str, tuple[np.ndarray, dict[str, str]]]:
         sw = self.switches
-        data["switch_time"] = xr.Variable(("switch",), np.array([s.time for s in sw]), {"units": "s",
-                                          "long_name": "time of the switch (theta = T_new)"})  # fmt: skip
-        data["switch_theta"] = xr.Variable(("switch",), np.array([s.theta for s in sw]), {"units": "1"})
-        data["switch_T_old"] = xr.Variable(("switch",), np.array([s.T_old for s in sw]), {"units": "1"})
-        data["switch_T_new"] = xr.Variable(("switch",), np.array([s.T_new for s in sw]), {"units": "1"})
-        data["switch_eps_new"] = xr.Variable(("switch",), np.array([s.eps_new for s in sw]), {"units": "1"})
-        coords = {"time": ("time", self.t, {"units": "s", "long_name": "time"}),
-                  "joint": ("joint", np.arange(1, 6, dtype=np.int32), {"long_name": "joint number"}),
-                  "state": ("state", np.arange(10, dtype=np.int32), {"long_name": "x1 (0-4), x2 (5-9)"})}  # fmt: skip
-        attrs = {
+        return {
+            "switch_time": (np.array([x.time for x in sw], dtype=float),
+                            {"units": "s", "long_name": "time of the switch (theta = T_new)"}),
+            "switch_theta": (np.array([x.theta for x in sw], dtype=float), {"units": "1"}),
+            "switch_T_old": (np.array([x.T_old for x in sw], dtype=float), {"units": "1"}),
+            "switch_T_new": (np.array([x.T_new for x in sw], dtype=float), {"units": "1"}),
+            "switch_eps_new": (np.array([x.eps_new for x in sw], dtype=float), {"units": "1"}),
+        }  # fmt: skip
+
+    def _attrs(self) -> dict[str, Any]:
+        return {
             "title": f"exo_design simulation of scenario {self.scenario!r}",
             "scenario": self.scenario, "design": self.design, "exo_design_version": __version__,
             "eps_star": self.eps_star if math.isfinite(self.eps_star) else -1.0,
             "fault_times": json.dumps(list(self.fault_times)), "horizon": self.horizon, "wall_time": self.wall_time,
             "metrics": json.dumps(_jsonable(self.metrics)), "Conventions": "CF-1.8 (units and long names)",
         }  # fmt: skip
-        return xr.Dataset(data, coords=coords, attrs=attrs)
+
+    def to_dataset(self) -> Any:
+        """The result as a self-describing ``xarray.Dataset`` (imports xarray)."""
+        import xarray as xr
+
+        data = {}
+        for name, (dims, units, long) in _SERIES.items():
+            data[name] = xr.Variable(dims, np.asarray(getattr(self, name)), {"units": units, "long_name": long})
+        for name, (values, attrs) in self._switch_series().items():
+            data[name] = xr.Variable(("switch",), values, attrs)
+        coords = {"time": ("time", self.t, {"units": "s", "long_name": "time"}),
+                  "joint": ("joint", np.arange(1, 6, dtype=np.int32), {"long_name": "joint number"}),
+                  "state": ("state", np.arange(10, dtype=np.int32), {"long_name": "x1 (0-4), x2 (5-9)"})}  # fmt: skip
+        return xr.Dataset(data, coords=coords, attrs=self._attrs())
+
+    def _write_nc4(self, path: str) -> None:
+        import h5netcdf
+
+        comp = {"compression": "gzip", "compression_opts": COMPRESSION_LEVEL, "shuffle": True}
+        with h5netcdf.File(path, "w") as f:
+            f.dimensions = {"time": self.t.size, "joint": 5, "state": 10, "switch": len(self.switches)}
+            coords = {"time": (self.t, {"units": "s", "long_name": "time"}),
+                      "joint": (np.arange(1, 6, dtype=np.int32), {"long_name": "joint number"}),
+                      "state": (np.arange(10, dtype=np.int32), {"long_name": "x1 (0-4), x2 (5-9)"})}  # fmt: skip
+            for name, (values, attrs) in coords.items():
+                v = f.create_variable(name, (name,), data=values, **(comp if name == "time" else {}))
+                v.attrs.update(attrs)
+            for name, (dims, units, long) in _SERIES.items():
+                arr = np.ascontiguousarray(getattr(self, name))
+                v = f.create_variable(name, dims, data=arr, chunks=_chunks(arr.shape), **comp)
+                v.attrs.update({"units": units, "long_name": long})
+            for name, (values, attrs) in self._switch_series().items():
+                v = f.create_variable(name, ("switch",), data=values)
+                v.attrs.update(attrs)
+            f.attrs.update(self._attrs())
 
     def to_netcdf(self, path: str | Path, *, metrics: str | Path | None = None) -> list[Path]:
-        """Write the NetCDF file (and the metrics JSON, default ``<path>.metrics.json``), atomically."""
+        """Write the NetCDF-4 file (and the metrics JSON, default ``<path>.metrics.json``), atomically.
+
+        Raises
+        ------
+        OutputError
+            When either file cannot be written (nothing is left behind).
+        """
         target = Path(path)
-        target.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-        os.close(fd)
-        try:
-            self.to_dataset().to_netcdf(tmp, engine="scipy")
-            os.chmod(tmp, 0o644)
-            os.replace(tmp, target)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
         mpath = Path(metrics) if metrics is not None else target.with_name(target.name + ".metrics.json")
+        atomic_write_with(target, self._write_nc4)
         atomic_write_json(mpath, _jsonable(self.metrics))
         return [target, mpath]
 
 
-def load_result(path: str | Path) -> SimulationResult:
-    """Read a result written by :meth:`SimulationResult.to_netcdf`."""
-    import xarray as xr
+COMPRESSION_LEVEL = 1  # zlib level of the stored series, with byte shuffling (level 4 costs 1.5x for 1 % less)
 
+
+def _chunks(shape: tuple[int, ...]) -> tuple[int, ...] | None:
+    """Chunks of about 1 MiB along time (HDF5 needs chunks for compression)."""
+    if not shape or shape[0] == 0:
+        return None
+    row = int(np.prod(shape[1:])) if len(shape) > 1 else 1
+    n = max(1, min(shape[0], (1 << 17) // max(1, row)))
+    return (n, *shape[1:])
+
+
+def load_result(path: str | Path) -> SimulationResult:
+    """Read a result written by :meth:`SimulationResult.to_netcdf` (NetCDF-4, through h5netcdf).
+
+    Raises
+    ------
+    ConfigError
+        For a file that is missing, unreadable, not NetCDF-4 or not an exo_design result.
+    """
+    import h5netcdf
+
+    label = str(path)
+    p = Path(path)
+    if not p.exists():
+        raise ConfigError("no such file", file=label)
+    if not p.is_file():
+        raise ConfigError("is not a regular file, expected a result written by exo-design simulate --out", file=label)
     try:
-        ds = xr.load_dataset(path, engine="scipy")
-    except FileNotFoundError:
-        raise ConfigError("no such file", file=str(path)) from None
-    except (OSError, ValueError, TypeError) as exc:
-        raise ConfigError(f"not an exo_design result file ({exc})", file=str(path)) from None
-    if "scenario" not in ds.attrs or "eps" not in ds:
-        raise ConfigError("not an exo_design result file (no scenario attribute)", file=str(path))
-    sw = tuple(Switch(*(float(ds[f"switch_{k}"].values[i]) for k in ("time", "theta", "T_old", "T_new", "eps_new")))
-               for i in range(ds.sizes.get("switch", 0)))  # fmt: skip
-    eps_star = float(ds.attrs["eps_star"])
-    return SimulationResult(
-        scenario=str(ds.attrs["scenario"]), design=str(ds.attrs["design"]), t=ds["time"].values,
-        **{k: ds[k].values for k in _SERIES},
-        switches=sw, eps_star=math.inf if eps_star < 0 else eps_star,
-        fault_times=tuple(json.loads(ds.attrs["fault_times"])), horizon=float(ds.attrs["horizon"]),
-        wall_time=float(ds.attrs["wall_time"]), metrics=json.loads(ds.attrs["metrics"]),
-    )  # fmt: skip
+        with h5netcdf.File(p, "r") as f:
+            attrs = dict(f.attrs)
+            if "scenario" not in attrs or "eps" not in f.variables:
+                raise ConfigError("not an exo_design result file (no scenario attribute)", file=label)
+            series = {k: np.asarray(f.variables[k][...]) for k in _SERIES}
+            t = np.asarray(f.variables["time"][...])
+            sws = {k: np.asarray(f.variables[f"switch_{k}"][...]) for k in ("time", "theta", "T_old", "T_new",
+                                                                             "eps_new")}  # fmt: skip
+    except ConfigError:
+        raise
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise ConfigError(f"not an exo_design result file (not NetCDF-4/HDF5, or incomplete: {exc})",
+                          file=label) from None  # fmt: skip
+    try:
+        switches = tuple(Switch(*(float(sws[k][i]) for k in ("time", "theta", "T_old", "T_new", "eps_new")))
+                         for i in range(sws["time"].size))  # fmt: skip
+        eps_star = float(attrs["eps_star"])
+        return SimulationResult(
+            scenario=str(attrs["scenario"]), design=str(attrs["design"]), t=t, **series,
+            switches=switches, eps_star=math.inf if eps_star < 0 else eps_star,
+            fault_times=tuple(json.loads(attrs["fault_times"])), horizon=float(attrs["horizon"]),
+            wall_time=float(attrs["wall_time"]), metrics=json.loads(attrs["metrics"]),
+        )  # fmt: skip
+    except (KeyError, ValueError, TypeError) as exc:
+        raise ConfigError(f"not an exo_design result file (attribute missing or malformed: {exc})",
+                          file=label) from None  # fmt: skip
 
 
 def _jsonable(x: Any) -> Any:

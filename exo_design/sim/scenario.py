@@ -26,6 +26,14 @@ Layout (TOML; the README has the schema; shipped examples in ``exo_design/data/s
 
 Scalars given for a per-joint quantity apply to every joint. Every invalid field raises
 :class:`~exo_design.errors.ConfigError` naming the file and the field; nothing is evaluated.
+
+Limits (:data:`LIMITS`, README "Limits"), checked on load so that no scenario hangs, exhausts the
+memory or overflows: horizon <= 3600 s; output_dt >= 1e-5 s and at most
+:data:`MAX_SAMPLES` stored samples (horizon / output_dt); solver.window in [1e-3, 100] s,
+reltol in [1e-13, 1e-3], abstol in [1e-16, 1e-3], max_switches <= 10000; angles and waypoints
+within 100 rad, rates within 1e3 rad/s, frequencies within 1e3 rad/s; rho in (0, 1e3]; friction
+within 1e4 N m; torque limits within 1e6 N m. A design or parameter file that cannot be used is
+reported with the scenario file and the field that named it.
 """
 
 from __future__ import annotations
@@ -38,7 +46,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..config import check_keys, get_number, get_string, read_input, shipped_names
+from ..config import check_keys, describe, get_number, get_range, get_string, read_input, shipped_names
 from ..design.spec import Design, load_design, parse_design, set_fields
 from ..errors import ConfigError
 from ..parameters import load_parameters
@@ -46,6 +54,24 @@ from ..parameters import load_parameters
 __all__ = ["Scenario", "Reference", "Fault", "Supervisor", "load_scenario", "shipped_scenarios", "N"]
 
 N = 5
+MAX_SAMPLES = 2_000_000  # stored samples of one run (about 1 GiB of series in memory)
+MAX_SWITCHES = 10_000  # the largest solver.max_switches
+# name: (low, high): the documented ranges of the scenario's numbers (magnitudes for vectors)
+LIMITS: dict[str, tuple[float, float]] = {
+    "horizon": (0.0, 3600.0),
+    "output_dt": (1e-5, 3600.0),
+    "angle": (0.0, 100.0),  # rad: initial angles, reference offsets, amplitudes, held angles, waypoints
+    "rate": (0.0, 1e3),  # rad/s: initial rates; reference frequencies
+    "x_hat": (0.0, 1e3),
+    "rho": (0.0, 1e3),
+    "friction": (0.0, 1e4),  # N m
+    "v_s": (1e-6, 1e3),  # rad/s
+    "torque": (0.0, 1e6),  # N m
+    "solver.window": (1e-3, 100.0),
+    "solver.reltol": (1e-13, 1e-3),
+    "solver.abstol": (1e-16, 1e-3),
+    "supervisor": (0.0, 1e9),  # eps, dead_zone, bound, mu_track, eps_min
+}
 _TOP = {"about", "design", "horizon", "output_dt", "plant", "controller", "reference", "initial", "fault",
         "supervisor", "limits", "solver"}  # fmt: skip
 _FORMS = ("full", "paper", "printed", "links")
@@ -127,6 +153,7 @@ class Scenario:
     window: float
     source: str
     sha256: str
+    max_switches: int = 1000
 
 
 def shipped_scenarios() -> tuple[str, ...]:
@@ -135,7 +162,18 @@ def shipped_scenarios() -> tuple[str, ...]:
 
 
 def _vector(table: Mapping[str, Any], key: str, *, file: str, where: str, n: int = N,
-            default: tuple[float, ...] | None = None) -> tuple[float, ...]:  # fmt: skip
+            default: tuple[float, ...] | None = None, limit: str = "angle") -> tuple[float, ...]:  # fmt: skip
+    """A number or a list of ``n`` numbers, each of magnitude within LIMITS[limit]."""
+    out = _vector_raw(table, key, file=file, where=where, n=n, default=default)
+    hi = LIMITS[limit][1]
+    big = [x for x in out if abs(x) > hi]
+    if big:
+        raise ConfigError(f"expected magnitudes <= {hi:g}, found {big[0]!r}", file=file, key=f"{where}.{key}")
+    return out
+
+
+def _vector_raw(table: Mapping[str, Any], key: str, *, file: str, where: str, n: int = N,
+                default: tuple[float, ...] | None = None) -> tuple[float, ...]:  # fmt: skip
     dotted = f"{where}.{key}"
     if key not in table:
         if default is not None:
@@ -169,7 +207,8 @@ def _reference(t: Any, file: str) -> Reference:
             phase = _vector(t, "phase", file=file, where="reference", default=(0.0,) * N)
         ones, zeros = (1.0,) * N, (0.0,) * N
         return Reference(kind=kind, amplitude=_vector(t, "amplitude", file=file, where="reference", default=ones),
-                         frequency=_vector(t, "frequency", file=file, where="reference", default=ones),
+                         frequency=_vector(t, "frequency", file=file, where="reference", default=ones,
+                                           limit="rate"),
                          phase=phase, offset=_vector(t, "offset", file=file, where="reference", default=zeros))
     if kind == "hold":
         check_keys(t, file=file, where="reference", required={"kind", "q"})
@@ -179,7 +218,7 @@ def _reference(t: Any, file: str) -> Reference:
         times, wps = t["times"], t["waypoints"]
         if not isinstance(times, list) or len(times) < 2:
             raise ConfigError(f"expected two or more times, found {times!r}", file=file, key="reference.times")
-        tt = _vector({"times": times}, "times", file=file, where="reference", n=len(times))
+        tt = _vector({"times": times}, "times", file=file, where="reference", n=len(times), limit="horizon")
         if any(b <= a for a, b in itertools.pairwise(tt)):
             raise ConfigError(f"expected increasing times, found {list(tt)}", file=file, key="reference.times")
         if not isinstance(wps, list) or len(wps) != len(tt):
@@ -199,18 +238,17 @@ def _faults(rows: Any, file: str) -> tuple[Fault, ...]:
         kind = get_string(row, "kind", file=file, where=where) if isinstance(row, Mapping) else None
         if kind == "effectiveness":
             check_keys(row, file=file, where=where, required={"time", "kind", "rho"})
-            rho = _vector(row, "rho", file=file, where=where)
+            rho = _vector(row, "rho", file=file, where=where, limit="rho")
             if any(r <= 0 for r in rho):
                 raise ConfigError(f"expected rho > 0 (Assumption 2), found {list(rho)}", file=file, key=f"{where}.rho")
             fault = Fault(time=get_number(row, "time", file=file, where=where), kind=kind, rho=rho)
         elif kind == "friction":
             check_keys(row, file=file, where=where, required={"time", "kind", "f", "v_s"})
-            f = _vector(row, "f", file=file, where=where)
+            f = _vector(row, "f", file=file, where=where, limit="friction")
             if any(x < 0 for x in f):
                 raise ConfigError(f"expected f >= 0 (N m), found {list(f)}", file=file, key=f"{where}.f")
-            v_s = get_number(row, "v_s", file=file, where=where)
-            if v_s <= 0:
-                raise ConfigError(f"expected v_s > 0 (rad/s), found {v_s!r}", file=file, key=f"{where}.v_s")
+            v_s = get_range(row, "v_s", file=file, where=where, low=LIMITS["v_s"][0], high=LIMITS["v_s"][1],
+                            unit="rad/s")  # fmt: skip
             fault = Fault(time=get_number(row, "time", file=file, where=where), kind=kind, f=f, v_s=v_s)
         else:
             raise ConfigError(f"expected kind effectiveness or friction, found {kind!r}", file=file,
@@ -234,19 +272,19 @@ def _supervisor(t: Any, file: str) -> Supervisor:
     def positive(key: str, default: float | None) -> float | None:
         if key not in t:
             return default
-        v = get_number(t, key, file=file, where="supervisor")
-        if v <= 0:
-            raise ConfigError(f"expected a number > 0, found {v!r}", file=file, key=f"supervisor.{key}")
-        return v
+        if key in ("eps", "eps_min"):  # the same range as a design's eps (exo_design.design.spec.LIMITS)
+            return get_range(t, key, file=file, where="supervisor", low=1e-9, high=1e3)
+        return get_range(t, key, file=file, where="supervisor", low=0.0, high=LIMITS["supervisor"][1], low_open=True)
 
     dz_raw = t.get("dead_zone", "certificate")
     if dz_raw == "certificate":
         dz = None
-    elif isinstance(dz_raw, (int, float)) and not isinstance(dz_raw, bool) and math.isfinite(dz_raw) and dz_raw >= 0:
+    elif (isinstance(dz_raw, (int, float)) and not isinstance(dz_raw, bool) and math.isfinite(dz_raw)
+          and 0 <= dz_raw <= LIMITS["supervisor"][1]):  # fmt: skip
         dz = float(dz_raw)
     else:
-        raise ConfigError(f'expected "certificate" or a number >= 0 (rad), found {dz_raw!r}', file=file,
-                          key="supervisor.dead_zone")  # fmt: skip
+        raise ConfigError(f'expected "certificate" or a number in [0, {LIMITS["supervisor"][1]:g}] (rad), found '
+                          f"{describe(dz_raw)}", file=file, key="supervisor.dead_zone")  # fmt: skip
     if kind == "estimation" and any(k in t for k in ("bound", "mu_track", "eps_min")):
         extra = next(k for k in ("bound", "mu_track", "eps_min") if k in t)
         raise ConfigError("only the tracking supervisor takes this", file=file, key=f"supervisor.{extra}")
@@ -262,21 +300,15 @@ def parse_scenario(doc: Mapping[str, Any], *, source: str, base: Path | None = N
     """Check a parsed scenario document (``base``: the folder design/parameter paths are relative to)."""
     check_keys(doc, file=source, where="", required={"design", "horizon", "reference", "initial", "supervisor"},
                optional=_TOP)  # fmt: skip
-    d = doc["design"]
-    if isinstance(d, Mapping):
-        design = parse_design(d, source=f"{source}: design")
-    elif isinstance(d, str):
-        path = (base / d) if base is not None and not Path(d).is_absolute() else Path(d)
-        design = load_design(path if path.is_file() else d)
-    else:
-        raise ConfigError(f"expected a design file, a shipped name or a [design] table, found {d!r}", file=source,
-                          key="design")  # fmt: skip
-    horizon = get_number(doc, "horizon", file=source, where="")
-    if horizon <= 0:
-        raise ConfigError(f"expected a horizon > 0 (s), found {horizon!r}", file=source, key="horizon")
-    output_dt = get_number(doc, "output_dt", file=source, where="") if "output_dt" in doc else 1e-3
-    if not 0 < output_dt <= horizon:
-        raise ConfigError(f"expected 0 < output_dt <= horizon, found {output_dt!r}", file=source, key="output_dt")
+    design = _design(doc["design"], source, base)
+    horizon = get_range(doc, "horizon", file=source, where="", low=0.0, high=LIMITS["horizon"][1], low_open=True,
+                        unit="s")  # fmt: skip
+    output_dt = (get_range(doc, "output_dt", file=source, where="", low=LIMITS["output_dt"][0], high=horizon, unit="s")
+                 if "output_dt" in doc else min(1e-3, horizon))  # fmt: skip
+    if horizon / output_dt > MAX_SAMPLES:
+        raise ConfigError(f"horizon / output_dt = {horizon / output_dt:.4g} samples, more than the {MAX_SAMPLES} a run "
+                          f"may store: raise output_dt to at least {horizon / MAX_SAMPLES:.3g} s", file=source,
+                          key="output_dt")  # fmt: skip
     pl = doc.get("plant", {})
     check_keys(pl, file=source, where="plant", optional={"form", "parameters", "seed", "file", "overrides"})
     form = get_string(pl, "form", file=source, where="plant", default="full")
@@ -291,10 +323,22 @@ def parse_scenario(doc: Mapping[str, Any], *, source: str, base: Path | None = N
     pfile = get_string(pl, "file", file=source, where="plant", default="") or None
     if pfile is not None and base is not None and not Path(pfile).is_absolute():
         pfile = str(base / pfile)
+    if pfile is not None:
+        try:
+            load_parameters(pfile, which="printed" if form == "printed" else "corrected")
+        except ConfigError as exc:
+            raise ConfigError(f"names a parameter file that cannot be used: {exc}", file=source,
+                              key="plant.file") from None  # fmt: skip
     ov = pl.get("overrides", {})
     if not isinstance(ov, Mapping):
         raise ConfigError(f"expected a table of constants, found {ov!r}", file=source, key="plant.overrides")
     overrides = tuple((k, get_number(ov, k, file=source, where="plant.overrides")) for k in ov)
+    from ..parameters import MAX_CONSTANT
+
+    for k, v in overrides:
+        if abs(v) > MAX_CONSTANT:
+            raise ConfigError(f"expected |value| <= {MAX_CONSTANT:g}, found {v!r}", file=source,
+                              key=f"plant.overrides.{k}")  # fmt: skip
     known = load_parameters().names
     for k, _ in overrides:
         if k not in known:
@@ -312,21 +356,23 @@ def parse_scenario(doc: Mapping[str, Any], *, source: str, base: Path | None = N
     ini = doc["initial"]
     check_keys(ini, file=source, where="initial", required={"q"}, optional={"qd", "x_hat"})
     q0 = _vector(ini, "q", file=source, where="initial")
-    qd0 = _vector(ini, "qd", file=source, where="initial", default=(0.0,) * N)
-    xh0 = _vector(ini, "x_hat", file=source, where="initial", n=2 * N, default=(0.0,) * (2 * N))
+    qd0 = _vector(ini, "qd", file=source, where="initial", default=(0.0,) * N, limit="rate")
+    xh0 = _vector(ini, "x_hat", file=source, where="initial", n=2 * N, default=(0.0,) * (2 * N), limit="x_hat")
     lim = doc.get("limits", {})
     check_keys(lim, file=source, where="limits", optional={"torque"})
-    limits = _vector(lim, "torque", file=source, where="limits") if "torque" in lim else None
+    limits = _vector(lim, "torque", file=source, where="limits", limit="torque") if "torque" in lim else None
     if limits is not None and any(x <= 0 for x in limits):
         raise ConfigError(f"expected torque limits > 0 (N m), found {list(limits)}", file=source, key="limits.torque")
     sv = doc.get("solver", {})
-    check_keys(sv, file=source, where="solver", optional={"reltol", "abstol", "window"})
-    tol = {}
+    check_keys(sv, file=source, where="solver", optional={"reltol", "abstol", "window", "max_switches"})
+    tol: dict[str, float] = {}
     for k, default in (("reltol", 1e-9), ("abstol", 1e-11), ("window", 1.0)):
-        v = get_number(sv, k, file=source, where="solver") if k in sv else default
-        if v <= 0:
-            raise ConfigError(f"expected a number > 0, found {v!r}", file=source, key=f"solver.{k}")
-        tol[k] = v
+        lo, hi = LIMITS[f"solver.{k}"]
+        tol[k] = get_range(sv, k, file=source, where="solver", low=lo, high=hi) if k in sv else default
+    max_sw = sv.get("max_switches", 1000)
+    if isinstance(max_sw, bool) or not isinstance(max_sw, int) or not 0 <= max_sw <= MAX_SWITCHES:
+        raise ConfigError(f"expected an integer in [0, {MAX_SWITCHES}], found {describe(max_sw)}", file=source,
+                          key="solver.max_switches")  # fmt: skip
     faults = _faults(doc.get("fault", []), source)
     for f in faults:
         if f.time >= horizon:
@@ -340,8 +386,38 @@ def parse_scenario(doc: Mapping[str, Any], *, source: str, base: Path | None = N
         plant_seed=int(seed), plant_file=pfile, plant_overrides=overrides, controller_form=cform,
         reference=_reference(doc["reference"], source), q0=q0, qd0=qd0, x_hat0=xh0, faults=faults,
         supervisor=_supervisor(doc["supervisor"], source), torque_limits=limits, reltol=tol["reltol"],
-        abstol=tol["abstol"], window=tol["window"], source=source, sha256=sha256,
+        abstol=tol["abstol"], window=tol["window"], max_switches=int(max_sw), source=source, sha256=sha256,
     )  # fmt: skip
+
+
+def _design(d: Any, source: str, base: Path | None) -> Design:
+    """The scenario's design: an inline table, a file relative to the scenario's folder, or a shipped name.
+
+    A relative path is looked up in the scenario's folder only (never the current directory); a
+    design that cannot be used is reported with the scenario file and the field ``design``.
+    """
+    from ..design.spec import shipped_designs
+
+    if isinstance(d, Mapping):
+        return parse_design(d, source=f"{source}: design")  # its messages name the scenario already
+    try:
+        if not isinstance(d, str):
+            raise ConfigError(f"expected a design file, a shipped name or a [design] table, found {describe(d)}",
+                              file=source, key="design")  # fmt: skip
+        path = Path(d)
+        if not path.is_absolute() and base is not None:
+            path = base / d
+            if not path.exists() and d in shipped_designs():
+                return load_design(d)
+            if not path.exists():
+                raise ConfigError(f"no design file {d!r} in the scenario's folder {base} (looked for {path}), and "
+                                  f"not a shipped design ({', '.join(shipped_designs())})", file=source,
+                                  key="design")  # fmt: skip
+        return load_design(path if path.exists() else d)
+    except ConfigError as exc:
+        if exc.file == source:
+            raise
+        raise ConfigError(f"names a design that cannot be used: {exc}", file=source, key="design") from None
 
 
 def load_scenario(scenario: str | Path, overrides: Iterable[str] = ()) -> Scenario:
