@@ -25,6 +25,11 @@ Simulation (issue 5):
   written as a python-control nonlinear I/O system (its update function evaluates the package's
   plant and controller models) and simulated by ``control.input_output_response``; the ratio.
 
+Command line (issue 10):
+* ``exo-design simulate paper --out X.nc`` end to end in a new process with warm caches (the
+  compiled models and loop, and the certificate), beside the same command with the certificate
+  cache emptied before each run (the certificate recomputed, python-control imported).
+
 Campaign (issue 7):
 * runs per second of ``paper-tolerances`` (the paper scenario, 20 s each) on a LocalCluster of 1
   and of 2 worker processes, after a warm-up campaign on the same cluster; the 2-worker figure
@@ -280,6 +285,31 @@ def bench_simulate(quick: bool) -> list[dict]:
     ]  # fmt: skip
 
 
+def bench_simulate_cli(quick: bool) -> list[dict]:
+    import shutil
+
+    from exo_design.cache import cache_dir
+
+    cmd = [sys.executable, "-m", "exo_design.cli", "simulate", "paper", "--quiet"]
+    with tempfile.TemporaryDirectory() as tmp:
+        out = str(Path(tmp) / "x.nc")
+        subprocess.run([*cmd, "--out", out], check=True, stdout=subprocess.DEVNULL)  # warm every cache
+        warm, cold = [], []
+        for _ in range(3 if quick else 7):
+            t0 = time.perf_counter()
+            subprocess.run([*cmd, "--out", out], check=True, stdout=subprocess.DEVNULL)
+            warm.append(time.perf_counter() - t0)
+            shutil.rmtree(cache_dir() / "certificates", ignore_errors=True)
+            t0 = time.perf_counter()
+            subprocess.run([*cmd, "--out", out], check=True, stdout=subprocess.DEVNULL)
+            cold.append(time.perf_counter() - t0)
+    return [
+        {"name": "exo-design simulate paper --out X.nc, end to end", "unit": "s", "value": statistics.median(warm),
+         "baseline": statistics.median(cold), "target": 1.2,
+         "baseline_name": "the same with the certificate cache emptied (certificate recomputed, control imported)"},
+    ]  # fmt: skip
+
+
 def _campaign_rate(workers: int, runs: int) -> float:
     from dask.distributed import LocalCluster
 
@@ -336,9 +366,11 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", default=str(REPO / "reports" / "bench.json"))
     ap.add_argument("--quick", action="store_true", help="fewer repeats")
+    groups = {"start": bench_start, "fdyn": bench_fdyn, "links": bench_links, "certify": bench_certify,
+              "simulate": bench_simulate, "simulate_cli": bench_simulate_cli, "campaign": bench_campaign}  # fmt: skip
+    ap.add_argument("--only", nargs="+", choices=sorted(groups), help="run these groups only")
     args = ap.parse_args()
-    rows = (bench_start(args.quick) + bench_fdyn(args.quick) + bench_links(args.quick) + bench_certify(args.quick)
-            + bench_simulate(args.quick) + bench_campaign(args.quick))  # fmt: skip
+    rows = [row for name, fn in groups.items() if not args.only or name in args.only for row in fn(args.quick)]
     print(f"{'benchmark':50s} {'median':>10s} {'baseline':>10s} {'ratio':>7s} {'target':>8s}  baseline")
     for r in rows:
         higher = r.pop("higher_is_better", False)

@@ -110,8 +110,16 @@ def parse_campaign(doc: dict[str, Any], *, source: str, base: Path | None, sha25
     check_keys(doc, file=source, where="", required={"scenario", "runs"},
                optional={"about", "scenario_set", "seed", "vary"})  # fmt: skip
     scen = get_string(doc, "scenario", file=source, where="")
-    if base is not None and (base / scen).is_file():
-        scen = str(base / scen)
+    if base is not None and not Path(scen).is_absolute():
+        # A relative path is looked up in the campaign's folder only (never the current directory).
+        from .sim.scenario import shipped_scenarios
+
+        if (base / scen).exists():
+            scen = str(base / scen)
+        elif scen not in shipped_scenarios():
+            raise ConfigError(f"no scenario file {scen!r} in the campaign's folder {base} (looked for {base / scen}), "
+                              f"and not a shipped scenario ({', '.join(shipped_scenarios())})", file=source,
+                              key="scenario")  # fmt: skip
     sset = doc.get("scenario_set", [])
     if not isinstance(sset, list) or not all(isinstance(x, str) for x in sset):
         raise ConfigError(f"expected a list of section.key=value strings, found {sset!r}", file=source,
@@ -257,6 +265,14 @@ def _done(out: Path, c: Campaign) -> set[int]:
     return done
 
 
+def check_run_options(*, workers: int | None, scheduler: str | None) -> None:
+    """Refuse a worker count outside [0, MAX_WORKERS] or a scheduler address that is not tcp://host:port."""
+    if workers is not None and not 0 <= workers <= MAX_WORKERS:
+        raise ConfigError(f"expected a number of workers in [0, {MAX_WORKERS}], found {workers}", key="--workers")
+    if scheduler is not None and not re.fullmatch(r"(tcp|tls)://[A-Za-z0-9_.\-\[\]:]+:\d{1,5}", scheduler):
+        raise ConfigError(f"expected a Dask scheduler address tcp://host:port, found {scheduler!r}", key="--scheduler")
+
+
 def check_resumable(c: Campaign, out: str | Path) -> None:
     """Refuse an output folder that holds another campaign's rows (exit 2), before any run.
 
@@ -305,10 +321,7 @@ def run_campaign(c: Campaign, out: str | Path, *, scheduler: str | None = None, 
     outp = Path(out)
     check_output_dir(outp, field="--out")
     check_resumable(c, outp)
-    if workers is not None and not 0 <= workers <= MAX_WORKERS:
-        raise ConfigError(f"expected a number of workers in [0, {MAX_WORKERS}], found {workers}", key="--workers")
-    if scheduler is not None and not re.fullmatch(r"(tcp|tls)://[A-Za-z0-9_.\-\[\]:]+:\d{1,5}", scheduler):
-        raise ConfigError(f"expected a Dask scheduler address tcp://host:port, found {scheduler!r}", key="--scheduler")
+    check_run_options(workers=workers, scheduler=scheduler)
     try:
         (outp / "runs").mkdir(parents=True, exist_ok=True)
     except OSError as exc:

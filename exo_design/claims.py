@@ -11,9 +11,9 @@ from typing import Any
 
 import numpy as np
 
-from .sim.results import BOUND, EST_BOUND, SimulationResult
+from .sim.results import BOUND, SimulationResult, settle_phrase
 
-__all__ = ["Claim", "evaluate_claims", "claims_table", "run_claims"]
+__all__ = ["Claim", "evaluate_claims", "claims_table", "claims_text", "run_claims"]
 
 
 @dataclass(frozen=True)
@@ -26,18 +26,14 @@ class Claim:
     verdict: str  # "reproduced" or "not reproduced"
 
 
-def _first_below(r: SimulationResult, values: np.ndarray, bound: float, before: float) -> float | None:
-    sel = np.nonzero((values < bound) & (r.t < before))[0]
-    return float(r.t[sel[0]]) if sel.size else None
-
-
 def evaluate_claims(adaptive: SimulationResult, fixed: SimulationResult) -> list[Claim]:
     """The claims of section 4, from the runs with and without adaptation."""
-    nx1 = np.linalg.norm(adaptive.x1, axis=1)
-    est = np.linalg.norm(np.concatenate([adaptive.x1, adaptive.x2], axis=1) - adaptive.x_hat, axis=1)
-    tf = adaptive.fault_times[0] if adaptive.fault_times else adaptive.horizon
-    t_acc = _first_below(adaptive, nx1, BOUND, tf)
-    t_est = _first_below(adaptive, est, EST_BOUND, adaptive.horizon + 1)
+    # The criterion and the words are those of `exo-design simulate` (metrics of results.compute_metrics):
+    # the time from which the norm stays below its bound until the fault (or the end of the run).
+    m = adaptive.metrics
+    tf = m["first_fault"] if m["first_fault"] is not None else adaptive.horizon
+    t_acc = m["settle_time_before_fault"]
+    t_est = m["estimation_settle_time_before_fault"]
     fault = adaptive.metrics["faults"][0] if adaptive.metrics["faults"] else None
     sw_after = fault["switches_after"] if fault else 0
     last_a, last_f = adaptive.metrics["max_x1_last_5s"], fixed.metrics["max_x1_last_5s"]
@@ -47,10 +43,10 @@ def evaluate_claims(adaptive: SimulationResult, fixed: SimulationResult) -> list
 
     return [
         Claim("uncertainties accommodated", "in less than 3.5 s (||x1|| inside the 0.1 mm bound)",
-              f"||x1|| first below {BOUND:g} rad at {fmt(t_acc)} (before the fault at {tf:g} s)",
+              settle_phrase(m, "x1").split("; after")[0],
               "reproduced" if t_acc is not None and t_acc <= 3.5 else "not reproduced"),
         Claim("rates estimated", "in less than 10 s",
-              f"||x - x_hat|| first below {EST_BOUND:g} at {fmt(t_est)}",
+              settle_phrase(m, "estimate").split("; after")[0],
               "reproduced" if t_est is not None and t_est <= 10 else "not reproduced"),
         Claim("eps re-adjusted after the fault", f"at t = {tf:g} s, eps is readjusted and stability recovered",
               f"{sw_after} switch(es) after the fault; eps stays {adaptive.eps[-1]:.4g}; max ||x1|| after it "
@@ -86,6 +82,14 @@ def claims_table(claims: list[Claim]) -> str:
     rows = ["| claim | the paper says | measured | verdict |", "|---|---|---|---|"]
     rows += [f"| {cell(c.claim)} | {cell(c.paper)} | {cell(c.measured)} | {c.verdict} |" for c in claims]
     return "\n".join(rows) + "\n"
+
+
+def claims_text(claims: list[Claim]) -> str:
+    """The claims for the terminal: one block a claim, plain text (no Markdown escapes)."""
+    out = []
+    for c in claims:
+        out += [f"{c.claim}: {c.verdict.upper()}", f"  the paper says: {c.paper}", f"  measured:       {c.measured}"]
+    return "\n".join(out) + "\n"
 
 
 def to_dict(claims: list[Claim]) -> list[dict[str, Any]]:

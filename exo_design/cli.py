@@ -211,15 +211,17 @@ def _metrics_lines(m: dict) -> list[str]:
             return f"{x:.4g}{unit}"
         return f"{x}{unit}"
 
+    from .sim.results import settle_phrase
+
     rows = [
-        ("settled (||x1|| stays below the bound)", fmt(m["settle_time"], " s") + f" (bound {m['bound']:g} rad)"),
+        ("tracking (the 0.1 mm bound)", settle_phrase(m, "x1")),
         ("max ||x1||, last 5 s", fmt(m["max_x1_last_5s"], " rad")),
         ("switches", f"{m['n_switches']}" + (f" at {', '.join(f'{t:.4g}' for t in m['switch_times'][:6])} s"
                                               if m["switch_times"] else "")),
         ("final eps", f"{m['final_eps']:.4g} (certified eps* {fmt(m['eps_star'])})"),
         ("peak |tau| per joint", ", ".join(f"{x:.4g}" for x in m["peak_abs_tau"]) + " N m"),
         ("peak observer error ||x - x_hat||", fmt(m["peak_observer_error"])),
-        ("estimates converged", fmt(m["estimation_settle_time"], " s") + f" (bound {m['estimation_bound']:g})"),
+        ("estimates", settle_phrase(m, "estimate")),
     ]  # fmt: skip
     for f in m["faults"]:
         rows.append((f"fault at {f['fault_time']:g} s", f"re-entry {fmt(f['reentry_time'], ' s')}, max ||x1|| after "
@@ -282,12 +284,12 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 
 def _cmd_claims(args: argparse.Namespace) -> int:
-    from .claims import claims_table, run_claims, to_dict
+    from .claims import claims_text, run_claims, to_dict
 
     if args.json:
         check_output(args.json, field="--json")
     claims, _, _ = run_claims()
-    print(claims_table(claims))
+    print(claims_text(claims), end="")
     if args.json:
         from .io import atomic_write_json
 
@@ -299,9 +301,10 @@ def _cmd_claims(args: argparse.Namespace) -> int:
 def _cmd_campaign(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from .campaign import check_resumable, load_campaign, run_campaign, write_outputs
+    from .campaign import check_resumable, check_run_options, load_campaign, run_campaign, write_outputs
 
     camp = load_campaign(args.campaign, args.set or ())
+    check_run_options(workers=args.workers, scheduler=args.scheduler)
     check_output_dir(args.out, field="--out")
     check_resumable(camp, args.out)
     bar = tqdm(total=camp.runs, unit="run", desc=f"campaign {camp.name}", file=sys.stderr, disable=args.quiet)

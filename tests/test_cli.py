@@ -16,10 +16,54 @@ def _run(*args):
     return subprocess.run([sys.executable, "-m", "exo_design.cli", *args], capture_output=True, text=True)
 
 
-def test_forms_lists_the_three_forms(capsys):
+def test_forms_lists_every_form_build_model_knows(capsys):
+    from exo_design.model.core import FORMS
+    from exo_design.model.forms import FORM_BUILDERS
+
+    assert (*FORM_BUILDERS, "links") == FORMS  # the spelled-out list of core.py is the forms module's
     assert main(["forms"]) == 0
-    out = capsys.readouterr().out
-    assert all(name in out for name in ("full", "paper", "printed"))
+    listed = [line.split()[0] for line in capsys.readouterr().out.splitlines()]
+    assert listed == list(FORMS)
+
+
+def test_the_readme_python_snippet_runs():
+    """The README's five-line API example, executed as written (it once raised NameError)."""
+    from conftest import REPO
+
+    text = (REPO / "README.md").read_text()
+    block = text.split("## Python API in five lines", 1)[1].split("```python", 1)[1].split("```", 1)[0]
+    scope: dict = {}
+    exec(compile(block, "README.md", "exec"), scope)  # our own README, not user input
+    assert scope["qdd"].shape == (5,) and scope["M"].shape == (5, 5)
+
+
+def test_simulate_and_claims_say_the_same_in_the_same_words():
+    from exo_design.claims import evaluate_claims
+    from exo_design.cli import _metrics_lines
+    from exo_design.sim import load_scenario, simulate
+
+    adaptive = simulate(scenario=load_scenario("paper", ["horizon=6.0"]))
+    fixed = simulate(scenario=load_scenario("paper-no-adaptation", ["horizon=6.0"]))
+    claims = {c.claim: c for c in evaluate_claims(adaptive, fixed)}
+    lines = _metrics_lines(dict(adaptive.metrics))
+    tracking = next(x for x in lines if x.startswith("tracking"))
+    estimates = next(x for x in lines if x.startswith("estimates"))
+    assert claims["uncertainties accommodated"].measured in tracking
+    assert claims["rates estimated"].measured in estimates
+    m = adaptive.metrics
+    verdict = claims["uncertainties accommodated"].verdict
+    assert (verdict == "reproduced") == (m["settle_time_before_fault"] is not None and m["settle_time_before_fault"] <= 3.5)
+
+
+def test_audit_findings_on_c_name_the_papers_cells_and_symbols(capsys):
+    from exo_design.audit import run_audit
+
+    report = run_audit()
+    by = {(f.form, f.entry): f for f in report.findings}
+    # h1 = (C qd)_1: the term qd1 qd2 comes from C11 = c1 qd2 of the printed C (section 2.1).
+    assert by[("printed", "h1[qd1*qd2]")].paper_symbols == "C11: c1 qd2"
+    assert by[("printed", "h4[qd1*qd3]")].paper_symbols == "C43: c11 qd1"
+    assert all(f.paper_symbols for f in report.findings if f.form in ("paper", "printed") and f.entry.startswith("h"))
 
 
 def test_parameters_json(tmp_path, capsys):

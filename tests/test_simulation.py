@@ -165,7 +165,7 @@ def test_a_blow_up_raises_with_time_and_state(monkeypatch):
 
     # Initial states beyond the documented limits are refused on load (exit 2), so the blow-up test
     # lowers the blow-up threshold below the scenario's own initial state instead.
-    with pytest.raises(ConfigError, match="initial.qd"):
+    with pytest.raises(ConfigError, match=r"initial\.qd"):
         load_scenario("nominal", ["initial.qd=[1e7, 0, 0, 0, 0]"])
     monkeypatch.setattr(sim_module, "_BLOWUP", 1.0)
     with pytest.raises(SimulationError) as info:

@@ -13,8 +13,11 @@ form, the corrected transcription included:
 
 from __future__ import annotations
 
+import re
 from dataclasses import asdict, dataclass
+from functools import cache
 from pathlib import Path
+from typing import Any
 
 from ..model.links import LinkTable, load_links
 from ..parameters import load_parameters
@@ -55,6 +58,9 @@ class Finding:
     detail : str
     aspects : tuple of str
         Every kind of difference found in the entry.
+    paper_symbols : str
+        For an entry of h = C qd of a printed form: the cells of the paper's C and its symbols
+        c1, c2, ... that give the term (``C13: c4 qd1; C11: c1 qd2``); empty otherwise.
     """
 
     id: str
@@ -68,6 +74,7 @@ class Finding:
     decided: bool
     detail: str
     aspects: tuple[str, ...] = ()
+    paper_symbols: str = ""
 
 
 @dataclass(frozen=True)
@@ -157,8 +164,37 @@ def _entry_findings(form: str, comparisons: list[EntryComparison], moved: list[t
         if c.constants:
             detail += " || by constant (derivation named by 'full'): " + " | ".join(c.constants)
         out.append(dict(form=form, entry=c.entry, kind=kind, aspects=tuple(aspects), printed=printed,
-                        derived=derived, effect=c.effect, unit=UNIT[c.kind], detail=detail))  # fmt: skip
+                        derived=derived, effect=c.effect, unit=UNIT[c.kind], detail=detail,
+                        paper_symbols=_paper_symbols(form, c.entry) if c.kind == "h" else ""))  # fmt: skip
     return out
+
+
+_H_ENTRY = re.compile(r"h(\d+)\[qd(\d+)(?:\^2|\*qd(\d+))\]")
+
+
+def _paper_symbols(form: str, entry: str) -> str:
+    """The printed C cells and c symbols an entry of h = C qd comes from (``C13: c4 qd1; C11: c1 qd2``).
+
+    Empty for a form whose C is not printed (Christoffel forms), and "none" where the form's C has
+    no cell that gives the term (a term the paper lacks entirely).
+    """
+    from ..model.forms import FORM_BUILDERS, c_cells
+
+    layout = _layouts().get(form) if form in FORM_BUILDERS else None
+    m = _H_ENTRY.fullmatch(entry)
+    if layout is None or m is None:
+        return ""
+    row, a = int(m.group(1)), int(m.group(2))
+    b = int(m.group(3)) if m.group(3) else a
+    cells = c_cells(layout, row, a, b)
+    return "; ".join(cells) if cells else f"no cell of the printed C gives qd{a} qd{b} in row {row}"
+
+
+@cache
+def _layouts() -> dict[str, Any]:
+    from ..model.forms import FORM_BUILDERS
+
+    return {name: build().c_layout for name, build in FORM_BUILDERS.items() if build().c_layout is not None}
 
 
 def _velocity_findings(form: str, comparisons: list[EntryComparison]) -> list[dict]:

@@ -15,6 +15,11 @@ def _fmt(x: float | None, digits: int = 6) -> str:
     return "-" if x is None else f"{x:.{digits}g}"
 
 
+def _plain(text: str, limit: int = 90) -> str:
+    """A terminal cell: shortened, no Markdown escapes."""
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 def _cell(text: str, limit: int = 90) -> str:
     """A Markdown table cell: shortened, with the characters Markdown would read as markup escaped."""
     text = text if len(text) <= limit else text[: limit - 3] + "..."
@@ -33,8 +38,10 @@ def summary_lines(report: AuditReport) -> list[str]:
              f"findings: {len(decided)} decided, {len(undecided)} undecided"]  # fmt: skip
     for f in report.findings:
         mark = "" if f.decided else " (undecided)"
-        lines.append(f"  {f.id} {f.form:9s} {f.entry:22s} {f.kind}{mark}: {_cell(f.printed, 60)} -> "
-                     f"{_cell(f.derived, 50)} [{_fmt(f.effect, 3)} {f.unit}]")  # fmt: skip
+        lines.append(f"  {f.id} {f.form:9s} {f.entry:22s} {f.kind}{mark}: {_plain(f.printed, 60)} -> "
+                     f"{_plain(f.derived, 50)} [{_fmt(f.effect, 3)} {f.unit}]")  # fmt: skip
+        if f.paper_symbols:
+            lines.append(f"      in the paper's symbols: {f.paper_symbols}")
     return lines
 
 
@@ -43,7 +50,8 @@ def findings_table(report: AuditReport, limit: int = 60) -> str:
     rows = ["| id | form | entry | kind | form has | derivation gives | effect |", "|---|---|---|---|---|---|---|"]
     for f in report.findings:
         mark = "" if f.decided else " (undecided)"
-        rows.append(f"| {f.id} | {f.form} | {_cell(f.entry, 24)} | {f.kind}{mark} | {_cell(f.printed, limit)} | "
+        entry = f"{f.entry} ({f.paper_symbols})" if f.paper_symbols else f.entry
+        rows.append(f"| {f.id} | {f.form} | {_cell(entry, 80)} | {f.kind}{mark} | {_cell(f.printed, limit)} | "
                     f"{_cell(f.derived, limit)} | {_fmt(f.effect, 3)} {f.unit} |")  # fmt: skip
     return "\n".join(rows) + "\n"
 

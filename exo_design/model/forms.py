@@ -62,6 +62,55 @@ class FormSpec:
     V: sp.Expr | None
     C: sp.ImmutableMatrix | None
     default_parameters: str
+    c_layout: CLayout | None = None
+
+
+#: The paper's C as printed: per cell (row, column, 0-based), its terms (c symbol, velocity index
+#: 1-based, factor); C_ij = sum of factor * c_k * qd_l. The audit names its findings on h = C qd
+#: by these cells and symbols (C13: c4 qd1, ...), the way a reviewer reads the paper.
+CLayout = tuple[tuple[tuple[tuple[str, int, sp.Rational], ...], ...], ...]
+
+
+def _layout(rows: list[list[list[tuple[str, int, object]]]]) -> CLayout:
+    return tuple(tuple(tuple((c, l, sp.Rational(f)) for c, l, f in cell) for cell in row) for row in rows)
+
+
+def _c_matrix(layout: CLayout, cs: dict[str, sp.Expr]) -> sp.ImmutableMatrix:
+    """C from its layout and the values of c1, c2, ..."""
+    qd = symbols().qd
+    return sp.ImmutableMatrix([[sum((f * cs[c] * qd[l - 1] for c, l, f in cell), sp.Integer(0)) for cell in row]
+                               for row in layout])  # fmt: skip
+
+
+_H = sp.Rational(1, 2)
+PAPER_C_LAYOUT = _layout([
+    [[("c1", 2, 1), ("c9", 5, -2)], [("c2", 3, 1), ("c3", 2, 1)], [("c4", 1, 1), ("c5", 3, 1)], [], []],
+    [[("c6", 1, 1), ("c10", 4, -1)], [("c7", 3, 1), ("c12", 5, -2)], [("c7", 3, _H), ("c12", 5, -2)], [], []],
+    [[("c8", 1, 1), ("c11", 4, -1)], [("c7", 2, -_H)], [], [], []],
+    [[("c10", 2, 1), ("c13", 5, 1)], [], [("c11", 1, 1)], [], []],
+    [[("c9", 1, 1), ("c13", 4, -1)], [("c12", 2, 1)], [], [], []],
+])  # fmt: skip
+PRINTED_C_LAYOUT = _layout([
+    [[("c1", 2, 1)], [("c2", 3, 1), ("c3", 2, 1)], [("c4", 2, 1), ("c5", 3, 1)], [], []],
+    [[("c6", 1, 1)], [("c7", 3, 1)], [("c8", 3, 1)], [], []],
+    [[("c5", 1, 1)], [("c9", 2, 1)], [], [], []],
+    [[("c10", 2, 1)], [], [("c11", 1, 1)], [], []],
+    [[], [("c12", 2, 1)], [], [], []],
+])  # fmt: skip
+
+
+def c_cells(layout: CLayout, row: int, a: int, b: int) -> list[str]:
+    """The cells and symbols of C that give the term qd_a qd_b of h_row = (C qd)_row (all 1-based).
+
+    ``["C13: c4 qd1", ...]``: C_{row,m} holds c_k qd_l with {m, l} = {a, b}.
+    """
+    out = []
+    for m, cell in enumerate(layout[row - 1], 1):
+        for c, l, f in cell:
+            if sorted((m, l)) == sorted((a, b)):
+                fac = "" if f == 1 else ("-" if f == -1 else f"{f} ")
+                out.append(f"C{row}{m}: {fac}{c} qd{l}")
+    return out
 
 
 class _Trig:
@@ -188,7 +237,6 @@ def paper_form() -> FormSpec:
     I21, I22, I23, I24, I25, I26, Im3 = (k[n] for n in ("I21", "I22", "I23", "I24", "I25", "I26", "Im3"))
     S2, C2, S3, C3 = t.S2, t.C2, t.S3, t.C3
     S23, C23, S223, C223 = t.S23, t.C23, t.S223, t.C223
-    qd1, qd2, qd3, qd4, qd5 = symbols().qd
 
     M = _sym_matrix({
         (1, 1): I1 + I2 + I3 * C2**2 + I4 * S23**2 + I5 * S23 * C23 + I6 * S2 * C2 + I7 * S23**2
@@ -227,15 +275,12 @@ def paper_form() -> FormSpec:
     c11 = c10
     c12 = -(I11 * C3 + I12)
     c13 = -(I26 + I21) * S23
-    C = sp.ImmutableMatrix([
-        [c1 * qd2 - 2 * c9 * qd5, c2 * qd3 + c3 * qd2, c4 * qd1 + c5 * qd3, 0, 0],
-        [c6 * qd1 - c10 * qd4, c7 * qd3 - 2 * c12 * qd5, c7 / 2 * qd3 - 2 * c12 * qd5, 0, 0],
-        [c8 * qd1 - c11 * qd4, -c7 / 2 * qd2, 0, 0, 0],
-        [c10 * qd2 + c13 * qd5, 0, c11 * qd1, 0, 0],
-        [c9 * qd1 - c13 * qd4, c12 * qd2, 0, 0, 0],
-    ])  # fmt: skip
+    cs = {"c1": c1, "c2": c2, "c3": c3, "c4": c4, "c5": c5, "c6": c6, "c7": c7, "c8": c8, "c9": c9, "c10": c10,
+          "c11": c11, "c12": c12, "c13": c13}  # fmt: skip
+    C = _c_matrix(PAPER_C_LAYOUT, cs)
     G = _frozen_wrist_gravity(k, t)
     return FormSpec(
+        c_layout=PAPER_C_LAYOUT,
         name="paper",
         description="printed model with typos corrected (MODEL_NOTES 3; AKB simplified, joints 1-5), paper's C",
         M=M,
@@ -255,7 +300,6 @@ def printed_form() -> FormSpec:
     I21, I22, I23, I24, Im3 = k["I21"], k["I22"], k["I23"], k["I24"], k["Im3"]
     S2, C2, S3, C3 = t.S2, t.C2, t.S3, t.C3
     S23, C23, S223, C223 = t.S23, t.C23, t.S223, t.C223
-    qd1, qd2, qd3 = symbols().qd[:3]
 
     M = _sym_matrix({
         (1, 1): I2 + I19 + I3 * C2**2 + I4 * S23**2 + I5 * S23 * C23 + I6 * S2 * C2 + I7 * S23**2
@@ -293,15 +337,12 @@ def printed_form() -> FormSpec:
     c10 = -(I23 * S23 + I19 * S23 + I20 * S23)
     c11 = -I20 * S23 + I23 * S23 + I19 * S23
     c12 = -I11 * C3 - I12
-    C = sp.ImmutableMatrix([
-        [c1 * qd2, c2 * qd3 + c3 * qd2, c4 * qd2 + c5 * qd3, 0, 0],
-        [c6 * qd1, c7 * qd3, c8 * qd3, 0, 0],
-        [c5 * qd1, c9 * qd2, 0, 0, 0],
-        [c10 * qd2, 0, c11 * qd1, 0, 0],
-        [0, c12 * qd2, 0, 0, 0],
-    ])  # fmt: skip
+    cs = {"c1": c1, "c2": c2, "c3": c3, "c4": c4, "c5": c5, "c6": c6, "c7": c7, "c8": c8, "c9": c9, "c10": c10,
+          "c11": c11, "c12": c12}  # fmt: skip
+    C = _c_matrix(PRINTED_C_LAYOUT, cs)
     G = _frozen_wrist_gravity(k, t)
     return FormSpec(
+        c_layout=PRINTED_C_LAYOUT,
         name="printed",
         description="the paper read literally (section 2.1 and Tables 1-2 as printed), typos included",
         M=M,

@@ -24,7 +24,7 @@ from ..errors import ConfigError
 from ..io import atomic_write_json, atomic_write_with
 from ..version import __version__
 
-__all__ = ["Switch", "SimulationResult", "compute_metrics", "BOUND", "load_result"]
+__all__ = ["Switch", "SimulationResult", "compute_metrics", "settle_phrase", "BOUND", "load_result"]
 
 BOUND = 1e-4  # rad: the paper's 0.1 mm tracking bound, read in the joint unit
 EST_BOUND = 1e-3  # bound on ||x - x_hat|| for "the estimates have converged"
@@ -244,14 +244,49 @@ def _jsonable(x: Any) -> Any:
     return x
 
 
-def _settle(t: np.ndarray, norm: np.ndarray, bound: float, start: float = 0.0) -> float | None:
-    """The time from which norm stays below bound to the end (None if it ends above it)."""
-    sel = t >= start
+def _settle(t: np.ndarray, norm: np.ndarray, bound: float, start: float = 0.0,
+            end: float | None = None) -> float | None:  # fmt: skip
+    """The time from which norm stays below bound until ``end`` (default: the end of the run).
+
+    None when it is above the bound at the last sample of the window. This is the one criterion
+    of "settled" and "converged" that ``exo-design simulate`` and ``exo-design claims`` share.
+    """
+    sel = (t >= start) if end is None else ((t >= start) & (t < end))
     tt, nn = t[sel], norm[sel]
     if nn.size == 0 or nn[-1] >= bound:
         return None
     above = np.nonzero(nn >= bound)[0]
     return float(tt[0]) if above.size == 0 else float(tt[above[-1] + 1])
+
+
+def _first_below(t: np.ndarray, norm: np.ndarray, bound: float, end: float | None) -> float | None:
+    sel = np.nonzero((norm < bound) & ((t < end) if end is not None else True))[0]
+    return float(t[sel[0]]) if sel.size else None
+
+
+def settle_phrase(m: Mapping[str, Any], which: str = "x1") -> str:
+    """How a run settles, in the words ``exo-design simulate`` and ``exo-design claims`` both print.
+
+    ``which`` is "x1" (||x1|| against the 0.1 mm bound) or "estimate" (||x - x_hat||). The criterion
+    is one: the time from which the norm stays below its bound until the first fault (or the end).
+    """
+    if which == "x1":
+        name, bound = "||x1||", f"{m['bound']:g} rad"
+        settle, first, end = m["settle_time_before_fault"], m["first_below_before_fault"], m["settle_time"]
+    else:
+        name, bound = "||x - x_hat||", f"{m['estimation_bound']:g}"
+        settle, first = m["estimation_settle_time_before_fault"], m["estimation_first_below_before_fault"]
+        end = m["estimation_settle_time"]
+    until = f"until the fault at {m['first_fault']:g} s" if m["first_fault"] is not None else "to the end"
+    if settle is not None:
+        text = f"{name} stays below {bound} from {settle:.3g} s {until}"
+    else:
+        dip = f" (it first dips below at {first:.3g} s)" if first is not None else ""
+        text = f"{name} does not stay below {bound} {until}{dip}"
+    if m["first_fault"] is not None:
+        after = f"stays below from {end:.3g} s" if end is not None else "never settles"
+        text += f"; after the fault: {after}"
+    return text
 
 
 def compute_metrics(r: SimulationResult, bound: float = BOUND) -> dict[str, Any]:
@@ -269,9 +304,15 @@ def compute_metrics(r: SimulationResult, bound: float = BOUND) -> dict[str, Any]
             "reentry_time": None if s is None else s - tf,
             "switches_after": sum(1 for sw in r.switches if sw.time >= tf),
         })  # fmt: skip
+    first_fault = min(r.fault_times) if r.fault_times else None
     return {
         "bound": bound,
         "settle_time": _settle(r.t, nx1, bound),
+        "first_fault": first_fault,
+        "settle_time_before_fault": _settle(r.t, nx1, bound, end=first_fault),
+        "estimation_settle_time_before_fault": _settle(r.t, est, EST_BOUND, end=first_fault),
+        "first_below_before_fault": _first_below(r.t, nx1, bound, first_fault),
+        "estimation_first_below_before_fault": _first_below(r.t, est, EST_BOUND, first_fault),
         "max_x1_last_5s": float(nx1[last].max()),
         "max_x1": float(nx1.max()),
         "n_switches": len(r.switches),
