@@ -10,8 +10,8 @@ The public API in five lines::
 
     import exo_design as ex
     params = ex.load_parameters()                # Tables 1-2, corrected (or which="printed")
-    model = ex.build_model("full", params)       # "full", "paper" or "printed"
-    M = model.inertia([0.5, 0.4, -0.9, 0.6, -0.7])
+    model = ex.build_model("full", params)       # "full", "paper", "printed" or "links"
+    q, qd, tau = [0.5, 0.4, -0.9, 0.6, -0.7], [0.3, -0.2, 0.5, 0.1, -0.4], [0.0] * 5
     qdd = model.fdyn(q, qd, tau)                 # one state, or a batch of shape (..., 5)
 
 Heavy dependencies (sympy, casadi) are imported on first use of the model, not by

@@ -361,8 +361,15 @@ def run_campaign(c: Campaign, out: str | Path, *, scheduler: str | None = None, 
                                   f"({type(exc).__name__})", file=scheduler, key="--scheduler") from None  # fmt: skip
         try:
             futures = client.map(run_one, [c] * len(todo), todo, pure=False)
+            index = {fut.key: i for fut, i in zip(futures, todo, strict=True)}
             for fut in as_completed(futures):
-                record(fut.result())
+                try:
+                    row = fut.result()
+                except Exception as exc:  # a worker that died (KilledWorker): the run is recorded
+                    i = index[fut.key]
+                    row = {"campaign": c.name, "inputs": draw(c, i), "status": "failed", "failure_time": None,
+                           "reason": f"the worker running it was lost ({type(exc).__name__})"}  # fmt: skip
+                record(row)
         finally:
             client.close()
             if cluster is not None:

@@ -102,7 +102,7 @@ def _cmd_model(args: argparse.Namespace) -> int:
                   "kinetic energy": model.kinetic(q, qd)}  # fmt: skip
         if model.has_potential:
             values["total energy"] = model.energy(q, qd)
-    check_finite(values, what=f"form {model.form!r} at q = {list(args.q)}")
+    check_finite(values, what=f"form {model.form!r} at q = {list(args.q)}", file=args.params, key="--q, --qd")
     with np.printoptions(precision=6, suppress=True, linewidth=120):
         print(f"form {model.form!r}: {model.description}")
         print(f"q  = {q} rad\nqd = {qd} rad/s")

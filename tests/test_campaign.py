@@ -45,6 +45,7 @@ def test_local_cluster_equals_serial_run_by_run(campaign_file, tmp_path):
     cluster = run_campaign(c, tmp_path / "cluster", workers=2)
     assert len(serial) == len(cluster) == 20
     for a, b in zip(serial, cluster, strict=True):
+        # exact: equal inputs give equal floats whichever process runs them (the point: no dependence on workers)
         assert a == b  # inputs and metrics, run by run (wall time is not in a row)
     assert all(r["status"] == "ok" for r in serial)
     ds, summary = campaign_table(serial)

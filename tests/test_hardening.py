@@ -223,7 +223,7 @@ def test_a_resumed_campaign_refuses_rows_of_another_effective_campaign(tmp_path)
             run_campaign(load_campaign(f, [override]), out, workers=0)
     # The same campaign resumes without redoing a row.
     again = run_campaign(load_campaign(f, ["runs=3"]), out, workers=0)
-    assert again[:2] == rows and len(again) == 3
+    assert again[:2] == rows and len(again) == 3  # exact: the first two rows are read back, not recomputed
 
 
 def test_a_campaign_where_every_run_fails_writes_json_and_exits_3(tmp_path):
@@ -277,7 +277,7 @@ def test_the_cached_certificate_is_the_certificate():
 
     des = load_design("paper", ["uncertainty.c=0.4"])
     a, b, c = certify(des).to_dict(), certify_cached(des).to_dict(), certify_cached(des).to_dict()
-    assert a == b == c
+    assert a == b == c  # exact: the cache returns the stored certificate, whose numbers are the computed ones
     other = certify_cached(load_design("paper", ["uncertainty.c=0.45"]))
     assert other["eps_star"] != a["eps_star"]  # another design, another entry
 
@@ -288,3 +288,28 @@ def test_an_indefinite_plant_is_refused_naming_the_constant_and_the_state():
 
     with pytest.raises(ConfigError, match=r"plant.overrides: M\(q\) is not positive definite at q = \[.*I2 = -100"):
         simulate(scenario=load_scenario("nominal", ["plant.overrides={I2 = -100.0}"]))
+
+
+def test_an_error_inside_a_run_is_recorded_not_raised(tmp_path, monkeypatch):
+    """Whatever a run raises (here a bug stand-in), the row says so and the campaign goes on."""
+    from exo_design import campaign as camp_module
+    from exo_design.campaign import load_campaign, run_campaign
+    from exo_design.sim import hybrid
+
+    f = tmp_path / "c.toml"
+    f.write_text('scenario = "nominal"\nscenario_set = ["horizon=0.3"]\nruns = 3\n')
+    calls = {"n": 0}
+    real = hybrid.simulate
+
+    def flaky(**kw):
+        calls["n"] += 1
+        if calls["n"] == 2:
+            raise ZeroDivisionError("a stand-in for a bug")
+        return real(**kw)
+
+    monkeypatch.setattr(hybrid, "simulate", flaky)
+    monkeypatch.setattr("exo_design.sim.simulate", flaky)
+    rows = run_campaign(load_campaign(f), tmp_path / "out", workers=0)
+    assert [r["status"] for r in rows] == ["ok", "failed", "ok"]
+    assert rows[1]["reason"] == "internal error: ZeroDivisionError: a stand-in for a bug"
+    assert camp_module.campaign_table(rows)[1].failed == 1

@@ -118,7 +118,7 @@ def test_link_one_mass_and_transverse_inertia_are_inert(tmp_path):
     f = tmp_path / "other.toml"
     f.write_text(other)
     a, b = derive_polys(load_links()), derive_polys(load_links(f))
-    assert a.M == b.M and a.G == b.G and a.V == b.V
+    assert a.M == b.M and a.G == b.G and a.V == b.V  # exact: rational polynomials
 
 
 def test_links_conserves_energy(links_model):

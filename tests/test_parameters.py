@@ -67,7 +67,7 @@ def test_parameter_set_is_immutable():
 def test_sample_is_uniform_within_tolerance_and_seeded():
     p = ex.load_parameters()
     a, b = p.sample(7), p.sample(np.random.default_rng(7))
-    assert a == b
+    assert a == b  # exact: the same seed draws the same numbers
     draws = np.array([p.sample(np.random.default_rng(s)).values for s in range(3000)])
     nom, tol = np.array(p.values), np.array(p.tolerances)
     assert np.all(np.abs(draws - nom) <= tol * (1 + 1e-12))

@@ -263,8 +263,11 @@ def test_claims_verdicts_follow_from_the_measurements(paper_run, fixed_run, tmp_
     by = {c.claim: c for c in claims}
     assert len(claims) == 6 and all(c.verdict in ("reproduced", "not reproduced") for c in claims)
     nx1 = np.linalg.norm(paper_run.x1, axis=1)
-    first = paper_run.t[np.nonzero((nx1 < BOUND) & (paper_run.t < 4.0))[0]]
-    assert (by["uncertainties accommodated"].verdict == "reproduced") == (first.size > 0 and first[0] <= 3.5)
+    # "accommodated": ||x1|| stays below the bound from some t <= 3.5 s until the fault at 4 s.
+    pre = paper_run.t < 4.0
+    above = paper_run.t[pre][nx1[pre] >= BOUND]
+    settled = None if nx1[pre][-1] >= BOUND else (above[-1] if above.size else 0.0)
+    assert (by["uncertainties accommodated"].verdict == "reproduced") == (settled is not None and settled <= 3.5)
     after = paper_run.metrics["faults"][0]["switches_after"]
     assert (by["eps re-adjusted after the fault"].verdict == "reproduced") == (after > 0)
     assert (by["the 0.1 mm bound kept"].verdict == "reproduced") == (paper_run.metrics["max_x1_last_5s"] <= BOUND)

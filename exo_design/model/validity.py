@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ComputationError, ConfigError
+from ..errors import ConfigError
 
 __all__ = ["check_inertia", "GRID_POINTS"]
 
@@ -106,8 +106,15 @@ def _culprit(model: Any, q: np.ndarray) -> str:
     return f", {lead} {text}"
 
 
-def check_finite(values: dict[str, Any], *, what: str) -> None:
-    """Raise :class:`ComputationError` naming the first entry of ``values`` that holds a non-finite number."""
+def check_finite(values: dict[str, Any], *, what: str, file: str | None = None, key: str | None = None) -> None:
+    """Refuse (exit 2, like the input that caused it) values of which one holds a non-finite number.
+
+    Raises
+    ------
+    ConfigError
+        Naming ``file``, ``key`` and the first quantity that is not finite.
+    """
     for name, v in values.items():
         if not np.isfinite(np.asarray(v, dtype=float)).all():
-            raise ComputationError(f"{what}: {name} is not finite (an overflow): no result")
+            raise ConfigError(f"{what}: {name} is not finite (the inputs overflow float64): refused", file=file,
+                              key=key)  # fmt: skip
