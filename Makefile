@@ -96,6 +96,7 @@ $(RUNS)/.done: $(STAMP) $(PACKAGE_FILES) $(PARAMS) $(DESIGN_FILE) $(SCENARIO_FIL
 
 $(REPORTS)/campaign/summary.json: $(STAMP) $(PACKAGE_FILES) $(PARAMS)
 	@echo "==> Running the campaign $(CAMPAIGN) ($(CAMPAIGN_RUNS) runs, Dask, all cores)"
+	@rm -rf $(REPORTS)/campaign  # its inputs changed (that is why make reruns it): a resume would be refused
 	@$(VENV)/bin/exo-design campaign $(CAMPAIGN) --out $(REPORTS)/campaign --set runs=$(CAMPAIGN_RUNS) --quiet > /dev/null
 
 $(BUILD)/%.ipynb: notebooks/%.py $(STAMP) $(PACKAGE_FILES) $(PARAMS) $(RUNS)/.done $(REPORTS)/campaign/summary.json

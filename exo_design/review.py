@@ -163,11 +163,23 @@ def metrics_table(runs: dict[str, Any]) -> str:
     def cell(x: Any) -> str:
         return "never" if x is None else (f"{x:.4g}" if isinstance(x, float) else str(x))
 
-    keys = ("settle_time", "max_x1_last_5s", "max_x1", "n_switches", "final_eps", "peak_observer_error",
-            "estimation_settle_time", "wall_time")  # fmt: skip
+    # The settle criterion of `exo-design simulate` and of the claims: stays below the bound from
+    # the time shown on, until the first fault (or the end), and to the end.
+    labels = {
+        "settle_time_before_fault": "‖x₁‖ stays below 1e-4 rad from (s), until the first fault",
+        "settle_time": "‖x₁‖ stays below 1e-4 rad from (s), to the end",
+        "max_x1_last_5s": "max ‖x₁‖ over the last 5 s (rad)",
+        "max_x1": "max ‖x₁‖ (rad)",
+        "n_switches": "switches",
+        "final_eps": "final ε",
+        "peak_observer_error": "peak ‖x − x̂‖",
+        "estimation_settle_time_before_fault": "‖x − x̂‖ stays below 1e-3 from (s), until the first fault",
+        "estimation_settle_time": "‖x − x̂‖ stays below 1e-3 from (s), to the end",
+        "integration_time": "integration wall time (s)",
+    }
     rows = ["| metric | " + " | ".join(runs) + " |", "|---|" + "---|" * len(runs)]
-    for k in keys:
-        rows.append(f"| {k.replace('_', ' ')} | " + " | ".join(cell(r.metrics[k]) for r in runs.values()) + " |")
+    for k, label in labels.items():
+        rows.append(f"| {label} | " + " | ".join(cell(r.metrics.get(k)) for r in runs.values()) + " |")
     rows.append("| peak abs tau (N m) | " + " | ".join(", ".join(f"{x:.3g}" for x in r.metrics["peak_abs_tau"])
                                                      for r in runs.values()) + " |")  # fmt: skip
     return "\n".join(rows) + "\n"

@@ -72,11 +72,7 @@ review.show(review_plots.fig_supervisors({"adaptive": adaptive, "eps fixed": fix
 review.show_table(claims_table(evaluate_claims(adaptive, fixed)))
 
 # %%
-rows = ["| metric | adaptive | eps fixed |", "|---|---|---|"]
-for key in ("settle_time", "max_x1_last_5s", "n_switches", "final_eps", "peak_observer_error",
-            "estimation_settle_time"):
-    rows.append(f"| {key.replace('_', ' ')} | {adaptive.metrics[key]} | {fixed.metrics[key]} |")
-review.show_table("\n".join(rows))
+review.show_table(review.metrics_table({"adaptive": adaptive, "eps fixed": fixed}))
 
 # %% [markdown]
 # ## Every scenario of this report

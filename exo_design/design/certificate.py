@@ -63,7 +63,7 @@ from .spec import Design, load_design, parse_design, parse_design_text
 __all__ = ["Certificate", "certify", "certify_many", "certify_cached", "verify", "SCHEMA", "VERIFY_RTOL",
            "CONFIRM_RTOL"]  # fmt: skip
 
-SCHEMA = "exo_design.certificate/1"
+SCHEMA = "exo_design.certificate/2"  # 2: provenance (design_sha256, input) and confirmed verdicts
 VERIFY_RTOL = 1e-9  # relative tolerance of verify on every number (machine-to-machine rounding)
 LYAPUNOV_RTOL = 1e-10  # |A^T P + P A + I| relative to 1 + 2 ||A|| ||P||: beyond it P is not trusted
 CONFIRM_RTOL = 1e-9  # the closed form must agree with casadi's eps* this closely for a "certified" verdict
