@@ -38,9 +38,6 @@ def evaluate_claims(adaptive: SimulationResult, fixed: SimulationResult) -> list
     sw_after = fault["switches_after"] if fault else 0
     last_a, last_f = adaptive.metrics["max_x1_last_5s"], fixed.metrics["max_x1_last_5s"]
 
-    def fmt(x: float | None, unit: str = "s") -> str:
-        return "never" if x is None else f"{x:.3g} {unit}"
-
     return [
         Claim("uncertainties accommodated", "in less than 3.5 s (||x1|| inside the 0.1 mm bound)",
               settle_phrase(m, "x1").split("; after")[0],

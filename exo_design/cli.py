@@ -323,7 +323,7 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     if summary["eps_reached"] is None:
         reasons = sorted({str(r.get("reason", ""))[:160] for r in rows})
         raise ComputationError(f"every one of the {summary['runs']} runs failed (the table and summary are written); "
-                               f"first reason: {reasons[0]}")  # fmt: skip
+                               f"one reason: {reasons[0]}")  # fmt: skip
     print(f"{summary['runs']} runs, {summary['failed']} failed; {100 * summary['within_bound']:.1f} % within the "
           f"bound over the last 5 s; final eps in [{summary['eps_reached'][0]:.4g}, {summary['eps_reached'][2]:.4g}] "
           f"(eps* {summary['eps_star']:.4g})")  # fmt: skip

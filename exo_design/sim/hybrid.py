@@ -140,8 +140,7 @@ def _fault_params(scenario: Scenario, t: float) -> np.ndarray:
 def _integrate(ig: _Integrators, z0: np.ndarray, fault: np.ndarray, t0: float, h: float, k: int) -> np.ndarray:
     p = np.concatenate([fault, [t0, h], ig.plant_p])
     try:
-        with signals.deferred():
-            out = ig.window(k)(x0=z0, p=p)["xf"]
+        out = ig.window(k)(x0=z0, p=p)["xf"]  # inside simulate's signals.deferred() block
     except RuntimeError as exc:
         if signals.pending() is not None:
             signals.raise_if_pending()  # an interrupt, not a failed integration
