@@ -1,0 +1,313 @@
+"""A certificate for the loop that runs: quadratic stability by an LMI, beside Lemma 1.
+
+The closed loop of the paper's proof, per joint, in the state xi = (x1, x2, e1, e2) with the
+observer error e = x - x_hat, the output y = x1 and the law u = K(eps) x_hat (eq. 3)::
+
+    x' = A x + rho B u + B delta,        e' = (A + L(eps) C) e + (rho - 1) B u + B delta,
+
+    A_cl(rho, eps) = [[0,               1,               0,                         0              ],
+                      [rho k1/eps^2,    rho k2/eps,      -rho k1/eps^2,             -rho k2/eps     ],
+                      [0,               0,               l1/eps,                    1              ],
+                      [(rho-1) k1/eps^2, (rho-1) k2/eps, l2/eps^2 - (rho-1) k1/eps^2, -(rho-1) k2/eps]]
+
+with delta entering through b = (0, 1, 0, 1). Assumption 1 with v = 0, |delta| <= c (|x1| + |x2|),
+gives for every t > 0 the quadratic bound delta^2 <= c^2 ((1 + t) x1^2 + (1 + 1/t) x2^2)
+(Young's inequality on 2 |x1| |x2|). The S-procedure with multipliers (t_j, lambda_j >= 0)
+turns "V = xi^T P xi decreases for every admissible delta" into the LMI, for each rho vertex::
+
+    [A_cl^T P + P A_cl + sum_j lambda_j c^2 diag(1 + t_j, 1 + 1/t_j, 0, 0),   P b          ]
+    [b^T P,                                                                    -sum_j lambda_j] < 0,   P > 0.
+
+One P for both vertices rho_min and rho_max covers every time-varying rho(t) in the interval
+(A_cl is affine in rho, so the LMI holds on the segment between the vertices), and every rate
+c' <= c (the constraint for c' is implied by the one for c).
+
+Why one 4 x 4 P per joint loses nothing. The five-joint loop is I_5 kron A_cl in joint-major
+order, Assumption 1 reads ||delta|| <= c (||x1|| + ||x2||) in the joint-space norms, and the
+bound above becomes ||delta||^2 <= c^2 ((1 + t) ||x1||^2 + (1 + 1/t) ||x2||^2): every matrix of
+the five-joint LMI is invariant under x -> (Q kron I_4) x for every orthogonal 5 x 5 Q (a
+rotation of joint space maps admissible deltas to admissible ones). The LMI is convex in P, so
+if some P works, so does its average over the orthogonal group, and by Schur's lemma that
+average is I_5 kron P1 for a 4 x 4 P1. The five-joint LMI with P = I_5 kron P1 is then I_5 kron
+(the per-joint LMI) after a permutation: the 4 x 4 problem is exactly as strong. (A rho that
+differs between joints keeps the loop block diagonal; each block then needs its own rho in the
+interval, which the vertices cover.)
+
+Numerics. In the high-gain coordinates z = S xi, S = diag(1, eps, 1, eps), the loop is
+A_cl(rho, 1) / eps; with P = S Q S, lambda_j = eps mu_j and t_j = r_j / eps the LMI is congruent
+(up to the positive factor eps) to::
+
+    [A_cl(rho,1)^T Q + Q A_cl(rho,1) + c^2 sum_j mu_j diag(eps^2 + eps r_j, 1 + eps/r_j, 0, 0),  eps Q b]
+    [eps b^T Q,                                                                         -sum_j mu_j] < 0,
+
+which is well conditioned for every eps; cvxpy solves it with Clarabel (SCS as a fallback)
+with eps a parameter, so one canonicalisation serves every eps. A solver's status is never
+trusted: P and the lambda_j are mapped back to the original coordinates and every block is
+checked in float64 by its eigenvalues, with the strictness margin :data:`STRICTNESS`.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from functools import cache
+from typing import Any
+
+import numpy as np
+
+__all__ = ["LmiEvidence", "LmiScan", "closed_loop", "check_evidence", "solve_lmi", "eps_star_lmi", "R_GRID",
+           "STRICTNESS"]  # fmt: skip
+
+#: The multipliers' t_j = r_j / eps (eps * t_j is what the high-gain coordinates see).
+R_GRID: tuple[float, ...] = (1e-3, 1e-2, 1e-1, 1.0, 1e1, 1e2, 1e3)
+#: A block is "negative definite" only when its largest eigenvalue is below -STRICTNESS times its
+#: scale (the norms that enter its float64 rounding), and P "positive definite" likewise.
+STRICTNESS = 1e-9
+B_DELTA = np.array([0.0, 1.0, 0.0, 1.0])
+SCS_MAX_ITERS = 5000  # the fallback solver's cap (SCS is slow and often inaccurate here; its answer is checked)
+
+
+def closed_loop(k: Sequence[float], l: Sequence[float], rho: float, eps: float) -> np.ndarray:
+    """A_cl(rho, eps) of the module docstring (4 x 4, 1/s), state (x1, x2, e1, e2) of one joint."""
+    k1, k2 = k[0] / eps**2, k[1] / eps
+    l1, l2 = l[0] / eps, l[1] / eps**2
+    r1 = rho - 1.0
+    return np.array([
+        [0.0, 1.0, 0.0, 0.0],
+        [rho * k1, rho * k2, -rho * k1, -rho * k2],
+        [0.0, 0.0, l1, 1.0],
+        [r1 * k1, r1 * k2, l2 - r1 * k1, -r1 * k2],
+    ])  # fmt: skip
+
+
+@dataclass(frozen=True)
+class LmiEvidence:
+    """A verified solution of the LMI at one eps: P (original coordinates) and the multipliers.
+
+    Attributes
+    ----------
+    eps : float
+    P : numpy.ndarray
+        4 x 4, state order (x1, x2, e1, e2) of one joint.
+    t, lam : tuple of float
+        The multipliers (t_j, lambda_j).
+    margin : float
+        The smallest relative margin of the float64 eigenvalue checks (> STRICTNESS).
+    """
+
+    eps: float
+    P: np.ndarray
+    t: tuple[float, ...]
+    lam: tuple[float, ...]
+    margin: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON form: ``{"eps", "P", "multipliers": [{"t", "lambda"}], "margin"}``."""
+        return {"eps": self.eps, "P": self.P.tolist(),
+                "multipliers": [{"t": t, "lambda": lam} for t, lam in zip(self.t, self.lam, strict=True)],
+                "margin": self.margin}  # fmt: skip
+
+
+def check_evidence(P: Any, t: Sequence[float], lam: Sequence[float], *, k: Sequence[float], l: Sequence[float],
+                   c: float, rho_min: float, rho_max: float, eps: float) -> tuple[bool, float, str]:  # fmt: skip
+    """Check a claimed solution of the LMI in float64 by eigenvalues, without a solver.
+
+    Returns
+    -------
+    ok : bool
+    margin : float
+        The smallest relative margin over P and the two vertex blocks (ok: above STRICTNESS).
+    why : str
+        What failed ("" when ok).
+    """
+    P = np.asarray(P, dtype=float)
+    t, lam = np.asarray(t, dtype=float), np.asarray(lam, dtype=float)
+    if P.shape != (4, 4) or t.shape != lam.shape or t.ndim != 1 or t.size == 0:
+        return False, -math.inf, "expected P 4 x 4 and matching lists of t and lambda"
+    if not (np.isfinite(P).all() and np.isfinite(t).all() and np.isfinite(lam).all() and math.isfinite(eps)):
+        return False, -math.inf, "non-finite numbers"
+    if not np.allclose(P, P.T, rtol=0.0, atol=1e-12 * max(1.0, np.abs(P).max())):
+        return False, -math.inf, "P is not symmetric"
+    if (t <= 0).any() or (lam < 0).any() or eps <= 0:
+        return False, -math.inf, "expected t > 0, lambda >= 0 and eps > 0"
+    P = 0.5 * (P + P.T)
+    ev = np.linalg.eigvalsh(P)
+    margins = [ev[0] / max(abs(ev[-1]), 1e-300)]
+    why = "" if margins[0] > STRICTNESS else f"P is not positive definite (eigenvalues {ev[0]:.3g} .. {ev[-1]:.3g})"
+    D = np.zeros((4, 4))
+    D[0, 0] = float(np.sum(lam * (1.0 + t)))
+    D[1, 1] = float(np.sum(lam * (1.0 + 1.0 / t)))
+    for rho in (rho_min, rho_max):
+        A = closed_loop(k, l, rho, eps)
+        Pb = P @ B_DELTA
+        M = np.block([[A.T @ P + P @ A + c**2 * D, Pb[:, None]], [Pb[None, :], -np.array([[lam.sum()]])]])
+        M = 0.5 * (M + M.T)
+        scale = np.linalg.norm(M, 2) + 2.0 * np.linalg.norm(A, 2) * np.linalg.norm(P, 2)
+        top = float(np.linalg.eigvalsh(M)[-1])
+        margins.append(-top / scale)
+        if -top / scale <= STRICTNESS and not why:
+            why = f"the LMI block at rho = {rho:g} is not negative definite (largest eigenvalue {top:.3g})"
+    margin = float(min(margins))
+    return (not why), margin, why
+
+
+@cache
+def _problem(n_mult: int, solver_form: int) -> tuple[Any, ...]:
+    """The cvxpy problem in the high-gain coordinates, with eps and the design as parameters (built once)."""
+    import cvxpy as cp
+
+    Q = cp.Variable((4, 4), symmetric=True)
+    mu = cp.Variable(n_mult, nonneg=True)
+    s = cp.Variable()
+    A_lo, A_hi = cp.Parameter((4, 4)), cp.Parameter((4, 4))
+    e1 = cp.Parameter(nonneg=True)  # eps
+    d11 = cp.Parameter(n_mult, nonneg=True)  # c^2 (eps^2 + eps r_j)
+    d22 = cp.Parameter(n_mult, nonneg=True)  # c^2 (1 + eps / r_j)
+    b = B_DELTA.reshape(4, 1)
+    cons = [mu >= 0]
+    for A in (A_lo, A_hi):
+        top = A.T @ Q + Q @ A
+        D = cp.bmat([[d11 @ mu, 0, 0, 0], [0, d22 @ mu, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0]])
+        col = e1 * (Q @ b)
+        N = cp.bmat([[top + D, col], [col.T, cp.reshape(-cp.sum(mu), (1, 1), order="C")]])
+        if solver_form == 0:  # trace(Q) = 1, maximise the common margin s
+            cons.append(0.5 * (N + N.T) << -s * np.eye(5))
+        else:  # Q >= I, minimise the largest eigenvalue bound s of the blocks (s < 0: feasible)
+            cons.append(0.5 * (N + N.T) << s * np.eye(5))
+    if solver_form == 0:
+        cons += [Q >> s * np.eye(4), cp.trace(Q) == 1, cp.sum(mu) <= 1e6]
+        prob = cp.Problem(cp.Maximize(s), cons)
+    else:
+        cons += [Q >> np.eye(4), cp.trace(Q) <= 1e6, cp.sum(mu) <= 1e8]
+        prob = cp.Problem(cp.Minimize(s), cons)
+    return prob, Q, mu, s, A_lo, A_hi, e1, d11, d22
+
+
+@dataclass(frozen=True)
+class LmiAttempt:
+    """One solve at one eps: the evidence when it verified, else why not."""
+
+    eps: float
+    evidence: LmiEvidence | None
+    failures: tuple[str, ...] = field(default=())
+
+
+def solve_lmi(k: Sequence[float], l: Sequence[float], c: float, rho_min: float, rho_max: float,
+              eps: float) -> LmiAttempt:  # fmt: skip
+    """Solve the LMI at ``eps`` and verify the solution in float64; never trusts a solver's status.
+
+    Tries Clarabel with the trace normalisation, then Clarabel with Q >= I, then SCS (capped at
+    :data:`SCS_MAX_ITERS` iterations); the first solution that passes :func:`check_evidence` is
+    returned, and every failure is recorded. A solver that reports no strictly feasible point (an
+    optimal margin s <= 0) ends the attempt: a negative answer can only withhold a certificate,
+    never make one.
+    """
+    import cvxpy as cp
+
+    r = np.asarray(R_GRID)
+    t = r / eps
+    failures: list[str] = []
+    for form, solver, opts in ((0, "CLARABEL", {}), (1, "CLARABEL", {}), (0, "SCS", {"max_iters": SCS_MAX_ITERS})):
+        prob, Q, mu, s, A_lo, A_hi, e1, d11, d22 = _problem(r.size, form)
+        A_lo.value, A_hi.value = closed_loop(k, l, rho_min, 1.0), closed_loop(k, l, rho_max, 1.0)
+        e1.value = eps
+        d11.value = c**2 * (eps**2 + eps * r)
+        d22.value = c**2 * (1.0 + eps / r)
+        try:
+            with warnings.catch_warnings(), np.errstate(all="ignore"):
+                warnings.simplefilter("ignore")
+                prob.solve(solver=solver, **opts)
+        except (cp.error.SolverError, ValueError, ArithmeticError) as exc:
+            failures.append(f"{solver} (form {form}): {type(exc).__name__}")
+            continue
+        if Q.value is None or mu.value is None or s.value is None:
+            failures.append(f"{solver} (form {form}): {prob.status}")
+            continue
+        infeasible = s.value <= 0 if form == 0 else s.value >= 0
+        if prob.status == "optimal" and infeasible:
+            failures.append(f"{solver} (form {form}): no strictly feasible point (margin {float(s.value):.3g})")
+            return LmiAttempt(eps=float(eps), evidence=None, failures=tuple(failures))
+        S = np.diag([1.0, eps, 1.0, eps])
+        P = S @ np.asarray(Q.value) @ S
+        lam = eps * np.maximum(np.asarray(mu.value).ravel(), 0.0)
+        ok, margin, why = check_evidence(P, t, lam, k=k, l=l, c=c, rho_min=rho_min, rho_max=rho_max, eps=eps)
+        if ok:
+            ev = LmiEvidence(eps=float(eps), P=0.5 * (P + P.T), t=tuple(float(x) for x in t),
+                             lam=tuple(float(x) for x in lam), margin=margin)  # fmt: skip
+            return LmiAttempt(eps=float(eps), evidence=ev, failures=tuple(failures))
+        failures.append(f"{solver} (form {form}): {prob.status}, not verified: {why}")
+    return LmiAttempt(eps=float(eps), evidence=None, failures=tuple(failures))
+
+
+@dataclass(frozen=True)
+class LmiScan:
+    """eps*_LMI and how it was found.
+
+    Attributes
+    ----------
+    eps_star : float
+        The largest eps of the scan below which every tried eps verified (0: none did).
+    resolution : float
+        Relative resolution of the bisection: the first failure lies within eps_star (1, 1 + resolution].
+    scanned : tuple of (float, bool)
+        Every eps tried and whether it verified.
+    failures : tuple of (float, str)
+        Every solver failure met (eps, what), including those a retry mended.
+    evidence : LmiEvidence or None
+        The verified solution at eps_star.
+    """
+
+    eps_star: float
+    resolution: float
+    scanned: tuple[tuple[float, bool], ...]
+    failures: tuple[tuple[float, str], ...]
+    evidence: LmiEvidence | None
+
+
+def eps_star_lmi(k: Sequence[float], l: Sequence[float], c: float, rho_min: float, rho_max: float,
+                 eps_max: float, *, points: int = 12, resolution: float = 1e-3) -> LmiScan:  # fmt: skip
+    """The first eps at which the verified LMI fails: a log scan up to ``eps_max``, then bisection.
+
+    Parameters
+    ----------
+    eps_max : float
+        The top of the scan (the linear-loop limit: no certificate for the class passes it).
+    points : int
+        Scan points over [eps_max / 1e3, eps_max], geometric.
+    resolution : float
+        Relative width at which the bisection stops.
+    """
+    grid = np.geomspace(eps_max * 1e-3, eps_max, points)
+    scanned: list[tuple[float, bool]] = []
+    failures: list[tuple[float, str]] = []
+    last_ok: LmiAttempt | None = None
+    first_bad: float | None = None
+
+    def attempt(e: float) -> LmiAttempt:
+        a = solve_lmi(k, l, c, rho_min, rho_max, e)
+        scanned.append((e, a.evidence is not None))
+        failures.extend((e, f) for f in a.failures)
+        return a
+
+    for e in grid:
+        a = attempt(float(e))
+        if a.evidence is not None:
+            last_ok = a
+        elif last_ok is not None:
+            first_bad = float(e)
+            break
+    if last_ok is None:
+        return LmiScan(0.0, resolution, tuple(scanned), tuple(failures), None)
+    if first_bad is None:
+        return LmiScan(last_ok.eps, resolution, tuple(scanned), tuple(failures), last_ok.evidence)
+    lo, hi = last_ok, first_bad
+    while hi / lo.eps - 1.0 > resolution:
+        mid = math.sqrt(lo.eps * hi)
+        a = attempt(mid)
+        if a.evidence is not None:
+            lo = a
+        else:
+            hi = mid
+    return LmiScan(lo.eps, resolution, tuple(scanned), tuple(failures), lo.evidence)

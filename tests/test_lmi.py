@@ -1,0 +1,116 @@
+"""The LMI certificate beside Lemma 1 (issue 11): eps*_LMI, checkable evidence, soundness."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+from scipy.integrate import solve_ivp
+
+from exo_design.design.certificate import certify
+from exo_design.design.gains import design_gains
+from exo_design.design.lmi import B_DELTA, check_evidence, closed_loop, eps_star_lmi, solve_lmi
+from exo_design.design.spec import load_design, parse_design
+
+LINEAR_RTOL = 2e-3  # the linear limit is found on a grid to 0.1 %, eps*_LMI by bisection to 0.1 %
+
+
+def _scan(des):
+    g = design_gains(des)
+    cert = certify(des)
+    lin = cert["linear_check"]["eps_max_stable"]
+    top = lin if lin is not None else cert["linear_check"]["eps_scan_max"]
+    k, l = (g.k1, g.k2), (g.l1, g.l2)
+    return cert, lin, k, l, eps_star_lmi(k, l, des.c, des.rho_min, des.rho_max, top)
+
+
+def _perturbed_is_refused(ev, k, l, des):
+    ok, _, _ = check_evidence(ev.P, ev.t, ev.lam, k=k, l=l, c=des.c, rho_min=des.rho_min, rho_max=des.rho_max,
+                              eps=ev.eps)  # fmt: skip
+    assert ok
+    bad = ev.P.copy()
+    bad[1, 1] = -bad[1, 1]  # no longer positive definite
+    assert not check_evidence(bad, ev.t, ev.lam, k=k, l=l, c=des.c, rho_min=des.rho_min, rho_max=des.rho_max,
+                              eps=ev.eps)[0]  # fmt: skip
+    # A P whose coupling of x2 and e2 is reversed: positive definite, but V no longer decreases.
+    worse = ev.P.copy()
+    worse[1, 3] = worse[3, 1] = -worse[1, 3] - np.sign(worse[1, 3] or 1.0) * 0.5 * np.sqrt(worse[1, 1] * worse[3, 3])
+    if np.linalg.eigvalsh(worse)[0] > 0:
+        assert not check_evidence(worse, ev.t, ev.lam, k=k, l=l, c=des.c, rho_min=des.rho_min,
+                                  rho_max=des.rho_max, eps=ev.eps)[0]  # fmt: skip
+    # Scaling the multipliers far up breaks the corner block's balance.
+    assert not check_evidence(ev.P, ev.t, [1e6 * x + 1e6 for x in ev.lam], k=k, l=l, c=des.c,
+                              rho_min=des.rho_min, rho_max=des.rho_max, eps=ev.eps)[0]  # fmt: skip
+
+
+def test_the_paper_design_is_certified_by_the_lmi_far_beyond_lemma_1():
+    des = load_design("paper")
+    cert, lin, k, l, scan = _scan(des)
+    assert scan.eps_star >= 1.4
+    assert scan.eps_star <= lin * (1 + LINEAR_RTOL)
+    assert scan.eps_star > 40 * cert.eps_star  # Lemma 1: 0.0300
+    assert scan.evidence is not None and scan.evidence.eps == scan.eps_star
+    _perturbed_is_refused(scan.evidence, k, l, des)
+    # Past eps*_LMI (by the resolution) the scan recorded a failure.
+    assert any(not ok and e > scan.eps_star for e, ok in scan.scanned)
+    assert all(f for _, f in scan.failures)  # every failure says what failed
+
+
+@st.composite
+def hurwitz_designs(draw):
+    base = load_design("paper").to_dict()
+    base["gains"]["controller_poles"] = sorted(draw(st.lists(st.floats(-6.0, -0.5), min_size=2, max_size=2)))
+    base["gains"]["observer_poles"] = sorted(draw(st.lists(st.floats(-20.0, -3.0), min_size=2, max_size=2)))
+    base["uncertainty"]["c"] = draw(st.floats(0.0, 1.5))
+    lo = draw(st.floats(0.5, 1.0))
+    base["uncertainty"]["rho_min"], base["uncertainty"]["rho_max"] = lo, lo + draw(st.floats(0.0, 0.5))
+    return parse_design(base, source="hypothesis")
+
+
+@settings(max_examples=8, deadline=None)
+@given(hurwitz_designs())
+def test_on_random_designs_the_lmi_lies_between_lemma_1_and_the_linear_limit(des):
+    cert, lin, k, l, scan = _scan(des)
+    assume(cert.certified)  # Lemma 1 not contradicted by the linear loop (else no certificate can reach it)
+    assert scan.eps_star >= cert.eps_star
+    if lin is not None:
+        assert scan.eps_star <= lin * (1 + LINEAR_RTOL)
+    if scan.evidence is not None:
+        _perturbed_is_refused(scan.evidence, k, l, des)
+
+
+def test_the_lmi_is_sound_under_switching_rho_and_random_admissible_delta():
+    """The linear loop at 0.99 eps*_LMI, rho(t) switching between the vertices and a random
+    admissible delta(t) = c s(t) (|x1| + |x2|), |s| <= 1: every run decays, and V = xi^T P xi of
+    the evidence never increases."""
+    des = load_design("paper")
+    g = design_gains(des)
+    k, l = (g.k1, g.k2), (g.l1, g.l2)
+    _, _, _, _, scan = _scan(des)
+    eps = 0.99 * scan.eps_star
+    att = solve_lmi(k, l, des.c, des.rho_min, des.rho_max, eps)
+    assert att.evidence is not None
+    P = att.evidence.P
+    A = {r: closed_loop(k, l, r, eps) for r in (des.rho_min, des.rho_max)}
+    rng = np.random.default_rng(11)
+    for _ in range(12):
+        xi = rng.normal(size=4)
+        v0 = xi @ P @ xi
+        t = 0.0
+        vs = [v0]
+        for _seg in range(60):
+            rho = des.rho_min if rng.random() < 0.5 else des.rho_max
+            s = rng.uniform(-1.0, 1.0)
+            h = rng.uniform(0.05, 0.4)
+
+            def f(_t, x, A_=A[rho], s_=s):
+                return A_ @ x + B_DELTA * des.c * s_ * (abs(x[0]) + abs(x[1]))
+
+            sol = solve_ivp(f, (t, t + h), xi, rtol=1e-10, atol=1e-13, dense_output=False)
+            assert sol.success
+            seg = sol.y.T
+            v = np.einsum("ni,ij,nj->n", seg, P, seg)
+            assert (np.diff(v) <= 1e-9 * v[:-1]).all()  # V decreases along the run (to the integrator's accuracy)
+            vs.append(v[-1])
+            xi, t = seg[-1], t + h
+        assert vs[-1] < 1e-3 * v0  # and the run decays
