@@ -248,6 +248,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         from tqdm import tqdm
 
         bar = tqdm(total=round(scenario.horizon, 3), unit="s", desc=f"simulating {scenario.name}", file=sys.stderr,
+                   leave=False,  # the bar goes when the run ends: what stays is the result or the one-line error
                    bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.2f}/{total:.2f} s simulated [{elapsed}]")
 
         def progress(t: float, horizon: float) -> None:
@@ -307,7 +308,8 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     check_run_options(workers=args.workers, scheduler=args.scheduler)
     check_output_dir(args.out, field="--out")
     check_resumable(camp, args.out)
-    bar = tqdm(total=camp.runs, unit="run", desc=f"campaign {camp.name}", file=sys.stderr, disable=args.quiet)
+    bar = tqdm(total=camp.runs, unit="run", desc=f"campaign {camp.name}", file=sys.stderr, disable=args.quiet,
+               leave=False)  # the bar goes when the command ends: the one line left is the result or the error
 
     def progress(done: int, total: int) -> None:
         bar.n = done
