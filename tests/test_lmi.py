@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
@@ -114,3 +115,38 @@ def test_the_lmi_is_sound_under_switching_rho_and_random_admissible_delta():
             vs.append(v[-1])
             xi, t = seg[-1], t + h
         assert vs[-1] < 1e-3 * v0  # and the run decays
+
+
+def test_the_tracking_bound_holds_under_biased_admissible_delta():
+    """From xi = 0 (inside the invariant set), under delta = c s1(t) (|x1| + |x2|) + v s2(t) with
+    |s1|, |s2| <= 1 and rho(t) switching between the vertices, |x1| never leaves the bound."""
+    from exo_design.design.lmi import tracking_bound
+
+    des = load_design("paper")
+    g = design_gains(des)
+    k, l = (g.k1, g.k2), (g.l1, g.l2)
+    eps = 0.125  # where the shipped paper scenario ends its switching
+    ev = solve_lmi(k, l, des.c, des.rho_min, des.rho_max, eps).evidence
+    assert ev is not None
+    bound = tracking_bound(ev, k=k, l=l, c=des.c, rho_min=des.rho_min, rho_max=des.rho_max, v=des.v)
+    assert 0 < bound < float("inf")
+    half = tracking_bound(ev, k=k, l=l, c=des.c, rho_min=des.rho_min, rho_max=des.rho_max, v=des.v / 2)
+    assert half == pytest.approx(bound / 2, rel=1e-12)  # the bound is linear in v (the closed form above)
+    A = {r: closed_loop(k, l, r, eps) for r in (des.rho_min, des.rho_max)}
+    rng = np.random.default_rng(5)
+    worst = 0.0
+    for run in range(8):
+        xi, t = np.zeros(4), 0.0
+        for _seg in range(40):
+            rho = des.rho_min if rng.random() < 0.5 else des.rho_max
+            s1, s2 = (1.0, 1.0) if run == 0 else (rng.uniform(-1, 1), rng.uniform(-1, 1))  # run 0: the largest push
+
+            def f(_t, x, A_=A[rho], s1_=s1, s2_=s2):
+                return A_ @ x + B_DELTA * (des.c * s1_ * (abs(x[0]) + abs(x[1])) + des.v * s2_)
+
+            sol = solve_ivp(f, (t, t + 0.25), xi, rtol=1e-10, atol=1e-13)
+            assert sol.success
+            worst = max(worst, float(np.abs(sol.y[0]).max()))
+            xi, t = sol.y[:, -1], t + 0.25
+    assert worst <= bound
+    assert worst > 0

@@ -57,8 +57,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["LmiEvidence", "LmiScan", "closed_loop", "check_evidence", "solve_lmi", "eps_star_lmi", "R_GRID",
-           "STRICTNESS"]  # fmt: skip
+__all__ = ["LmiEvidence", "LmiScan", "closed_loop", "check_evidence", "solve_lmi", "eps_star_lmi", "tracking_bound",
+           "R_GRID", "STRICTNESS"]  # fmt: skip
 
 #: The multipliers' t_j = r_j / eps (eps * t_j is what the high-gain coordinates see).
 R_GRID: tuple[float, ...] = (1e-3, 1e-2, 1e-1, 1.0, 1e1, 1e2, 1e3)
@@ -311,3 +311,39 @@ def eps_star_lmi(k: Sequence[float], l: Sequence[float], c: float, rho_min: floa
         else:
             hi = mid
     return LmiScan(lo.eps, resolution, tuple(scanned), tuple(failures), lo.evidence)
+
+
+def tracking_bound(ev: LmiEvidence, *, k: Sequence[float], l: Sequence[float], c: float,
+                   rho_min: float, rho_max: float, v: float) -> float:  # fmt: skip
+    """The eventual bound on |x1| (rad) for the bias v > 0 of Assumption 1, from the same P.
+
+    With |delta| <= c (|x1| + |x2|) + v, write a = c (|x1| + |x2|) <= sqrt(2) c |xi|. The verified
+    LMI gives, with m = min over the vertices of -lambda_max(M) (float64, original coordinates;
+    for a time-varying rho the block is a convex combination, so m holds on the interval) and
+    L = sum_j lambda_j, V' <= -m |xi|^2 + L (delta^2 - a^2) <= -m |xi|^2 + 2 sqrt(2) L c v |xi| + L v^2.
+    So V decreases outside the ball |xi| <= r = v (sqrt(2) L c + sqrt(2 L^2 c^2 + m L)) / m, and
+    every trajectory ends in the sublevel set V <= lambda_max(P) r^2 (the smallest one holding
+    the ball), where |x1| <= r sqrt(lambda_max(P) (P^-1)_11). That is the certified form of the
+    paper's "tunable bound": it shrinks with v and, through P and m, with eps. For five joints
+    the same holds for ||x1|| with the joint-space norms (P = I_5 kron P1).
+
+    Raises
+    ------
+    ValueError
+        When the evidence does not verify (a bound from unverified evidence is no bound).
+    """
+    ok, _, why = check_evidence(ev.P, ev.t, ev.lam, k=k, l=l, c=c, rho_min=rho_min, rho_max=rho_max, eps=ev.eps)
+    if not ok:
+        raise ValueError(f"the evidence at eps = {ev.eps:g} does not verify: {why}")
+    P, t, lam = ev.P, np.asarray(ev.t), np.asarray(ev.lam)
+    D = np.zeros((4, 4))
+    D[0, 0], D[1, 1] = float(np.sum(lam * (1.0 + t))), float(np.sum(lam * (1.0 + 1.0 / t)))
+    m = math.inf
+    for rho in (rho_min, rho_max):
+        A = closed_loop(k, l, rho, ev.eps)
+        Pb = P @ B_DELTA
+        M = np.block([[A.T @ P + P @ A + c**2 * D, Pb[:, None]], [Pb[None, :], -np.array([[lam.sum()]])]])
+        m = min(m, -float(np.linalg.eigvalsh(0.5 * (M + M.T))[-1]))
+    L = float(lam.sum())
+    r = v * (math.sqrt(2.0) * L * c + math.sqrt(2.0 * L**2 * c**2 + m * L)) / m
+    return r * math.sqrt(float(np.linalg.eigvalsh(P)[-1]) * float(np.linalg.inv(P)[0, 0]))
