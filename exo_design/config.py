@@ -16,7 +16,7 @@ from typing import Any
 
 from .errors import ConfigError
 
-__all__ = ["read_toml", "describe", "read_bytes", "get_range", "get_number", "get_string", "check_keys",
+__all__ = ["read_toml", "describe", "read_bytes", "get_range", "check_range", "get_number", "get_string", "check_keys",
            "shipped_names", "read_input", "read_data_toml"]  # fmt: skip
 
 
@@ -181,12 +181,22 @@ def get_range(
     1e-300) is refused naming the field and the range, instead of overflowing later.
     """
     v = get_number(table, key, file=file, where=where)
-    ok = (v > low if low_open else v >= low) and v <= high
-    if not ok:
-        dotted = f"{where}.{key}" if where else key
+    return check_range(v, low, high, file=file, key=f"{where}.{key}" if where else key, low_open=low_open, unit=unit)
+
+
+def check_range(v: float, low: float, high: float, *, file: str, key: str, low_open: bool = False, unit: str = "",
+                what: str = "", magnitude: bool = False) -> float:  # fmt: skip
+    """Return ``v`` if it (its magnitude, with ``magnitude``) lies in [low, high], else raise :class:`ConfigError`.
+
+    ``what`` leads the message (``pole 2``); the message names the range and the unit.
+    """
+    x = abs(v) if magnitude else v
+    if not ((x > low if low_open else x >= low) and x <= high):
         lb = "(" if low_open else "["
         u = f" {unit}" if unit else ""
-        raise ConfigError(f"expected a number in {lb}{low:g}, {high:g}]{u}, found {v!r}", file=file, key=dotted)
+        name = "|value|" if magnitude else "a number"
+        lead = f"{what}: " if what else ""
+        raise ConfigError(f"{lead}expected {name} in {lb}{low:g}, {high:g}]{u}, found {v!r}", file=file, key=key)
     return v
 
 

@@ -33,25 +33,25 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..config import check_keys, get_number, get_string, read_input, shipped_names
+from ..config import check_keys, check_range, get_number, get_string, read_input, shipped_names
 from ..errors import ConfigError
 
 __all__ = ["Design", "LIMITS", "load_design", "parse_design", "parse_design_text", "shipped_designs",
            "apply_overrides", "set_fields"]  # fmt: skip
 
-# (low, high, low is open): the documented ranges of the design's numbers (README, "Limits").
-LIMITS: dict[str, tuple[float, float, bool]] = {
-    "pole": (1e-6, 1e6, False),  # |p|, 1/s at eps = 1
-    "gain": (1e-12, 1e12, False),  # |k1|, |k2|, |l1|, |l2|
-    "uncertainty.c": (0.0, 1e6, False),
-    "uncertainty.v": (0.0, 1e6, False),
-    "uncertainty.rho_min": (1e-6, 1e3, False),
-    "uncertainty.rho_max": (1e-6, 1e3, False),
-    "lyapunov.d": (1e-9, 1e9, False),
-    "switching.eps0": (1e-6, 1e3, False),
-    "switching.a": (1.01, 1e6, False),  # thresholds grow by at least 1 % a switch
-    "switching.mu": (1e-9, 1e9, False),
-    "check.eps": (1e-9, 1e3, False),
+# (low, high): the documented ranges of the design's numbers (README, "Limits").
+LIMITS: dict[str, tuple[float, float]] = {
+    "pole": (1e-6, 1e6),  # |p|, 1/s at eps = 1
+    "gain": (1e-12, 1e12),  # |k1|, |k2|, |l1|, |l2|
+    "uncertainty.c": (0.0, 1e6),
+    "uncertainty.v": (0.0, 1e6),
+    "uncertainty.rho_min": (1e-6, 1e3),
+    "uncertainty.rho_max": (1e-6, 1e3),
+    "lyapunov.d": (1e-9, 1e9),
+    "switching.eps0": (1e-6, 1e3),
+    "switching.a": (1.01, 1e6),  # thresholds grow by at least 1 % a switch
+    "switching.mu": (1e-9, 1e9),
+    "check.eps": (1e-9, 1e3),
 }
 
 _SECTIONS = {
@@ -182,13 +182,8 @@ def _finite(x: Any, *, file: str, key: str, what: str) -> float:
 
 def _limit(v: float, name: str, *, file: str, key: str, what: str = "", magnitude: bool = False) -> float:
     """Refuse ``v`` outside LIMITS[name] (of |v| with ``magnitude``), naming the field and the range."""
-    lo, hi, _ = LIMITS[name]
-    x = abs(v) if magnitude else v
-    if not lo <= x <= hi:
-        bar = "|" if magnitude else ""
-        lead = f"{what}: " if what else ""
-        raise ConfigError(f"{lead}expected {bar}value{bar} in [{lo:g}, {hi:g}], found {v!r}", file=file, key=key)
-    return v
+    lo, hi = LIMITS[name]
+    return check_range(v, lo, hi, file=file, key=key, what=what, magnitude=magnitude)
 
 
 def _pair(table: Mapping[str, Any], keys: tuple[str, str], poles_key: str, *, file: str) -> tuple[Any, Any]:

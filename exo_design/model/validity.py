@@ -17,7 +17,7 @@ import numpy as np
 
 from ..errors import ConfigError
 
-__all__ = ["check_inertia", "GRID_POINTS"]
+__all__ = ["check_inertia", "check_finite", "GRID_POINTS"]
 
 GRID_POINTS = 7  # per joint angle, over [-pi, pi): 7^4 = 2401 states for the 5-joint arm (q1 does not enter M)
 _RTOL = 1e-12  # the smallest eigenvalue must exceed this times the largest
