@@ -13,11 +13,14 @@ Derivation (issue 3):
   (derivation, Christoffel symbols, translation) beside the warm start from the cache.
 * the audit, end to end in a new process (``exo-design audit``), warm caches.
 
-Certification (issue 4):
-* one certificate of the shipped design "paper" (d optimised, rho interval), in-process after
-  warm-up, beside the same without optimising d (d fixed at its optimum);
-* ``exo-design certify paper`` end to end in a new process, beside ``python -c "import control"``;
-* ``certify_many`` of 1000 designs (random poles and bounds), beside a plain loop over ``certify``.
+Certification (issues 4 and 11):
+* eps*_LMI of "paper" (the scan and bisection of ``exo_design.design.lmi``), in-process after
+  warm-up, beside the same scan with the cvxpy problem rebuilt at every eps;
+* one certificate of the shipped design "paper" (both proofs, d optimised, rho interval),
+  in-process after warm-up, beside the same without optimising d (d fixed at its optimum);
+* ``exo-design certify paper`` end to end in a new process, beside
+  ``python -c "import control, cvxpy"``;
+* ``certify_many`` of 40 random designs (random poles and bounds), beside a plain loop over ``certify``.
 
 Simulation (issue 5):
 * the ``paper`` scenario (20 s, full plant, switching and the fault), in-process after warm-up;
@@ -163,6 +166,8 @@ def _random_designs(n: int, seed: int) -> list:
 
 def bench_certify(quick: bool) -> list[dict]:
     import exo_design as ex
+    from exo_design.design import lmi
+    from exo_design.design.gains import design_gains
     from exo_design.design.spec import load_design, parse_design
 
     des = load_design("paper")
@@ -170,21 +175,41 @@ def bench_certify(quick: bool) -> list[dict]:
     fixed = des.to_dict()
     fixed["lyapunov"] = {"d": ex.certify(des)["d"]}
     fixed_design = parse_design(fixed, source="bench")
-    reps = 5 if quick else 15
-    t_opt = _median_time(lambda: ex.certify(des), number=3, repeat=reps)
-    t_fix = _median_time(lambda: ex.certify(fixed_design), number=3, repeat=reps)
+    reps = 5 if quick else 11
+    t_opt = _median_time(lambda: ex.certify(des), number=1, repeat=reps)
+    t_fix = _median_time(lambda: ex.certify(fixed_design), number=1, repeat=reps)
+    g = design_gains(des)
+    top = ex.certify(des)["linear_check"]["eps_max_stable"]
+
+    def scan():
+        return lmi.eps_star_lmi((g.k1, g.k2), (g.l1, g.l2), des.c, des.rho_min, des.rho_max, top)
+
+    def scan_rebuilding():  # the same scan, the cvxpy problem built and canonicalised again at every eps
+        real = lmi.solve_lmi
+
+        def solve(*a, **kw):
+            lmi._problem.cache_clear()
+            return real(*a, **kw)
+
+        lmi.solve_lmi = solve
+        try:
+            return scan()
+        finally:
+            lmi.solve_lmi = real
+
+    t_scan = _median_time(scan, number=1, repeat=reps)
+    t_rebuild = _median_time(scan_rebuilding, number=1, repeat=3 if quick else 5)
     cli, imp = [], []
-    for _ in range(2 if quick else 5):
+    for _ in range(3 if quick else 7):
         t0 = time.perf_counter()
         subprocess.run([sys.executable, "-m", "exo_design.cli", "certify", "paper"], check=True,
                        stdout=subprocess.DEVNULL)  # fmt: skip
         cli.append(time.perf_counter() - t0)
         t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-c", "import control"], check=True)
+        subprocess.run([sys.executable, "-c", "import control, cvxpy"], check=True)
         imp.append(time.perf_counter() - t0)
-    n = 200 if quick else 1000
+    n = 10 if quick else 40
     designs = _random_designs(n, 3)
-    ex.certify_many(designs[:10])
     t0 = time.perf_counter()
     ex.certify_many(designs)
     t_many = time.perf_counter() - t0
@@ -193,11 +218,14 @@ def bench_certify(quick: bool) -> list[dict]:
         ex.certify(d)
     t_loop = time.perf_counter() - t0
     return [
-        {"name": "certify 'paper', d optimised, in-process", "unit": "ms", "value": t_opt * 1e3,
-         "baseline": t_fix * 1e3, "baseline_name": "the same with d fixed at its optimum", "target": 50.0},
+        {"name": "eps*_LMI of 'paper' (scan and bisection), in-process", "unit": "s", "value": t_scan,
+         "baseline": t_rebuild, "baseline_name": "the same, the cvxpy problem rebuilt at every eps", "target": 1.0},
+        {"name": "certify 'paper' (Lemma 1 and the LMI), d optimised, in-process", "unit": "ms", "value": t_opt * 1e3,
+         "baseline": t_fix * 1e3, "baseline_name": "the same with d fixed at its optimum", "target": float("inf")},
         {"name": "exo-design certify paper, end to end", "unit": "s", "value": statistics.median(cli),
-         "baseline": statistics.median(imp), "baseline_name": "python -c 'import control' alone", "target": 2.0},
-        {"name": f"certify_many, {n} designs, designs per second", "unit": "/s", "value": n / t_many,
+         "baseline": statistics.median(imp), "baseline_name": "python -c 'import control, cvxpy' alone",
+         "target": 3.0},
+        {"name": f"certify_many, {n} random designs, designs per second", "unit": "/s", "value": n / t_many,
          "baseline": n / t_loop, "baseline_name": "a plain loop over certify", "target": float("inf"),
          "higher_is_better": True},
     ]  # fmt: skip

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from .sim.results import BOUND, SimulationResult, settle_phrase
+from .sim.results import BOUND, SimulationResult, certified_phrase, settle_phrase
 
 __all__ = ["Claim", "evaluate_claims", "claims_table", "claims_text", "run_claims"]
 
@@ -49,6 +49,10 @@ def evaluate_claims(adaptive: SimulationResult, fixed: SimulationResult) -> list
               f"{sw_after} switch(es) after the fault; eps stays {adaptive.eps[-1]:.4g}; max ||x1|| after it "
               f"{fault['max_x1_after']:.3g} rad" if fault else "no fault in the scenario",
               "reproduced" if sw_after > 0 else "not reproduced"),
+        Claim("the final eps certified (Theorem 1)", "the switching reaches an eps at which stability is guaranteed",
+              f"the adaptive run ends at eps {adaptive.eps[-1]:.4g}: {certified_phrase(m)}; without adaptation "
+              f"at {fixed.eps[-1]:.4g}: {certified_phrase(fixed.metrics)}",
+              "reproduced" if adaptive.certified_by in m["final_eps_certified_by"] else "not reproduced"),
         Claim("the 0.1 mm bound kept", "the tracking error bound is guaranteed in the stationary situation",
               f"max ||x1|| over the last 5 s: {last_a:.3g} rad (bound {BOUND:g} rad)",
               "reproduced" if last_a <= BOUND else "not reproduced"),

@@ -141,6 +141,15 @@ def _cmd_audit(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _lmi_summary(lmi: dict) -> str:
+    if lmi["eps_star"] is None:
+        return "none (the LMI verified at no eps of its scan)"
+    ev = {e["eps"]: e for e in lmi["evidence"]}
+    margin = ev[lmi["eps_star"]]["margin"] if lmi["eps_star"] in ev else float("nan")
+    return (f"{lmi['eps_star']:.6g} (to {lmi['resolution']:g} relative; evidence margin {margin:.2g}; "
+            f"{len(lmi['failures'])} solver failure(s) recorded)")  # an infeasible point is an answer, not a failure
+
+
 def _certificate_summary(cert: object) -> list[str]:
     d = cert.to_dict()  # type: ignore[attr-defined]
     g, nm, sw, lc = d["gains"], d["norms"], d["switching"], d["linear_check"]
@@ -163,8 +172,13 @@ def _certificate_summary(cert: object) -> list[str]:
         ("switching", f"theta0 = {sw['theta0']:.6g}; eps < eps* after {sw['switches_to_certified']} switch(es); "
                       f"dead zone 2 M varsigma = {sw['dead_zone_constant']:.6g}"),
         ("linear closed loop", lin),
+        ("eps*_LMI", _lmi_summary(d["lmi"])),
+        ("LMI switching", "-" if d["lmi"]["switches_to_certified"] is None
+         else f"eps certified by the LMI after {d['lmi']['switches_to_certified']} switch(es)"),
         ("operating eps", "-" if d["operating_eps"] is None else f"{d['operating_eps']:g}"),
-        ("verdict", d["verdict"].upper()),
+        ("verdicts", f"Lemma 1: {d['verdicts']['lemma1']}; LMI: {d['verdicts']['lmi']}"),
+        ("verdict", f"{d['verdict'].upper()} (by {'the LMI' if d['certified_by'] == 'lmi' else 'Lemma 1'}, "
+                    "[check] by)"),
     ]  # fmt: skip
     width = max(len(k) for k, _ in rows)
     lines = [f"{k:<{width}}  {v}" for k, v in rows]
@@ -211,14 +225,14 @@ def _metrics_lines(m: dict) -> list[str]:
             return f"{x:.4g}{unit}"
         return f"{x}{unit}"
 
-    from .sim.results import settle_phrase
+    from .sim.results import certified_phrase, settle_phrase
 
     rows = [
         ("tracking (the 0.1 mm bound)", settle_phrase(m, "x1")),
         ("max ||x1||, last 5 s", fmt(m["max_x1_last_5s"], " rad")),
         ("switches", f"{m['n_switches']}" + (f" at {', '.join(f'{t:.4g}' for t in m['switch_times'][:6])} s"
                                               if m["switch_times"] else "")),
-        ("final eps", f"{m['final_eps']:.4g} (certified eps* {fmt(m['eps_star'])})"),
+        ("final eps", f"{m['final_eps']:.4g}: {certified_phrase(m)}"),
         ("peak |tau| per joint", ", ".join(f"{x:.4g}" for x in m["peak_abs_tau"]) + " N m"),
         ("peak observer error ||x - x_hat||", fmt(m["peak_observer_error"])),
         ("estimates", settle_phrase(m, "estimate")),

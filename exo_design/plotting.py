@@ -76,12 +76,14 @@ def fig_switching(r: Any) -> Any:
 
 
 def fig_gain(r: Any) -> Any:
-    """Fig. 14: the gain eps(t), with the certified eps*."""
+    """Fig. 14: the gain eps(t), with Lemma 1's eps* and eps*_LMI."""
     fig = _figure()
     ax = fig.add_subplot()
     ax.step(r.t, r.eps, where="post", lw=1.4, label=r"$\varepsilon(t)$")
     if np.isfinite(r.eps_star):
-        ax.axhline(r.eps_star, color="C3", lw=0.8, ls="--", label=r"certified $\varepsilon^*$")
+        ax.axhline(r.eps_star, color="C3", lw=0.8, ls="--", label=r"Lemma 1's $\varepsilon^*$")
+    if r.eps_star_lmi > 0:
+        ax.axhline(r.eps_star_lmi, color="C2", lw=0.8, ls=":", label=r"$\varepsilon^*_{\mathrm{LMI}}$")
     _faults(ax, r)
     ax.set_yscale("log")
     ax.set_xlabel("t (s)")

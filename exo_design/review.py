@@ -16,7 +16,7 @@ import numpy as np
 
 __all__ = [
     "show", "show_table", "min_eigenvalue_grid", "energy_check", "t_minors", "eps_star_vs_d", "eps_star_map",
-    "linear_vs_lemma", "load_runs", "metrics_table", "supervisor_comparison", "EnergyCheck",
+    "linear_vs_lemma", "lmi_evidence_table", "load_runs", "metrics_table", "supervisor_comparison", "EnergyCheck",
 ]  # fmt: skip
 
 
@@ -119,8 +119,27 @@ def eps_star_map(cert: Any, c: np.ndarray, rho: np.ndarray) -> np.ndarray:
     return eps_star_casadi(cert["d"], cc, rr, _norms(cert))
 
 
-def linear_vs_lemma(design: Any, rates: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """For each uncertainty rate c: Lemma 1's certified eps* and the linear loop's largest stable eps."""
+def lmi_evidence_table(design: Any, cert: Any) -> str:
+    """The LMI's evidence per eps (Markdown): margin, the certified tracking bound and the simulated
+    worst case of admissible deltas (:func:`~exo_design.design.lmi.worst_case_response`)."""
+    from .design.lmi import worst_case_response
+
+    g = cert["gains"]
+    seq = {round(x["eps"], 12): x["i"] for x in cert["lmi"]["sequence"]}
+    rows = ["| ε | switch | margin | bound on \\|x₁\\| (rad) | simulated worst case (rad) | bound / worst |",
+            "|---|---|---|---|---|---|"]  # fmt: skip
+    for e in cert["lmi"]["evidence"]:
+        worst = worst_case_response((g["k1"], g["k2"]), (g["l1"], g["l2"]), c=design.c, rho_min=design.rho_min,
+                                  rho_max=design.rho_max, v=design.v, eps=e["eps"])  # fmt: skip
+        i = seq.get(round(e["eps"], 12))
+        ratio = f"{e['tracking_bound'] / worst:.3g}" if worst > 0 else "-"
+        rows.append(f"| {e['eps']:.6g} | {'-' if i is None else i} | {e['margin']:.2g} | {e['tracking_bound']:.3g} "
+                    f"| {worst:.3g} | {ratio} |")  # fmt: skip
+    return "\n".join(rows) + "\n"
+
+
+def linear_vs_lemma(design: Any, rates: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For each uncertainty rate c: Lemma 1's certified eps*, eps*_LMI and the linear loop's largest stable eps."""
     import dataclasses
 
     from .design.certificate import certify_many
@@ -128,9 +147,10 @@ def linear_vs_lemma(design: Any, rates: np.ndarray) -> tuple[np.ndarray, np.ndar
     ds = [dataclasses.replace(design, c=float(c), eps=None) for c in rates]
     certs = certify_many(ds)
     lemma = np.array([c.eps_star for c in certs])
+    lmi = np.array([c.eps_star_lmi if c.eps_star_lmi > 0 else np.nan for c in certs])
     lin = np.array([np.nan if c["linear_check"]["eps_max_stable"] is None else c["linear_check"]["eps_max_stable"]
                     for c in certs])  # fmt: skip
-    return lemma, lin
+    return lemma, lmi, lin
 
 
 # -- the closed loop -----------------------------------------------------------------------------
@@ -180,6 +200,10 @@ def metrics_table(runs: dict[str, Any]) -> str:
     rows = ["| metric | " + " | ".join(runs) + " |", "|---|" + "---|" * len(runs)]
     for k, label in labels.items():
         rows.append(f"| {label} | " + " | ".join(cell(r.metrics.get(k)) for r in runs.values()) + " |")
+    names = {"lmi": "LMI", "lemma1": "Lemma 1"}
+    rows.append("| final ε certified by | " + " | ".join(
+        ", ".join(names[x] for x in r.metrics.get("final_eps_certified_by", [])) or "neither proof"
+        for r in runs.values()) + " |")  # fmt: skip
     rows.append("| peak abs tau (N m) | " + " | ".join(", ".join(f"{x:.3g}" for x in r.metrics["peak_abs_tau"])
                                                      for r in runs.values()) + " |")  # fmt: skip
     return "\n".join(rows) + "\n"

@@ -83,11 +83,12 @@ def fig_eps_map(c: np.ndarray, rho: np.ndarray, values: np.ndarray, worst: tuple
     return fig
 
 
-def fig_linear_vs_lemma(rates: np.ndarray, lemma: np.ndarray, lin: np.ndarray) -> Any:
-    """Lemma 1's eps* against the linear closed loop's largest stable eps, per uncertainty rate."""
+def fig_linear_vs_lemma(rates: np.ndarray, lemma: np.ndarray, lmi: np.ndarray, lin: np.ndarray) -> Any:
+    """Lemma 1's eps*, eps*_LMI and the linear closed loop's largest stable eps, per uncertainty rate."""
     fig = _figure()
     ax = fig.add_subplot()
     ax.plot(rates, lemma, "o-", label=r"Lemma 1: certified $\varepsilon^*$")
+    ax.plot(rates, lmi, "^-", label=r"LMI: certified $\varepsilon^*_{\mathrm{LMI}}$")
     ax.plot(rates, lin, "s-", label=r"linear loop: largest stable $\varepsilon$")
     ax.set_yscale("log")
     ax.set_xlabel("uncertainty rate c")

@@ -16,7 +16,10 @@
 # The controller $u = K(\varepsilon)\hat x$ with the observer of eq. (3); Lemma 1 certifies every
 # $\varepsilon$ below $\varepsilon^*$, the first $\varepsilon$ at which its matrix $T(\varepsilon)$
 # stops being positive definite, in the worst case over $\rho \in [\rho_{\min}, \rho_{\max}]$ and
-# every uncertainty rate $c' \in [0, c]$.
+# every uncertainty rate $c' \in [0, c]$. Beside it, a quadratic-stability LMI (S-procedure, one
+# $P$ over the $\rho$ vertices) certifies each $\varepsilon$ it holds evidence for; its
+# $\varepsilon^*_{\mathrm{LMI}}$ is the first $\varepsilon$ of its scan at which the verified LMI
+# fails. The design's `[check] by` says which proof decides the verdict.
 
 # %% tags=["parameters"]
 design = "paper"
@@ -36,7 +39,7 @@ n = 12 if fast else 60
 # ## The certificate
 
 # %%
-g, nm, sw, lc = cert["gains"], cert["norms"], cert["switching"], cert["linear_check"]
+g, nm, sw, lc, lmi = cert["gains"], cert["norms"], cert["switching"], cert["linear_check"], cert["lmi"]
 review.show_table(f"""| quantity | value |
 |---|---|
 | design | {des.name} ({des.source}) |
@@ -54,9 +57,25 @@ review.show_table(f"""| quantity | value |
 | switches to reach $\\varepsilon^*$ | {sw['switches_to_certified']} (from $\\varepsilon_0$ = {sw['eps0']:g}, $a$ = {sw['a']:g}) |
 | dead zone $2M\\varsigma$ | {sw['dead_zone_constant']:.6g} |
 | linear loop: largest stable $\\varepsilon$ | {"stable for every eps scanned" if lc['eps_max_stable'] is None else format(lc['eps_max_stable'], '.4g')} |
-| verdict | **{cert.verdict}** |
+| $\\varepsilon^*_{{\\mathrm{{LMI}}}}$ | {cert.eps_star_lmi:.6g} (relative resolution {lmi['resolution']}, {len(lmi['failures'])} solver failure(s) recorded) |
+| switches to an $\\varepsilon$ certified by the LMI | {lmi['switches_to_certified']} |
+| verdicts | Lemma 1: {cert.verdicts['lemma1']}; LMI: {cert.verdicts['lmi']} |
+| verdict (by {cert['certified_by']}) | **{cert.verdict}** |
 """)
 review.show_table("\n".join(f"- {r}" for r in cert.reasons))
+
+# %% [markdown]
+# ## The LMI's evidence, and the certified tracking bound
+#
+# For each $\varepsilon$ of the switching sequence the LMI covers (and $\varepsilon^*_{\mathrm{LMI}}$):
+# the evidence's margin (the equilibrated float64 eigenvalue check, above $10^{-9}$), the eventual
+# bound on $|x_1|$ for the design's bias $v$ from the same $P$ (an invariant ellipsoid), and the
+# largest $|x_1|$ of the linear loop simulated under the worst constant admissible deltas
+# (linear-plus-bias deltas at the $\rho$ vertices): the bound's distance from a worst case that
+# is actually reached.
+
+# %%
+review.show_table(review.lmi_evidence_table(des, cert))
 
 # %% [markdown]
 # ## The Lyapunov matrices (one joint's 2 x 2 block; the 10 x 10 matrices are these times $I_5$)
@@ -92,14 +111,15 @@ review.show(review_plots.fig_eps_map(c, rho, review.eps_star_map(cert, c, rho), 
             "ε* over the uncertainty box (c′, ρ) at the certified d; the star marks the worst case.")
 
 # %% [markdown]
-# ## How conservative is Lemma 1?
+# ## How conservative are the certificates?
 #
 # Beyond the paper: the linear closed loop (double integrator with input gain $\rho$, the
 # observer, $u = K(\varepsilon)\hat x$, and the admissible linear uncertainties
-# $\delta = c(\pm x_1 \pm x_2)$) against Lemma 1, as the uncertainty rate grows.
+# $\delta = c(\pm x_1 \pm x_2)$) against Lemma 1 and the LMI, as the uncertainty rate grows. No
+# certificate for the class can pass the linear limit.
 
 # %%
 rates = np.linspace(0.05, 2.0, 6 if fast else 14)
-lemma, lin = review.linear_vs_lemma(des, rates)
-review.show(review_plots.fig_linear_vs_lemma(rates, lemma, lin),
-            "Lemma 1's certified ε* against the largest ε for which the linear loop is stable.")
+lemma, lmi_eps, lin = review.linear_vs_lemma(des, rates)
+review.show(review_plots.fig_linear_vs_lemma(rates, lemma, lmi_eps, lin),
+            "Lemma 1's ε*, the LMI's ε*_LMI and the largest ε for which the linear loop is stable, over the rate c.")

@@ -229,10 +229,15 @@ def test_cli_certify_verify_and_exit_codes(tmp_path):
     bad.write_text(json.dumps(data))
     r = _cli("verify", str(bad))
     assert r.returncode == 1 and "eps_star" in r.stdout and "input_sha256" in r.stdout
-    # An operating eps below eps* is certified, above it not.
-    assert _cli("certify", "paper", "--set", "check.eps=0.01").returncode == 0
+    # An operating eps below Lemma 1's eps* (0.0300) is certified by both proofs; 0.1 by the LMI only (eps*_LMI
+    # 1.57), so its exit code depends on [check] by; 1.7 lies between eps*_LMI and the linear limit (1.93).
+    assert _cli("certify", "paper", "--set", "check.eps=0.01", "--set", "check.by=lemma1").returncode == 0
+    r = _cli("certify", "paper", "--set", "check.eps=0.1", "--set", "check.by=lemma1")
+    assert r.returncode == 1 and "NOT CERTIFIED (by Lemma 1" in r.stdout and "LMI: certified" in r.stdout
     r = _cli("certify", "paper", "--set", "check.eps=0.1")
-    assert r.returncode == 1 and "NOT CERTIFIED" in r.stdout
+    assert r.returncode == 0 and "CERTIFIED (by the LMI" in r.stdout and "Lemma 1: not certified" in r.stdout
+    r = _cli("certify", "paper", "--set", "check.eps=1.7")
+    assert r.returncode == 1 and "Lemma 1: not certified; LMI: not certified" in r.stdout
 
 
 BAD = {
@@ -257,6 +262,8 @@ BAD = {
     "nan": ("uncertainty.c=nan", "uncertainty.c"),
     "infinity": ("switching.eps0=inf", "switching.eps0"),
     "operating eps <= 0": ("check.eps=0.0", "check.eps"),
+    "unknown proof": ("check.by=lyapunov", "check.by"),
+    "proof not a string": ("check.by=1", "check.by"),
 }  # fmt: skip
 
 

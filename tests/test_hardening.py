@@ -158,6 +158,7 @@ def test_no_input_certifies_without_a_confirmed_finite_eps_star():
     from exo_design.design.certificate import certify
     from exo_design.design.gains import design_gains
     from exo_design.design.lemma1 import solve_lyapunov, t_matrix
+    from exo_design.design.lmi import closed_loop
     from exo_design.design.spec import load_design
 
     edges = ["lyapunov.d=1e9", "lyapunov.d=1e-9", "lyapunov.d_bounds=[1e-9, 1e9]", "uncertainty.c=1e6",
@@ -173,6 +174,12 @@ def test_no_input_certifies_without_a_confirmed_finite_eps_star():
             for frac in (1e-3, 0.5, 0.999):
                 ev = np.linalg.eigvalsh(t_matrix(frac * e, cert["d"], cert["worst_c"], cert["worst_rho"], ly))
                 assert ev.min() > 0, override
+        # The LMI's evidence implies that the loop without delta is stable at both rho vertices.
+        g = design_gains(des)
+        for entry in cert["lmi"]["evidence"]:
+            for rho in (des.rho_min, des.rho_max):
+                A = closed_loop((g.k1, g.k2), (g.l1, g.l2), rho, entry["eps"])
+                assert np.linalg.eigvals(A).real.max() < 0, override
 
 
 def test_verify_refuses_non_finite_and_inconsistent_certificates(tmp_path):

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 from hypothesis import assume, given, settings
@@ -39,8 +41,9 @@ def _perturbed_is_refused(ev, k, l, des):
     if np.linalg.eigvalsh(worse)[0] > 0:
         assert not check_evidence(worse, ev.t, ev.lam, k=k, l=l, c=des.c, rho_min=des.rho_min,
                                   rho_max=des.rho_max, eps=ev.eps)[0]  # fmt: skip
-    # Scaling the multipliers far up breaks the corner block's balance.
-    assert not check_evidence(ev.P, ev.t, [1e6 * x + 1e6 for x in ev.lam], k=k, l=l, c=des.c,
+    # Scaling the multipliers far up makes c^2 sum lambda_j diag(1 + t_j, 1 + 1/t_j) dominate (for c > 0;
+    # with c = 0 a larger lambda only makes the corner more negative, and the LMI still holds).
+    assert des.c == 0 or not check_evidence(ev.P, ev.t, [1e6 * x + 1e6 for x in ev.lam], k=k, l=l, c=des.c,
                               rho_min=des.rho_min, rho_max=des.rho_max, eps=ev.eps)[0]  # fmt: skip
 
 
@@ -53,7 +56,7 @@ def test_the_paper_design_is_certified_by_the_lmi_far_beyond_lemma_1():
     assert scan.evidence is not None and scan.evidence.eps == scan.eps_star
     _perturbed_is_refused(scan.evidence, k, l, des)
     # Past eps*_LMI (by the resolution) the scan recorded a failure.
-    assert any(not ok and e > scan.eps_star for e, ok in scan.scanned)
+    assert any(st != "verified" and e > scan.eps_star for e, st in scan.scanned)
     assert all(f for _, f in scan.failures)  # every failure says what failed
 
 
@@ -150,3 +153,85 @@ def test_the_tracking_bound_holds_under_biased_admissible_delta():
             xi, t = sol.y[:, -1], t + 0.25
     assert worst <= bound
     assert worst > 0
+
+
+def test_the_certificate_carries_the_lmi_and_verify_rechecks_its_evidence(tmp_path):
+    """The `lmi` section: eps*_LMI within [1.4, the linear limit], evidence for every eps of the
+    switching sequence down to Lemma 1's eps*, switches_to_certified for both proofs; `verify`
+    re-checks the evidence by eigenvalues (no solver) and refuses a tampered P."""
+    import json
+    import subprocess
+    import sys
+
+    out = tmp_path / "c.json"
+    r = subprocess.run([sys.executable, "-m", "exo_design.cli", "certify", "paper", "--json", str(out)],
+                       capture_output=True, text=True)  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    data = json.loads(out.read_text())
+    lmi, lin = data["lmi"], data["linear_check"]["eps_max_stable"]
+    assert 1.4 <= lmi["eps_star"] <= lin * (1 + LINEAR_RTOL)
+    assert data["verdicts"] == {"lemma1": "certified", "lmi": "certified"} and data["certified_by"] == "lmi"
+    assert data["switching"]["switches_to_certified"] == 5 and lmi["switches_to_certified"] == 0
+    eps_seq = [0.5 / 2**i for i in range(6)]  # eps0 = 0.5, a = 2, down to the first below Lemma 1's 0.0300
+    assert [x["eps"] for x in lmi["sequence"]] == pytest.approx(eps_seq, rel=1e-15)
+    have = sorted(e["eps"] for e in lmi["evidence"])
+    assert have == pytest.approx(sorted([*eps_seq, lmi["eps_star"]]), rel=1e-15)
+    for e in lmi["evidence"]:
+        assert np.asarray(e["P"]).shape == (4, 4) and e["margin"] > 1e-9 and e["multipliers"]
+    # The operating eps of the shipped scenario (0.125) has evidence, and its bound is above the simulated worst case.
+    from exo_design.design.lmi import worst_case_response
+
+    g = data["gains"]
+    e125 = next(e for e in lmi["evidence"] if e["eps"] == pytest.approx(0.125, rel=1e-15))
+    worst = worst_case_response((g["k1"], g["k2"]), (g["l1"], g["l2"]), c=0.5, rho_min=0.8, rho_max=1.2, v=0.5,
+                              eps=0.125)  # fmt: skip
+    assert worst < e125["tracking_bound"] < 100 * worst
+
+    def verify(doc):
+        bad = tmp_path / "t.json"
+        bad.write_text(json.dumps(doc))
+        return subprocess.run([sys.executable, "-m", "exo_design.cli", "verify", str(bad)], capture_output=True,
+                              text=True)  # fmt: skip
+
+    assert verify(data).returncode == 0
+    tampered = json.loads(json.dumps(data))
+    P = tampered["lmi"]["evidence"][2]["P"]
+    P[1][3] = P[3][1] = -P[1][3]  # still symmetric; the cross term of x2 and e2 reversed
+    r = verify(tampered)
+    assert r.returncode == 1 and "lmi.evidence[2]" in r.stdout and "does not verify" in r.stdout
+    tampered = json.loads(json.dumps(data))
+    tampered["lmi"]["evidence"][0]["multipliers"][0]["lambda"] *= 1e6
+    r = verify(tampered)
+    assert r.returncode == 1 and "lmi.evidence[0]" in r.stdout
+    tampered = json.loads(json.dumps(data))
+    tampered["lmi"]["eps_star"] *= 1.01  # a claim without evidence at it
+    r = verify(tampered)
+    assert r.returncode == 1 and "lmi.eps_star" in r.stdout
+    tampered = json.loads(json.dumps(data))
+    tampered["lmi"]["evidence"] = "none"
+    r = verify(tampered)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "lmi.evidence" in r.stderr
+
+
+def test_the_tracking_bound_shrinks_with_eps_and_stays_above_what_is_reached():
+    """The certified form of the paper's tunable bound: smaller eps, smaller bound; never below the
+    |x1| that the simulated worst constant admissible delta reaches; that simulation in turn reaches
+    at least the closed-form steady state (A_cl + c b s^T) x = -b v at the vertices."""
+    from exo_design.design.lmi import tracking_bound, worst_case_response
+
+    des = load_design("paper")
+    g = design_gains(des)
+    k, l = (g.k1, g.k2), (g.l1, g.l2)
+    bounds = []
+    for eps in (0.5, 0.25, 0.125, 0.0625):
+        ev = solve_lmi(k, l, des.c, des.rho_min, des.rho_max, eps).evidence
+        assert ev is not None
+        b = tracking_bound(ev, k=k, l=l, c=des.c, rho_min=des.rho_min, rho_max=des.rho_max, v=des.v)
+        worst = worst_case_response(k, l, c=des.c, rho_min=des.rho_min, rho_max=des.rho_max, v=des.v, eps=eps)
+        assert b > worst
+        steady = max(abs(np.linalg.solve(closed_loop(k, l, r, eps) + des.c * np.outer(B_DELTA, [s1, s2, 0, 0]),
+                                         -B_DELTA * des.v)[0])
+                     for r in (des.rho_min, des.rho_max) for s1 in (-1, 1) for s2 in (-1, 1))  # fmt: skip
+        assert steady * (1 - 1e-6) <= worst <= 1.5 * steady  # the run overshoots its steady state a little
+        bounds.append(b)
+    assert all(b2 < 0.7 * b1 for b1, b2 in itertools.pairwise(bounds))

@@ -261,7 +261,7 @@ def test_claims_verdicts_follow_from_the_measurements(paper_run, fixed_run, tmp_
 
     claims = evaluate_claims(paper_run, fixed_run)
     by = {c.claim: c for c in claims}
-    assert len(claims) == 6 and all(c.verdict in ("reproduced", "not reproduced") for c in claims)
+    assert len(claims) == 7 and all(c.verdict in ("reproduced", "not reproduced") for c in claims)
     nx1 = np.linalg.norm(paper_run.x1, axis=1)
     # "accommodated": ||x1|| stays below the bound from some t <= 3.5 s until the fault at 4 s.
     pre = paper_run.t < 4.0
@@ -271,11 +271,28 @@ def test_claims_verdicts_follow_from_the_measurements(paper_run, fixed_run, tmp_
     after = paper_run.metrics["faults"][0]["switches_after"]
     assert (by["eps re-adjusted after the fault"].verdict == "reproduced") == (after > 0)
     assert (by["the 0.1 mm bound kept"].verdict == "reproduced") == (paper_run.metrics["max_x1_last_5s"] <= BOUND)
+    # "the final eps certified": the run ends at an eps of the switching sequence; the certificate's LMI evidence
+    # at that eps, re-checked here by eigenvalues, or Lemma 1's eps* above it, is what certifies it.
+    from exo_design.design.lmi import check_evidence
+
+    des = load_scenario("paper").design
+    cert = certify(des)
+    final = paper_run.eps[-1]
+    entry = next((e for e in cert["lmi"]["evidence"] if abs(e["eps"] - final) <= 1e-9 * final), None)
+    g = cert["gains"]
+    by_lmi = entry is not None and check_evidence(
+        entry["P"], [m["t"] for m in entry["multipliers"]], [m["lambda"] for m in entry["multipliers"]],
+        k=(g["k1"], g["k2"]), l=(g["l1"], g["l2"]), c=des.c, rho_min=des.rho_min, rho_max=des.rho_max,
+        eps=entry["eps"])[0]  # fmt: skip
+    assert set(paper_run.metrics["final_eps_certified_by"]) == ({"lmi"} if by_lmi else set()) | (
+        {"lemma1"} if final < cert.eps_star else set())
+    assert (by["the final eps certified (Theorem 1)"].verdict == "reproduced") == by_lmi  # the design decides by lmi
+    assert final == pytest.approx(0.125, rel=1e-9) and by_lmi and final > cert.eps_star  # the shipped run: LMI only
     degraded = fixed_run.metrics["max_x1_last_5s"] > paper_run.metrics["max_x1_last_5s"]
     assert (by["degraded tracking without adaptation (Fig. 16)"].verdict == "reproduced") == degraded
     assert "| claim |" in claims_table(claims)
     r = _cli("claims", "--json", str(tmp_path / "claims.json"))
-    assert r.returncode == 0 and len(json.loads((tmp_path / "claims.json").read_text())) == 6
+    assert r.returncode == 0 and len(json.loads((tmp_path / "claims.json").read_text())) == 7
 
 
 def test_plant_and_controller_default_to_full_and_paper(tmp_path):

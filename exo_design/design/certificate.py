@@ -15,9 +15,17 @@ What is computed (section 3.2, Lemma 1 and the switching law of section 3.3; n =
 4. switching: theta0 = T0 = 1/(sigma eps0), eps_i = 1/(sigma a^i T0), the number of switches after
    which eps_i < eps*, and the dead-zone constant 2 M varsigma of theta-dot, varsigma =
    max(eps0 ||P_L||, ||P_K||);
-5. the linear closed-loop check (:mod:`exo_design.design.linear`).
+5. the linear closed-loop check (:mod:`exo_design.design.linear`);
+6. the LMI (:mod:`exo_design.design.lmi`, section ``lmi``): eps*_LMI by scan and bisection up to the
+   linear limit, and float64-verified evidence (P, multipliers, margin, tracking bound) at eps*_LMI,
+   at the operating eps and at every eps of the switching sequence below eps*_LMI down to Lemma 1's
+   eps*; its own verdict and ``switches_to_certified``.
 
-Verdict: "certified" only when eps* is a finite positive number that a recomputation confirms
+Two verdicts, ``verdicts = {"lemma1": ..., "lmi": ...}``; ``verdict`` is that of the proof the
+design's ``[check] by`` names (default "lmi"), and decides the exit code. The LMI certifies an
+operating eps when it holds verified evidence there (without one: when eps*_LMI > 0).
+
+Lemma 1's verdict: "certified" only when eps* is a finite positive number that a recomputation confirms
 (the closed form agrees to :data:`CONFIRM_RTOL`, and T(eps) is positive definite by float64
 eigenvalues at eps*/1000, eps*/2 and eps* (1 - 1e-6)), and, if an operating eps is given,
 eps < eps* and the linear closed loop is stable there; "not certified" otherwise. The reasons
@@ -29,7 +37,8 @@ Provenance: ``input_sha256`` is the SHA-256 of the design file as read (of the c
 when it was built in Python), ``design_sha256`` that of the canonical design content, and
 ``input`` the file's text with the ``--set`` overrides applied to it; :func:`verify` rebuilds the
 design from that input and refuses a certificate whose hashes, design, verdict or numbers do not
-follow from it.
+follow from it. It does not solve the LMI again: it re-checks every evidence entry by float64
+eigenvalues and rebuilds the LMI's section from the entries that verify.
 """
 
 from __future__ import annotations
@@ -63,7 +72,8 @@ from .spec import Design, load_design, parse_design, parse_design_text
 __all__ = ["Certificate", "certify", "certify_many", "certify_cached", "verify", "SCHEMA", "VERIFY_RTOL",
            "CONFIRM_RTOL"]  # fmt: skip
 
-SCHEMA = "exo_design.certificate/2"  # 2: provenance (design_sha256, input) and confirmed verdicts
+SCHEMA = "exo_design.certificate/3"  # 2: provenance and confirmed verdicts; 3: the LMI beside Lemma 1
+_PROOF_NAMES = {"lmi": "LMI", "lemma1": "Lemma 1"}
 VERIFY_RTOL = 1e-9  # relative tolerance of verify on every number (machine-to-machine rounding)
 LYAPUNOV_RTOL = 1e-10  # |A^T P + P A + I| relative to 1 + 2 ||A|| ||P||: beyond it P is not trusted
 CONFIRM_RTOL = 1e-9  # the closed form must agree with casadi's eps* this closely for a "certified" verdict
@@ -114,9 +124,20 @@ class Certificate:
 
     @property
     def eps_star(self) -> float:
-        """The certified eps* (inf when T(eps) stays positive definite)."""
+        """Lemma 1's eps* (inf when T(eps) stays positive definite)."""
         v = self.data["eps_star"]
         return math.inf if v is None else float(v)
+
+    @property
+    def eps_star_lmi(self) -> float:
+        """eps*_LMI: the largest eps of the LMI's scan with verified evidence (0: none)."""
+        v = self.data["lmi"]["eps_star"]
+        return 0.0 if v is None else float(v)
+
+    @property
+    def verdicts(self) -> dict[str, str]:
+        """Both proofs' verdicts, ``{"lemma1": ..., "lmi": ...}``; ``verdict`` is that of ``certified_by``."""
+        return dict(self.data["verdicts"])
 
     @property
     def reasons(self) -> tuple[str, ...]:
@@ -209,7 +230,18 @@ def certify_many(designs: Sequence[Design | str | Path]) -> list[Certificate]:
     ConfigError, NotHurwitzError
         For the first design that is invalid (naming its file and field).
     """
-    ds = _resolve(designs)
+    return [cert for cert, _ in _certify_many(_resolve(designs))]
+
+
+def _certify_many(ds: list[Design], given: Sequence[Mapping[str, Any]] | None = None,
+                  ) -> list[tuple[Certificate, list[str]]]:  # fmt: skip
+    """The certificates, and for each what of its ``given`` LMI evidence did not verify.
+
+    ``given`` (one ``lmi`` section per design, as read from certificates): the LMI is not solved
+    again, its evidence is re-checked in float64 (:func:`~exo_design.design.lmi.lmi_section`).
+    """
+    from .lmi import lmi_section
+
     if not ds:
         return []
     gains = [design_gains(d) for d in ds]
@@ -281,6 +313,16 @@ def certify_many(designs: Sequence[Design | str | Path]) -> list[Certificate]:
             reasons.append("the optimal d lies at a bound of d_bounds: widen them")
         sw = _switching(des, sig, ly.M, ly.norm_PK, ly.norm_PL, e_star)
         reasons.append(f"the switching law reaches eps < eps* after {sw['switches_to_certified']} switch(es)")
+        reasons = [r if r.startswith("Lemma 1") else f"Lemma 1: {r}" for r in reasons]
+        top = lc.eps_max_stable if lc.eps_max_stable is not None else lc.eps_scan_max
+        section, problems = lmi_section(
+            (g.k1, g.k2), (g.l1, g.l2), c=des.c, v=des.v, rho_min=des.rho_min, rho_max=des.rho_max, top=top,
+            linear_limit=lc.eps_max_stable, eps0=des.eps0, a=des.a,
+            floor=e_star if unconfirmed is None else top * 1e-3, operating=des.eps,
+            linear_stable=lc.stable, given=None if given is None else given[i])  # fmt: skip
+        reasons += [f"LMI: {r}" for r in section["reasons"]]
+        verdicts = {"lemma1": "certified" if certified else "not certified", "lmi": section["verdict"]}
+        reasons.append(f"the verdict is that of the {_PROOF_NAMES[des.by]} ([check] by = \"{des.by}\")")
         ev_k = np.linalg.eigvals(np.array([[0.0, 1.0], [g.k1, g.k2]]))
         ev_l = np.linalg.eigvals(np.array([[g.l1, 1.0], [g.l2, 0.0]]))
         design_sha = des.canonical_sha256()
@@ -310,7 +352,10 @@ def certify_many(designs: Sequence[Design | str | Path]) -> list[Certificate]:
                 "ratio_to_eps_star": (lc.eps_max_stable / e_star) if lc.eps_max_stable and math.isfinite(e_star)
                 else None,
             },
-            "verdict": "certified" if certified else "not certified",
+            "lmi": section,
+            "verdicts": verdicts,
+            "certified_by": des.by,
+            "verdict": verdicts[des.by],
             "reasons": reasons,
         }  # fmt: skip
         if des.input_text:
@@ -319,7 +364,7 @@ def certify_many(designs: Sequence[Design | str | Path]) -> list[Certificate]:
         if bad:
             raise ComputationError(f"{des.source}: the certificate holds non-finite numbers ({', '.join(bad[:3])}): "
                                    "no verdict")  # fmt: skip
-        out.append(Certificate(data=_freeze(json.loads(json.dumps(data, allow_nan=False)))))
+        out.append((Certificate(data=_freeze(json.loads(json.dumps(data, allow_nan=False)))), problems))
     return out
 
 
@@ -411,7 +456,14 @@ def verify(certificate: Certificate | str | Path) -> list[str]:
         source = str(certificate)
         cert = _read_certificate(certificate)
     design, diffs = _provenance(cert, source)
-    fresh = certify(design)
+    given = cert.data.get("lmi")
+    if not isinstance(given, Mapping):
+        raise ConfigError("has no lmi section (expected the LMI's evidence)", file=source, key="lmi")
+    try:
+        fresh, problems = _certify_many([design], given=[_thaw(given)])[0]
+    except ConfigError as exc:
+        raise ConfigError(exc.detail, file=source, key=exc.key) from None
+    diffs += problems
     _compare(cert.to_dict(), fresh.to_dict(), "", diffs)
     verdict, eps = cert.data.get("verdict"), cert.data.get("eps_star")
     if verdict == "certified" and not (isinstance(eps, (int, float)) and not isinstance(eps, bool) and eps > 0):
@@ -429,7 +481,7 @@ def _cache_key(design: Design) -> str:
 
     parts = [SCHEMA, __version__, design.canonical_sha256(), design.source, design.sha256, design.input_text,
              json.dumps(list(design.overrides))]  # fmt: skip
-    for pkg in ("control", "casadi", "numpy", "scipy"):
+    for pkg in ("control", "casadi", "numpy", "scipy", "cvxpy", "clarabel", "scs"):
         try:
             parts.append(f"{pkg}={version(pkg)}")
         except PackageNotFoundError:

@@ -50,7 +50,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cache
 from typing import Any
@@ -58,13 +58,17 @@ from typing import Any
 import numpy as np
 
 __all__ = ["LmiEvidence", "LmiScan", "closed_loop", "check_evidence", "solve_lmi", "eps_star_lmi", "tracking_bound",
-           "R_GRID", "STRICTNESS"]  # fmt: skip
+           "R_GRID", "STRICTNESS", "MAX_SEQUENCE", "lmi_section", "switching_sequence",
+           "worst_case_response"]  # fmt: skip
 
 #: The multipliers' t_j = r_j / eps (eps * t_j is what the high-gain coordinates see).
 R_GRID: tuple[float, ...] = (1e-3, 1e-2, 1e-1, 1.0, 1e1, 1e2, 1e3)
 #: A block is "negative definite" only when its largest eigenvalue is below -STRICTNESS times its
 #: scale (the norms that enter its float64 rounding), and P "positive definite" likewise.
 STRICTNESS = 1e-9
+#: The rounding allowance, relative to the magnitudes of its terms, of a 5 x 5 matrix summed from 4 x 4 products
+#: and of its eigenvalues by LAPACK (some 4500 units of roundoff: n u per product and per eigenvalue, times 100s).
+ROUNDING = 1e-12
 B_DELTA = np.array([0.0, 1.0, 0.0, 1.0])
 SCS_MAX_ITERS = 5000  # the fallback solver's cap (SCS is slow and often inaccurate here; its answer is checked)
 
@@ -110,9 +114,57 @@ class LmiEvidence:
                 "margin": self.margin}  # fmt: skip
 
 
+def _definite(M: np.ndarray, E: np.ndarray, sign: float) -> tuple[float, float]:
+    """Decide ``sign * M > 0`` in float64, soundly and independently of the scaling of the coordinates.
+
+    ``M`` is the computed matrix, ``E`` (entrywise >= 0) the magnitudes of the terms it was summed
+    from, which bound its rounding error entrywise (times a few units of roundoff). The check runs
+    on the Jacobi-equilibrated W (sign M) W, W = diag(M_ii)^(-1/2) (a congruence: the inertia is
+    Sylvester's), so that a loop at small eps, whose raw entries grow like 1/eps^2, is judged on
+    its equilibrated margin. Returns the relative margin lambda_min / (||W E W|| + ||W M W||) (>
+    STRICTNESS: definite, the rounding being far below) and a lower bound on lambda_min(sign M)
+    itself: the better of (lambda_min(W sign M W) - STRICTNESS times its scale) min_i |M_ii| and the
+    raw lambda_min(sign M) - :data:`ROUNDING` (||E|| + ||M||).
+    """
+    A = sign * 0.5 * (M + M.T)
+    d = np.diag(A).copy()
+    if not (d > 0).all():  # a definite matrix has a diagonal of its sign
+        return -math.inf, 0.0
+    w = 1.0 / np.sqrt(d)
+    As, Es = w[:, None] * A * w[None, :], w[:, None] * E * w[None, :]
+    scale = float(np.linalg.norm(Es, 2) + np.linalg.norm(As, 2))
+    low = float(np.linalg.eigvalsh(As)[0])
+    rel = low / scale
+    # Two sound lower bounds on lambda_min(sign M): from the equilibrated matrix, and from the raw one
+    # with a rounding allowance of ROUNDING times its magnitudes (the better one is kept).
+    scaled = max(low - STRICTNESS * scale, 0.0) * float(d.min())
+    raw = float(np.linalg.eigvalsh(A)[0]) - ROUNDING * float(np.linalg.norm(E, 2) + np.linalg.norm(A, 2))
+    return rel, max(scaled, raw, 0.0)
+
+
+def _lmi_blocks(P: np.ndarray, t: np.ndarray, lam: np.ndarray, k: Sequence[float], l: Sequence[float], c: float,
+                rho: float, eps: float) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """The LMI's 5 x 5 matrix at one rho vertex (original coordinates), and the magnitudes of its terms."""
+    A = closed_loop(k, l, rho, eps)
+    D = np.zeros((4, 4))
+    D[0, 0] = float(np.sum(lam * (1.0 + t)))
+    D[1, 1] = float(np.sum(lam * (1.0 + 1.0 / t)))
+    Pb = P @ B_DELTA
+    M = np.block([[A.T @ P + P @ A + c**2 * D, Pb[:, None]], [Pb[None, :], -np.array([[lam.sum()]])]])
+    aA, aP = np.abs(A), np.abs(P)
+    aPb = aP @ np.abs(B_DELTA)
+    E = np.block([[aA.T @ aP + aP @ aA + c**2 * D, aPb[:, None]], [aPb[None, :], np.array([[lam.sum()]])]])
+    return M, E
+
+
 def check_evidence(P: Any, t: Sequence[float], lam: Sequence[float], *, k: Sequence[float], l: Sequence[float],
                    c: float, rho_min: float, rho_max: float, eps: float) -> tuple[bool, float, str]:  # fmt: skip
     """Check a claimed solution of the LMI in float64 by eigenvalues, without a solver.
+
+    P > 0 and, at both rho vertices, the 5 x 5 block of the module docstring < 0, each decided by
+    :func:`_definite`: the relative margin of the equilibrated matrix must exceed
+    :data:`STRICTNESS` (1e-9, some 10^6 units of roundoff: far above the rounding of the 4 x 4
+    products and of the eigenvalue solver, so a passed check is not an artefact of rounding).
 
     Returns
     -------
@@ -133,22 +185,15 @@ def check_evidence(P: Any, t: Sequence[float], lam: Sequence[float], *, k: Seque
     if (t <= 0).any() or (lam < 0).any() or eps <= 0:
         return False, -math.inf, "expected t > 0, lambda >= 0 and eps > 0"
     P = 0.5 * (P + P.T)
-    ev = np.linalg.eigvalsh(P)
-    margins = [ev[0] / max(abs(ev[-1]), 1e-300)]
-    why = "" if margins[0] > STRICTNESS else f"P is not positive definite (eigenvalues {ev[0]:.3g} .. {ev[-1]:.3g})"
-    D = np.zeros((4, 4))
-    D[0, 0] = float(np.sum(lam * (1.0 + t)))
-    D[1, 1] = float(np.sum(lam * (1.0 + 1.0 / t)))
+    rel, _ = _definite(P, np.abs(P), 1.0)
+    margins = [rel]
+    why = "" if rel > STRICTNESS else f"P is not positive definite (relative margin {rel:.3g})"
     for rho in (rho_min, rho_max):
-        A = closed_loop(k, l, rho, eps)
-        Pb = P @ B_DELTA
-        M = np.block([[A.T @ P + P @ A + c**2 * D, Pb[:, None]], [Pb[None, :], -np.array([[lam.sum()]])]])
-        M = 0.5 * (M + M.T)
-        scale = np.linalg.norm(M, 2) + 2.0 * np.linalg.norm(A, 2) * np.linalg.norm(P, 2)
-        top = float(np.linalg.eigvalsh(M)[-1])
-        margins.append(-top / scale)
-        if -top / scale <= STRICTNESS and not why:
-            why = f"the LMI block at rho = {rho:g} is not negative definite (largest eigenvalue {top:.3g})"
+        M, E = _lmi_blocks(P, t, lam, k, l, c, rho, eps)
+        rel, _ = _definite(M, E, -1.0)
+        margins.append(rel)
+        if rel <= STRICTNESS and not why:
+            why = f"the LMI block at rho = {rho:g} is not negative definite (relative margin {rel:.3g})"
     margin = float(min(margins))
     return (not why), margin, why
 
@@ -192,6 +237,12 @@ class LmiAttempt:
     eps: float
     evidence: LmiEvidence | None
     failures: tuple[str, ...] = field(default=())
+    infeasible: bool = False  # the solver found no strictly feasible point (an answer, not a failure)
+
+    @property
+    def status(self) -> str:
+        """"verified", "infeasible" (the solver's negative answer) or "failed" (no usable answer)."""
+        return "verified" if self.evidence is not None else ("infeasible" if self.infeasible else "failed")
 
 
 def solve_lmi(k: Sequence[float], l: Sequence[float], c: float, rho_min: float, rho_max: float,
@@ -226,9 +277,8 @@ def solve_lmi(k: Sequence[float], l: Sequence[float], c: float, rho_min: float, 
             failures.append(f"{solver} (form {form}): {prob.status}")
             continue
         infeasible = s.value <= 0 if form == 0 else s.value >= 0
-        if prob.status == "optimal" and infeasible:
-            failures.append(f"{solver} (form {form}): no strictly feasible point (margin {float(s.value):.3g})")
-            return LmiAttempt(eps=float(eps), evidence=None, failures=tuple(failures))
+        if prob.status == "optimal" and infeasible:  # a negative answer: it can only withhold a certificate
+            return LmiAttempt(eps=float(eps), evidence=None, failures=tuple(failures), infeasible=True)
         S = np.diag([1.0, eps, 1.0, eps])
         P = S @ np.asarray(Q.value) @ S
         lam = eps * np.maximum(np.asarray(mu.value).ravel(), 0.0)
@@ -251,17 +301,18 @@ class LmiScan:
         The largest eps of the scan below which every tried eps verified (0: none did).
     resolution : float
         Relative resolution of the bisection: the first failure lies within eps_star (1, 1 + resolution].
-    scanned : tuple of (float, bool)
-        Every eps tried and whether it verified.
+    scanned : tuple of (float, str)
+        Every eps tried and its :attr:`LmiAttempt.status` ("verified", "infeasible", "failed").
     failures : tuple of (float, str)
-        Every solver failure met (eps, what), including those a retry mended.
+        Every solver failure met (eps, what), including those a retry mended (a solver's answer
+        "no strictly feasible point" is not a failure: it is the scan's "infeasible").
     evidence : LmiEvidence or None
         The verified solution at eps_star.
     """
 
     eps_star: float
     resolution: float
-    scanned: tuple[tuple[float, bool], ...]
+    scanned: tuple[tuple[float, str], ...]
     failures: tuple[tuple[float, str], ...]
     evidence: LmiEvidence | None
 
@@ -280,14 +331,14 @@ def eps_star_lmi(k: Sequence[float], l: Sequence[float], c: float, rho_min: floa
         Relative width at which the bisection stops.
     """
     grid = np.geomspace(eps_max * 1e-3, eps_max, points)
-    scanned: list[tuple[float, bool]] = []
+    scanned: list[tuple[float, str]] = []
     failures: list[tuple[float, str]] = []
     last_ok: LmiAttempt | None = None
     first_bad: float | None = None
 
     def attempt(e: float) -> LmiAttempt:
         a = solve_lmi(k, l, c, rho_min, rho_max, e)
-        scanned.append((e, a.evidence is not None))
+        scanned.append((e, a.status))
         failures.extend((e, f) for f in a.failures)
         return a
 
@@ -317,15 +368,24 @@ def tracking_bound(ev: LmiEvidence, *, k: Sequence[float], l: Sequence[float], c
                    rho_min: float, rho_max: float, v: float) -> float:  # fmt: skip
     """The eventual bound on |x1| (rad) for the bias v > 0 of Assumption 1, from the same P.
 
-    With |delta| <= c (|x1| + |x2|) + v, write a = c (|x1| + |x2|) <= sqrt(2) c |xi|. The verified
-    LMI gives, with m = min over the vertices of -lambda_max(M) (float64, original coordinates;
-    for a time-varying rho the block is a convex combination, so m holds on the interval) and
-    L = sum_j lambda_j, V' <= -m |xi|^2 + L (delta^2 - a^2) <= -m |xi|^2 + 2 sqrt(2) L c v |xi| + L v^2.
-    So V decreases outside the ball |xi| <= r = v (sqrt(2) L c + sqrt(2 L^2 c^2 + m L)) / m, and
-    every trajectory ends in the sublevel set V <= lambda_max(P) r^2 (the smallest one holding
-    the ball), where |x1| <= r sqrt(lambda_max(P) (P^-1)_11). That is the certified form of the
-    paper's "tunable bound": it shrinks with v and, through P and m, with eps. For five joints
-    the same holds for ||x1|| with the joint-space norms (P = I_5 kron P1).
+    The verified LMI at a rho vertex gives, for every (xi, delta), with L = sum_j lambda_j and
+    a = c (|x1| + |x2|) (the S-procedure's term is >= L a^2 by Young's inequality),
+    V' <= -kappa sum_i w_i xi_i^2 + L (delta^2 - a^2), for any weights w > 0 and kappa > 0 with
+    M <= -kappa diag(w, .) (a convex combination of the vertices keeps it, so it holds for a
+    time-varying rho). With |delta| <= a + v, delta^2 - a^2 <= 2 a v + v^2, and with
+    y = diag(w)^(1/2) xi, a <= c alpha |y|, alpha = sqrt(1/w_1 + 1/w_2)::
+
+        V' <= -kappa |y|^2 + 2 L c alpha v |y| + L v^2 < 0   for |y| > r = v (L c alpha + sqrt(L^2 c^2 alpha^2
+                                                                               + kappa L)) / kappa.
+
+    So every trajectory ends in the sublevel set V <= lambda_max(P~) r^2, P~ = W^(-1/2) P W^(-1/2)
+    (the smallest holding the ball), where |x1| <= r sqrt(lambda_max(P~) (P~^-1)_11 / w_1). Two
+    weightings are tried and the smaller bound is kept: w = 1 (kappa: a float64 lower bound on
+    -lambda_max(M)) and the Jacobi weights w_i = -M_ii of :func:`_definite` (kappa: its margin less
+    the rounding allowance), whose bound shrinks with eps like the loop's response (the
+    equilibrated coordinates are the high-gain ones). That is the certified form of the paper's
+    "tunable bound", linear in v. For five joints the same holds for ||x1|| with the joint-space
+    norms (P = I_5 kron P1).
 
     Raises
     ------
@@ -336,14 +396,282 @@ def tracking_bound(ev: LmiEvidence, *, k: Sequence[float], l: Sequence[float], c
     if not ok:
         raise ValueError(f"the evidence at eps = {ev.eps:g} does not verify: {why}")
     P, t, lam = ev.P, np.asarray(ev.t), np.asarray(ev.lam)
-    D = np.zeros((4, 4))
-    D[0, 0], D[1, 1] = float(np.sum(lam * (1.0 + t))), float(np.sum(lam * (1.0 + 1.0 / t)))
-    m = math.inf
-    for rho in (rho_min, rho_max):
-        A = closed_loop(k, l, rho, ev.eps)
-        Pb = P @ B_DELTA
-        M = np.block([[A.T @ P + P @ A + c**2 * D, Pb[:, None]], [Pb[None, :], -np.array([[lam.sum()]])]])
-        m = min(m, -float(np.linalg.eigvalsh(0.5 * (M + M.T))[-1]))
+    blocks = [_lmi_blocks(P, t, lam, k, l, c, rho, ev.eps) for rho in (rho_min, rho_max)]
     L = float(lam.sum())
-    r = v * (math.sqrt(2.0) * L * c + math.sqrt(2.0 * L**2 * c**2 + m * L)) / m
-    return r * math.sqrt(float(np.linalg.eigvalsh(P)[-1]) * float(np.linalg.inv(P)[0, 0]))
+    candidates = [(np.ones(4), min(_definite(M, E, -1.0)[1] for M, E in blocks))]
+    kappa, w = math.inf, np.full(4, math.inf)
+    for M, E in blocks:
+        A = -0.5 * (M + M.T)
+        d = np.diag(A).copy()
+        wd = 1.0 / np.sqrt(d)
+        As, Es = wd[:, None] * A * wd[None, :], wd[:, None] * E * wd[None, :]
+        scale = float(np.linalg.norm(Es, 2) + np.linalg.norm(As, 2))
+        kappa = min(kappa, float(np.linalg.eigvalsh(As)[0]) - STRICTNESS * scale)
+        w = np.minimum(w, d[:4])
+    candidates.append((w, kappa))
+    best = math.inf
+    for w, kap in candidates:
+        if not kap > 0:
+            continue
+        alpha = math.sqrt(1.0 / w[0] + 1.0 / w[1])
+        r = v * (L * c * alpha + math.sqrt(L**2 * c**2 * alpha**2 + kap * L)) / kap
+        iw = 1.0 / np.sqrt(w)
+        Pt = iw[:, None] * P * iw[None, :]
+        best = min(best, r * math.sqrt(float(np.linalg.eigvalsh(Pt)[-1]) * float(np.linalg.inv(Pt)[0, 0]) / w[0]))
+    return best
+
+
+def worst_case_response(k: Sequence[float], l: Sequence[float], *, c: float, rho_min: float, rho_max: float,
+                        v: float, eps: float, samples: int = 400) -> float:  # fmt: skip
+    """The largest |x1| (rad) of the simulated linear loop under the worst constant admissible deltas.
+
+    The deltas delta = c (s1 x1 + s2 x2) + s0 v with s0, s1, s2 = +-1 are admissible (|delta| <= c
+    (|x1| + |x2|) + v). From xi = 0, at each rho vertex and each sign pattern for which the loop
+    is stable, the run xi(t) = (A^-1 (e^{A t} - I)) b s0 v (A = A_cl + c b s^T) is simulated exactly
+    (matrix exponential of the augmented system, ``samples`` steps over 30 time constants of the
+    slowest pole), and the largest |x1(t)| is kept: what an admissible delta actually reaches, a
+    lower bound on the class's worst case, to compare a certified bound with.
+    """
+    from scipy.linalg import expm
+
+    worst = 0.0
+    for rho in (rho_min, rho_max):
+        A0 = closed_loop(k, l, rho, eps)
+        for s1 in (-1.0, 1.0):
+            for s2 in (-1.0, 1.0):
+                A = A0 + c * np.outer(B_DELTA, [s1, s2, 0.0, 0.0])
+                slow = -float(np.linalg.eigvals(A).real.max())
+                if not slow > 0:
+                    continue
+                h = 30.0 / slow / samples
+                aug = np.zeros((5, 5))
+                aug[:4, :4], aug[:4, 4] = A, B_DELTA * v
+                step = expm(aug * h)
+                z = np.zeros(5)
+                z[4] = 1.0
+                for _ in range(samples):
+                    z = step @ z
+                    worst = max(worst, abs(float(z[0])))  # s0 = -1 mirrors the run: the same |x1|
+    return worst
+
+
+# --- the certificate's "lmi" section: evidence per eps, computed or re-checked ----------------------------------------
+
+#: At most this many eps of the switching sequence carry evidence (below them Lemma 1's eps* is reached, or the
+#: certificate says the sequence was cut).
+MAX_SEQUENCE = 64
+
+
+def _solver_label() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    parts = []
+    for pkg in ("cvxpy", "clarabel", "scs"):
+        try:
+            parts.append(f"{pkg} {version(pkg)}")
+        except PackageNotFoundError:
+            parts.append(f"{pkg} (not installed)")
+    return ", ".join(parts)
+
+
+def switching_sequence(eps0: float, a: float, eps_star: float, floor: float) -> list[tuple[int, float]]:
+    """The eps of the switching law (eps_i = eps0 / a^i) that the LMI must cover, as (i, eps_i).
+
+    From the first eps_i below ``eps_star`` (eps*_LMI) down to the first eps_i below ``floor``
+    (Lemma 1's eps*, which covers everything below; or the bottom of the scan), at most
+    :data:`MAX_SEQUENCE` of them.
+    """
+    if not (eps_star > 0 and math.isfinite(eps_star)):
+        return []
+    i0 = 0 if eps0 < eps_star else math.floor(math.log(eps0 / eps_star) / math.log(a)) + 1
+    while eps0 / a**i0 >= eps_star:  # the logarithm's rounding
+        i0 += 1
+    while i0 > 0 and eps0 / a ** (i0 - 1) < eps_star:
+        i0 -= 1
+    out = []
+    for i in range(i0, i0 + MAX_SEQUENCE):
+        e = eps0 / a**i
+        out.append((i, e))
+        if e < floor:
+            break
+    return out
+
+
+def _same(a: float, b: float) -> bool:
+    """The same eps (written to JSON and recomputed as eps0 / a^i on another machine: to 1e-12)."""
+    return math.isclose(a, b, rel_tol=1e-12, abs_tol=0.0)
+
+
+def _lookup(evidence: Mapping[float, LmiEvidence], e: float) -> LmiEvidence | None:
+    return next((ev for x, ev in evidence.items() if _same(x, e)), None)
+
+
+def _entry(ev: LmiEvidence, bound: float) -> dict[str, Any]:
+    d = ev.to_dict()
+    d["tracking_bound"] = bound
+    return d
+
+
+def _parse_entry(x: Any, where: str) -> tuple[float, np.ndarray, list[float], list[float]]:
+    from ..errors import ConfigError
+
+    ok = (isinstance(x, Mapping) and {"eps", "P", "multipliers"} <= set(x) and isinstance(x["multipliers"], Sequence)
+          and all(isinstance(m, Mapping) and {"t", "lambda"} <= set(m) for m in x["multipliers"]))  # fmt: skip
+    if not ok:
+        raise ConfigError('expected {"eps", "P": 4 x 4, "multipliers": [{"t", "lambda"}], "margin"}', key=where)
+    try:
+        eps = float(x["eps"])
+        P = np.array(x["P"], dtype=float)
+        t = [float(m["t"]) for m in x["multipliers"]]
+        lam = [float(m["lambda"]) for m in x["multipliers"]]
+    except (TypeError, ValueError):
+        raise ConfigError("expected numbers in eps, P and the multipliers", key=where) from None
+    return eps, P, t, lam
+
+
+def lmi_section(k: Sequence[float], l: Sequence[float], *, c: float, v: float, rho_min: float, rho_max: float,
+                top: float, linear_limit: float | None, eps0: float, a: float, floor: float,
+                operating: float | None, linear_stable: bool,
+                given: Mapping[str, Any] | None = None) -> tuple[dict[str, Any], list[str]]:  # fmt: skip
+    """The certificate's ``lmi`` section, and (re-checking) what did not verify.
+
+    With ``given`` None the LMI is solved: eps*_LMI by :func:`eps_star_lmi` up to ``top`` (the
+    linear limit), then evidence at eps*_LMI, at the operating eps and at every eps of
+    :func:`switching_sequence`. With ``given`` (a section read from a certificate) no solver
+    runs: every evidence entry is re-checked by :func:`check_evidence` and the section is rebuilt
+    from the entries that verify, so a tampered P changes the section (and the verdict); the scan
+    and its failures are the record of the solve and are carried over.
+
+    Parameters
+    ----------
+    k, l : sequence of float
+        (k1, k2), (l1, l2) of eq. (3).
+    c, v, rho_min, rho_max : float
+        Assumption 1 (rate c, bias v) and the interval of rho (fault model).
+    top, linear_limit : float
+        The top of the scan; the linear loop's largest stable eps (None: stable over the whole
+        scan of the linear check).
+    eps0, a : float
+        The switching law (eps_i = eps0 / a^i).
+    floor : float
+        Below it another proof (Lemma 1) covers the sequence.
+    operating : float or None
+        The operating eps of ``[check]``.
+    linear_stable : bool
+        Whether the linear closed loop is stable at the operating eps (a verified LMI there and an
+        unstable linear loop would contradict each other: never certified).
+
+    Returns
+    -------
+    section : dict
+    problems : list of str
+        With ``given``: the entries that do not verify (else empty).
+    """
+    problems: list[str] = []
+    evidence: dict[float, LmiEvidence] = {}
+    if given is None and not (math.isfinite(top) and top > 0):  # the linear loop is unstable at every eps
+        e_star, scanned, failures, resolution, solver = 0.0, [], [], None, _solver_label()
+    elif given is None:
+        scan = eps_star_lmi(k, l, c, rho_min, rho_max, top)
+        e_star = scan.eps_star
+        scanned = [[e, st] for e, st in scan.scanned]
+        failures = [{"eps": e, "what": f} for e, f in scan.failures]
+        resolution, solver = scan.resolution, _solver_label()
+        if scan.evidence is not None:
+            evidence[scan.evidence.eps] = scan.evidence
+    else:
+        from ..errors import ConfigError
+
+        raw = given.get("eps_star")
+        if raw is not None and (isinstance(raw, bool) or not isinstance(raw, (int, float))):
+            raise ConfigError(f"expected a number or null, found {raw!r}", key="lmi.eps_star")
+        e_star = 0.0 if raw is None else float(raw)
+        scanned = [list(x) for x in given.get("scan", ())]
+        failures = [dict(x) for x in given.get("failures", ())]
+        resolution, solver = given.get("resolution"), given.get("solver")
+        entries = given.get("evidence", ())
+        if not isinstance(entries, Sequence):
+            raise ConfigError("expected a list of evidence entries", key="lmi.evidence")
+        for i, x in enumerate(entries):
+            eps, P, t, lam = _parse_entry(x, f"lmi.evidence[{i}]")
+            ok, margin, why = check_evidence(P, t, lam, k=k, l=l, c=c, rho_min=rho_min, rho_max=rho_max, eps=eps)
+            if ok:
+                evidence[eps] = LmiEvidence(eps=eps, P=0.5 * (P + P.T), t=tuple(t), lam=tuple(lam), margin=margin)
+            else:
+                problems.append(f"lmi.evidence[{i}] (eps = {eps:.6g}): does not verify: {why}")
+        if e_star > 0 and _lookup(evidence, e_star) is None:
+            problems.append(f"lmi.eps_star: {e_star:.6g} has no evidence that verifies")
+            e_star = 0.0
+    wanted = {e_star} if e_star > 0 else set()
+    seq = switching_sequence(eps0, a, e_star, floor)
+    wanted |= {e for _, e in seq}
+    if operating is not None and 0 < operating <= top:
+        wanted.add(float(operating))
+    for e in sorted(wanted, reverse=True):
+        if _lookup(evidence, e) is not None or given is not None:
+            continue
+        att = solve_lmi(k, l, c, rho_min, rho_max, e)
+        failures.extend({"eps": e, "what": f} for f in att.failures)
+        if att.evidence is not None:
+            evidence[e] = att.evidence
+    found = {e: ev for e in wanted if (ev := _lookup(evidence, e)) is not None}
+    entries_out = [_entry(found[e], tracking_bound(found[e], k=k, l=l, c=c, rho_min=rho_min, rho_max=rho_max, v=v)
+                          if v > 0 else 0.0) for e in sorted(found, reverse=True)]  # fmt: skip
+    sequence = [{"i": i, "eps": e, "certified": e in found} for i, e in seq]
+    # The first switch from which every eps of the sequence (down to the floor) is certified.
+    n_sw = None
+    for i, e in reversed(seq):
+        if e not in found:
+            break
+        n_sw = i
+    reasons: list[str] = []
+    n_fail = sum(1 for _, st in scanned if st == "failed")
+    if not top > 0:
+        reasons.append("the linear closed loop is unstable at every eps: no certificate for the class exists")
+    elif e_star > 0:
+        reasons.append(f"the LMI (quadratic stability, one P over rho in [{rho_min:g}, {rho_max:g}], every c' <= "
+                       f"{c:g}) certifies eps = {e_star:.6g} and every eps of its scan below it"
+                       + (f", {e_star / linear_limit:.3g} times the linear limit {linear_limit:.4g}"
+                          if linear_limit else ""))  # fmt: skip
+    else:
+        reasons.append("the LMI is not verified at any eps of its scan: nothing is certified by it")
+    if operating is not None:
+        op_ok = float(operating) in found and linear_stable
+        if op_ok:
+            reasons.append(f"the LMI's evidence at the operating eps {operating:g} verifies")
+        elif float(operating) in found:
+            reasons.append(f"the LMI verifies at the operating eps {operating:g} but the linear loop is unstable "
+                           "there: a contradiction, not certified")  # fmt: skip
+        else:
+            reasons.append(f"the LMI has no verified evidence at the operating eps {operating:g}")
+        certified = op_ok
+    else:
+        op_ok = None
+        certified = e_star > 0
+    if n_sw is not None:
+        reasons.append(f"the switching law reaches an eps certified by the LMI after {n_sw} switch(es), and "
+                       f"every later eps down to {seq[-1][1]:.4g} is certified by it")  # fmt: skip
+    elif seq:
+        reasons.append(f"the LMI is not verified at the last eps of the switching sequence it must cover "
+                       f"({seq[-1][1]:.4g})")  # fmt: skip
+    if failures:
+        reasons.append(f"the solvers failed {len(failures)} time(s), at {n_fail} eps of the scan without a retry "
+                       "mending it (listed in failures; a failure only withholds a certificate)")  # fmt: skip
+    section = {
+        "proof": "quadratic stability by the S-procedure (module exo_design.design.lmi), one P over the rho vertices",
+        "eps_star": e_star if e_star > 0 else None,
+        "resolution": resolution,
+        "scan_top": top,
+        "linear_limit": linear_limit,
+        "strictness": STRICTNESS,
+        "solver": solver,
+        "scan": scanned,
+        "failures": failures,
+        "evidence": entries_out,
+        "sequence": sequence,
+        "switches_to_certified": n_sw,
+        "operating_certified": op_ok,
+        "verdict": "certified" if certified else "not certified",
+        "reasons": reasons,
+    }
+    return section, problems

@@ -8,7 +8,8 @@ Layout (TOML; the README has the schema with units)::
     [uncertainty]  c = ..  v = ..  rho_min = ..  rho_max = ..               # Assumptions 1 and 2
     [lyapunov]     d = <number> or "optimize"   d_bounds = [lo, hi]
     [switching]    eps0 = ..  a = ..  mu = ..
-    [check]        eps = ..                                                # optional operating eps
+    [check]        eps = ..   by = "lmi" | "lemma1"                        # optional operating eps;
+                                                                           # the proof that decides
 
 Every number has a documented range (:data:`LIMITS`), checked on load: beyond it the
 certificate's arithmetic overflows or underflows (eps* falls like 1/d, so d = 1e308 would
@@ -36,7 +37,7 @@ from typing import Any
 from ..config import check_keys, check_range, get_number, get_string, read_input, shipped_names
 from ..errors import ConfigError
 
-__all__ = ["Design", "LIMITS", "load_design", "parse_design", "parse_design_text", "shipped_designs",
+__all__ = ["Design", "LIMITS", "PROOFS", "load_design", "parse_design", "parse_design_text", "shipped_designs",
            "apply_overrides", "set_fields"]  # fmt: skip
 
 # (low, high): the documented ranges of the design's numbers (README, "Limits").
@@ -60,8 +61,10 @@ _SECTIONS = {
     "uncertainty": ({"c", "v", "rho_min", "rho_max"}, set()),
     "lyapunov": ({"d"}, {"d_bounds"}),
     "switching": ({"eps0", "a", "mu"}, set()),
-    "check": (set(), {"eps"}),
+    "check": (set(), {"eps", "by"}),
 }
+#: The proofs a certificate can rest on (``[check] by``); the first is the default.
+PROOFS: tuple[str, ...] = ("lmi", "lemma1")
 
 
 @dataclass(frozen=True)
@@ -87,6 +90,8 @@ class Design:
         Switching law: initial gain, growth factor of the thresholds T_i, rate of theta.
     eps : float or None
         An operating gain to certify (``[check]``).
+    by : str
+        The proof that decides the verdict (``[check] by``): "lmi" (default) or "lemma1".
     source : str
         The file (or "certificate", or a shipped name).
     sha256 : str
@@ -113,6 +118,7 @@ class Design:
     sha256: str
     input_text: str = ""
     overrides: tuple[str, ...] = ()
+    by: str = PROOFS[0]
 
     def canonical_sha256(self) -> str:
         """SHA-256 of the design's content (:meth:`to_dict` as canonical JSON): what the numbers depend on."""
@@ -144,8 +150,13 @@ class Design:
             "lyapunov": lyap,
             "switching": {"eps0": self.eps0, "a": self.a, "mu": self.mu},
         }
+        check: dict[str, Any] = {}
         if self.eps is not None:
-            out["check"] = {"eps": self.eps}
+            check["eps"] = self.eps
+        if self.by != PROOFS[0]:  # the default is left out, so the canonical content does not depend on it
+            check["by"] = self.by
+        if check:
+            out["check"] = check
         return out
 
 
@@ -264,13 +275,17 @@ def parse_design(doc: Mapping[str, Any], *, source: str, sha256: str = "", input
     _limit(a, "switching.a", file=source, key="switching.a")
     mu = _positive(sw, "mu", "switching", source)
     eps = _positive(doc["check"], "eps", "check", source) if "check" in doc and "eps" in doc["check"] else None
+    by = get_string(doc.get("check", {}), "by", file=source, where="check", default=PROOFS[0])
+    if by not in PROOFS:
+        raise ConfigError(f"expected one of {', '.join(repr(p) for p in PROOFS)}, found {by!r}", file=source,
+                          key="check.by")  # fmt: skip
     about = doc.get("about", {})
     return Design(
         name=get_string(about, "name", file=source, where="about", default=Path(source).stem),
         rationale=get_string(about, "rationale", file=source, where="about"),
         controller_poles=cpoles, k=k, observer_poles=opoles, l=l_,  # type: ignore[arg-type]
         c=c, v=v, rho_min=rho_min, rho_max=rho_max, d=d, d_bounds=d_bounds, eps0=eps0, a=a, mu=mu, eps=eps,
-        source=source, sha256=sha256, input_text=input_text, overrides=tuple(overrides),
+        by=by, source=source, sha256=sha256, input_text=input_text, overrides=tuple(overrides),
     )  # fmt: skip
 
 

@@ -362,7 +362,8 @@ def _assemble(
         theta=Z[:, STATE["theta"].start], T=Z[:, STATE["T"].start], rho=P[:, :N], friction=P[:, N:2 * N],
         mode=mode.astype(np.int32), switches=tuple(switches), eps_star=cert.eps_star,
         fault_times=tuple(sorted({f.time for f in scenario.faults})), horizon=scenario.horizon, wall_time=wall,
-        metrics={},
+        metrics={}, eps_star_lmi=cert.eps_star_lmi, lmi_eps=tuple(e["eps"] for e in cert["lmi"]["evidence"]),
+        certified_by=str(cert["certified_by"]),
     )  # fmt: skip
     if not all(np.isfinite(x).all() for x in (result.u, result.tau, result.eps)):
         raise SimulationError("non-finite signals in the result", time=float(t[-1]), state=Z[-1])

@@ -24,7 +24,8 @@ from ..errors import ConfigError
 from ..io import atomic_write_json, atomic_write_with
 from ..version import __version__
 
-__all__ = ["Switch", "SimulationResult", "compute_metrics", "settle_phrase", "BOUND", "load_result"]
+__all__ = ["Switch", "SimulationResult", "compute_metrics", "settle_phrase", "BOUND", "load_result", "certified_by",
+           "certified_phrase"]  # fmt: skip
 
 BOUND = 1e-4  # rad: the paper's 0.1 mm tracking bound, read in the joint unit
 EST_BOUND = 1e-3  # bound on ||x - x_hat|| for "the estimates have converged"
@@ -90,6 +91,9 @@ class SimulationResult:
     horizon: float
     wall_time: float
     metrics: Mapping[str, Any]
+    eps_star_lmi: float = 0.0  # the certificate's eps*_LMI (0: the LMI certifies nothing)
+    lmi_eps: tuple[float, ...] = ()  # the eps at which the certificate holds verified LMI evidence
+    certified_by: str = "lmi"  # the design's deciding proof ([check] by)
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -119,6 +123,8 @@ class SimulationResult:
             "title": f"exo_design simulation of scenario {self.scenario!r}",
             "scenario": self.scenario, "design": self.design, "exo_design_version": __version__,
             "eps_star": self.eps_star if math.isfinite(self.eps_star) else -1.0,
+            "eps_star_lmi": self.eps_star_lmi, "lmi_eps": json.dumps(list(self.lmi_eps)),
+            "certified_by": self.certified_by,
             "fault_times": json.dumps(list(self.fault_times)), "horizon": self.horizon, "wall_time": self.wall_time,
             "metrics": json.dumps(_jsonable(self.metrics)), "Conventions": "CF-1.8 (units and long names)",
         }  # fmt: skip
@@ -224,6 +230,8 @@ def load_result(path: str | Path) -> SimulationResult:
             switches=switches, eps_star=math.inf if eps_star < 0 else eps_star,
             fault_times=tuple(json.loads(attrs["fault_times"])), horizon=float(attrs["horizon"]),
             wall_time=float(attrs["wall_time"]), metrics=json.loads(attrs["metrics"]),
+            eps_star_lmi=float(attrs.get("eps_star_lmi", 0.0)), lmi_eps=tuple(json.loads(attrs.get("lmi_eps", "[]"))),
+            certified_by=str(attrs.get("certified_by", "lmi")),
         )  # fmt: skip
     except (KeyError, ValueError, TypeError) as exc:
         raise ConfigError(f"not an exo_design result file (attribute missing or malformed: {exc})",
@@ -289,6 +297,35 @@ def settle_phrase(m: Mapping[str, Any], which: str = "x1") -> str:
     return text
 
 
+def certified_by(r: SimulationResult) -> list[str]:
+    """The proofs that certify the eps the run ends at: "lmi" (verified evidence at that eps in the
+    certificate), "lemma1" (below Lemma 1's eps*); empty when neither does."""
+    e = float(r.eps[-1])
+    out = []
+    if any(math.isclose(e, x, rel_tol=1e-9) for x in r.lmi_eps):
+        out.append("lmi")
+    if e < r.eps_star:
+        out.append("lemma1")
+    return out
+
+
+def certified_phrase(m: Mapping[str, Any]) -> str:
+    """How the metrics' final eps is certified, in words shared by the simulate CLI, the claims and the tables."""
+    by = m.get("final_eps_certified_by", [])
+    e_l, e_m = m["eps_star"], m.get("eps_star_lmi", 0.0)
+    lemma = "unbounded" if e_l is None or not math.isfinite(e_l) else f"{e_l:.4g}"
+    if not by:
+        return f"not certified (eps*_LMI {e_m:.4g}, Lemma 1's eps* {lemma})"
+    names = {"lmi": "the LMI", "lemma1": "Lemma 1"}
+    text = "certified by " + " and ".join(names[x] for x in by)
+    if "lemma1" not in by:
+        text += f" (not by Lemma 1: its eps* is {lemma})"
+    decider = m.get("certified_by", "lmi")
+    if decider not in by:
+        text += f"; not by the design's deciding proof, {names[decider]}"
+    return text
+
+
 def compute_metrics(r: SimulationResult, bound: float = BOUND) -> dict[str, Any]:
     """The summary metrics of a run (times in s, angles in rad, torques in N m)."""
     nx1 = np.linalg.norm(r.x1, axis=1)
@@ -320,6 +357,9 @@ def compute_metrics(r: SimulationResult, bound: float = BOUND) -> dict[str, Any]
         "final_eps": float(r.eps[-1]),
         "eps_star": r.eps_star,
         "final_eps_below_eps_star": bool(r.eps[-1] < r.eps_star),
+        "eps_star_lmi": r.eps_star_lmi,
+        "final_eps_certified_by": certified_by(r),
+        "certified_by": r.certified_by,
         "peak_abs_tau": [float(x) for x in np.abs(r.tau).max(axis=0)],
         "peak_observer_error": float(est.max()),
         "peak_abs_x2_hat": float(np.abs(r.x_hat[:, 5:]).max()),
