@@ -150,6 +150,13 @@ def _lmi_summary(lmi: dict) -> str:
             f"{len(lmi['failures'])} solver failure(s) recorded)")  # an infeasible point is an answer, not a failure
 
 
+def _sampled_summary(sm: dict) -> str:
+    rate = f"{sm['sample_rate']:g} Hz ({sm['rate_from']}), delay {sm['delay']}, {sm['observer']} observer"
+    low = "stable for every eps scanned" if sm["eps_min"] is None else f"eps_min = {sm['eps_min']:.4g}"
+    window = "empty" if sm["window"] is None else f"({sm['window'][0]:.4g}, {sm['window'][1]:.6g})"
+    return f"{rate}: {low}; certified eps window {window}"
+
+
 def _certificate_summary(cert: object) -> list[str]:
     d = cert.to_dict()  # type: ignore[attr-defined]
     g, nm, sw, lc = d["gains"], d["norms"], d["switching"], d["linear_check"]
@@ -175,6 +182,7 @@ def _certificate_summary(cert: object) -> list[str]:
         ("eps*_LMI", _lmi_summary(d["lmi"])),
         ("LMI switching", "-" if d["lmi"]["switches_to_certified"] is None
          else f"eps certified by the LMI after {d['lmi']['switches_to_certified']} switch(es)"),
+        ("sampled loop", _sampled_summary(d["sampled"])),
         ("operating eps", "-" if d["operating_eps"] is None else f"{d['operating_eps']:g}"),
         ("verdicts", f"Lemma 1: {d['verdicts']['lemma1']}; LMI: {d['verdicts']['lmi']}"),
         ("verdict", f"{d['verdict'].upper()} (by {'the LMI' if d['certified_by'] == 'lmi' else 'Lemma 1'}, "

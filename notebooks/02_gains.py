@@ -39,7 +39,8 @@ n = 12 if fast else 60
 # ## The certificate
 
 # %%
-g, nm, sw, lc, lmi = cert["gains"], cert["norms"], cert["switching"], cert["linear_check"], cert["lmi"]
+g, nm, sw, lc, lmi, sm = (cert["gains"], cert["norms"], cert["switching"], cert["linear_check"], cert["lmi"],
+                          cert["sampled"])
 review.show_table(f"""| quantity | value |
 |---|---|
 | design | {des.name} ({des.source}) |
@@ -59,6 +60,8 @@ review.show_table(f"""| quantity | value |
 | linear loop: largest stable $\\varepsilon$ | {"stable for every eps scanned" if lc['eps_max_stable'] is None else format(lc['eps_max_stable'], '.4g')} |
 | $\\varepsilon^*_{{\\mathrm{{LMI}}}}$ | {cert.eps_star_lmi:.6g} (relative resolution {lmi['resolution']}, {len(lmi['failures'])} solver failure(s) recorded) |
 | switches to an $\\varepsilon$ certified by the LMI | {lmi['switches_to_certified']} |
+| sampled loop ({sm['sample_rate']:g} Hz, {sm['rate_from']}; delay {sm['delay']}; {sm['observer']} observer) | $\\varepsilon_{{\\min}}$ = {"none (stable over the scan)" if sm['eps_min'] is None else format(sm['eps_min'], '.4g')} |
+| certified $\\varepsilon$ window ({sm['window_proof']}) | {"empty" if sm['window'] is None else f"({sm['window'][0]:.4g}, {sm['window'][1]:.6g})"} |
 | verdicts | Lemma 1: {cert.verdicts['lemma1']}; LMI: {cert.verdicts['lmi']} |
 | verdict (by {cert['certified_by']}) | **{cert.verdict}** |
 """)

@@ -264,6 +264,13 @@ BAD = {
     "operating eps <= 0": ("check.eps=0.0", "check.eps"),
     "unknown proof": ("check.by=lyapunov", "check.by"),
     "proof not a string": ("check.by=1", "check.by"),
+    "sample rate zero": ("implementation.sample_rate=0", "implementation.sample_rate"),
+    "sample rate negative": ("implementation.sample_rate=-1000", "implementation.sample_rate"),
+    "sample rate 1e308": ("implementation.sample_rate=1e308", "implementation.sample_rate"),
+    "delay not whole": ("implementation.delay=1.5", "implementation.delay"),
+    "delay negative": ("implementation.delay=-1", "implementation.delay"),
+    "delay a string": ("implementation.delay='one'", "implementation.delay"),
+    "unknown discretisation": ("implementation.observer='rk4'", "implementation.observer"),
 }  # fmt: skip
 
 

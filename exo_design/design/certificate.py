@@ -19,11 +19,16 @@ What is computed (section 3.2, Lemma 1 and the switching law of section 3.3; n =
 6. the LMI (:mod:`exo_design.design.lmi`, section ``lmi``): eps*_LMI by scan and bisection up to the
    linear limit, and float64-verified evidence (P, multipliers, margin, tracking bound) at eps*_LMI,
    at the operating eps and at every eps of the switching sequence below eps*_LMI down to Lemma 1's
-   eps*; its own verdict and ``switches_to_certified``.
+   eps*; its own verdict and ``switches_to_certified``;
+7. the sampled-data check (:mod:`exo_design.design.sampled`, section ``sampled``): eps_min at the
+   design's ``[implementation]`` rate, delay and observer discretisation (1 kHz, one sample and
+   "exact" when it declares none; the section says which), the certified eps window (eps_min,
+   eps* of the deciding proof), and the spectral radius at the operating eps.
 
 Two verdicts, ``verdicts = {"lemma1": ..., "lmi": ...}``; ``verdict`` is that of the proof the
-design's ``[check] by`` names (default "lmi"), and decides the exit code. The LMI certifies an
-operating eps when it holds verified evidence there (without one: when eps*_LMI > 0).
+design's ``[check] by`` names (default "lmi"), and decides the exit code, except that an operating
+eps at which the sampled loop is unstable is never certified. The LMI certifies an operating eps
+when it holds verified evidence there (without one: when eps*_LMI > 0).
 
 Lemma 1's verdict: "certified" only when eps* is a finite positive number that a recomputation confirms
 (the closed form agrees to :data:`CONFIRM_RTOL`, and T(eps) is positive definite by float64
@@ -222,6 +227,53 @@ def _switching(design: Design, sig: float, M: float, nPK: float, nPL: float, eps
     }  # fmt: skip
 
 
+def _sampled_section(des: Design, g: Any, top: float, eps_lemma: float | None,
+                     eps_lmi: float | None) -> tuple[dict[str, Any], bool, list[str]]:  # fmt: skip
+    """The sampled-data check (:mod:`exo_design.design.sampled`): eps_min at the design's rate (or the
+    default), the certified eps window, and whether the operating eps is stable when sampled."""
+    from .sampled import DEFAULT_DELAY, DEFAULT_SAMPLE_RATE, eps_min_sampled, spectral_radius
+
+    rate = des.sample_rate if des.sample_rate is not None else DEFAULT_SAMPLE_RATE
+    delay = des.delay if des.delay is not None else DEFAULT_DELAY
+    obs = des.observer if des.observer is not None else "exact"
+    declared = des.sample_rate is not None
+    k, l = (g.k1, g.k2), (g.l1, g.l2)
+    sc = eps_min_sampled(k, l, rho_min=des.rho_min, rho_max=des.rho_max, sample_rate=rate, delay=delay,
+                         observer=obs, eps_top=top)  # fmt: skip
+    high = eps_lmi if des.by == "lmi" else eps_lemma
+    low = sc.eps_min if sc.eps_min is not None else 0.0
+    how = (f"{rate:g} Hz ({'declared in [implementation]' if declared else 'the default rate'}"
+           f"; delay {delay} sample(s), {obs} observer)")  # fmt: skip
+    reasons = []
+    if sc.eps_min is None:
+        reasons.append(f"the sampled loop at {how} is stable at both rho vertices for every eps scanned down to "
+                       f"{top * 1e-6:.3g}")  # fmt: skip
+    else:
+        reasons.append(f"the sampled loop at {how} is stable at both rho vertices for eps above eps_min = "
+                       f"{sc.eps_min:.4g} (to {sc.resolution:g} relative)")  # fmt: skip
+    if high is None or not math.isfinite(high) or high <= low:
+        reasons.append(f"the certified eps window of the {_PROOF_NAMES[des.by]} is empty")
+        window = None
+    else:
+        reasons.append(f"the certified eps window is ({low:.4g}, {high:.6g}) ({_PROOF_NAMES[des.by]} above, the "
+                       "sampled loop below)")  # fmt: skip
+        window = [low, high]
+    ok, radius = True, None
+    if des.eps is not None:
+        radius = spectral_radius(k, l, rho_min=des.rho_min, rho_max=des.rho_max, eps=des.eps, h=1.0 / rate,
+                                 delay=delay, observer=obs)  # fmt: skip
+        ok = math.isfinite(radius) and radius < 1.0
+        reasons.append(f"the sampled loop at the operating eps {des.eps:g} has spectral radius {radius:.6g}: "
+                       + ("stable" if ok else "unstable"))  # fmt: skip
+    section = {
+        "sample_rate": rate, "rate_from": "design" if declared else "default", "delay": delay, "observer": obs,
+        "eps_min": sc.eps_min, "resolution": sc.resolution, "eps_top": sc.eps_top, "window": window,
+        "window_proof": des.by, "spectral_radius_at_operating": radius,
+        "stable_at_operating": None if des.eps is None else ok,
+    }  # fmt: skip
+    return section, ok, reasons
+
+
 def certify_many(designs: Sequence[Design | str | Path]) -> list[Certificate]:
     """Certify many designs in one batched computation (a sweep); see the module docstring.
 
@@ -322,7 +374,13 @@ def _certify_many(ds: list[Design], given: Sequence[Mapping[str, Any]] | None = 
             linear_stable=lc.stable, given=None if given is None else given[i])  # fmt: skip
         reasons += [f"LMI: {r}" for r in section["reasons"]]
         verdicts = {"lemma1": "certified" if certified else "not certified", "lmi": section["verdict"]}
-        reasons.append(f"the verdict is that of the {_PROOF_NAMES[des.by]} ([check] by = \"{des.by}\")")
+        sampled, sampled_ok, sampled_reasons = _sampled_section(des, g, top, e_star if unconfirmed is None else None,
+                                                                section["eps_star"])  # fmt: skip
+        reasons += sampled_reasons
+        verdict = verdicts[des.by] if sampled_ok else "not certified"
+        reasons.append(f"the verdict is that of the {_PROOF_NAMES[des.by]} ([check] by = \"{des.by}\")"
+                       + ("" if sampled_ok else ", but the sampled loop is unstable at the operating eps: not certified"
+                          ))  # fmt: skip
         ev_k = np.linalg.eigvals(np.array([[0.0, 1.0], [g.k1, g.k2]]))
         ev_l = np.linalg.eigvals(np.array([[g.l1, 1.0], [g.l2, 0.0]]))
         design_sha = des.canonical_sha256()
@@ -353,9 +411,10 @@ def _certify_many(ds: list[Design], given: Sequence[Mapping[str, Any]] | None = 
                 else None,
             },
             "lmi": section,
+            "sampled": sampled,
             "verdicts": verdicts,
             "certified_by": des.by,
-            "verdict": verdicts[des.by],
+            "verdict": verdict,
             "reasons": reasons,
         }  # fmt: skip
         if des.input_text:

@@ -10,6 +10,8 @@ Layout (TOML; the README has the schema with units)::
     [switching]    eps0 = ..  a = ..  mu = ..
     [check]        eps = ..   by = "lmi" | "lemma1"                        # optional operating eps;
                                                                            # the proof that decides
+    [implementation]  sample_rate = ..  delay = ..  observer = "exact" | "euler"   # optional: the
+                   controller on the device (Hz, whole samples of delay, observer discretisation)
 
 Every number has a documented range (:data:`LIMITS`), checked on load: beyond it the
 certificate's arithmetic overflows or underflows (eps* falls like 1/d, so d = 1e308 would
@@ -34,7 +36,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..config import check_keys, check_range, get_number, get_string, read_input, shipped_names
+from ..config import check_keys, check_range, describe, get_number, get_string, read_input, shipped_names
 from ..errors import ConfigError
 
 __all__ = ["Design", "LIMITS", "PROOFS", "load_design", "parse_design", "parse_design_text", "shipped_designs",
@@ -53,6 +55,8 @@ LIMITS: dict[str, tuple[float, float]] = {
     "switching.a": (1.01, 1e6),  # thresholds grow by at least 1 % a switch
     "switching.mu": (1e-9, 1e9),
     "check.eps": (1e-9, 1e3),
+    "implementation.sample_rate": (1.0, 1e7),  # Hz
+    "implementation.delay": (0, 100),  # whole samples
 }
 
 _SECTIONS = {
@@ -62,7 +66,10 @@ _SECTIONS = {
     "lyapunov": ({"d"}, {"d_bounds"}),
     "switching": ({"eps0", "a", "mu"}, set()),
     "check": (set(), {"eps", "by"}),
+    "implementation": (set(), {"sample_rate", "delay", "observer"}),
 }
+#: The observer discretisations of ``[implementation] observer`` (:mod:`exo_design.design.sampled`).
+OBSERVERS: tuple[str, ...] = ("exact", "euler")
 #: The proofs a certificate can rest on (``[check] by``); the first is the default.
 PROOFS: tuple[str, ...] = ("lmi", "lemma1")
 
@@ -92,6 +99,10 @@ class Design:
         An operating gain to certify (``[check]``).
     by : str
         The proof that decides the verdict (``[check] by``): "lmi" (default) or "lemma1".
+    sample_rate, delay, observer : float, int, str or None
+        ``[implementation]``: the controller's rate (Hz), its computation delay (whole samples) and
+        the observer's discretisation ("exact" or "euler"); None where not declared (the
+        certificate's sampled check then uses 1 kHz, one sample and "exact", and says so).
     source : str
         The file (or "certificate", or a shipped name).
     sha256 : str
@@ -119,6 +130,9 @@ class Design:
     input_text: str = ""
     overrides: tuple[str, ...] = ()
     by: str = PROOFS[0]
+    sample_rate: float | None = None
+    delay: int | None = None
+    observer: str | None = None
 
     def canonical_sha256(self) -> str:
         """SHA-256 of the design's content (:meth:`to_dict` as canonical JSON): what the numbers depend on."""
@@ -157,6 +171,10 @@ class Design:
             check["by"] = self.by
         if check:
             out["check"] = check
+        impl = {k: v for k, v in (("sample_rate", self.sample_rate), ("delay", self.delay),
+                                  ("observer", self.observer)) if v is not None}  # fmt: skip
+        if impl:
+            out["implementation"] = impl
         return out
 
 
@@ -231,7 +249,7 @@ def parse_design(doc: Mapping[str, Any], *, source: str, sha256: str = "", input
         Naming ``source`` and the field, for every invalid or missing entry.
     """
     required = {"gains", "uncertainty", "lyapunov", "switching"}
-    check_keys(doc, file=source, where="", required=required, optional={"about", "check"})
+    check_keys(doc, file=source, where="", required=required, optional={"about", "check", "implementation"})
     for section, (req, opt) in _SECTIONS.items():
         if section in doc:
             check_keys(doc[section], file=source, where=section, required=req, optional=opt)
@@ -279,13 +297,29 @@ def parse_design(doc: Mapping[str, Any], *, source: str, sha256: str = "", input
     if by not in PROOFS:
         raise ConfigError(f"expected one of {', '.join(repr(p) for p in PROOFS)}, found {by!r}", file=source,
                           key="check.by")  # fmt: skip
+    impl = doc.get("implementation", {})
+    rate = _positive(impl, "sample_rate", "implementation", source) if "sample_rate" in impl else None
+    delay = None
+    if "delay" in impl:
+        delay = impl["delay"]
+        if isinstance(delay, bool) or not isinstance(delay, int):
+            raise ConfigError(f"expected a whole number of samples, found {describe(delay)}", file=source,
+                              key="implementation.delay")  # fmt: skip
+        _limit(delay, "implementation.delay", file=source, key="implementation.delay")
+    observer = None
+    if "observer" in impl:
+        observer = get_string(impl, "observer", file=source, where="implementation")
+        if observer not in OBSERVERS:
+            raise ConfigError(f"expected one of {', '.join(repr(o) for o in OBSERVERS)}, found {observer!r}",
+                              file=source, key="implementation.observer")  # fmt: skip
     about = doc.get("about", {})
     return Design(
         name=get_string(about, "name", file=source, where="about", default=Path(source).stem),
         rationale=get_string(about, "rationale", file=source, where="about"),
         controller_poles=cpoles, k=k, observer_poles=opoles, l=l_,  # type: ignore[arg-type]
         c=c, v=v, rho_min=rho_min, rho_max=rho_max, d=d, d_bounds=d_bounds, eps0=eps0, a=a, mu=mu, eps=eps,
-        by=by, source=source, sha256=sha256, input_text=input_text, overrides=tuple(overrides),
+        by=by, sample_rate=rate, delay=delay, observer=observer, source=source, sha256=sha256,
+        input_text=input_text, overrides=tuple(overrides),
     )  # fmt: skip
 
 
