@@ -28,6 +28,13 @@ Simulation (issue 5):
   written as a python-control nonlinear I/O system (its update function evaluates the package's
   plant and controller models) and simulated by ``control.input_output_response``; the ratio.
 
+Sampled-data loop and exported C (issue 12):
+* the ``paper`` scenario sampled at 1 kHz (20 000 samples, one mapaccum of the compiled step),
+  in-process, beside the continuous loop (the hybrid CVODES integration);
+* one call of the exported ``exo_step`` in C (a harness compiled with -O2 timing 200 000 calls
+  by ``clock_gettime``: the median, with the 99th percentile), beside the same step as a casadi
+  Function called from Python.
+
 Command line (issue 10):
 * ``exo-design simulate paper --out X.nc`` end to end in a new process with warm caches (the
   compiled models and loop, and the certificate), beside the same command with the certificate
@@ -313,6 +320,84 @@ def bench_simulate(quick: bool) -> list[dict]:
     ]  # fmt: skip
 
 
+def bench_sampled(quick: bool) -> list[dict]:
+    """The sampled-data loop (issue 12) and one step of the exported C controller."""
+    import shutil
+    import tempfile
+
+    from exo_design.design.spec import load_design
+    from exo_design.export import export_controller
+    from exo_design.sim import load_scenario, simulate
+
+    reps = 3 if quick else 7
+    sc = load_scenario("paper", ["implementation.sample_rate=1000"])
+    simulate(scenario=sc)
+    t_sampled = _median_time(lambda: simulate(scenario=sc), number=1, repeat=reps)
+    cont = load_scenario("paper")
+    simulate(scenario=cont)
+    t_cont = _median_time(lambda: simulate(scenario=cont), number=1, repeat=reps)
+    out = [{"name": "simulate 'paper' sampled at 1 kHz (20 s, 20 000 samples), in-process", "unit": "s",
+            "value": t_sampled, "baseline": t_cont, "baseline_name": "the continuous loop (CVODES, hybrid)",
+            "target": 0.3}]  # fmt: skip
+    cc = shutil.which("cc")
+    if cc is None:
+        return out
+    with tempfile.TemporaryDirectory() as tmp:
+        export_controller(load_design("paper"), tmp)
+        harness = Path(tmp) / "bench.c"
+        n = 20000 if quick else 200000
+        harness.write_text(f"""#define _POSIX_C_SOURCE 199309L
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include "exo_controller.h"
+static int cmp(const void* a, const void* b) {{
+  double x = *(const double*)a, y = *(const double*)b;
+  return (x > y) - (x < y);
+}}
+int main(void) {{
+  static double dt[{n}];
+  double q[5] = {{0.1, 4.0, 5.5, 5.5, 5.0}}, qd[5] = {{0.5, 0.9, 0.9, 0.5, 0.0}};
+  double qv[5] = {{0.8, 0.3, -0.3, -0.8, -1.0}};
+  double qa[5] = {{-0.5, -0.9, -0.9, -0.5, 0.0}}, s[EXO_NS] = {{0}}, tau[5], nx[EXO_NS];
+  s[10] = s[11] = 0.013;
+  for (int i = 0; i < {n}; ++i) {{
+    struct timespec a, b;
+    clock_gettime(CLOCK_MONOTONIC, &a);
+    exo_step(q, qd, qv, qa, s, tau, nx);
+    clock_gettime(CLOCK_MONOTONIC, &b);
+    dt[i] = (b.tv_sec - a.tv_sec) * 1e6 + (b.tv_nsec - a.tv_nsec) * 1e-3;
+    memcpy(s, nx, sizeof s);
+  }}
+  qsort(dt, {n}, sizeof(double), cmp);
+  printf("%.6f %.6f\\n", dt[{n} / 2], dt[(int)({n} * 0.99)]);
+  return 0;
+}}
+""")
+        exe = Path(tmp) / "bench"
+        subprocess.run([cc, "-std=c99", "-O2", str(harness), str(Path(tmp) / "exo_controller.c"), "-o", str(exe),
+                        "-lm"], check=True)  # fmt: skip
+        med, p99 = map(float, subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout.split())
+        # Beside it: the same step through casadi from Python (the Function the C was generated from).
+        from exo_design.export import _design_spec
+        from exo_design.model.core import build_model
+        from exo_design.sim.hybrid import _certify
+        from exo_design.sim.sampled import controller_step_function
+
+        des = load_design("paper")
+        f = controller_step_function(_design_spec(des, _certify(des), None), build_model("paper"))
+        import casadi as ca
+
+        args = [ca.DM(x) for x in ([0.1, 4.0, 5.5, 5.5, 5.0], [0.5, 0.9, 0.9, 0.5, 0.0], [0.8, 0.3, -0.3, -0.8, -1.0],
+                                   [-0.5, -0.9, -0.9, -0.5, 0.0], [0.0] * 10 + [0.013, 0.013] + [0.0] * 5)]  # fmt: skip
+        t_py = _median_time(lambda: f(*args), number=200, repeat=reps)
+    out.append({"name": "one step of the exported C controller (exo_step), median", "unit": "us", "value": med,
+                "baseline": t_py * 1e6, "target": 10.0,
+                "baseline_name": f"the casadi Function called from Python (DM inputs); C 99th percentile {p99:.3g} us"})
+    return out
+
+
 def bench_simulate_cli(quick: bool) -> list[dict]:
     import shutil
 
@@ -395,6 +480,7 @@ def main() -> int:
     ap.add_argument("--out", default=str(REPO / "reports" / "bench.json"))
     ap.add_argument("--quick", action="store_true", help="fewer repeats")
     groups = {"start": bench_start, "fdyn": bench_fdyn, "links": bench_links, "certify": bench_certify,
+              "sampled": bench_sampled,
               "simulate": bench_simulate, "simulate_cli": bench_simulate_cli, "campaign": bench_campaign}  # fmt: skip
     ap.add_argument("--only", nargs="+", choices=sorted(groups), help="run these groups only")
     args = ap.parse_args()

@@ -211,6 +211,26 @@ def _cmd_certify(args: argparse.Namespace) -> int:
     return EXIT_OK if cert.certified else EXIT_NEGATIVE
 
 
+def _cmd_export(args: argparse.Namespace) -> int:
+    from .config import check_range
+    from .design.spec import LIMITS, load_design
+    from .export import export_controller
+
+    check_output_dir(args.out, field="--out")
+    rate = None
+    if args.sample_rate is not None:
+        try:
+            rate = float(args.sample_rate)
+        except ValueError:
+            raise ConfigError(f"expected a number (Hz), found {args.sample_rate!r}", key="--sample-rate") from None
+        lo, hi = LIMITS["implementation.sample_rate"]
+        check_range(rate, lo, hi, file="command line", key="--sample-rate", unit="Hz")
+    design = load_design(args.design, args.set or ())
+    for path in export_controller(design, args.out, sample_rate=rate):
+        print(f"wrote {path}")
+    return EXIT_OK
+
+
 def _cmd_verify(args: argparse.Namespace) -> int:
     from .design.certificate import verify
 
@@ -397,6 +417,13 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--json", metavar="OUT", help="write the certificate as JSON")
     s.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE", help="override a design field (TOML value)")
     s.set_defaults(run=_cmd_certify)
+
+    s = sub.add_parser("export", help="generate the controller as C99 code (one step function) for the device")
+    s.add_argument("design", help="a design TOML file, or a shipped design name (paper)")
+    s.add_argument("--out", required=True, metavar="DIR", help="output folder (exo_controller.c/.h, README.md)")
+    s.add_argument("--sample-rate", metavar="HZ", help="the controller's rate (default: the design's, else 1000)")
+    s.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE", help="override a design field (TOML value)")
+    s.set_defaults(run=_cmd_export)
 
     s = sub.add_parser("verify", help="recompute a certificate from its embedded design; exit 1 if any number differs")
     s.add_argument("certificate", help="a certificate JSON written by exo-design certify --json")

@@ -137,7 +137,7 @@ def test_the_tracking_bound_holds_under_biased_admissible_delta():
     assert half == pytest.approx(bound / 2, rel=1e-12)  # the bound is linear in v (the closed form above)
     A = {r: closed_loop(k, l, r, eps) for r in (des.rho_min, des.rho_max)}
     rng = np.random.default_rng(5)
-    worst = 0.0
+    worst = worst2 = 0.0
     for run in range(8):
         xi, t = np.zeros(4), 0.0
         for _seg in range(40):
@@ -150,9 +150,13 @@ def test_the_tracking_bound_holds_under_biased_admissible_delta():
             sol = solve_ivp(f, (t, t + 0.25), xi, rtol=1e-10, atol=1e-13)
             assert sol.success
             worst = max(worst, float(np.abs(sol.y[0]).max()))
+            worst2 = max(worst2, float(np.abs(sol.y[1]).max()))
             xi, t = sol.y[:, -1], t + 0.25
     assert worst <= bound
     assert worst > 0
+    # The same ellipsoid bounds |x2| (coordinate 1), which the anti-peaking saturation reads.
+    assert 0 < worst2 <= tracking_bound(ev, k=k, l=l, c=des.c, rho_min=des.rho_min, rho_max=des.rho_max, v=des.v,
+                                        coordinate=1)  # fmt: skip
 
 
 def test_the_certificate_carries_the_lmi_and_verify_rechecks_its_evidence(tmp_path):

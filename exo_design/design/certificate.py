@@ -245,13 +245,15 @@ def _sampled_section(des: Design, g: Any, top: float, eps_lemma: float | None,
     how = (f"{rate:g} Hz ({'declared in [implementation]' if declared else 'the default rate'}"
            f"; delay {delay} sample(s), {obs} observer)")  # fmt: skip
     reasons = []
-    if sc.eps_min is None:
+    if not sc.eps_top > 0:
+        reasons.append(f"the sampled loop at {how} is not checked: the linear loop is unstable at every eps")
+    elif sc.eps_min is None:
         reasons.append(f"the sampled loop at {how} is stable at both rho vertices for every eps scanned down to "
                        f"{top * 1e-6:.3g}")  # fmt: skip
     else:
         reasons.append(f"the sampled loop at {how} is stable at both rho vertices for eps above eps_min = "
                        f"{sc.eps_min:.4g} (to {sc.resolution:g} relative)")  # fmt: skip
-    if high is None or not math.isfinite(high) or high <= low:
+    if high is None or not math.isfinite(high) or high <= low or not sc.eps_top > 0:
         reasons.append(f"the certified eps window of the {_PROOF_NAMES[des.by]} is empty")
         window = None
     else:

@@ -365,7 +365,7 @@ def eps_star_lmi(k: Sequence[float], l: Sequence[float], c: float, rho_min: floa
 
 
 def tracking_bound(ev: LmiEvidence, *, k: Sequence[float], l: Sequence[float], c: float,
-                   rho_min: float, rho_max: float, v: float) -> float:  # fmt: skip
+                   rho_min: float, rho_max: float, v: float, coordinate: int = 0) -> float:  # fmt: skip
     """The eventual bound on |x1| (rad) for the bias v > 0 of Assumption 1, from the same P.
 
     The verified LMI at a rho vertex gives, for every (xi, delta), with L = sum_j lambda_j and
@@ -385,7 +385,8 @@ def tracking_bound(ev: LmiEvidence, *, k: Sequence[float], l: Sequence[float], c
     the rounding allowance), whose bound shrinks with eps like the loop's response (the
     equilibrated coordinates are the high-gain ones). That is the certified form of the paper's
     "tunable bound", linear in v. For five joints the same holds for ||x1|| with the joint-space
-    norms (P = I_5 kron P1).
+    norms (P = I_5 kron P1). ``coordinate`` 1 gives the same ellipsoid's bound on |x2| (rad/s),
+    with (P~^-1)_22 / w_2 (2 and 3: the observer errors e1, e2).
 
     Raises
     ------
@@ -417,7 +418,8 @@ def tracking_bound(ev: LmiEvidence, *, k: Sequence[float], l: Sequence[float], c
         r = v * (L * c * alpha + math.sqrt(L**2 * c**2 * alpha**2 + kap * L)) / kap
         iw = 1.0 / np.sqrt(w)
         Pt = iw[:, None] * P * iw[None, :]
-        best = min(best, r * math.sqrt(float(np.linalg.eigvalsh(Pt)[-1]) * float(np.linalg.inv(Pt)[0, 0]) / w[0]))
+        dt = np.eye(4)[coordinate] * iw
+        best = min(best, r * math.sqrt(float(np.linalg.eigvalsh(Pt)[-1]) * float(dt @ np.linalg.solve(Pt, dt))))
     return best
 
 

@@ -29,6 +29,7 @@ eps* it gives the design's certified eps window (eps_min, eps*).
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -97,10 +98,22 @@ def sampled_matrix(k: Sequence[float], l: Sequence[float], *, rho: float, eps: f
 
 def spectral_radius(k: Sequence[float], l: Sequence[float], *, rho_min: float, rho_max: float, eps: float,
                     h: float, delay: int, observer: str) -> float:  # fmt: skip
-    """The largest spectral radius of the sampled loop over the two rho vertices (< 1: stable)."""
-    return max(float(np.abs(np.linalg.eigvals(sampled_matrix(k, l, rho=r, eps=eps, h=h, delay=delay,
-                                                                observer=observer))).max())
-               for r in (rho_min, rho_max))  # fmt: skip
+    """The largest spectral radius of the sampled loop over the two rho vertices (< 1: stable; inf when
+    the matrices overflow float64, which no stability verdict is drawn from)."""
+    if not eps > 0:
+        return math.inf
+    out = 0.0
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for r in (rho_min, rho_max):
+            try:
+                T = sampled_matrix(k, l, rho=r, eps=eps, h=h, delay=delay, observer=observer)
+                if not np.isfinite(T).all():
+                    return math.inf
+                out = max(out, float(np.abs(np.linalg.eigvals(T)).max()))
+            except (np.linalg.LinAlgError, ValueError, OverflowError, ZeroDivisionError):
+                return math.inf
+    return out if math.isfinite(out) else math.inf
 
 
 @dataclass(frozen=True)
@@ -140,6 +153,8 @@ def eps_min_sampled(k: Sequence[float], l: Sequence[float], *, rho_min: float, r
     every scanned eps above it), so within :data:`RESOLUTION` of the boundary from above.
     """
     h = 1.0 / sample_rate
+    if not (math.isfinite(eps_top) and eps_top > 0):  # nothing to scan (the linear loop is unstable at every eps)
+        return SampledCheck(sample_rate, delay, observer, None, 0.0, RESOLUTION)
 
     def stable(e: float) -> bool:
         r = spectral_radius(k, l, rho_min=rho_min, rho_max=rho_max, eps=e, h=h, delay=delay, observer=observer)

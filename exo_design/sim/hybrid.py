@@ -231,6 +231,10 @@ def _simulate(design: Any, scenario: Scenario, progress: Callable[[float, float]
     des = design if design is not None else scenario.design
     cert = _certify(des)
     plant, ctrl = plant_model(scenario), controller_model(scenario)
+    if scenario.implementation is not None:  # the controller sampled, as on the device
+        from .sampled import simulate_sampled
+
+        return simulate_sampled(des, scenario, cert, plant, ctrl, compile_c=compile_c)
     if parametric_plant is None:
         parametric_plant = scenario.plant_parameters == "sampled"
     loop = _loop(scenario, cert, plant, ctrl, compile_c, parametric_plant)

@@ -4,7 +4,8 @@ Signals (n = 5 joints, SI units):
 
 * tracking error x1 = q_d - q, x2 = qd_d - qd; the measurement is y = x1 only (C = [I 0]);
 * observer, eq. (3)/(4): x1_hat' = x2_hat - (l1/eps)(y - x1_hat), x2_hat' = u - (l2/eps^2)(y - x1_hat);
-* control law u = K(eps) x_hat = (k1/eps^2) x1_hat + (k2/eps) x2_hat;
+* control law u = K(eps) x_hat = (k1/eps^2) x1_hat + (k2/eps) x2_hat, bounded per joint when the
+  scenario asks for anti-peaking saturation (:mod:`exo_design.sim.saturation`);
 * torque, our reading of the paper's u = -M^-1 [C x2 + G + tau_d - tau]: computed torque on the
   controller's nominal model with the estimated rate qd_hat = qd_d - x2_hat,
   tau = M^(q) (qdd_d - u) + C^(q, qd_hat) qd_hat + G^(q), clipped to the torque limits; with a
@@ -94,6 +95,9 @@ def build_loop(scenario: Scenario, cert: Certificate, plant: Model, controller: 
 
     pc = ca.DM(controller.p)
     lim = ca.DM(scenario.torque_limits) if scenario.torque_limits is not None else None
+    from .saturation import saturate, saturation_levels
+
+    levels = saturation_levels(scenario, cert)
 
     def signals(t: Any, z: Any) -> tuple[Any, ...]:
         """q_d, qd_d, x1, u, tau, eps at time t and state z (the controller's side of the loop)."""
@@ -103,8 +107,11 @@ def build_loop(scenario: Scenario, cert: Certificate, plant: Model, controller: 
         T = z[21]
         eps = ca.fmax(1.0 / (sigma * T), eps_floor) if eps_floor > 0 else 1.0 / (sigma * T)
         x1 = q_d - q
-        u = (k1 / eps**2) * x_hat[:N] + (k2 / eps) * x_hat[N:]
-        qd_hat = qd_d - x_hat[N:]
+        xh1, xh2, u_max = saturate(levels, x_hat[:N], x_hat[N:], eps)  # anti-peaking (exo_design.sim.saturation)
+        u = (k1 / eps**2) * xh1 + (k2 / eps) * xh2
+        if u_max is not None:
+            u = ca.fmin(ca.fmax(u, -u_max), u_max)
+        qd_hat = qd_d - xh2
         Mh = controller.function("inertia")(q, pc)
         Ch = controller.function("coriolis")(q, qd_hat, pc)
         Gh = controller.function("gravload")(q, pc)

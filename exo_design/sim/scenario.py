@@ -10,6 +10,8 @@ Layout (TOML; the README has the schema; shipped examples in ``exo_design/data/s
     [plant]       form = "full"  parameters = "nominal" | "sampled"  seed = 0     # optional (these defaults)
                   file = "my_constants.toml"   overrides = { I13 = 0.7 }      # optional
     [controller]  form = "paper"                                              # optional: its own model
+                  saturation = [..] | "auto" | {u = [..], estimates = "auto"}   # optional: anti-peaking,
+                               # |u| per joint (rad/s^2), the estimates from the certified region, or both
     [reference]   kind = "sinusoid"  amplitude = 1.0  frequency = 1.0  phase = [..] or phase_over_pi = [..]
                                      offset = 0.0                 # q_di = offset + amplitude sin(frequency t + phase)
                   kind = "hold"      q = [..]
@@ -23,6 +25,9 @@ Layout (TOML; the README has the schema; shipped examples in ``exo_design/data/s
                   bound = 0.02  mu_track = 1.0  eps_min = 0.01      # kind "tracking" only
     [limits]      torque = [..]               # N m per joint, optional
     [solver]      reltol = 1e-9  abstol = 1e-11  window = 1.0       # optional (CVODES; window in s)
+    [implementation]  sample_rate = 1000.0  delay = 0  observer = "exact" | "euler"   # optional: the
+                  controller sampled (Hz, whole samples); encoder_counts = 4096 or resolution = 1e-3 (rad);
+                  noise = 1e-4 (rad, standard deviation)  seed = 0       (exo_design.sim.sampled)
 
 Scalars given for a per-joint quantity apply to every joint. Every invalid field raises
 :class:`~exo_design.errors.ConfigError` naming the file and the field; nothing is evaluated.
@@ -51,7 +56,7 @@ from ..design.spec import Design, load_design, parse_design, set_fields
 from ..errors import ConfigError
 from ..parameters import load_parameters
 
-__all__ = ["Scenario", "Reference", "Fault", "Supervisor", "load_scenario", "shipped_scenarios", "N"]
+__all__ = ["Scenario", "Implementation", "Reference", "Fault", "Supervisor", "load_scenario", "shipped_scenarios", "N"]
 
 N = 5
 MAX_SAMPLES = 2_000_000  # stored samples of one run (about 1 GiB of series in memory)
@@ -71,9 +76,15 @@ LIMITS: dict[str, tuple[float, float]] = {
     "solver.reltol": (1e-13, 1e-3),
     "solver.abstol": (1e-16, 1e-3),
     "supervisor": (0.0, 1e9),  # eps, dead_zone, bound, mu_track, eps_min
+    "saturation": (0.0, 1e9),  # rad/s^2: the bound on the control u per joint
+    "implementation.sample_rate": (1.0, 1e6),  # Hz
+    "implementation.delay": (0, 100),  # whole samples
+    "implementation.resolution": (1e-12, 1.0),  # rad
+    "implementation.encoder_counts": (1, 1e12),  # counts per revolution
+    "implementation.noise": (0.0, 1.0),  # rad, standard deviation
 }
 _TOP = {"about", "design", "horizon", "output_dt", "plant", "controller", "reference", "initial", "fault",
-        "supervisor", "limits", "solver"}  # fmt: skip
+        "supervisor", "limits", "solver", "implementation"}  # fmt: skip
 _FORMS = ("full", "paper", "printed", "links")
 
 
@@ -127,6 +138,23 @@ class Supervisor:
 
 
 @dataclass(frozen=True)
+class Implementation:
+    """The controller as it runs on the device (:mod:`exo_design.sim.sampled`).
+
+    ``sample_rate`` (Hz); ``delay`` (whole samples of computation delay); ``resolution`` (rad, the
+    encoder's quantum; 0: none); ``noise`` (rad, standard deviation of white measurement noise,
+    drawn with ``seed``); ``observer`` ("exact" or "euler").
+    """
+
+    sample_rate: float
+    delay: int
+    resolution: float
+    noise: float
+    seed: int
+    observer: str
+
+
+@dataclass(frozen=True)
 class Scenario:
     """A parsed, checked scenario (see the module docstring for the fields)."""
 
@@ -154,6 +182,8 @@ class Scenario:
     source: str
     sha256: str
     max_switches: int = 1000
+    implementation: Implementation | None = None
+    saturation: tuple[tuple[float, ...] | None, bool] | None = None  # [controller] saturation: (u levels, auto)
 
 
 def shipped_scenarios() -> tuple[str, ...]:
@@ -347,7 +377,8 @@ def parse_scenario(doc: Mapping[str, Any], *, source: str, base: Path | None = N
     if form == "links" and (overrides or pfile or which == "sampled"):
         raise ConfigError("the links form takes its numbers from the link table", file=source, key="plant.parameters")
     ct = doc.get("controller", {})
-    check_keys(ct, file=source, where="controller", optional={"form", "parameters"})
+    check_keys(ct, file=source, where="controller", optional={"form", "parameters", "saturation"})
+    saturation = _saturation(ct["saturation"], source) if "saturation" in ct else None
     cform = get_string(ct, "form", file=source, where="controller", default="paper")
     if cform not in _FORMS:
         raise ConfigError(f"expected one of {', '.join(_FORMS)}, found {cform!r}", file=source, key="controller.form")
@@ -373,6 +404,7 @@ def parse_scenario(doc: Mapping[str, Any], *, source: str, base: Path | None = N
     if isinstance(max_sw, bool) or not isinstance(max_sw, int) or not 0 <= max_sw <= MAX_SWITCHES:
         raise ConfigError(f"expected an integer in [0, {MAX_SWITCHES}], found {describe(max_sw)}", file=source,
                           key="solver.max_switches")  # fmt: skip
+    implementation = _implementation(doc["implementation"], source, horizon) if "implementation" in doc else None
     faults = _faults(doc.get("fault", []), source)
     for f in faults:
         if f.time >= horizon:
@@ -387,7 +419,77 @@ def parse_scenario(doc: Mapping[str, Any], *, source: str, base: Path | None = N
         reference=_reference(doc["reference"], source), q0=q0, qd0=qd0, x_hat0=xh0, faults=faults,
         supervisor=_supervisor(doc["supervisor"], source), torque_limits=limits, reltol=tol["reltol"],
         abstol=tol["abstol"], window=tol["window"], max_switches=int(max_sw), source=source, sha256=sha256,
+        implementation=implementation, saturation=saturation,
     )  # fmt: skip
+
+
+def _saturation(raw: Any, source: str) -> tuple[tuple[float, ...] | None, bool]:
+    """``[controller] saturation``: levels on u (a number or 5, rad/s^2), "auto" (the estimates, from the
+    certified region), or a table {u = .., estimates = "auto"} for both; as (u levels or None, auto)."""
+    key = "controller.saturation"
+    if isinstance(raw, str):
+        if raw != "auto":
+            raise ConfigError(f'expected "auto", levels on u in rad/s^2 (a number or 5) or a table {{u = .., '
+                              f'estimates = "auto"}}, found {raw!r}', file=source, key=key)  # fmt: skip
+        return None, True
+    table = raw if isinstance(raw, Mapping) else {"u": raw}
+    check_keys(table, file=source, where=key, optional={"u", "estimates"})
+    auto = False
+    if "estimates" in table:
+        if table["estimates"] not in ("auto", "none"):
+            raise ConfigError(f'expected "auto" or "none", found {describe(table["estimates"])}', file=source,
+                              key=f"{key}.estimates")  # fmt: skip
+        auto = table["estimates"] == "auto"
+    u = None
+    if "u" in table:
+        u = _vector(table, "u", file=source, where=key, limit="saturation")
+        if any(not x > 0 for x in u):
+            raise ConfigError(f"expected levels > 0 (rad/s^2), found {list(u)}", file=source, key=f"{key}.u")
+    if u is None and not auto:
+        raise ConfigError('expected u levels or estimates = "auto"', file=source, key=key)
+    return u, auto
+
+
+def _whole(table: Mapping[str, Any], key: str, *, file: str, default: int) -> int:
+    v = table.get(key, default)
+    lo, hi = LIMITS[f"implementation.{key}"]
+    if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+        raise ConfigError(f"expected a whole number in [{lo:g}, {hi:g}], found {describe(v)}", file=file,
+                          key=f"implementation.{key}")  # fmt: skip
+    return int(v)
+
+
+def _implementation(t: Any, source: str, horizon: float) -> Implementation:
+    """``[implementation]``: sample_rate, delay, encoder_counts or resolution, noise, seed, observer."""
+    if not isinstance(t, Mapping):
+        raise ConfigError(f"expected a table, found {describe(t)}", file=source, key="implementation")
+    check_keys(t, file=source, where="implementation", required={"sample_rate"},
+               optional={"delay", "encoder_counts", "resolution", "noise", "seed", "observer"})  # fmt: skip
+
+    def rng(key: str, *, low_open: bool = False) -> float:
+        lo, hi = LIMITS[f"implementation.{key}"]
+        return get_range(t, key, file=source, where="implementation", low=lo, high=hi, low_open=low_open)
+
+    rate = rng("sample_rate")
+    if horizon * rate > MAX_SAMPLES:
+        raise ConfigError(f"horizon x sample_rate = {horizon * rate:.4g} samples, more than the {MAX_SAMPLES} a run "
+                          "may take", file=source, key="implementation.sample_rate")  # fmt: skip
+    if "encoder_counts" in t and "resolution" in t:
+        raise ConfigError("give encoder_counts or resolution, not both", file=source, key="implementation.resolution")
+    resolution = 0.0
+    if "encoder_counts" in t:
+        resolution = 2.0 * math.pi / _whole(t, "encoder_counts", file=source, default=1)
+    elif "resolution" in t:
+        resolution = rng("resolution")
+    observer = get_string(t, "observer", file=source, where="implementation", default="exact")
+    if observer not in ("exact", "euler"):
+        raise ConfigError(f"expected 'exact' or 'euler', found {observer!r}", file=source,
+                          key="implementation.observer")  # fmt: skip
+    seed = t.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigError(f"expected an integer >= 0, found {describe(seed)}", file=source, key="implementation.seed")
+    return Implementation(sample_rate=rate, delay=_whole(t, "delay", file=source, default=0), resolution=resolution,
+                          noise=rng("noise") if "noise" in t else 0.0, seed=int(seed), observer=observer)  # fmt: skip
 
 
 def _design(d: Any, source: str, base: Path | None) -> Design:
@@ -429,5 +531,6 @@ def load_scenario(scenario: str | Path, overrides: Iterable[str] = ()) -> Scenar
 
 def _scenario_overrides(doc: dict[str, Any], overrides: list[str], source: str) -> dict[str, Any]:
     """``section.key=value`` (or ``key=value`` at the top) overrides, values read as TOML."""
-    tables = {"about", "plant", "controller", "reference", "initial", "supervisor", "limits", "solver"}
+    tables = {"about", "plant", "controller", "reference", "initial", "supervisor", "limits", "solver",
+              "implementation"}
     return set_fields(doc, overrides, source=source, sections=tables, top_level=True)

@@ -1,0 +1,168 @@
+"""``exo-design export``: the controller as C code for the device, from the simulations' expressions.
+
+:func:`export_controller` generates, with casadi's ``CodeGenerator``, one C99 source and header
+from :func:`~exo_design.sim.sampled.controller_step_function`, the very Function the sampled-data
+simulations run: the discretised observer (eq. (3)), the law u = K(eps) x_hat, computed torque
+on the nominal model (``paper``), and the switching supervisor (the paper's, with the dead zone
+2 M varsigma eps of the certificate). Its single entry point::
+
+    int exo_step(const double q[5], const double q_d[5], const double qd_d[5], const double qdd_d[5],
+                 const double state[EXO_NS], double tau[5], double state_next[EXO_NS]);
+
+takes the measured angles and the reference, and returns the torque to apply and the next
+controller state; it uses no dynamic memory (its work arrays are on the stack, their sizes fixed
+at generation) and ``casadi_real`` is ``double``. The casadi helpers the generator emits besides
+it (sparsity, names) are kept as generated; the only edit to the generated text is a ``(void)``
+use of the parameters that casadi's calling convention leaves unused, so that the file compiles
+with ``-std=c99 -Wall -Wextra -Werror``. ``DIR/README.md`` shows how to call it;
+``DIR/exo_controller.json`` records the design, its certificate's hash, the rate and the state's
+layout. Files are written completely or not at all (atomic writes).
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from .design.spec import Design
+from .version import __version__
+
+__all__ = ["export_controller", "PREFIX"]
+
+PREFIX = "exo_controller"
+
+
+def _design_spec(design: Design, cert: Any, sample_rate: float | None) -> Any:
+    from .design.sampled import DEFAULT_DELAY, DEFAULT_SAMPLE_RATE
+    from .sim.sampled import ControllerSpec
+    from .sim.scenario import Supervisor
+
+    g, sw = cert["gains"], cert["switching"]
+    rate = sample_rate if sample_rate is not None else design.sample_rate or DEFAULT_SAMPLE_RATE
+    sup = Supervisor(kind="estimation", adaptation=True, eps=None, dead_zone=None, bound=None, mu_track=1.0,
+                     eps_min=0.0)  # fmt: skip
+    return ControllerSpec(
+        k=(float(g["k1"]), float(g["k2"])), l=(float(g["l1"]), float(g["l2"])), sigma=float(cert["sigma"]),
+        a=float(sw["a"]), mu=float(sw["mu"]), dead_zone_constant=float(sw["dead_zone_constant"]), supervisor=sup,
+        torque_limits=None, sample_rate=float(rate),
+        delay=design.delay if design.delay is not None else DEFAULT_DELAY,
+        observer=design.observer if design.observer is not None else "exact",
+    )  # fmt: skip
+
+
+def generate(f: Any) -> tuple[str, str]:
+    """The C source and header of casadi Function ``f`` (named ``exo_controller_step``), with the
+    ``exo_step`` wrapper appended; see the module docstring."""
+    import casadi as ca
+
+    opts = {"with_header": True, "casadi_real": "double", "casadi_int": "long long int", "verbose": False}
+    cg = ca.CodeGenerator(PREFIX, opts)
+    cg.add(f)
+    with tempfile.TemporaryDirectory() as tmp:
+        cg.generate(tmp + "/")
+        src = (Path(tmp) / f"{PREFIX}.c").read_text()
+        hdr = (Path(tmp) / f"{PREFIX}.h").read_text()
+    # casadi's calling convention passes iw, w and mem to every function; some do not use them.
+    src = re.sub(r"(static int casadi_f\d+\(const casadi_real\*\* arg, casadi_real\*\* res, casadi_int\* iw, "
+                 r"casadi_real\* w, int mem\) \{)", r"\1\n  (void)iw; (void)w; (void)mem;", src)  # fmt: skip
+    src = re.sub(r"(CASADI_SYMBOL_EXPORT void \w+_release\(int mem\) \{)", r"\1\n  (void)mem;", src)
+    ns = int(f.size1_in(4))
+    sz_arg, sz_res, sz_iw, sz_w = f.sz_arg(), f.sz_res(), f.sz_iw(), f.sz_w()
+    src += f"""
+/* ---- exo_design: the single step function ---------------------------------------------------- */
+int exo_step(const double q[5], const double q_d[5], const double qd_d[5], const double qdd_d[5],
+             const double state[EXO_NS], double tau[5], double state_next[EXO_NS]) {{
+  const casadi_real* arg[{max(sz_arg, 5)}];
+  casadi_real* res[{max(sz_res, 4)}];
+  casadi_int iw[{max(sz_iw, 1)}];
+  casadi_real w[{max(sz_w, 1)}];
+  casadi_real u[5], eps;
+  arg[0] = q; arg[1] = q_d; arg[2] = qd_d; arg[3] = qdd_d; arg[4] = state;
+  res[0] = tau; res[1] = state_next; res[2] = u; res[3] = &eps;
+  return {PREFIX}_step(arg, res, iw, w, 0);
+}}
+"""
+    decl = (f"/* exo_design: one sample of the controller (see README.md); EXO_NS is the state's length. */\n"
+            f"#define EXO_NS {ns}\n"
+            "int exo_step(const double q[5], const double q_d[5], const double qd_d[5], const double qdd_d[5],\n"
+            "             const double state[EXO_NS], double tau[5], double state_next[EXO_NS]);\n")
+    end = '#ifdef __cplusplus\n} /* extern "C" */'
+    hdr = hdr.replace(end, decl + "\n" + end, 1) if end in hdr else hdr + "\n" + decl
+    src = src.replace(f'#include "{PREFIX}.h"', f'#include "{PREFIX}.h"', 1)
+    if f'#include "{PREFIX}.h"' not in src:
+        src = f'#include "{PREFIX}.h"\n' + src
+    return src, hdr
+
+
+def export_controller(design: Design, out_dir: str | Path, *, sample_rate: float | None = None) -> list[Path]:
+    """Write ``exo_controller.c``, ``exo_controller.h``, ``README.md`` and ``exo_controller.json`` to ``out_dir``.
+
+    Parameters
+    ----------
+    design : Design
+    out_dir : path
+    sample_rate : float, optional
+        Hz; default the design's ``[implementation] sample_rate``, else 1 kHz.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+    """
+    from .design.certificate import certify_cached
+    from .io import atomic_write_text, check_output_dir
+    from .model.core import build_model
+    from .sim.sampled import controller_step_function
+
+    out = check_output_dir(out_dir, field="--out")
+    cert = certify_cached(design)
+    spec = _design_spec(design, cert, sample_rate)
+    f = controller_step_function(spec, build_model("paper"))
+    src, hdr = generate(f)
+    ns = int(f.size1_in(4))
+    T0 = 1.0 / (spec.sigma * design.eps0)
+    meta = {
+        "exo_design_version": __version__, "design": design.to_dict(), "design_sha256": design.canonical_sha256(),
+        "certificate_verdict": cert.verdict, "sample_rate": spec.sample_rate, "delay": spec.delay,
+        "observer": spec.observer, "state_length": ns,
+        "state_layout": ["x1_hat (5)", "x2_hat (5)", "theta", "T"] + [f"u[k-{spec.delay - i}] (5)"
+                                                                       for i in range(spec.delay)],
+        "initial_state": [0.0] * (2 * 5) + [T0, T0] + [0.0] * (5 * spec.delay),
+        "supervisor": "estimation (the paper's), dead zone 2 M varsigma eps", "nominal_model": "paper",
+    }  # fmt: skip
+    readme = f"""# exo_design controller, generated C
+
+Generated by exo_design {__version__} from the design `{design.name}` ({design.source}) with casadi's
+CodeGenerator: the sampled controller of `exo_design.sim.sampled` at {spec.sample_rate:g} Hz, delay
+{spec.delay} sample(s), observer discretisation "{spec.observer}", computed torque on the nominal
+model `paper`, the paper's switching supervisor. Certificate verdict of the design: {cert.verdict}.
+
+One function, no dynamic memory, `double` throughout (C99):
+
+```c
+#include "exo_controller.h"
+
+double state[EXO_NS] = {{0}};          /* x1_hat, x2_hat (5 each), theta, T, then the commands in flight */
+state[10] = state[11] = {T0!r};   /* theta(0) = T(0) = 1 / (sigma eps0) */
+
+/* every 1 / {spec.sample_rate:g} s: */
+double tau[5], next[EXO_NS];
+exo_step(q_measured, q_d, qd_d, qdd_d, state, tau, next);   /* rad, rad, rad/s, rad/s^2 -> N m */
+/* apply tau; then */
+memcpy(state, next, sizeof state);
+```
+
+`exo_step` returns 0 on success. The observer assumes the torque it computed {spec.delay} sample(s)
+ago is the one applied now (the device's computation delay). Build: `cc -std=c99 -O2 -c exo_controller.c`.
+`exo_controller.json` holds the design, the state layout and the initial state.
+"""
+    files = [(f"{PREFIX}.c", src), (f"{PREFIX}.h", hdr), ("README.md", readme),
+             (f"{PREFIX}.json", json.dumps(meta, indent=2) + "\n")]  # fmt: skip
+    written = []
+    for name, text in files:
+        atomic_write_text(out / name, text)
+        written.append(out / name)
+    return written

@@ -1,0 +1,390 @@
+"""The sampled-data loop: the controller as it runs on the device, the plant in continuous time.
+
+A scenario with ``[implementation]`` is simulated here instead of by the hybrid integration of
+:mod:`exo_design.sim.hybrid`. Every h = 1/sample_rate seconds, at t_k = k h, the controller
+
+1. reads the encoder: q_m = quantise(q(t_k) + n_k), n_k white Gaussian noise (rad, seeded), the
+   quantum being the encoder's resolution (round to the nearest count); y_k = q_d(t_k) - q_m;
+2. computes eps_k = 1/(sigma T_k), u_k = K(eps_k) x_hat_k and the computed torque on its
+   nominal model at the measured angle, tau_k = M^(q_m)(qdd_d - u_k) + C^(q_m, qd_hat) qd_hat
+   + G^(q_m), qd_hat = qd_d - x2_hat, clipped to the torque limits (as the continuous loop);
+3. sends tau_k to the actuators ``delay`` samples later (held over a sample: zero-order hold),
+   and updates its observer with the input the plant receives, u_a (eq. (3), discretised
+   "exact" or "euler" as in :mod:`exo_design.design.sampled`; the exact one in closed form,
+   below, so that it follows eps through every switch):
+   x_hat_{k+1} = Phi(eps_k) x_hat_k + Gamma_u(eps_k) u_a + Gamma_y(eps_k) y_k;
+4. integrates theta by the rectangle rule, theta_{k+1} = theta_k + h mu max(0, |y_k - x1_hat_k| - w)
+   (+ the tracking term), and switches (T_{k+1} = a T_k) when theta_{k+1} exceeds a T_k: at most
+   one switch per sample, at the sample time.
+
+The plant M q'' + C q' + G + tau_f = rho tau_a is integrated between samples by the classical
+Runge-Kutta method with the torque held, in steps of at most 1 ms (one step a sample at 1 kHz and
+above). The whole run is one casadi ``mapaccum`` of the compiled step over the horizon, so 20 000
+samples cost one call: no integrator restarts (CVODES would be restarted at every sample, since
+the held torque jumps there).
+
+The exact observer in closed form. Per joint F(eps) = A + L(eps) C = D^-1 (F1 / eps) D with
+F1 = [[l1, 1], [l2, 0]] and D = diag(1, eps), so e^{F h} = D^-1 e^{F1 tau} D (tau = h / eps) and
+int_0^h e^{F s} ds = eps D^-1 F1^-1 (e^{F1 tau} - I) D. For the 2 x 2 matrix F1 with eigenvalues
+lambda_1, lambda_2 (Putzer): e^{F1 tau} = (e^{l1 tau} (F1 - l2 I) - e^{l2 tau} (F1 - l1 I)) /
+(l1 - l2) for distinct real ones, e^{alpha tau} (cos(beta tau) I + sin(beta tau) / beta (F1 - alpha I))
+for alpha +- i beta, e^{l tau} (I + tau (F1 - l I)) for a double one (and for real ones closer
+than 1e-6 relative, where the first form cancels).
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from .. import signals
+from ..design.certificate import Certificate
+from ..errors import SimulationError
+from ..model.core import Model
+from .reference import reference_expressions
+from .results import SimulationResult, Switch, compute_metrics
+from .saturation import saturate, saturation_levels
+from .scenario import N, Scenario
+
+__all__ = ["simulate_sampled", "observer_matrices", "controller_step_function", "controller_spec", "ControllerSpec",
+           "plant_step_function",
+           "MAX_SUBSTEP"]  # fmt: skip
+
+MAX_SUBSTEP = 1e-3  # s: the plant's Runge-Kutta step is at most this
+_BLOWUP = 1e6
+
+
+def _expm_2x2(F1: np.ndarray, tau: Any) -> list[list[Any]]:
+    """e^{F1 tau} for a constant real 2 x 2 ``F1`` and a symbolic (or numeric) ``tau`` (Putzer)."""
+    lam = np.linalg.eigvals(F1)
+    I2 = np.eye(2)
+    if abs(lam[0].imag) > 0:
+        al, be = float(lam[0].real), abs(float(lam[0].imag))
+        c, s = ca.cos(be * tau), ca.sin(be * tau) / be
+        M = [[c * I2[i, j] + s * (F1[i, j] - al * I2[i, j]) for j in range(2)] for i in range(2)]
+        return [[ca.exp(al * tau) * M[i][j] for j in range(2)] for i in range(2)]
+    l1, l2 = float(lam[0].real), float(lam[1].real)
+    if abs(l1 - l2) <= 1e-6 * max(abs(l1), abs(l2)):
+        lm = 0.5 * (l1 + l2)
+        return [[ca.exp(lm * tau) * (I2[i, j] + tau * (F1[i, j] - lm * I2[i, j])) for j in range(2)]
+                for i in range(2)]  # fmt: skip
+    e1, e2 = ca.exp(l1 * tau), ca.exp(l2 * tau)
+    return [[(e1 * (F1[i, j] - l2 * I2[i, j]) - e2 * (F1[i, j] - l1 * I2[i, j])) / (l1 - l2) for j in range(2)]
+            for i in range(2)]  # fmt: skip
+
+
+def observer_matrices(l: tuple[float, float], eps: Any, h: float, observer: str) -> tuple[Any, Any, Any]:
+    """(Phi, Gamma_u, Gamma_y) of one joint's discretised observer, as nested lists (casadi or float).
+
+    ``observer`` "exact" (closed form of the module docstring) or "euler" (forward Euler).
+    """
+    l1, l2 = float(l[0]), float(l[1])
+    if observer == "euler":
+        Phi = [[1.0 + h * l1 / eps, h], [h * l2 / eps**2, 1.0]]
+        return Phi, [0.0, h], [-h * l1 / eps, -h * l2 / eps**2]
+    F1 = np.array([[l1, 1.0], [l2, 0.0]])
+    E = _expm_2x2(F1, h / eps)
+    Fi = np.linalg.inv(F1)
+    # e^{F h} = D^-1 E D, D = diag(1, eps): entry (i, j) scales by d_j / d_i.
+    d = [1.0, eps]
+    Phi = [[E[i][j] * d[j] / d[i] for j in range(2)] for i in range(2)]
+    # W = int_0^h e^{F s} ds = eps D^-1 F1^-1 (E - I) D.
+    EmI = [[E[i][j] - (1.0 if i == j else 0.0) for j in range(2)] for i in range(2)]
+    core = [[sum(Fi[i, m] * EmI[m][j] for m in range(2)) for j in range(2)] for i in range(2)]
+    W = [[eps * core[i][j] * d[j] / d[i] for j in range(2)] for i in range(2)]
+    G_u = [W[0][1], W[1][1]]  # W B, B = (0, 1)
+    Lv = [l1 / eps, l2 / eps**2]
+    G_y = [-(W[0][0] * Lv[0] + W[0][1] * Lv[1]), -(W[1][0] * Lv[0] + W[1][1] * Lv[1])]  # -W L
+    return Phi, G_u, G_y
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """What the controller's sample depends on: the gains, the switching law, the supervisor, the
+    nominal model, the torque limits, the rate, the delay and the observer discretisation."""
+
+    k: tuple[float, float]
+    l: tuple[float, float]
+    sigma: float
+    a: float
+    mu: float
+    dead_zone_constant: float
+    supervisor: Any
+    torque_limits: tuple[float, ...] | None
+    sample_rate: float
+    delay: int
+    observer: str
+    saturation: Any = None  # exo_design.sim.saturation.Levels, or None
+
+
+def controller_spec(scenario: Scenario, cert: Certificate, *, sample_rate: float | None = None) -> ControllerSpec:
+    """The :class:`ControllerSpec` of a scenario (its ``[implementation]``) and certificate."""
+    impl = scenario.implementation
+    g, sw = cert["gains"], cert["switching"]
+    return ControllerSpec(
+        k=(float(g["k1"]), float(g["k2"])), l=(float(g["l1"]), float(g["l2"])), sigma=float(cert["sigma"]),
+        a=float(sw["a"]), mu=float(sw["mu"]), dead_zone_constant=float(sw["dead_zone_constant"]),
+        supervisor=scenario.supervisor, torque_limits=scenario.torque_limits,
+        sample_rate=float(sample_rate if sample_rate is not None else impl.sample_rate if impl else 1000.0),
+        delay=impl.delay if impl else 0, observer=impl.observer if impl else "exact",
+        saturation=saturation_levels(scenario, cert),
+    )  # fmt: skip
+
+
+def controller_step_function(spec: ControllerSpec, controller: Model) -> Any:
+    """One sample of the controller as a casadi Function (the function ``exo-design export`` generates).
+
+    Inputs ``q`` (the measured angles, rad), ``q_d``, ``qd_d``, ``qdd_d`` (the reference, rad,
+    rad/s, rad/s^2) and ``state`` = (x_hat (10), theta, T, u[k-delay], ..., u[k-1] (5 each));
+    outputs ``tau`` (N m, to apply), ``state_next``, ``u`` (the law's command, rad/s^2) and ``eps``.
+    """
+    h = 1.0 / spec.sample_rate
+    d = spec.delay
+    k1, k2 = spec.k
+    l1, l2 = spec.l
+    sup = spec.supervisor
+    eps_floor = sup.eps_min if sup.kind == "tracking" else 0.0
+    ns = 2 * N + 2 + N * d
+    qm, q_d, qd_d, qdd_d = (ca.SX.sym(n, N) for n in ("q", "q_d", "qd_d", "qdd_d"))
+    st = ca.SX.sym("state", ns)
+    xh1, xh2, theta, T = st[0:N], st[N : 2 * N], st[2 * N], st[2 * N + 1]
+    buf_u = st[2 * N + 2 :]
+    y = q_d - qm
+    eps = ca.fmax(1.0 / (spec.sigma * T), eps_floor) if eps_floor > 0 else 1.0 / (spec.sigma * T)
+    r1, r2, u_max = saturate(spec.saturation, xh1, xh2, eps)  # anti-peaking (exo_design.sim.saturation)
+    u = (k1 / eps**2) * r1 + (k2 / eps) * r2
+    if u_max is not None:
+        u = ca.fmin(ca.fmax(u, -u_max), u_max)
+    qd_hat = qd_d - r2
+    pc = ca.DM(controller.p)
+    tau = (ca.mtimes(controller.function("inertia")(qm, pc), qdd_d - u)
+           + ca.mtimes(controller.function("coriolis")(qm, qd_hat, pc), qd_hat)
+           + controller.function("gravload")(qm, pc))  # fmt: skip
+    if spec.torque_limits is not None:
+        lim = ca.DM(spec.torque_limits)
+        tau = ca.fmin(ca.fmax(tau, -lim), lim)
+    if d > 0:  # the observer is fed the command the plant receives now: the one of `delay` samples ago
+        u_a, new_u = buf_u[0:N], ca.vertcat(buf_u[N:], u)
+    else:
+        u_a, new_u = u, ca.SX(0, 1)
+    Phi, Gu, Gy = observer_matrices((l1, l2), eps, h, spec.observer)
+    nx1 = Phi[0][0] * xh1 + Phi[0][1] * xh2 + Gu[0] * u_a + Gy[0] * y
+    nx2 = Phi[1][0] * xh1 + Phi[1][1] * xh2 + Gu[1] * u_a + Gy[1] * y
+    if sup.adaptation:
+        wdz = (spec.dead_zone_constant * eps) if sup.dead_zone is None else sup.dead_zone
+        rate = spec.mu * ca.fmax(0.0, ca.norm_2(y - xh1) - wdz)
+        if sup.kind == "tracking":
+            rate = rate + sup.mu_track * ca.fmax(0.0, ca.norm_2(y) - float(sup.bound))
+        theta_n = theta + h * rate
+        if eps_floor > 0:
+            T_n = ca.if_else(ca.logic_and(theta_n > spec.a * T, 1.0 / (spec.sigma * spec.a * T) > eps_floor),
+                             spec.a * T, T)  # fmt: skip
+        else:
+            T_n = ca.if_else(theta_n > spec.a * T, spec.a * T, T)
+    else:
+        theta_n, T_n = theta, T
+    st_n = ca.vertcat(nx1, nx2, theta_n, T_n, new_u)
+    return ca.Function("exo_controller_step", [qm, q_d, qd_d, qdd_d, st], [tau, st_n, u, eps],
+                       ["q", "q_d", "qd_d", "qdd_d", "state"], ["tau", "state_next", "u", "eps"])  # fmt: skip
+
+
+def plant_step_function(scenario: Scenario, plant: Model) -> Any:
+    """The plant over one sample with the torque held: (q, qd, tau, rho, friction) -> (q, qd) at t_k + h.
+
+    The classical Runge-Kutta method in steps of at most :data:`MAX_SUBSTEP`; the friction's
+    smoothing speed is the scenario's (its last friction fault).
+    """
+    impl = scenario.implementation
+    h = 1.0 / (impl.sample_rate if impl is not None else 1000.0)
+    q, qd, tau, rho, fric = (ca.SX.sym(n, N) for n in ("q", "qd", "tau", "rho", "friction"))
+    v_s = next((f.v_s for f in reversed(scenario.faults) if f.kind == "friction"), 1.0)
+    fd, pp = plant.function("fdyn"), ca.DM(plant.p)
+
+    def rhs(qq: Any, vv: Any) -> tuple[Any, Any]:
+        return vv, fd(qq, vv, rho * tau - fric * ca.tanh(vv / v_s), pp)
+
+    n_sub = max(1, math.ceil(h / MAX_SUBSTEP - 1e-9))
+    dt = h / n_sub
+    qq, vv = q, qd
+    for _ in range(n_sub):
+        a1, b1 = rhs(qq, vv)
+        a2, b2 = rhs(qq + 0.5 * dt * a1, vv + 0.5 * dt * b1)
+        a3, b3 = rhs(qq + 0.5 * dt * a2, vv + 0.5 * dt * b2)
+        a4, b4 = rhs(qq + dt * a3, vv + dt * b3)
+        qq = qq + dt / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
+        vv = vv + dt / 6.0 * (b1 + 2 * b2 + 2 * b3 + b4)
+    return ca.Function("plant_step", [q, qd, tau, rho, fric], [qq, vv], ["q", "qd", "tau", "rho", "friction"],
+                       ["q_next", "qd_next"])  # fmt: skip
+
+
+def _step_function(scenario: Scenario, cert: Certificate, plant: Model, controller: Model,
+                   trace: bool = False) -> tuple[Any, int, int]:  # fmt: skip
+    """The controller's sample and the plant's interval as one casadi Function (z, w) -> (z+, out).
+
+    z = (q, qd, the controller's state, the torques in flight (delay x 5)); w = (t_k, rho, friction, noise).
+    """
+    impl = scenario.implementation
+    assert impl is not None
+    spec = controller_spec(scenario, cert)
+    ctrl = controller_step_function(spec, controller)
+    d = impl.delay
+    ns = 2 * N + 2 + N * d
+    nz = 2 * N + ns + N * d
+    z = ca.SX.sym("z", nz)
+    w = ca.SX.sym("w", 1 + 3 * N)
+    t, rho, fric, noise = w[0], w[1 : 1 + N], w[1 + N : 1 + 2 * N], w[1 + 2 * N :]
+    q, qd, cst, buf_tau = z[0:N], z[N : 2 * N], z[2 * N : 2 * N + ns], z[2 * N + ns :]
+    q_d, qd_d, qdd_d = reference_expressions(scenario.reference, t)
+    qm = q + noise
+    if impl.resolution > 0:
+        qm = impl.resolution * ca.floor(qm / impl.resolution + 0.5)
+    tau, cst_n, u, eps = ctrl(qm, q_d, qd_d, qdd_d, cst)
+    if d > 0:  # the device applies a torque `delay` samples after it was computed
+        tau_a, new_tau = buf_tau[0:N], ca.vertcat(buf_tau[N:], tau)
+    else:
+        tau_a, new_tau = tau, ca.SX(0, 1)
+    qq, vv = plant_step_function(scenario, plant)(q, qd, tau_a, rho, fric)
+    z_next = ca.vertcat(qq, vv, cst_n, new_tau)
+    out = ca.vertcat(q, qd, cst[0 : 2 * N + 2], q_d, qd_d, u, tau_a, eps)
+    if trace:  # the controller's own inputs and outputs (for comparing an implementation of its step)
+        out = ca.vertcat(out, qm, qdd_d, tau, cst)
+    return ca.Function("sampled_step", [z, w], [z_next, out]), nz, int(out.shape[0])
+
+
+def simulate_sampled(design: Any, scenario: Scenario, cert: Certificate, plant: Model, controller: Model, *,
+                     compile_c: bool = True,
+                     trace: dict[str, np.ndarray] | None = None) -> SimulationResult:  # fmt: skip
+    """Simulate a scenario with ``[implementation]`` (see the module docstring).
+
+    ``trace``, when given a dict, receives the controller's inputs and outputs at every sample
+    (``t``, ``q`` measured, ``q_d``, ``qd_d``, ``qdd_d``, ``state``, ``tau``, ``u``, ``eps``), so that
+    an implementation of the step (the exported C) can be compared with it sample by sample.
+    """
+    wall0 = _time.perf_counter()
+    impl = scenario.implementation
+    assert impl is not None
+    step, nz, _ = _step(scenario, cert, plant, controller, compile_c, trace is not None)
+    h = 1.0 / impl.sample_rate
+    K = max(1, round(scenario.horizon * impl.sample_rate))
+    t = h * np.arange(K)
+    rho, fric = np.ones((K, N)), np.zeros((K, N))
+    for f in sorted(scenario.faults, key=lambda f: f.time):
+        on = t >= f.time - 1e-12
+        if f.kind == "effectiveness":
+            rho[on] = f.rho
+        else:
+            fric[on] = f.f
+    noise = (np.random.default_rng(impl.seed).normal(0.0, impl.noise, size=(K, N)) if impl.noise > 0
+             else np.zeros((K, N)))  # fmt: skip
+    W = np.column_stack([t, rho, fric, noise]).T
+    sup = scenario.supervisor
+    eps0 = float(cert["switching"]["eps0"]) if sup.adaptation else float(sup.eps or cert["switching"]["eps0"])
+    T0 = 1.0 / (float(cert["sigma"]) * eps0)
+    z0 = np.concatenate([scenario.q0, scenario.qd0, scenario.x_hat0, [T0, T0], np.zeros(nz - 4 * N - 2)])
+    # (z = q, qd, x_hat, theta, T, the commands and torques in flight: zero before the first sample)
+    int0 = _time.perf_counter()
+    parts, z = [], ca.DM(z0)
+    for lo in range(0, K, _CHUNK):
+        n = min(_CHUNK, K - lo)
+        try:
+            zs, out = _accumulated(step, n)(z, W[:, lo : lo + n])
+        except RuntimeError as exc:
+            raise SimulationError(f"the sampled loop failed: {str(exc).splitlines()[-1][:200]}", time=float(t[lo]),
+                                  state=np.asarray(z).ravel()) from None  # fmt: skip
+        z = zs[:, -1]
+        parts.append(np.asarray(out).T)
+        signals.raise_if_pending()  # an interrupt ends the run between chunks (exit 130)
+    integration = _time.perf_counter() - int0
+    O = np.concatenate(parts)  # (K, nout)
+    states = O[:, : 4 * N]
+    bad = ~np.isfinite(O).all(axis=1) | (np.abs(states).max(axis=1) > _BLOWUP)
+    if bad.any():
+        j = int(np.argmax(bad))
+        raise SimulationError(f"the sampled loop blew up at t = {t[j]:.6g} s", time=float(t[j]),
+                              state=O[max(j - 1, 0), : 4 * N])  # fmt: skip
+    if trace is not None:
+        c0 = 4 * N + 2 + 4 * N + 1
+        trace.update(t=t, q=O[:, c0 : c0 + N], qdd_d=O[:, c0 + N : c0 + 2 * N], tau=O[:, c0 + 2 * N : c0 + 3 * N],
+                     state=O[:, c0 + 3 * N :], q_d=O[:, 4 * N + 2 : 5 * N + 2], qd_d=O[:, 5 * N + 2 : 6 * N + 2],
+                     u=O[:, 6 * N + 2 : 7 * N + 2], eps=O[:, 8 * N + 2])  # fmt: skip
+    Tcol = O[:, 4 * N + 1]
+    jumps = np.nonzero(Tcol[1:] > Tcol[:-1])[0] + 1
+    if len(jumps) > scenario.max_switches:
+        j = int(jumps[scenario.max_switches])
+        raise SimulationError(f"more than solver.max_switches = {scenario.max_switches} switches by t = "
+                              f"{t[j]:.6g} s", time=float(t[j]), state=O[j, : 4 * N])  # fmt: skip
+    sigma = float(cert["sigma"])
+    switches = tuple(Switch(float(t[j]), float(O[j, 4 * N]), float(Tcol[j - 1]), float(Tcol[j]),
+                            1.0 / (sigma * float(Tcol[j]))) for j in jumps)  # fmt: skip
+    stride = max(1, round(scenario.output_dt * impl.sample_rate))
+    keep = np.arange(0, K, stride)
+    if keep[-1] != K - 1:
+        keep = np.append(keep, K - 1)
+    O, tk = O[keep], t[keep]
+    c = 4 * N + 2
+    q, qd, xh = O[:, 0:N], O[:, N : 2 * N], O[:, 2 * N : 4 * N]
+    q_d, qd_d, u, tau, eps = O[:, c : c + N], O[:, c + N : c + 2 * N], O[:, c + 2 * N : c + 3 * N], \
+        O[:, c + 3 * N : c + 4 * N], O[:, c + 4 * N]  # fmt: skip
+    mode = np.searchsorted(np.array([s.time for s in switches]), tk, side="right")
+    result = SimulationResult(
+        scenario=scenario.name, design=design.name, t=tk, q=q, qd=qd, q_d=q_d, qd_d=qd_d, x1=q_d - q, x2=qd_d - qd,
+        x_hat=xh, u=u, tau=tau, eps=eps, theta=O[:, 4 * N], T=O[:, 4 * N + 1], rho=rho[keep], friction=fric[keep],
+        mode=mode.astype(np.int32), switches=switches, eps_star=cert.eps_star,
+        fault_times=tuple(sorted({f.time for f in scenario.faults})), horizon=scenario.horizon,
+        wall_time=_time.perf_counter() - wall0, metrics={}, eps_star_lmi=cert.eps_star_lmi,
+        lmi_eps=tuple(e["eps"] for e in cert["lmi"]["evidence"]), certified_by=str(cert["certified_by"]),
+    )  # fmt: skip
+    m = compute_metrics(result)
+    m["integration_time"] = integration
+    m["sample_rate"] = impl.sample_rate
+    return result.with_metrics(m)
+
+
+_steps: dict[str, tuple[Any, int, int]] = {}
+_CHUNK = 1000  # samples per mapaccum call (building a mapaccum costs time in proportion to its length)
+_accumulators: dict[tuple[int, int], tuple[Any, Any]] = {}
+
+
+def _accumulated(step: Any, n: int) -> Any:
+    """``step.mapaccum(n)``, built once per step Function and length."""
+    key = (id(step), n)
+    hit = _accumulators.get(key)
+    if hit is None or hit[0] is not step:
+        if len(_accumulators) > 64:
+            _accumulators.clear()
+        hit = (step, step.mapaccum(f"sampled_run{n}", n))
+        _accumulators[key] = hit
+    return hit[1]
+
+
+def _step(scenario: Scenario, cert: Certificate, plant: Model, controller: Model, compile_c: bool,
+          trace: bool = False) -> tuple[Any, int, int]:  # fmt: skip
+    """The step Function, built once per (scenario, certificate, models) and compiled to C when possible."""
+    import dataclasses
+    import hashlib
+
+    # Only what enters the step's expression: not the horizon, the initial state, the fault times and
+    # levels or the noise (inputs of the run), nor the output spacing.
+    faults = tuple(dataclasses.replace(f, time=0.0, rho=(), f=()) for f in scenario.faults)
+    impl = dataclasses.replace(scenario.implementation, noise=0.0, seed=0)
+    sc = dataclasses.replace(scenario, design=None, horizon=0.0, output_dt=0.0, source="", sha256="", name="",
+                             description="", q0=(), qd0=(), x_hat0=(), faults=faults, implementation=impl,
+                             max_switches=0)  # fmt: skip
+    parts = (repr(sc), repr(cert["gains"]), cert["sigma"], repr(cert["switching"]), plant.form,
+             plant.compiled.key, plant.params.values, controller.form, controller.params.values, compile_c, trace)
+    key = hashlib.sha256(repr(parts).encode()).hexdigest()
+    if key not in _steps:
+        if len(_steps) > 16:
+            _steps.clear()
+        f, nz, nout = _step_function(scenario, cert, plant, controller, trace)
+        if compile_c:
+            from ..jit import compiled
+
+            f = compiled(f)
+        _steps[key] = (f, nz, nout)
+    return _steps[key]

@@ -1,0 +1,144 @@
+"""Anti-peaking saturation of the control u (rad/s^2), per joint: ``[controller] saturation``.
+
+A high-gain observer peaks: for a short time after the start and after each switch, x_hat is
+far from x and u = K(eps) x_hat asks for accelerations, hence torques, that the state feedback
+with the true state never would (the shipped paper scenario peaks at 12 600 N m). The standard
+remedy (Khalil's) bounds u outside the region of interest, so that the peaking never reaches
+the plant: u_sat = min(max(u, -U), U) per joint, before the computed torque.
+
+Given levels (a number, or one per joint, rad/s^2; or the table entry ``u``) bound u. ``"auto"``
+(or ``estimates = "auto"`` in the table, with or without ``u``) bounds the estimates
+instead, from the certified region at the current gain: at each eps with LMI evidence (eps0 and
+the switching sequence), the certificate's invariant ellipsoid
+(:func:`~exo_design.design.lmi.tracking_bound` for the design's bias v) has extents b1(eps)
+(|x1|, rad) and b2(eps) (|x2|, rad/s), and the estimates that the law and the computed torque
+use are held within HEADROOM times them, x1_hat in [-X1, X1], x2_hat in [-X2, X2] (every joint;
+below the last certified eps, the last entry's). Bounding the
+estimates bounds u (|u| <= |k1| X1 / eps^2 + |k2| X2 / eps) and also the estimated rate
+qd_hat = qd_d - x2_hat of the Coriolis term, which peaks quadratically. The observer itself runs
+unbounded (its state is not clipped, only what is read from it). Inside the region nothing is
+active, so the certified loop is unchanged; outside it (the start from a far initial error, the
+observer's peaking) the plant does not see the peak. The reference's qd_d and qdd_d are never
+bounded. Without LMI evidence (eps*_LMI = 0, or v = 0) "auto" falls back to bounding u at
+HEADROOM times the largest command of the state feedback from the scenario's start: max over
+t >= 0 and rho in {rho_min, rho_max} of |K(eps0) xi_j(t)|, xi' = (A + rho B K(eps0)) xi,
+xi(0) = (q_dj(0) - q0_j, qd_dj(0) - qd0_j), in closed form by the matrix exponential.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+__all__ = ["saturation_levels", "saturate", "Levels", "HEADROOM"]
+
+#: Headroom of the automatic levels above the state feedback's largest command (a 50 % margin, so that the
+#: saturation stays inactive along the trajectories of the state feedback, as the remedy requires).
+HEADROOM = 1.5
+
+
+def _reference_at_zero(scenario: Any) -> tuple[np.ndarray, np.ndarray]:
+    import casadi as ca
+
+    from .reference import reference_expressions
+
+    t = ca.SX.sym("t")
+    q_d, qd_d, _ = reference_expressions(scenario.reference, t)
+    f = ca.Function("ref0", [t], [q_d, qd_d])
+    a, b = f(0.0)
+    return np.asarray(a).ravel(), np.asarray(b).ravel()
+
+
+@dataclass(frozen=True)
+class Levels:
+    """Per-joint bounds: on u (rad/s^2), on x1_hat (rad) and x2_hat (rad/s); None: not bounded."""
+
+    u: tuple[float, ...] | None
+    x1: tuple[float, ...] | None
+    x2: tuple[float, ...] | None
+    by_eps: tuple[tuple[float, float, float], ...] = ()  # "auto": (eps, X1, X2) per certified eps, decreasing
+
+
+def _region_table(cert: Any, des: Any) -> list[tuple[float, float, float]]:
+    """(eps, HEADROOM b1(eps), HEADROOM b2(eps)) for every eps with LMI evidence, eps decreasing."""
+    from ..design.lmi import LmiEvidence, tracking_bound
+
+    if not des.v > 0:
+        return []
+    g = cert["gains"]
+    kw = {"k": (float(g["k1"]), float(g["k2"])), "l": (float(g["l1"]), float(g["l2"])), "c": des.c,
+          "rho_min": des.rho_min, "rho_max": des.rho_max, "v": des.v}  # fmt: skip
+    out = []
+    for e in cert["lmi"]["evidence"]:
+        mult = e["multipliers"]
+        ev = LmiEvidence(eps=float(e["eps"]), P=np.asarray(e["P"], dtype=float), t=tuple(m["t"] for m in mult),
+                         lam=tuple(m["lambda"] for m in mult), margin=float(e["margin"]))  # fmt: skip
+        out.append((ev.eps, HEADROOM * tracking_bound(ev, **kw, coordinate=0),
+                    HEADROOM * tracking_bound(ev, **kw, coordinate=1)))  # fmt: skip
+    return sorted(out, reverse=True)
+
+
+def saturation_levels(scenario: Any, cert: Any) -> Levels | None:
+    """The bounds of ``scenario.saturation``: None, u as given, or "auto" (the module docstring)."""
+    sat = scenario.saturation
+    if sat is None:
+        return None
+    u_given, auto = sat
+    if not auto:
+        return Levels(u=tuple(float(x) for x in u_given), x1=None, x2=None)
+    from scipy.linalg import expm
+
+    g = cert["gains"]
+    k1, k2 = float(g["k1"]), float(g["k2"])
+    sup = scenario.supervisor
+    eps0 = float(cert["switching"]["eps0"]) if sup.adaptation else float(sup.eps or cert["switching"]["eps0"])
+    K = np.array([k1 / eps0**2, k2 / eps0])
+    des = scenario.design
+    table = _region_table(cert, des)
+    if table:
+        return Levels(u=None if u_given is None else tuple(u_given), x1=None, x2=None, by_eps=tuple(table))
+    q_d0, qd_d0 = _reference_at_zero(scenario)
+    x0 = np.stack([q_d0 - np.asarray(scenario.q0), qd_d0 - np.asarray(scenario.qd0)])  # (2, 5)
+    peak = np.abs(K @ x0)
+    for rho in (des.rho_min, des.rho_max):
+        A = np.array([[0.0, 1.0], [rho * K[0], rho * K[1]]])
+        slow = -float(np.linalg.eigvals(A).real.max())
+        dt = 20.0 / slow / 2000
+        step = expm(A * dt)
+        x = x0.copy()
+        for _ in range(2000):
+            x = step @ x
+            peak = np.maximum(peak, np.abs(K @ x))
+    u = [float(HEADROOM * p) for p in peak]
+    if u_given is not None:
+        u = [min(a, b) for a, b in zip(u, u_given, strict=True)]
+    return Levels(u=tuple(u), x1=None, x2=None)
+
+
+def saturate(levels: Levels | None, x1_hat: Any, x2_hat: Any, eps: Any = None) -> tuple[Any, Any, Any]:
+    """(x1_hat, x2_hat) as the law reads them at gain ``eps``, and the bound on u (casadi DM or None)."""
+    import casadi as ca
+
+    if levels is None:
+        return x1_hat, x2_hat, None
+    u_max = None if levels.u is None else ca.DM(levels.u)
+    if levels.by_eps:
+        # eps takes the values of the switching sequence: pick the entry of the nearest certified eps (the
+        # geometric midpoints between entries separate them); below the last, the last (a looser bound).
+        X1, X2 = levels.by_eps[-1][1], levels.by_eps[-1][2]
+        for (e_hi, a1, a2), (e_lo, _, _) in zip(levels.by_eps[-2::-1], levels.by_eps[:0:-1], strict=True):
+            mid = math.sqrt(e_hi * e_lo)
+            X1, X2 = ca.if_else(eps >= mid, a1, X1), ca.if_else(eps >= mid, a2, X2)
+        x1_hat = ca.fmin(ca.fmax(x1_hat, -X1), X1)
+        x2_hat = ca.fmin(ca.fmax(x2_hat, -X2), X2)
+        return x1_hat, x2_hat, u_max
+    if levels.x1 is not None:
+        b = ca.DM(levels.x1)
+        x1_hat = ca.fmin(ca.fmax(x1_hat, -b), b)
+    if levels.x2 is not None:
+        b = ca.DM(levels.x2)
+        x2_hat = ca.fmin(ca.fmax(x2_hat, -b), b)
+    return x1_hat, x2_hat, u_max
