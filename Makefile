@@ -65,6 +65,7 @@ NB_04_safety := -p design $(DESIGN) -p runs_dir $(RUNS) -p fast False
 CAMPAIGN ?= paper-tolerances
 CAMPAIGN_RUNS ?= 100
 NB_05_robustness := -p campaign $(CAMPAIGN) -p runs $(CAMPAIGN_RUNS) -p campaign_dir $(REPORTS)/campaign -p fast False
+NB_06_device := -p design $(DESIGN) -p fast False
 
 # Changes only when DESIGN or SCENARIOS change, so that a second `make report` redoes nothing.
 $(PARAMS): FORCE

@@ -225,8 +225,37 @@ def _cmd_export(args: argparse.Namespace) -> int:
             raise ConfigError(f"expected a number (Hz), found {args.sample_rate!r}", key="--sample-rate") from None
         lo, hi = LIMITS["implementation.sample_rate"]
         check_range(rate, lo, hi, file="command line", key="--sample-rate", unit="Hz")
+    u_max = None
+    if args.u_max is not None:
+        try:
+            u_max = float(args.u_max)
+        except ValueError:
+            raise ConfigError(f"expected a number (rad/s^2), found {args.u_max!r}", key="--u-max") from None
+        check_range(u_max, 0.0, 1e9, file="command line", key="--u-max", low_open=True, unit="rad/s^2")
     design = load_design(args.design, args.set or ())
-    for path in export_controller(design, args.out, sample_rate=rate):
+    for path in export_controller(design, args.out, sample_rate=rate, u_max=u_max,
+                                  saturate_estimates=args.saturate_estimates):  # fmt: skip
+        print(f"wrote {path}")
+    return EXIT_OK
+
+
+def _cmd_noise(args: argparse.Namespace) -> int:
+    from .design.spec import load_design
+    from .noise import noise_study, write_study
+    from .sim import load_scenario
+
+    check_output_dir(args.out, field="--out")
+    try:
+        points = int(args.points)
+    except ValueError:
+        raise ConfigError(f"expected a whole number, found {args.points!r}", key="--points") from None
+    sc = load_scenario(args.scenario, args.set or ())
+    study = noise_study(load_design(args.design), sc, points=points)
+    for p in study.points:
+        state = (f"RMS ||x1|| {p.x1_rms:.3g} rad, RMS ||tau|| {p.tau_rms:.4g} N m" if p.stable
+                 else f"blew up at t = {p.blowup_time:.4g} s")  # fmt: skip
+        print(f"eps = {p.eps:<10.4g} {state}")
+    for path in write_study(study, args.out):
         print(f"wrote {path}")
     return EXIT_OK
 
@@ -422,8 +451,20 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("design", help="a design TOML file, or a shipped design name (paper)")
     s.add_argument("--out", required=True, metavar="DIR", help="output folder (exo_controller.c/.h, README.md)")
     s.add_argument("--sample-rate", metavar="HZ", help="the controller's rate (default: the design's, else 1000)")
+    s.add_argument("--u-max", metavar="RAD_S2", help="anti-peaking: bound the command u on every joint (rad/s^2)")
+    s.add_argument("--saturate-estimates", action="store_true",
+                   help="anti-peaking: hold the estimates in the certified region at the current eps")
     s.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE", help="override a design field (TOML value)")
     s.set_defaults(run=_cmd_export)
+
+    s = sub.add_parser("noise", help="the noise study: steady ||x1|| and torque RMS against eps (Remark 5), on the "
+                                      "sampled loop")  # fmt: skip
+    s.add_argument("design", help="a design TOML file, or a shipped design name (paper)")
+    s.add_argument("--out", required=True, metavar="DIR", help="output folder (noise.json, noise.png, noise.pdf)")
+    s.add_argument("--scenario", default="device", help="a scenario with [implementation] (default: device)")
+    s.add_argument("--points", default="12", help="points of the log grid over the certified eps window (2 to 200)")
+    s.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE", help="override a scenario field (TOML value)")
+    s.set_defaults(run=_cmd_noise)
 
     s = sub.add_parser("verify", help="recompute a certificate from its embedded design; exit 1 if any number differs")
     s.add_argument("certificate", help="a certificate JSON written by exo-design certify --json")
@@ -431,7 +472,7 @@ def _parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("simulate", help="simulate a scenario (closed loop, switching, faults); print the metrics")
     s.add_argument("scenario", help="a scenario TOML file, or a shipped name (paper, paper-no-adaptation, nominal, "
-                                    "clinical)")  # fmt: skip
+                                    "clinical, paper-saturated, device)")  # fmt: skip
     s.add_argument("--out", metavar="RUN.nc", help="write the result as NetCDF (and RUN.nc.metrics.json)")
     s.add_argument("--design", help="use this design (file or shipped name) instead of the scenario's")
     s.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE", help="override a scenario field (TOML value)")

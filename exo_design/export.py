@@ -35,13 +35,24 @@ __all__ = ["export_controller", "PREFIX"]
 PREFIX = "exo_controller"
 
 
-def _design_spec(design: Design, cert: Any, sample_rate: float | None) -> Any:
+def _design_spec(design: Design, cert: Any, sample_rate: float | None, *, u_max: float | None = None,
+                 saturate_estimates: bool = False) -> Any:  # fmt: skip
     from .design.sampled import DEFAULT_DELAY, DEFAULT_SAMPLE_RATE
     from .sim.sampled import ControllerSpec
     from .sim.scenario import Supervisor
 
     g, sw = cert["gains"], cert["switching"]
+    from .errors import ConfigError
+    from .sim.saturation import Levels, region_table
+
     rate = sample_rate if sample_rate is not None else design.sample_rate or DEFAULT_SAMPLE_RATE
+    levels = None
+    if saturate_estimates or u_max is not None:
+        table = region_table(cert, design) if saturate_estimates else []
+        if saturate_estimates and not table:
+            raise ConfigError("no LMI evidence (or v = 0): the certified region that bounds the estimates is empty",
+                              key="--saturate-estimates")  # fmt: skip
+        levels = Levels(u=None if u_max is None else (float(u_max),) * 5, x1=None, x2=None, by_eps=tuple(table))
     sup = Supervisor(kind="estimation", adaptation=True, eps=None, dead_zone=None, bound=None, mu_track=1.0,
                      eps_min=0.0)  # fmt: skip
     return ControllerSpec(
@@ -49,7 +60,7 @@ def _design_spec(design: Design, cert: Any, sample_rate: float | None) -> Any:
         a=float(sw["a"]), mu=float(sw["mu"]), dead_zone_constant=float(sw["dead_zone_constant"]), supervisor=sup,
         torque_limits=None, sample_rate=float(rate),
         delay=design.delay if design.delay is not None else DEFAULT_DELAY,
-        observer=design.observer if design.observer is not None else "exact",
+        observer=design.observer if design.observer is not None else "exact", saturation=levels,
     )  # fmt: skip
 
 
@@ -97,7 +108,8 @@ int exo_step(const double q[5], const double q_d[5], const double qd_d[5], const
     return src, hdr
 
 
-def export_controller(design: Design, out_dir: str | Path, *, sample_rate: float | None = None) -> list[Path]:
+def export_controller(design: Design, out_dir: str | Path, *, sample_rate: float | None = None,
+                      u_max: float | None = None, saturate_estimates: bool = False) -> list[Path]:  # fmt: skip
     """Write ``exo_controller.c``, ``exo_controller.h``, ``README.md`` and ``exo_controller.json`` to ``out_dir``.
 
     Parameters
@@ -106,6 +118,9 @@ def export_controller(design: Design, out_dir: str | Path, *, sample_rate: float
     out_dir : path
     sample_rate : float, optional
         Hz; default the design's ``[implementation] sample_rate``, else 1 kHz.
+    u_max, saturate_estimates : float, bool
+        Anti-peaking (:mod:`exo_design.sim.saturation`): the bound on u (rad/s^2, every joint), and
+        the estimates held in the certified region at the current eps ("auto").
 
     Returns
     -------
@@ -119,7 +134,7 @@ def export_controller(design: Design, out_dir: str | Path, *, sample_rate: float
 
     out = check_output_dir(out_dir, field="--out")
     cert = certify_cached(design)
-    spec = _design_spec(design, cert, sample_rate)
+    spec = _design_spec(design, cert, sample_rate, u_max=u_max, saturate_estimates=saturate_estimates)
     f = controller_step_function(spec, build_model("paper"))
     src, hdr = generate(f)
     ns = int(f.size1_in(4))
@@ -132,6 +147,8 @@ def export_controller(design: Design, out_dir: str | Path, *, sample_rate: float
                                                                        for i in range(spec.delay)],
         "initial_state": [0.0] * (2 * 5) + [T0, T0] + [0.0] * (5 * spec.delay),
         "supervisor": "estimation (the paper's), dead zone 2 M varsigma eps", "nominal_model": "paper",
+        "saturation": None if spec.saturation is None else {
+            "u": spec.saturation.u, "estimates_by_eps": [list(x) for x in spec.saturation.by_eps]},
     }  # fmt: skip
     readme = f"""# exo_design controller, generated C
 

@@ -16,7 +16,8 @@ import numpy as np
 
 __all__ = [
     "show", "show_table", "min_eigenvalue_grid", "energy_check", "t_minors", "eps_star_vs_d", "eps_star_map",
-    "linear_vs_lemma", "lmi_evidence_table", "load_runs", "metrics_table", "supervisor_comparison", "EnergyCheck",
+    "linear_vs_lemma", "lmi_evidence_table", "load_runs", "eps_min_table", "eps_min_runs", "saturation_table",
+    "noise_table", "metrics_table", "supervisor_comparison", "EnergyCheck",
 ]  # fmt: skip
 
 
@@ -222,3 +223,68 @@ def supervisor_comparison(scenario: Any, *, design: Any = None) -> dict[str, Any
         "tracking": simulate(design=design, scenario=dataclasses.replace(scenario, supervisor=track)),
         "estimation": simulate(design=design, scenario=dataclasses.replace(scenario, supervisor=est)),
     }
+
+
+# -- the controller on the device (issue 12) ------------------------------------------------------------------------
+
+
+def eps_min_table(design: Any, cert: Any, rates: tuple[float, ...] = (100.0, 1000.0, 10000.0),
+                  delays: tuple[int, ...] = (0, 1, 2)) -> str:  # fmt: skip
+    """eps_min of the sampled loop (Markdown) for several rates and delays, the design's observer discretisation."""
+    from .design.sampled import eps_min_sampled
+
+    g = cert["gains"]
+    obs = cert["sampled"]["observer"]
+    top = cert["sampled"]["eps_top"] or 1.0
+    rows = ["| rate (Hz) | " + " | ".join(f"delay {d}" for d in delays) + " |", "|---|" + "---|" * len(delays)]
+    for r in rates:
+        cells = []
+        for d in delays:
+            e = eps_min_sampled((g["k1"], g["k2"]), (g["l1"], g["l2"]), rho_min=design.rho_min, rho_max=design.rho_max,
+                                sample_rate=r, delay=d, observer=obs, eps_top=top).eps_min  # fmt: skip
+            cells.append("stable over the scan" if e is None else f"{e:.4g}")
+        rows.append(f"| {r:g} | " + " | ".join(cells) + " |")
+    return "\n".join(rows) + "\n"
+
+
+def eps_min_runs(design: Any, cert: Any, *, horizon: float = 20.0) -> str:
+    """The paper loop with eps fixed at 0.8 and 1.25 eps_min, sampled as the certificate assumes (Markdown)."""
+    from .errors import SimulationError
+    from .sim import load_scenario, simulate
+
+    sm = cert["sampled"]
+    e = sm["eps_min"]
+    rows = ["| eps (fixed) | delay | result |", "|---|---|---|"]
+    for frac, delay in ((1.25, sm["delay"]), (0.8, sm["delay"]), (0.8, 0)):
+        sc = load_scenario("paper-no-adaptation", [f"implementation.sample_rate={sm['sample_rate']!r}",
+                                                   f"implementation.delay={delay}", f"supervisor.eps={frac * e!r}",
+                                                   f"horizon={horizon!r}"])  # fmt: skip
+        try:
+            r = simulate(design=design, scenario=sc)
+            what = f"converges: max ‖x₁‖ over the last 5 s {r.metrics['max_x1_last_5s']:.3g} rad"
+        except SimulationError as exc:
+            what = f"blows up at t = {exc.time:.3g} s"
+        rows.append(f"| {frac:g} eps_min = {frac * e:.4g} | {delay} | {what} |")
+    return "\n".join(rows) + "\n"
+
+
+def saturation_table(runs: dict[str, Any]) -> str:
+    """Peak |tau| per joint, max ||x1|| over the last 5 s and the switches of runs with and without saturation."""
+    rows = ["| run | peak \\|τ\\| per joint (N m) | max ‖x₁‖, last 5 s (rad) | switches (s) | final ε |",
+            "|---|---|---|---|---|"]  # fmt: skip
+    for name, r in runs.items():
+        m = r.metrics
+        rows.append(f"| {name} | {', '.join(f'{x:.4g}' for x in m['peak_abs_tau'])} | {m['max_x1_last_5s']:.6g} | "
+                    f"{', '.join(f'{s.time:.4g}' for s in r.switches) or 'none'} | {r.eps[-1]:.4g} |")  # fmt: skip
+    return "\n".join(rows) + "\n"
+
+
+def noise_table(study: Any) -> str:
+    """The noise study's points (Markdown)."""
+    rows = ["| ε (fixed) | RMS ‖x₁‖ (rad) | RMS ‖τ‖ (N m) |", "|---|---|---|"]
+    for p in study.points:
+        if p.stable:
+            rows.append(f"| {p.eps:.4g} | {p.x1_rms:.3g} | {p.tau_rms:.4g} |")
+        else:
+            rows.append(f"| {p.eps:.4g} | blew up at t = {p.blowup_time:.3g} s | |")
+    return "\n".join(rows) + "\n"

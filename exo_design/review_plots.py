@@ -10,7 +10,7 @@ from .plotting import _faults, _figure
 
 __all__ = [
     "fig_min_eigenvalue", "fig_energy", "fig_t_minors", "fig_eps_vs_d", "fig_eps_map", "fig_linear_vs_lemma",
-    "fig_tracking_all", "fig_supervisors", "fig_peaking", "fig_torque_limits",
+    "fig_tracking_all", "fig_supervisors", "fig_peaking", "fig_torque_limits", "fig_noise", "fig_saturation",
 ]  # fmt: skip
 
 
@@ -152,4 +152,43 @@ def fig_torque_limits(r: Any, limits: Any) -> Any:
         ax.set_title(rf"$\tau_{j + 1}$ (N m)", fontsize=8)
         ax.set_xlabel("t (s)", fontsize=8)
         ax.tick_params(labelsize=7)
+    return fig
+
+
+def fig_noise(study: Any) -> Any:
+    """The noise study: steady-state RMS of ||x1|| and of ||tau|| against eps, the certified window shaded."""
+    fig = _figure(6.4, 5.0)
+    pts = [p for p in study.points if p.stable]
+    bad = [p for p in study.points if not p.stable]
+    eps = np.array([p.eps for p in pts])
+    for i, (key, label) in enumerate((("x1_rms", r"RMS $\|x_1\|$ (rad)"), ("tau_rms", r"RMS $\|\tau\|$ (N m)"))):
+        ax = fig.add_subplot(2, 1, i + 1)
+        if pts:
+            ax.loglog(eps, [getattr(p, key) for p in pts], "o-", color="C0", label="stable runs")
+        for p in bad:
+            ax.axvline(p.eps, color="C3", lw=0.6, ls=":")
+        if study.eps_min is not None:
+            hi = study.eps_star if study.eps_star is not None else (eps.max() if eps.size else study.eps_min * 10)
+            ax.axvspan(study.eps_min, hi, color="C2", alpha=0.12, label="certified eps window")
+            ax.axvline(study.eps_min, color="C3", lw=0.9, ls="--", label=r"$\varepsilon_{\min}$ (sampled loop)")
+        ax.set_ylabel(label)
+        if i == 0:
+            ax.set_title(f"{study.scenario}: {study.sample_rate:g} Hz, delay {study.delay}, quantum "
+                         f"{study.resolution:.2g} rad, noise {study.noise:.2g} rad (red dotted: blew up)", fontsize=8)
+            ax.legend(fontsize=7)
+    ax.set_xlabel(r"$\varepsilon$ (fixed)")
+    return fig
+
+
+def fig_saturation(runs: dict[str, Any], t_max: float = 2.0) -> Any:
+    """||tau|| over the first seconds of runs with and without anti-peaking saturation."""
+    fig = _figure()
+    ax = fig.add_subplot()
+    for i, (name, r) in enumerate(runs.items()):
+        keep = r.t <= t_max
+        ax.semilogy(r.t[keep], np.maximum(np.linalg.norm(r.tau[keep], axis=1), 1e-3), color=f"C{i}", lw=0.9,
+                    label=name)  # fmt: skip
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel(r"$\|\tau\|$ (N m)")
+    ax.legend(fontsize=8)
     return fig

@@ -23,14 +23,21 @@ FLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-O2"]
 OPTS = ["implementation.sample_rate=1000", "implementation.delay=1"]
 
 
-@pytest.fixture(scope="module")
-def library(tmp_path_factory):
+CASES = {  # scenario -> the export options that give the same controller
+    "paper": [],
+    "paper-saturated": ["--u-max", "100", "--saturate-estimates"],
+}
+
+
+@pytest.fixture(scope="module", params=sorted(CASES))
+def library(request, tmp_path_factory):
     cc = shutil.which("cc") or shutil.which("gcc")
     if cc is None:
         pytest.fail("a C compiler is needed (Debian: build-essential)")
     out = tmp_path_factory.mktemp("export")
     r = subprocess.run([sys.executable, "-m", "exo_design.cli", "export", "paper", "--out", str(out),
-                        "--set", "implementation.delay=1", "--sample-rate", "1000"], capture_output=True, text=True)  # fmt: skip
+                        "--set", "implementation.delay=1", "--sample-rate", "1000", *CASES[request.param]],
+                       capture_output=True, text=True)  # fmt: skip
     assert r.returncode == 0, r.stderr
     src = out / "exo_controller.c"
     assert "malloc" not in src.read_text() and "free(" not in src.read_text()  # no dynamic memory
@@ -40,7 +47,7 @@ def library(tmp_path_factory):
     subprocess.run([cc, *FLAGS, "-shared", "-fPIC", str(src), "-o", str(so)], check=True)
     lib = ctypes.CDLL(str(so))
     lib.exo_step.restype = ctypes.c_int
-    return lib, out
+    return lib, request.param
 
 
 def _c_step(lib, ns, q, q_d, qd_d, qdd_d, state):
@@ -51,13 +58,15 @@ def _c_step(lib, ns, q, q_d, qd_d, qdd_d, state):
 
 
 def test_the_c_step_in_the_loop_equals_the_casadi_step_over_the_whole_run(library):
-    """The sampled paper scenario (1 kHz, one-sample delay, 20 s) with the compiled C step in the loop; at every
-    sample the casadi step, given the same inputs, agrees to 1e-12; and the run equals the in-process one."""
-    lib, _ = library
-    sc = load_scenario("paper", OPTS)
+    """The sampled paper scenario (1 kHz, one-sample delay, 20 s), without and with anti-peaking saturation, with
+    the compiled C step in the loop; at every sample the casadi step, given the same inputs, agrees to 1e-12; and
+    the run equals the in-process one."""
+    lib, name = library
+    sc = load_scenario(name, OPTS)
     cert = _certify(sc.design)
     spec = controller_spec(sc, cert)
-    assert spec == _design_spec(load_design("paper", ["implementation.delay=1"]), cert, 1000.0)  # what export used
+    opts = {"u_max": 100.0, "saturate_estimates": True} if name == "paper-saturated" else {}
+    assert spec == _design_spec(load_design("paper", ["implementation.delay=1"]), cert, 1000.0, **opts)  # export's
     f = controller_step_function(spec, build_model("paper"))
     ns = int(f.size1_in(4))
     plant = plant_step_function(sc, plant_model(sc))

@@ -77,7 +77,7 @@ from .spec import Design, load_design, parse_design, parse_design_text
 __all__ = ["Certificate", "certify", "certify_many", "certify_cached", "verify", "SCHEMA", "VERIFY_RTOL",
            "CONFIRM_RTOL"]  # fmt: skip
 
-SCHEMA = "exo_design.certificate/3"  # 2: provenance and confirmed verdicts; 3: the LMI beside Lemma 1
+SCHEMA = "exo_design.certificate/4"  # 2: provenance, confirmed verdicts; 3: the LMI; 4: the sampled check
 _PROOF_NAMES = {"lmi": "LMI", "lemma1": "Lemma 1"}
 VERIFY_RTOL = 1e-9  # relative tolerance of verify on every number (machine-to-machine rounding)
 LYAPUNOV_RTOL = 1e-10  # |A^T P + P A + I| relative to 1 + 2 ||A|| ||P||: beyond it P is not trusted

@@ -368,13 +368,14 @@ def _step(scenario: Scenario, cert: Certificate, plant: Model, controller: Model
     import dataclasses
     import hashlib
 
-    # Only what enters the step's expression: not the horizon, the initial state, the fault times and
-    # levels or the noise (inputs of the run), nor the output spacing.
+    # Only what enters the step's expression: not the horizon, the initial state (with a fixed eps), the fault
+    # times and levels or the noise (inputs of the run), nor the output spacing.
     faults = tuple(dataclasses.replace(f, time=0.0, rho=(), f=()) for f in scenario.faults)
     impl = dataclasses.replace(scenario.implementation, noise=0.0, seed=0)
+    sup = dataclasses.replace(scenario.supervisor, eps=None)  # a fixed eps enters the initial T only
     sc = dataclasses.replace(scenario, design=None, horizon=0.0, output_dt=0.0, source="", sha256="", name="",
                              description="", q0=(), qd0=(), x_hat0=(), faults=faults, implementation=impl,
-                             max_switches=0)  # fmt: skip
+                             max_switches=0, supervisor=sup)  # fmt: skip
     parts = (repr(sc), repr(cert["gains"]), cert["sigma"], repr(cert["switching"]), plant.form,
              plant.compiled.key, plant.params.values, controller.form, controller.params.values, compile_c, trace)
     key = hashlib.sha256(repr(parts).encode()).hexdigest()

@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["saturation_levels", "saturate", "Levels", "HEADROOM"]
+__all__ = ["saturation_levels", "saturate", "region_table", "Levels", "HEADROOM"]
 
 #: Headroom of the automatic levels above the state feedback's largest command (a 50 % margin, so that the
 #: saturation stays inactive along the trajectories of the state feedback, as the remedy requires).
@@ -62,7 +62,7 @@ class Levels:
     by_eps: tuple[tuple[float, float, float], ...] = ()  # "auto": (eps, X1, X2) per certified eps, decreasing
 
 
-def _region_table(cert: Any, des: Any) -> list[tuple[float, float, float]]:
+def region_table(cert: Any, des: Any) -> list[tuple[float, float, float]]:
     """(eps, HEADROOM b1(eps), HEADROOM b2(eps)) for every eps with LMI evidence, eps decreasing."""
     from ..design.lmi import LmiEvidence, tracking_bound
 
@@ -97,7 +97,7 @@ def saturation_levels(scenario: Any, cert: Any) -> Levels | None:
     eps0 = float(cert["switching"]["eps0"]) if sup.adaptation else float(sup.eps or cert["switching"]["eps0"])
     K = np.array([k1 / eps0**2, k2 / eps0])
     des = scenario.design
-    table = _region_table(cert, des)
+    table = region_table(cert, des)
     if table:
         return Levels(u=None if u_given is None else tuple(u_given), x1=None, x2=None, by_eps=tuple(table))
     q_d0, qd_d0 = _reference_at_zero(scenario)

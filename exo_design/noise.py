@@ -1,0 +1,141 @@
+"""The noise study (issue 12): Remark 5's trade-off, measured on the sampled-data loop.
+
+Remark 5 of the paper warns that too small an eps makes the loop sensitive to disturbances; for a
+high-gain observer the estimation error under measurement noise grows like a negative power of
+eps (Khalil), while a large eps tracks badly. :func:`noise_study` runs the sampled-data loop of a
+scenario with ``[implementation]`` (its rate, delay, encoder and noise; shipped: ``device``) with
+eps fixed at each point of a log grid over the design's certified eps window (from 0.8 eps_min to
+eps*, both from the certificate's ``sampled`` section), and measures over the last
+:data:`STEADY` seconds the RMS of ||x1|| (rad) and of ||tau|| (N m). A point whose run blows up
+is recorded as unstable with the time; below eps_min that is what the sampled check predicts.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import ConfigError, SimulationError
+
+__all__ = ["NoisePoint", "NoiseStudy", "noise_study", "write_study", "STEADY", "MAX_POINTS"]
+
+STEADY = 5.0  # s: the steady state is the last STEADY seconds of each run
+MAX_POINTS = 200
+
+
+@dataclass(frozen=True)
+class NoisePoint:
+    """One eps of the study: stable or not (and when it blew up), and the steady-state RMS values."""
+
+    eps: float
+    stable: bool
+    x1_rms: float | None  # rad, RMS of ||x1|| over the steady state
+    tau_rms: float | None  # N m, RMS of ||tau|| over the steady state
+    blowup_time: float | None  # s
+
+
+@dataclass(frozen=True)
+class NoiseStudy:
+    """The study: its points, the certified window and the implementation it ran with."""
+
+    scenario: str
+    design: str
+    sample_rate: float
+    delay: int
+    resolution: float
+    noise: float
+    eps_min: float | None
+    eps_star: float | None
+    proof: str
+    points: tuple[NoisePoint, ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready."""
+        d = asdict(self)
+        d["points"] = [asdict(p) for p in self.points]
+        return d
+
+
+def noise_study(design: Any = None, scenario: Any = "device", *, points: int = 12,
+                eps: Sequence[float] | None = None) -> NoiseStudy:  # fmt: skip
+    """Run the study (see the module docstring).
+
+    Parameters
+    ----------
+    design : Design, optional
+        Overrides the scenario's design.
+    scenario : Scenario or str
+        A scenario with ``[implementation]`` (default: the shipped ``device``).
+    points : int
+        Points of the log grid over [0.8 eps_min, eps*] (2 to :data:`MAX_POINTS`).
+    eps : sequence of float, optional
+        The eps to run instead of the grid.
+
+    Raises
+    ------
+    ConfigError
+        For a scenario without ``[implementation]``, or a bad number of points.
+    """
+    import dataclasses
+
+    from .sim import load_scenario, simulate
+    from .sim.hybrid import _certify
+
+    sc = load_scenario(scenario) if isinstance(scenario, (str, Path)) else scenario
+    if sc.implementation is None:
+        raise ConfigError("the noise study needs a scenario with [implementation] (e.g. the shipped 'device')",
+                          file=sc.source, key="implementation")  # fmt: skip
+    if isinstance(points, bool) or not isinstance(points, int) or not 2 <= points <= MAX_POINTS:
+        raise ConfigError(f"expected a whole number in [2, {MAX_POINTS}], found {points!r}", key="--points")
+    if sc.horizon <= STEADY:
+        raise ConfigError(f"expected a horizon above the {STEADY:g} s steady state, found {sc.horizon:g} s",
+                          file=sc.source, key="horizon")  # fmt: skip
+    des = design if design is not None else sc.design
+    sc = dataclasses.replace(sc, design=des)
+    cert = _certify(des)
+    sm = cert["sampled"]
+    eps_min = sm["eps_min"]
+    eps_star = cert.eps_star_lmi if des.by == "lmi" else cert.eps_star
+    if eps is None:
+        lo = 0.8 * eps_min if eps_min else (eps_star or 1.0) * 1e-3
+        hi = eps_star if eps_star and math.isfinite(eps_star) and eps_star > lo else 10 * lo
+        grid = [float(x) for x in np.geomspace(lo, hi, points)]
+    else:
+        grid = [float(x) for x in eps]
+    impl = sc.implementation
+    out = []
+    for e in grid:
+        run_sc = dataclasses.replace(sc, supervisor=dataclasses.replace(sc.supervisor, adaptation=False, eps=e))
+        try:
+            r = simulate(design=des, scenario=run_sc)
+        except SimulationError as exc:
+            out.append(NoisePoint(eps=e, stable=False, x1_rms=None, tau_rms=None, blowup_time=exc.time))
+            continue
+        last = r.t >= r.t[-1] - STEADY
+        x1 = np.linalg.norm(r.x1[last], axis=1)
+        tau = np.linalg.norm(r.tau[last], axis=1)
+        out.append(NoisePoint(eps=e, stable=True, x1_rms=float(np.sqrt(np.mean(x1**2))),
+                              tau_rms=float(np.sqrt(np.mean(tau**2))), blowup_time=None))  # fmt: skip
+    return NoiseStudy(scenario=sc.name, design=des.name, sample_rate=impl.sample_rate, delay=impl.delay,
+                      resolution=impl.resolution, noise=impl.noise, eps_min=eps_min,
+                      eps_star=eps_star if eps_star and math.isfinite(eps_star) else None, proof=des.by,
+                      points=tuple(out))  # fmt: skip
+
+
+def write_study(study: NoiseStudy, out_dir: str | Path) -> list[Path]:
+    """Write ``noise.json`` and the figure ``noise.png`` / ``noise.pdf`` to ``out_dir`` (atomically)."""
+    from .io import atomic_write_text, atomic_write_with
+    from .review_plots import fig_noise
+
+    out = Path(out_dir)
+    paths = [atomic_write_text(out / "noise.json", json.dumps(study.to_dict(), indent=2, allow_nan=False) + "\n")]
+    fig = fig_noise(study)
+    for ext in ("png", "pdf"):
+        paths.append(atomic_write_with(out / f"noise.{ext}", lambda p, ext=ext: fig.savefig(p, format=ext, dpi=150)))
+    return paths
