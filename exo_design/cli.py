@@ -211,27 +211,29 @@ def _cmd_certify(args: argparse.Namespace) -> int:
     return EXIT_OK if cert.certified else EXIT_NEGATIVE
 
 
-def _cmd_export(args: argparse.Namespace) -> int:
+def _number_option(value: str | None, key: str, low: float, high: float, *, unit: str,
+                   low_open: bool = False) -> float | None:  # fmt: skip
+    """A numeric command-line option within [low, high] (None when not given); exit 2 naming it otherwise."""
     from .config import check_range
+
+    if value is None:
+        return None
+    try:
+        x = float(value)
+    except ValueError:
+        raise ConfigError(f"expected a number ({unit}), found {value!r}", key=key) from None
+    return check_range(x, low, high, file="command line", key=key, low_open=low_open, unit=unit)
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
     from .design.spec import LIMITS, load_design
     from .export import export_controller
 
     check_output_dir(args.out, field="--out")
-    rate = None
-    if args.sample_rate is not None:
-        try:
-            rate = float(args.sample_rate)
-        except ValueError:
-            raise ConfigError(f"expected a number (Hz), found {args.sample_rate!r}", key="--sample-rate") from None
-        lo, hi = LIMITS["implementation.sample_rate"]
-        check_range(rate, lo, hi, file="command line", key="--sample-rate", unit="Hz")
-    u_max = None
-    if args.u_max is not None:
-        try:
-            u_max = float(args.u_max)
-        except ValueError:
-            raise ConfigError(f"expected a number (rad/s^2), found {args.u_max!r}", key="--u-max") from None
-        check_range(u_max, 0.0, 1e9, file="command line", key="--u-max", low_open=True, unit="rad/s^2")
+    from .sim.scenario import LIMITS as SCENARIO_LIMITS
+
+    rate = _number_option(args.sample_rate, "--sample-rate", *LIMITS["implementation.sample_rate"], unit="Hz")
+    u_max = _number_option(args.u_max, "--u-max", *SCENARIO_LIMITS["saturation"], unit="rad/s^2", low_open=True)
     design = load_design(args.design, args.set or ())
     for path in export_controller(design, args.out, sample_rate=rate, u_max=u_max,
                                   saturate_estimates=args.saturate_estimates):  # fmt: skip
