@@ -31,6 +31,8 @@ Simulation (issue 5):
 Sampled-data loop and exported C (issue 12):
 * the ``paper`` scenario sampled at 1 kHz (20 000 samples, one mapaccum of the compiled step),
   in-process, beside the continuous loop (the hybrid CVODES integration);
+* the choice of integrator: 2 s of the sampled ``nominal`` scenario (no fault) by the mapaccum,
+  beside the same loop with the plant integrated by one CVODES integrator reused at every sample;
 * one call of the exported ``exo_step`` in C (a harness compiled with -O2 timing 200 000 calls
   by ``clock_gettime``: the median, with the 99th percentile), beside the same step as a casadi
   Function called from Python.
@@ -320,6 +322,38 @@ def bench_simulate(quick: bool) -> list[dict]:
     ]  # fmt: skip
 
 
+def _cvodes_per_sample(sc, n: int) -> float:
+    """Wall time of n samples of the sampled loop with the plant integrated by one CVODES integrator reused
+    at every sample (the alternative to the mapaccum that exo_design.sim.sampled uses)."""
+    import casadi as ca
+
+    from exo_design.jit import compiled
+    from exo_design.model.core import build_model
+    from exo_design.sim.hybrid import _certify, plant_model
+    from exo_design.sim.reference import reference_expressions
+    from exo_design.sim.sampled import controller_spec, controller_step_function
+
+    cert = _certify(sc.design)
+    plant = plant_model(sc)
+    ctrl = compiled(controller_step_function(controller_spec(sc, cert), build_model("paper")))
+    x, p = ca.SX.sym("x", 10), ca.SX.sym("p", 15)  # (q, qd); (tau, rho, friction)
+    qdd = plant.function("fdyn")(x[:5], x[5:], p[5:10] * p[:5] - p[10:15] * ca.tanh(x[5:] / 0.01), ca.DM(plant.p))
+    h = 1.0 / sc.implementation.sample_rate
+    F = ca.integrator("F", "cvodes", {"x": x, "p": p, "ode": ca.vertcat(x[5:], qdd)}, 0.0, h,
+                      {"reltol": sc.reltol, "abstol": sc.abstol})  # fmt: skip
+    ts = ca.SX.sym("t")
+    ref = ca.Function("ref", [ts], list(reference_expressions(sc.reference, ts)))
+    T0 = 1.0 / (float(cert["sigma"]) * float(cert["switching"]["eps0"]))
+    z, st = np.concatenate([sc.q0, sc.qd0]), np.concatenate([sc.x_hat0, [T0, T0]])
+    t0 = time.perf_counter()
+    for k in range(n):
+        q_d, qd_d, qdd_d = ref(k * h)
+        tau, st, _, _ = ctrl(z[:5], q_d, qd_d, qdd_d, st)
+        z = np.asarray(F(x0=z, p=ca.vertcat(tau, np.ones(5), np.zeros(5)))["xf"]).ravel()
+        st = np.asarray(st).ravel()
+    return time.perf_counter() - t0
+
+
 def bench_sampled(quick: bool) -> list[dict]:
     """The sampled-data loop (issue 12) and one step of the exported C controller."""
     import shutil
@@ -339,6 +373,15 @@ def bench_sampled(quick: bool) -> list[dict]:
     out = [{"name": "simulate 'paper' sampled at 1 kHz (20 s, 20 000 samples), in-process", "unit": "s",
             "value": t_sampled, "baseline": t_cont, "baseline_name": "the continuous loop (CVODES, hybrid)",
             "target": 0.3}]  # fmt: skip
+    # The choice of integrator: the mapaccum of the compiled step against CVODES reused at every sample (the
+    # torque held as its parameter), both over the first 2 s (2000 samples).
+    short = load_scenario("nominal", ["implementation.sample_rate=1000", "horizon=2.0"])  # no fault
+    simulate(scenario=short)
+    t_map = _median_time(lambda: simulate(scenario=short), number=1, repeat=reps)
+    t_cvodes = _cvodes_per_sample(short, 2000)
+    out.append({"name": "the sampled nominal loop, 2 s at 1 kHz: mapaccum of the compiled step", "unit": "s",
+                "value": t_map, "baseline": t_cvodes, "target": float("inf"),
+                "baseline_name": "CVODES reused at every sample (torque held as its parameter), a Python loop"})
     cc = shutil.which("cc")
     if cc is None:
         return out
