@@ -37,15 +37,13 @@ PREFIX = "exo_controller"
 
 def _design_spec(design: Design, cert: Any, sample_rate: float | None, *, u_max: float | None = None,
                  saturate_estimates: bool = False) -> Any:  # fmt: skip
+    """The exported controller: the design's certificate and [implementation], the paper's supervisor."""
     from .design.sampled import DEFAULT_DELAY, DEFAULT_SAMPLE_RATE
-    from .sim.sampled import ControllerSpec
+    from .errors import ConfigError
+    from .sim.sampled import spec_from_certificate
+    from .sim.saturation import Levels, region_table
     from .sim.scenario import Supervisor
 
-    g, sw = cert["gains"], cert["switching"]
-    from .errors import ConfigError
-    from .sim.saturation import Levels, region_table
-
-    rate = sample_rate if sample_rate is not None else design.sample_rate or DEFAULT_SAMPLE_RATE
     levels = None
     if saturate_estimates or u_max is not None:
         table = region_table(cert, design) if saturate_estimates else []
@@ -53,12 +51,12 @@ def _design_spec(design: Design, cert: Any, sample_rate: float | None, *, u_max:
             raise ConfigError("no LMI evidence (or v = 0): the certified region that bounds the estimates is empty",
                               key="--saturate-estimates")  # fmt: skip
         levels = Levels(u=None if u_max is None else (float(u_max),) * 5, x1=None, x2=None, by_eps=tuple(table))
+    # The paper's estimation supervisor, dead zone from the certificate (mu_track: the scenarios' default, unused).
     sup = Supervisor(kind="estimation", adaptation=True, eps=None, dead_zone=None, bound=None, mu_track=1.0,
                      eps_min=0.0)  # fmt: skip
-    return ControllerSpec(
-        k=(float(g["k1"]), float(g["k2"])), l=(float(g["l1"]), float(g["l2"])), sigma=float(cert["sigma"]),
-        a=float(sw["a"]), mu=float(sw["mu"]), dead_zone_constant=float(sw["dead_zone_constant"]), supervisor=sup,
-        torque_limits=None, sample_rate=float(rate),
+    return spec_from_certificate(
+        cert, supervisor=sup, torque_limits=None,
+        sample_rate=sample_rate if sample_rate is not None else design.sample_rate or DEFAULT_SAMPLE_RATE,
         delay=design.delay if design.delay is not None else DEFAULT_DELAY,
         observer=design.observer if design.observer is not None else "exact", saturation=levels,
     )  # fmt: skip
@@ -102,7 +100,6 @@ int exo_step(const double q[5], const double q_d[5], const double qd_d[5], const
             "             const double state[EXO_NS], double tau[5], double state_next[EXO_NS]);\n")
     end = '#ifdef __cplusplus\n} /* extern "C" */'
     hdr = hdr.replace(end, decl + "\n" + end, 1) if end in hdr else hdr + "\n" + decl
-    src = src.replace(f'#include "{PREFIX}.h"', f'#include "{PREFIX}.h"', 1)
     if f'#include "{PREFIX}.h"' not in src:
         src = f'#include "{PREFIX}.h"\n' + src
     return src, hdr

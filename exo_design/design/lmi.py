@@ -107,6 +107,13 @@ class LmiEvidence:
     lam: tuple[float, ...]
     margin: float
 
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> LmiEvidence:
+        """The inverse of :meth:`to_dict` (for entries already checked: a certificate's own)."""
+        mult = d["multipliers"]
+        return cls(eps=float(d["eps"]), P=np.asarray(d["P"], dtype=float), t=tuple(float(m["t"]) for m in mult),
+                   lam=tuple(float(m["lambda"]) for m in mult), margin=float(d["margin"]))
+
     def to_dict(self) -> dict[str, Any]:
         """The JSON form: ``{"eps", "P", "multipliers": [{"t", "lambda"}], "margin"}``."""
         return {"eps": self.eps, "P": self.P.tolist(),

@@ -52,7 +52,7 @@ from .saturation import saturate, saturation_levels
 from .scenario import N, Scenario
 
 __all__ = ["simulate_sampled", "observer_matrices", "controller_step_function", "controller_spec", "ControllerSpec",
-           "plant_step_function",
+           "spec_from_certificate", "plant_step_function",
            "MAX_SUBSTEP"]  # fmt: skip
 
 MAX_SUBSTEP = 1e-3  # s: the plant's Runge-Kutta step is at most this
@@ -122,17 +122,26 @@ class ControllerSpec:
     saturation: Any = None  # exo_design.sim.saturation.Levels, or None
 
 
-def controller_spec(scenario: Scenario, cert: Certificate, *, sample_rate: float | None = None) -> ControllerSpec:
-    """The :class:`ControllerSpec` of a scenario (its ``[implementation]``) and certificate."""
-    impl = scenario.implementation
+def spec_from_certificate(cert: Certificate, *, supervisor: Any, torque_limits: tuple[float, ...] | None,
+                          sample_rate: float, delay: int, observer: str,
+                          saturation: Any = None) -> ControllerSpec:  # fmt: skip
+    """A :class:`ControllerSpec` with the certificate's gains and switching law (shared by simulation and export)."""
     g, sw = cert["gains"], cert["switching"]
     return ControllerSpec(
         k=(float(g["k1"]), float(g["k2"])), l=(float(g["l1"]), float(g["l2"])), sigma=float(cert["sigma"]),
         a=float(sw["a"]), mu=float(sw["mu"]), dead_zone_constant=float(sw["dead_zone_constant"]),
-        supervisor=scenario.supervisor, torque_limits=scenario.torque_limits,
-        sample_rate=float(sample_rate if sample_rate is not None else impl.sample_rate if impl else 1000.0),
-        delay=impl.delay if impl else 0, observer=impl.observer if impl else "exact",
-        saturation=saturation_levels(scenario, cert),
+        supervisor=supervisor, torque_limits=torque_limits, sample_rate=float(sample_rate), delay=delay,
+        observer=observer, saturation=saturation,
+    )  # fmt: skip
+
+
+def controller_spec(scenario: Scenario, cert: Certificate) -> ControllerSpec:
+    """The :class:`ControllerSpec` of a scenario (its ``[implementation]``) and certificate."""
+    impl = scenario.implementation
+    return spec_from_certificate(
+        cert, supervisor=scenario.supervisor, torque_limits=scenario.torque_limits,
+        sample_rate=impl.sample_rate if impl else 1000.0, delay=impl.delay if impl else 0,
+        observer=impl.observer if impl else "exact", saturation=saturation_levels(scenario, cert),
     )  # fmt: skip
 
 

@@ -73,9 +73,7 @@ def region_table(cert: Any, des: Any) -> list[tuple[float, float, float]]:
           "rho_min": des.rho_min, "rho_max": des.rho_max, "v": des.v}  # fmt: skip
     out = []
     for e in cert["lmi"]["evidence"]:
-        mult = e["multipliers"]
-        ev = LmiEvidence(eps=float(e["eps"]), P=np.asarray(e["P"], dtype=float), t=tuple(m["t"] for m in mult),
-                         lam=tuple(m["lambda"] for m in mult), margin=float(e["margin"]))  # fmt: skip
+        ev = LmiEvidence.from_dict(e)
         out.append((ev.eps, HEADROOM * tracking_bound(ev, **kw, coordinate=0),
                     HEADROOM * tracking_bound(ev, **kw, coordinate=1)))  # fmt: skip
     return sorted(out, reverse=True)
