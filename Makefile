@@ -66,11 +66,13 @@ CAMPAIGN ?= paper-tolerances
 CAMPAIGN_RUNS ?= 100
 NB_05_robustness := -p campaign $(CAMPAIGN) -p runs $(CAMPAIGN_RUNS) -p campaign_dir $(REPORTS)/campaign -p fast False
 NB_06_device := -p design $(DESIGN) -p fast False
+TUNE_RUNS ?= 100
+NB_07_tuned := -p design $(DESIGN) -p runs $(TUNE_RUNS) -p fast False
 
 # Changes only when DESIGN or SCENARIOS change, so that a second `make report` redoes nothing.
 $(PARAMS): FORCE
 	@mkdir -p $(BUILD)
-	@echo "DESIGN=$(DESIGN) SCENARIOS=$(SCENARIOS) CAMPAIGN=$(CAMPAIGN) CAMPAIGN_RUNS=$(CAMPAIGN_RUNS)" > $@.tmp
+	@echo "DESIGN=$(DESIGN) SCENARIOS=$(SCENARIOS) CAMPAIGN=$(CAMPAIGN) CAMPAIGN_RUNS=$(CAMPAIGN_RUNS) TUNE_RUNS=$(TUNE_RUNS)" > $@.tmp
 	@if cmp -s $@.tmp $@; then rm $@.tmp; else mv $@.tmp $@; fi
 
 $(REPORTS)/model_tables.md: $(STAMP) $(PACKAGE_FILES)

@@ -47,6 +47,12 @@ Campaign (issue 7):
   and of 2 worker processes, after a warm-up campaign on the same cluster; the 2-worker figure
   beside the 1-worker one (target: at least 1.7 times, and at least 4 runs per second).
 
+Gain synthesis (issue 13, ``--only tune``; not in the default set: one run takes minutes):
+* the shipped tune, ``exo-design tune clinical`` end to end in a new process on this machine's
+  LocalCluster (the search and the held-out validation of both designs), with its evaluations per
+  second; beside it the search's evaluations at the serial rate (``--workers 0``, measured on the
+  first generation of the same tune). ``--tune-repeats N`` runs it N times and reports the median.
+
 Targets are printed next to the figures; nothing here asserts a time.
 """
 
@@ -518,6 +524,38 @@ def bench_fdyn(quick: bool) -> list[dict]:
     ]  # fmt: skip
 
 
+def _tune(args: list[str], out: Path) -> tuple[float, dict]:
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "exo_design.cli", "tune", "clinical", "--out", str(out), "--quiet", *args],
+                   check=False, capture_output=True, text=True)  # fmt: skip
+    wall = time.perf_counter() - t0
+    return wall, json.loads((out / "summary.json").read_text())
+
+
+def bench_tune(quick: bool, repeats: int = 1) -> list[dict]:
+    extra = ["--set", "search.maxiter=2"] if quick else []
+    walls, rates, evals = [], [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        for i in range(repeats):
+            wall, s = _tune(extra, Path(tmp) / f"tune{i}")
+            walls.append(wall)
+            rates.append(s["evaluations_per_second"])
+            evals.append(s["evaluations"])
+        _, serial = _tune(["--workers", "0", "--set", "search.maxiter=0", "--set", "search.validation_runs=1"],
+                          Path(tmp) / "serial")  # fmt: skip
+    rate0 = serial["evaluations_per_second"]
+    wall = statistics.median(walls)
+    return [
+        {"name": f"exo-design tune clinical, end to end ({int(statistics.median(evals))} candidates)", "unit": "s",
+         "value": wall, "baseline": wall - statistics.median(evals) / statistics.median(rates)
+         + statistics.median(evals) / rate0, "baseline_name": "the same with the search at the serial rate",
+         "target": 900.0},
+        {"name": "tune clinical, candidates evaluated per second", "unit": "/s", "value": statistics.median(rates),
+         "baseline": rate0, "baseline_name": "serial (--workers 0), the first generation", "target": 1.0,
+         "higher_is_better": True},
+    ]  # fmt: skip
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", default=str(REPO / "reports" / "bench.json"))
@@ -525,9 +563,12 @@ def main() -> int:
     groups = {"start": bench_start, "fdyn": bench_fdyn, "links": bench_links, "certify": bench_certify,
               "sampled": bench_sampled,
               "simulate": bench_simulate, "simulate_cli": bench_simulate_cli, "campaign": bench_campaign}  # fmt: skip
-    ap.add_argument("--only", nargs="+", choices=sorted(groups), help="run these groups only")
+    ap.add_argument("--only", nargs="+", choices=sorted([*groups, "tune"]), help="run these groups only")
+    ap.add_argument("--tune-repeats", type=int, default=1, help="runs of the shipped tune (--only tune)")
     args = ap.parse_args()
     rows = [row for name, fn in groups.items() if not args.only or name in args.only for row in fn(args.quick)]
+    if args.only and "tune" in args.only:
+        rows += bench_tune(args.quick, args.tune_repeats)
     print(f"{'benchmark':50s} {'median':>10s} {'baseline':>10s} {'ratio':>7s} {'target':>8s}  baseline")
     for r in rows:
         higher = r.pop("higher_is_better", False)

@@ -36,6 +36,7 @@ friction within [0, 1e4] N m, initial_q within 10 rad.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import hashlib
 import json
@@ -44,7 +45,7 @@ import math
 import os
 import re
 import warnings
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -301,6 +302,38 @@ def check_resumable(c: Campaign, out: str | Path) -> None:
                                   "folder", file=str(outp), key="--out")  # fmt: skip
 
 
+@contextlib.contextmanager
+def dask_client(*, scheduler: str | None, workers: int | None) -> Iterator[Any]:
+    """A Dask client: of an in-process LocalCluster (``workers`` processes, default the cores, one thread each,
+    logs silenced) or of the scheduler at ``scheduler``; closed (and the cluster with it) on exit.
+
+    Raises
+    ------
+    ConfigError
+        When no scheduler answers at ``scheduler`` within :data:`SCHEDULER_TIMEOUT` seconds.
+    """
+    from dask.distributed import Client, LocalCluster
+
+    cluster = None
+    if scheduler is None:
+        n = workers or os.cpu_count() or 1
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                               silence_logs=logging.CRITICAL)  # fmt: skip
+        client = Client(cluster)
+    else:
+        try:
+            client = Client(scheduler, timeout=f"{SCHEDULER_TIMEOUT}s")
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise ConfigError(f"no Dask scheduler answered within {SCHEDULER_TIMEOUT:g} s "
+                              f"({type(exc).__name__})", file=scheduler, key="--scheduler") from None  # fmt: skip
+    try:
+        yield client
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
 def run_campaign(c: Campaign, out: str | Path, *, scheduler: str | None = None, workers: int | None = None,
                  progress: Callable[[int, int], None] | None = None) -> list[dict[str, Any]]:  # fmt: skip
     """Run (or resume) a campaign into ``out``; return every row, in run order.
@@ -345,21 +378,9 @@ def run_campaign(c: Campaign, out: str | Path, *, scheduler: str | None = None, 
         for i in todo:
             record(run_one(c, i))
     elif todo:
-        from dask.distributed import Client, LocalCluster, as_completed
+        from dask.distributed import as_completed
 
-        cluster = None
-        if scheduler is None:
-            n = workers or os.cpu_count() or 1
-            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                                   silence_logs=logging.CRITICAL)  # fmt: skip
-            client = Client(cluster)
-        else:
-            try:
-                client = Client(scheduler, timeout=f"{SCHEDULER_TIMEOUT}s")
-            except (OSError, TimeoutError, ValueError) as exc:
-                raise ConfigError(f"no Dask scheduler answered within {SCHEDULER_TIMEOUT:g} s "
-                                  f"({type(exc).__name__})", file=scheduler, key="--scheduler") from None  # fmt: skip
-        try:
+        with dask_client(scheduler=scheduler, workers=workers) as client:
             futures = client.map(run_one, [c] * len(todo), todo, pure=False)
             index = {fut.key: i for fut, i in zip(futures, todo, strict=True)}
             for fut in as_completed(futures):
@@ -370,10 +391,6 @@ def run_campaign(c: Campaign, out: str | Path, *, scheduler: str | None = None, 
                     row = {"campaign": c.name, "inputs": draw(c, i), "status": "failed", "failure_time": None,
                            "reason": f"the worker running it was lost ({type(exc).__name__})"}  # fmt: skip
                 record(row)
-        finally:
-            client.close()
-            if cluster is not None:
-                cluster.close()
     return [json.loads(_row_path(outp, i).read_text()) for i in range(c.runs)]
 
 

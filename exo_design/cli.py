@@ -406,6 +406,84 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_check(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from .campaign import check_run_options
+    from .design.spec import load_design
+    from .requirements import check_design, check_text, load_requirements
+
+    req = load_requirements(args.requirements)
+    design = load_design(args.design)
+    runs = _int_option(args.runs, "--runs", 1, 100_000) if args.runs is not None else None
+    seed = _int_option(args.seed, "--seed", 0, 2**62) if args.seed is not None else None
+    check_run_options(workers=args.workers, scheduler=args.scheduler)
+    if args.json:
+        check_output(args.json, field="--json")
+    n = runs or req.conditions.runs
+    bar = tqdm(total=n, unit="run", desc=f"check {design.name}", file=sys.stderr, disable=args.quiet, leave=False)
+
+    def progress(done: int, total: int) -> None:
+        bar.n = done
+        bar.refresh()
+
+    try:
+        res = check_design(req, design, runs=runs, seed=seed, scheduler=args.scheduler, workers=args.workers,
+                           progress=progress)  # fmt: skip
+    finally:
+        bar.close()
+    print(check_text(res), end="")
+    if args.json:
+        from .io import atomic_write_json
+
+        atomic_write_json(args.json, res.to_dict())
+        print(f"wrote {args.json}")
+    return EXIT_OK if res.passed else EXIT_NEGATIVE
+
+
+def _int_option(text: str, field: str, low: int, high: int) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise ConfigError(f"expected an integer in [{low}, {high}], found {text!r}", key=field) from None
+    if not low <= v <= high:
+        raise ConfigError(f"expected an integer in [{low}, {high}], found {v}", key=field)
+    return v
+
+
+def _cmd_tune(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from .campaign import check_run_options
+    from .requirements import load_requirements
+    from .tune import check_tune_folder, tune
+
+    req = load_requirements(args.requirements, args.set or ())
+    check_run_options(workers=args.workers, scheduler=args.scheduler)
+    check_tune_folder(req, args.out)
+    bar = tqdm(total=1, unit="candidate", desc=f"tune {req.name}", file=sys.stderr, disable=args.quiet, leave=False)
+
+    def progress(done: int, total: int) -> None:
+        bar.total = total
+        bar.n = done
+        bar.refresh()
+
+    try:
+        res = tune(req, args.out, scheduler=args.scheduler, workers=args.workers, progress=progress)
+    finally:
+        bar.close()
+    s = res.summary
+    print(f"wrote {len(res.paths)} files into {args.out}")
+    rate = s["evaluations_per_second"]
+    print(f"{s['evaluations']} candidates ({s['feasible_candidates']} feasible) in {s['search_seconds']:.0f} s"
+          + (f", {rate:.2f} evaluations/s" if rate else "") + f"; best {s['objective']} "
+          f"{s['best']['objective']}" + ("" if s["best"]["feasible"] else " (no candidate met every requirement)"))
+    for k, v in s["validation"].items():
+        print(f"validation ({k}): {100 * v['fraction']:.1f} % of {v['runs']} held-out runs meet every requirement")
+    ok = s["best"]["feasible"] and s["validation"].get("tuned", {}).get("passed", True)
+    return EXIT_OK if ok else EXIT_NEGATIVE
+
+
 def _cmd_forms(args: argparse.Namespace) -> int:
     from .model.forms import FORM_BUILDERS
 
@@ -498,6 +576,30 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a campaign field (runs=20)")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.set_defaults(run=_cmd_campaign)
+
+    s = sub.add_parser("check", help="evaluate a design against requirements over a campaign; exit 0 when enough "
+                                      "runs meet every requirement")  # fmt: skip
+    s.add_argument("requirements", help="a requirements TOML file, or a shipped name (clinical)")
+    s.add_argument("design", help="a design TOML file, or a shipped design name (paper, clinical-tuned)")
+    s.add_argument("--runs", help="runs of the campaign (default: the requirements' conditions.runs)")
+    s.add_argument("--seed", help="seed of the campaign (default: the requirements' conditions.seed)")
+    s.add_argument("--json", metavar="OUT", help="write every number of the table as JSON")
+    s.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, tcp://host:port")
+    s.add_argument("--workers", type=int, help="workers of the local cluster (default: the cores; 0: no Dask)")
+    s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.set_defaults(run=_cmd_check)
+
+    s = sub.add_parser("tune", help="synthesise a design from requirements (differential evolution on Dask; "
+                                     "resumable)")  # fmt: skip
+    s.add_argument("requirements", help="a requirements TOML file, or a shipped name (clinical)")
+    s.add_argument("--out", required=True, metavar="DIR", help="output folder (design.toml, trials.nc, summary.json, "
+                                                               "plots)")  # fmt: skip
+    s.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, tcp://host:port")
+    s.add_argument("--workers", type=int, help="workers of the local cluster (default: the cores; 0: no Dask)")
+    s.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE",
+                   help="override a requirements field (search.maxiter=4)")
+    s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.set_defaults(run=_cmd_tune)
 
     s = sub.add_parser("audit", help="audit the model forms against the derivation from link data")
     s.add_argument("--links", help="a link table TOML (default: the shipped AKB PUMA 560, joint 6 locked)")

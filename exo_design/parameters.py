@@ -214,6 +214,17 @@ def load_parameters(
     """
     if which not in WHICH:
         raise ConfigError(f"unknown parameter set {which!r} (expected one of: {', '.join(WHICH)})", key="which")
+    if path is None:  # the shipped set is read once per process (a ParameterSet is immutable)
+        if which not in _SHIPPED:
+            _SHIPPED[which] = _load(None, which)
+        return _SHIPPED[which]
+    return _load(path, which)
+
+
+_SHIPPED: dict[str, ParameterSet] = {}
+
+
+def _load(path: str | Path | None, which: str) -> ParameterSet:
     if path is None:
         doc, source = read_data_toml(CONSTANTS_FILE)
     else:

@@ -17,7 +17,8 @@ import numpy as np
 __all__ = [
     "show", "show_table", "min_eigenvalue_grid", "energy_check", "t_minors", "eps_star_vs_d", "eps_star_map",
     "linear_vs_lemma", "lmi_evidence_table", "load_runs", "eps_min_table", "eps_min_runs", "saturation_table",
-    "noise_table", "metrics_table", "supervisor_comparison", "EnergyCheck",
+    "noise_table", "metrics_table", "supervisor_comparison", "EnergyCheck", "tune_record", "trials_from_netcdf",
+    "requirements_table", "check_side_by_side",
 ]  # fmt: skip
 
 
@@ -287,4 +288,89 @@ def noise_table(study: Any) -> str:
             rows.append(f"| {p.eps:.4g} | {p.x1_rms:.3g} | {p.tau_rms:.4g} |")
         else:
             rows.append(f"| {p.eps:.4g} | blew up at t = {p.blowup_time:.3g} s | |")
+    return "\n".join(rows) + "\n"
+
+
+# -- the tuned design (issue 13) ---------------------------------------------------------------
+
+
+def tune_record(design: str) -> tuple[dict[str, Any], list[dict[str, Any]]] | None:
+    """The record of the tune that produced ``design``: its ``summary.json`` and trials, or None.
+
+    A design file's record is beside it (``DIR/design.toml`` of ``exo-design tune --out DIR``); a shipped
+    design's in ``exo_design/data/tunes/<name>``.
+    """
+    import json
+    from importlib import resources
+
+    p = Path(design)
+    folder = p.parent if p.suffix == ".toml" and p.exists() else Path(str(resources.files("exo_design.data")
+                                                                         .joinpath("tunes", design)))  # fmt: skip
+    summary, trials = folder / "summary.json", folder / "trials.nc"
+    if not summary.is_file():
+        return None
+    return json.loads(summary.read_text()), trials_from_netcdf(trials) if trials.is_file() else []
+
+
+def trials_from_netcdf(path: str | Path) -> list[dict[str, Any]]:
+    """The trials of ``DIR/trials.nc`` as the records the tune figures read (values, margins, runs, x)."""
+    import xarray as xr
+
+    with xr.open_dataset(path, engine="h5netcdf") as ds:
+        kinds = [str(k) for k in ds["requirement"].values]
+        out = []
+        for i in range(ds.sizes["trial"]):
+            val = ds["value"].values[i]
+            fv, fm = ds["first_run_value"].values[i], ds["first_run_margin"].values[i]
+            first = None if np.isnan(fm).all() else [{k: None if np.isnan(fv[j]) else float(fv[j])
+                                                       for j, k in enumerate(kinds)}]  # fmt: skip
+            out.append({"x": ds["x"].values[i].tolist(), "runs": int(ds["runs"].values[i]), "per_run": first,
+                        "first_run_margins": {k: float(fm[j]) for j, k in enumerate(kinds)},
+                        "feasible": bool(ds["feasible"].values[i]),
+                        "objective": None if np.isnan(ds["objective"].values[i]) else float(ds["objective"].values[i]),
+                        "margins": {k: float(ds["margin"].values[i, j]) for j, k in enumerate(kinds)},
+                        "values": {k: None if np.isnan(val[j]) else float(val[j]) for j, k in enumerate(kinds)}})
+    return out
+
+
+def requirements_table(req: Any) -> str:
+    """The requirements of a file as a Markdown table (what, bound, window)."""
+    what = {"torque": "peak $|\\tau_i|$ per joint (N m)", "tracking": "$\\|x_1\\|$ (rad)",
+            "observer": "$\\|x - \\hat{x}\\|$", "certified": "final $\\varepsilon$ in the certified window"}
+    rows = ["| requirement | measures | bound | window |", "|---|---|---|---|"]
+    for q in req.requirements:
+        b = (", ".join(f"{x:g}" for x in q.bound) if q.bound
+             else "LMI evidence, above the sampled $\\varepsilon_{\\min}$")  # fmt: skip
+        windowed = q.kind in ("tracking", "observer")
+        win = (f"from {q.settle:g} s, {q.recovery:g} s to recover after each fault" if windowed
+               else "the whole run" if q.kind == "torque" else "the end of the run")  # fmt: skip
+        rows.append(f"| {q.kind} | {what[q.kind]} | {b} | {win} |")
+    return "\n".join(rows) + "\n"
+
+
+def check_side_by_side(results: dict[str, Any]) -> str:
+    """Check results (:class:`~exo_design.requirements.CheckResult`, by label) side by side (Markdown)."""
+    labels = list(results)
+
+    def fmt(x: Any) -> str:
+        if x is None:
+            return "failed"
+        if isinstance(x, list):
+            return "max " + f"{max(x):.3g}" if len(x) == 5 else ", ".join(f"{v:.3g}" for v in x)
+        return f"{x:.3g}"
+
+    head = "| requirement | " + " | ".join(f"{lb}: worst value | {lb}: margin | {lb}: runs meeting it" for lb in labels)
+    rows = [head + " |", "|---|" + "---|---|---|" * len(labels)]
+    first = results[labels[0]]
+    for j, row in enumerate(first.table):
+        cells = []
+        for lb in labels:
+            r = results[lb].table[j]
+            cells += [fmt(r["worst_value"]), f"{r['worst_margin']:.3g}", f"{100 * r['fraction']:.0f} %"]
+        rows.append(f"| {row['requirement']} | " + " | ".join(cells) + " |")
+    cells = []
+    for lb in labels:
+        res = results[lb]
+        cells += ["", "", f"**{100 * res.fraction:.0f} %** ({'pass' if res.passed else 'fail'})"]
+    rows.append("| every requirement | " + " | ".join(cells) + " |")
     return "\n".join(rows) + "\n"

@@ -114,6 +114,21 @@ def _cases(f: Path) -> list[tuple[list[str], int, str]]:
          "vary.initial_q"),
         (["campaign", str(f / "camp_missing_scenario.toml"), "--out", str(f / "c1")], 2,
          "camp_missing_scenario.toml: scenario"),
+        # requirements, check and tune (issue 13)
+        (["check", "clinical", "paper", "--runs", "1e308"], 2, "--runs"),
+        (["check", "clinical", "paper", "--runs", "0"], 2, "--runs"),
+        (["check", "clinical", "paper", "--seed", "-1"], 2, "--seed"),
+        (["check", "clinical", "paper", "--workers", "99", "--runs", "1"], 2, "--workers"),
+        (["check", "clinical", "paper", "--runs", "1", "--json", str(f / "a_dir")], 2, "--json"),
+        (["check", "no_such_requirements", "paper"], 2, "no_such_requirements"),
+        (["check", str(f / "garbage.json"), "paper"], 2, "not UTF-8"),
+        (["check", "clinical", "no_such_design"], 2, "no_such_design"),
+        (["tune", "clinical", "--out", str(f / "a_file")], 2, "--out"),
+        (["tune", "clinical", "--out", "/proc/t"], 2, "--out"),
+        (["tune", "clinical", "--out", str(f / "t1"), "--set", "search.maxiter=1e308"], 2, "search.maxiter"),
+        (["tune", "clinical", "--out", str(f / "t1"), "--set", "search.margin=nan"], 2, "search.margin"),
+        (["tune", "clinical", "--out", str(f / "t1"), "--set", "pass_fraction=2"], 2, "pass_fraction"),
+        (["tune", "clinical", "--out", str(f / "t1"), "--workers", "-1"], 2, "--workers"),
     ]  # fmt: skip
 
 

@@ -34,9 +34,9 @@ def executed(tmp_path_factory):
     return build, out
 
 
-def test_there_are_the_six_notebooks():
+def test_there_are_the_seven_notebooks():
     assert [p.stem for p in NOTEBOOKS] == ["01_model", "02_gains", "03_closed_loop", "04_safety", "05_robustness",
-                                          "06_device"]
+                                          "06_device", "07_tuned"]
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
@@ -72,7 +72,7 @@ def test_the_pdf_report_builds_and_holds_what_it_should(executed, tmp_path):
     text = subprocess.run(["pdftotext", str(pdf), "-"], capture_output=True, text=True, check=True).stdout
     for title in ("Contents", "The exoskeleton model", "Gains and certificate", "experiment", "Safety", "Robustness",
                   "Audit against the derivation from link data", "claims against the measurements",
-                  "The controller on the device"):  # fmt: skip
+                  "The controller on the device", "Tuned design"):  # fmt: skip
         assert title in text, title
     cert = subprocess.run([sys.executable, "-m", "exo_design.cli", "certify", "paper"], capture_output=True, text=True)
     eps = re.search(r"eps\* \(casadi\)\s+(\S+)", cert.stdout).group(1)

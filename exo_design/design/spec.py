@@ -12,6 +12,12 @@ Layout (TOML; the README has the schema with units)::
                                                                            # the proof that decides
     [implementation]  sample_rate = ..  delay = ..  observer = "exact" | "euler"   # optional: the
                    controller on the device (Hz, whole samples of delay, observer discretisation)
+    [controller]   dead_zone = ..  eps_min = ..  saturation = {u = .., estimates = "auto"}   # optional:
+                   observer_start = "zero" | "measured"   track_bound = ..  mu_track = ..
+                   the supervisor's dead zone w (rad) and floor of eps, the anti-peaking levels, the
+                   observer's initial state (the paper's zero, or the first measurement with the arm at
+                   rest), and the tracking supervisor's bound on ||x1|| (rad) and rate; when given they replace the
+                   scenario's (a scenario describes the conditions)
 
 Every number has a documented range (:data:`LIMITS`), checked on load: beyond it the
 certificate's arithmetic overflows or underflows (eps* falls like 1/d, so d = 1e308 would
@@ -36,7 +42,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..config import check_keys, check_range, describe, get_number, get_string, read_input, shipped_names
+from ..config import check_keys, check_range, describe, get_number, get_range, get_string, read_input, shipped_names
 from ..errors import ConfigError
 
 __all__ = ["Design", "LIMITS", "PROOFS", "load_design", "parse_design", "parse_design_text", "shipped_designs",
@@ -57,6 +63,10 @@ LIMITS: dict[str, tuple[float, float]] = {
     "check.eps": (1e-9, 1e3),
     "implementation.sample_rate": (1.0, 1e7),  # Hz
     "implementation.delay": (0, 100),  # whole samples
+    "controller.dead_zone": (0.0, 1e9),  # rad
+    "controller.eps_min": (1e-9, 1e3),
+    "controller.track_bound": (0.0, 1e9),  # rad
+    "controller.mu_track": (0.0, 1e9),
 }
 
 _SECTIONS = {
@@ -67,6 +77,7 @@ _SECTIONS = {
     "switching": ({"eps0", "a", "mu"}, set()),
     "check": (set(), {"eps", "by"}),
     "implementation": (set(), {"sample_rate", "delay", "observer"}),
+    "controller": (set(), {"dead_zone", "eps_min", "saturation", "observer_start", "track_bound", "mu_track"}),
 }
 #: The observer discretisations of ``[implementation] observer`` (:mod:`exo_design.design.sampled`).
 OBSERVERS: tuple[str, ...] = ("exact", "euler")
@@ -103,6 +114,18 @@ class Design:
         ``[implementation]``: the controller's rate (Hz), its computation delay (whole samples) and
         the observer's discretisation ("exact" or "euler"); None where not declared (the
         certificate's sampled check then uses 1 kHz, one sample and "exact", and says so).
+    dead_zone, eps_min : float or None
+        ``[controller]``: the supervisor's dead zone w (rad, replacing 2 M varsigma eps) and the floor of
+        eps (the switching never goes below it); None: the scenario's.
+    saturation : tuple or None
+        ``[controller] saturation``: (levels on u in rad/s^2 per joint or None, estimates held in the
+        certified region); None: the scenario's.
+    observer_start : str or None
+        ``[controller] observer_start``: "measured" starts the observer at the first measurement (x1_hat(0) =
+        q_d(0) - q(0), x2_hat(0) = qd_d(0): the arm at rest), "zero" at x_hat(0) = 0; None: the scenario's.
+    track_bound : float or None
+        ``[controller] track_bound``: the tracking supervisor's bound on ||x1|| (rad; theta also grows while
+        ||x1|| exceeds it) and ``mu_track`` its rate; None: the scenario's supervisor.
     source : str
         The file (or "certificate", or a shipped name).
     sha256 : str
@@ -133,6 +156,12 @@ class Design:
     sample_rate: float | None = None
     delay: int | None = None
     observer: str | None = None
+    dead_zone: float | None = None
+    eps_min: float | None = None
+    saturation: tuple[tuple[float, ...] | None, bool] | None = None
+    observer_start: str | None = None
+    track_bound: float | None = None
+    mu_track: float | None = None
 
     def canonical_sha256(self) -> str:
         """SHA-256 of the design's content (:meth:`to_dict` as canonical JSON): what the numbers depend on."""
@@ -175,6 +204,17 @@ class Design:
                                   ("observer", self.observer)) if v is not None}  # fmt: skip
         if impl:
             out["implementation"] = impl
+        pairs = (("dead_zone", self.dead_zone), ("eps_min", self.eps_min), ("observer_start", self.observer_start),
+                 ("track_bound", self.track_bound), ("mu_track", self.mu_track))
+        ctrl: dict[str, Any] = {k: v for k, v in pairs if v is not None}
+        if self.saturation is not None:
+            u, auto = self.saturation
+            sat: dict[str, Any] = {} if u is None else {"u": list(u)}
+            if auto:
+                sat["estimates"] = "auto"
+            ctrl["saturation"] = sat
+        if ctrl:
+            out["controller"] = ctrl
         return out
 
 
@@ -249,7 +289,8 @@ def parse_design(doc: Mapping[str, Any], *, source: str, sha256: str = "", input
         Naming ``source`` and the field, for every invalid or missing entry.
     """
     required = {"gains", "uncertainty", "lyapunov", "switching"}
-    check_keys(doc, file=source, where="", required=required, optional={"about", "check", "implementation"})
+    check_keys(doc, file=source, where="", required=required,
+               optional={"about", "check", "implementation", "controller"})  # fmt: skip
     for section, (req, opt) in _SECTIONS.items():
         if section in doc:
             check_keys(doc[section], file=source, where=section, required=req, optional=opt)
@@ -312,13 +353,34 @@ def parse_design(doc: Mapping[str, Any], *, source: str, sha256: str = "", input
         if observer not in OBSERVERS:
             raise ConfigError(f"expected one of {', '.join(repr(o) for o in OBSERVERS)}, found {observer!r}",
                               file=source, key="implementation.observer")  # fmt: skip
+    ct = doc.get("controller", {})
+    dead_zone = (get_range(ct, "dead_zone", file=source, where="controller", low=0.0, high=1e9, unit="rad")
+                 if "dead_zone" in ct else None)  # fmt: skip
+    eps_min = (get_range(ct, "eps_min", file=source, where="controller", low=1e-9, high=1e3)
+               if "eps_min" in ct else None)  # fmt: skip
+    track_bound = (get_range(ct, "track_bound", file=source, where="controller", low=0.0, high=1e9, low_open=True,
+                             unit="rad") if "track_bound" in ct else None)  # fmt: skip
+    mu_track = (get_range(ct, "mu_track", file=source, where="controller", low=0.0, high=1e9, low_open=True)
+                if "mu_track" in ct else None)  # fmt: skip
+    observer_start = get_string(ct, "observer_start", file=source, where="controller", default="") or None
+    if observer_start not in (None, "zero", "measured"):
+        raise ConfigError(f"expected 'zero' or 'measured', found {observer_start!r}", file=source,
+                          key="controller.observer_start")  # fmt: skip
+    saturation = None
+    if "saturation" in ct:
+        from ..sim.scenario import parse_saturation
+
+        saturation = parse_saturation(ct["saturation"], source)
     about = doc.get("about", {})
     return Design(
         name=get_string(about, "name", file=source, where="about", default=Path(source).stem),
         rationale=get_string(about, "rationale", file=source, where="about"),
         controller_poles=cpoles, k=k, observer_poles=opoles, l=l_,  # type: ignore[arg-type]
         c=c, v=v, rho_min=rho_min, rho_max=rho_max, d=d, d_bounds=d_bounds, eps0=eps0, a=a, mu=mu, eps=eps,
-        by=by, sample_rate=rate, delay=delay, observer=observer, source=source, sha256=sha256,
+        by=by, sample_rate=rate, delay=delay, observer=observer, dead_zone=dead_zone, eps_min=eps_min,
+        saturation=saturation, observer_start=observer_start, track_bound=track_bound, mu_track=mu_track,
+        source=source,
+        sha256=sha256,
         input_text=input_text, overrides=tuple(overrides),
     )  # fmt: skip
 

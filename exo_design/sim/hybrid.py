@@ -36,7 +36,7 @@ from ..model.validity import check_inertia
 from ..parameters import load_parameters
 from .loop import STATE, ClosedLoop, build_loop, initial_state
 from .results import SimulationResult, Switch, compute_metrics
-from .scenario import N, Scenario
+from .scenario import N, Scenario, with_design
 
 __all__ = ["simulate", "plant_model", "controller_model"]
 
@@ -229,6 +229,7 @@ def _simulate(design: Any, scenario: Scenario, progress: Callable[[float, float]
     wall0 = _time.perf_counter()
     _check_memory(scenario)
     des = design if design is not None else scenario.design
+    scenario = with_design(scenario, des)  # the design's [controller] settings, where it gives them
     cert = _certify(des)
     plant, ctrl = plant_model(scenario), controller_model(scenario)
     if scenario.implementation is not None:  # the controller sampled, as on the device
@@ -367,7 +368,7 @@ def _assemble(
         mode=mode.astype(np.int32), switches=tuple(switches), eps_star=cert.eps_star,
         fault_times=tuple(sorted({f.time for f in scenario.faults})), horizon=scenario.horizon, wall_time=wall,
         metrics={}, eps_star_lmi=cert.eps_star_lmi, lmi_eps=tuple(e["eps"] for e in cert["lmi"]["evidence"]),
-        certified_by=str(cert["certified_by"]),
+        certified_by=str(cert["certified_by"]), eps_min_sampled=float(cert["sampled"]["eps_min"] or 0.0),
     )  # fmt: skip
     if not all(np.isfinite(x).all() for x in (result.u, result.tau, result.eps)):
         raise SimulationError("non-finite signals in the result", time=float(t[-1]), state=Z[-1])

@@ -91,7 +91,7 @@ def build_loop(scenario: Scenario, cert: Certificate, plant: Model, controller: 
     sw = cert["switching"]
     a, mu = float(sw["a"]), float(sw["mu"])
     sup = scenario.supervisor
-    eps_floor = sup.eps_min if sup.kind == "tracking" else 0.0
+    eps_floor = sup.eps_min  # 0 unless the scenario (tracking) or the design sets a floor
 
     pc = ca.DM(controller.p)
     lim = ca.DM(scenario.torque_limits) if scenario.torque_limits is not None else None

@@ -94,6 +94,7 @@ class SimulationResult:
     eps_star_lmi: float = 0.0  # the certificate's eps*_LMI (0: the LMI certifies nothing)
     lmi_eps: tuple[float, ...] = ()  # the eps at which the certificate holds verified LMI evidence
     certified_by: str = "lmi"  # the design's deciding proof ([check] by)
+    eps_min_sampled: float = 0.0  # the certificate's sampled-data limit: below it the sampled loop is unstable
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -124,7 +125,7 @@ class SimulationResult:
             "scenario": self.scenario, "design": self.design, "exo_design_version": __version__,
             "eps_star": self.eps_star if math.isfinite(self.eps_star) else -1.0,
             "eps_star_lmi": self.eps_star_lmi, "lmi_eps": json.dumps(list(self.lmi_eps)),
-            "certified_by": self.certified_by,
+            "certified_by": self.certified_by, "eps_min_sampled": self.eps_min_sampled,
             "fault_times": json.dumps(list(self.fault_times)), "horizon": self.horizon, "wall_time": self.wall_time,
             "metrics": json.dumps(_jsonable(self.metrics)), "Conventions": "CF-1.8 (units and long names)",
         }  # fmt: skip
@@ -232,6 +233,7 @@ def load_result(path: str | Path) -> SimulationResult:
             wall_time=float(attrs["wall_time"]), metrics=json.loads(attrs["metrics"]),
             eps_star_lmi=float(attrs.get("eps_star_lmi", 0.0)), lmi_eps=tuple(json.loads(attrs.get("lmi_eps", "[]"))),
             certified_by=str(attrs.get("certified_by", "lmi")),
+            eps_min_sampled=float(attrs.get("eps_min_sampled", 0.0)),
         )  # fmt: skip
     except (KeyError, ValueError, TypeError) as exc:
         raise ConfigError(f"not an exo_design result file (attribute missing or malformed: {exc})",

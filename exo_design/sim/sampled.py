@@ -157,7 +157,7 @@ def controller_step_function(spec: ControllerSpec, controller: Model) -> Any:
     k1, k2 = spec.k
     l1, l2 = spec.l
     sup = spec.supervisor
-    eps_floor = sup.eps_min if sup.kind == "tracking" else 0.0
+    eps_floor = sup.eps_min  # 0 unless the scenario (tracking) or the design sets a floor
     ns = 2 * N + 2 + N * d
     qm, q_d, qd_d, qdd_d = (ca.SX.sym(n, N) for n in ("q", "q_d", "qd_d", "qdd_d"))
     st = ca.SX.sym("state", ns)
@@ -347,6 +347,7 @@ def simulate_sampled(design: Any, scenario: Scenario, cert: Certificate, plant: 
         fault_times=tuple(sorted({f.time for f in scenario.faults})), horizon=scenario.horizon,
         wall_time=_time.perf_counter() - wall0, metrics={}, eps_star_lmi=cert.eps_star_lmi,
         lmi_eps=tuple(e["eps"] for e in cert["lmi"]["evidence"]), certified_by=str(cert["certified_by"]),
+        eps_min_sampled=float(cert["sampled"]["eps_min"] or 0.0),
     )  # fmt: skip
     m = compute_metrics(result)
     m["integration_time"] = integration

@@ -68,6 +68,10 @@ def region_table(cert: Any, des: Any) -> list[tuple[float, float, float]]:
 
     if not des.v > 0:
         return []
+    key = (id(cert), des.canonical_sha256())
+    hit = _regions.get(key)
+    if hit is not None and hit[0] is cert:
+        return list(hit[1])
     g = cert["gains"]
     kw = {"k": (float(g["k1"]), float(g["k2"])), "l": (float(g["l1"]), float(g["l2"])), "c": des.c,
           "rho_min": des.rho_min, "rho_max": des.rho_max, "v": des.v}  # fmt: skip
@@ -76,7 +80,14 @@ def region_table(cert: Any, des: Any) -> list[tuple[float, float, float]]:
         ev = LmiEvidence.from_dict(e)
         out.append((ev.eps, HEADROOM * tracking_bound(ev, **kw, coordinate=0),
                     HEADROOM * tracking_bound(ev, **kw, coordinate=1)))  # fmt: skip
-    return sorted(out, reverse=True)
+    out = sorted(out, reverse=True)
+    if len(_regions) > 64:
+        _regions.clear()
+    _regions[key] = (cert, tuple(out))  # the certificate is kept with its entry, so its id is not reused
+    return out
+
+
+_regions: dict[tuple[int, str], tuple[Any, tuple[tuple[float, float, float], ...]]] = {}
 
 
 def saturation_levels(scenario: Any, cert: Any) -> Levels | None:

@@ -56,7 +56,8 @@ from ..design.spec import Design, load_design, parse_design, set_fields
 from ..errors import ConfigError
 from ..parameters import load_parameters
 
-__all__ = ["Scenario", "Implementation", "Reference", "Fault", "Supervisor", "load_scenario", "shipped_scenarios", "N"]
+__all__ = ["Scenario", "Implementation", "Reference", "Fault", "Supervisor", "load_scenario", "shipped_scenarios", "N",
+           "with_design", "parse_saturation"]  # fmt: skip
 
 N = 5
 MAX_SAMPLES = 2_000_000  # stored samples of one run (about 1 GiB of series in memory)
@@ -378,7 +379,7 @@ def parse_scenario(doc: Mapping[str, Any], *, source: str, base: Path | None = N
         raise ConfigError("the links form takes its numbers from the link table", file=source, key="plant.parameters")
     ct = doc.get("controller", {})
     check_keys(ct, file=source, where="controller", optional={"form", "parameters", "saturation"})
-    saturation = _saturation(ct["saturation"], source) if "saturation" in ct else None
+    saturation = parse_saturation(ct["saturation"], source) if "saturation" in ct else None
     cform = get_string(ct, "form", file=source, where="controller", default="paper")
     if cform not in _FORMS:
         raise ConfigError(f"expected one of {', '.join(_FORMS)}, found {cform!r}", file=source, key="controller.form")
@@ -423,10 +424,10 @@ def parse_scenario(doc: Mapping[str, Any], *, source: str, base: Path | None = N
     )  # fmt: skip
 
 
-def _saturation(raw: Any, source: str) -> tuple[tuple[float, ...] | None, bool]:
+def parse_saturation(raw: Any, source: str,
+                     key: str = "controller.saturation") -> tuple[tuple[float, ...] | None, bool]:  # fmt: skip
     """``[controller] saturation``: levels on u (a number or 5, rad/s^2), "auto" (the estimates, from the
     certified region), or a table {u = .., estimates = "auto"} for both; as (u levels or None, auto)."""
-    key = "controller.saturation"
     if isinstance(raw, str):
         if raw != "auto":
             raise ConfigError(f'expected "auto", levels on u in rad/s^2 (a number or 5) or a table {{u = .., '
@@ -520,6 +521,33 @@ def _design(d: Any, source: str, base: Path | None) -> Design:
         if exc.file == source:
             raise
         raise ConfigError(f"names a design that cannot be used: {exc}", file=source, key="design") from None
+
+
+def with_design(scenario: Scenario, design: Design) -> Scenario:
+    """The scenario run with ``design``: its design replaced, and the design's ``[controller]`` settings (dead
+    zone, floor of eps, saturation, the observer's start, the tracking bound), where it gives them, in place of
+    the scenario's."""
+    import dataclasses
+
+    sup = scenario.supervisor
+    if design.dead_zone is not None:
+        sup = dataclasses.replace(sup, dead_zone=design.dead_zone)
+    if design.eps_min is not None:
+        sup = dataclasses.replace(sup, eps_min=design.eps_min)
+    if design.track_bound is not None:  # the tracking supervisor, with the design's bound
+        sup = dataclasses.replace(sup, kind="tracking", bound=design.track_bound)
+    if design.mu_track is not None:
+        sup = dataclasses.replace(sup, mu_track=design.mu_track)
+    sat = design.saturation if design.saturation is not None else scenario.saturation
+    x_hat0 = scenario.x_hat0
+    if design.observer_start == "zero":
+        x_hat0 = (0.0,) * (2 * N)
+    elif design.observer_start == "measured":  # the first reading, the arm at rest: x1_hat = q_d - q, x2_hat = qd_d
+        from .saturation import _reference_at_zero
+
+        q_d0, qd_d0 = _reference_at_zero(scenario)
+        x_hat0 = tuple(float(v) for v in (*(q_d0 - scenario.q0), *qd_d0))
+    return dataclasses.replace(scenario, design=design, supervisor=sup, saturation=sat, x_hat0=x_hat0)
 
 
 def load_scenario(scenario: str | Path, overrides: Iterable[str] = ()) -> Scenario:
