@@ -296,7 +296,7 @@ def test_invalid_files_exit_2(tmp_path):
     r = _cli("certify", str(both))
     assert r.returncode == 2 and "not both" in r.stderr and "gains.controller_poles" in r.stderr
     r = _cli("certify", "no-such-design")
-    assert r.returncode == 2 and "shipped: paper" in r.stderr
+    assert r.returncode == 2 and "shipped: clinical-tuned, paper" in r.stderr
     missing = tmp_path / "missing.toml"
     missing.write_text("[gains]\ncontroller_poles = [-1.0, -2.0]\nobserver_poles = [-3.0, -4.0]\n")
     r = _cli("certify", str(missing))

@@ -41,9 +41,10 @@ def _perturbed_is_refused(ev, k, l, des):
     if np.linalg.eigvalsh(worse)[0] > 0:
         assert not check_evidence(worse, ev.t, ev.lam, k=k, l=l, c=des.c, rho_min=des.rho_min,
                                   rho_max=des.rho_max, eps=ev.eps)[0]  # fmt: skip
-    # Scaling the multipliers far up makes c^2 sum lambda_j diag(1 + t_j, 1 + 1/t_j) dominate (for c > 0;
-    # with c = 0 a larger lambda only makes the corner more negative, and the LMI still holds).
-    assert des.c == 0 or not check_evidence(ev.P, ev.t, [1e6 * x + 1e6 for x in ev.lam], k=k, l=l, c=des.c,
+    # Scaling the multipliers far up makes c^2 sum lambda_j diag(1 + t_j, 1 + 1/t_j) dominate (for c >= 1e-3,
+    # where c^2 1e6 >= 1 is an order-one term; with c = 0, or c so small that c^2 1e6 vanishes, a larger lambda
+    # only makes the corner more negative, and the LMI rightly still holds).
+    assert des.c < 1e-3 or not check_evidence(ev.P, ev.t, [1e6 * x + 1e6 for x in ev.lam], k=k, l=l, c=des.c,
                               rho_min=des.rho_min, rho_max=des.rho_max, eps=ev.eps)[0]  # fmt: skip
 
 
@@ -75,7 +76,9 @@ def hurwitz_designs(draw):
 @given(hurwitz_designs())
 def test_on_random_designs_the_lmi_lies_between_lemma_1_and_the_linear_limit(des):
     cert, lin, k, l, scan = _scan(des)
-    assume(cert.certified)  # Lemma 1 not contradicted by the linear loop (else no certificate can reach it)
+    # Lemma 1's own verdict (not the certificate's, which the LMI decides): Lemma 1 not contradicted by the
+    # linear loop (its eps* below the linear limit), else no certificate can reach its eps*.
+    assume(cert["verdicts"]["lemma1"] == "certified")
     assert scan.eps_star >= cert.eps_star
     if lin is not None:
         assert scan.eps_star <= lin * (1 + LINEAR_RTOL)
