@@ -49,9 +49,11 @@ Campaign (issue 7):
 
 Gain synthesis (issue 13, ``--only tune``; not in the default set: one run takes minutes):
 * the shipped tune, ``exo-design tune clinical`` end to end in a new process on this machine's
-  LocalCluster (the search and the held-out validation of both designs), with its evaluations per
-  second; beside it the search's evaluations at the serial rate (``--workers 0``, measured on the
-  first generation of the same tune). ``--tune-repeats N`` runs it N times and reports the median.
+  LocalCluster (the search and the held-out validation of both designs), beside the sum of its
+  candidates' evaluation times (what one process would spend on the search alone), and its
+  candidates per second beside the same one at a time. (A single generation on the cluster is slower
+  than in process: the workers' start-up, some 10 s, is most of it.) ``--tune-repeats N`` runs it N
+  times and reports the median.
 
 Targets are printed next to the figures; nothing here asserts a time.
 """
@@ -534,24 +536,21 @@ def _tune(args: list[str], out: Path) -> tuple[float, dict]:
 
 def bench_tune(quick: bool, repeats: int = 1) -> list[dict]:
     extra = ["--set", "search.maxiter=2"] if quick else []
-    walls, rates, evals = [], [], []
+    walls, rates, evals, work = [], [], [], []
     with tempfile.TemporaryDirectory() as tmp:
         for i in range(repeats):
             wall, s = _tune(extra, Path(tmp) / f"tune{i}")
             walls.append(wall)
             rates.append(s["evaluations_per_second"])
             evals.append(s["evaluations"])
-        _, serial = _tune(["--workers", "0", "--set", "search.maxiter=0", "--set", "search.validation_runs=1"],
-                          Path(tmp) / "serial")  # fmt: skip
-    rate0 = serial["evaluations_per_second"]
-    wall = statistics.median(walls)
+            work.append(s["candidate_seconds"])
     return [
         {"name": f"exo-design tune clinical, end to end ({int(statistics.median(evals))} candidates)", "unit": "s",
-         "value": wall, "baseline": wall - statistics.median(evals) / statistics.median(rates)
-         + statistics.median(evals) / rate0, "baseline_name": "the same with the search at the serial rate",
-         "target": 900.0},
-        {"name": "tune clinical, candidates evaluated per second", "unit": "/s", "value": statistics.median(rates),
-         "baseline": rate0, "baseline_name": "serial (--workers 0), the first generation", "target": 1.0,
+         "value": statistics.median(walls), "baseline": statistics.median(work),
+         "baseline_name": "its evaluations one after another (the sum of their times)", "target": 900.0},
+        {"name": "tune clinical, candidates per second, the whole search", "unit": "/s",
+         "value": statistics.median(rates), "baseline": statistics.median(evals) / statistics.median(work),
+         "baseline_name": "one at a time (candidates over the sum of their times)", "target": 1.0,
          "higher_is_better": True},
     ]  # fmt: skip
 

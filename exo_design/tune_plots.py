@@ -7,15 +7,16 @@ from typing import Any
 
 import numpy as np
 
+from .plotting import _figure
+
 __all__ = ["fig_convergence", "fig_margins", "fig_front", "write_tune_figures"]
 
 
 def fig_convergence(summary: dict[str, Any]) -> Any:
     """The best feasible objective and the number of feasible candidates against the evaluations."""
-    import matplotlib.pyplot as plt
-
     h = summary["history"]
-    fig, ax = plt.subplots(figsize=(6.4, 3.6))
+    fig = _figure(6.4, 3.6)
+    ax = fig.add_subplot()
     ev = [x["evaluations"] for x in h]
     best = [np.nan if x["best_feasible"] is None else x["best_feasible"] for x in h]
     ax.plot(ev, best, "o-", color="C0", label=f"best feasible {summary['objective']}")
@@ -29,27 +30,32 @@ def fig_convergence(summary: dict[str, Any]) -> Any:
     lines = ax.get_legend_handles_labels()[0] + ax2.get_legend_handles_labels()[0]
     ax.legend(lines, [ln.get_label() for ln in lines], loc="upper right", fontsize=8)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
     return fig
 
 
 def fig_margins(summary: dict[str, Any]) -> Any:
-    """The fraction of the held-out runs that meet each requirement, paper against the tuned design."""
-    import matplotlib.pyplot as plt
-
+    """Paper against the tuned design on the held-out runs: the worst margin of each requirement over the runs
+    (left; >= 0 met in every run) and the fraction of the runs that meet it (right)."""
     val = summary["validation"]
-    fig, ax = plt.subplots(figsize=(6.4, 3.4))
+    fig = _figure(9.0, 3.4)
+    ax0, ax = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
     labels = [r["requirement"] for r in next(iter(val.values()))["table"]] if val else []
     w = 0.38
     for j, (name, v) in enumerate(sorted(val.items(), key=lambda kv: kv[0] != "paper")):
+        worst = [max(-1.0, r["worst_margin"]) for r in v["table"]]
+        ax0.bar(np.arange(len(worst)) + (j - 0.5) * w, worst, w, label=name)
         frac = [100 * r["fraction"] for r in v["table"]] + [100 * v["fraction"]]
         ax.bar(np.arange(len(frac)) + (j - 0.5) * w, frac, w, label=f"{name} ({v['runs']} runs)")
+    ax0.axhline(0.0, color="k", lw=0.8)
+    ax0.set_xticks(np.arange(len(labels)), labels)
+    ax0.set_ylabel("worst margin over the runs (clipped at -1)")
+    ax0.set_ylim(-1.05, 1.05)
+    ax0.legend(fontsize=8, loc="lower right")
     ax.axhline(100 * summary["pass_fraction"], color="k", lw=0.8, ls="--", label="required")
     ax.set_xticks(np.arange(len(labels) + 1), [*labels, "every one"])
     ax.set_ylabel("runs meeting it (%)")
     ax.set_ylim(0, 105)
     ax.legend(fontsize=8, loc="lower right")
-    fig.tight_layout()
     return fig
 
 
@@ -57,15 +63,14 @@ def fig_front(summary: dict[str, Any], trials: list[dict[str, Any]]) -> Any:
     """Peak torque utilisation against the objective's value on the first search run (the same conditions for
     every candidate), for the candidates that meet every other requirement there (the front marked); the
     objective's bound as a line."""
-    import matplotlib.pyplot as plt
-
     obj = summary["objective"]
     others = [k for k in summary["best"]["margins"] if k not in (obj, "torque")]
     pts = np.array([(t["per_run"][0][obj], t["per_run"][0].get("torque", np.nan)) for t in trials
                     if t.get("per_run") and all(t["first_run_margins"][k] >= 0 for k in others)
                     and t["per_run"][0].get(obj) is not None and t["per_run"][0].get("torque") is not None]
                    ).reshape(-1, 2)  # fmt: skip
-    fig, ax = plt.subplots(figsize=(8.0, 3.8))
+    fig = _figure(8.0, 3.8)
+    ax = fig.add_subplot()
     if pts.size:
         ax.scatter(pts[:, 0], pts[:, 1], s=10, color="0.6", label="candidates meeting the other requirements")
         order = np.argsort(pts[:, 0])
@@ -92,28 +97,19 @@ def fig_front(summary: dict[str, Any], trials: list[dict[str, Any]]) -> Any:
     ax.set_ylabel("peak |tau| / torque bound (worst joint)")
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
     return fig
 
 
 def write_tune_figures(summary: dict[str, Any], trials: list[dict[str, Any]], out: str | Path) -> list[Path]:
     """The three figures as PNG and PDF into ``out``."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     from .io import atomic_write_with
 
     paths = []
     for name, make in (("convergence", lambda: fig_convergence(summary)), ("margins", lambda: fig_margins(summary)),
                        ("front", lambda: fig_front(summary, trials))):  # fmt: skip
         fig = make()
-        try:
-            for ext in ("png", "pdf"):
-                path = Path(out) / f"{name}.{ext}"
-                atomic_write_with(path, lambda tmp, fig=fig, ext=ext: fig.savefig(tmp, dpi=130, format=ext))
-                paths.append(path)
-        finally:
-            plt.close(fig)
+        for ext in ("png", "pdf"):
+            path = Path(out) / f"{name}.{ext}"
+            atomic_write_with(path, lambda tmp, fig=fig, ext=ext: fig.savefig(tmp, dpi=130, format=ext))
+            paths.append(path)
     return paths

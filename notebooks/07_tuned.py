@@ -18,7 +18,7 @@
 # `clinical` ask for the reach-and-return movement on the device (1 kHz, one sample of delay, a
 # 16-bit encoder, noise), over the plant's tolerances, a 5-25 % actuator loss at a time in
 # [4, 6] s and donning offsets: torques within 90 % of the drives' ratings, the tracking error
-# below 5e-3 rad from 1 s on (back within it 1 s after the fault), the observer error below 0.1,
+# below 1e-2 rad from 1 s on (back within it 1 s after the fault), the observer error below 0.1,
 # and the final $\varepsilon$ certified. This section checks the tuned design and `paper` on
 # runs that the search never saw.
 
@@ -66,12 +66,16 @@ if record is not None:
 | seed, population, generations | {s['seed']}, {s['population']}, {s['generations']} |
 | candidates evaluated (feasible) | {s['evaluations']} ({s['feasible_candidates']}) |
 | search runs per candidate | {s['search_runs']} (stopped at the first miss) |
-| best worst-run {s['objective']} meeting every other requirement | {s['best_objective_meeting_the_others']:.3g} |
+| smallest {s['objective']} value on the first search run, every other requirement met there | {s['best_objective_meeting_the_others']:.3g} |
 | held-out validation when tuned | {', '.join(f"{k}: {100 * v['fraction']:.0f} % of {v['runs']}" for k, v in s['validation'].items())} |
 """)
     review.show(tune_plots.fig_front(summary, trials),
-                "The front: peak torque (over its bound, worst joint) against the worst-run tracking error, for "
-                "every candidate that met every other requirement on the search runs; the tuned design starred.")
+                "The front: peak torque (over its bound, worst joint) against the tracking error on the first search "
+                "run (the same conditions for every candidate), for every candidate that met the observer and "
+                "certified requirements there; the tuned design starred, the paper's 0.1 mm bound dash-dotted.")
+    review.show(tune_plots.fig_margins(summary),
+                "The validation when the design was tuned: the worst margin of each requirement over the held-out "
+                "runs, and the runs meeting it, paper against tuned.")
     review.show(tune_plots.fig_convergence(summary),
                 "Convergence: the best feasible objective and the number of feasible candidates, per generation.")
 else:

@@ -107,3 +107,20 @@ def test_export_refuses_bad_input(tmp_path):
     r = subprocess.run([sys.executable, "-m", "exo_design.cli", "export", "paper", "--out", str(tmp_path / "file")],
                        capture_output=True, text=True)  # fmt: skip
     assert r.returncode == 2 and "--out" in r.stderr
+
+
+def test_the_export_of_a_tuned_design_is_the_controller_its_runs_simulate():
+    """A design's [controller] section (dead zone, floor of eps, tracking bound and rate, saturation) reaches the
+    exported step as it reaches the simulated one: the two ControllerSpecs are equal (but the torque limits,
+    which are the scenario's drives, not the controller's)."""
+    import dataclasses
+
+    from exo_design.design.certificate import certify_cached
+    from exo_design.sim.scenario import with_design
+
+    d = load_design("clinical-tuned")
+    cert = certify_cached(d)
+    sc = with_design(load_scenario("clinical", OPTS), d)
+    sim = controller_spec(sc, cert)
+    assert sim.supervisor.kind == "tracking" and sim.supervisor.eps_min == d.eps_min and sim.saturation is not None
+    assert _design_spec(d, cert, None) == dataclasses.replace(sim, torque_limits=None)
