@@ -18,11 +18,12 @@ too, in one line.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
 from .errors import ComputationError, ConfigError, ExoDesignError
@@ -372,26 +373,34 @@ def _cmd_claims(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _cmd_campaign(args: argparse.Namespace) -> int:
+@contextlib.contextmanager
+def _counter(desc: str, unit: str, total: int, quiet: bool) -> Iterator[Callable[[int, int], None]]:
+    """A progress bar on standard error counting ``unit``s, and its callback progress(done, total); the bar goes
+    when the command ends (the one line left is the result or the error)."""
     from tqdm import tqdm
 
+    bar = tqdm(total=total, unit=unit, desc=desc, file=sys.stderr, disable=quiet, leave=False)
+
+    def progress(done: int, total: int) -> None:
+        bar.total = total
+        bar.n = done
+        bar.refresh()
+
+    try:
+        yield progress
+    finally:
+        bar.close()
+
+
+def _cmd_campaign(args: argparse.Namespace) -> int:
     from .campaign import check_resumable, check_run_options, load_campaign, run_campaign, write_outputs
 
     camp = load_campaign(args.campaign, args.set or ())
     check_run_options(workers=args.workers, scheduler=args.scheduler)
     check_output_dir(args.out, field="--out")
     check_resumable(camp, args.out)
-    bar = tqdm(total=camp.runs, unit="run", desc=f"campaign {camp.name}", file=sys.stderr, disable=args.quiet,
-               leave=False)  # the bar goes when the command ends: the one line left is the result or the error
-
-    def progress(done: int, total: int) -> None:
-        bar.n = done
-        bar.refresh()
-
-    try:
+    with _counter(f"campaign {camp.name}", "run", camp.runs, args.quiet) as progress:
         rows = run_campaign(camp, args.out, scheduler=args.scheduler, workers=args.workers, progress=progress)
-    finally:
-        bar.close()
     paths = write_outputs(rows, args.out)
     summary = json.loads(Path(args.out, "summary.json").read_text())
     print(f"wrote {len(paths)} files into {args.out}")
@@ -407,8 +416,6 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
     from .campaign import check_run_options
     from .design.spec import load_design
     from .requirements import check_design, check_text, load_requirements
@@ -420,18 +427,9 @@ def _cmd_check(args: argparse.Namespace) -> int:
     check_run_options(workers=args.workers, scheduler=args.scheduler)
     if args.json:
         check_output(args.json, field="--json")
-    n = runs or req.conditions.runs
-    bar = tqdm(total=n, unit="run", desc=f"check {design.name}", file=sys.stderr, disable=args.quiet, leave=False)
-
-    def progress(done: int, total: int) -> None:
-        bar.n = done
-        bar.refresh()
-
-    try:
+    with _counter(f"check {design.name}", "run", runs or req.conditions.runs, args.quiet) as progress:
         res = check_design(req, design, runs=runs, seed=seed, scheduler=args.scheduler, workers=args.workers,
                            progress=progress)  # fmt: skip
-    finally:
-        bar.close()
     print(check_text(res), end="")
     if args.json:
         from .io import atomic_write_json
@@ -452,8 +450,6 @@ def _int_option(text: str, field: str, low: int, high: int) -> int:
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
     from .campaign import check_run_options
     from .requirements import load_requirements
     from .tune import check_tune_folder, tune
@@ -461,17 +457,8 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     req = load_requirements(args.requirements, args.set or ())
     check_run_options(workers=args.workers, scheduler=args.scheduler)
     check_tune_folder(req, args.out)
-    bar = tqdm(total=1, unit="candidate", desc=f"tune {req.name}", file=sys.stderr, disable=args.quiet, leave=False)
-
-    def progress(done: int, total: int) -> None:
-        bar.total = total
-        bar.n = done
-        bar.refresh()
-
-    try:
+    with _counter(f"tune {req.name}", "candidate", 1, args.quiet) as progress:
         res = tune(req, args.out, scheduler=args.scheduler, workers=args.workers, progress=progress)
-    finally:
-        bar.close()
     s = res.summary
     print(f"wrote {len(res.paths)} files into {args.out}")
     rate = s["evaluations_per_second"]
