@@ -2,6 +2,7 @@
 #   make test     set up .venv and run the whole test suite
 #   make report   set up .venv and the TeX packages, then build reports/design_report.pdf
 #   make bench    speed benchmarks (medians, side by side with their baselines)
+#   make explore  open the interactive design explorer (notebooks/explore.py) in JupyterLab
 #   make lint     ruff
 #   make clean    remove .venv, reports and caches
 
@@ -12,16 +13,17 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 REPORTS := reports
 BUILD := $(REPORTS)/build
-NOTEBOOKS := $(wildcard notebooks/*.py)
+# The report's notebooks (NN_name.py, in order); notebooks/explore.py is interactive, not part of the PDF.
+NOTEBOOKS := $(wildcard notebooks/[0-9][0-9]_*.py)
 # pip's notes about find-links folders absent on this machine are noise; everything else is shown.
 PIPFILTER := { grep -v "^WARNING: Location 'file://" || true; }
 PACKAGE_FILES := $(shell find exo_design -name '*.py' -o -name '*.toml' -o -name '*.j2' -o -name '*.json' 2>/dev/null)
 
-.PHONY: all venv test report bench lint clean tex help FORCE
+.PHONY: all venv test report bench lint clean tex help explore FORCE
 .DEFAULT_GOAL := help
 
 help:
-	@sed -n '2,7p' Makefile | sed 's/^# //'
+	@sed -n '2,8p' Makefile | sed 's/^# //'
 
 # The virtual environment: created once, reinstalled when pyproject.toml changes.
 $(STAMP): pyproject.toml
@@ -49,8 +51,10 @@ bench: $(STAMP)
 	@echo "==> Running the benchmarks (medians beside their baselines; what each measures: benchmarks/run.py)"
 	@$(PY) benchmarks/run.py --out $(REPORTS)/bench.json
 
-# The report. `make report DESIGN=my.toml SCENARIOS="a.toml b.toml"` builds it for another design.
+# The report. `make report DESIGN=my.toml SCENARIOS="a.toml b.toml"` builds it for another design;
+# BASELINE (default paper) is the design it is compared with (section "Design against baseline").
 DESIGN ?= paper
+BASELINE ?= paper
 SCENARIOS ?= paper paper-no-adaptation nominal clinical
 RUNS := $(REPORTS)/runs
 PARAMS := $(BUILD)/params.txt
@@ -67,12 +71,23 @@ CAMPAIGN_RUNS ?= 100
 NB_05_robustness := -p campaign $(CAMPAIGN) -p runs $(CAMPAIGN_RUNS) -p campaign_dir $(REPORTS)/campaign -p fast False
 NB_06_device := -p design $(DESIGN) -p fast False
 TUNE_RUNS ?= 100
-NB_07_tuned := -p design $(DESIGN) -p runs $(TUNE_RUNS) -p fast False
+# The requirement checks: both designs of the comparison (the shipped clinical-tuned beside the baseline when the
+# design is the baseline), on the clinical requirements' held-out validation seed.
+REQUIREMENTS ?= clinical
+CHECK_SEED ?= 99
+CHECKS := $(REPORTS)/check
+CHECK_DESIGNS := $(sort $(DESIGN) $(BASELINE) $(if $(filter $(DESIGN),$(BASELINE)),clinical-tuned))
+NB_00_summary := -p design $(DESIGN) -p certificate $(REPORTS)/certificate.json -p audit $(REPORTS)/audit.json \
+  -p runs_dir $(RUNS) -p check_dir $(CHECKS) -p requirements $(REQUIREMENTS) -p runs $(TUNE_RUNS) -p fast False
+NB_07_compare := -p design $(DESIGN) -p baseline $(BASELINE) -p requirements $(REQUIREMENTS) -p check_dir $(CHECKS) \
+  -p runs $(TUNE_RUNS) -p fast False
+NB_08_appendix := -p fast False
 
 # Changes only when DESIGN or SCENARIOS change, so that a second `make report` redoes nothing.
 $(PARAMS): FORCE
 	@mkdir -p $(BUILD)
-	@echo "DESIGN=$(DESIGN) SCENARIOS=$(SCENARIOS) CAMPAIGN=$(CAMPAIGN) CAMPAIGN_RUNS=$(CAMPAIGN_RUNS) TUNE_RUNS=$(TUNE_RUNS)" > $@.tmp
+	@echo "DESIGN=$(DESIGN) BASELINE=$(BASELINE) SCENARIOS=$(SCENARIOS) CAMPAIGN=$(CAMPAIGN) CAMPAIGN_RUNS=$(CAMPAIGN_RUNS)" \
+	  "TUNE_RUNS=$(TUNE_RUNS) REQUIREMENTS=$(REQUIREMENTS) CHECK_SEED=$(CHECK_SEED)" > $@.tmp
 	@if cmp -s $@.tmp $@; then rm $@.tmp; else mv $@.tmp $@; fi
 
 $(REPORTS)/model_tables.md: $(STAMP) $(PACKAGE_FILES)
@@ -97,12 +112,23 @@ $(RUNS)/.done: $(STAMP) $(PACKAGE_FILES) $(PARAMS) $(DESIGN_FILE) $(SCENARIO_FIL
 	done
 	@touch $@
 
+# exo-design check exits 1 for "fails the requirements": a result for the report, not a failure.
+$(CHECKS)/.done: $(STAMP) $(PACKAGE_FILES) $(PARAMS) $(DESIGN_FILE) $(wildcard $(BASELINE))
+	@rm -rf $(CHECKS) && mkdir -p $(CHECKS)
+	@for d in $(CHECK_DESIGNS); do \
+	  echo "==> Checking the design $$d against the requirements $(REQUIREMENTS) ($(TUNE_RUNS) runs, Dask)"; \
+	  $(VENV)/bin/exo-design check $(REQUIREMENTS) $$d --runs $(TUNE_RUNS) --seed $(CHECK_SEED) --quiet \
+	    --json $(CHECKS)/$$(basename $$d .toml).json > /dev/null || { rc=$$?; [ $$rc -eq 1 ] || exit $$rc; }; \
+	done
+	@touch $@
+
 $(REPORTS)/campaign/summary.json: $(STAMP) $(PACKAGE_FILES) $(PARAMS)
 	@echo "==> Running the campaign $(CAMPAIGN) ($(CAMPAIGN_RUNS) runs, Dask, all cores)"
 	@rm -rf $(REPORTS)/campaign  # its inputs changed (that is why make reruns it): a resume would be refused
 	@$(VENV)/bin/exo-design campaign $(CAMPAIGN) --out $(REPORTS)/campaign --set runs=$(CAMPAIGN_RUNS) --quiet > /dev/null
 
-$(BUILD)/%.ipynb: notebooks/%.py $(STAMP) $(PACKAGE_FILES) $(PARAMS) $(RUNS)/.done $(REPORTS)/campaign/summary.json
+$(BUILD)/%.ipynb: notebooks/%.py $(STAMP) $(PACKAGE_FILES) $(PARAMS) $(RUNS)/.done $(REPORTS)/campaign/summary.json \
+  $(REPORTS)/certificate.json $(REPORTS)/audit.md $(CHECKS)/.done
 	@echo "==> Executing notebook $< (papermill)"
 	@$(VENV)/bin/jupytext --quiet --to ipynb --output $(BUILD)/$*.source.ipynb $<
 	@set -o pipefail; $(VENV)/bin/papermill --no-progress-bar --log-level WARNING --cwd . $(BUILD)/$*.source.ipynb \
@@ -112,10 +138,17 @@ $(BUILD)/%.ipynb: notebooks/%.py $(STAMP) $(PACKAGE_FILES) $(PARAMS) $(RUNS)/.do
 $(REPORTS)/design_report.pdf: $(EXECUTED) $(REPORTS)/model_tables.md $(REPORTS)/audit.md $(REPORTS)/certificate.json
 	@$(MAKE) --no-print-directory tex
 	@echo "==> Rendering $@ (nbconvert, XeLaTeX)"
-	@$(PY) -m exo_design.report $(BUILD) $@ --design "$(DESIGN)" --scenarios "$(SCENARIOS)"
+	@$(PY) -m exo_design.report $(BUILD) $@ --design "$(DESIGN)" --baseline "$(BASELINE)" --scenarios "$(SCENARIOS)"
 
 report: $(REPORTS)/design_report.pdf
 	@echo "==> Report ready: $(REPORTS)/design_report.pdf"
+
+# The explorer: JupyterLab on the project, the explorer notebook paired (jupytext) and opened.
+explore: $(STAMP)
+	@echo "==> Opening the design explorer in JupyterLab (notebooks/explore.ipynb; Ctrl-C stops the server)"
+	@$(VENV)/bin/jupytext --quiet --to ipynb --update --output notebooks/explore.ipynb notebooks/explore.py 2>/dev/null \
+	  || $(VENV)/bin/jupytext --quiet --to ipynb --output notebooks/explore.ipynb notebooks/explore.py
+	@$(VENV)/bin/jupyter lab --notebook-dir=. $(if $(filter 0,$(shell id -u)),--allow-root) notebooks/explore.ipynb
 
 clean:
 	rm -rf $(VENV) $(REPORTS)/build $(REPORTS)/runs $(REPORTS)/latex $(REPORTS)/*.pdf $(REPORTS)/*.md $(REPORTS)/*.json \

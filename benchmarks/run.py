@@ -47,6 +47,13 @@ Campaign (issue 7):
   and of 2 worker processes, after a warm-up campaign on the same cluster; the 2-worker figure
   beside the 1-worker one (target: at least 1.7 times, and at least 4 runs per second).
 
+Design explorer (issue 14, ``--only explore``):
+* one update of the explorer (``exo_design.report.explorer``: certify the sliders' design and run
+  5 s of the paper's experiment sampled at the slider's rate), over a scripted tour of 16 slider
+  moves at 1 kHz with an empty certificate cache (every design new): the median and the slowest,
+  beside the same updates done plainly (certify, then simulate, then matplotlib figures, in one
+  process); and the median of a tour at 2 kHz (the run's cost grows with the rate).
+
 Gain synthesis (issue 13, ``--only tune``; not in the default set: one run takes minutes):
 * the shipped tune, ``exo-design tune clinical`` end to end in a new process on this machine's
   LocalCluster (the search and the held-out validation of both designs), beside the sum of its
@@ -534,6 +541,67 @@ def _tune(args: list[str], out: Path) -> tuple[float, dict]:
     return wall, json.loads((out / "summary.json").read_text())
 
 
+_TOUR = [("controller_pole_1", -2.4), ("controller_pole_2", -3.6), ("observer_pole_1", -7.0),
+         ("observer_pole_2", -9.5), ("c", 0.6), ("rho", (0.7, 1.3)), ("eps0", 0.3), ("controller_pole_1", -2.8),
+         ("observer_pole_1", -6.5), ("c", 0.4), ("rho", (0.85, 1.25)), ("eps0", 0.6), ("controller_pole_2", -3.2),
+         ("observer_pole_2", -8.5), ("c", 0.55), ("controller_pole_1", -2.2)]  # fmt: skip
+
+
+def _plain_update(ex_design: str, overrides: list[str], scenario) -> None:
+    """The baseline: certify, then simulate (which certifies again through its cache), then matplotlib figures."""
+    import io
+
+    import exo_design as ex
+    from exo_design.errors import SimulationError
+    from exo_design.report import review_plots
+
+    des = ex.load_design(ex_design, overrides)
+    cert = ex.certify(des)
+    try:
+        run = ex.simulate(design=des, scenario=scenario, compile_c=False)
+        fig = review_plots.fig_side_by_side({"run": run})
+        fig.savefig(io.BytesIO(), format="png", dpi=80)
+    except SimulationError:
+        pass
+    assert cert["verdict"]
+
+
+def bench_explore(quick: bool) -> list[dict]:
+    os.environ["EXO_DESIGN_CACHE"] = tempfile.mkdtemp(prefix="exo-explore-")  # every design new
+    from exo_design.report.explorer import Explorer
+
+    tour = _TOUR[:6] if quick else _TOUR
+    e = Explorer()
+    for name, value in tour:
+        e.sliders[name].value = value
+    times = e.timings[1:]
+    plain = []  # the same slider moves (nudged: new designs), done plainly
+    sc = e.scenario()
+    for k, (name, value) in enumerate(tour):
+        e.sliders[name].unobserve_all()
+        nudge = 0.05 * (k % 2 * 2 - 1)
+        e.sliders[name].value = (value[0] + nudge, value[1]) if isinstance(value, tuple) else value + nudge
+        t0 = time.perf_counter()
+        _plain_update(e.base_name, e.overrides(), sc)
+        plain.append(time.perf_counter() - t0)
+    e.close()
+    e2 = Explorer()
+    e2.sliders["sample_rate"].value = 2000.0
+    for name, value in tour[:8]:
+        e2.sliders[name].value = value
+    fast2k = e2.timings[2:]
+    e2.close()
+    return [
+        {"name": "explorer update at 1 kHz (median of the tour)", "unit": "s", "value": statistics.median(times),
+         "baseline": statistics.median(plain), "baseline_name": "certify, simulate and matplotlib figures in turn",
+         "target": 0.5},
+        {"name": "explorer update at 1 kHz (the slowest of the tour)", "unit": "s", "value": max(times),
+         "baseline": max(plain), "baseline_name": "the slowest done plainly", "target": 0.5},
+        {"name": "explorer update at 2 kHz (median)", "unit": "s", "value": statistics.median(fast2k),
+         "baseline": statistics.median(times), "baseline_name": "the same at 1 kHz", "target": float("inf")},
+    ]  # fmt: skip
+
+
 def bench_tune(quick: bool, repeats: int = 1) -> list[dict]:
     extra = ["--set", "search.maxiter=2"] if quick else []
     walls, rates, evals, work = [], [], [], []
@@ -561,7 +629,8 @@ def main() -> int:
     ap.add_argument("--quick", action="store_true", help="fewer repeats")
     groups = {"start": bench_start, "fdyn": bench_fdyn, "links": bench_links, "certify": bench_certify,
               "sampled": bench_sampled,
-              "simulate": bench_simulate, "simulate_cli": bench_simulate_cli, "campaign": bench_campaign}  # fmt: skip
+              "simulate": bench_simulate, "simulate_cli": bench_simulate_cli, "campaign": bench_campaign,
+              "explore": bench_explore}  # fmt: skip
     ap.add_argument("--only", nargs="+", choices=sorted([*groups, "tune"]), help="run these groups only")
     ap.add_argument("--tune-repeats", type=int, default=1, help="runs of the shipped tune (--only tune)")
     args = ap.parse_args()

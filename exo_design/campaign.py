@@ -478,12 +478,12 @@ def campaign_table(rows: list[dict[str, Any]]) -> tuple[Any, CampaignSummary]:
     return ds, summary
 
 
-def write_outputs(rows: list[dict[str, Any]], out: str | Path) -> list[Path]:
-    """The table (NetCDF), the summary (JSON) and the summary plots (PNG) into ``out``."""
-    from .campaign_plots import write_campaign_figures
-
+def write_outputs(rows: list[dict[str, Any]], out: str | Path,
+                  figures: Callable[[Any, CampaignSummary, Path], list[Path]] | None = None) -> list[Path]:  # fmt: skip
+    """The table (NetCDF) and the summary (JSON) into ``out``, then ``figures(table, summary, out)``
+    when given (the CLI passes :func:`exo_design.report.campaign_plots.write_campaign_figures`)."""
     outp = Path(out)
     ds, summary = campaign_table(rows)
     atomic_write_with(outp / "table.nc", lambda tmp: ds.to_netcdf(tmp, engine="h5netcdf"))
     paths = [outp / "table.nc", atomic_write_json(outp / "summary.json", dataclasses.asdict(summary))]
-    return paths + write_campaign_figures(ds, summary, outp)
+    return paths + (figures(ds, summary, outp) if figures is not None else [])

@@ -60,7 +60,7 @@ def _vector(text: str) -> list[float]:
 
 def _cmd_parameters(args: argparse.Namespace) -> int:
     from .parameters import load_parameters
-    from .tables import constants_table
+    from .report.tables import constants_table
 
     if args.json:
         check_output(args.json, field="--json")
@@ -117,7 +117,7 @@ def _cmd_model(args: argparse.Namespace) -> int:
 
 
 def _cmd_tables(args: argparse.Namespace) -> int:
-    from .tables import write_model_tables
+    from .report.tables import write_model_tables
 
     if not 2 <= args.grid <= 1001:
         raise ConfigError(f"expected points per axis in [2, 1001], found {args.grid}", key="--grid")
@@ -245,6 +245,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
 def _cmd_noise(args: argparse.Namespace) -> int:
     from .design.spec import load_design
     from .noise import noise_study, write_study
+    from .report.review_plots import fig_noise
     from .sim import load_scenario
 
     check_output_dir(args.out, field="--out")
@@ -258,7 +259,7 @@ def _cmd_noise(args: argparse.Namespace) -> int:
         state = (f"RMS ||x1|| {p.x1_rms:.3g} rad, RMS ||tau|| {p.tau_rms:.4g} N m" if p.stable
                  else f"blew up at t = {p.blowup_time:.4g} s")  # fmt: skip
         print(f"eps = {p.eps:<10.4g} {state}")
-    for path in write_study(study, args.out):
+    for path in write_study(study, args.out, figure=fig_noise):
         print(f"wrote {path}")
     return EXIT_OK
 
@@ -348,7 +349,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
-    from .plotting import write_figures
+    from .report.plotting import write_figures
     from .sim import load_result
 
     check_output_dir(args.out, field="--out")
@@ -359,7 +360,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 
 def _cmd_claims(args: argparse.Namespace) -> int:
-    from .claims import claims_text, run_claims, to_dict
+    from .report.claims import claims_text, run_claims, to_dict
 
     if args.json:
         check_output(args.json, field="--json")
@@ -394,6 +395,7 @@ def _counter(desc: str, unit: str, total: int, quiet: bool) -> Iterator[Callable
 
 def _cmd_campaign(args: argparse.Namespace) -> int:
     from .campaign import check_resumable, check_run_options, load_campaign, run_campaign, write_outputs
+    from .report.campaign_plots import write_campaign_figures
 
     camp = load_campaign(args.campaign, args.set or ())
     check_run_options(workers=args.workers, scheduler=args.scheduler)
@@ -401,7 +403,7 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     check_resumable(camp, args.out)
     with _counter(f"campaign {camp.name}", "run", camp.runs, args.quiet) as progress:
         rows = run_campaign(camp, args.out, scheduler=args.scheduler, workers=args.workers, progress=progress)
-    paths = write_outputs(rows, args.out)
+    paths = write_outputs(rows, args.out, figures=write_campaign_figures)
     summary = json.loads(Path(args.out, "summary.json").read_text())
     print(f"wrote {len(paths)} files into {args.out}")
     if summary["eps_reached"] is None:
@@ -451,6 +453,7 @@ def _int_option(text: str, field: str, low: int, high: int) -> int:
 
 def _cmd_tune(args: argparse.Namespace) -> int:
     from .campaign import check_run_options
+    from .report.tune_plots import write_tune_figures
     from .requirements import load_requirements
     from .tune import check_tune_folder, tune
 
@@ -458,7 +461,8 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     check_run_options(workers=args.workers, scheduler=args.scheduler)
     check_tune_folder(req, args.out)
     with _counter(f"tune {req.name}", "candidate", 1, args.quiet) as progress:
-        res = tune(req, args.out, scheduler=args.scheduler, workers=args.workers, progress=progress)
+        res = tune(req, args.out, scheduler=args.scheduler, workers=args.workers, progress=progress,
+                   figures=write_tune_figures)
     s = res.summary
     print(f"wrote {len(res.paths)} files into {args.out}")
     rate = s["evaluations_per_second"]

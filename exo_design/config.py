@@ -16,7 +16,8 @@ from typing import Any
 
 from .errors import ConfigError
 
-__all__ = ["read_toml", "describe", "read_bytes", "get_range", "check_range", "get_number", "get_string", "check_keys",
+__all__ = ["read_toml", "number_list", "describe", "read_bytes", "get_range", "check_range", "get_number", "get_string",
+           "check_keys",
            "shipped_names", "read_input", "read_data_toml"]  # fmt: skip
 
 
@@ -221,3 +222,18 @@ def get_string(table: Mapping[str, Any], key: str, *, file: str, where: str, def
         dotted = f"{where}.{key}" if where else key
         raise ConfigError(f"expected a string, found {describe(value)}", file=file, key=dotted)
     return value
+
+
+def number_list(v: Any, n: int, *, file: str, key: str) -> tuple[float, ...]:
+    """A number (repeated ``n`` times) or a list of ``n`` finite numbers, as floats; else exit 2 naming ``key``."""
+    if isinstance(v, (int, float)) and not isinstance(v, bool):
+        v = [v] * n
+    if not isinstance(v, list) or len(v) != n:
+        raise ConfigError(f"expected a number or a list of {n} numbers, found {v!r}", file=file, key=key)
+    out = []
+    for x in v:
+        if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(float(x)):
+            raise ConfigError(f"expected finite numbers, found {x!r}", file=file, key=key)
+        out.append(float(x))
+    return tuple(out)
+

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -128,14 +128,18 @@ def noise_study(design: Any = None, scenario: Any = "device", *, points: int = 1
                       points=tuple(out))  # fmt: skip
 
 
-def write_study(study: NoiseStudy, out_dir: str | Path) -> list[Path]:
-    """Write ``noise.json`` and the figure ``noise.png`` / ``noise.pdf`` to ``out_dir`` (atomically)."""
+def write_study(study: NoiseStudy, out_dir: str | Path,
+                figure: Callable[[NoiseStudy], Any] | None = None) -> list[Path]:  # fmt: skip
+    """Write ``noise.json`` and, with ``figure`` (study -> matplotlib Figure; the CLI passes
+    :func:`exo_design.report.review_plots.fig_noise`), ``noise.png`` / ``noise.pdf`` to ``out_dir``
+    (atomically)."""
     from .io import atomic_write_text, atomic_write_with
-    from .review_plots import fig_noise
 
     out = Path(out_dir)
     paths = [atomic_write_text(out / "noise.json", json.dumps(study.to_dict(), indent=2, allow_nan=False) + "\n")]
-    fig = fig_noise(study)
+    if figure is None:
+        return paths
+    fig = figure(study)
     for ext in ("png", "pdf"):
         paths.append(atomic_write_with(out / f"noise.{ext}", lambda p, ext=ext: fig.savefig(p, format=ext, dpi=150)))
     return paths

@@ -453,6 +453,7 @@ class CheckResult:
     table: tuple[dict[str, Any], ...]
     fraction: float
     pass_fraction: float
+    design_sha256: str = ""  # the design's canonical content (Design.canonical_sha256)
 
     @property
     def passed(self) -> bool:
@@ -461,7 +462,22 @@ class CheckResult:
     def to_dict(self) -> dict[str, Any]:
         return {"exo_design_check": 1, "requirements": self.requirements, "design": self.design, "runs": self.runs,
                 "seed": self.seed, "fraction": self.fraction, "pass_fraction": self.pass_fraction,
-                "passed": self.passed, "table": list(self.table), "rows": list(self.rows)}  # fmt: skip
+                "passed": self.passed, "design_sha256": self.design_sha256, "table": list(self.table),
+                "rows": list(self.rows)}  # fmt: skip
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any], *, source: str = "check JSON") -> CheckResult:
+        """A check read back from :meth:`to_dict` (``exo-design check --json``); a malformed one exits 2."""
+        try:
+            if d.get("exo_design_check") != 1:
+                raise KeyError("exo_design_check")
+            out = cls(requirements=str(d["requirements"]), design=str(d["design"]), runs=int(d["runs"]),
+                      seed=int(d["seed"]), rows=tuple(d["rows"]), table=tuple(d["table"]),
+                      fraction=float(d["fraction"]), pass_fraction=float(d["pass_fraction"]),
+                      design_sha256=str(d.get("design_sha256", "")))  # fmt: skip
+        except (KeyError, TypeError, ValueError, AttributeError) as exc:
+            raise ConfigError(f"expected a check written by exo-design check --json ({exc})", file=source) from None
+        return out
 
 
 def summarise(req: Requirements, rows: list[dict[str, Any]]) -> tuple[list[dict[str, Any]], float]:
@@ -521,7 +537,8 @@ def check_design(req: Requirements, design: Design, *, runs: int | None = None, 
     rows.sort(key=lambda r: r["run"])
     table, frac = summarise(req, rows)
     return CheckResult(requirements=req.name, design=design.name, runs=n, seed=s, rows=tuple(rows),
-                       table=tuple(table), fraction=frac, pass_fraction=req.pass_fraction)  # fmt: skip
+                       table=tuple(table), fraction=frac, pass_fraction=req.pass_fraction,
+                       design_sha256=design.canonical_sha256())  # fmt: skip
 
 
 def check_text(res: CheckResult) -> str:

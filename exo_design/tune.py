@@ -237,7 +237,8 @@ def check_tune_folder(req: Requirements, out: str | Path) -> None:
 
 def tune(req: Requirements, out: str | Path, *, scheduler: str | None = None, workers: int | None = None,
          progress: Callable[[int, int], None] | None = None, validate: bool = True,
-         write_plots: bool = True) -> TuneResult:  # fmt: skip
+         figures: Callable[[dict[str, Any], list[dict[str, Any]], Path], list[Path]] | None = None,
+         ) -> TuneResult:  # fmt: skip
     """Run (or resume) the search of ``req`` into ``out``; write the design, the trials, the summary and plots.
 
     Parameters
@@ -252,6 +253,9 @@ def tune(req: Requirements, out: str | Path, *, scheduler: str | None = None, wo
         progress(evaluations, budget) as candidates complete.
     validate : bool
         Check the tuned design and ``paper`` on the held-out validation campaign.
+    figures : callable, optional
+        figures(summary, trials, out) writes the tune's figures and returns their paths (the CLI
+        passes :func:`exo_design.report.tune_plots.write_tune_figures`; this layer draws nothing).
     """
     from scipy.optimize import NonlinearConstraint, differential_evolution
 
@@ -308,10 +312,8 @@ def tune(req: Requirements, out: str | Path, *, scheduler: str | None = None, wo
     text = design_toml(tuned, header=_header(req, summary))
     paths = [atomic_write_text(outp / "design.toml", text), atomic_write_json(outp / "summary.json", summary)]
     paths.append(_write_trials(req, trials, outp / "trials.nc"))
-    if write_plots:
-        from .tune_plots import write_tune_figures
-
-        paths += write_tune_figures(summary, trials, outp)
+    if figures is not None:
+        paths += figures(summary, trials, outp)
     return TuneResult(design=tuned, best=best, summary=summary, trials=tuple(trials), validation=validation,
                       paths=tuple(paths))  # fmt: skip
 

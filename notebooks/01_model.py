@@ -25,9 +25,9 @@ fast = False
 grid = 73
 
 # %%
-from exo_design import review, review_plots, tables
 from exo_design.audit import render, run_audit
 from exo_design.model.forms import FORM_BUILDERS
+from exo_design.report import review, review_plots, tables
 
 n_grid = 19 if fast else grid
 
@@ -40,19 +40,9 @@ review.show_table("| form | what it is |\n|---|---|\n" + "\n".join(
     + "\n| links | derived from the link table by the Lagrangian (kinetic energy, potential, Christoffel) |\n")
 
 # %% [markdown]
-# ## Constants
-#
 # Tables 1 and 2 of the paper beside the corrected constants of Armstrong, Khatib and Burdick
-# (1986), with the tolerances used for sampling.
-
-# %%
-review.show_table(tables.constants_table().to_markdown())
-
-# %% [markdown]
-# ## The forms at the reference states
-
-# %%
-review.show_table(tables.reference_table().to_markdown())
+# (1986), and each form's $M$, $G$ and $C\dot q$ at the reference states, are in the appendix
+# ([Reference tables](#reference-tables)).
 
 # %% [markdown]
 # ## Positive definiteness over the joint torus
@@ -86,8 +76,10 @@ review.show(review_plots.fig_energy(check, "full"),
 audit = run_audit()
 review.show_table(render.properties_table(audit))
 
-# %%
-review.show_table(render.findings_table(audit, limit=40))
+# %% [markdown]
+# The findings, each with its effect (the largest deviation it causes); what each form has
+# against what the derivation gives, and the constants recomputed from the link data, are in the
+# appendix.
 
 # %%
-review.show_table(render.constants_table(audit))
+review.show_table(render.findings_brief(audit))

@@ -29,7 +29,7 @@ fast = False
 import numpy as np
 
 import exo_design as ex
-from exo_design import review, review_plots
+from exo_design.report import review, review_plots
 
 des = ex.load_design(design)
 cert = ex.certify(des)

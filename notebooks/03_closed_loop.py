@@ -26,8 +26,8 @@ fast = False
 
 # %%
 import exo_design as ex
-from exo_design import plotting, review, review_plots
-from exo_design.claims import claims_table, evaluate_claims
+from exo_design.report import plotting, review, review_plots
+from exo_design.report.claims import claims_table, evaluate_claims
 
 runs = review.load_runs(runs_dir, ["paper", "paper-no-adaptation"], design=ex.load_design(design), fast=fast,
                         horizon=5.0 if fast else None)

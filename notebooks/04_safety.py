@@ -27,7 +27,7 @@ fast = False
 
 # %%
 import exo_design as ex
-from exo_design import review, review_plots
+from exo_design.report import review, review_plots
 
 sc = ex.load_scenario(scenario, ["horizon=6.0"] if fast else [])
 both = review.supervisor_comparison(sc, design=ex.load_design(design))

@@ -26,8 +26,8 @@ campaign_dir = "reports/campaign"
 fast = False
 
 # %%
-from exo_design import campaign_plots, review
 from exo_design.campaign import campaign_table, load_campaign, load_rows, run_campaign
+from exo_design.report import campaign_plots, review
 
 camp = load_campaign(campaign, [f"runs={4 if fast else runs}"] + (["scenario_set=['horizon=7.0']"] if fast else []))
 rows = load_rows(campaign_dir, camp) if not fast else run_campaign(camp, campaign_dir + "-fast", workers=0)

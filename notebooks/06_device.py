@@ -26,7 +26,8 @@ fast = False
 
 # %%
 import exo_design as ex
-from exo_design import noise, review, review_plots
+from exo_design import noise
+from exo_design.report import review, review_plots
 
 des = ex.load_design(design)
 cert = ex.certify(des)

@@ -38,8 +38,8 @@ def test_the_readme_python_snippet_runs():
 
 
 def test_simulate_and_claims_say_the_same_in_the_same_words():
-    from exo_design.claims import evaluate_claims
     from exo_design.cli import _metrics_lines
+    from exo_design.report.claims import evaluate_claims
     from exo_design.sim import load_scenario, simulate
 
     adaptive = simulate(scenario=load_scenario("paper", ["horizon=6.0"]))

@@ -1,4 +1,5 @@
-"""Every notebook executes with its fast parameters, and the PDF report builds from them."""
+"""Every notebook executes with its fast parameters, and the PDF report builds from them: the summary
+first, the sections, the appendix; its tables read as tables; the comparison of two designs builds too."""
 
 from __future__ import annotations
 
@@ -14,29 +15,40 @@ import pytest
 from conftest import REPO
 
 NOTEBOOKS = sorted((REPO / "notebooks").glob("*.py"))
+REPORT_NOTEBOOKS = [p for p in NOTEBOOKS if p.stem[:2].isdigit()]  # the explorer is interactive: not in the PDF
+
+
+def _execute(path, build, **params):
+    nb = jupytext.read(path)
+    src = build / f"{path.stem}.source.ipynb"
+    nbformat.write(nb, src)
+    dst = build / f"{path.stem}.ipynb"
+    papermill.execute_notebook(str(src), str(dst), parameters={"fast": True, **params}, progress_bar=False,
+                               cwd=str(REPO))  # fmt: skip
+    return dst
 
 
 @pytest.fixture(scope="module")
 def executed(tmp_path_factory):
-    """Execute every notebook once (fast); name -> executed notebook path."""
+    """Execute every notebook once (fast); name -> executed notebook path. The explorer apart (not in the PDF)."""
     build = tmp_path_factory.mktemp("build")
     out = {}
     for path in NOTEBOOKS:
-        nb = jupytext.read(path)
-        src = build / f"{path.stem}.source.ipynb"
-        nbformat.write(nb, src)
-        dst = build / f"{path.stem}.ipynb"
-        params = {"fast": True}
+        params = {}
         if path.stem == "05_robustness":
             params["campaign_dir"] = str(build / "campaign")
-        papermill.execute_notebook(str(src), str(dst), parameters=params, progress_bar=False, cwd=str(REPO))
-        out[path.stem] = dst
+        if path.stem in ("00_summary", "07_compare"):
+            params["check_dir"] = str(build / "check")  # none there: computed
+        if path.stem == "explore":
+            out[path.stem] = _execute(path, tmp_path_factory.mktemp("explore"), **params)
+        else:
+            out[path.stem] = _execute(path, build, **params)
     return build, out
 
 
-def test_there_are_the_seven_notebooks():
-    assert [p.stem for p in NOTEBOOKS] == ["01_model", "02_gains", "03_closed_loop", "04_safety", "05_robustness",
-                                          "06_device", "07_tuned"]
+def test_there_are_the_report_notebooks_and_the_explorer():
+    assert [p.stem for p in NOTEBOOKS] == ["00_summary", "01_model", "02_gains", "03_closed_loop", "04_safety",
+                                          "05_robustness", "06_device", "07_compare", "08_appendix", "explore"]
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
@@ -55,29 +67,107 @@ def test_notebooks_execute_without_errors(executed):
         errors = [o for c in nb.cells for o in c.get("outputs", []) if o.get("output_type") == "error"]
         assert not errors, name
         figures = sum("image/png" in o.get("data", {}) for c in nb.cells for o in c.get("outputs", []))
-        assert figures >= 1, name
+        widgets = sum("application/vnd.jupyter.widget-view+json" in o.get("data", {}) for c in nb.cells
+                      for o in c.get("outputs", []))  # fmt: skip
+        if name == "explore":
+            assert widgets >= 1, name
+        elif name not in ("00_summary", "08_appendix"):  # text only: the summary and the reference tables
+            assert figures >= 1, name
 
 
-def test_the_pdf_report_builds_and_holds_what_it_should(executed, tmp_path):
+def _pdf_text(pdf, *args):
+    return subprocess.run(["pdftotext", *args, str(pdf), "-"], capture_output=True, text=True, check=True).stdout
+
+
+def _render(build, pdf, design="paper"):
     if not shutil.which("xelatex") or not shutil.which("pdftotext"):
         pytest.fail("xelatex and pdftotext are needed (make test installs them: tools/ensure_tex.sh)")
-    build, _ = executed
-    pdf = tmp_path / "report.pdf"
-    r = subprocess.run([sys.executable, "-m", "exo_design.report", str(build), str(pdf), "--design", "paper",
+    r = subprocess.run([sys.executable, "-m", "exo_design.report", str(build), str(pdf), "--design", design,
                         "--scenarios", "paper"], capture_output=True, text=True)  # fmt: skip
     assert r.returncode == 0, r.stderr[-3000:]
+    return pdf
+
+
+@pytest.fixture(scope="module")
+def report(executed, tmp_path_factory):
+    build, _ = executed
+    return _render(build, tmp_path_factory.mktemp("pdf") / "report.pdf")
+
+
+def test_the_pdf_report_builds_and_holds_what_it_should(report):
+    pdf = report
     info = subprocess.run(["pdfinfo", str(pdf)], capture_output=True, text=True, check=True).stdout
     pages = int(re.search(r"Pages:\s+(\d+)", info).group(1))
     assert 10 <= pages <= 80, pages
-    text = subprocess.run(["pdftotext", str(pdf), "-"], capture_output=True, text=True, check=True).stdout
+    text = _pdf_text(pdf)
     for title in ("Contents", "The exoskeleton model", "Gains and certificate", "experiment", "Safety", "Robustness",
                   "Audit against the derivation from link data", "claims against the measurements",
-                  "The controller on the device", "Tuned design"):  # fmt: skip
+                  "The controller on the device", "Design against baseline", "Reference tables"):  # fmt: skip
         assert title in text, title
     cert = subprocess.run([sys.executable, "-m", "exo_design.cli", "certify", "paper"], capture_output=True, text=True)
     eps = re.search(r"eps\* \(casadi\)\s+(\S+)", cert.stdout).group(1)
     assert eps in text, f"the certified eps* {eps} is not in the report"
     assert "ε" in text and "θ" in text  # Greek letters survive in the prose
     assert "exo_design version" in text and "git commit" in text
-    log = (tmp_path / "latex" / "report.log").read_text(errors="replace")
+    log = (pdf.parent / "latex" / "report.log").read_text(errors="replace")
     assert "Missing character" not in log
+
+
+def _pages(pdf):
+    return _pdf_text(pdf).split("\f")
+
+
+def test_the_summary_comes_first_and_fits_in_two_pages(report):
+    pages = _pages(report)
+    assert "design review" in pages[0] and "git commit" in pages[0]  # the title page
+    assert pages[1].lstrip().startswith("Summary"), pages[1][:200]
+    contents = next(i for i, p in enumerate(pages) if p.lstrip().startswith("Contents"))
+    assert contents in (2, 3), f"the summary takes {contents - 1} pages"
+    summary = "\n".join(pages[1:contents])
+    for part in ("Design", "Verdict:", "Lemma 1", "LMI", "sampled loop", "Certified ε window", "Requirements",
+                 "worst value", "tracking", "observer", "The paper’s claims", "Findings that count", "dead zone",
+                 "Gains and certificate", "Design against baseline"):  # fmt: skip
+        assert part in summary, part
+    # The long reference tables are in the appendix, after every section.
+    body = "\n".join(pages[contents + 1:])
+    appendix = body.index("The long tables the sections refer to")
+    assert body.index("Design against baseline") < appendix
+    assert "Explicit constants: printed" in body[appendix:] and "Explicit constants: printed" not in body[:appendix]
+    assert "Model forms at the reference states" in body[appendix:]
+
+
+def test_no_table_number_runs_into_its_neighbour(executed, report):
+    # Every number-only cell of every table the notebooks show is a whole word of the PDF's text: a
+    # cell squeezed into its neighbour would come out glued to it ("0.0004322880.00043").
+    from exo_design.report.typeset import table_numbers
+
+    _, paths = executed
+    words = set(_pdf_text(report).replace("\u2212", "-").split())
+    cells = []
+    for path in paths.values():
+        nb = nbformat.read(path, as_version=4)
+        for c in nb.cells:
+            for o in c.get("outputs", []):
+                data = o.get("data", {})
+                if "text/latex" in data and "text/markdown" in data:
+                    cells += table_numbers(data["text/markdown"])
+    assert len(cells) > 300, len(cells)
+    missing = sorted({x for x in cells if x.replace(" %", "") not in words})
+    assert not missing, missing[:20]
+
+
+def test_the_comparison_report_builds(tmp_path):
+    # make report DESIGN=clinical-tuned BASELINE=paper at fast parameters: the summary and the comparison.
+    build = tmp_path / "build"
+    build.mkdir()
+    for stem in ("00_summary", "07_compare"):
+        params = {"design": "clinical-tuned", "check_dir": str(tmp_path / "check")}
+        if stem == "07_compare":
+            params["baseline"] = "paper"
+        _execute(REPO / "notebooks" / f"{stem}.py", build, **params)
+    text = _pdf_text(_render(build, tmp_path / "compare.pdf", design="clinical-tuned"))
+    assert "Design clinical-tuned" in text
+    assert "clinical-tuned under review, beside the baseline paper" in text
+    for row in ("ε* by Lemma 1", "ε* by the LMI", "sampled ε_min", "certified ε window", "every requirement"):
+        assert row in text, row
+    assert text.count("clinical-tuned") >= 6 and "Both designs on run" in text

@@ -257,7 +257,7 @@ def test_invalid_faults_exit_2(tmp_path):
 
 
 def test_claims_verdicts_follow_from_the_measurements(paper_run, fixed_run, tmp_path):
-    from exo_design.claims import claims_table, evaluate_claims
+    from exo_design.report.claims import claims_table, evaluate_claims
 
     claims = evaluate_claims(paper_run, fixed_run)
     by = {c.claim: c for c in claims}

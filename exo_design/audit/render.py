@@ -5,14 +5,16 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from ..fmt import fmt
 from ..io import atomic_write_json, atomic_write_text
 from . import AuditReport
 
-__all__ = ["to_markdown", "findings_table", "constants_table", "properties_table", "write_report", "summary_lines"]
+__all__ = ["to_markdown", "findings_table", "findings_brief",
+           "constants_table", "properties_table", "write_report", "summary_lines"]
 
 
 def _fmt(x: float | None, digits: int = 6) -> str:
-    return "-" if x is None else f"{x:.{digits}g}"
+    return "-" if x is None else fmt(x, digits=digits)
 
 
 def _plain(text: str, limit: int = 90) -> str:
@@ -53,6 +55,15 @@ def findings_table(report: AuditReport, limit: int = 60) -> str:
         entry = f"{f.entry} ({f.paper_symbols})" if f.paper_symbols else f.entry
         rows.append(f"| {f.id} | {f.form} | {_cell(entry, 80)} | {f.kind}{mark} | {_cell(f.printed, limit)} | "
                     f"{_cell(f.derived, limit)} | {_fmt(f.effect, 3)} {f.unit} |")  # fmt: skip
+    return "\n".join(rows) + "\n"
+
+
+def findings_brief(report: AuditReport) -> str:
+    """The findings without their expressions (id, form, entry, kind, effect), as Markdown."""
+    rows = ["| id | form | entry | kind | effect |", "|---|---|---|---|---|"]
+    for f in report.findings:
+        mark = "" if f.decided else " (undecided)"
+        rows.append(f"| {f.id} | {f.form} | {_cell(f.entry, 40)} | {f.kind}{mark} | {_fmt(f.effect, 3)} {f.unit} |")
     return "\n".join(rows) + "\n"
 
 

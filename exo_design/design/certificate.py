@@ -74,8 +74,8 @@ from .lemma1 import (
 from .linear import linear_check_many
 from .spec import Design, load_design, parse_design, parse_design_text
 
-__all__ = ["Certificate", "certify", "certify_many", "certify_cached", "verify", "SCHEMA", "VERIFY_RTOL",
-           "CONFIRM_RTOL"]  # fmt: skip
+__all__ = ["Certificate", "certify", "certify_many", "certify_cached", "verify", "trajectory_certificate", "SCHEMA",
+           "VERIFY_RTOL", "CONFIRM_RTOL"]  # fmt: skip
 
 SCHEMA = "exo_design.certificate/4"  # 2: provenance, confirmed verdicts; 3: the LMI; 4: the sampled check
 _PROOF_NAMES = {"lmi": "LMI", "lemma1": "Lemma 1"}
@@ -287,12 +287,13 @@ def certify_many(designs: Sequence[Design | str | Path]) -> list[Certificate]:
     return [cert for cert, _ in _certify_many(_resolve(designs))]
 
 
-def _certify_many(ds: list[Design], given: Sequence[Mapping[str, Any]] | None = None,
+def _certify_many(ds: list[Design], given: Sequence[Mapping[str, Any]] | None = None, *, lmi: bool = True,
                   ) -> list[tuple[Certificate, list[str]]]:  # fmt: skip
     """The certificates, and for each what of its ``given`` LMI evidence did not verify.
 
     ``given`` (one ``lmi`` section per design, as read from certificates): the LMI is not solved
     again, its evidence is re-checked in float64 (:func:`~exo_design.design.lmi.lmi_section`).
+    ``lmi`` False: the LMI is not solved at all (:func:`trajectory_certificate`; never a verdict).
     """
     from .lmi import lmi_section
 
@@ -369,17 +370,21 @@ def _certify_many(ds: list[Design], given: Sequence[Mapping[str, Any]] | None = 
         reasons.append(f"the switching law reaches eps < eps* after {sw['switches_to_certified']} switch(es)")
         reasons = [r if r.startswith("Lemma 1") else f"Lemma 1: {r}" for r in reasons]
         top = lc.eps_max_stable if lc.eps_max_stable is not None else lc.eps_scan_max
-        section, problems = lmi_section(
-            (g.k1, g.k2), (g.l1, g.l2), c=des.c, v=des.v, rho_min=des.rho_min, rho_max=des.rho_max, top=top,
-            linear_limit=lc.eps_max_stable, eps0=des.eps0, a=des.a,
-            floor=e_star if unconfirmed is None else top * 1e-3, operating=des.eps,
-            linear_stable=lc.stable, given=None if given is None else given[i])  # fmt: skip
+        if lmi:
+            section, problems = lmi_section(
+                (g.k1, g.k2), (g.l1, g.l2), c=des.c, v=des.v, rho_min=des.rho_min, rho_max=des.rho_max, top=top,
+                linear_limit=lc.eps_max_stable, eps0=des.eps0, a=des.a,
+                floor=e_star if unconfirmed is None else top * 1e-3, operating=des.eps,
+                linear_stable=lc.stable, given=None if given is None else given[i])  # fmt: skip
+        else:
+            section, problems = {"eps_star": 0.0, "evidence": [], "verdict": "not computed",
+                                 "reasons": ["not solved: a trajectory certificate, never a verdict"]}, []  # fmt: skip
         reasons += [f"LMI: {r}" for r in section["reasons"]]
         verdicts = {"lemma1": "certified" if certified else "not certified", "lmi": section["verdict"]}
         sampled, sampled_ok, sampled_reasons = _sampled_section(des, g, top, e_star if unconfirmed is None else None,
                                                                 section["eps_star"])  # fmt: skip
         reasons += sampled_reasons
-        verdict = verdicts[des.by] if sampled_ok else "not certified"
+        verdict = (verdicts[des.by] if sampled_ok else "not certified") if lmi else "not computed"
         reasons.append(f"the verdict is that of the {_PROOF_NAMES[des.by]} ([check] by = \"{des.by}\")"
                        + ("" if sampled_ok else ", but the sampled loop is unstable at the operating eps: not certified"
                           ))  # fmt: skip
@@ -427,6 +432,18 @@ def _certify_many(ds: list[Design], given: Sequence[Mapping[str, Any]] | None = 
                                    "no verdict")  # fmt: skip
         out.append((Certificate(data=_freeze(json.loads(json.dumps(data, allow_nan=False)))), problems))
     return out
+
+
+def trajectory_certificate(design: Design) -> Certificate:
+    """What a run's trajectory depends on (gains, sigma, the switching law, the sampled check), without the LMI.
+
+    A run's signals depend only on these (unless its saturation is "auto", which reads the LMI's
+    evidence); the LMI enters only its certificate fields and metrics. So a caller that certifies
+    the design at the same time (the explorer, in another thread) can simulate with this and then
+    attach the full certificate (:meth:`~exo_design.sim.results.SimulationResult.with_certificate`).
+    Its verdict is "not computed": it is never a certificate of the design.
+    """
+    return _certify_many([design], lmi=False)[0][0]
 
 
 def certify(design: Design | str | Path) -> Certificate:

@@ -42,11 +42,21 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..config import check_keys, check_range, describe, get_number, get_range, get_string, read_input, shipped_names
+from ..config import (
+    check_keys,
+    check_range,
+    describe,
+    get_number,
+    get_range,
+    get_string,
+    number_list,
+    read_input,
+    shipped_names,
+)
 from ..errors import ConfigError
 
 __all__ = ["Design", "LIMITS", "PROOFS", "load_design", "parse_design", "parse_design_text", "shipped_designs",
-           "apply_overrides", "set_fields"]  # fmt: skip
+           "apply_overrides", "set_fields", "parse_saturation", "SATURATION_MAX"]  # fmt: skip
 
 # (low, high): the documented ranges of the design's numbers (README, "Limits").
 LIMITS: dict[str, tuple[float, float]] = {
@@ -368,8 +378,6 @@ def parse_design(doc: Mapping[str, Any], *, source: str, sha256: str = "", input
                           key="controller.observer_start")  # fmt: skip
     saturation = None
     if "saturation" in ct:
-        from ..sim.scenario import parse_saturation
-
         saturation = parse_saturation(ct["saturation"], source)
     about = doc.get("about", {})
     return Design(
@@ -437,6 +445,46 @@ def set_fields(
 def apply_overrides(doc: Mapping[str, Any], overrides: Iterable[str], *, source: str) -> dict[str, Any]:
     """:func:`set_fields` for design files (the sections of the design layout)."""
     return set_fields(doc, overrides, source=source, sections=_SECTIONS, partners=_GAIN_PARTNERS)
+
+
+#: The largest magnitude of a saturation level on u (rad/s^2) a design or scenario may give.
+SATURATION_MAX = 1e9
+
+
+def _levels(v: Any, *, file: str, key: str, n: int = 5) -> tuple[float, ...]:
+    """A number or a list of ``n`` finite numbers of magnitude <= SATURATION_MAX."""
+    out = number_list(v, n, file=file, key=key)
+    big = [x for x in out if abs(x) > SATURATION_MAX]
+    if big:
+        raise ConfigError(f"expected magnitudes <= {SATURATION_MAX:g}, found {big[0]!r}", file=file, key=key)
+    return out
+
+
+def parse_saturation(raw: Any, source: str,
+                     key: str = "controller.saturation") -> tuple[tuple[float, ...] | None, bool]:  # fmt: skip
+    """``[controller] saturation``: levels on u (a number or 5, rad/s^2), "auto" (the estimates, from the
+    certified region), or a table {u = .., estimates = "auto"} for both; as (u levels or None, auto)."""
+    if isinstance(raw, str):
+        if raw != "auto":
+            raise ConfigError(f'expected "auto", levels on u in rad/s^2 (a number or 5) or a table {{u = .., '
+                              f'estimates = "auto"}}, found {raw!r}', file=source, key=key)  # fmt: skip
+        return None, True
+    table = raw if isinstance(raw, Mapping) else {"u": raw}
+    check_keys(table, file=source, where=key, optional={"u", "estimates"})
+    auto = False
+    if "estimates" in table:
+        if table["estimates"] not in ("auto", "none"):
+            raise ConfigError(f'expected "auto" or "none", found {describe(table["estimates"])}', file=source,
+                              key=f"{key}.estimates")  # fmt: skip
+        auto = table["estimates"] == "auto"
+    u = None
+    if "u" in table:
+        u = _levels(table["u"], file=source, key=f"{key}.u")
+        if any(not x > 0 for x in u):
+            raise ConfigError(f"expected levels > 0 (rad/s^2), found {list(u)}", file=source, key=f"{key}.u")
+    if u is None and not auto:
+        raise ConfigError('expected u levels or estimates = "auto"', file=source, key=key)
+    return u, auto
 
 
 def load_design(design: str | Path, overrides: Iterable[str] = ()) -> Design:

@@ -195,7 +195,8 @@ def _locate(
 
 
 def simulate(*, design: Any = None, scenario: Scenario, progress: Callable[[float, float], None] | None = None,
-             compile_c: bool = True, parametric_plant: bool | None = None) -> SimulationResult:  # fmt: skip
+             compile_c: bool = True, parametric_plant: bool | None = None,
+             certificate: Any = None) -> SimulationResult:  # fmt: skip
     """Simulate a scenario.
 
     Parameters
@@ -210,6 +211,9 @@ def simulate(*, design: Any = None, scenario: Scenario, progress: Callable[[floa
     parametric_plant : bool, optional
         Read the plant's constants at run time, so that one compiled loop serves many plants (a
         campaign). Default: only when the scenario samples its plant.
+    certificate : Certificate, optional
+        The design's certificate, when the caller already has it (or a
+        :func:`~exo_design.design.certificate.trajectory_certificate`); default: certified here (cached).
 
     Returns
     -------
@@ -221,16 +225,16 @@ def simulate(*, design: Any = None, scenario: Scenario, progress: Callable[[floa
         When the integration fails or the state blows up (with the time and the state).
     """
     with signals.deferred():  # casadi is never interrupted mid-call; the loop checks after every window
-        return _simulate(design, scenario, progress, compile_c, parametric_plant)
+        return _simulate(design, scenario, progress, compile_c, parametric_plant, certificate)
 
 
 def _simulate(design: Any, scenario: Scenario, progress: Callable[[float, float], None] | None, compile_c: bool,
-              parametric_plant: bool | None) -> SimulationResult:  # fmt: skip
+              parametric_plant: bool | None, certificate: Any = None) -> SimulationResult:  # fmt: skip
     wall0 = _time.perf_counter()
     _check_memory(scenario)
     des = design if design is not None else scenario.design
     scenario = with_design(scenario, des)  # the design's [controller] settings, where it gives them
-    cert = _certify(des)
+    cert = certificate if certificate is not None else _certify(des)
     plant, ctrl = plant_model(scenario), controller_model(scenario)
     if scenario.implementation is not None:  # the controller sampled, as on the device
         from .sampled import simulate_sampled

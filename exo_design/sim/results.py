@@ -107,6 +107,17 @@ class SimulationResult:
         """A copy with ``metrics`` attached."""
         return dataclasses.replace(self, metrics=metrics)
 
+    def with_certificate(self, cert: Any) -> SimulationResult:
+        """A copy whose certificate fields (eps*, eps*_LMI, the LMI's eps, the deciding proof, the sampled
+        eps_min) are those of ``cert`` and whose metrics are recomputed with them (the signals are kept)."""
+        r = dataclasses.replace(self, eps_star=cert.eps_star, eps_star_lmi=cert.eps_star_lmi,
+                                lmi_eps=tuple(e["eps"] for e in cert["lmi"]["evidence"]),
+                                certified_by=str(cert["certified_by"]),
+                                eps_min_sampled=float(cert["sampled"]["eps_min"] or 0.0))  # fmt: skip
+        metrics = dict(self.metrics)
+        metrics.update(compute_metrics(r))
+        return r.with_metrics(metrics)
+
     # files ------------------------------------------------------------------------------------
     def _switch_series(self) -> dict[str, tuple[np.ndarray, dict[str, str]]]:
         sw = self.switches

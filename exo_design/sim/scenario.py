@@ -51,8 +51,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..config import check_keys, describe, get_number, get_range, get_string, read_input, shipped_names
-from ..design.spec import Design, load_design, parse_design, set_fields
+from ..config import check_keys, describe, get_number, get_range, get_string, number_list, read_input, shipped_names
+from ..design.spec import SATURATION_MAX, Design, load_design, parse_design, parse_saturation, set_fields
 from ..errors import ConfigError
 from ..parameters import load_parameters
 
@@ -77,7 +77,7 @@ LIMITS: dict[str, tuple[float, float]] = {
     "solver.reltol": (1e-13, 1e-3),
     "solver.abstol": (1e-16, 1e-3),
     "supervisor": (0.0, 1e9),  # eps, dead_zone, bound, mu_track, eps_min
-    "saturation": (0.0, 1e9),  # rad/s^2: the bound on the control u per joint
+    "saturation": (0.0, SATURATION_MAX),  # rad/s^2: the bound on the control u per joint
     "implementation.sample_rate": (1.0, 1e6),  # Hz
     "implementation.delay": (0, 100),  # whole samples
     "implementation.resolution": (1e-12, 1.0),  # rad
@@ -210,17 +210,7 @@ def _vector_raw(table: Mapping[str, Any], key: str, *, file: str, where: str, n:
         if default is not None:
             return default
         raise ConfigError("missing", file=file, key=dotted)
-    v = table[key]
-    if isinstance(v, (int, float)) and not isinstance(v, bool):
-        v = [v] * n
-    if not isinstance(v, list) or len(v) != n:
-        raise ConfigError(f"expected a number or a list of {n} numbers, found {v!r}", file=file, key=dotted)
-    out = []
-    for x in v:
-        if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(float(x)):
-            raise ConfigError(f"expected finite numbers, found {x!r}", file=file, key=dotted)
-        out.append(float(x))
-    return tuple(out)
+    return number_list(table[key], n, file=file, key=dotted)
 
 
 def _reference(t: Any, file: str) -> Reference:
@@ -422,33 +412,6 @@ def parse_scenario(doc: Mapping[str, Any], *, source: str, base: Path | None = N
         abstol=tol["abstol"], window=tol["window"], max_switches=int(max_sw), source=source, sha256=sha256,
         implementation=implementation, saturation=saturation,
     )  # fmt: skip
-
-
-def parse_saturation(raw: Any, source: str,
-                     key: str = "controller.saturation") -> tuple[tuple[float, ...] | None, bool]:  # fmt: skip
-    """``[controller] saturation``: levels on u (a number or 5, rad/s^2), "auto" (the estimates, from the
-    certified region), or a table {u = .., estimates = "auto"} for both; as (u levels or None, auto)."""
-    if isinstance(raw, str):
-        if raw != "auto":
-            raise ConfigError(f'expected "auto", levels on u in rad/s^2 (a number or 5) or a table {{u = .., '
-                              f'estimates = "auto"}}, found {raw!r}', file=source, key=key)  # fmt: skip
-        return None, True
-    table = raw if isinstance(raw, Mapping) else {"u": raw}
-    check_keys(table, file=source, where=key, optional={"u", "estimates"})
-    auto = False
-    if "estimates" in table:
-        if table["estimates"] not in ("auto", "none"):
-            raise ConfigError(f'expected "auto" or "none", found {describe(table["estimates"])}', file=source,
-                              key=f"{key}.estimates")  # fmt: skip
-        auto = table["estimates"] == "auto"
-    u = None
-    if "u" in table:
-        u = _vector(table, "u", file=source, where=key, limit="saturation")
-        if any(not x > 0 for x in u):
-            raise ConfigError(f"expected levels > 0 (rad/s^2), found {list(u)}", file=source, key=f"{key}.u")
-    if u is None and not auto:
-        raise ConfigError('expected u levels or estimates = "auto"', file=source, key=key)
-    return u, auto
 
 
 def _whole(table: Mapping[str, Any], key: str, *, file: str, default: int) -> int:

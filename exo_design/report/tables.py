@@ -14,8 +14,9 @@ from typing import Any
 
 import numpy as np
 
-from .io import atomic_write_json, atomic_write_text
-from .parameters import ParameterSet, load_parameters
+from ..fmt import fmt
+from ..io import atomic_write_json, atomic_write_text
+from ..parameters import ParameterSet, load_parameters
 
 __all__ = [
     "Table",
@@ -59,7 +60,7 @@ class Table:
             if v is None:
                 return "-"
             if isinstance(v, float):
-                return f"{v:.{digits}g}"
+                return fmt(v, digits=digits)
             return str(v).replace("|", "\\|")
 
         lines = [f"**{self.title}**", "", "| " + " | ".join(self.columns) + " |"]
@@ -88,7 +89,7 @@ def constants_table(corrected: ParameterSet | None = None) -> Table:
 
 def reference_table(forms: Sequence[str] = ("full", "paper", "printed")) -> Table:
     """Each form's M, G and C qd at the reference states (their default parameter sets)."""
-    from .model import build_model
+    from ..model import build_model
 
     rows: list[tuple[Any, ...]] = []
     for form in forms:
@@ -116,7 +117,7 @@ def torus_table(forms: Sequence[str] = ("full", "paper", "printed"), n_grid: int
     """Smallest and largest eigenvalue of M over a grid of the (q2, q3) torus (q1 = q4 = q5 = 0)
     and over the whole wrist (q2, ..., q5 on a coarser grid), per form."""
     rows: list[tuple[Any, ...]] = []
-    from .model import build_model
+    from ..model import build_model
 
     grid = np.linspace(-np.pi, np.pi, n_grid)
     for form in forms:

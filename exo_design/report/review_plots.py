@@ -11,6 +11,7 @@ from .plotting import _faults, _figure
 __all__ = [
     "fig_min_eigenvalue", "fig_energy", "fig_t_minors", "fig_eps_vs_d", "fig_eps_map", "fig_linear_vs_lemma",
     "fig_tracking_all", "fig_supervisors", "fig_peaking", "fig_torque_limits", "fig_noise", "fig_saturation",
+    "fig_side_by_side",
 ]  # fmt: skip
 
 
@@ -192,3 +193,35 @@ def fig_saturation(runs: dict[str, Any], t_max: float = 2.0) -> Any:
     ax.set_ylabel(r"$\|\tau\|$ (N m)")
     ax.legend(fontsize=8)
     return fig
+
+
+def fig_side_by_side(runs: dict[str, Any], track_bound: float | None = None,
+                     torque_bound: Any = None) -> Any:  # fmt: skip
+    """Two (or more) designs on the same run: ||x1||, eps and the peak |tau_i| over its bound, overlaid."""
+    fig = _figure(7.0, 6.4)
+    axes = [fig.add_subplot(3, 1, i + 1) for i in range(3)]
+    for k, (name, r) in enumerate(runs.items()):
+        axes[0].plot(r.t, np.linalg.norm(r.x1, axis=1), lw=1.0, color=f"C{k}", label=name)
+        axes[1].plot(r.t, r.eps, lw=1.2, color=f"C{k}", label=f"{name} ({len(r.switches)} switches)")
+        if torque_bound is not None:
+            ratio = np.max(np.abs(r.tau) / np.asarray(torque_bound, dtype=float), axis=1)
+            axes[2].plot(r.t, ratio, lw=0.8, color=f"C{k}", label=name)
+        else:
+            axes[2].plot(r.t, np.linalg.norm(r.tau, axis=1), lw=0.8, color=f"C{k}", label=name)
+    first = next(iter(runs.values()))
+    for ax in axes:
+        _faults(ax, first)
+    if track_bound is not None:
+        axes[0].axhline(track_bound, color="k", lw=0.8, ls="--", label="tracking bound")
+    if torque_bound is not None:
+        axes[2].axhline(1.0, color="k", lw=0.8, ls="--", label="torque bound")
+    axes[0].set_yscale("log")
+    axes[1].set_yscale("log")
+    axes[0].set_ylabel(r"$\|x_1\|$ (rad)")
+    axes[1].set_ylabel(r"$\varepsilon$")
+    axes[2].set_ylabel(r"max$_i\,|\tau_i|$ / bound" if torque_bound is not None else r"$\|\tau\|$ (N m)")
+    axes[2].set_xlabel("t (s)")
+    for ax in axes:
+        ax.legend(fontsize=7, loc="upper right")
+    return fig
+

@@ -102,7 +102,7 @@ def fig_front(summary: dict[str, Any], trials: list[dict[str, Any]]) -> Any:
 
 def write_tune_figures(summary: dict[str, Any], trials: list[dict[str, Any]], out: str | Path) -> list[Path]:
     """The three figures as PNG and PDF into ``out``."""
-    from .io import atomic_write_with
+    from ..io import atomic_write_with
 
     paths = []
     for name, make in (("convergence", lambda: fig_convergence(summary)), ("margins", lambda: fig_margins(summary)),

@@ -18,7 +18,7 @@ __all__ = [
     "show", "show_table", "min_eigenvalue_grid", "energy_check", "t_minors", "eps_star_vs_d", "eps_star_map",
     "linear_vs_lemma", "lmi_evidence_table", "load_runs", "eps_min_table", "eps_min_runs", "saturation_table",
     "noise_table", "metrics_table", "supervisor_comparison", "EnergyCheck", "tune_record", "trials_from_netcdf",
-    "requirements_table", "check_side_by_side",
+    "requirements_table",
 ]  # fmt: skip
 
 
@@ -32,10 +32,10 @@ def show(fig: Any, caption: str) -> None:
 
 
 def show_table(markdown: str) -> None:
-    """Display a Markdown table (or any Markdown)."""
-    from IPython.display import Markdown, display
+    """Display Markdown; its tables also carry fitted LaTeX for the PDF (:mod:`.typeset`)."""
+    from .typeset import display_markdown
 
-    display(Markdown(markdown))
+    display_markdown(markdown)
 
 
 # -- the model ---------------------------------------------------------------------------------
@@ -46,7 +46,7 @@ def min_eigenvalue_grid(form: str = "paper", n: int = 73, block: slice = slice(0
 
     Returns (q2 grid, q3 grid, min eig of M, min eig of the arm block), kg m^2, on an n x n grid.
     """
-    from .model import build_model
+    from ..model import build_model
 
     g = np.linspace(-np.pi, np.pi, n)
     q = np.zeros((n, n, 5))
@@ -69,7 +69,7 @@ def energy_check(form: str = "full", horizon: float = 5.0, samples: int = 501) -
     """Integrate the unforced model from a swinging state (DOP853, rtol 1e-12) and track E = T + V."""
     from scipy.integrate import solve_ivp
 
-    from .model import build_model
+    from ..model import build_model
 
     model = build_model(form)
     x0 = np.array([0.3, 0.8, -0.5, 0.7, -0.6, 0.5, -0.3, 0.4, 1.0, -0.8])
@@ -94,7 +94,7 @@ def _norms(cert: Any) -> np.ndarray:
 
 def t_minors(cert: Any, eps: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """T11, T22 and det T of Lemma 1 along ``eps`` at the certificate's worst case (rho, c', d)."""
-    from .design.lemma1 import _functions
+    from ..design.lemma1 import _functions
 
     f = _functions()["T"]
     n = cert["norms"]
@@ -105,7 +105,7 @@ def t_minors(cert: Any, eps: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nda
 
 def eps_star_vs_d(design: Any, cert: Any, d: np.ndarray) -> np.ndarray:
     """The worst-case eps* (over rho and c') for each weight d."""
-    from .design.lemma1 import worst_case_many
+    from ..design.lemma1 import worst_case_many
 
     N = d.size
     e, _, _ = worst_case_many(np.repeat(_norms(cert)[None], N, axis=0), d, np.full(N, design.c),
@@ -115,7 +115,7 @@ def eps_star_vs_d(design: Any, cert: Any, d: np.ndarray) -> np.ndarray:
 
 def eps_star_map(cert: Any, c: np.ndarray, rho: np.ndarray) -> np.ndarray:
     """eps*(d, c, rho) at the certificate's d on a (c, rho) grid: shape (len(c), len(rho))."""
-    from .design.lemma1 import eps_star_casadi
+    from ..design.lemma1 import eps_star_casadi
 
     cc, rr = np.meshgrid(c, rho, indexing="ij")
     return eps_star_casadi(cert["d"], cc, rr, _norms(cert))
@@ -124,7 +124,7 @@ def eps_star_map(cert: Any, c: np.ndarray, rho: np.ndarray) -> np.ndarray:
 def lmi_evidence_table(design: Any, cert: Any) -> str:
     """The LMI's evidence per eps (Markdown): margin, the certified tracking bound and the simulated
     worst case of admissible deltas (:func:`~exo_design.design.lmi.worst_case_response`)."""
-    from .design.lmi import worst_case_response
+    from ..design.lmi import worst_case_response
 
     g = cert["gains"]
     seq = {round(x["eps"], 12): x["i"] for x in cert["lmi"]["sequence"]}
@@ -144,7 +144,7 @@ def linear_vs_lemma(design: Any, rates: np.ndarray) -> tuple[np.ndarray, np.ndar
     """For each uncertainty rate c: Lemma 1's certified eps*, eps*_LMI and the linear loop's largest stable eps."""
     import dataclasses
 
-    from .design.certificate import certify_many
+    from ..design.certificate import certify_many
 
     ds = [dataclasses.replace(design, c=float(c), eps=None) for c in rates]
     certs = certify_many(ds)
@@ -163,7 +163,7 @@ def load_runs(runs_dir: str | Path | None, scenarios: list[str], *, design: Any 
     """The results of ``scenarios``: read from ``runs_dir/<name>.nc`` when there (as written by
     ``make report``), simulated otherwise. A ``horizon`` (s) shortens each run for a fast review,
     but never to less than one second past its last fault (nor beyond its own horizon)."""
-    from .sim import load_result, load_scenario, simulate
+    from ..sim import load_result, load_scenario, simulate
 
     out = {}
     for name in scenarios:
@@ -215,7 +215,7 @@ def supervisor_comparison(scenario: Any, *, design: Any = None) -> dict[str, Any
     """The scenario with its tracking supervisor and with the paper's estimation supervisor."""
     import dataclasses
 
-    from .sim import simulate
+    from ..sim import simulate
 
     sup = scenario.supervisor
     est = dataclasses.replace(sup, kind="estimation", bound=None, eps_min=0.0)
@@ -232,7 +232,7 @@ def supervisor_comparison(scenario: Any, *, design: Any = None) -> dict[str, Any
 def eps_min_table(design: Any, cert: Any, rates: tuple[float, ...] = (100.0, 1000.0, 10000.0),
                   delays: tuple[int, ...] = (0, 1, 2)) -> str:  # fmt: skip
     """eps_min of the sampled loop (Markdown) for several rates and delays, the design's observer discretisation."""
-    from .design.sampled import eps_min_sampled
+    from ..design.sampled import eps_min_sampled
 
     g = cert["gains"]
     obs = cert["sampled"]["observer"]
@@ -250,8 +250,8 @@ def eps_min_table(design: Any, cert: Any, rates: tuple[float, ...] = (100.0, 100
 
 def eps_min_runs(design: Any, cert: Any, *, horizon: float = 20.0) -> str:
     """The paper loop with eps fixed at 0.8 and 1.25 eps_min, sampled as the certificate assumes (Markdown)."""
-    from .errors import SimulationError
-    from .sim import load_scenario, simulate
+    from ..errors import SimulationError
+    from ..sim import load_scenario, simulate
 
     sm = cert["sampled"]
     e = sm["eps_min"]
@@ -345,32 +345,4 @@ def requirements_table(req: Any) -> str:
         win = (f"from {q.settle:g} s, {q.recovery:g} s to recover after each fault" if windowed
                else "the whole run" if q.kind == "torque" else "the end of the run")  # fmt: skip
         rows.append(f"| {q.kind} | {what[q.kind]} | {b} | {win} |")
-    return "\n".join(rows) + "\n"
-
-
-def check_side_by_side(results: dict[str, Any]) -> str:
-    """Check results (:class:`~exo_design.requirements.CheckResult`, by label) side by side (Markdown)."""
-    labels = list(results)
-
-    def fmt(x: Any) -> str:
-        if x is None:
-            return "failed"
-        if isinstance(x, list):
-            return "max " + f"{max(x):.3g}" if len(x) == 5 else ", ".join(f"{v:.3g}" for v in x)
-        return f"{x:.3g}"
-
-    head = "| requirement | " + " | ".join(f"{lb}: worst value | {lb}: margin | {lb}: runs meeting it" for lb in labels)
-    rows = [head + " |", "|---|" + "---|---|---|" * len(labels)]
-    first = results[labels[0]]
-    for j, row in enumerate(first.table):
-        cells = []
-        for lb in labels:
-            r = results[lb].table[j]
-            cells += [fmt(r["worst_value"]), f"{r['worst_margin']:.3g}", f"{100 * r['fraction']:.0f} %"]
-        rows.append(f"| {row['requirement']} | " + " | ".join(cells) + " |")
-    cells = []
-    for lb in labels:
-        res = results[lb]
-        cells += ["", "", f"**{100 * res.fraction:.0f} %** ({'pass' if res.passed else 'fail'})"]
-    rows.append("| every requirement | " + " | ".join(cells) + " |")
     return "\n".join(rows) + "\n"

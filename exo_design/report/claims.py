@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from .sim.results import BOUND, SimulationResult, certified_phrase, settle_phrase
+from ..sim.results import BOUND, SimulationResult, certified_phrase, settle_phrase
 
 __all__ = ["Claim", "evaluate_claims", "claims_table", "claims_text", "run_claims"]
 
@@ -68,7 +68,7 @@ def evaluate_claims(adaptive: SimulationResult, fixed: SimulationResult) -> list
 
 def run_claims() -> tuple[list[Claim], SimulationResult, SimulationResult]:
     """Simulate the shipped scenarios and evaluate the claims."""
-    from .sim import load_scenario, simulate
+    from ..sim import load_scenario, simulate
 
     adaptive = simulate(scenario=load_scenario("paper"))
     fixed = simulate(scenario=load_scenario("paper-no-adaptation"))

@@ -3,7 +3,7 @@
 Used by ``make report``: ``python -m exo_design.report BUILD_DIR OUT.pdf [--design NAME]
 [--scenarios "a b"]`` joins the executed notebooks ``BUILD_DIR/NN_*.ipynb`` (not the
 ``*.source.ipynb`` inputs) in name order, hides the code, and renders them with the template in
-``exo_design/report_template`` (title page with the package version, the git commit and the
+``exo_design/report/template`` (title page with the package version, the git commit and the
 date; table of contents; numbered sections; captioned figures; DejaVu fonts, which have the Greek
 letters). XeLaTeX runs twice (for the contents) in ``BUILD_DIR/latex``, its log is kept there,
 and the PDF is moved into place only when the run succeeded. A failure prints the end of the log.
@@ -19,12 +19,12 @@ import subprocess
 import sys
 from pathlib import Path
 
-from .errors import ConfigError, ExoDesignError
-from .version import __version__
+from ..errors import ConfigError, ExoDesignError
+from ..version import __version__
 
 __all__ = ["executed_notebooks", "render_pdf", "main", "ReportError"]
 
-TEMPLATE_DIR = Path(__file__).parent / "report_template"
+TEMPLATE_DIR = Path(__file__).parent / "template"
 
 
 class ReportError(ExoDesignError):
@@ -51,7 +51,7 @@ def _git_commit() -> str:
 
 
 def render_pdf(notebooks: list[Path], out: str | Path, *, design: str = "paper", scenarios: str = "",
-               workdir: str | Path | None = None) -> Path:  # fmt: skip
+               workdir: str | Path | None = None, baseline: str = "paper") -> Path:  # fmt: skip
     """Join ``notebooks`` and render them to ``out`` (PDF, code hidden); returns ``out``."""
     import nbformat
     from nbconvert import LatexExporter
@@ -62,8 +62,10 @@ def render_pdf(notebooks: list[Path], out: str | Path, *, design: str = "paper",
         book.cells.extend(nb.cells)
     book.metadata["title"] = "exo_design design review"
     book.metadata["subtitle"] = "Adaptive output-feedback control of a 5-DOF upper-limb exoskeleton (Kang & Wang 2013)"
+    # The summary notebook places the contents after itself (the summary comes first, after the title).
+    book.metadata["contents_after_summary"] = Path(notebooks[0]).stem.startswith("00_summary")
     book.metadata["report_facts"] = {
-        "design": design, "scenarios": scenarios or "-", "exo_design version": __version__,
+        "design": design, "baseline": baseline, "scenarios": scenarios or "-", "exo_design version": __version__,
         "git commit": _git_commit(), "date": _dt.date.today().isoformat(),
     }  # fmt: skip
     exporter = LatexExporter(template_name="exo_report", extra_template_basedirs=[str(TEMPLATE_DIR)])
@@ -96,15 +98,17 @@ def render_pdf(notebooks: list[Path], out: str | Path, *, design: str = "paper",
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m exo_design.report BUILD_DIR OUT.pdf [--design NAME] [--scenarios "a b"]``."""
+    """``python -m exo_design.report BUILD_DIR OUT.pdf [--design NAME] [--baseline NAME] [--scenarios "a b"]``."""
     ap = argparse.ArgumentParser(prog="python -m exo_design.report", description=__doc__.splitlines()[0])
     ap.add_argument("build_dir")
     ap.add_argument("out")
     ap.add_argument("--design", default="paper")
+    ap.add_argument("--baseline", default="paper")
     ap.add_argument("--scenarios", default="")
     args = ap.parse_args(argv)
     try:
-        path = render_pdf(executed_notebooks(args.build_dir), args.out, design=args.design, scenarios=args.scenarios)
+        path = render_pdf(executed_notebooks(args.build_dir), args.out, design=args.design, scenarios=args.scenarios,
+                          baseline=args.baseline)
     except ConfigError as exc:
         print(f"exo_design.report: error: {exc}", file=sys.stderr)
         return 2

@@ -134,7 +134,7 @@ def write_figures(r: Any, out_dir: str | Path, formats: tuple[str, ...] = ("png"
     """Write every figure of :data:`FIGURES` in ``formats`` into ``out_dir``; return the paths."""
     import matplotlib.pyplot as plt
 
-    from .io import atomic_write_with
+    from ..io import atomic_write_with
 
     out = Path(out_dir)
     paths = []

@@ -7,8 +7,8 @@ from typing import Any
 
 import numpy as np
 
+from ..sim.results import BOUND
 from .plotting import _figure
-from .sim.results import BOUND
 
 __all__ = ["fig_error_distribution", "fig_torque_distribution", "fig_eps_reached", "fig_worst_runs",
            "write_campaign_figures"]  # fmt: skip
@@ -78,7 +78,7 @@ def write_campaign_figures(ds: Any, summary: Any, out: str | Path) -> list[Path]
                        ("eps_reached", fig_eps_reached), ("worst_runs", fig_worst_runs)):  # fmt: skip
         import matplotlib.pyplot as plt
 
-        from .io import atomic_write_with
+        from ..io import atomic_write_with
 
         path = outp / f"{name}.png"
         fig = make(ds, summary)
