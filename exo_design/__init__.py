@@ -1,10 +1,12 @@
 """exo_design: design, certify and review the adaptive output-feedback controller of a 5-DOF
 upper-limb rehabilitation exoskeleton (Kang & Wang, ISA Transactions 52 (2013) 844-852).
 
-Data flows one way::
+Data flows one way, and so do the imports (tests/test_layers.py)::
 
-    parameters -> model -> design (gains, Lyapunov, certificate) -> closed loop -> simulation
-               -> campaign -> report;   the CLI and the notebooks sit on top and own no logic.
+    base (version, errors, fmt, config, io, parameters) -> model (-> audit) -> design (gains,
+    Lyapunov, certificate) -> sim (closed loop, simulation) -> campaign, requirements, tune ->
+    report (summary, comparison, explorer, figures, PDF);   the CLI and the notebooks sit on top
+    and own no logic.
 
 The public API in five lines::
 

@@ -26,6 +26,7 @@ grid = 73
 
 # %%
 from exo_design.audit import render, run_audit
+from exo_design.fmt import fmt
 from exo_design.model.forms import FORM_BUILDERS
 from exo_design.report import review, review_plots, tables
 
@@ -64,7 +65,7 @@ review.show(review_plots.fig_min_eigenvalue(q2, q3, ev, arm, "paper"),
 # %%
 check = review.energy_check("full", horizon=1.0 if fast else 5.0)
 review.show(review_plots.fig_energy(check, "full"),
-            f"Energy of the unforced form 'full': relative drift {check.drift:.1e} over {check.t[-1]:g} s.")
+            f"Energy of the unforced form 'full': relative drift {fmt(check.drift, 'residual')} over {fmt(check.t[-1], digits=6)} s.")
 
 # %% [markdown]
 # ## Audit against the derivation from link data

@@ -29,6 +29,7 @@ fast = False
 import numpy as np
 
 import exo_design as ex
+from exo_design.fmt import fmt
 from exo_design.report import review, review_plots
 
 des = ex.load_design(design)
@@ -44,24 +45,24 @@ g, nm, sw, lc, lmi, sm = (cert["gains"], cert["norms"], cert["switching"], cert[
 review.show_table(f"""| quantity | value |
 |---|---|
 | design | {des.name} ({des.source}) |
-| poles of $A_K$, $A_L$ (per joint) | {", ".join(f"{z[0]:.4g}{z[1]:+.3g}j" if z[1] else f"{z[0]:.4g}" for z in cert['eigenvalues']['A_K'])}; {", ".join(f"{z[0]:.4g}{z[1]:+.3g}j" if z[1] else f"{z[0]:.4g}" for z in cert['eigenvalues']['A_L'])} |
-| controller gains $k_1, k_2$ | {g['k1']:.6g}, {g['k2']:.6g} |
-| observer gains $l_1, l_2$ | {g['l1']:.6g}, {g['l2']:.6g} |
-| $\\|P_K\\|$, $\\|P_L\\|$, $\\|K\\|$ | {nm['P_K']:.6g}, {nm['P_L']:.6g}, {nm['K']:.6g} |
-| $M$, $m$ | {cert['M']:.6g}, {cert['m']:.6g} |
-| $\\sigma$ | {cert['sigma']:.6g} |
-| Lyapunov residual | {cert['lyapunov_residual']:.2g} |
-| $\\varepsilon^*$ (casadi) | {cert.eps_star:.6g} |
-| $\\varepsilon^*$ (closed form) | {cert['eps_star_closed_form']:.6g} (relative difference {cert['eps_star_relative_difference']:.1g}) |
-| worst case $\\rho$, $c'$ | {cert['worst_rho']:.6g}, {cert['worst_c']:.6g} |
-| $d$ | {cert['d']:.6g}{' (optimised)' if cert['d_optimized'] else ''} |
-| switches to reach $\\varepsilon^*$ | {sw['switches_to_certified']} (from $\\varepsilon_0$ = {sw['eps0']:g}, $a$ = {sw['a']:g}) |
-| dead zone $2M\\varsigma$ | {sw['dead_zone_constant']:.6g} |
-| linear loop: largest stable $\\varepsilon$ | {"stable for every eps scanned" if lc['eps_max_stable'] is None else format(lc['eps_max_stable'], '.4g')} |
-| $\\varepsilon^*_{{\\mathrm{{LMI}}}}$ | {cert.eps_star_lmi:.6g} (relative resolution {lmi['resolution']}, {len(lmi['failures'])} solver failure(s) recorded) |
+| poles of $A_K$, $A_L$ (per joint) | {", ".join(f"{fmt(z[0], digits=4)} ± {fmt(abs(z[1]), digits=3)}j" if z[1] else f"{fmt(z[0], digits=4)}" for z in cert['eigenvalues']['A_K'])}; {", ".join(f"{fmt(z[0], digits=4)} ± {fmt(abs(z[1]), digits=3)}j" if z[1] else f"{fmt(z[0], digits=4)}" for z in cert['eigenvalues']['A_L'])} |
+| controller gains $k_1, k_2$ | {fmt(g['k1'], digits=6)}, {fmt(g['k2'], digits=6)} |
+| observer gains $l_1, l_2$ | {fmt(g['l1'], digits=6)}, {fmt(g['l2'], digits=6)} |
+| $\\|P_K\\|$, $\\|P_L\\|$, $\\|K\\|$ | {fmt(nm['P_K'], digits=6)}, {fmt(nm['P_L'], digits=6)}, {fmt(nm['K'], digits=6)} |
+| $M$, $m$ | {fmt(cert['M'], digits=6)}, {fmt(cert['m'], digits=6)} |
+| $\\sigma$ | {fmt(cert['sigma'], digits=6)} |
+| Lyapunov residual | {fmt(cert['lyapunov_residual'], digits=2)} |
+| $\\varepsilon^*$ (casadi) | {fmt(cert.eps_star, digits=6)} |
+| $\\varepsilon^*$ (closed form) | {fmt(cert['eps_star_closed_form'], digits=6)} (relative difference {fmt(cert['eps_star_relative_difference'], digits=1)}) |
+| worst case $\\rho$, $c'$ | {fmt(cert['worst_rho'], digits=6)}, {fmt(cert['worst_c'], digits=6)} |
+| $d$ | {fmt(cert['d'], digits=6)}{' (optimised)' if cert['d_optimized'] else ''} |
+| switches to reach $\\varepsilon^*$ | {sw['switches_to_certified']} (from $\\varepsilon_0$ = {fmt(sw['eps0'], digits=6)}, $a$ = {fmt(sw['a'], digits=6)}) |
+| dead zone $2M\\varsigma$ | {fmt(sw['dead_zone_constant'], digits=6)} |
+| linear loop: largest stable $\\varepsilon$ | {"stable for every eps scanned" if lc['eps_max_stable'] is None else fmt(lc['eps_max_stable'], digits=4)} |
+| $\\varepsilon^*_{{\\mathrm{{LMI}}}}$ | {fmt(cert.eps_star_lmi, digits=6)} (relative resolution {lmi['resolution']}, {len(lmi['failures'])} solver failure(s) recorded) |
 | switches to an $\\varepsilon$ certified by the LMI | {lmi['switches_to_certified']} |
-| sampled loop ({sm['sample_rate']:g} Hz, {sm['rate_from']}; delay {sm['delay']}; {sm['observer']} observer) | $\\varepsilon_{{\\min}}$ = {"none (stable over the scan)" if sm['eps_min'] is None else format(sm['eps_min'], '.4g')} |
-| certified $\\varepsilon$ window ({sm['window_proof']}) | {"empty" if sm['window'] is None else f"({sm['window'][0]:.4g}, {sm['window'][1]:.6g})"} |
+| sampled loop ({fmt(sm['sample_rate'], digits=6)} Hz, {sm['rate_from']}; delay {sm['delay']}; {sm['observer']} observer) | $\\varepsilon_{{\\min}}$ = {"none (stable over the scan)" if sm['eps_min'] is None else fmt(sm['eps_min'], digits=4)} |
+| certified $\\varepsilon$ window ({sm['window_proof']}) | {"empty" if sm['window'] is None else f"({fmt(sm['window'][0], digits=4)}, {fmt(sm['window'][1], digits=6)})"} |
 | verdicts | Lemma 1: {cert.verdicts['lemma1']}; LMI: {cert.verdicts['lmi']} |
 | verdict (by {cert['certified_by']}) | **{cert.verdict}** |
 """)
@@ -90,8 +91,8 @@ from exo_design.design.lemma1 import solve_lyapunov
 ly = solve_lyapunov(design_gains(des))
 idx = np.ix_([0, 5], [0, 5])
 review.show_table("| | $P_K$ | $P_L$ |\n|---|---|---|\n" + "\n".join(
-    f"| row {i + 1} | {ly.P_K[idx][i, 0]:.6g}, {ly.P_K[idx][i, 1]:.6g} | {ly.P_L[idx][i, 0]:.6g}, "
-    f"{ly.P_L[idx][i, 1]:.6g} |" for i in range(2)))
+    f"| row {i + 1} | {fmt(ly.P_K[idx][i, 0], digits=6)}, {fmt(ly.P_K[idx][i, 1], digits=6)} | {fmt(ly.P_L[idx][i, 0], digits=6)}, "
+    f"{fmt(ly.P_L[idx][i, 1], digits=6)} |" for i in range(2)))
 
 # %% [markdown]
 # ## $T(\varepsilon)$ and $\varepsilon^*$

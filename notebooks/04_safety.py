@@ -27,6 +27,7 @@ fast = False
 
 # %%
 import exo_design as ex
+from exo_design.fmt import fmt
 from exo_design.report import review, review_plots
 
 sc = ex.load_scenario(scenario, ["horizon=6.0"] if fast else [])
@@ -42,11 +43,11 @@ review.show(review_plots.fig_supervisors(both), f"Tracking error of '{sc.name}' 
 # %%
 rows = ["| metric | tracking supervisor | estimation supervisor |", "|---|---|---|"]
 for key in ("max_x1", "n_switches", "final_eps", "peak_observer_error"):
-    rows.append(f"| {key.replace('_', ' ')} | {both['tracking'].metrics[key]:.4g} | "
-                f"{both['estimation'].metrics[key]:.4g} |")
+    rows.append(f"| {key.replace('_', ' ')} | {fmt(both['tracking'].metrics[key], digits=4)} | "
+                f"{fmt(both['estimation'].metrics[key], digits=4)} |")
 for key in ("max_x1_after", "switches_after"):
-    rows.append(f"| {key.replace('_', ' ')} the fault | {both['tracking'].metrics['faults'][0][key]:.4g} | "
-                f"{both['estimation'].metrics['faults'][0][key]:.4g} |")
+    rows.append(f"| {key.replace('_', ' ')} the fault | {fmt(both['tracking'].metrics['faults'][0][key], digits=4)} | "
+                f"{fmt(both['estimation'].metrics['faults'][0][key], digits=4)} |")
 review.show_table("\n".join(rows))
 
 # %% [markdown]

@@ -27,6 +27,7 @@ fast = False
 
 # %%
 from exo_design.campaign import campaign_table, load_campaign, load_rows, run_campaign
+from exo_design.fmt import fmt, fmt_percent
 from exo_design.report import campaign_plots, review
 
 camp = load_campaign(campaign, [f"runs={4 if fast else runs}"] + (["scenario_set=['horizon=7.0']"] if fast else []))
@@ -38,10 +39,10 @@ review.show_table(f"""| quantity | value |
 |---|---|
 | campaign | {camp.name}: {camp.description} |
 | runs | {summary.runs} ({summary.failed} failed) |
-| within the 0.1 mm bound over the last 5 s | {100 * summary.within_bound:.1f} % |
-| final ε (min, median, max) | {summary.eps_reached[0]:.4g}, {summary.eps_reached[1]:.4g}, {summary.eps_reached[2]:.4g} |
-| certified ε* | {summary.eps_star:.4g}; {100 * summary.below_eps_star:.0f} % of the runs end below it |
-| worst runs (max ‖x₁‖ over the last 5 s) | {", ".join(f"{i}: {v:.3g} rad" for i, v in summary.worst)} |
+| within the 0.1 mm bound over the last 5 s | {fmt_percent(summary.within_bound, digits=1)} |
+| final ε (min, median, max) | {fmt(summary.eps_reached[0], digits=4)}, {fmt(summary.eps_reached[1], digits=4)}, {fmt(summary.eps_reached[2], digits=4)} |
+| certified ε* | {fmt(summary.eps_star, digits=4)}; {fmt_percent(summary.below_eps_star)} of the runs end below it |
+| worst runs (max ‖x₁‖ over the last 5 s) | {", ".join(f"{i}: {fmt(v, digits=3)} rad" for i, v in summary.worst)} |
 """)
 
 # %%

@@ -27,6 +27,7 @@ fast = False
 # %%
 import exo_design as ex
 from exo_design import noise
+from exo_design.fmt import fmt
 from exo_design.report import review, review_plots
 
 des = ex.load_design(design)
@@ -39,9 +40,9 @@ sm = cert["sampled"]
 # %%
 review.show_table(f"""| quantity | value |
 |---|---|
-| rate, delay, observer discretisation | {sm['sample_rate']:g} Hz ({sm['rate_from']}), {sm['delay']} sample(s), {sm['observer']} |
-| $\\varepsilon_{{\\min}}$ (sampled loop, both $\\rho$ vertices) | {"none" if sm['eps_min'] is None else format(sm['eps_min'], '.4g')} |
-| certified $\\varepsilon$ window ({sm['window_proof']}) | {"empty" if sm['window'] is None else f"({sm['window'][0]:.4g}, {sm['window'][1]:.6g})"} |
+| rate, delay, observer discretisation | {fmt(sm['sample_rate'], digits=6)} Hz ({sm['rate_from']}), {sm['delay']} sample(s), {sm['observer']} |
+| $\\varepsilon_{{\\min}}$ (sampled loop, both $\\rho$ vertices) | {"none" if sm['eps_min'] is None else fmt(sm['eps_min'], digits=4)} |
+| certified $\\varepsilon$ window ({sm['window_proof']}) | {"empty" if sm['window'] is None else f"({fmt(sm['window'][0], digits=4)}, {fmt(sm['window'][1], digits=6)})"} |
 """)
 review.show_table(review.eps_min_table(des, cert))
 

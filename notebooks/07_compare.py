@@ -32,6 +32,7 @@ fast = False
 
 # %%
 import exo_design as ex
+from exo_design.fmt import fmt, fmt_percent
 from exo_design.report import compare, review, review_plots, tune_plots
 from exo_design.requirements import load_requirements
 
@@ -90,8 +91,8 @@ if record is not None:
 | seed, population, generations | {s['seed']}, {s['population']}, {s['generations']} |
 | candidates evaluated (feasible) | {s['evaluations']} ({s['feasible_candidates']}) |
 | search runs per candidate | {s['search_runs']} (stopped at the first miss) |
-| smallest {s['objective']} value on the first search run, every other requirement met there | {s['best_objective_meeting_the_others']:.3g} |
-| held-out validation when tuned | {', '.join(f"{k}: {100 * v['fraction']:.0f} % of {v['runs']}" for k, v in s['validation'].items())} |
+| smallest {s['objective']} value on the first search run, every other requirement met there | {fmt(s['best_objective_meeting_the_others'], digits=3)} |
+| held-out validation when tuned | {', '.join(f"{k}: {fmt_percent(v['fraction'])} of {v['runs']}" for k, v in s['validation'].items())} |
 """)
     review.show(tune_plots.fig_front(summary, trials),
                 "The front: peak torque (over its bound, worst joint) against the tracking error on the first search "

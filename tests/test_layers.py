@@ -17,7 +17,7 @@ PACKAGE = REPO / "exo_design"
 
 #: Top-level module or subpackage of exo_design -> its layer (0 is the bottom).
 LAYERS: dict[str, int] = {
-    **dict.fromkeys(("version", "errors", "io", "config", "cache", "signals", "jit", "parameters", "data"), 0),
+    **dict.fromkeys(("version", "errors", "fmt", "io", "config", "cache", "signals", "jit", "parameters", "data"), 0),
     "model": 1,
     "audit": 2,
     "design": 3,

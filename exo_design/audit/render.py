@@ -17,6 +17,12 @@ def _fmt(x: float | None, digits: int = 6) -> str:
     return "-" if x is None else fmt(x, digits=digits)
 
 
+def _largest(c: object) -> float:
+    """The largest omitted term of an entry (0 when none is missing)."""
+    missing = getattr(c, "missing", ())
+    return max(abs(t.derived) for t in missing) if missing else 0.0
+
+
 def _plain(text: str, limit: int = 90) -> str:
     """A terminal cell: shortened, no Markdown escapes."""
     return text if len(text) <= limit else text[: limit - 3] + "..."
@@ -36,7 +42,8 @@ def summary_lines(report: AuditReport) -> list[str]:
     undecided = [f for f in report.findings if not f.decided]
     lines = [f"audit of the model forms against the derivation from {report.table}",
              f"constants recomputed from the link data: {len(report.constants.values)} of "
-             f"{len(report.constants.rows)} (largest residual {report.constants.residual_full:.2g} on M, G of 'full')",
+             f"{len(report.constants.rows)} (largest residual {fmt(report.constants.residual_full, 'residual')} "
+             "on M, G of 'full')",
              f"findings: {len(decided)} decided, {len(undecided)} undecided"]  # fmt: skip
     for f in report.findings:
         mark = "" if f.decided else " (undecided)"
@@ -73,8 +80,9 @@ def properties_table(report: AuditReport) -> str:
             "G a gradient |", "|---|---|---|---|---|---|"]  # fmt: skip
     for c in report.checks:
         yn = {True: "yes", False: "no"}
-        rows.append(f"| {c.form} | {yn[c.symmetric.holds]} | {c.positive_definite.deviation:.5g} | "
-                    f"{yn[c.skew.holds]} | {yn[c.velocity_torque.holds]} ({c.velocity_torque.deviation:.3g}) | "
+        rows.append(f"| {c.form} | {yn[c.symmetric.holds]} | {fmt(c.positive_definite.deviation, digits=5)} | "
+                    f"{yn[c.skew.holds]} | {yn[c.velocity_torque.holds]} "
+                    f"({fmt(c.velocity_torque.deviation, digits=3)}) | "
                     f"{yn[c.gradient.holds]} |")  # fmt: skip
     return "\n".join(rows) + "\n"
 
@@ -108,7 +116,7 @@ def to_markdown(report: AuditReport) -> str:
             "torque | G a gradient |", "|---|---|---|---|---|---|"]  # fmt: skip
 
     def prop(p) -> str:
-        return f"{'yes' if p.holds else 'no'} ({p.deviation:.3g})"
+        return f"{'yes' if p.holds else 'no'} ({fmt(p.deviation, digits=3)})"
 
     for c in report.checks:
         out.append(f"| {c.form} | {prop(c.symmetric)} | {prop(c.positive_definite)} | {prop(c.skew)} | "
@@ -130,11 +138,11 @@ def to_markdown(report: AuditReport) -> str:
             for c in structural:
                 sig = sum(t.significant for t in c.missing)
                 out.append(f"| {_cell(c.entry)} | {len(c.spurious)} | {len(c.missing)} ({sig}) | {len(c.wrong)} | "
-                           f"{c.effect:.3g} |")  # fmt: skip
+                           f"{fmt(c.effect, digits=3)} |")  # fmt: skip
             out.append("")
         if small:
             out.append(_cell("Omitted terms below 1 % of their equation (AKB's simplification): "
-                             + ", ".join(f"{c.entry} ({max(abs(t.derived) for t in c.missing) if c.missing else 0:.2g})"
+                             + ", ".join(f"{c.entry} ({fmt(_largest(c), digits=2)})"
                                          for c in small) + ".", 10**6))  # fmt: skip
             out.append("")
         for m in report.misplaced.get(form, ()):
@@ -143,7 +151,8 @@ def to_markdown(report: AuditReport) -> str:
         out.append("")
     rc = report.constants
     out += ["## Constants recomputed from the link data", "",
-            f"Stage residuals: M, G of 'full' {rc.residual_full:.3g}; C qd of 'paper' {rc.residual_paper:.3g}. "
+            f"Stage residuals: M, G of 'full' {fmt(rc.residual_full, digits=3)}; "
+            f"C qd of 'paper' {fmt(rc.residual_paper, digits=3)}. "
             f"Undetermined: {', '.join(rc.undetermined) or 'none'}.", "",
             "| constant | AKB | printed | corrected | tolerance | recomputed | corrected vs recomputed | within tol. | "
             "printed | determined by |", "|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip

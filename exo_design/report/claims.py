@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from ..fmt import fmt
 from ..sim.results import BOUND, SimulationResult, certified_phrase, settle_phrase
 
 __all__ = ["Claim", "evaluate_claims", "claims_table", "claims_text", "run_claims"]
@@ -45,23 +46,25 @@ def evaluate_claims(adaptive: SimulationResult, fixed: SimulationResult) -> list
         Claim("rates estimated", "in less than 10 s",
               settle_phrase(m, "estimate").split("; after")[0],
               "reproduced" if t_est is not None and t_est <= 10 else "not reproduced"),
-        Claim("eps re-adjusted after the fault", f"at t = {tf:g} s, eps is readjusted and stability recovered",
-              f"{sw_after} switch(es) after the fault; eps stays {adaptive.eps[-1]:.4g}; max ||x1|| after it "
-              f"{fault['max_x1_after']:.3g} rad" if fault else "no fault in the scenario",
+        Claim("eps re-adjusted after the fault",
+              f"at t = {fmt(tf, 'time')} s, eps is readjusted and stability recovered",
+              f"{sw_after} switch(es) after the fault; eps stays {fmt(adaptive.eps[-1], 'eps')}; max ||x1|| after it "
+              f"{fmt(fault['max_x1_after'], digits=3)} rad" if fault else "no fault in the scenario",
               "reproduced" if sw_after > 0 else "not reproduced"),
         Claim("the final eps certified (Theorem 1)", "the switching reaches an eps at which stability is guaranteed",
-              f"the adaptive run ends at eps {adaptive.eps[-1]:.4g}: {certified_phrase(m)}; without adaptation "
-              f"at {fixed.eps[-1]:.4g}: {certified_phrase(fixed.metrics)}",
+              f"the adaptive run ends at eps {fmt(adaptive.eps[-1], 'eps')}: {certified_phrase(m)}; without adaptation "
+              f"at {fmt(fixed.eps[-1], 'eps')}: {certified_phrase(fixed.metrics)}",
               "reproduced" if adaptive.certified_by in m["final_eps_certified_by"] else "not reproduced"),
         Claim("the 0.1 mm bound kept", "the tracking error bound is guaranteed in the stationary situation",
-              f"max ||x1|| over the last 5 s: {last_a:.3g} rad (bound {BOUND:g} rad)",
+              f"max ||x1|| over the last 5 s: {fmt(last_a, 'angle')} rad (bound {fmt(BOUND, 'angle')} rad)",
               "reproduced" if last_a <= BOUND else "not reproduced"),
         Claim("degraded tracking without adaptation (Fig. 16)", "q1 - q_d1 is worse without the mechanism",
-              f"max ||x1|| over the last 5 s: {last_f:.3g} rad without, {last_a:.3g} rad with adaptation",
+              f"max ||x1|| over the last 5 s: {fmt(last_f, 'angle')} rad without, {fmt(last_a, 'angle')} rad with "
+              "adaptation",
               "reproduced" if last_f > last_a else "not reproduced"),
         Claim("all signals bounded", "all the signals remain bounded during operation",
-              f"peak |tau| {max(adaptive.metrics['peak_abs_tau']):.4g} N m, peak ||x - x_hat|| "
-              f"{adaptive.metrics['peak_observer_error']:.4g} (observer peaking)",
+              f"peak |tau| {fmt(max(adaptive.metrics['peak_abs_tau']), digits=4)} N m, peak ||x - x_hat|| "
+              f"{fmt(adaptive.metrics['peak_observer_error'], digits=4)} (observer peaking)",
               "reproduced" if np.isfinite(adaptive.tau).all() else "not reproduced"),
     ]  # fmt: skip
 

@@ -5,7 +5,10 @@ actuator effectiveness rho, eps0 and the sample rate of the device; every change
 design (:func:`exo_design.design.certificate.certify`: Lemma 1, the LMI, the linear loop and the
 sampled loop) and simulates the paper's experiment for 5 s on the device at that rate (the
 sampled-data loop, one sample of delay). The outputs are the certificate's numbers, the eps window
-figure and the run's figure; each update's wall time is kept in :attr:`Explorer.timings` (s).
+figure and the run's figure (SVG: drawn in a millisecond); each update's wall time is kept in
+:attr:`Explorer.timings` (s). The proof runs in a second process while this one simulates
+(:meth:`Explorer.compute`), so an update takes about 0.3 s at 1 kHz (``benchmarks/run.py --only
+explore``).
 
 The explorer owns no numbers: :meth:`Explorer.design` is the design the sliders describe, and the
 outputs are what the package's certificate and simulation give for it, which the tests check.
@@ -13,6 +16,7 @@ outputs are what the package's certificate and simulation give for it, which the
 
 from __future__ import annotations
 
+import contextlib
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -222,7 +226,8 @@ class Explorer:
                 w.kill()
 
     def __del__(self) -> None:
-        self.close()
+        with contextlib.suppress(Exception):  # at interpreter exit the worker's pipes may be gone already
+            self.close()
 
     def _changed(self, _change: Any) -> None:
         self.update()

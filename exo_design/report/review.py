@@ -14,6 +14,8 @@ from typing import Any
 
 import numpy as np
 
+from ..fmt import fmt
+
 __all__ = [
     "show", "show_table", "min_eigenvalue_grid", "energy_check", "t_minors", "eps_star_vs_d", "eps_star_map",
     "linear_vs_lemma", "lmi_evidence_table", "load_runs", "eps_min_table", "eps_min_runs", "saturation_table",
@@ -134,9 +136,9 @@ def lmi_evidence_table(design: Any, cert: Any) -> str:
         worst = worst_case_response((g["k1"], g["k2"]), (g["l1"], g["l2"]), c=design.c, rho_min=design.rho_min,
                                   rho_max=design.rho_max, v=design.v, eps=e["eps"])  # fmt: skip
         i = seq.get(round(e["eps"], 12))
-        ratio = f"{e['tracking_bound'] / worst:.3g}" if worst > 0 else "-"
-        rows.append(f"| {e['eps']:.6g} | {'-' if i is None else i} | {e['margin']:.2g} | {e['tracking_bound']:.3g} "
-                    f"| {worst:.3g} | {ratio} |")  # fmt: skip
+        ratio = f"{fmt(e['tracking_bound'] / worst, digits=3)}" if worst > 0 else "-"
+        rows.append(f"| {fmt(e['eps'], digits=6)} | {'-' if i is None else i} | {fmt(e['margin'], digits=2)} | "
+                    f"{fmt(e['tracking_bound'], digits=3)} | {fmt(worst, digits=3)} | {ratio} |")  # fmt: skip
     return "\n".join(rows) + "\n"
 
 
@@ -183,7 +185,7 @@ def metrics_table(runs: dict[str, Any]) -> str:
     """The main metrics of several runs as a Markdown table (a column per run)."""
 
     def cell(x: Any) -> str:
-        return "never" if x is None else (f"{x:.4g}" if isinstance(x, float) else str(x))
+        return "never" if x is None else (f"{fmt(x, digits=4)}" if isinstance(x, float) else str(x))
 
     # The settle criterion of `exo-design simulate` and of the claims: stays below the bound from
     # the time shown on, until the first fault (or the end), and to the end.
@@ -206,7 +208,7 @@ def metrics_table(runs: dict[str, Any]) -> str:
     rows.append("| final ε certified by | " + " | ".join(
         ", ".join(names[x] for x in r.metrics.get("final_eps_certified_by", [])) or "neither proof"
         for r in runs.values()) + " |")  # fmt: skip
-    rows.append("| peak abs tau (N m) | " + " | ".join(", ".join(f"{x:.3g}" for x in r.metrics["peak_abs_tau"])
+    rows.append("| peak abs tau (N m) | " + " | ".join(", ".join(fmt(x, "torque") for x in r.metrics["peak_abs_tau"])
                                                      for r in runs.values()) + " |")  # fmt: skip
     return "\n".join(rows) + "\n"
 
@@ -243,8 +245,8 @@ def eps_min_table(design: Any, cert: Any, rates: tuple[float, ...] = (100.0, 100
         for d in delays:
             e = eps_min_sampled((g["k1"], g["k2"]), (g["l1"], g["l2"]), rho_min=design.rho_min, rho_max=design.rho_max,
                                 sample_rate=r, delay=d, observer=obs, eps_top=top).eps_min  # fmt: skip
-            cells.append("stable over the scan" if e is None else f"{e:.4g}")
-        rows.append(f"| {r:g} | " + " | ".join(cells) + " |")
+            cells.append("stable over the scan" if e is None else f"{fmt(e, digits=4)}")
+        rows.append(f"| {fmt(r, digits=6)} | " + " | ".join(cells) + " |")
     return "\n".join(rows) + "\n"
 
 
@@ -262,10 +264,10 @@ def eps_min_runs(design: Any, cert: Any, *, horizon: float = 20.0) -> str:
                                                    f"horizon={horizon!r}"])  # fmt: skip
         try:
             r = simulate(design=design, scenario=sc)
-            what = f"converges: max ‖x₁‖ over the last 5 s {r.metrics['max_x1_last_5s']:.3g} rad"
+            what = f"converges: max ‖x₁‖ over the last 5 s {fmt(r.metrics['max_x1_last_5s'], digits=3)} rad"
         except SimulationError as exc:
-            what = f"blows up at t = {exc.time:.3g} s"
-        rows.append(f"| {frac:g} eps_min = {frac * e:.4g} | {delay} | {what} |")
+            what = f"blows up at t = {fmt(exc.time, digits=3)} s"
+        rows.append(f"| {fmt(frac, digits=6)} eps_min = {fmt(frac * e, digits=4)} | {delay} | {what} |")
     return "\n".join(rows) + "\n"
 
 
@@ -275,8 +277,9 @@ def saturation_table(runs: dict[str, Any]) -> str:
             "|---|---|---|---|---|"]  # fmt: skip
     for name, r in runs.items():
         m = r.metrics
-        rows.append(f"| {name} | {', '.join(f'{x:.4g}' for x in m['peak_abs_tau'])} | {m['max_x1_last_5s']:.6g} | "
-                    f"{', '.join(f'{s.time:.4g}' for s in r.switches) or 'none'} | {r.eps[-1]:.4g} |")  # fmt: skip
+        taus = ", ".join(fmt(x, digits=4) for x in m["peak_abs_tau"])
+        times = ", ".join(fmt(s.time, digits=4) for s in r.switches) or "none"
+        rows.append(f"| {name} | {taus} | {fmt(m['max_x1_last_5s'], digits=6)} | {times} | {fmt(r.eps[-1], 'eps')} |")
     return "\n".join(rows) + "\n"
 
 
@@ -285,9 +288,9 @@ def noise_table(study: Any) -> str:
     rows = ["| ε (fixed) | RMS ‖x₁‖ (rad) | RMS ‖τ‖ (N m) |", "|---|---|---|"]
     for p in study.points:
         if p.stable:
-            rows.append(f"| {p.eps:.4g} | {p.x1_rms:.3g} | {p.tau_rms:.4g} |")
+            rows.append(f"| {fmt(p.eps, digits=4)} | {fmt(p.x1_rms, digits=3)} | {fmt(p.tau_rms, digits=4)} |")
         else:
-            rows.append(f"| {p.eps:.4g} | blew up at t = {p.blowup_time:.3g} s | |")
+            rows.append(f"| {fmt(p.eps, digits=4)} | blew up at t = {fmt(p.blowup_time, digits=3)} s | |")
     return "\n".join(rows) + "\n"
 
 
@@ -339,10 +342,10 @@ def requirements_table(req: Any) -> str:
             "observer": "$\\|x - \\hat{x}\\|$", "certified": "final $\\varepsilon$ in the certified window"}
     rows = ["| requirement | measures | bound | window |", "|---|---|---|---|"]
     for q in req.requirements:
-        b = (", ".join(f"{x:g}" for x in q.bound) if q.bound
+        b = (", ".join(f"{fmt(x, digits=6)}" for x in q.bound) if q.bound
              else "LMI evidence, above the sampled $\\varepsilon_{\\min}$")  # fmt: skip
         windowed = q.kind in ("tracking", "observer")
-        win = (f"from {q.settle:g} s, {q.recovery:g} s to recover after each fault" if windowed
+        win = (f"from {fmt(q.settle, 'time')} s, {fmt(q.recovery, 'time')} s to recover after each fault" if windowed
                else "the whole run" if q.kind == "torque" else "the end of the run")  # fmt: skip
         rows.append(f"| {q.kind} | {what[q.kind]} | {b} | {win} |")
     return "\n".join(rows) + "\n"

@@ -32,6 +32,10 @@ SECTIONS: dict[str, tuple[str, str]] = {
 }
 
 
+#: The unit of each requirement's bound and value (torque per joint; the observer error mixes rad and rad/s).
+UNITS = {"torque": "N m", "tracking": "rad", "observer": "rad, rad/s", "certified": "ε"}
+
+
 def _link(key: str) -> str:
     title, anchor = SECTIONS[key]
     return f"[→ {title}](#{anchor})"
@@ -97,11 +101,11 @@ def _requirement_lines(check: Any) -> list[str]:
     rows = [f"**Requirements** `{check.requirements}`: {check.runs} runs drawn with seed {check.seed}; "
             f"{fmt_percent(check.fraction)} of them meet every requirement (required "
             f"{fmt_percent(check.pass_fraction)}): **{'pass' if check.passed else 'fail'}**. {_link('compare')}",
-            "", "| requirement | bound | worst value | worst margin | runs meeting it |",
-            "|---|---|---|---|---|"]  # fmt: skip
+            "", "| requirement | unit | bound | worst value | worst margin | runs meeting it |",
+            "|---|---|---|---|---|---|"]  # fmt: skip
     for r in check.table:
-        rows.append(f"| {r['requirement']} | {value(r['bound'])} | {value(r['worst_value'])} | "
-                    f"{fmt(r['worst_margin'], 'margin')} | {fmt_percent(r['fraction'])} |")  # fmt: skip
+        rows.append(f"| {r['requirement']} | {UNITS.get(r['requirement'], '')} | {value(r['bound'])} | "
+                    f"{value(r['worst_value'])} | {fmt(r['worst_margin'], 'margin')} | {fmt_percent(r['fraction'])} |")
     return rows
 
 

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError
+from ..fmt import fmt
 from ..io import atomic_write_json, atomic_write_with
 from ..version import __version__
 
@@ -292,20 +293,20 @@ def settle_phrase(m: Mapping[str, Any], which: str = "x1") -> str:
     is one: the time from which the norm stays below its bound until the first fault (or the end).
     """
     if which == "x1":
-        name, bound = "||x1||", f"{m['bound']:g} rad"
+        name, bound = "||x1||", f"{fmt(m['bound'], digits=6)} rad"
         settle, first, end = m["settle_time_before_fault"], m["first_below_before_fault"], m["settle_time"]
     else:
-        name, bound = "||x - x_hat||", f"{m['estimation_bound']:g}"
+        name, bound = "||x - x_hat||", f"{fmt(m['estimation_bound'], digits=6)}"
         settle, first = m["estimation_settle_time_before_fault"], m["estimation_first_below_before_fault"]
         end = m["estimation_settle_time"]
-    until = f"until the fault at {m['first_fault']:g} s" if m["first_fault"] is not None else "to the end"
+    until = f"until the fault at {fmt(m['first_fault'], digits=6)} s" if m["first_fault"] is not None else "to the end"
     if settle is not None:
-        text = f"{name} stays below {bound} from {settle:.3g} s {until}"
+        text = f"{name} stays below {bound} from {fmt(settle, digits=3)} s {until}"
     else:
-        dip = f" (it first dips below at {first:.3g} s)" if first is not None else ""
+        dip = f" (it first dips below at {fmt(first, digits=3)} s)" if first is not None else ""
         text = f"{name} does not stay below {bound} {until}{dip}"
     if m["first_fault"] is not None:
-        after = f"stays below from {end:.3g} s" if end is not None else "never settles"
+        after = f"stays below from {fmt(end, digits=3)} s" if end is not None else "never settles"
         text += f"; after the fault: {after}"
     return text
 
@@ -326,9 +327,9 @@ def certified_phrase(m: Mapping[str, Any]) -> str:
     """How the metrics' final eps is certified, in words shared by the simulate CLI, the claims and the tables."""
     by = m.get("final_eps_certified_by", [])
     e_l, e_m = m["eps_star"], m.get("eps_star_lmi", 0.0)
-    lemma = "unbounded" if e_l is None or not math.isfinite(e_l) else f"{e_l:.4g}"
+    lemma = "unbounded" if e_l is None or not math.isfinite(e_l) else f"{fmt(e_l, digits=4)}"
     if not by:
-        return f"not certified (eps*_LMI {e_m:.4g}, Lemma 1's eps* {lemma})"
+        return f"not certified (eps*_LMI {fmt(e_m, digits=4)}, Lemma 1's eps* {lemma})"
     names = {"lmi": "the LMI", "lemma1": "Lemma 1"}
     text = "certified by " + " and ".join(names[x] for x in by)
     if "lemma1" not in by:
