@@ -45,7 +45,9 @@ def test_fmt_rounds_to_its_significant_digits(x, d):
     assert re.fullmatch(r"-?\d+(\.\d+)?(e-?\d+)?", text), text
     y = float(text)
     assert abs(y - x) <= 0.5 * 10.0 ** (math.floor(math.log10(abs(x))) - d + 1) * (1 + 1e-9) if x else y == 0
-    assert len(re.sub(r"e.*|[-.]", "", text).lstrip("0")) <= d
+    mantissa = re.sub(r"e.*", "", text).lstrip("-")
+    digits = mantissa.replace(".", "").lstrip("0") if "." in mantissa else mantissa.lstrip("0").rstrip("0")
+    assert len(digits) <= d, text  # no more digits shown than asked (an integer's trailing zeros are not digits)
 
 
 # -- typeset ---------------------------------------------------------------------------------------------------------
