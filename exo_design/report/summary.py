@@ -70,15 +70,16 @@ def _certificate_table(cert: dict[str, Any]) -> list[str]:
     op = cert.get("operating_eps")
     seq = cert["switching"]["eps_sequence"]
     rows = [
-        "| proof | ε* | verdict | what it covers |",
+        "| check | ε | verdict | the ε is |",
         "|---|---|---|---|",
-        f"| Lemma 1 (eq. 5) | {fmt(cert['eps_star'], 'eps')} | {v['lemma1']} | every ε < ε*, worst case "
-        f"ρ = {fmt(cert['worst_rho'])}, c' = {fmt(cert['worst_c'])} |",
-        f"| LMI (S-procedure) | {fmt(lmi['eps_star'], 'eps')} | {v['lmi']} | each ε with verified evidence |",
-        f"| linear loop | {fmt(cert['linear_check']['eps_max_stable'], 'eps')} | "
+        f"| Lemma 1 (eq. 5) | {fmt(cert['eps_star'], 'eps')} | {v['lemma1']} | ε*: every ε below it is certified "
+        f"(worst case ρ = {fmt(cert['worst_rho'])}, c' = {fmt(cert['worst_c'])}) |",
+        f"| the LMI (S-procedure) | {fmt(lmi['eps_star'], 'eps')} | {v['lmi']} | ε*_LMI: the first ε of its scan "
+        "without verified evidence |",
+        f"| the linear loop | {fmt(cert['linear_check']['eps_max_stable'], 'eps')} | "
         f"{'stable' if cert['linear_check']['stable'] else 'unstable'} | the largest stable ε (no proof passes it) |",
-        f"| sampled loop ({fmt(sm['sample_rate'], 'rate')} Hz, delay {sm['delay']}) | "
-        f"ε_min = {fmt(sm['eps_min'], 'eps')} | – | unstable below ε_min |",
+        f"| the sampled loop | {fmt(sm['eps_min'], 'eps')} | – | ε_min: unstable below it at "
+        f"{fmt(sm['sample_rate'], 'rate')} Hz, delay {sm['delay']} |",
     ]  # fmt: skip
     where = (f"operating ε = {fmt(op, 'eps')}." if op is not None else
              f"the switching law steps ε0 = {fmt(seq[0], 'eps')} down by a = {fmt(cert['switching']['a'])}.")
