@@ -15,7 +15,8 @@ from typing import Any
 from ..fmt import fmt, fmt_percent
 
 __all__ = ["Pair", "compared_pair", "labels", "bound_of", "check_for", "certificate_side_by_side", "worst_run",
-           "runs_of", "check_side_by_side", "gains_text", "ALTERNATIVE"]  # fmt: skip
+           "runs_of", "check_side_by_side", "gains_text", "window_text", "proof_name",
+           "ALTERNATIVE"]  # fmt: skip
 
 #: The design reviewed beside the baseline when the report's design is the baseline itself.
 ALTERNATIVE = "clinical-tuned"
@@ -90,17 +91,21 @@ def gains_text(gains: dict[str, Any], which: str) -> str:
                                 f"{fmt(p[0], 'ratio')} ± {fmt(abs(p[1]), 'ratio')}i" for p in gains[f"{which}_poles"])
 
 
-def _window(cert: dict[str, Any]) -> str:
+def proof_name(name: str | None) -> str:
+    """A proof's name in prose: "the LMI", "Lemma 1" (a certificate's ``certified_by``)."""
+    return {"lmi": "the LMI", "lemma1": "Lemma 1"}.get(name or "", "neither proof")
+
+
+def window_text(cert: dict[str, Any]) -> str:
+    """The certified eps window of a certificate and the proof bounding it: "(0.006661, 1.575) by the LMI"."""
     w = cert["sampled"].get("window")
     if not w:
         return "empty"
-    proof = "the LMI" if cert["sampled"]["window_proof"] == "lmi" else "Lemma 1"
-    return f"({fmt(w[0], 'eps')}, {fmt(w[1], 'eps')}) by {proof}"
+    return f"({fmt(w[0], 'eps')}, {fmt(w[1], 'eps')}) by {proof_name(cert['sampled']['window_proof'])}"
 
 
 def certificate_side_by_side(certs: dict[str, dict[str, Any]]) -> str:
     """The certificates (``certificate.json`` dicts, by label) side by side (Markdown)."""
-    names = {"lmi": "the LMI", "lemma1": "Lemma 1", None: "neither proof"}
 
     rows: list[tuple[str, Any]] = [
         ("controller", lambda c: gains_text(c["design"]["gains"], "controller")),
@@ -108,13 +113,13 @@ def certificate_side_by_side(certs: dict[str, dict[str, Any]]) -> str:
         ("c; ρ range", lambda c: "{}; [{}, {}]".format(*(fmt(c["design"]["uncertainty"][k])
                                                           for k in ("c", "rho_min", "rho_max")))),
         ("verdict", lambda c: c["verdict"]),
-        ("decided by", lambda c: names.get(c.get("certified_by"), str(c.get("certified_by")))),
+        ("decided by", lambda c: proof_name(c.get("certified_by"))),
         ("ε* by Lemma 1", lambda c: fmt(c["eps_star"], "eps")),
         ("ε* by the LMI", lambda c: fmt(c["lmi"]["eps_star"], "eps")),
         ("linear loop stable to ε", lambda c: fmt(c["linear_check"]["eps_max_stable"], "eps")),
         ("sampled ε_min", lambda c: f"{fmt(c['sampled']['eps_min'], 'eps')} "
                                     f"({fmt(c['sampled']['sample_rate'], 'rate')} Hz, delay {c['sampled']['delay']})"),
-        ("certified ε window", _window),
+        ("certified ε window", window_text),
         ("ε0, a", lambda c: f"{fmt(c['switching']['eps0'], 'eps')}, {fmt(c['switching']['a'])}"),
         ("σ", lambda c: fmt(c["sigma"], "ratio")),
     ]  # fmt: skip

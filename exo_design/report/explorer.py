@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..fmt import fmt
+from .compare import proof_name, window_text
 
 __all__ = ["Explorer", "ExplorerResult", "SLIDERS", "numbers_html", "svg_eps_window", "svg_run", "window_values"]
 
@@ -265,14 +266,13 @@ def numbers_html(res: ExplorerResult) -> str:
         return f"<p><b>{_html(res.error or 'no design')}</b></p>"
     c = res.certificate
     sm = c["sampled"]
-    window = sm.get("window")
     rows = [
-        ("verdict", f"{c['verdict']} (by {c.get('certified_by')})"),
+        ("verdict", f"{c['verdict']} (decided by {proof_name(c.get('certified_by'))})"),
         ("ε* by Lemma 1", fmt(c["eps_star"], "eps")),
         ("ε* by the LMI", fmt(c["lmi"]["eps_star"], "eps")),
         ("linear loop stable to ε", fmt(c["linear_check"]["eps_max_stable"], "eps")),
         ("sampled ε_min", f"{fmt(sm['eps_min'], 'eps')} at {fmt(sm['sample_rate'], 'rate')} Hz"),
-        ("certified window", f"({fmt(window[0], 'eps')}, {fmt(window[1], 'eps')})" if window else "empty"),
+        ("certified window", window_text(c)),
         ("σ", fmt(c["sigma"], "ratio")),
     ]
     if res.run is not None:

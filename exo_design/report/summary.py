@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from ..fmt import fmt, fmt_list, fmt_percent
-from .compare import gains_text
+from .compare import gains_text, proof_name, window_text
 
 __all__ = ["SECTIONS", "summary_markdown", "show_summary", "show_contents", "show_appendix_start"]
 
@@ -41,10 +41,6 @@ def _link(key: str) -> str:
     return f"[→ {title}](#{anchor})"
 
 
-def _proof(name: str | None) -> str:
-    return {"lmi": "the LMI", "lemma1": "Lemma 1"}.get(name or "", "neither proof")
-
-
 def _design_lines(cert: dict[str, Any]) -> list[str]:
     d = cert["design"]
     g, u, s = d["gains"], d["uncertainty"], d["switching"]
@@ -64,9 +60,7 @@ def _certificate_table(cert: dict[str, Any]) -> list[str]:
     v = cert["verdicts"]
     sm = cert["sampled"]
     lmi = cert["lmi"]
-    window = sm.get("window")
-    win = (f"({fmt(window[0], 'eps')}, {fmt(window[1], 'eps')}) by {_proof(sm.get('window_proof'))}" if window
-           else "empty")  # fmt: skip
+    win = window_text(cert)
     op = cert.get("operating_eps")
     seq = cert["switching"]["eps_sequence"]
     rows = [
@@ -83,7 +77,7 @@ def _certificate_table(cert: dict[str, Any]) -> list[str]:
     ]  # fmt: skip
     where = (f"operating ε = {fmt(op, 'eps')}." if op is not None else
              f"the switching law steps ε0 = {fmt(seq[0], 'eps')} down by a = {fmt(cert['switching']['a'])}.")
-    lines = [f"**Verdict: {cert['verdict']}**, decided by {_proof(cert.get('certified_by'))}. Certified ε window "
+    lines = [f"**Verdict: {cert['verdict']}**, decided by {proof_name(cert.get('certified_by'))}. Certified ε window "
              f"{win}; {where} {_link('certificate')}", "", *rows]  # fmt: skip
     if cert["verdict"] != "certified":
         lines += ["", "Not certified: " + "; ".join(cert.get("reasons", [])[:3]) + "."]
