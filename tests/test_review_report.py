@@ -321,3 +321,16 @@ def test_jupyterlab_serves_the_explorer_with_its_widgets():
     finally:
         proc.terminate()
         proc.wait(timeout=30)
+
+
+def test_the_dead_zone_finding_names_the_dead_zone_the_run_used():
+    # A design with its own [controller] dead_zone runs with it, so the finding must say so (not the paper's 2 M varsigma).
+    import exo_design as ex
+    from exo_design.report import review, summary
+
+    for name, phrase in (("clinical-tuned", "the design's dead zone (0.0154 rad)"),
+                         ("paper", "the paper's dead zone (constant 2Mς = 4.26)")):  # fmt: skip
+        cert = ex.certify(name).to_dict()
+        run = review.load_runs(None, ["paper"], design=ex.load_design(name), fast=True, horizon=5.0)["paper"]
+        md = summary.summary_markdown(cert, adaptive=run)
+        assert phrase in md, md[-600:]

@@ -140,8 +140,10 @@ def _findings(cert: dict[str, Any], audit: dict[str, Any] | None, adaptive: Any)
         faults = m.get("faults") or []
         if faults:
             f0 = faults[0]
-            out.append(f"- The dead zone: with the paper's dead zone (constant 2Mς = "
-                       f"{fmt(cert['switching']['dead_zone_constant'], 'ratio')}) the supervisor makes "
+            dz = (cert["design"].get("controller") or {}).get("dead_zone")
+            zone = (f"the design's dead zone ({fmt(dz, 'angle')} rad)" if dz is not None else
+                    f"the paper's dead zone (constant 2Mς = {fmt(cert['switching']['dead_zone_constant'], 'ratio')})")
+            out.append(f"- The dead zone: with {zone} the supervisor makes "
                        f"{f0['switches_after']} switch(es) after the fault at t = {fmt(m['first_fault'], 'time')} s; "
                        f"max ‖x₁‖ after it {fmt(f0['max_x1_after'], 'angle')} rad, {fmt(m['max_x1_last_5s'], 'angle')} "
                        f"rad over the last 5 s. {_link('experiment')}")  # fmt: skip
