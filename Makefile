@@ -17,7 +17,7 @@ BUILD := $(REPORTS)/build
 NOTEBOOKS := $(wildcard notebooks/[0-9][0-9]_*.py)
 # pip's notes about find-links folders absent on this machine are noise; everything else is shown.
 PIPFILTER := { grep -v "^WARNING: Location 'file://" || true; }
-PACKAGE_FILES := $(shell find exo_design -name '*.py' -o -name '*.toml' -o -name '*.j2' -o -name '*.json' 2>/dev/null)
+PACKAGE_FILES := $(shell find exo_design -name '*.py' -o -name '*.toml' -o -name '*.j2' -o -name '*.json' -o -name '*.urdf' 2>/dev/null)
 
 .PHONY: all venv test report bench lint clean tex help explore FORCE
 .DEFAULT_GOAL := help
@@ -81,7 +81,8 @@ NB_00_summary := -p design $(DESIGN) -p certificate $(REPORTS)/certificate.json 
   -p runs_dir $(RUNS) -p check_dir $(CHECKS) -p requirements $(REQUIREMENTS) -p runs $(TUNE_RUNS) -p fast False
 NB_07_compare := -p design $(DESIGN) -p baseline $(BASELINE) -p requirements $(REQUIREMENTS) -p check_dir $(CHECKS) \
   -p runs $(TUNE_RUNS) -p fast False
-NB_08_appendix := -p fast False
+NB_08_arm := -p scenario second-arm -p baseline $(BASELINE) -p fast False
+NB_09_appendix := -p fast False
 
 # Changes only when DESIGN or SCENARIOS change, so that a second `make report` redoes nothing.
 $(PARAMS): FORCE

@@ -47,6 +47,10 @@ Campaign (issue 7):
   and of 2 worker processes, after a warm-up campaign on the same cluster; the 2-worker figure
   beside the 1-worker one (target: at least 1.7 times, and at least 4 runs per second).
 
+Arm from URDF (issue 15, ``--only urdf``): the seven-joint second arm built from its URDF in a new
+process with an empty cache (parse, exact derivation, Christoffel C in the ring, translation to
+casadi), median of three, beside a warm start; target 60 s.
+
 Design explorer (issue 14, ``--only explore``):
 * one update of the explorer (``exo_design.report.explorer``: certify the sliders' design and run
   5 s of the paper's experiment sampled at the slider's rate), over a scripted tour of 16 slider
@@ -168,6 +172,29 @@ def bench_links(quick: bool) -> list[dict]:
          "baseline_name": "cold derivation", "target": 1.0},
         {"name": "exo-design audit, end to end", "unit": "s", "value": statistics.median(audit),
          "baseline": statistics.median(cold), "baseline_name": "cold derivation", "target": float("inf")},
+    ]  # fmt: skip
+
+
+def _urdf_start(cache: str) -> float:
+    """One new process building the seven-joint second arm from its URDF (s)."""
+    code = "import exo_design as ex; ex.build_model('links', links='exo_design/data/arms/second_arm.urdf')"
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-c", code], env=dict(os.environ, EXO_DESIGN_CACHE=cache), check=True, cwd=REPO)
+    return time.perf_counter() - t0
+
+
+def bench_urdf(quick: bool) -> list[dict]:
+    """Issue 15: the seven-joint arm given only as URDF, derived from a cold cache (target 60 s)."""
+    cold = []
+    for _ in range(1 if quick else 3):
+        with tempfile.TemporaryDirectory() as cold_dir:
+            cold.append(_urdf_start(cold_dir))
+    with tempfile.TemporaryDirectory() as warm_dir:
+        _urdf_start(warm_dir)
+        warm = statistics.median(_urdf_start(warm_dir) for _ in range(3 if quick else 5))
+    return [
+        {"name": "derive the 7-joint URDF arm, new process, cold", "unit": "s", "value": statistics.median(cold),
+         "baseline": warm, "baseline_name": "warm start from the cache", "target": 60.0},
     ]  # fmt: skip
 
 
@@ -627,7 +654,8 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", default=str(REPO / "reports" / "bench.json"))
     ap.add_argument("--quick", action="store_true", help="fewer repeats")
-    groups = {"start": bench_start, "fdyn": bench_fdyn, "links": bench_links, "certify": bench_certify,
+    groups = {"start": bench_start, "fdyn": bench_fdyn, "links": bench_links, "urdf": bench_urdf,
+              "certify": bench_certify,
               "sampled": bench_sampled,
               "simulate": bench_simulate, "simulate_cli": bench_simulate_cli, "campaign": bench_campaign,
               "explore": bench_explore}  # fmt: skip

@@ -47,14 +47,15 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _vector(text: str) -> list[float]:
-    """Parse five comma-separated numbers (no evaluation of expressions)."""
+    """Parse comma-separated numbers, one per joint (no evaluation of expressions; the command
+    checks the count against its model)."""
     parts = [p for p in text.replace(" ", "").split(",") if p]
     try:
         values = [float(p) for p in parts]
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected 5 comma-separated numbers, found {text!r}") from None
-    if len(values) != 5 or not all(abs(v) < float("inf") for v in values):
-        raise argparse.ArgumentTypeError(f"expected 5 finite comma-separated numbers, found {text!r}")
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, found {text!r}") from None
+    if not 1 <= len(values) <= 64 or not all(abs(v) < float("inf") for v in values):
+        raise argparse.ArgumentTypeError(f"expected 1 to 64 finite comma-separated numbers, found {text!r}")
     return values
 
 
@@ -93,9 +94,17 @@ def _cmd_model(args: argparse.Namespace) -> int:
     params = None
     if args.params:
         params = load_parameters(args.params, which="printed" if args.form == "printed" else "corrected")
-    model = build_model(args.form, params, links=args.links) if args.links else build_model(args.form, params)
-    q = np.asarray(args.q)
-    qd = np.asarray(args.qd)
+    if args.links or args.tip or args.lock:
+        model = build_model(args.form, params, links=args.links, tip=args.tip, locked=tuple(args.lock or ()))
+    else:
+        model = build_model(args.form, params)
+    n = model.n_joints
+    for name in ("q", "qd"):
+        given = getattr(args, name)
+        if given is not None and len(given) != n:
+            raise ConfigError(f"expected {n} numbers (the model has {n} joints), found {len(given)}", key=f"--{name}")
+    q = np.asarray(args.q) if args.q is not None else np.resize([0.5, 0.4, -0.9, 0.6, -0.7], n)
+    qd = np.asarray(args.qd) if args.qd is not None else np.resize([0.3, -0.2, 0.5, 0.1, -0.4], n)
     if args.params:
         check_inertia(model, file=args.params, key="constants", extra=[q])
     with np.errstate(all="ignore"):
@@ -103,7 +112,7 @@ def _cmd_model(args: argparse.Namespace) -> int:
                   "kinetic energy": model.kinetic(q, qd)}  # fmt: skip
         if model.has_potential:
             values["total energy"] = model.energy(q, qd)
-    check_finite(values, what=f"form {model.form!r} at q = {list(args.q)}", file=args.params, key="--q, --qd")
+    check_finite(values, what=f"form {model.form!r} at q = {q.tolist()}", file=args.params, key="--q, --qd")
     with np.printoptions(precision=6, suppress=True, linewidth=120):
         print(f"form {model.form!r}: {model.description}")
         print(f"q  = {q} rad\nqd = {qd} rad/s")
@@ -134,7 +143,7 @@ def _cmd_audit(args: argparse.Namespace) -> int:
     for path, field in ((args.json, "--json"), (args.markdown, "--markdown")):
         if path:
             check_output(path, field=field)
-    report = run_audit(args.links)
+    report = run_audit(args.links, tip=args.tip, locked=tuple(args.lock or ()))
     for line in summary_lines(report):
         print(line)
     for path in write_report(report, json_path=args.json, markdown_path=args.markdown):
@@ -481,7 +490,27 @@ def _cmd_forms(args: argparse.Namespace) -> int:
     for name, builder in FORM_BUILDERS.items():
         print(f"{name:8s} {builder().description}")
     print(f"{'links':8s} derived by the Lagrangian from a link table (modified DH; default: the shipped AKB PUMA 560, "
-          "joint 6 locked); --links FILE for another arm")  # fmt: skip
+          "joint 6 locked) or a URDF; --links FILE for another arm")  # fmt: skip
+    return EXIT_OK
+
+
+def _arm_arguments(s: argparse.ArgumentParser, lead: str) -> None:
+    """--links FILE, --tip LINK and --lock JOINT: an arm as a link table or a URDF."""
+    s.add_argument("--links", metavar="FILE", help=f"{lead}a link table TOML or a URDF file (default: the shipped AKB "
+                                                   "PUMA 560, joint 6 locked)")  # fmt: skip
+    s.add_argument("--tip", metavar="LINK", help="URDF: the link the chain ends at (when the tree branches)")
+    s.add_argument("--lock", action="append", metavar="JOINT", help="URDF: hold this joint at q = 0 (repeatable)")
+
+
+def _cmd_links(args: argparse.Namespace) -> int:
+    from .model.chain import load_arm
+    from .model.urdf import write_urdf
+
+    check_output(args.urdf, field="--urdf")
+    source = None if args.file in (None, "akb") else args.file
+    table = load_arm(source, tip=args.tip, locked=tuple(args.lock or ()))
+    out = write_urdf(table, args.urdf)
+    print(f"wrote {out} ({table.n_joints} moving joints, from {table.source})")
     return EXIT_OK
 
 
@@ -503,11 +532,21 @@ def _parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("model", help="evaluate a model form at one state")
     s.add_argument("form", help="full, paper, printed or links")
-    s.add_argument("--links", help="for the form links: a link table TOML (default: the shipped one)")
-    s.add_argument("--q", type=_vector, default=[0.5, 0.4, -0.9, 0.6, -0.7], help="joint angles, rad (5 numbers)")
-    s.add_argument("--qd", type=_vector, default=[0.3, -0.2, 0.5, 0.1, -0.4], help="joint rates, rad/s")
+    _arm_arguments(s, "for the form links: ")
+    s.add_argument("--q", type=_vector, help="joint angles, rad (one per joint; default 0.5, 0.4, -0.9, 0.6, -0.7, "
+                                              "repeated)")  # fmt: skip
+    s.add_argument("--qd", type=_vector, help="joint rates, rad/s (default 0.3, -0.2, 0.5, 0.1, -0.4, repeated)")
     s.add_argument("--params", help="a parameter TOML file (default: the shipped constants)")
     s.set_defaults(run=_cmd_model)
+
+    s = sub.add_parser("links", help="link tables and URDF: export an arm as URDF")
+    lsub = s.add_subparsers(dest="links_command", required=True, parser_class=_Parser)
+    e = lsub.add_parser("export", help="write a link table (or a URDF's chain) as URDF")
+    e.add_argument("file", nargs="?", help="a link table TOML or a URDF (default, or 'akb': the shipped AKB table)")
+    e.add_argument("--urdf", required=True, metavar="OUT", help="the URDF file to write")
+    e.add_argument("--tip", metavar="LINK", help="URDF input: the link the chain ends at")
+    e.add_argument("--lock", action="append", metavar="JOINT", help="URDF input: hold this joint at q = 0")
+    e.set_defaults(run=_cmd_links)
 
     s = sub.add_parser("forms", help="list the model forms")
     s.set_defaults(run=_cmd_forms)
@@ -593,7 +632,7 @@ def _parser() -> argparse.ArgumentParser:
     s.set_defaults(run=_cmd_tune)
 
     s = sub.add_parser("audit", help="audit the model forms against the derivation from link data")
-    s.add_argument("--links", help="a link table TOML (default: the shipped AKB PUMA 560, joint 6 locked)")
+    _arm_arguments(s, "the ground truth: ")
     s.add_argument("--json", metavar="FILE", help="write the whole report as JSON")
     s.add_argument("--markdown", metavar="FILE", help="write the whole report as Markdown")
     s.set_defaults(run=_cmd_audit)

@@ -156,6 +156,12 @@ def export_controller(design: Design, out_dir: str | Path, *, sample_rate: float
     from .model.core import build_model
     from .sim.sampled import controller_step_function
 
+    if design.joints != 5:
+        from .errors import ConfigError
+
+        raise ConfigError(f"the C export is of the paper's five-joint controller (its model is the corrected "
+                          f"printed one); this design is for {design.joints} joints", file=design.source,
+                          key="arm.joints")  # fmt: skip
     out = check_output_dir(out_dir, field="--out")
     cert = certify_cached(design)
     spec = _design_spec(design, cert, sample_rate, u_max=u_max, saturate_estimates=saturate_estimates)

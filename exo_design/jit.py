@@ -6,7 +6,10 @@ with the system C compiler (``$CC``, else ``cc``) and returns the library's func
 virtual machine on the package's kernels. The library is cached in the package cache
 (``<cache>/jit/<key>.so``), keyed by a hash of the function's casadi serialisation, the compiler
 command and the casadi version, and written atomically. Without a working compiler, or with
-``EXO_DESIGN_JIT=0``, the function is returned unchanged: slower, never wrong.
+``EXO_DESIGN_JIT=0``, the function is returned unchanged: slower, never wrong. So is a function
+of more than :data:`MAX_INSTRUCTIONS` operations (the closed loop of a seven-joint arm derived
+from URDF, some 25 MB of C that the compiler would take many minutes and gigabytes over); casadi's
+virtual machine runs it at once.
 """
 
 from __future__ import annotations
@@ -23,6 +26,9 @@ from typing import Any
 __all__ = ["compiled", "jit_enabled"]
 
 _FLAGS = ("-O2", "-shared", "-fPIC")
+#: Functions with more operations than this run in casadi's virtual machine (the paper's
+#: five-joint closed loop has some 10^4; a derived seven-joint arm's, about 10^6).
+MAX_INSTRUCTIONS = 50_000
 _lock = threading.Lock()
 _loaded: dict[str, Any] = {}
 
@@ -57,6 +63,12 @@ def compiled(f: Any, *, jacobian: bool = False) -> Any:
 
     cc = _compiler()
     if cc is None or not jit_enabled():
+        return f
+    try:
+        size = f.n_instructions()
+    except (RuntimeError, AttributeError):  # not an SX function: its size is unknown
+        size = 0
+    if size > MAX_INSTRUCTIONS:
         return f
     h = hashlib.sha256()
     for part in (f.serialize(), cc, " ".join(_FLAGS), ca.__version__, str(jacobian)):

@@ -95,8 +95,8 @@ def test_tables_writes_markdown_and_json(tmp_path):
     "args, needle",
     [
         (["model", "puma"], "full, paper, printed"),
-        (["model", "full", "--q", "1,2,3"], "5 finite comma-separated numbers"),
-        (["model", "full", "--q", "1,2,3,4,x"], "5 comma-separated numbers"),
+        (["model", "full", "--q", "1,2,3"], "expected 5 numbers (the model has 5 joints)"),
+        (["model", "full", "--q", "1,2,3,4,x"], "expected comma-separated numbers"),
         (["parameters", "--which", "best"], "invalid choice"),
         (["frobnicate"], "invalid choice"),
     ],

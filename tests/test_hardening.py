@@ -44,6 +44,12 @@ def files(tmp_path_factory):
     (d / "scen_missing_design.toml").write_text((Path(__file__).parents[1] / "exo_design/data/scenarios/nominal.toml")
                                                 .read_text().replace('design = "paper"', 'design = "no_such.toml"'))
     (d / "camp_missing_scenario.toml").write_text('scenario = "no_such.toml"\nruns = 2\n')
+    arm = (Path(__file__).parents[1] / "exo_design/data/arms/second_arm.urdf").read_text()
+    (d / "huge.urdf").write_text(arm.replace('<mass value="2.2"/>', '<mass value="1e308"/>'))
+    (d / "nan.urdf").write_text(arm.replace('<origin xyz="0 0 0.1" rpy="0 0 0"/>', '<origin xyz="nan 0 0.1" rpy="0 0 0"/>'))
+    (d / "tiny.urdf").write_text(arm.replace('ixx="0.012"', 'ixx="1e-300"'))
+    (d / "entity.urdf").write_text('<?xml version="1.0"?>\n<!DOCTYPE r [<!ENTITY a "aaaaaaaaaa">'
+                                   '<!ENTITY b "&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;">]>\n<robot name="&b;"><link name="x"/></robot>\n')
     return d
 
 
@@ -129,6 +135,22 @@ def _cases(f: Path) -> list[tuple[list[str], int, str]]:
         (["tune", "clinical", "--out", str(f / "t1"), "--set", "search.margin=nan"], 2, "search.margin"),
         (["tune", "clinical", "--out", str(f / "t1"), "--set", "pass_fraction=2"], 2, "pass_fraction"),
         (["tune", "clinical", "--out", str(f / "t1"), "--workers", "-1"], 2, "--workers"),
+        # arms from URDF (issue 15): extreme numbers, entities, unusable files, an n the design does not have
+        (["model", "links", "--links", str(f / "huge.urdf")], 2, "mass"),
+        (["model", "links", "--links", str(f / "nan.urdf")], 2, "joint 'shoulder_yaw'"),
+        (["model", "links", "--links", str(f / "tiny.urdf")], 2, "not positive definite"),
+        (["model", "links", "--links", str(f / "entity.urdf")], 2, "no joint moves"),
+        (["model", "links", "--links", str(f / "a_dir") + ".urdf"], 2, "cannot be read"),
+        (["model", "links", "--links", "/proc/self/mem.urdf"], 2, "cannot be read"),
+        (["links", "export", "--urdf", str(f / "a_dir")], 2, "--urdf"),
+        (["links", "export", "--urdf", "/proc/x.urdf"], 2, "--urdf"),
+        (["certify", "paper", "--set", "arm.joints=1e308"], 2, "arm.joints"),
+        (["certify", "paper", "--set", "arm.joints=0"], 2, "arm.joints"),
+        (["certify", "paper", "--set", 'arm.links="no_such.urdf"'], 2, "arm.links"),
+        (["simulate", "paper", "--quiet", "--set", "design=\"second-arm\""], 2, "design"),
+        (["simulate", "second-arm", "--quiet", "--set", "controller.perturb={mass = 1e308}"], 2,
+         "controller.perturb.mass"),
+        (["export", "second-arm", "--out", str(f / "x")], 2, "arm.joints"),
     ]  # fmt: skip
 
 

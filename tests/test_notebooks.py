@@ -48,7 +48,8 @@ def executed(tmp_path_factory):
 
 def test_there_are_the_report_notebooks_and_the_explorer():
     assert [p.stem for p in NOTEBOOKS] == ["00_summary", "01_model", "02_gains", "03_closed_loop", "04_safety",
-                                          "05_robustness", "06_device", "07_compare", "08_appendix", "explore"]
+                                          "05_robustness", "06_device", "07_compare", "08_arm", "09_appendix",
+                                          "explore"]
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
@@ -71,7 +72,7 @@ def test_notebooks_execute_without_errors(executed):
                       for o in c.get("outputs", []))  # fmt: skip
         if name == "explore":
             assert widgets >= 1, name
-        elif name not in ("00_summary", "08_appendix"):  # text only: the summary and the reference tables
+        elif name not in ("00_summary", "09_appendix"):  # text only: the summary and the reference tables
             assert figures >= 1, name
 
 
@@ -131,7 +132,10 @@ def test_the_summary_comes_first_and_fits_in_two_pages(report):
     # The long reference tables are in the appendix, after every section.
     body = "\n".join(pages[contents + 1:])
     appendix = body.index("The long tables the sections refer to")
-    assert body.index("Design against baseline") < appendix
+    assert body.index("Design against baseline") < body.index("Another arm, given only as URDF") < appendix
+    arm = body[body.index("Another arm, given only as URDF"):appendix]
+    for part in ("shoulder_yaw", "upper_arm_length", "prismatic", "second-arm", "What n does to the certificate"):
+        assert part in arm, part
     assert "Explicit constants: printed" in body[appendix:] and "Explicit constants: printed" not in body[:appendix]
     assert "Model forms at the reference states" in body[appendix:]
 

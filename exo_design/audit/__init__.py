@@ -19,7 +19,9 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
-from ..model.links import LinkTable, load_links
+from ..errors import ConfigError
+from ..model.chain import Chain, load_arm
+from ..model.links import LinkTable
 from ..parameters import load_parameters
 from .checks import FormChecks, check_form
 from .constants import Recomputation, recompute_constants
@@ -271,13 +273,17 @@ def _constant_findings(ar: AuditRing, rec: Recomputation) -> list[dict]:
     return out
 
 
-def run_audit(links: LinkTable | str | Path | None = None, *, use_cache: bool = True) -> AuditReport:
-    """Audit every model form against the derivation from a link table.
+def run_audit(links: LinkTable | Chain | str | Path | None = None, *, tip: str | None = None,
+              locked: tuple[str, ...] = (), use_cache: bool = True) -> AuditReport:  # fmt: skip
+    """Audit every model form against the derivation from a link table or a URDF.
 
     Parameters
     ----------
-    links : LinkTable or path, optional
-        Default: the shipped AKB PUMA 560 table with joint 6 locked.
+    links : LinkTable, Chain or path, optional
+        The ground truth: a link table (TOML) or a URDF file (``.urdf``); default: the shipped
+        AKB PUMA 560 table with joint 6 locked. The arm must have the paper's 5 moving joints.
+    tip, locked : str, tuple of str, optional
+        For a URDF: the chain's tip link and the joints held at q = 0, by name.
     use_cache : bool
         Use the derivation cache.
 
@@ -285,7 +291,10 @@ def run_audit(links: LinkTable | str | Path | None = None, *, use_cache: bool = 
     -------
     AuditReport
     """
-    table = links if isinstance(links, LinkTable) else load_links(links)
+    table = links if isinstance(links, (LinkTable, Chain)) else load_arm(links, tip=tip, locked=locked)
+    if table.n_joints != 5:
+        raise ConfigError(f"the audit compares the paper's 5-joint forms with the ground truth; this arm has "
+                          f"{table.n_joints} moving joints", file=table.source, key="links")  # fmt: skip
     ar = AuditRing(table, use_cache=use_cache)
     rec = recompute_constants(ar)
     fallback = dict(load_parameters().nominal)

@@ -8,6 +8,7 @@ from functools import cached_property
 import numpy as np
 from sympy.polys.rings import PolyElement
 
+from ..model.chain import Chain
 from ..model.core import build_model
 from ..model.derive import TrigPolys, cached_polys
 from ..model.links import LinkTable
@@ -56,7 +57,7 @@ class FormPolys:
 class AuditRing:
     """The derivation of a link table and the explicit forms, side by side in one ring."""
 
-    def __init__(self, table: LinkTable, *, use_cache: bool = True) -> None:
+    def __init__(self, table: LinkTable | Chain, *, use_cache: bool = True) -> None:
         self.table = table
         self.derived_polys: TrigPolys = cached_polys(table, use_cache=use_cache)[0]
         self.constants = symbols().constants

@@ -5,7 +5,8 @@ evaluations of every design run together), so a sweep is not a loop of single ce
 ``verify`` recomputes a certificate from the design it embeds and names every field that
 differs.
 
-What is computed (section 3.2, Lemma 1 and the switching law of section 3.3; n = 5 joints):
+What is computed (section 3.2, Lemma 1 and the switching law of section 3.3; n joints, the design's
+``[arm]``, 5 by default):
 
 1. gains k1, k2, l1, l2 (from poles with python-control, or given), A_K and A_L checked Hurwitz;
 2. P_K, P_L from A^T P + P A = -I, the residual; ||P_K||, ||P_L||, ||K||, ||BK||; M and m;
@@ -62,7 +63,7 @@ import numpy as np
 
 from ..errors import ComputationError, ConfigError
 from ..version import __version__
-from .gains import N_JOINTS, design_gains
+from .gains import design_gains
 from .lemma1 import (
     eps_star_casadi,
     eps_star_closed_form,
@@ -191,7 +192,7 @@ def _non_finite(x: Any, path: str) -> list[str]:
     return []
 
 
-def _confirm(e_star: float, e_cf: float, d: float, c: float, rho: float, ly: Any) -> str | None:
+def _confirm(e_star: float, e_cf: float, d: float, c: float, rho: float, ly: Any, n: int) -> str | None:
     """None when eps* is confirmed; otherwise why not (a reason for "not certified")."""
     from .lemma1 import t_matrix
 
@@ -200,7 +201,7 @@ def _confirm(e_star: float, e_cf: float, d: float, c: float, rho: float, ly: Any
     if not (math.isfinite(e_cf) and math.isclose(e_star, e_cf, rel_tol=CONFIRM_RTOL)):
         return f"casadi's eps* {e_star!r} and the closed form {e_cf!r} disagree beyond {CONFIRM_RTOL:g}"
     for frac in (1e-3, 0.5, 1.0 - 1e-6):
-        T = t_matrix(e_star * frac, d, c, rho, ly)
+        T = t_matrix(e_star * frac, d, c, rho, ly, n)
         ev = np.linalg.eigvalsh(T) if np.isfinite(T).all() else np.array([np.nan])
         if not (np.isfinite(ev).all() and ev.min() > 0):
             return (f"T(eps) is not positive definite by its float64 eigenvalues at eps = {e_star * frac:.6g} "
@@ -306,23 +307,24 @@ def _certify_many(ds: list[Design], given: Sequence[Mapping[str, Any]] | None = 
     c = np.array([d.c for d in ds])
     rlo, rhi = np.array([d.rho_min for d in ds]), np.array([d.rho_max for d in ds])
     dval = np.array([d.d if d.d is not None else np.nan for d in ds])
+    nj = np.array([float(d.joints) for d in ds])  # n: it enters sigma and T(eps)
     at_bound = np.zeros(N, dtype=bool)
     opt = np.array([d.d is None for d in ds])
     if opt.any():
         lo = np.array([d.d_bounds[0] for d in ds if d.d is None])  # type: ignore[index]
         hi = np.array([d.d_bounds[1] for d in ds if d.d is None])  # type: ignore[index]
-        d_opt, at = optimize_d_many(norms[opt], lo, hi, c[opt], rlo[opt], rhi[opt])
+        d_opt, at = optimize_d_many(norms[opt], lo, hi, c[opt], rlo[opt], rhi[opt], n=nj[opt])
         dval[opt], at_bound[opt] = d_opt, at
-    eps_w, rho_w, c_w = worst_case_many(norms, dval, c, rlo, rhi)
-    _, resid = eps_star_casadi(dval, c_w, rho_w, norms, residual=True)  # Newton's g(eps*) at the worst case
-    eps_cf = eps_star_closed_form(dval, c_w, rho_w, norms)
+    eps_w, rho_w, c_w = worst_case_many(norms, dval, c, rlo, rhi, n=nj)
+    _, resid = eps_star_casadi(dval, c_w, rho_w, norms, nj, residual=True)  # Newton's g(eps*) at the worst case
+    eps_cf = eps_star_closed_form(dval, c_w, rho_w, norms, nj)
     operating = np.array([d.eps if d.eps is not None else np.nan for d in ds])
     check_at = np.where(np.isnan(operating), np.where(np.isfinite(eps_w), eps_w, 1.0), operating)
     kl = np.array([[g.k1, g.k2, g.l1, g.l2] for g in gains])
     lin = linear_check_many(kl, check_at, c, rlo, rhi)
     out = []
     for i, (des, g, ly) in enumerate(zip(ds, gains, lys, strict=True)):
-        sig = sigma(ly)
+        sig = sigma(ly, des.joints)
         e_star = float(eps_w[i])
         chain = {"P_K": ly.norm_PK, "P_L": ly.norm_PL, "K": ly.norm_K, "M": ly.M, "m": ly.m, "sigma": sig,
                  "lyapunov residual": ly.residual, "d": float(dval[i]), "eps*": e_star}  # fmt: skip
@@ -338,7 +340,8 @@ def _certify_many(ds: list[Design], given: Sequence[Mapping[str, Any]] | None = 
         lc = lin[i]
         reasons: list[str] = []
         where = f"worst case rho = {rho_w[i]:.6g}, c' = {c_w[i]:.6g}, d = {dval[i]:.6g}"
-        unconfirmed = _confirm(e_star, float(eps_cf[i]), float(dval[i]), float(c_w[i]), float(rho_w[i]), ly)
+        unconfirmed = _confirm(e_star, float(eps_cf[i]), float(dval[i]), float(c_w[i]), float(rho_w[i]), ly,
+                               des.joints)  # fmt: skip
         certified = unconfirmed is None
         if unconfirmed is not None:
             reasons.append(unconfirmed)
@@ -401,7 +404,7 @@ def _certify_many(ds: list[Design], given: Sequence[Mapping[str, Any]] | None = 
             "gains": {"k1": g.k1, "k2": g.k2, "l1": g.l1, "l2": g.l2},
             "eigenvalues": {"A_K": [[z.real, z.imag] for z in ev_k], "A_L": [[z.real, z.imag] for z in ev_l]},
             "norms": {"P_K": ly.norm_PK, "P_L": ly.norm_PL, "K": ly.norm_K, "BK": ly.norm_BK},
-            "M": ly.M, "m": ly.m, "sigma": sig, "n_joints": N_JOINTS,
+            "M": ly.M, "m": ly.m, "sigma": sig, "n_joints": des.joints,
             "lyapunov_residual": ly.residual,
             "eps_star": _num(e_star),
             "eps_star_closed_form": _num(float(eps_cf[i])),

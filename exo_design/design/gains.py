@@ -26,15 +26,15 @@ C1 = np.array([[1.0, 0.0]])
 
 @dataclass(frozen=True)
 class Gains:
-    """k1, k2, l1, l2 and the 10 x 10 matrices of Lemma 1 (eps = 1).
+    """k1, k2, l1, l2 and the 2n x 2n matrices of Lemma 1 (eps = 1), n the design's joints.
 
     Attributes
     ----------
     k1, k2, l1, l2 : float
     A, B, C : numpy.ndarray
-        A = [[0, I], [0, 0]], B = [0, I]^T, C = [I, 0] (n = 5 joints).
+        A = [[0, I], [0, 0]], B = [0, I]^T, C = [I, 0] (I the n x n identity; n = 5 for the paper).
     K, L : numpy.ndarray
-        K = [k1 I, k2 I] (5 x 10), L = [l1 I, l2 I]^T (10 x 5).
+        K = [k1 I, k2 I] (n x 2n), L = [l1 I, l2 I]^T (2n x n).
     A_K, A_L : numpy.ndarray
         A + BK and A + LC.
     """
@@ -104,15 +104,16 @@ def design_gains(design: Design) -> Gains:
         l1, l2 = (-F).ravel()
     else:
         l1, l2 = design.l  # type: ignore[misc]
-    A, B, C = plant_matrices()
-    eye = np.eye(N_JOINTS)
+    n = design.joints
+    A, B, C = plant_matrices(n)
+    eye = np.eye(n)
     K = np.hstack([k1 * eye, k2 * eye])
     L = np.vstack([l1 * eye, l2 * eye])
     A_K, A_L = A + B @ K, A + L @ C
     k_field = "gains.controller_poles" if design.controller_poles else "gains.k1"
     l_field = "gains.observer_poles" if design.observer_poles else "gains.l1"
     for name, M, field in (("A_K = A + BK", A_K, k_field), ("A_L = A + LC", A_L, l_field)):
-        ev = np.linalg.eigvals(M[np.ix_([0, N_JOINTS], [0, N_JOINTS])])  # one joint's 2 x 2 block
+        ev = np.linalg.eigvals(M[np.ix_([0, n], [0, n])])  # one joint's 2 x 2 block
         bad = [complex(z) for z in ev if z.real >= 0]
         if bad:
             text = ", ".join(f"{z.real:g}{z.imag:+g}j" if z.imag else f"{z.real:g}" for z in bad)

@@ -149,19 +149,21 @@ def _mapped(n: int) -> Any:
     return maps[n]
 
 
-def eps_star_casadi(d: Any, c: Any, rho: Any, ly: Lyapunov | np.ndarray, n: int = N_JOINTS, *,
+def eps_star_casadi(d: Any, c: Any, rho: Any, ly: Lyapunov | np.ndarray, n: Any = N_JOINTS, *,
                     residual: bool = False) -> Any:  # fmt: skip
     """eps* by casadi (Newton on eps det T from eps = 0), vectorised over d, c, rho arrays.
 
     ``ly`` is a :class:`Lyapunov` or an array of shape (..., 4) of (||P_K||, ||P_L||, ||K||, ||BK||)
-    broadcasting with d, c and rho. Returns an array (inf where T stays positive definite), and
-    with ``residual=True`` also g(eps*) = eps* det T(eps*) (zero at a converged root).
+    broadcasting with d, c and rho; so does ``n``, the number of joints. Returns an array (inf
+    where T stays positive definite), and with ``residual=True`` also g(eps*) = eps* det T(eps*)
+    (zero at a converged root).
     """
     norms = np.array([ly.norm_PK, ly.norm_PL, ly.norm_K, ly.norm_BK]) if isinstance(ly, Lyapunov) else ly
-    d, c, rho = (np.asarray(x, dtype=float) for x in (d, c, rho))
-    shape = np.broadcast_shapes(d.shape, c.shape, rho.shape, np.shape(norms)[:-1])
+    d, c, rho, nn = (np.asarray(x, dtype=float) for x in (d, c, rho, n))
+    shape = np.broadcast_shapes(d.shape, c.shape, rho.shape, nn.shape, np.shape(norms)[:-1])
     cols = [np.broadcast_to(x, shape).ravel() for x in (d, c, rho)]
     cols += [np.broadcast_to(norms[..., k], shape).ravel() for k in range(4)]
+    cols.append(np.broadcast_to(nn, shape).ravel())
     N = cols[0].size
     size = next((k for k in _CHUNKS if k >= N), _CHUNKS[-1])
     eps_out, res_out = np.empty(N), np.empty(N)
@@ -170,18 +172,18 @@ def eps_star_casadi(d: Any, c: Any, rho: Any, ly: Lyapunov | np.ndarray, n: int 
         m = part[0].size
         if m < size:  # pad with a copy of the last entry
             part = [np.concatenate([x, np.full(size - m, x[-1])]) for x in part]
-        out = _mapped(size)(*[x[None, :] for x in part], float(n))
+        out = _mapped(size)(*[x[None, :] for x in part])
         eps_out[lo : lo + m] = np.asarray(out[0]).ravel()[:m]
         res_out[lo : lo + m] = np.asarray(out[1]).ravel()[:m]
     eps = eps_out.reshape(shape)
     return (eps, res_out.reshape(shape)) if residual else eps
 
 
-def eps_star_closed_form(d: Any, c: Any, rho: Any, ly: Lyapunov | np.ndarray, n: int = N_JOINTS) -> np.ndarray:
+def eps_star_closed_form(d: Any, c: Any, rho: Any, ly: Lyapunov | np.ndarray, n: Any = N_JOINTS) -> np.ndarray:
     """The smallest positive root of d alpha beta eps^2 - (d(alpha + beta) + Lambda^2) eps + d, in closed form."""
     norms = np.array([ly.norm_PK, ly.norm_PL, ly.norm_K, ly.norm_BK]) if isinstance(ly, Lyapunov) else ly
     nPK, nPL, nK, nBK = (norms[..., k] for k in range(4))
-    d, c, rho = (np.asarray(x, dtype=float) for x in (d, c, rho))
+    d, c, rho, n = (np.asarray(x, dtype=float) for x in (d, c, rho, n))
     om = np.abs(1 - rho)
     alpha = 2 * om * nPL * nBK
     beta = 2 * np.sqrt(n) * nPK * c + 2 * om * nPK * nBK
@@ -224,19 +226,21 @@ def _box_points(lo: np.ndarray, hi: np.ndarray, k: int, special: float | None = 
 
 
 def worst_case_many(norms: np.ndarray, d: np.ndarray, c: np.ndarray, rho_min: np.ndarray, rho_max: np.ndarray, *,
-                    grid: int = 17, rounds: int = 12, starts: int = 3) -> tuple[np.ndarray, ...]:  # fmt: skip
+                    grid: int = 17, rounds: int = 12, starts: int = 3,
+                    n: np.ndarray | int = N_JOINTS) -> tuple[np.ndarray, ...]:  # fmt: skip
     """Minimise eps* over each design's (rho, c') box, all designs in lockstep.
 
     A grid (with rho = 1, the kink of |1 - rho|), then ``rounds`` of 7 x 7 zooms around the
     ``starts`` best distinct grid points, each a third the size of the last. Returns arrays
-    (eps*, worst rho, worst c') of shape (N,).
+    (eps*, worst rho, worst c') of shape (N,). ``n``: each design's number of joints.
     """
     N = d.size
+    nj = np.broadcast_to(np.asarray(n, dtype=float), (N,))
     R = _box_points(rho_min, rho_max, grid, 1.0)  # (N, gr)
     Cc = _box_points(np.zeros(N), c, grid)  # (N, gc)
     rr = np.broadcast_to(R[:, :, None], (N, R.shape[1], Cc.shape[1]))
     cc = np.broadcast_to(Cc[:, None, :], rr.shape)
-    val = eps_star_casadi(d[:, None, None], cc, rr, norms[:, None, None, :])
+    val = eps_star_casadi(d[:, None, None], cc, rr, norms[:, None, None, :], nj[:, None, None])
     flat = val.reshape(N, -1)
     best = flat.min(axis=1)
     k0 = flat.argmin(axis=1)
@@ -267,7 +271,8 @@ def worst_case_many(norms: np.ndarray, d: np.ndarray, c: np.ndarray, rho_min: np
         cs = np.clip(c0[..., None] + wc[..., None] * u, 0.0, c[:, None, None])
         r2 = np.broadcast_to(rs[..., :, None], (*rs.shape, 7))
         c2 = np.broadcast_to(cs[..., None, :], r2.shape)
-        v = eps_star_casadi(d[:, None, None, None], c2, r2, norms[:, None, None, None, :]).reshape(N, starts, -1)
+        v = eps_star_casadi(d[:, None, None, None], c2, r2, norms[:, None, None, None, :],
+                            nj[:, None, None, None]).reshape(N, starts, -1)  # fmt: skip
         k = v.argmin(axis=2)
         pick = np.take_along_axis(v, k[..., None], axis=2)[..., 0]
         r0 = np.take_along_axis(r2.reshape(N, starts, -1), k[..., None], axis=2)[..., 0]
@@ -282,7 +287,8 @@ def worst_case_many(norms: np.ndarray, d: np.ndarray, c: np.ndarray, rho_min: np
 
 
 def optimize_d_many(norms: np.ndarray, lo: np.ndarray, hi: np.ndarray, c: np.ndarray, rho_min: np.ndarray,
-                    rho_max: np.ndarray, *, search_grid: int = 9) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+                    rho_max: np.ndarray, *, search_grid: int = 9,
+                    n: np.ndarray | int = N_JOINTS) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """For each design, the d in [lo, hi] that maximises the worst-case eps* (all designs in lockstep).
 
     A log-spaced grid of 25 values of d, each with the worst case over a coarse (rho, c') grid,
@@ -291,13 +297,15 @@ def optimize_d_many(norms: np.ndarray, lo: np.ndarray, hi: np.ndarray, c: np.nda
     only chooses d.
     """
     N = lo.size
+    nj = np.broadcast_to(np.asarray(n, dtype=float), (N,))
     R = _box_points(rho_min, rho_max, search_grid, 1.0)
     Cc = _box_points(np.zeros(N), c, search_grid)
     rr = np.broadcast_to(R[:, :, None], (N, R.shape[1], Cc.shape[1])).reshape(N, -1)
     cc = np.broadcast_to(Cc[:, None, :], (N, R.shape[1], Cc.shape[1])).reshape(N, -1)
 
     def coarse(logd: np.ndarray) -> np.ndarray:  # logd (N, m) -> worst over the grid (N, m)
-        v = eps_star_casadi(np.exp(logd)[..., None], cc[:, None, :], rr[:, None, :], norms[:, None, None, :])
+        v = eps_star_casadi(np.exp(logd)[..., None], cc[:, None, :], rr[:, None, :], norms[:, None, None, :],
+                            nj[:, None, None])  # fmt: skip
         return v.min(axis=2)
 
     D = np.exp(np.linspace(np.log(lo), np.log(hi), 25).T)  # (N, 25)

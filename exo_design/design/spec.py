@@ -12,6 +12,8 @@ Layout (TOML; the README has the schema with units)::
                                                                            # the proof that decides
     [implementation]  sample_rate = ..  delay = ..  observer = "exact" | "euler"   # optional: the
                    controller on the device (Hz, whole samples of delay, observer discretisation)
+    [arm]          links = "second_arm" | "arm.urdf"  tip = ..  locked = [..]   or  joints = 7   # optional:
+                   the arm the design is for; its number of joints n enters sigma and T(eps) (default 5)
     [controller]   dead_zone = ..  eps_min = ..  saturation = {u = .., estimates = "auto"}   # optional:
                    observer_start = "zero" | "measured"   track_bound = ..  mu_track = ..
                    the supervisor's dead zone w (rad) and floor of eps, the anti-peaking levels, the
@@ -88,7 +90,10 @@ _SECTIONS = {
     "check": (set(), {"eps", "by"}),
     "implementation": (set(), {"sample_rate", "delay", "observer"}),
     "controller": (set(), {"dead_zone", "eps_min", "saturation", "observer_start", "track_bound", "mu_track"}),
+    "arm": (set(), {"links", "tip", "locked", "joints"}),
 }
+#: The most joints a design may be for (the model's limit, :data:`exo_design.model.urdf.MAX_BODIES`).
+MAX_JOINTS = 64
 #: The observer discretisations of ``[implementation] observer`` (:mod:`exo_design.design.sampled`).
 OBSERVERS: tuple[str, ...] = ("exact", "euler")
 #: The proofs a certificate can rest on (``[check] by``); the first is the default.
@@ -172,6 +177,7 @@ class Design:
     observer_start: str | None = None
     track_bound: float | None = None
     mu_track: float | None = None
+    joints: int = 5
 
     def canonical_sha256(self) -> str:
         """SHA-256 of the design's content (:meth:`to_dict` as canonical JSON): what the numbers depend on."""
@@ -225,6 +231,8 @@ class Design:
             ctrl["saturation"] = sat
         if ctrl:
             out["controller"] = ctrl
+        if self.joints != 5:  # left out for the paper's five, so that their canonical content is unchanged
+            out["arm"] = {"joints": self.joints}
         return out
 
 
@@ -300,7 +308,7 @@ def parse_design(doc: Mapping[str, Any], *, source: str, sha256: str = "", input
     """
     required = {"gains", "uncertainty", "lyapunov", "switching"}
     check_keys(doc, file=source, where="", required=required,
-               optional={"about", "check", "implementation", "controller"})  # fmt: skip
+               optional={"about", "check", "implementation", "controller", "arm"})  # fmt: skip
     for section, (req, opt) in _SECTIONS.items():
         if section in doc:
             check_keys(doc[section], file=source, where=section, required=req, optional=opt)
@@ -379,6 +387,7 @@ def parse_design(doc: Mapping[str, Any], *, source: str, sha256: str = "", input
     saturation = None
     if "saturation" in ct:
         saturation = parse_saturation(ct["saturation"], source)
+    joints = _joints(doc.get("arm", {}), source)
     about = doc.get("about", {})
     return Design(
         name=get_string(about, "name", file=source, where="about", default=Path(source).stem),
@@ -387,10 +396,44 @@ def parse_design(doc: Mapping[str, Any], *, source: str, sha256: str = "", input
         c=c, v=v, rho_min=rho_min, rho_max=rho_max, d=d, d_bounds=d_bounds, eps0=eps0, a=a, mu=mu, eps=eps,
         by=by, sample_rate=rate, delay=delay, observer=observer, dead_zone=dead_zone, eps_min=eps_min,
         saturation=saturation, observer_start=observer_start, track_bound=track_bound, mu_track=mu_track,
-        source=source,
+        joints=joints, source=source,
         sha256=sha256,
         input_text=input_text, overrides=tuple(overrides),
     )  # fmt: skip
+
+
+def _joints(arm: Mapping[str, Any], source: str) -> int:
+    """``[arm]``: the number of joints n the design is for (it enters sigma and T(eps) of Lemma 1).
+
+    ``links`` names the arm (a URDF or link table, relative to the design file, or a shipped name:
+    ``akb``, ``second_arm``) and n is its count of moving joints; ``joints`` gives n directly (and
+    must agree with ``links`` when both are given). Default: the paper's 5.
+    """
+    from ..model.chain import arm_path, load_arm
+
+    n = None
+    if "links" in arm:
+        text = get_string(arm, "links", file=source, where="arm")
+        base = Path(source).parent if Path(source).is_file() else None
+        locked = arm.get("locked", [])
+        if not isinstance(locked, list) or not all(isinstance(x, str) for x in locked):
+            raise ConfigError(f"expected a list of joint names, found {locked!r}", file=source, key="arm.locked")
+        tip = get_string(arm, "tip", file=source, where="arm", default="") or None
+        try:
+            n = load_arm(arm_path(text, base=base), tip=tip, locked=tuple(locked)).n_joints
+        except ConfigError as exc:
+            raise ConfigError(f"names an arm that cannot be used: {exc}", file=source, key="arm.links") from None
+    elif "tip" in arm or "locked" in arm:
+        raise ConfigError("tip and locked are for the arm named by links", file=source, key="arm.links")
+    if "joints" in arm:
+        j = arm["joints"]
+        if isinstance(j, bool) or not isinstance(j, int) or not 1 <= j <= MAX_JOINTS:
+            raise ConfigError(f"expected a whole number in [1, {MAX_JOINTS}], found {describe(j)}", file=source,
+                              key="arm.joints")  # fmt: skip
+        if n is not None and j != n:
+            raise ConfigError(f"the arm named by links has {n} moving joints, not {j}", file=source, key="arm.joints")
+        n = j
+    return 5 if n is None else n
 
 
 _GAIN_PARTNERS = {"controller_poles": ("k1", "k2"), "k1": ("controller_poles",), "k2": ("controller_poles",),

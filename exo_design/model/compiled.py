@@ -48,7 +48,7 @@ __all__ = ["CompiledModel", "compile_model", "cache_dir", "FUNCTION_INPUTS", "so
            "record_source"]  # fmt: skip
 
 #: Bumped whenever the construction below changes (it is part of the cache key).
-COMPILE_VERSION = "1"
+COMPILE_VERSION = "2"
 
 FUNCTION_INPUTS: Mapping[str, tuple[str, ...]] = MappingProxyType({
     "inertia": ("q", "p"),
@@ -103,8 +103,13 @@ def _build(sym: SymbolicModel) -> dict[str, ca.Function]:
     inputs.update({s: qd[i] for i, s in enumerate(sym.qd)})
     inputs.update({s: p[i] for i, s in enumerate(sym.constants)})
 
-    exprs = list(sym.M) + list(sym.C) + list(sym.G) + ([sym.V] if sym.V is not None else [])
-    out = to_casadi(exprs, inputs)
+    if sym.spec.ring is not None:  # the derived form: straight from its polynomials
+        tr, Mp, Cp, Gp, Vp = sym.spec.ring
+        polys = [x for row in Mp for x in row] + [x for row in Cp for x in row] + list(Gp) + [Vp]
+        out = tr.to_casadi(polys, q, qd)
+    else:
+        exprs = list(sym.M) + list(sym.C) + list(sym.G) + ([sym.V] if sym.V is not None else [])
+        out = to_casadi(exprs, inputs)
     nn = n * n
     M = ca.reshape(ca.vertcat(*out[:nn]), n, n).T  # sympy is row-major, casadi column-major
     C = ca.reshape(ca.vertcat(*out[nn : 2 * nn]), n, n).T
@@ -187,7 +192,8 @@ def compile_model(sym: SymbolicModel, *, use_cache: bool = True) -> CompiledMode
 # the package's source and of sympy's and casadi's versions only, so a second index maps a hash of
 # exactly those to the expression key and to what a Model needs without its expressions. Any edit
 # of a module that defines a form changes the source key, and the slow path rebuilds the entry.
-_FORM_SOURCES = ("forms.py", "symbols.py", "symbolic.py", "christoffel.py", "translate.py", "compiled.py")
+_FORM_SOURCES = ("forms.py", "symbols.py", "symbolic.py", "christoffel.py", "translate.py", "compiled.py",
+                 "derive.py", "trigpoly.py", "chain.py")  # the last three: a derived arm (form "links:<fingerprint>")
 
 
 def source_key(form: str) -> str:

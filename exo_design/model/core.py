@@ -20,8 +20,9 @@ import numpy as np
 
 from ..errors import ConfigError, ModelError, UnknownFormError
 from ..parameters import ParameterSet, load_parameters
+from .chain import Chain, chain_of, load_arm
 from .compiled import FUNCTION_INPUTS, CompiledModel, compile_model, load_by_source, record_source
-from .links import LinkTable, load_links
+from .links import LinkTable
 
 if TYPE_CHECKING:
     from .symbolic import SymbolicModel
@@ -138,7 +139,7 @@ class Model:
     params: ParameterSet
     symbolic: SymbolicModel | None
     compiled: CompiledModel
-    links: LinkTable | None = None
+    links: LinkTable | Chain | None = None
     meta: dict[str, Any] = field(default_factory=dict, repr=False)
     _evals: dict[str, _Evaluator] = field(default_factory=dict, init=False, repr=False)
     _lock: threading.Lock = field(default_factory=threading.Lock, init=False, repr=False)
@@ -147,7 +148,8 @@ class Model:
     def sym(self) -> SymbolicModel:
         """The sympy expressions (built on first use when the model came from the start-up index)."""
         if self.symbolic is None:
-            object.__setattr__(self, "symbolic", _symbolic(self.form))
+            built = _links_symbolic(self.links, True) if self.links is not None else _symbolic(self.form)
+            object.__setattr__(self, "symbolic", built)
         return self.symbolic  # type: ignore[return-value]
 
     @property
@@ -195,21 +197,29 @@ class Model:
                     self._evals[name] = ev
         return ev
 
+    def _shaped(self, value: Any, *args: Any, dims: int) -> np.ndarray:
+        """An n x n (dims 2) or n (dims 1) result of a batch of states, also for a one-joint arm
+        (whose 1 x 1 results casadi hands back as scalars)."""
+        if self.n_joints != 1:
+            return value
+        batch = np.broadcast_shapes(*(np.shape(a)[:-1] for a in args))
+        return np.reshape(value, (*batch, *((1, 1) if dims == 2 else (1,))))
+
     def inertia(self, q: Any) -> np.ndarray:
-        """Inertia matrix M(q) of eq. (1), kg m^2; shape (..., 5, 5) for q of shape (..., 5)."""
-        return self._eval("inertia")(q)
+        """Inertia matrix M(q) of eq. (1), kg m^2; shape (..., n, n) for q of shape (..., n)."""
+        return self._shaped(self._eval("inertia")(q), q, dims=2)
 
     def coriolis(self, q: Any, qd: Any) -> np.ndarray:
         """Coriolis/centrifugal matrix C(q, qd) of eq. (1), kg m^2/s; C qd is the torque in N m."""
-        return self._eval("coriolis")(q, qd)
+        return self._shaped(self._eval("coriolis")(q, qd), q, qd, dims=2)
 
     def gravload(self, q: Any) -> np.ndarray:
         """Gravity torque G(q) of eq. (1), N m."""
-        return self._eval("gravload")(q)
+        return self._shaped(self._eval("gravload")(q), q, dims=1)
 
     def fdyn(self, q: Any, qd: Any, tau: Any) -> np.ndarray:
         """Joint accelerations qdd (rad/s^2) solving M(q) qdd + C(q, qd) qd + G(q) = tau (N m)."""
-        return self._eval("fdyn")(q, qd, tau)
+        return self._shaped(self._eval("fdyn")(q, qd, tau), q, qd, tau, dims=1)
 
     def kinetic(self, q: Any, qd: Any) -> np.ndarray | np.float64:
         """Kinetic energy qd^T M(q) qd / 2, J."""
@@ -246,16 +256,22 @@ def _meta(sym: SymbolicModel) -> dict[str, Any]:
 _quick: dict[str, tuple[CompiledModel, dict[str, Any]]] = {}
 
 
+def _explicit_quick(form: str) -> tuple[CompiledModel, dict[str, Any]] | None:
+    """The start-up index's entry of a form (or of a derived arm, ``links:<fingerprint>``), or None."""
+    with _lock:
+        hit = _quick.get(form)
+    if hit is None:
+        hit = load_by_source(form)
+        if hit is not None:
+            with _lock:
+                _quick[form] = hit
+    return hit
+
+
 def _explicit(form: str, use_cache: bool) -> tuple[SymbolicModel | None, CompiledModel, dict[str, Any]]:
     """An explicit form: from the start-up index without sympy when it is there, else compiled and indexed."""
     if use_cache:
-        with _lock:
-            hit = _quick.get(form)
-        if hit is None:
-            hit = load_by_source(form)
-            if hit is not None:
-                with _lock:
-                    _quick[form] = hit
+        hit = _explicit_quick(form)
         if hit is not None:
             return None, hit[0], hit[1]
     sym = _symbolic(form)
@@ -280,7 +296,7 @@ def _compile(tag: str, sym: SymbolicModel, use_cache: bool) -> CompiledModel:
         return hit
 
 
-def _links_symbolic(table: LinkTable, use_cache: bool) -> SymbolicModel:
+def _links_symbolic(table: LinkTable | Chain, use_cache: bool) -> SymbolicModel:
     from .derive import derived_form, joint_symbols
     from .symbolic import SymbolicModel
     from .symbols import Symbols
@@ -308,7 +324,9 @@ def build_model(
     form: str,
     params: ParameterSet | None = None,
     *,
-    links: LinkTable | str | Path | None = None,
+    links: LinkTable | Chain | str | Path | None = None,
+    tip: str | None = None,
+    locked: tuple[str, ...] = (),
     use_cache: bool = True,
 ) -> Model:
     """Build a model form of eq. (1) and bind a parameter set to it.
@@ -325,8 +343,11 @@ def build_model(
     params : ParameterSet, optional
         Default: ``load_parameters(which="printed")`` for ``"printed"``, the corrected
         constants for ``"full"`` and ``"paper"``.
-    links : LinkTable or path, optional
-        For ``"links"`` only: the link table (default: the shipped AKB PUMA 560, joint 6 locked).
+    links : LinkTable, Chain or path, optional
+        For ``"links"`` only: the arm, as a link table (TOML) or a URDF file (``.urdf``,
+        :mod:`exo_design.model.urdf`); default: the shipped AKB PUMA 560, joint 6 locked.
+    tip, locked : str, tuple of str, optional
+        For a URDF file: the link the chain ends at, and the joints held at q = 0, by name.
     use_cache : bool
         Use the on-disk caches of derivations and compiled functions (default True).
 
@@ -347,12 +368,20 @@ def build_model(
         if params is not None:
             raise ConfigError("the 'links' form takes its numbers from the link table, not a parameter set",
                               key="params")  # fmt: skip
-        table = links if isinstance(links, LinkTable) else load_links(links)
+        table = links if isinstance(links, (LinkTable, Chain)) else load_arm(links, tip=tip, locked=locked)
+        tag = f"links:{chain_of(table).fingerprint()}"  # the arm's every number: the key of its derivation
+        quick = _explicit_quick(tag) if use_cache else None
+        if quick is not None:  # compiled before: neither the polynomials nor sympy are needed
+            return Model(form=form, params=ParameterSet.empty(table.source), symbolic=None, compiled=quick[0],
+                         links=table, meta=quick[1])  # fmt: skip
         sym = _links_symbolic(table, use_cache)
-        compiled = _compile(f"links:{table.fingerprint()}", sym, use_cache)
+        compiled = _compile(tag, sym, use_cache)
+        meta = _meta(sym)
+        if use_cache:
+            record_source(tag, compiled.key, meta)
         return Model(form=form, params=ParameterSet.empty(table.source), symbolic=sym, compiled=compiled, links=table,
-                     meta=_meta(sym))  # fmt: skip
-    if links is not None:
+                     meta=meta)  # fmt: skip
+    if links is not None or tip is not None or locked:
         raise ConfigError(f"a link table is only used by the 'links' form, not {form!r}", key="links")
     sym, compiled, meta = _explicit(form, use_cache)
     if params is None:

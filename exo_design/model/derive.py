@@ -20,7 +20,6 @@ cosine. The derived polynomials are cached as JSON (monomial exponents, coeffici
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
@@ -31,6 +30,7 @@ from sympy import QQ
 from sympy.polys.rings import PolyElement
 
 from ..io import atomic_write_text
+from .chain import Chain, chain_of
 from .compiled import cache_dir
 from .forms import FormSpec
 from .links import LinkTable
@@ -39,7 +39,7 @@ from .trigpoly import TrigRing
 __all__ = ["TrigPolys", "derive_polys", "derived_form", "cached_polys", "joint_symbols", "DERIVE_VERSION"]
 
 #: Bumped whenever the derivation changes (part of the cache key).
-DERIVE_VERSION = "1"
+DERIVE_VERSION = "2"
 
 
 @dataclass(frozen=True)
@@ -77,32 +77,28 @@ class TrigPolys:
         return self.tr.velocity_torque(self.M)
 
 
-def _trig(angle_deg: Fraction) -> tuple[Fraction, Fraction]:
-    """(cos, sin) of a constant angle: exact for multiples of 90 degrees."""
-    if angle_deg % 90 == 0:
-        k = int(angle_deg // 90) % 4
-        return [(Fraction(1), Fraction(0)), (Fraction(0), Fraction(1)), (Fraction(-1), Fraction(0)),
-                (Fraction(0), Fraction(-1))][k]  # fmt: skip
-    rad = math.radians(float(angle_deg))
-    return Fraction(math.cos(rad)), Fraction(math.sin(rad))
-
-
 def _q(x: Fraction) -> Any:
     return QQ(x.numerator, x.denominator)
 
 
-def derive_polys(table: LinkTable) -> TrigPolys:
-    """Derive M, V and G of a link table as reduced trig polynomials (exact).
+def derive_polys(table: LinkTable | Chain) -> TrigPolys:
+    """Derive M, V and G of an arm as reduced trig polynomials (exact).
+
+    Body i's frame is reached from its parent's by the joint's fixed transform (R0, p0) and then
+    its motion about the unit axis a (:mod:`exo_design.model.chain`): Rot(a, q) = c I + s [a]x +
+    (1 - c) a a^T for a revolute joint, a translation a x for a prismatic one.
 
     Parameters
     ----------
-    table : LinkTable
+    table : LinkTable or Chain
+        A modified-DH link table is first turned into its chain (:func:`chain_of`).
 
     Returns
     -------
     TrigPolys
     """
-    tr = TrigRing(tuple(table.links[i].joint for i in table.moving))
+    chain = chain_of(table)
+    tr = TrigRing(chain.joint_types)
     R, red = tr.ring, tr.reduce
     n = tr.n
     zero, one = R.zero, R.one
@@ -119,49 +115,53 @@ def derive_polys(table: LinkTable) -> TrigPolys:
 
     R0 = [[one, zero, zero], [zero, one, zero], [zero, zero, one]]  # R_0,i-1
     o0 = [zero, zero, zero]  # origin of frame i-1 in frame 0
-    w_link = [zero, zero, zero]  # angular velocity of link i-1 in its own frame
+    w_link = [zero, zero, zero]  # angular velocity of body i-1 in its own frame
     T = zero
     V = zero
-    grav = [_q(x) for x in table.gravity]
+    grav = [_q(x) for x in chain.gravity]
     motor: list[Fraction] = []
-    joint_index = {link: k for k, link in enumerate(table.moving)}
-    for i, ln in enumerate(table.links):
-        ca, sa = (_q(x) for x in _trig(ln.alpha_deg))
-        ct0, st0 = (_q(x) for x in _trig(ln.theta_deg))
+    joint_index = {body: k for k, body in enumerate(chain.moving)}
+    for i, b in enumerate(chain.bodies):
         k = joint_index.get(i)
-        if k is not None and ln.joint == "revolute":
+        a = [one * _q(x) for x in b.axis]
+        Rfix = [[one * _q(x) for x in row] for row in b.rotation]
+        p_loc = [one * _q(x) for x in b.origin]
+        if k is not None and b.joint == "revolute":
             s, c = tr.s(k), tr.c(k)
-            cth, sth = ct0 * c - st0 * s, st0 * c + ct0 * s
+            skew = [[zero, -a[2], a[1]], [a[2], zero, -a[0]], [-a[1], a[0], zero]]
+            Rq = [[red((c * (one if r == col else zero)) + s * skew[r][col] + (one - c) * a[r] * a[col])
+                   for col in range(3)] for r in range(3)]  # fmt: skip
+            Rloc = matmul(Rfix, Rq)
         else:
-            cth, sth = one * ct0, one * st0
-        d = one * _q(ln.d) + (tr.x(k) if k is not None and ln.joint == "prismatic" else zero)
-        # T_{i-1,i} = RotX(alpha) TransX(a) RotZ(theta) TransZ(d)
-        Rx = [[one, zero, zero], [zero, one * ca, -one * sa], [zero, one * sa, one * ca]]
-        Rz = [[cth, -sth, zero], [sth, cth, zero], [zero, zero, one]]
-        Rloc = matmul(Rx, Rz)
-        ploc = [one * _q(ln.a), -one * sa * d, one * ca * d]
-        o0 = [red(o0[j] + x) for j, x in enumerate(matvec(R0, ploc))]
+            Rloc = Rfix
+            if k is not None:  # prismatic: the joint frame slides along its axis
+                p_loc = [red(p_loc[j] + x * tr.x(k)) for j, x in enumerate(matvec(Rfix, a))]
+        o0 = [red(o0[j] + x) for j, x in enumerate(matvec(R0, p_loc))]
         R0 = matmul(R0, Rloc)
-        # Angular velocity of link i in frame i: the parent's rotated in, plus this joint's rate.
+        # Angular velocity of body i in frame i: the parent's rotated in, plus this joint's rate
+        # about its axis (which Rot(a, q) leaves fixed).
         w_link = tmatvec(Rloc, w_link)
-        if k is not None and ln.joint == "revolute":
-            w_link[2] = w_link[2] + v[k]
+        if k is not None and b.joint == "revolute":
+            w_link = [red(w_link[j] + a[j] * v[k]) for j in range(3)]
+        if b.mass == 0 and not any(b.inertia):
+            continue
         # Centre of mass and its velocity in frame 0.
-        pc = [red(o0[j] + x) for j, x in enumerate(matvec(R0, [one * _q(x) for x in ln.com]))]
+        pc = [red(o0[j] + x) for j, x in enumerate(matvec(R0, [one * _q(x) for x in b.com]))]
         vc = [sum((tr.d_dq(pc[j], kk) * v[kk] for kk in range(n)), zero) for j in range(3)]
-        m = _q(ln.mass)
-        I_c = [[_q(ln.inertia[0]), _q(ln.inertia[3]), _q(ln.inertia[5])],
-               [_q(ln.inertia[3]), _q(ln.inertia[1]), _q(ln.inertia[4])],
-               [_q(ln.inertia[5]), _q(ln.inertia[4]), _q(ln.inertia[2])]]  # fmt: skip
-        Iw = [sum((w_link[b] * I_c[a][b] for b in range(3)), zero) for a in range(3)]
+        m = _q(b.mass)
+        I_c = [[_q(b.inertia[0]), _q(b.inertia[3]), _q(b.inertia[5])],
+               [_q(b.inertia[3]), _q(b.inertia[1]), _q(b.inertia[4])],
+               [_q(b.inertia[5]), _q(b.inertia[4]), _q(b.inertia[2])]]  # fmt: skip
+        Iw = [sum((w_link[bb] * I_c[aa][bb] for bb in range(3)), zero) for aa in range(3)]
         t_trans = m * sum((vc[j] ** 2 for j in range(3)), zero) / 2
-        t_rot = sum((w_link[a] * Iw[a] for a in range(3)), zero) / 2
+        t_rot = sum((w_link[aa] * Iw[aa] for aa in range(3)), zero) / 2
         T += red(t_trans + t_rot)
         V -= red(m * sum((grav[j] * pc[j] for j in range(3)), zero))
-        if k is not None:
-            rm = ln.motor_inertia * ln.gear_ratio**2
-            motor.append(rm)
-            T += _q(rm) * v[k] ** 2 / 2
+    for k, i in enumerate(chain.moving):
+        b = chain.bodies[i]
+        rm = b.motor_inertia * b.gear_ratio**2
+        motor.append(rm)
+        T += _q(rm) * v[k] ** 2 / 2
     T = red(T)
     M = tuple(tuple(red(tr.d_dqd(tr.d_dqd(T, a), b)) for b in range(n)) for a in range(n))
     G = tuple(tr.d_dq(V, kk) for kk in range(n))
@@ -184,11 +184,11 @@ def _poly_from_json(R: Any, data: list[list[Any]]) -> PolyElement:
     return R(terms)
 
 
-def _cache_path(table: LinkTable) -> Path:
-    return cache_dir() / "derived" / f"{table.fingerprint()}-v{DERIVE_VERSION}.json"
+def _cache_path(table: LinkTable | Chain) -> Path:
+    return cache_dir() / "derived" / f"{chain_of(table).fingerprint()}-v{DERIVE_VERSION}.json"
 
 
-def _load_cached(table: LinkTable) -> TrigPolys | None:
+def _load_cached(table: LinkTable | Chain) -> TrigPolys | None:
     path = _cache_path(table)
     try:
         doc = json.loads(path.read_text())
@@ -209,9 +209,9 @@ def _load_cached(table: LinkTable) -> TrigPolys | None:
         return None
 
 
-def _store(table: LinkTable, polys: TrigPolys) -> None:
+def _store(table: LinkTable | Chain, polys: TrigPolys) -> None:
     doc = {
-        "fingerprint": table.fingerprint(),
+        "fingerprint": chain_of(table).fingerprint(),
         "version": DERIVE_VERSION,
         "joints": list(polys.joints),
         "gens": [str(x) for x in polys.tr.gens],
@@ -226,7 +226,7 @@ def _store(table: LinkTable, polys: TrigPolys) -> None:
         pass  # an unwritable cache only costs the next start a derivation
 
 
-def cached_polys(table: LinkTable, *, use_cache: bool = True) -> tuple[TrigPolys, bool]:
+def cached_polys(table: LinkTable | Chain, *, use_cache: bool = True) -> tuple[TrigPolys, bool]:
     """The derived polynomials of ``table``, from the cache when there; (polys, from_cache)."""
     if use_cache:
         hit = _load_cached(table)
@@ -247,7 +247,7 @@ def joint_symbols(n: int) -> tuple[tuple[sp.Symbol, ...], tuple[sp.Symbol, ...]]
     return tuple(sp.symbols(f"q1:{n + 1}", real=True)), tuple(sp.symbols(f"qd1:{n + 1}", real=True))
 
 
-def derived_form(table: LinkTable, *, use_cache: bool = True) -> tuple[FormSpec, TrigPolys, bool]:
+def derived_form(table: LinkTable | Chain, *, use_cache: bool = True) -> tuple[FormSpec, TrigPolys, bool]:
     """The ``"links"`` form of a link table: M and V derived, G = dV/dq, C by Christoffel symbols.
 
     Returns
@@ -259,13 +259,18 @@ def derived_form(table: LinkTable, *, use_cache: bool = True) -> tuple[FormSpec,
     n, tr = len(polys.joints), polys.tr
     M = sp.ImmutableMatrix(n, n, [tr.to_expr(polys.M[a][b]) for a in range(n) for b in range(n)])
     G = sp.ImmutableMatrix(n, 1, [tr.to_expr(x) for x in polys.G])
+    Cr = tr.christoffel_matrix(polys.M)
+    C = sp.ImmutableMatrix(n, n, [tr.to_expr(Cr[a][b]) for a in range(n) for b in range(n)])
+    kind = "URDF" if str(table.source).lower().endswith(".urdf") else "link table"
     spec = FormSpec(
         name="links",
-        description=f"derived by the Lagrangian from the link table {table.name!r}; C by Christoffel symbols",
+        description=(f"derived by the Lagrangian from the {kind} {table.name!r}; C by Christoffel symbols"),
         M=M,
         G=G,
         V=tr.to_expr(polys.V),
         C=None,
         default_parameters="none",
+        christoffel_C=C,
+        ring=(tr, polys.M, Cr, polys.G, polys.V),
     )
     return spec, polys, hit

@@ -53,6 +53,12 @@ class FormSpec:
         Christoffel form of M.
     default_parameters : str
         The parameter set the form is meant with: ``"corrected"`` or ``"printed"``.
+    christoffel_C : sympy.ImmutableMatrix or None
+        With ``C`` None: the Christoffel form of M when it was already computed (the derived form
+        computes it in its polynomial ring, much faster than sympy's differentiation).
+    ring : tuple or None
+        For the derived form: ``(TrigRing, M, C, G, V)`` as ring elements, which the compiler
+        translates to casadi directly (:meth:`~exo_design.model.trigpoly.TrigRing.to_casadi`).
     """
 
     name: str
@@ -63,6 +69,8 @@ class FormSpec:
     C: sp.ImmutableMatrix | None
     default_parameters: str
     c_layout: CLayout | None = None
+    christoffel_C: sp.ImmutableMatrix | None = None
+    ring: tuple | None = None
 
 
 #: The paper's C as printed: per cell (row, column, 0-based), its terms (c symbol, velocity index

@@ -81,6 +81,8 @@ class SymbolicModel:
         """Coriolis/centrifugal matrix C(q, qd) of eq. (1) (kg m^2/s)."""
         if self.spec.C is not None:
             return self.spec.C
+        if self.spec.christoffel_C is not None:
+            return self.spec.christoffel_C
         return christoffel_matrix(self.M, self.q, self.qd)
 
     @cached_property

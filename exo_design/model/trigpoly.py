@@ -10,6 +10,7 @@ are expanded exactly by the angle-addition formulas.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Sequence
 from fractions import Fraction
 from typing import Any
@@ -81,18 +82,26 @@ class TrigRing:
         """Apply s_k^2 = 1 - c_k^2 until every sine appears at most to the first power."""
         if not any(m[s] >= 2 for m in p for s, _ in self._pairs):
             return p
-        out = self.ring.zero
-        R = self.ring
+        acc: dict[tuple[int, ...], Any] = {}
         for monom, coeff in p.items():
-            base = list(monom)
-            factor = R.one
+            terms = [(list(monom), coeff)]
             for s, c in self._pairs:
                 e = monom[s]
-                if e >= 2:
-                    base[s] = e % 2
-                    factor *= self._one_minus_c2[c] ** (e // 2)
-            out += R({tuple(base): coeff}) * factor if factor != R.one else R({tuple(base): coeff})
-        return out
+                if e < 2:
+                    continue
+                m = e // 2  # s^e = s^(e % 2) (1 - c^2)^m = s^(e % 2) sum_j binom(m, j) (-1)^j c^(2j)
+                expanded = []
+                for base, cf in terms:
+                    for j in range(m + 1):
+                        b = list(base)
+                        b[s] = e % 2
+                        b[c] += 2 * j
+                        expanded.append((b, cf * (math.comb(m, j) * (-1) ** j)))
+                terms = expanded
+            for b, cf in terms:
+                key = tuple(b)
+                acc[key] = acc[key] + cf if key in acc else cf
+        return self.ring({k: v for k, v in acc.items() if v})
 
     def d_dq(self, p: PolyElement, k: int) -> PolyElement:
         """d/dq_k (0-based), by the chain rule on s_k, c_k (or directly in x_k)."""
@@ -224,6 +233,53 @@ class TrigRing:
             factor = sp.Rational(int(coeff.numerator), int(coeff.denominator))
             terms.append(sp.Mul(factor, *[subs[i] ** e for i, e in enumerate(monom) if e]))
         return sp.Add(*terms)
+
+    def to_casadi(self, polys: Sequence[PolyElement], q: Any, qd: Any) -> list[Any]:
+        """Ring elements as casadi expressions in ``q``, ``qd`` (SX vectors of length n), each
+        evaluated by a multivariate Horner scheme (coefficients rounded to double). For the
+        derived form this replaces the sympy route: the polynomials of a 7-joint arm translate in
+        a second, where sympy's common-subexpression pass takes half a minute.
+
+        Raises
+        ------
+        ValueError
+            For a ring with constants (an explicit form's): those go through sympy.
+        """
+        import casadi as ca
+
+        if self.constants:
+            raise ValueError("to_casadi is for rings without symbolic constants")
+        leaves: list[Any] = [None] * self.n_kin
+        for k in range(self.n):
+            if k in self._s:
+                leaves[self._s[k]], leaves[self._c[k]] = ca.sin(q[k]), ca.cos(q[k])
+            else:
+                leaves[self._x[k]] = q[k]
+            leaves[self._v[k]] = qd[k]
+
+        def horner(terms: list[tuple[tuple[int, ...], Any]], var: int) -> Any:
+            while var < self.n_kin and all(m[var] == 0 for m, _ in terms):
+                var += 1
+            if var >= self.n_kin:
+                return float(sum((Fraction(int(c.numerator), int(c.denominator)) for _, c in terms), Fraction(0)))
+            groups: dict[int, list[tuple[tuple[int, ...], Any]]] = {}
+            for m, c in terms:
+                groups.setdefault(m[var], []).append((m, c))
+            out: Any = None
+            x = leaves[var]
+            for e in range(max(groups), -1, -1):
+                part = horner(groups[e], var + 1) if e in groups else None
+                if out is None:
+                    out = part
+                else:
+                    out = out * x if part is None else out * x + part
+            return out
+
+        result = []
+        for p in polys:
+            terms = list(p.items())
+            result.append(horner(terms, 0) if terms else ca.SX(0))
+        return result
 
     def convert(self, p: PolyElement, other: TrigRing) -> PolyElement:
         """A ring element of ``other`` (same joints, constants a subset) in this ring."""

@@ -99,15 +99,16 @@ def fig_linear_vs_lemma(rates: np.ndarray, lemma: np.ndarray, lmi: np.ndarray, l
 
 
 def fig_tracking_all(r: Any) -> Any:
-    """Figs. 3-7 in one: every joint against its reference."""
-    fig = _figure(7.0, 6.0)
-    for j in range(5):
-        ax = fig.add_subplot(5, 1, j + 1)
+    """Figs. 3-7 in one: every joint against its reference (n rows for an n-joint arm)."""
+    n = r.q.shape[1]
+    fig = _figure(7.0, 1.2 * n)
+    for j in range(n):
+        ax = fig.add_subplot(n, 1, j + 1)
         ax.plot(r.t, r.q_d[:, j], color="0.6", lw=1.6)
         ax.plot(r.t, r.q[:, j], color="C0", lw=0.9)
         _faults(ax, r)
         ax.set_ylabel(f"$q_{j + 1}$")
-        if j < 4:
+        if j < n - 1:
             ax.set_xticklabels([])
     ax.set_xlabel("t (s)")
     return fig

@@ -34,9 +34,9 @@ from ..errors import ConfigError, SimulationError
 from ..model.core import Model, build_model
 from ..model.validity import check_inertia
 from ..parameters import load_parameters
-from .loop import STATE, ClosedLoop, build_loop, initial_state
+from .loop import ClosedLoop, build_loop, initial_state, state_slices
 from .results import SimulationResult, Switch, compute_metrics
-from .scenario import N, Scenario, with_design
+from .scenario import Scenario, with_design
 
 __all__ = ["simulate", "plant_model", "controller_model"]
 
@@ -47,7 +47,7 @@ _MAX_STEPS = 50000  # CVODES steps per window (a 1 s window of the paper scenari
 def plant_model(scenario: Scenario) -> Model:
     """The simulated plant: its form, with nominal, sampled or overridden constants."""
     if scenario.plant_form == "links":
-        return build_model("links")
+        return _links_model(scenario.plant_arm)
     which = "printed" if scenario.plant_form == "printed" else "corrected"
     try:
         params = load_parameters(scenario.plant_file, which=which)  # type: ignore[arg-type]
@@ -69,9 +69,21 @@ def plant_model(scenario: Scenario) -> Model:
     return model
 
 
+def _links_model(arm: tuple[str | None, str | None, tuple[str, ...]] | None,
+                 perturb: tuple[tuple[str, float], ...] = ()) -> Model:  # fmt: skip
+    """The derived model of a scenario's arm (path, tip, locked), its constants scaled by ``perturb``."""
+    from ..model.chain import load_arm, perturbed
+
+    path, tip, locked = arm if arm is not None else (None, None, ())
+    table = load_arm(path, tip=tip, locked=locked)
+    return build_model("links", links=perturbed(table, perturb) if perturb else table)
+
+
 def controller_model(scenario: Scenario) -> Model:
-    """The controller's nominal model."""
-    return build_model(scenario.controller_form) if scenario.controller_form != "links" else build_model("links")
+    """The controller's nominal model (for "links": its arm, with ``[controller] perturb`` applied)."""
+    if scenario.controller_form != "links":
+        return build_model(scenario.controller_form)
+    return _links_model(scenario.controller_arm, scenario.controller_perturb)
 
 
 @lru_cache(maxsize=64)
@@ -127,7 +139,7 @@ class _Integrators:
 
 def _fault_params(scenario: Scenario, t: float) -> np.ndarray:
     """(rho, f) in force just after time t (the latest fault of each kind that has started)."""
-    rho, f = np.ones(N), np.zeros(N)
+    rho, f = np.ones(scenario.n), np.zeros(scenario.n)
     for fault in scenario.faults:
         if fault.time <= t + 1e-12:
             if fault.kind == "effectiveness":
@@ -149,8 +161,8 @@ def _integrate(ig: _Integrators, z0: np.ndarray, fault: np.ndarray, t0: float, h
         msg = str(exc).splitlines()[-1][:200]
         where = f"[{t0:.6g}, {t0 + h:.6g}] s"
         raise SimulationError(f"the integrator failed in {where}: {msg}", time=t0, state=z0) from None
-    Z = out.full().T  # (k + 1, 22)
-    bad = ~np.isfinite(Z).all(axis=1) | (np.abs(Z[:, :20]).max(axis=1) > _BLOWUP)
+    Z = out.full().T  # (k + 1, 4n + 2)
+    bad = ~np.isfinite(Z).all(axis=1) | (np.abs(Z[:, :-2]).max(axis=1) > _BLOWUP)
     if bad.any():
         j = int(np.argmax(bad))
         tb = t0 + h * j / k
@@ -162,7 +174,7 @@ def _locate(
     ig: _Integrators, z0: np.ndarray, fault: np.ndarray, t0: float, dt: float, level: float
 ) -> tuple[float, np.ndarray]:
     """The time in (t0, t0 + dt] where theta reaches ``level``, and the state there."""
-    th = STATE["theta"].start
+    th = z0.size - 2  # theta; T is last
 
     def phi(hh: float) -> tuple[float, np.ndarray]:
         zz = _integrate(ig, z0, fault, t0, hh, 1)[-1]
@@ -245,13 +257,13 @@ def _simulate(design: Any, scenario: Scenario, progress: Callable[[float, float]
     loop = _loop(scenario, cert, plant, ctrl, compile_c, parametric_plant)
     ig = _Integrators(loop, scenario.reltol, scenario.abstol, np.asarray(plant.p, dtype=float))
     z = initial_state(scenario, cert, loop)
-    if not np.isfinite(z).all() or np.abs(z[:20]).max() > _BLOWUP:
+    if not np.isfinite(z).all() or np.abs(z[:-2]).max() > _BLOWUP:
         raise SimulationError("the initial state is already a blow-up (|state| > 1e6)", time=0.0, state=z)
     t, t_end = 0.0, scenario.horizon
     boundaries = sorted({f.time for f in scenario.faults if f.time > 0} | {t_end})
     times, states, params = [np.array([0.0])], [z[None, :]], [_fault_params(scenario, 0.0)[None, :]]
     switches: list[Switch] = []
-    th, Ti = STATE["theta"].start, STATE["T"].start
+    th, Ti = z.size - 2, z.size - 1
     int0 = _time.perf_counter()
     while t < t_end - 1e-12:
         fault = _fault_params(scenario, t)
@@ -362,13 +374,14 @@ def _assemble(
     P: np.ndarray, switches: list[Switch], wall: float,
 ) -> SimulationResult:
     q_d, qd_d, u, tau, eps = _outputs(loop, t, Z)
-    x1 = q_d.T - Z[:, STATE["q"]]
-    x2 = qd_d.T - Z[:, STATE["qd"]]
+    n, st = scenario.n, state_slices(scenario.n)
+    x1 = q_d.T - Z[:, st["q"]]
+    x2 = qd_d.T - Z[:, st["qd"]]
     mode = np.searchsorted(np.array([s.time for s in switches]), t, side="right")
     result = SimulationResult(
-        scenario=scenario.name, design=design.name, t=t, q=Z[:, STATE["q"]], qd=Z[:, STATE["qd"]], q_d=q_d.T,
-        qd_d=qd_d.T, x1=x1, x2=x2, x_hat=Z[:, 10:20], u=u.T, tau=tau.T, eps=eps.ravel(),
-        theta=Z[:, STATE["theta"].start], T=Z[:, STATE["T"].start], rho=P[:, :N], friction=P[:, N:2 * N],
+        scenario=scenario.name, design=design.name, t=t, q=Z[:, st["q"]], qd=Z[:, st["qd"]], q_d=q_d.T,
+        qd_d=qd_d.T, x1=x1, x2=x2, x_hat=Z[:, 2 * n : 4 * n], u=u.T, tau=tau.T, eps=eps.ravel(),
+        theta=Z[:, st["theta"].start], T=Z[:, st["T"].start], rho=P[:, :n], friction=P[:, n : 2 * n],
         mode=mode.astype(np.int32), switches=tuple(switches), eps_star=cert.eps_star,
         fault_times=tuple(sorted({f.time for f in scenario.faults})), horizon=scenario.horizon, wall_time=wall,
         metrics={}, eps_star_lmi=cert.eps_star_lmi, lmi_eps=tuple(e["eps"] for e in cert["lmi"]["evidence"]),

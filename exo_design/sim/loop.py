@@ -1,6 +1,6 @@
 """The closed loop of sections 3.1-3.3 as one casadi expression: plant, observer, control, supervisor.
 
-Signals (n = 5 joints, SI units):
+Signals (n joints, the scenario's arm: 5 for the paper; SI units):
 
 * tracking error x1 = q_d - q, x2 = qd_d - qd; the measurement is y = x1 only (C = [I 0]);
 * observer, eq. (3)/(4): x1_hat' = x2_hat - (l1/eps)(y - x1_hat), x2_hat' = u - (l2/eps^2)(y - x1_hat);
@@ -17,9 +17,9 @@ Signals (n = 5 joints, SI units):
   given constant; eps = 1/(sigma T) with T the current threshold (eps >= eps_min for the
   tracking kind). T is a state with zero rate; a switch multiplies it by a.
 
-The state is z = (q, qd, x1_hat, x2_hat, theta, T) (22); the parameters p = (rho, f, t0, h,
-plant constants) hold the fault in force, the window [t0, t0 + h] (integrated in normalised
-time s = (t - t0)/h) and the plant's constants, so that one compiled loop serves every sampled
+The state is z = (q, qd, x1_hat, x2_hat, theta, T) (4n + 2: 22 for the paper's five joints); the
+parameters p = (rho, f, t0, h, plant constants) hold the fault in force, the window [t0, t0 + h]
+(integrated in normalised time s = (t - t0)/h) and the plant's constants, so that one compiled loop serves every sampled
 plant of a campaign.
 """
 
@@ -36,18 +36,25 @@ from ..model.core import Model
 from .reference import reference_expressions
 from .scenario import N, Scenario
 
-__all__ = ["ClosedLoop", "build_loop", "observer_rhs", "STATE", "N_STATE", "N_FIXED_PARAM"]
+__all__ = ["ClosedLoop", "build_loop", "observer_rhs", "state_slices", "STATE", "N_STATE", "N_FIXED_PARAM"]
 
-STATE = {"q": slice(0, 5), "qd": slice(5, 10), "x1_hat": slice(10, 15), "x2_hat": slice(15, 20),
-         "theta": slice(20, 21), "T": slice(21, 22)}  # fmt: skip
-N_STATE = 22
-N_FIXED_PARAM = 2 * N + 2  # rho, f, t0, h; the plant's constants follow
+
+def state_slices(n: int) -> dict[str, slice]:
+    """Where q, qd, x1_hat, x2_hat, theta and T sit in the state z of an n-joint loop (4n + 2 entries)."""
+    return {"q": slice(0, n), "qd": slice(n, 2 * n), "x1_hat": slice(2 * n, 3 * n), "x2_hat": slice(3 * n, 4 * n),
+            "theta": slice(4 * n, 4 * n + 1), "T": slice(4 * n + 1, 4 * n + 2)}  # fmt: skip
+
+
+STATE = state_slices(N)  # the paper's five joints
+N_STATE = 4 * N + 2
+N_FIXED_PARAM = 2 * N + 2  # rho, f, t0, h; the plant's constants follow (2 n + 2 for n joints)
 
 
 def observer_rhs(x_hat: Any, y: Any, u: Any, eps: Any, l1: float, l2: float) -> Any:
     """The observer of eq. (3)/(4): d/dt x_hat = A x_hat + B u - L(eps)(y - C x_hat), stacked (x1, x2)."""
-    e = y - x_hat[:N]
-    return ca.vertcat(x_hat[N:] - (l1 / eps) * e, u - (l2 / eps**2) * e)
+    n = x_hat.shape[0] // 2
+    e = y - x_hat[:n]
+    return ca.vertcat(x_hat[n:] - (l1 / eps) * e, u - (l2 / eps**2) * e)
 
 
 @dataclass(frozen=True)
@@ -87,6 +94,13 @@ def build_loop(scenario: Scenario, cert: Certificate, plant: Model, controller: 
     """
     g = cert["gains"]
     k1, k2, l1, l2 = g["k1"], g["k2"], g["l1"], g["l2"]
+    n = scenario.n
+    st = state_slices(n)
+    if plant.n_joints != n or controller.n_joints != n:
+        from ..errors import ConfigError
+
+        raise ConfigError(f"the scenario is for {n} joints; the plant's model has {plant.n_joints}, the controller's "
+                          f"{controller.n_joints}", file=scenario.source, key="plant.links")  # fmt: skip
     sigma = float(cert["sigma"])
     sw = cert["switching"]
     a, mu = float(sw["a"]), float(sw["mu"])
@@ -101,13 +115,13 @@ def build_loop(scenario: Scenario, cert: Certificate, plant: Model, controller: 
 
     def signals(t: Any, z: Any) -> tuple[Any, ...]:
         """q_d, qd_d, x1, u, tau, eps at time t and state z (the controller's side of the loop)."""
-        q = z[STATE["q"]]
-        x_hat = z[10:20]
+        q = z[st["q"]]
+        x_hat = z[2 * n : 4 * n]
         q_d, qd_d, qdd_d = reference_expressions(scenario.reference, t)
-        T = z[21]
+        T = z[4 * n + 1]
         eps = ca.fmax(1.0 / (sigma * T), eps_floor) if eps_floor > 0 else 1.0 / (sigma * T)
         x1 = q_d - q
-        xh1, xh2, u_max = saturate(levels, x_hat[:N], x_hat[N:], eps)  # anti-peaking (exo_design.sim.saturation)
+        xh1, xh2, u_max = saturate(levels, x_hat[:n], x_hat[n:], eps)  # anti-peaking (exo_design.sim.saturation)
         u = (k1 / eps**2) * xh1 + (k2 / eps) * xh2
         if u_max is not None:
             u = ca.fmin(ca.fmax(u, -u_max), u_max)
@@ -121,12 +135,12 @@ def build_loop(scenario: Scenario, cert: Certificate, plant: Model, controller: 
         return q_d, qd_d, x1, u, tau, eps
 
     s = ca.SX.sym("s")
-    z = ca.SX.sym("z", N_STATE)
-    p = ca.SX.sym("p", N_FIXED_PARAM + plant.p.size)
-    rho, fric, t0, h = p[0:N], p[N : 2 * N], p[2 * N], p[2 * N + 1]
-    plant_p = p[N_FIXED_PARAM:]
-    q, qd = z[STATE["q"]], z[STATE["qd"]]
-    x_hat = z[10:20]
+    z = ca.SX.sym("z", 4 * n + 2)
+    p = ca.SX.sym("p", 2 * n + 2 + plant.p.size)
+    rho, fric, t0, h = p[0:n], p[n : 2 * n], p[2 * n], p[2 * n + 1]
+    plant_p = p[2 * n + 2 :]
+    q, qd = z[st["q"]], z[st["qd"]]
+    x_hat = z[2 * n : 4 * n]
     _, _, x1, u, tau, eps = signals(t0 + s * h, z)
     y = x1
     v_s = next((f.v_s for f in reversed(scenario.faults) if f.kind == "friction"), 1.0)
@@ -135,7 +149,7 @@ def build_loop(scenario: Scenario, cert: Certificate, plant: Model, controller: 
     dx_hat = observer_rhs(x_hat, y, u, eps, l1, l2)
     if sup.adaptation:
         w = (float(sw["dead_zone_constant"]) * eps) if sup.dead_zone is None else sup.dead_zone
-        dtheta = mu * ca.fmax(0.0, ca.norm_2(y - x_hat[:N]) - w)
+        dtheta = mu * ca.fmax(0.0, ca.norm_2(y - x_hat[:n]) - w)
         if sup.kind == "tracking":
             dtheta = dtheta + sup.mu_track * ca.fmax(0.0, ca.norm_2(x1) - float(sup.bound))
     else:

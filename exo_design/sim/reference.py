@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from .scenario import N, Reference
+from .scenario import Reference
 
 __all__ = ["reference_expressions", "reference_values"]
 
@@ -32,17 +32,18 @@ def _evaluate(ref: Reference, t: Any, lib: Any) -> tuple[list[Any], list[Any], l
         return q, qd, qdd
     if ref.kind == "hold":
         zero = 0.0 * t
-        return [v + zero for v in ref.q], [zero] * N, [zero] * N
+        return [v + zero for v in ref.q], [zero] * len(ref.q), [zero] * len(ref.q)
     # minimum jerk between waypoints: every segment contributes its blend (zero outside it)
     times, wps = ref.times, ref.waypoints
-    q = [wps[0][j] + 0.0 * t for j in range(N)]
-    qd = [0.0 * t for _ in range(N)]
-    qdd = [0.0 * t for _ in range(N)]
+    n = len(wps[0])
+    q = [wps[0][j] + 0.0 * t for j in range(n)]
+    qd = [0.0 * t for _ in range(n)]
+    qdd = [0.0 * t for _ in range(n)]
     for k in range(len(times) - 1):
         T = times[k + 1] - times[k]
         s, ds, dds = _quintic((t - times[k]) / T, lib)
         inside = (t >= times[k]) * (t <= times[k + 1]) if lib is np else lib.logic_and(t >= times[k], t <= times[k + 1])
-        for j in range(N):
+        for j in range(n):
             delta = wps[k + 1][j] - wps[k][j]
             q[j] = q[j] + delta * s
             qd[j] = qd[j] + delta * ds / T * inside

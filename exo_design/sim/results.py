@@ -151,9 +151,10 @@ class SimulationResult:
             data[name] = xr.Variable(dims, np.asarray(getattr(self, name)), {"units": units, "long_name": long})
         for name, (values, attrs) in self._switch_series().items():
             data[name] = xr.Variable(("switch",), values, attrs)
+        n = self.q.shape[1]
         coords = {"time": ("time", self.t, {"units": "s", "long_name": "time"}),
-                  "joint": ("joint", np.arange(1, 6, dtype=np.int32), {"long_name": "joint number"}),
-                  "state": ("state", np.arange(10, dtype=np.int32), {"long_name": "x1 (0-4), x2 (5-9)"})}  # fmt: skip
+                  "joint": ("joint", np.arange(1, n + 1, dtype=np.int32), {"long_name": "joint number"}),
+                  "state": ("state", np.arange(2 * n, dtype=np.int32), {"long_name": _state_name(n)})}  # fmt: skip
         return xr.Dataset(data, coords=coords, attrs=self._attrs())
 
     def _write_nc4(self, path: str) -> None:
@@ -161,10 +162,11 @@ class SimulationResult:
 
         comp = {"compression": "gzip", "compression_opts": COMPRESSION_LEVEL, "shuffle": True}
         with h5netcdf.File(path, "w") as f:
-            f.dimensions = {"time": self.t.size, "joint": 5, "state": 10, "switch": len(self.switches)}
+            n = self.q.shape[1]
+            f.dimensions = {"time": self.t.size, "joint": n, "state": 2 * n, "switch": len(self.switches)}
             coords = {"time": (self.t, {"units": "s", "long_name": "time"}),
-                      "joint": (np.arange(1, 6, dtype=np.int32), {"long_name": "joint number"}),
-                      "state": (np.arange(10, dtype=np.int32), {"long_name": "x1 (0-4), x2 (5-9)"})}  # fmt: skip
+                      "joint": (np.arange(1, n + 1, dtype=np.int32), {"long_name": "joint number"}),
+                      "state": (np.arange(2 * n, dtype=np.int32), {"long_name": _state_name(n)})}  # fmt: skip
             for name, (values, attrs) in coords.items():
                 v = f.create_variable(name, (name,), data=values, **(comp if name == "time" else {}))
                 v.attrs.update(attrs)
@@ -193,6 +195,11 @@ class SimulationResult:
 
 
 COMPRESSION_LEVEL = 1  # zlib level of the stored series, with byte shuffling (level 4 costs 1.5x for 1 % less)
+
+
+def _state_name(n: int) -> str:
+    """The observer state's layout: x1 then x2, n each."""
+    return f"x1 (0-{n - 1}), x2 ({n}-{2 * n - 1})"
 
 
 def _chunks(shape: tuple[int, ...]) -> tuple[int, ...] | None:
@@ -376,7 +383,7 @@ def compute_metrics(r: SimulationResult, bound: float = BOUND) -> dict[str, Any]
         "certified_by": r.certified_by,
         "peak_abs_tau": [float(x) for x in np.abs(r.tau).max(axis=0)],
         "peak_observer_error": float(est.max()),
-        "peak_abs_x2_hat": float(np.abs(r.x_hat[:, 5:]).max()),
+        "peak_abs_x2_hat": float(np.abs(r.x_hat[:, r.q.shape[1]:]).max()),
         "estimation_settle_time": _settle(r.t, est, EST_BOUND),
         "estimation_bound": EST_BOUND,
         "faults": reentry,

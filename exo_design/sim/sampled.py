@@ -49,7 +49,7 @@ from ..model.core import Model
 from .reference import reference_expressions
 from .results import SimulationResult, Switch, compute_metrics
 from .saturation import saturate, saturation_levels
-from .scenario import N, Scenario
+from .scenario import Scenario
 
 __all__ = ["simulate_sampled", "observer_matrices", "controller_step_function", "controller_spec", "ControllerSpec",
            "spec_from_certificate", "plant_step_function",
@@ -152,6 +152,7 @@ def controller_step_function(spec: ControllerSpec, controller: Model) -> Any:
     rad/s, rad/s^2) and ``state`` = (x_hat (10), theta, T, u[k-delay], ..., u[k-1] (5 each));
     outputs ``tau`` (N m, to apply), ``state_next``, ``u`` (the law's command, rad/s^2) and ``eps``.
     """
+    N = controller.n_joints  # joints of this loop
     h = 1.0 / spec.sample_rate
     d = spec.delay
     k1, k2 = spec.k
@@ -208,6 +209,7 @@ def plant_step_function(scenario: Scenario, plant: Model) -> Any:
     The classical Runge-Kutta method in steps of at most :data:`MAX_SUBSTEP`; the friction's
     smoothing speed is the scenario's (its last friction fault).
     """
+    N = scenario.n  # joints of this loop
     impl = scenario.implementation
     h = 1.0 / (impl.sample_rate if impl is not None else 1000.0)
     q, qd, tau, rho, fric = (ca.SX.sym(n, N) for n in ("q", "qd", "tau", "rho", "friction"))
@@ -237,6 +239,7 @@ def _step_function(scenario: Scenario, cert: Certificate, plant: Model, controll
 
     z = (q, qd, the controller's state, the torques in flight (delay x 5)); w = (t_k, rho, friction, noise).
     """
+    N = scenario.n  # joints of this loop
     impl = scenario.implementation
     assert impl is not None
     spec = controller_spec(scenario, cert)
@@ -274,6 +277,7 @@ def simulate_sampled(design: Any, scenario: Scenario, cert: Certificate, plant: 
     (``t``, ``q`` measured, ``q_d``, ``qd_d``, ``qdd_d``, ``state``, ``tau``, ``u``, ``eps``), so that
     an implementation of the step (the exported C) can be compared with it sample by sample.
     """
+    N = scenario.n  # joints of this loop
     wall0 = _time.perf_counter()
     impl = scenario.implementation
     assert impl is not None

@@ -9,7 +9,11 @@ Layout (TOML; the README has the schema; shipped examples in ``exo_design/data/s
     output_dt = 0.001                 # s, optional: spacing of the stored samples
     [plant]       form = "full"  parameters = "nominal" | "sampled"  seed = 0     # optional (these defaults)
                   file = "my_constants.toml"   overrides = { I13 = 0.7 }      # optional
+                  links = "arm.urdf"  tip = "hand"  locked = ["j6"]     # form "links": the arm (a URDF,
+                               # a link table or a shipped name: akb, second_arm); n = its moving joints
     [controller]  form = "paper"                                              # optional: its own model
+                  links = ..  tip = ..  locked = ..   perturb = { mass = 1.05, com = 1.0, inertia = 0.95,
+                               motor_inertia = 1.1 }      # form "links": its arm, constants scaled (0.5 to 2)
                   saturation = [..] | "auto" | {u = [..], estimates = "auto"}   # optional: anti-peaking,
                                # |u| per joint (rad/s^2), the estimates from the certified region, or both
     [reference]   kind = "sinusoid"  amplitude = 1.0  frequency = 1.0  phase = [..] or phase_over_pi = [..]
@@ -29,7 +33,8 @@ Layout (TOML; the README has the schema; shipped examples in ``exo_design/data/s
                   controller sampled (Hz, whole samples); encoder_counts = 4096 or resolution = 1e-3 (rad);
                   noise = 1e-4 (rad, standard deviation)  seed = 0       (exo_design.sim.sampled)
 
-Scalars given for a per-joint quantity apply to every joint. Every invalid field raises
+Scalars given for a per-joint quantity apply to every joint; a list has one entry per joint, n of
+them: 5, or the plant arm's moving joints (the design's ``[arm]`` must agree). Every invalid field raises
 :class:`~exo_design.errors.ConfigError` naming the file and the field; nothing is evaluated.
 
 Limits (:data:`LIMITS`, README "Limits"), checked on load so that no scenario hangs, exhausts the
@@ -185,6 +190,10 @@ class Scenario:
     max_switches: int = 1000
     implementation: Implementation | None = None
     saturation: tuple[tuple[float, ...] | None, bool] | None = None  # [controller] saturation: (u levels, auto)
+    n: int = N  # joints: from the plant's arm
+    plant_arm: tuple[str | None, str | None, tuple[str, ...]] | None = None  # (links path, tip, locked) of "links"
+    controller_arm: tuple[str | None, str | None, tuple[str, ...]] | None = None
+    controller_perturb: tuple[tuple[str, float], ...] = ()  # factors on the controller arm's constants
 
 
 def shipped_scenarios() -> tuple[str, ...]:
@@ -213,7 +222,7 @@ def _vector_raw(table: Mapping[str, Any], key: str, *, file: str, where: str, n:
     return number_list(table[key], n, file=file, key=dotted)
 
 
-def _reference(t: Any, file: str) -> Reference:
+def _reference(t: Any, file: str, n: int = N) -> Reference:
     if not isinstance(t, Mapping):
         raise ConfigError("expected a table", file=file, key="reference")
     kind = get_string(t, "kind", file=file, where="reference")
@@ -223,17 +232,17 @@ def _reference(t: Any, file: str) -> Reference:
         if "phase" in t and "phase_over_pi" in t:
             raise ConfigError("give phase or phase_over_pi, not both", file=file, key="reference.phase")
         if "phase_over_pi" in t:
-            phase = tuple(math.pi * x for x in _vector(t, "phase_over_pi", file=file, where="reference"))
+            phase = tuple(math.pi * x for x in _vector(t, "phase_over_pi", file=file, where="reference", n=n))
         else:
-            phase = _vector(t, "phase", file=file, where="reference", default=(0.0,) * N)
-        ones, zeros = (1.0,) * N, (0.0,) * N
-        return Reference(kind=kind, amplitude=_vector(t, "amplitude", file=file, where="reference", default=ones),
+            phase = _vector(t, "phase", file=file, where="reference", default=(0.0,) * n, n=n)
+        ones, zeros = (1.0,) * n, (0.0,) * n
+        return Reference(kind=kind, amplitude=_vector(t, "amplitude", file=file, where="reference", default=ones, n=n),
                          frequency=_vector(t, "frequency", file=file, where="reference", default=ones,
-                                           limit="rate"),
-                         phase=phase, offset=_vector(t, "offset", file=file, where="reference", default=zeros))
+                                           limit="rate", n=n),
+                         phase=phase, offset=_vector(t, "offset", file=file, where="reference", default=zeros, n=n))
     if kind == "hold":
         check_keys(t, file=file, where="reference", required={"kind", "q"})
-        return Reference(kind=kind, q=_vector(t, "q", file=file, where="reference"))
+        return Reference(kind=kind, q=_vector(t, "q", file=file, where="reference", n=n))
     if kind == "minimum_jerk":
         check_keys(t, file=file, where="reference", required={"kind", "times", "waypoints"})
         times, wps = t["times"], t["waypoints"]
@@ -245,12 +254,12 @@ def _reference(t: Any, file: str) -> Reference:
         if not isinstance(wps, list) or len(wps) != len(tt):
             raise ConfigError(f"expected {len(tt)} waypoints (one per time), found {wps!r}", file=file,
                               key="reference.waypoints")  # fmt: skip
-        pts = tuple(_vector({"w": w}, "w", file=file, where="reference.waypoints") for w in wps)
+        pts = tuple(_vector({"w": w}, "w", file=file, where="reference.waypoints", n=n) for w in wps)
         return Reference(kind=kind, times=tt, waypoints=pts)
     raise ConfigError(f"expected one of sinusoid, hold, minimum_jerk, found {kind!r}", file=file, key="reference.kind")
 
 
-def _faults(rows: Any, file: str) -> tuple[Fault, ...]:
+def _faults(rows: Any, file: str, n: int = N) -> tuple[Fault, ...]:
     if not isinstance(rows, list):
         raise ConfigError("expected [[fault]] tables", file=file, key="fault")
     out = []
@@ -259,13 +268,13 @@ def _faults(rows: Any, file: str) -> tuple[Fault, ...]:
         kind = get_string(row, "kind", file=file, where=where) if isinstance(row, Mapping) else None
         if kind == "effectiveness":
             check_keys(row, file=file, where=where, required={"time", "kind", "rho"})
-            rho = _vector(row, "rho", file=file, where=where, limit="rho")
+            rho = _vector(row, "rho", file=file, where=where, limit="rho", n=n)
             if any(r <= 0 for r in rho):
                 raise ConfigError(f"expected rho > 0 (Assumption 2), found {list(rho)}", file=file, key=f"{where}.rho")
             fault = Fault(time=get_number(row, "time", file=file, where=where), kind=kind, rho=rho)
         elif kind == "friction":
             check_keys(row, file=file, where=where, required={"time", "kind", "f", "v_s"})
-            f = _vector(row, "f", file=file, where=where, limit="friction")
+            f = _vector(row, "f", file=file, where=where, limit="friction", n=n)
             if any(x < 0 for x in f):
                 raise ConfigError(f"expected f >= 0 (N m), found {list(f)}", file=file, key=f"{where}.f")
             v_s = get_range(row, "v_s", file=file, where=where, low=LIMITS["v_s"][0], high=LIMITS["v_s"][1],
@@ -331,7 +340,8 @@ def parse_scenario(doc: Mapping[str, Any], *, source: str, base: Path | None = N
                           f"may store: raise output_dt to at least {horizon / MAX_SAMPLES:.3g} s", file=source,
                           key="output_dt")  # fmt: skip
     pl = doc.get("plant", {})
-    check_keys(pl, file=source, where="plant", optional={"form", "parameters", "seed", "file", "overrides"})
+    check_keys(pl, file=source, where="plant", optional={"form", "parameters", "seed", "file", "overrides", "links",
+                                                          "tip", "locked"})  # fmt: skip
     form = get_string(pl, "form", file=source, where="plant", default="full")
     if form not in _FORMS:
         raise ConfigError(f"expected one of {', '.join(_FORMS)}, found {form!r}", file=source, key="plant.form")
@@ -367,22 +377,42 @@ def parse_scenario(doc: Mapping[str, Any], *, source: str, base: Path | None = N
                               key=f"plant.overrides.{k}")  # fmt: skip
     if form == "links" and (overrides or pfile or which == "sampled"):
         raise ConfigError("the links form takes its numbers from the link table", file=source, key="plant.parameters")
+    plant_arm = _arm(pl, "plant", form, source, base)
+    n = _arm_joints(plant_arm, "plant", source)
     ct = doc.get("controller", {})
-    check_keys(ct, file=source, where="controller", optional={"form", "parameters", "saturation"})
+    check_keys(ct, file=source, where="controller", optional={"form", "parameters", "saturation", "links", "tip",
+                                                               "locked", "perturb"})  # fmt: skip
     saturation = parse_saturation(ct["saturation"], source) if "saturation" in ct else None
     cform = get_string(ct, "form", file=source, where="controller", default="paper")
     if cform not in _FORMS:
         raise ConfigError(f"expected one of {', '.join(_FORMS)}, found {cform!r}", file=source, key="controller.form")
     if get_string(ct, "parameters", file=source, where="controller", default="nominal") != "nominal":
         raise ConfigError("the controller uses its model's nominal constants", file=source, key="controller.parameters")
+    if saturation is not None and saturation[0] is not None and len(saturation[0]) != n:
+        levels = saturation[0]
+        if len(set(levels)) != 1:
+            raise ConfigError(f"expected one level or {n} (one per joint), found {len(levels)}", file=source,
+                              key="controller.saturation")  # fmt: skip
+        saturation = ((levels[0],) * n, saturation[1])
+    ctrl_arm = _arm(ct, "controller", cform, source, base)
+    perturb = _perturb(ct, cform, source)
+    if (cform == "links") != (form == "links") and n != 5:
+        raise ConfigError(f"the plant is a {n}-joint arm; the controller's model must be of it too (form = "
+                          "\"links\")", file=source, key="controller.form")  # fmt: skip
+    if cform == "links" and _arm_joints(ctrl_arm, "controller", source) != n:
+        raise ConfigError(f"the controller's arm has {_arm_joints(ctrl_arm, 'controller', source)} moving joints, the "
+                          f"plant's {n}", file=source, key="controller.links")  # fmt: skip
+    if design.joints != n:
+        raise ConfigError(f"the design is for {design.joints} joints ([arm] of the design), the plant has {n}",
+                          file=source, key="design")  # fmt: skip
     ini = doc["initial"]
     check_keys(ini, file=source, where="initial", required={"q"}, optional={"qd", "x_hat"})
-    q0 = _vector(ini, "q", file=source, where="initial")
-    qd0 = _vector(ini, "qd", file=source, where="initial", default=(0.0,) * N, limit="rate")
-    xh0 = _vector(ini, "x_hat", file=source, where="initial", n=2 * N, default=(0.0,) * (2 * N), limit="x_hat")
+    q0 = _vector(ini, "q", file=source, where="initial", n=n)
+    qd0 = _vector(ini, "qd", file=source, where="initial", default=(0.0,) * n, limit="rate", n=n)
+    xh0 = _vector(ini, "x_hat", file=source, where="initial", n=2 * n, default=(0.0,) * (2 * n), limit="x_hat")
     lim = doc.get("limits", {})
     check_keys(lim, file=source, where="limits", optional={"torque"})
-    limits = _vector(lim, "torque", file=source, where="limits", limit="torque") if "torque" in lim else None
+    limits = _vector(lim, "torque", file=source, where="limits", limit="torque", n=n) if "torque" in lim else None
     if limits is not None and any(x <= 0 for x in limits):
         raise ConfigError(f"expected torque limits > 0 (N m), found {list(limits)}", file=source, key="limits.torque")
     sv = doc.get("solver", {})
@@ -396,7 +426,7 @@ def parse_scenario(doc: Mapping[str, Any], *, source: str, base: Path | None = N
         raise ConfigError(f"expected an integer in [0, {MAX_SWITCHES}], found {describe(max_sw)}", file=source,
                           key="solver.max_switches")  # fmt: skip
     implementation = _implementation(doc["implementation"], source, horizon) if "implementation" in doc else None
-    faults = _faults(doc.get("fault", []), source)
+    faults = _faults(doc.get("fault", []), source, n)
     for f in faults:
         if f.time >= horizon:
             raise ConfigError(f"fault at {f.time} s is not before the horizon {horizon} s", file=source, key="fault")
@@ -407,10 +437,11 @@ def parse_scenario(doc: Mapping[str, Any], *, source: str, base: Path | None = N
         description=get_string(about, "description", file=source, where="about"),
         design=design, horizon=horizon, output_dt=output_dt, plant_form=form, plant_parameters=which,
         plant_seed=int(seed), plant_file=pfile, plant_overrides=overrides, controller_form=cform,
-        reference=_reference(doc["reference"], source), q0=q0, qd0=qd0, x_hat0=xh0, faults=faults,
+        reference=_reference(doc["reference"], source, n), q0=q0, qd0=qd0, x_hat0=xh0, faults=faults,
         supervisor=_supervisor(doc["supervisor"], source), torque_limits=limits, reltol=tol["reltol"],
         abstol=tol["abstol"], window=tol["window"], max_switches=int(max_sw), source=source, sha256=sha256,
-        implementation=implementation, saturation=saturation,
+        implementation=implementation, saturation=saturation, n=n, plant_arm=plant_arm, controller_arm=ctrl_arm,
+        controller_perturb=perturb,
     )  # fmt: skip
 
 
@@ -454,6 +485,57 @@ def _implementation(t: Any, source: str, horizon: float) -> Implementation:
         raise ConfigError(f"expected an integer >= 0, found {describe(seed)}", file=source, key="implementation.seed")
     return Implementation(sample_rate=rate, delay=_whole(t, "delay", file=source, default=0), resolution=resolution,
                           noise=rng("noise") if "noise" in t else 0.0, seed=int(seed), observer=observer)  # fmt: skip
+
+
+#: What ``[controller] perturb`` may scale on every body of the controller's arm (factors in [0.5, 2]).
+PERTURBABLE = ("mass", "com", "inertia", "motor_inertia")
+
+
+def _arm(t: Mapping[str, Any], where: str, form: str, source: str,
+         base: Path | None) -> tuple[str | None, str | None, tuple[str, ...]] | None:  # fmt: skip
+    """``links``, ``tip``, ``locked`` of [plant] or [controller]: (path or None for the shipped table, tip,
+    locked), or None when the form is not "links"."""
+    from ..model.chain import arm_path
+
+    given = [k for k in ("links", "tip", "locked") if k in t]
+    if form != "links":
+        if given:
+            raise ConfigError("only the links form takes an arm", file=source, key=f"{where}.{given[0]}")
+        return None
+    path = arm_path(get_string(t, "links", file=source, where=where), base=base) if "links" in t else None
+    locked = t.get("locked", [])
+    if not isinstance(locked, list) or not all(isinstance(x, str) for x in locked):
+        raise ConfigError(f"expected a list of joint names, found {describe(locked)}", file=source,
+                          key=f"{where}.locked")  # fmt: skip
+    tip = get_string(t, "tip", file=source, where=where, default="") or None
+    return path, tip, tuple(locked)
+
+
+def _arm_joints(arm: tuple[str | None, str | None, tuple[str, ...]] | None, where: str, source: str) -> int:
+    """The moving joints of an arm (5 for the explicit forms); a bad arm is named by its field."""
+    if arm is None:
+        return N
+    from ..model.chain import load_arm
+
+    try:
+        return load_arm(arm[0], tip=arm[1], locked=arm[2]).n_joints
+    except ConfigError as exc:
+        raise ConfigError(f"names an arm that cannot be used: {exc}", file=source, key=f"{where}.links") from None
+
+
+def _perturb(t: Mapping[str, Any], form: str, source: str) -> tuple[tuple[str, float], ...]:
+    if "perturb" not in t:
+        return ()
+    if form != "links":
+        raise ConfigError("only the links form's constants can be perturbed here", file=source,
+                          key="controller.perturb")  # fmt: skip
+    table = t["perturb"]
+    if not isinstance(table, Mapping):
+        raise ConfigError(f"expected a table of factors, found {describe(table)}", file=source,
+                          key="controller.perturb")  # fmt: skip
+    check_keys(table, file=source, where="controller.perturb", optional=set(PERTURBABLE))
+    return tuple((k, get_range(table, k, file=source, where="controller.perturb", low=0.5, high=2.0))
+                 for k in PERTURBABLE if k in table)  # fmt: skip
 
 
 def _design(d: Any, source: str, base: Path | None) -> Design:
@@ -504,7 +586,7 @@ def with_design(scenario: Scenario, design: Design) -> Scenario:
     sat = design.saturation if design.saturation is not None else scenario.saturation
     x_hat0 = scenario.x_hat0
     if design.observer_start == "zero":
-        x_hat0 = (0.0,) * (2 * N)
+        x_hat0 = (0.0,) * (2 * scenario.n)
     elif design.observer_start == "measured":  # the first reading, the arm at rest: x1_hat = q_d - q, x2_hat = qd_d
         from .saturation import _reference_at_zero
 
