@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin  # a test extra (pyproject [test]), installed by make test: its absence is a failure
 import pytest
 from conftest import REPO
 
@@ -23,8 +24,6 @@ from exo_design.model.chain import chain_of, load_arm
 from exo_design.model.derive import derive_polys
 from exo_design.model.links import load_links
 from exo_design.model.urdf import read_urdf, urdf_text, write_urdf
-
-pin = pytest.importorskip("pinocchio")  # a test extra (pyproject: [test]); installed by make test
 
 SECOND = REPO / "exo_design" / "data" / "arms" / "second_arm.urdf"
 TOL = 1e-10
