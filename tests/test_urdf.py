@@ -193,6 +193,19 @@ def test_n_enters_sigma_and_t(tmp_path):
     assert r.returncode == 2 and "arm.joints" in r.stderr
 
 
+def test_per_joint_lists_have_the_arms_n_entries():
+    """A seven-joint scenario takes seven saturation levels (and one for all), and refuses five."""
+    from exo_design.sim import load_scenario
+
+    sc = load_scenario("second-arm", ["controller.saturation=[50, 50, 40, 30, 20, 20, 10]"])
+    assert sc.n == 7 and sc.saturation[0] == (50.0, 50.0, 40.0, 30.0, 20.0, 20.0, 10.0)
+    assert load_scenario("second-arm", ["controller.saturation=25"]).saturation[0] == (25.0,) * 7
+    for bad, key in (("controller.saturation=[1, 2, 3, 4, 5]", "controller.saturation.u"),
+                     ("initial.q=[0, 0, 0, 0, 0]", "initial.q")):
+        with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
+            load_scenario("second-arm", [bad])
+
+
 @pytest.mark.slow
 def test_certify_and_simulate_the_second_arm_scenario(tmp_path):
     r = _cli("certify", "second-arm", "--json", str(tmp_path / "c.json"))

@@ -384,10 +384,10 @@ def parse_design(doc: Mapping[str, Any], *, source: str, sha256: str = "", input
     if observer_start not in (None, "zero", "measured"):
         raise ConfigError(f"expected 'zero' or 'measured', found {observer_start!r}", file=source,
                           key="controller.observer_start")  # fmt: skip
+    joints = _joints(doc.get("arm", {}), source)
     saturation = None
     if "saturation" in ct:
-        saturation = parse_saturation(ct["saturation"], source)
-    joints = _joints(doc.get("arm", {}), source)
+        saturation = parse_saturation(ct["saturation"], source, n=joints)
     about = doc.get("about", {})
     return Design(
         name=get_string(about, "name", file=source, where="about", default=Path(source).stem),
@@ -503,10 +503,10 @@ def _levels(v: Any, *, file: str, key: str, n: int = 5) -> tuple[float, ...]:
     return out
 
 
-def parse_saturation(raw: Any, source: str,
-                     key: str = "controller.saturation") -> tuple[tuple[float, ...] | None, bool]:  # fmt: skip
-    """``[controller] saturation``: levels on u (a number or 5, rad/s^2), "auto" (the estimates, from the
-    certified region), or a table {u = .., estimates = "auto"} for both; as (u levels or None, auto)."""
+def parse_saturation(raw: Any, source: str, key: str = "controller.saturation",
+                     n: int = 5) -> tuple[tuple[float, ...] | None, bool]:  # fmt: skip
+    """``[controller] saturation``: levels on u (a number or n, rad/s^2; n the joints), "auto" (the estimates,
+    from the certified region), or a table {u = .., estimates = "auto"} for both; as (u levels or None, auto)."""
     if isinstance(raw, str):
         if raw != "auto":
             raise ConfigError(f'expected "auto", levels on u in rad/s^2 (a number or 5) or a table {{u = .., '
@@ -522,7 +522,7 @@ def parse_saturation(raw: Any, source: str,
         auto = table["estimates"] == "auto"
     u = None
     if "u" in table:
-        u = _levels(table["u"], file=source, key=f"{key}.u")
+        u = _levels(table["u"], file=source, key=f"{key}.u", n=n)
         if any(not x > 0 for x in u):
             raise ConfigError(f"expected levels > 0 (rad/s^2), found {list(u)}", file=source, key=f"{key}.u")
     if u is None and not auto:

@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .links import LinkTable, load_links
+from .links import LinkTable, exact, load_links
 
 __all__ = ["Body", "Chain", "chain_of", "load_arm", "arm_path", "shipped_arms", "perturbed", "trig_deg", "trig_rad",
            "rpy_matrix", "exact"]
@@ -39,13 +39,6 @@ Matrix3 = tuple[tuple[Fraction, Fraction, Fraction], tuple[Fraction, Fraction, F
                 tuple[Fraction, Fraction, Fraction]]  # fmt: skip
 _QUARTER = [(Fraction(1), Fraction(0)), (Fraction(0), Fraction(1)), (Fraction(-1), Fraction(0)),
             (Fraction(0), Fraction(-1))]  # fmt: skip
-
-
-def exact(value: float | Fraction) -> Fraction:
-    """A number as an exact fraction of its shortest decimal text (0.4318 -> 2159/5000)."""
-    if isinstance(value, Fraction):
-        return value
-    return Fraction(repr(float(value))) if not float(value).is_integer() else Fraction(int(value))
 
 
 def trig_deg(angle_deg: Fraction) -> tuple[Fraction, Fraction]:

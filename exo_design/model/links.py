@@ -46,7 +46,7 @@ import numpy as np
 from ..config import check_keys, get_number, get_string, read_data_toml, read_toml
 from ..errors import ConfigError
 
-__all__ = ["Link", "LinkTable", "load_links", "LINKS_FILE"]
+__all__ = ["Link", "LinkTable", "load_links", "exact", "LINKS_FILE"]
 
 LINKS_FILE = "links_akb.toml"
 
@@ -141,8 +141,10 @@ class LinkTable:
         return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
 
 
-def _exact(value: float) -> Fraction:
-    """The decimal text of a TOML number as an exact fraction (0.4318 -> 2159/5000)."""
+def exact(value: float | Fraction) -> Fraction:
+    """A number as an exact fraction of its shortest decimal text (0.4318 -> 2159/5000)."""
+    if isinstance(value, Fraction):
+        return value
     return Fraction(repr(float(value))) if not float(value).is_integer() else Fraction(int(value))
 
 
@@ -217,15 +219,15 @@ def _read_link(row: Any, i: int, file: str) -> Link:
     scale = math.pi / 180 if joint == "revolute" else 1.0
     return Link(
         joint=joint,
-        alpha_deg=_exact(num["alpha_deg"]),
-        a=_exact(num["a"]),
-        d=_exact(num["d"]),
-        theta_deg=_exact(num["theta_deg"]),
-        mass=_exact(num["mass"]),
-        com=tuple(_exact(v) for v in com),  # type: ignore[arg-type]
-        inertia=tuple(_exact(v) for v in inertia),
-        motor_inertia=_exact(num["motor_inertia"]),
-        gear_ratio=_exact(num["gear_ratio"]),
+        alpha_deg=exact(num["alpha_deg"]),
+        a=exact(num["a"]),
+        d=exact(num["d"]),
+        theta_deg=exact(num["theta_deg"]),
+        mass=exact(num["mass"]),
+        com=tuple(exact(v) for v in com),  # type: ignore[arg-type]
+        inertia=tuple(exact(v) for v in inertia),
+        motor_inertia=exact(num["motor_inertia"]),
+        gear_ratio=exact(num["gear_ratio"]),
         range=(lo * scale, hi * scale),
         note=get_string(row, "note", file=file, where=where),
         inertia_waiver=waiver,
@@ -281,7 +283,7 @@ def load_links(path: str | Path | None = None) -> LinkTable:
         raise ConfigError("every joint is locked: nothing moves", file=source, key="locked")
     return LinkTable(
         links=links,
-        gravity=tuple(_exact(g) for g in gravity),  # type: ignore[arg-type]
+        gravity=tuple(exact(g) for g in gravity),  # type: ignore[arg-type]
         locked=tuple(sorted(locked)),
         name=get_string(doc, "name", file=source, where="", default=Path(source).stem),
         source=source,

@@ -329,7 +329,11 @@ def read_urdf(path: str | Path, *, tip: str | None = None, locked: tuple[str, ..
             return True
         inertial = link_els[j.child].find("inertial")
         mass = inertial.find("mass") if inertial is not None else None
-        if mass is not None and mass.get("value", "0").strip() not in ("0", "0.0"):
+        try:
+            massive = mass is not None and float(mass.get("value", "0")) != 0
+        except ValueError:
+            massive = True  # unreadable: it counts, and reading the link reports it
+        if massive:
             return True
         return any(counts(k) for k in children[j.child])
 

@@ -382,18 +382,12 @@ def parse_scenario(doc: Mapping[str, Any], *, source: str, base: Path | None = N
     ct = doc.get("controller", {})
     check_keys(ct, file=source, where="controller", optional={"form", "parameters", "saturation", "links", "tip",
                                                                "locked", "perturb"})  # fmt: skip
-    saturation = parse_saturation(ct["saturation"], source) if "saturation" in ct else None
+    saturation = parse_saturation(ct["saturation"], source, n=n) if "saturation" in ct else None
     cform = get_string(ct, "form", file=source, where="controller", default="paper")
     if cform not in _FORMS:
         raise ConfigError(f"expected one of {', '.join(_FORMS)}, found {cform!r}", file=source, key="controller.form")
     if get_string(ct, "parameters", file=source, where="controller", default="nominal") != "nominal":
         raise ConfigError("the controller uses its model's nominal constants", file=source, key="controller.parameters")
-    if saturation is not None and saturation[0] is not None and len(saturation[0]) != n:
-        levels = saturation[0]
-        if len(set(levels)) != 1:
-            raise ConfigError(f"expected one level or {n} (one per joint), found {len(levels)}", file=source,
-                              key="controller.saturation")  # fmt: skip
-        saturation = ((levels[0],) * n, saturation[1])
     ctrl_arm = _arm(ct, "controller", cform, source, base)
     perturb = _perturb(ct, cform, source)
     if (cform == "links") != (form == "links") and n != 5:
