@@ -119,7 +119,12 @@ def test_the_first_crossing_is_returned_when_there_are_two_positive_roots():
 def test_worst_case_against_a_brute_force_grid(des):
     ly = solve_lyapunov(design_gains(des))
     wc = worst_case(ly, des.d, des.c, des.rho_min, des.rho_max)
-    R, C = np.linspace(des.rho_min, des.rho_max, 301), np.linspace(0.0, des.c, 301)
+    # The grid holds rho = 1 when the interval does: |1 - rho| has its kink there, where the minimum
+    # often lies, and a grid stepping over it is off by more than the tolerance below (hypothesis
+    # found rho in [0.125, 1.125], c = 2, d = 3: the minimum 0.0053851 at rho = 1, the grid 0.0053906).
+    R = np.linspace(des.rho_min, des.rho_max, 301)
+    R = np.union1d(R, [1.0]) if des.rho_min < 1.0 < des.rho_max else R
+    C = np.linspace(0.0, des.c, 301)
     rr, cc = np.meshgrid(R, C, indexing="ij")
     brute = eps_star_closed_form(des.d, cc, rr, ly).min()
     assert wc.eps_star <= brute * (1 + 1e-12)  # the search finds every minimum a fine grid finds
