@@ -432,6 +432,17 @@ def campaign_table(rows: list[dict[str, Any]]) -> tuple[Any, CampaignSummary]:
         return np.array([np.nan if r["inputs"][key] is None else float(r["inputs"][key]) for r in rows])
 
     peak = np.array([max(r["metrics"]["peak_abs_tau"]) if r["status"] == "ok" else np.nan for r in rows])
+
+    def premise(*keys: str) -> np.ndarray:
+        """A number of the run's measured premises (metrics "premises"; NaN for a failed run)."""
+        out = []
+        for r in rows:
+            x = r["metrics"].get("premises") if r["status"] == "ok" else None
+            for k in keys:
+                x = x.get(k) if isinstance(x, dict) else None
+            out.append(np.nan if x is None else float(x))
+        return np.array(out)
+
     data = {
         "status": ("run", np.where(ok, 0, 1).astype(np.int32), {"long_name": "0 ok, 1 failed (SimulationError)"}),
         "fault_time": ("run", inp("fault_time"), {"units": "s", "long_name": "fault time (NaN: not varied)"}),
@@ -448,6 +459,10 @@ def campaign_table(rows: list[dict[str, Any]]) -> tuple[Any, CampaignSummary]:
         "final_eps": ("run", metric("final_eps"), {"units": "1", "long_name": "eps at the end of the run"}),
         "peak_abs_tau": ("run", peak, {"units": "N m", "long_name": "largest |tau| over the joints"}),
         "peak_observer_error": ("run", metric("peak_observer_error"), {"units": "1", "long_name": "max ||x - x_hat||"}),
+        "premise_violated_fraction": ("run", premise("violated_fraction"),
+                                      {"units": "1", "long_name": "samples with ||delta|| above the premise"}),
+        "premise_v_needed": ("run", premise("needed", "v_at_c"),
+                             {"units": "rad/s^2", "long_name": "smallest v covering the run at the premise's c"}),
     }  # fmt: skip
     plants = [r["inputs"]["plant"] for r in rows]
     if all(p is not None for p in plants) and plants:

@@ -167,6 +167,15 @@ def _sampled_summary(sm: dict) -> str:
     return f"{rate}: {low}; certified eps window {window}"
 
 
+def _premises_summary(p: dict) -> str:
+    """What the verdict rests on: Assumption 1's constants and where they come from."""
+    text = f"{p['kind']}: c = {p['c']:.4g}, v = {p['v']:.4g}"
+    if p.get("gamma"):
+        text += f", gamma = {p['gamma']:.4g}"
+    return text + (" (derived for the plant set over the region)" if p["kind"] == "derived"
+                   else " (typed into the design; not checked against a plant)")
+
+
 def _certificate_summary(cert: object) -> list[str]:
     d = cert.to_dict()  # type: ignore[attr-defined]
     g, nm, sw, lc = d["gains"], d["norms"], d["switching"], d["linear_check"]
@@ -195,8 +204,9 @@ def _certificate_summary(cert: object) -> list[str]:
         ("sampled loop", _sampled_summary(d["sampled"])),
         ("operating eps", "-" if d["operating_eps"] is None else f"{d['operating_eps']:g}"),
         ("verdicts", f"Lemma 1: {d['verdicts']['lemma1']}; LMI: {d['verdicts']['lmi']}"),
+        ("premises", _premises_summary(d["premises"])),
         ("verdict", f"{d['verdict'].upper()} (by {'the LMI' if d['certified_by'] == 'lmi' else 'Lemma 1'}, "
-                    "[check] by)"),
+                    f"[check] by): {d['verdict_text']}"),
     ]  # fmt: skip
     width = max(len(k) for k, _ in rows)
     lines = [f"{k:<{width}}  {v}" for k, v in rows]
@@ -295,7 +305,7 @@ def _metrics_lines(m: dict) -> list[str]:
             return f"{x:.4g}{unit}"
         return f"{x}{unit}"
 
-    from .sim.results import certified_phrase, settle_phrase
+    from .sim.results import certified_phrase, premise_phrase, settle_phrase
 
     rows = [
         ("tracking (the 0.1 mm bound)", settle_phrase(m, "x1")),
@@ -306,6 +316,7 @@ def _metrics_lines(m: dict) -> list[str]:
         ("peak |tau| per joint", ", ".join(f"{x:.4g}" for x in m["peak_abs_tau"]) + " N m"),
         ("peak observer error ||x - x_hat||", fmt(m["peak_observer_error"])),
         ("estimates", settle_phrase(m, "estimate")),
+        ("Assumption 1 (measured)", premise_phrase(m)),
     ]  # fmt: skip
     for f in m["faults"]:
         rows.append((f"fault at {f['fault_time']:g} s", f"re-entry {fmt(f['reentry_time'], ' s')}, max ||x1|| after "

@@ -261,7 +261,7 @@ def test_claims_verdicts_follow_from_the_measurements(paper_run, fixed_run, tmp_
 
     claims = evaluate_claims(paper_run, fixed_run)
     by = {c.claim: c for c in claims}
-    assert len(claims) == 7 and all(c.verdict in ("reproduced", "not reproduced") for c in claims)
+    assert len(claims) == 8 and all(c.verdict in ("reproduced", "not reproduced") for c in claims)
     nx1 = np.linalg.norm(paper_run.x1, axis=1)
     # "accommodated": ||x1|| stays below the bound from some t <= 3.5 s until the fault at 4 s.
     pre = paper_run.t < 4.0
@@ -286,13 +286,17 @@ def test_claims_verdicts_follow_from_the_measurements(paper_run, fixed_run, tmp_
         eps=entry["eps"])[0]  # fmt: skip
     assert set(paper_run.metrics["final_eps_certified_by"]) == ({"lmi"} if by_lmi else set()) | (
         {"lemma1"} if final < cert.eps_star else set())
-    assert (by["the final eps certified (Theorem 1)"].verdict == "reproduced") == by_lmi  # the design decides by lmi
+    holds = paper_run.metrics["premises"]["holds"]
+    assert (by["Assumption 1 holds on the paper's experiment"].verdict == "reproduced") == holds
+    # the design decides by lmi, and a certificate whose premises the run violates certifies nothing about it
+    assert (by["the final eps certified (Theorem 1)"].verdict == "reproduced") == (by_lmi and holds)
+    assert not holds  # measured: the paper's run breaks c = v = 0.5 (peaking, friction, the fault)
     assert final == pytest.approx(0.125, rel=1e-9) and by_lmi and final > cert.eps_star  # the shipped run: LMI only
     degraded = fixed_run.metrics["max_x1_last_5s"] > paper_run.metrics["max_x1_last_5s"]
     assert (by["degraded tracking without adaptation (Fig. 16)"].verdict == "reproduced") == degraded
     assert "| claim |" in claims_table(claims)
     r = _cli("claims", "--json", str(tmp_path / "claims.json"))
-    assert r.returncode == 0 and len(json.loads((tmp_path / "claims.json").read_text())) == 7
+    assert r.returncode == 0 and len(json.loads((tmp_path / "claims.json").read_text())) == 8
 
 
 def test_plant_and_controller_default_to_full_and_paper(tmp_path):

@@ -73,12 +73,14 @@ from .lemma1 import (
     worst_case_many,
 )
 from .linear import linear_check_many
+from .premises import premises_section
 from .spec import Design, load_design, parse_design, parse_design_text
 
-__all__ = ["Certificate", "certify", "certify_many", "certify_cached", "verify", "trajectory_certificate", "SCHEMA",
+__all__ = ["Certificate", "verdict_text", "certify", "certify_many", "certify_cached", "verify",
+           "trajectory_certificate", "SCHEMA",
            "VERIFY_RTOL", "CONFIRM_RTOL"]  # fmt: skip
 
-SCHEMA = "exo_design.certificate/4"  # 2: provenance, confirmed verdicts; 3: the LMI; 4: the sampled check
+SCHEMA = "exo_design.certificate/5"  # 2: provenance, verdicts confirmed; 3: LMI; 4: sampled check; 5: premises
 _PROOF_NAMES = {"lmi": "LMI", "lemma1": "Lemma 1"}
 VERIFY_RTOL = 1e-9  # relative tolerance of verify on every number (machine-to-machine rounding)
 LYAPUNOV_RTOL = 1e-10  # |A^T P + P A + I| relative to 1 + 2 ||A|| ||P||: beyond it P is not trusted
@@ -425,6 +427,8 @@ def _certify_many(ds: list[Design], given: Sequence[Mapping[str, Any]] | None = 
             "verdicts": verdicts,
             "certified_by": des.by,
             "verdict": verdict,
+            "verdict_text": verdict_text(verdict, "assumed"),
+            "premises": premises_section("assumed", c=des.c, v=des.v, region=None, pset=None, derived=None),
             "reasons": reasons,
         }  # fmt: skip
         if des.input_text:
@@ -435,6 +439,15 @@ def _certify_many(ds: list[Design], given: Sequence[Mapping[str, Any]] | None = 
                                    "no verdict")  # fmt: skip
         out.append((Certificate(data=_freeze(json.loads(json.dumps(data, allow_nan=False)))), problems))
     return out
+
+
+def verdict_text(verdict: str, kind: str) -> str:
+    """The verdict in words that say what it rests on: the premises' kind ("assumed" or "derived")."""
+    if verdict != "certified":
+        return verdict
+    if kind == "derived":
+        return "certified for the plant set over the region"
+    return "certified under assumed premises (not checked against a plant)"
 
 
 def trajectory_certificate(design: Design) -> Certificate:

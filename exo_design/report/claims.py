@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from ..fmt import fmt
-from ..sim.results import BOUND, SimulationResult, certified_phrase, settle_phrase
+from ..sim.results import BOUND, SimulationResult, certified_phrase, premise_phrase, settle_phrase
 
 __all__ = ["Claim", "evaluate_claims", "claims_table", "claims_text", "run_claims"]
 
@@ -38,6 +38,8 @@ def evaluate_claims(adaptive: SimulationResult, fixed: SimulationResult) -> list
     fault = adaptive.metrics["faults"][0] if adaptive.metrics["faults"] else None
     sw_after = fault["switches_after"] if fault else 0
     last_a, last_f = adaptive.metrics["max_x1_last_5s"], fixed.metrics["max_x1_last_5s"]
+    prem = m.get("premises")
+    holds = bool(prem is not None and prem["holds"])
 
     return [
         Claim("uncertainties accommodated", "in less than 3.5 s (||x1|| inside the 0.1 mm bound)",
@@ -51,10 +53,16 @@ def evaluate_claims(adaptive: SimulationResult, fixed: SimulationResult) -> list
               f"{sw_after} switch(es) after the fault; eps stays {fmt(adaptive.eps[-1], 'eps')}; max ||x1|| after it "
               f"{fmt(fault['max_x1_after'], digits=3)} rad" if fault else "no fault in the scenario",
               "reproduced" if sw_after > 0 else "not reproduced"),
+        Claim("Assumption 1 holds on the paper's experiment",
+              "||delta|| <= c (||x1|| + ||x2||) + v (the premise of Lemma 1 and Theorem 1)",
+              f"measured delta = x2' - rho u on the adaptive run: {premise_phrase(m)}",
+              "reproduced" if holds else "not reproduced"),
         Claim("the final eps certified (Theorem 1)", "the switching reaches an eps at which stability is guaranteed",
               f"the adaptive run ends at eps {fmt(adaptive.eps[-1], 'eps')}: {certified_phrase(m)}; without adaptation "
-              f"at {fmt(fixed.eps[-1], 'eps')}: {certified_phrase(fixed.metrics)}",
-              "reproduced" if adaptive.certified_by in m["final_eps_certified_by"] else "not reproduced"),
+              f"at {fmt(fixed.eps[-1], 'eps')}: {certified_phrase(fixed.metrics)}"
+              + ("" if holds else "; the certificate's premises (Assumption 1) do not hold on the run, so it certifies "
+                                  "nothing about it"),
+              "reproduced" if adaptive.certified_by in m["final_eps_certified_by"] and holds else "not reproduced"),
         Claim("the 0.1 mm bound kept", "the tracking error bound is guaranteed in the stationary situation",
               f"max ||x1|| over the last 5 s: {fmt(last_a, 'angle')} rad (bound {fmt(BOUND, 'angle')} rad)",
               "reproduced" if last_a <= BOUND else "not reproduced"),

@@ -34,7 +34,7 @@ from ..errors import ConfigError, SimulationError
 from ..model.core import Model, build_model
 from ..model.validity import check_inertia
 from ..parameters import load_parameters
-from .loop import ClosedLoop, build_loop, initial_state, state_slices
+from .loop import ClosedLoop, build_loop, initial_state, measured_premises, state_slices
 from .results import SimulationResult, Switch, compute_metrics
 from .scenario import Scenario, with_design
 
@@ -305,7 +305,7 @@ def _simulate(design: Any, scenario: Scenario, progress: Callable[[float, float]
     ZZ = np.concatenate(states)
     PP = np.concatenate(params)
     integration = _time.perf_counter() - int0
-    result = _assemble(scenario, des, cert, loop, tt, ZZ, PP, switches, _time.perf_counter() - wall0)
+    result = _assemble(scenario, des, cert, loop, tt, ZZ, PP, switches, _time.perf_counter() - wall0, plant)
     return result.with_metrics({**result.metrics, "integration_time": integration})
 
 
@@ -371,13 +371,16 @@ def _may_switch(loop: ClosedLoop, T: float) -> bool:
 
 def _assemble(
     scenario: Scenario, design: Any, cert: Certificate, loop: ClosedLoop, t: np.ndarray, Z: np.ndarray,
-    P: np.ndarray, switches: list[Switch], wall: float,
+    P: np.ndarray, switches: list[Switch], wall: float, plant: Model,
 ) -> SimulationResult:
     q_d, qd_d, u, tau, eps = _outputs(loop, t, Z)
     n, st = scenario.n, state_slices(scenario.n)
     x1 = q_d.T - Z[:, st["q"]]
     x2 = qd_d.T - Z[:, st["qd"]]
     mode = np.searchsorted(np.array([s.time for s in switches]), t, side="right")
+    delta, delta_bound = measured_premises(scenario, cert, plant, t=t, q=Z[:, st["q"]], qd=Z[:, st["qd"]], x1=x1,
+                                           x2=x2, x_hat=Z[:, 2 * n : 4 * n], u=u.T, tau=tau.T, rho=P[:, :n],
+                                           friction=P[:, n : 2 * n])  # fmt: skip
     result = SimulationResult(
         scenario=scenario.name, design=design.name, t=t, q=Z[:, st["q"]], qd=Z[:, st["qd"]], q_d=q_d.T,
         qd_d=qd_d.T, x1=x1, x2=x2, x_hat=Z[:, 2 * n : 4 * n], u=u.T, tau=tau.T, eps=eps.ravel(),
@@ -386,6 +389,7 @@ def _assemble(
         fault_times=tuple(sorted({f.time for f in scenario.faults})), horizon=scenario.horizon, wall_time=wall,
         metrics={}, eps_star_lmi=cert.eps_star_lmi, lmi_eps=tuple(e["eps"] for e in cert["lmi"]["evidence"]),
         certified_by=str(cert["certified_by"]), eps_min_sampled=float(cert["sampled"]["eps_min"] or 0.0),
+        delta=delta, delta_bound=delta_bound, premises=dict(cert["premises"]),
     )  # fmt: skip
     if not all(np.isfinite(x).all() for x in (result.u, result.tau, result.eps)):
         raise SimulationError("non-finite signals in the result", time=float(t[-1]), state=Z[-1])

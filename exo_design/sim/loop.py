@@ -12,6 +12,9 @@ Signals (n joints, the scenario's arm: 5 for the paper; SI units):
   perfect model and qd_hat = qd this gives x2' = u exactly, and everything else (model error,
   rate-estimate error, friction, rho) is the paper's delta(t, x) and rho(t);
 * plant: M(q) qdd + C(q, qd) qd + G(q) + tau_f = rho tau, tau_f = f tanh(qd / v_s);
+* the premise's signal delta = x2' - rho u (Assumption 1's delta(t, x), the paper's own definition:
+  x2' = rho u + delta), recorded at every output sample by :func:`measured_premises` from the plant's
+  forward dynamics at the stored state and applied torque (not by differences);
 * supervisor: theta' = mu max(0, ||y - x1_hat|| - w) (+ mu_track max(0, ||x1|| - bound) for the
   tracking kind), w = 2 M varsigma eps (the certificate's dead-zone constant times eps) or a
   given constant; eps = 1/(sigma T) with T the current threshold (eps >= eps_min for the
@@ -36,7 +39,8 @@ from ..model.core import Model
 from .reference import reference_expressions
 from .scenario import N, Scenario
 
-__all__ = ["ClosedLoop", "build_loop", "observer_rhs", "state_slices", "STATE", "N_STATE", "N_FIXED_PARAM"]
+__all__ = ["ClosedLoop", "build_loop", "observer_rhs", "state_slices", "measured_premises", "STATE", "N_STATE",
+           "N_FIXED_PARAM"]
 
 
 def state_slices(n: int) -> dict[str, slice]:
@@ -175,3 +179,38 @@ def initial_state(scenario: Scenario, cert: Certificate, loop: ClosedLoop) -> np
     eps0 = float(cert["switching"]["eps0"]) if sup.adaptation else float(sup.eps or cert["switching"]["eps0"])
     T0 = 1.0 / (loop.sigma * eps0)
     return np.concatenate([scenario.q0, scenario.qd0, scenario.x_hat0, [T0, T0]])
+
+
+def measured_premises(scenario: Scenario, cert: Certificate, plant: Model, *, t: np.ndarray, q: np.ndarray,
+                      qd: np.ndarray, x1: np.ndarray, x2: np.ndarray, x_hat: np.ndarray, u: np.ndarray,
+                      tau: np.ndarray, rho: np.ndarray,
+                      friction: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """delta(t) = x2' - rho u at every sample, and the certificate's premise bound on ||delta|| there.
+
+    x2' = qdd_d - qdd with qdd the plant's forward dynamics at the sample's state under the torque
+    the plant receives (rho tau - f tanh(qd / v_s)): the same expression the integrator (or the
+    sampled loop's Runge-Kutta step) evaluates, so delta is exact, not a difference quotient.
+
+    Returns
+    -------
+    delta : numpy.ndarray
+        (samples, n), rad/s^2.
+    bound : numpy.ndarray
+        (samples,), rad/s^2: c (||x1|| + ||x2||) + v (+ gamma ||u|| for derived premises); NaN where a
+        derived premise does not apply (:func:`exo_design.design.premises.premise_bound`).
+    """
+    from ..design.premises import premise_bound
+    from .reference import reference_values
+
+    n = scenario.n
+    _, qd_d, qdd_d = reference_values(scenario.reference, t)
+    v_s = next((f.v_s for f in reversed(scenario.faults) if f.kind == "friction"), 1.0)
+    qdd = plant.fdyn(q, qd, rho * tau - friction * np.tanh(qd / v_s))
+    delta = qdd_d - np.reshape(qdd, q.shape) - rho * u
+    lim = scenario.torque_limits
+    clipped = np.zeros(len(t), dtype=bool)
+    if lim is not None:
+        clipped = (np.abs(tau) >= np.asarray(lim) * (1.0 - 1e-12)).any(axis=1)
+    bound = premise_bound(cert["premises"], x1=x1, x2=x2, e2=x2 - x_hat[:, n:], u=u, q=q, qd_d=qd_d, qdd_d=qdd_d,
+                          rho=rho, friction=friction, clipped=clipped)  # fmt: skip
+    return delta, bound

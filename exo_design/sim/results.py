@@ -25,7 +25,8 @@ from ..fmt import fmt
 from ..io import atomic_write_json, atomic_write_with
 from ..version import __version__
 
-__all__ = ["Switch", "SimulationResult", "compute_metrics", "settle_phrase", "BOUND", "load_result", "certified_by",
+__all__ = ["Switch", "SimulationResult", "compute_metrics", "premise_metrics", "premise_phrase",
+           "settle_phrase", "BOUND", "load_result", "certified_by",
            "certified_phrase"]  # fmt: skip
 
 BOUND = 1e-4  # rad: the paper's 0.1 mm tracking bound, read in the joint unit
@@ -48,6 +49,13 @@ _SERIES = {  # name: (dims, units, long name)
     "friction": (("time", "joint"), "N m", "Coulomb friction level f(t)"),
     "mode": (("time",), "1", "switch index i (number of switches so far)"),
 }
+#: The premise's series (Assumption 1 measured): written when the run has them; NaN in the bound outside the region.
+_PREMISE_SERIES = {
+    "delta": (("time", "joint"), "rad/s^2", "delta = x2' - rho u (Assumption 1's delta, from the plant's dynamics)"),
+    "delta_bound": (("time",), "rad/s^2", "the premise's bound on ||delta|| (NaN outside a derived premise's region)"),
+}
+#: The first seconds of a run, where the observer peaks (the metrics' "start" phase of ||delta||).
+START_WINDOW = 1.0
 
 
 @dataclass(frozen=True)
@@ -96,6 +104,9 @@ class SimulationResult:
     lmi_eps: tuple[float, ...] = ()  # the eps at which the certificate holds verified LMI evidence
     certified_by: str = "lmi"  # the design's deciding proof ([check] by)
     eps_min_sampled: float = 0.0  # the certificate's sampled-data limit: below it the sampled loop is unstable
+    delta: np.ndarray | None = None  # (samples, n), rad/s^2: delta = x2' - rho u, measured on the plant
+    delta_bound: np.ndarray | None = None  # (samples,), rad/s^2: the premise's bound (NaN outside its region)
+    premises: Mapping[str, Any] | None = None  # the certificate's premises section the bound is that of
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -103,6 +114,8 @@ class SimulationResult:
             if isinstance(v, np.ndarray):
                 v.setflags(write=False)
         object.__setattr__(self, "metrics", MappingProxyType(dict(self.metrics)))
+        if self.premises is not None:
+            object.__setattr__(self, "premises", MappingProxyType(dict(self.premises)))
 
     def with_metrics(self, metrics: Mapping[str, Any]) -> SimulationResult:
         """A copy with ``metrics`` attached."""
@@ -131,6 +144,10 @@ class SimulationResult:
             "switch_eps_new": (np.array([x.eps_new for x in sw], dtype=float), {"units": "1"}),
         }  # fmt: skip
 
+    def _series(self) -> dict[str, tuple[tuple[str, ...], str, str]]:
+        """The stored series: the states and signals, and the premise's when the run has them."""
+        return {**_SERIES, **(_PREMISE_SERIES if self.delta is not None else {})}
+
     def _attrs(self) -> dict[str, Any]:
         return {
             "title": f"exo_design simulation of scenario {self.scenario!r}",
@@ -140,6 +157,7 @@ class SimulationResult:
             "certified_by": self.certified_by, "eps_min_sampled": self.eps_min_sampled,
             "fault_times": json.dumps(list(self.fault_times)), "horizon": self.horizon, "wall_time": self.wall_time,
             "metrics": json.dumps(_jsonable(self.metrics)), "Conventions": "CF-1.8 (units and long names)",
+            "premises": json.dumps(_jsonable(dict(self.premises or {}))),
         }  # fmt: skip
 
     def to_dataset(self) -> Any:
@@ -147,7 +165,7 @@ class SimulationResult:
         import xarray as xr
 
         data = {}
-        for name, (dims, units, long) in _SERIES.items():
+        for name, (dims, units, long) in self._series().items():
             data[name] = xr.Variable(dims, np.asarray(getattr(self, name)), {"units": units, "long_name": long})
         for name, (values, attrs) in self._switch_series().items():
             data[name] = xr.Variable(("switch",), values, attrs)
@@ -170,7 +188,7 @@ class SimulationResult:
             for name, (values, attrs) in coords.items():
                 v = f.create_variable(name, (name,), data=values, **(comp if name == "time" else {}))
                 v.attrs.update(attrs)
-            for name, (dims, units, long) in _SERIES.items():
+            for name, (dims, units, long) in self._series().items():
                 arr = np.ascontiguousarray(getattr(self, name))
                 v = f.create_variable(name, dims, data=arr, chunks=_chunks(arr.shape), **comp)
                 v.attrs.update({"units": units, "long_name": long})
@@ -233,6 +251,7 @@ def load_result(path: str | Path) -> SimulationResult:
             if "scenario" not in attrs or "eps" not in f.variables:
                 raise ConfigError("not an exo_design result file (no scenario attribute)", file=label)
             series = {k: np.asarray(f.variables[k][...]) for k in _SERIES}
+            series.update({k: np.asarray(f.variables[k][...]) for k in _PREMISE_SERIES if k in f.variables})
             t = np.asarray(f.variables["time"][...])
             sws = {k: np.asarray(f.variables[f"switch_{k}"][...]) for k in ("time", "theta", "T_old", "T_new",
                                                                              "eps_new")}  # fmt: skip
@@ -253,6 +272,7 @@ def load_result(path: str | Path) -> SimulationResult:
             eps_star_lmi=float(attrs.get("eps_star_lmi", 0.0)), lmi_eps=tuple(json.loads(attrs.get("lmi_eps", "[]"))),
             certified_by=str(attrs.get("certified_by", "lmi")),
             eps_min_sampled=float(attrs.get("eps_min_sampled", 0.0)),
+            premises=json.loads(attrs["premises"]) if "premises" in attrs else None,
         )  # fmt: skip
     except (KeyError, ValueError, TypeError) as exc:
         raise ConfigError(f"not an exo_design result file (attribute missing or malformed: {exc})",
@@ -347,6 +367,62 @@ def certified_phrase(m: Mapping[str, Any]) -> str:
     return text
 
 
+def premise_metrics(r: SimulationResult) -> dict[str, Any] | None:
+    """Assumption 1 measured on a run: does ||delta|| stay within the premise's bound, and what would cover it.
+
+    ``holds``: no sample where the bound applies exceeds it (relative tolerance 1e-9); for derived
+    premises also no sample outside their region (``outside_fraction``). ``needed``: the smallest v
+    at the premise's c (and gamma), and the smallest c at its v, that cover every sample. ``max_delta``:
+    the largest ||delta|| in the start (the first :data:`START_WINDOW` s), before the first fault and
+    after it (rad/s^2). None for a run without the premise's series.
+    """
+    if r.delta is None or r.delta_bound is None or r.premises is None:
+        return None
+    p = r.premises
+    c, v, g = float(p["c"]), float(p["v"]), float(p.get("gamma", 0.0))
+    nd = np.linalg.norm(r.delta, axis=1)
+    nx = np.linalg.norm(r.x1, axis=1) + np.linalg.norm(r.x2, axis=1)
+    nu = np.linalg.norm(r.u, axis=1)
+    applies = np.isfinite(r.delta_bound)
+    over = applies & (nd > r.delta_bound * (1.0 + 1e-9))
+    first_fault = min(r.fault_times) if r.fault_times else None
+    start = r.t < START_WINDOW
+    before = ~start & ((r.t < first_fault) if first_fault is not None else True)
+    after = (r.t >= first_fault) if first_fault is not None else np.zeros_like(start)
+
+    def peak(sel: np.ndarray) -> float | None:
+        return float(nd[sel].max()) if sel.any() else None
+
+    with np.errstate(divide="ignore", invalid="ignore"):
+        c_need = np.where(nx > 0, (nd - v - g * nu) / nx, np.where(nd - v - g * nu > 0, np.inf, 0.0))
+    c_needed = float(max(0.0, c_need.max()))
+    return {
+        "kind": str(p["kind"]), "c": c, "v": v, "gamma": g,
+        "holds": bool(not over.any() and applies.all()),
+        "violated_fraction": float(over.mean()),
+        "outside_fraction": float(1.0 - applies.mean()),
+        "first_violation": float(r.t[np.argmax(over)]) if over.any() else None,
+        "needed": {"v_at_c": float(max(0.0, (nd - c * nx - g * nu).max())),
+                   "c_at_v": c_needed if math.isfinite(c_needed) else None},
+        "max_delta": {"start": peak(start), "before_fault": peak(before), "after_fault": peak(after)},
+    }  # fmt: skip
+
+
+def premise_phrase(m: Mapping[str, Any]) -> str:
+    """The premise's measured verdict in one line (``exo-design simulate``, the claims)."""
+    p = m.get("premises")
+    if p is None:
+        return "not measured"
+    head = "holds" if p["holds"] else (f"violated on {100 * p['violated_fraction']:.3g} % of the samples from "
+                                         f"t = {fmt(p['first_violation'], digits=4)} s")  # fmt: skip
+    if p["outside_fraction"] > 0:
+        head += f"; {100 * p['outside_fraction']:.3g} % of the samples outside the region"
+    need = p["needed"]
+    c_at_v = "none" if need["c_at_v"] is None else fmt(need["c_at_v"], digits=3)
+    return (f"{p['kind']} c = {fmt(p['c'], digits=3)}, v = {fmt(p['v'], digits=3)}: {head} (would need v >= "
+            f"{fmt(need['v_at_c'], digits=3)} at this c, or c >= {c_at_v} at this v)")
+
+
 def compute_metrics(r: SimulationResult, bound: float = BOUND) -> dict[str, Any]:
     """The summary metrics of a run (times in s, angles in rad, torques in N m)."""
     nx1 = np.linalg.norm(r.x1, axis=1)
@@ -389,4 +465,5 @@ def compute_metrics(r: SimulationResult, bound: float = BOUND) -> dict[str, Any]
         "faults": reentry,
         "samples": int(r.t.size),
         "wall_time": r.wall_time,
+        "premises": premise_metrics(r),
     }

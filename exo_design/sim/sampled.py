@@ -344,6 +344,10 @@ def simulate_sampled(design: Any, scenario: Scenario, cert: Certificate, plant: 
     q_d, qd_d, u, tau, eps = O[:, c : c + N], O[:, c + N : c + 2 * N], O[:, c + 2 * N : c + 3 * N], \
         O[:, c + 3 * N : c + 4 * N], O[:, c + 4 * N]  # fmt: skip
     mode = np.searchsorted(np.array([s.time for s in switches]), tk, side="right")
+    from .loop import measured_premises
+
+    delta, delta_bound = measured_premises(scenario, cert, plant, t=tk, q=q, qd=qd, x1=q_d - q, x2=qd_d - qd,
+                                           x_hat=xh, u=u, tau=tau, rho=rho[keep], friction=fric[keep])  # fmt: skip
     result = SimulationResult(
         scenario=scenario.name, design=design.name, t=tk, q=q, qd=qd, q_d=q_d, qd_d=qd_d, x1=q_d - q, x2=qd_d - qd,
         x_hat=xh, u=u, tau=tau, eps=eps, theta=O[:, 4 * N], T=O[:, 4 * N + 1], rho=rho[keep], friction=fric[keep],
@@ -351,7 +355,8 @@ def simulate_sampled(design: Any, scenario: Scenario, cert: Certificate, plant: 
         fault_times=tuple(sorted({f.time for f in scenario.faults})), horizon=scenario.horizon,
         wall_time=_time.perf_counter() - wall0, metrics={}, eps_star_lmi=cert.eps_star_lmi,
         lmi_eps=tuple(e["eps"] for e in cert["lmi"]["evidence"]), certified_by=str(cert["certified_by"]),
-        eps_min_sampled=float(cert["sampled"]["eps_min"] or 0.0),
+        eps_min_sampled=float(cert["sampled"]["eps_min"] or 0.0), delta=delta, delta_bound=delta_bound,
+        premises=dict(cert["premises"]),
     )  # fmt: skip
     m = compute_metrics(result)
     m["integration_time"] = integration

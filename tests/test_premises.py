@@ -1,0 +1,190 @@
+"""Assumption 1's premises: measured on every run, stated in the certificate, and derived soundly.
+
+The measured delta = x2' - rho u is checked against a second route, the central differences of the
+stored x2; the derived constants against random points of the region and the plant set, where delta
+is computed from the plant's and the controller's models directly (the loop's torque law written
+again here, by hand).
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from exo_design.design.premises import Region, derive_premises, parse_premises
+from exo_design.errors import ConfigError
+from exo_design.model.core import build_model
+from exo_design.sim import load_scenario, simulate
+from exo_design.sim.results import load_result
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "exo_design.cli", *args], capture_output=True, text=True)
+
+
+@pytest.fixture(scope="module")
+def paper_file(tmp_path_factory):
+    out = tmp_path_factory.mktemp("premises") / "paper.nc"
+    r = _cli("simulate", "paper", "--out", str(out), "--quiet")
+    assert r.returncode == 0, r.stderr
+    return out, r.stdout
+
+
+def test_measured_delta_agrees_with_the_differences_of_x2(paper_file):
+    path, stdout = paper_file
+    r = load_result(path)
+    assert r.delta is not None and r.delta.shape == r.x2.shape and r.delta_bound.shape == r.t.shape
+    t = r.t
+    fd = (r.x2[2:] - r.x2[:-2]) / (t[2:] - t[:-2])[:, None] - r.rho[1:-1] * r.u[1:-1]  # central differences
+    tc, d = t[1:-1], r.delta[1:-1]
+    for lo, hi in ((1.0, 3.9), (4.5, 19.5)):  # the smooth windows (no fault, no switch, no peaking)
+        sel = (tc >= lo) & (tc <= hi)
+        scale = np.abs(d[sel]).max()
+        assert np.abs(fd[sel] - d[sel]).max() <= 0.02 * scale, (lo, hi)
+    # assumed premises: the bound is c (||x1|| + ||x2||) + v at every sample, never NaN
+    c, v = 0.5, 0.5
+    nx = np.linalg.norm(r.x1, axis=1) + np.linalg.norm(r.x2, axis=1)
+    np.testing.assert_allclose(r.delta_bound, c * nx + v, rtol=1e-12)
+    p = r.metrics["premises"]
+    nd = np.linalg.norm(r.delta, axis=1)
+    assert p["holds"] is False and p["kind"] == "assumed"
+    assert p["violated_fraction"] == pytest.approx(float(np.mean(nd > c * nx + v)), abs=1e-12)
+    assert 0.7 <= p["violated_fraction"] <= 0.9  # the issue's reviewer measured 81 %
+    assert p["needed"]["v_at_c"] == pytest.approx(float((nd - c * nx).max()), rel=1e-12)
+    assert p["max_delta"]["after_fault"] == pytest.approx(float(nd[t >= 4.0].max()), rel=1e-12)
+    assert p["max_delta"]["after_fault"] > 0.5 + 0.5 * nx[t >= 4.0].max()  # the fault's gravity loss and friction
+    assert "Assumption 1 (measured)" in stdout and "violated on" in stdout
+
+
+def test_the_sampled_loop_records_delta_from_the_same_dynamics():
+    sc = load_scenario("device", ["horizon=0.5"])
+    r = simulate(scenario=sc)
+    assert r.delta is not None and np.isfinite(r.delta).all()
+    plant = build_model("full")
+    from exo_design.sim.reference import reference_values
+
+    _, _, qdd_d = reference_values(sc.reference, r.t)
+    qdd = plant.fdyn(r.q, r.qd, r.rho * r.tau - r.friction * np.tanh(r.qd / 0.01))
+    ref = qdd_d - qdd - r.rho * r.u
+    np.testing.assert_allclose(r.delta, ref, rtol=1e-9, atol=1e-9 * np.abs(ref).max())
+
+
+def test_the_certificate_says_its_premises_are_assumed(tmp_path):
+    out = tmp_path / "c.json"
+    r = _cli("certify", "paper", "--json", str(out))
+    assert r.returncode == 0, r.stderr
+    d = json.loads(out.read_text())
+    assert d["premises"]["kind"] == "assumed" and d["premises"]["checked_against_plant"] is False
+    assert d["premises"]["c"] == 0.5 and d["premises"]["v"] == 0.5
+    assert d["verdict"] == "certified" and "assumed premises" in d["verdict_text"]
+    assert "assumed premises (not checked against a plant)" in r.stdout
+    v = _cli("verify", str(out))
+    assert v.returncode == 0, v.stdout + v.stderr
+
+
+# --- derived premises ---------------------------------------------------------------------------------------------
+
+RHO = (0.6, 1.2)
+
+
+@pytest.fixture(scope="module")
+def clinical():
+    _, region, pset = parse_premises({"kind": "derived", "conditions": "clinical"}, source="t", n=5, rho=RHO)
+    return region, pset, derive_premises(region, pset)
+
+
+def _delta(region, pset, rng, n_pts):
+    """delta at random points of the region and the plant set, from the models (the loop's law, by hand)."""
+    plant, ctrl = build_model(pset.plant), build_model(pset.controller)
+    n = 5
+
+    def in_ball(radius, k):
+        x = rng.normal(size=(k, n))
+        x /= np.linalg.norm(x, axis=1, keepdims=True)
+        return x * radius * rng.uniform(0, 1, size=(k, 1)) ** (1 / n)
+
+    lo, hi = np.array(region.q_min), np.array(region.q_max)
+    q = lo + (hi - lo) * rng.uniform(size=(n_pts, n))
+    corners = rng.uniform(size=(n_pts, n)) < 0.2  # a fifth of the coordinates on the box's faces
+    q = np.where(corners, np.where(rng.uniform(size=(n_pts, n)) < 0.5, lo, hi), q)
+    qd_d, qdd_d = in_ball(region.qd_max, n_pts), in_ball(region.qdd_max, n_pts)
+    x2, e2 = in_ball(region.x2_max, n_pts), in_ball(region.e2_max, n_pts)
+    x1 = in_ball(region.x1_max, n_pts)
+    u = rng.normal(size=(n_pts, n)) * rng.choice([0.1, 1.0, 10.0, 1e3], size=(n_pts, 1))
+    rho = rng.uniform(pset.rho_min, pset.rho_max, size=(n_pts, 1))
+    qd, qd_hat = qd_d - x2, qd_d - x2 + e2
+    Mh, Ch, Gh = ctrl.inertia(q), ctrl.coriolis(q, qd_hat), ctrl.gravload(q)
+    tau = np.einsum("pab,pb->pa", Mh, qdd_d - u) + np.einsum("pab,pb->pa", Ch, qd_hat) + Gh
+    tau_f = pset.friction * np.tanh(qd / 0.01)
+    delta = qdd_d - plant.fdyn(q, qd, rho * tau - tau_f) - rho * u
+    return x1, x2, u, delta
+
+
+def test_derived_premises_bound_delta_at_random_points(clinical):
+    region, pset, d = clinical
+    rng = np.random.default_rng(22)
+    worst = 0.0
+    for _ in range(10):  # 1e5 points in all
+        x1, x2, u, delta = _delta(region, pset, rng, 10_000)
+        bound = d.c * (np.linalg.norm(x1, axis=1) + np.linalg.norm(x2, axis=1)) + d.v + d.gamma * np.linalg.norm(u, axis=1)
+        ratio = np.linalg.norm(delta, axis=1) / bound
+        worst = max(worst, float(ratio.max()))
+    assert worst <= 1.0, worst
+    assert worst > 0.05  # the bound is not vacuous by orders of magnitude on these points
+
+
+def test_the_pieces_are_upper_bounds_of_their_own_grid_values(clinical):
+    region, pset, d = clinical
+    rng = np.random.default_rng(5)
+    lo, hi = np.array(region.q_min), np.array(region.q_max)
+    q = lo + (hi - lo) * rng.uniform(size=(20_000, 5))
+    M = build_model(pset.plant).inertia(q)
+    Mh = build_model(pset.controller).inertia(q)
+    lam = np.linalg.eigvalsh(M)[:, 0]
+    D = np.linalg.norm(np.linalg.solve(M, Mh) - np.eye(5), 2, axis=(1, 2))
+    assert d.terms["lambda_min_M"] <= lam.min() and d.terms["D"] >= D.max()
+    assert d.gamma >= pset.rho_max * D.max()
+
+
+def test_a_larger_region_or_plant_set_gives_larger_constants(clinical):
+    import dataclasses
+
+    region, pset, d = clinical
+    wider = dataclasses.replace(region, x2_max=2 * region.x2_max, qdd_max=2 * region.qdd_max)
+    d2 = derive_premises(wider, pset)
+    assert d2.c > d.c and d2.v > d.v and d2.gamma == pytest.approx(d.gamma, rel=1e-12)
+    rough = derive_premises(region, dataclasses.replace(pset, rho_min=0.4, friction=0.5))
+    assert rough.v > d.v and rough.terms["friction"] > 0
+
+
+@pytest.mark.parametrize("doc, field", [
+    ({"kind": "derived", "conditions": "clinical", "q_max": [0.0, 0.0, 0.0, 0.0, -1.0]}, "premises.q_max"),  # inverted
+    ({"kind": "derived", "conditions": "clinical", "x2_max": float("nan")}, "premises.x2_max"),
+    ({"kind": "derived", "conditions": "clinical", "qd_max": 1e308}, "premises.qd_max"),
+    ({"kind": "derived", "conditions": "clinical", "e2_max": -1.0}, "premises.e2_max"),
+    ({"kind": "derived", "conditions": "clinical", "q_min": [0.0, 0.0]}, "premises.q_min"),
+    ({"kind": "derived"}, "premises.q_min"),
+    ({"kind": "derived", "conditions": "nowhere"}, "premises.conditions"),
+    ({"kind": "guessed"}, "premises.kind"),
+    ({"kind": "assumed", "x2_max": 1.0}, "premises.x2_max"),
+])  # fmt: skip
+def test_bad_regions_name_the_field(doc, field):
+    with pytest.raises(ConfigError) as exc:
+        parse_premises(doc, source="d.toml", n=5, rho=RHO)
+    assert exc.value.key == field, exc.value
+
+
+def test_a_box_where_the_inertia_is_not_bounded_is_a_computation_error():
+    from exo_design.errors import ComputationError
+
+    _, region, pset = parse_premises({"kind": "derived", "conditions": "clinical"}, source="t", n=5, rho=RHO)
+    import dataclasses
+
+    huge = dataclasses.replace(region, q_min=(-3.0,) * 5, q_max=(3.0,) * 5)
+    with pytest.raises(ComputationError, match="cannot bound"):
+        derive_premises(huge, pset, nodes=2000)
+    assert isinstance(region, Region)
