@@ -291,6 +291,7 @@ def certify_many(designs: Sequence[Design | str | Path]) -> list[Certificate]:
 
 
 def _certify_many(ds: list[Design], given: Sequence[Mapping[str, Any]] | None = None, *, lmi: bool = True,
+                  given_guarantee: Sequence[Mapping[str, Any] | None] | None = None,
                   ) -> list[tuple[Certificate, list[str]]]:  # fmt: skip
     """The certificates, and for each what of its ``given`` LMI evidence did not verify.
 
@@ -302,11 +303,16 @@ def _certify_many(ds: list[Design], given: Sequence[Mapping[str, Any]] | None = 
 
     if not ds:
         return []
+    from .premises import derived_cached
+
+    # Derived premises replace the design's c and v in every proof (and add gamma ||u||); the design is kept as given.
+    derived = [derived_cached(d.region, d.plant_set) if d.premises_kind == "derived" else None for d in ds]
+    eff = [dataclasses.replace(d, c=dv.c, v=dv.v) if dv is not None else d for d, dv in zip(ds, derived, strict=True)]
     gains = [design_gains(d) for d in ds]
     lys = [solve_lyapunov(g) for g in gains]
     N = len(ds)
     norms = np.array([[ly.norm_PK, ly.norm_PL, ly.norm_K, ly.norm_BK] for ly in lys])
-    c = np.array([d.c for d in ds])
+    c = np.array([d.c for d in eff])
     rlo, rhi = np.array([d.rho_min for d in ds]), np.array([d.rho_max for d in ds])
     dval = np.array([d.d if d.d is not None else np.nan for d in ds])
     nj = np.array([float(d.joints) for d in ds])  # n: it enters sigma and T(eps)
@@ -326,6 +332,8 @@ def _certify_many(ds: list[Design], given: Sequence[Mapping[str, Any]] | None = 
     lin = linear_check_many(kl, check_at, c, rlo, rhi)
     out = []
     for i, (des, g, ly) in enumerate(zip(ds, gains, lys, strict=True)):
+        dv, c_i, v_i = derived[i], eff[i].c, eff[i].v
+        gamma = dv.gamma if dv is not None else 0.0
         sig = sigma(ly, des.joints)
         e_star = float(eps_w[i])
         chain = {"P_K": ly.norm_PK, "P_L": ly.norm_PL, "K": ly.norm_K, "M": ly.M, "m": ly.m, "sigma": sig,
@@ -363,6 +371,10 @@ def _certify_many(ds: list[Design], given: Sequence[Mapping[str, Any]] | None = 
             certified = False
             reasons.append(f"the linear closed loop is unstable at eps* (rho = {lc.worst_rho:.6g}): Lemma 1 as "
                            "printed is contradicted by an admissible linear uncertainty")  # fmt: skip
+        if gamma > 0:
+            certified = False
+            reasons.append(f"the derived premises have a gamma ||u|| term (gamma = {gamma:.4g}), which Lemma 1's proof "
+                           "does not cover: not certified by it")  # fmt: skip
         if lc.eps_max_stable is None:
             reasons.append(f"the linear closed loop with admissible linear uncertainties is stable for every eps "
                            f"up to {lc.eps_scan_max:g}")  # fmt: skip
@@ -377,10 +389,10 @@ def _certify_many(ds: list[Design], given: Sequence[Mapping[str, Any]] | None = 
         top = lc.eps_max_stable if lc.eps_max_stable is not None else lc.eps_scan_max
         if lmi:
             section, problems = lmi_section(
-                (g.k1, g.k2), (g.l1, g.l2), c=des.c, v=des.v, rho_min=des.rho_min, rho_max=des.rho_max, top=top,
+                (g.k1, g.k2), (g.l1, g.l2), c=c_i, v=v_i, rho_min=des.rho_min, rho_max=des.rho_max, top=top,
                 linear_limit=lc.eps_max_stable, eps0=des.eps0, a=des.a,
-                floor=e_star if unconfirmed is None else top * 1e-3, operating=des.eps,
-                linear_stable=lc.stable, given=None if given is None else given[i])  # fmt: skip
+                floor=e_star if unconfirmed is None and gamma == 0 else top * 1e-3, operating=des.eps,
+                linear_stable=lc.stable, given=None if given is None else given[i], gamma=gamma)  # fmt: skip
         else:
             section, problems = {"eps_star": 0.0, "evidence": [], "verdict": "not computed",
                                  "reasons": ["not solved: a trajectory certificate, never a verdict"]}, []  # fmt: skip
@@ -393,6 +405,14 @@ def _certify_many(ds: list[Design], given: Sequence[Mapping[str, Any]] | None = 
         reasons.append(f"the verdict is that of the {_PROOF_NAMES[des.by]} ([check] by = \"{des.by}\")"
                        + ("" if sampled_ok else ", but the sampled loop is unstable at the operating eps: not certified"
                           ))  # fmt: skip
+        guarantee = None
+        if lmi:
+            guarantee = _guarantee(des, g, section, c_i, v_i, gamma,
+                                   None if given_guarantee is None else given_guarantee[i])  # fmt: skip
+            if des.premises_kind == "derived" and verdict == "certified" and not guarantee["invariant"]:
+                verdict = "not certified"
+                reasons.append("the guaranteed set does not stay inside the region the premises were derived for "
+                               "(guarantee.reasons): not certified for the plant set")  # fmt: skip
         ev_k = np.linalg.eigvals(np.array([[0.0, 1.0], [g.k1, g.k2]]))
         ev_l = np.linalg.eigvals(np.array([[g.l1, 1.0], [g.l2, 0.0]]))
         design_sha = des.canonical_sha256()
@@ -427,8 +447,10 @@ def _certify_many(ds: list[Design], given: Sequence[Mapping[str, Any]] | None = 
             "verdicts": verdicts,
             "certified_by": des.by,
             "verdict": verdict,
-            "verdict_text": verdict_text(verdict, "assumed"),
-            "premises": premises_section("assumed", c=des.c, v=des.v, region=None, pset=None, derived=None),
+            "verdict_text": verdict_text(verdict, des.premises_kind),
+            "premises": premises_section(des.premises_kind, c=c_i, v=v_i, region=des.region, pset=des.plant_set,
+                                         derived=dv),
+            "guarantee": guarantee,
             "reasons": reasons,
         }  # fmt: skip
         if des.input_text:
@@ -439,6 +461,20 @@ def _certify_many(ds: list[Design], given: Sequence[Mapping[str, Any]] | None = 
                                    "no verdict")  # fmt: skip
         out.append((Certificate(data=_freeze(json.loads(json.dumps(data, allow_nan=False)))), problems))
     return out
+
+
+def _guarantee(des: Design, g: Any, section: Mapping[str, Any], c: float, v: float, gamma: float,
+               given: Mapping[str, Any] | None) -> dict[str, Any]:
+    """The ``guarantee`` section (:mod:`exo_design.design.guarantee`) on the supervisor's path of ``des``."""
+    from .guarantee import guarantee_section, supervisor_path
+    from .lmi import LmiEvidence
+
+    path, basis = supervisor_path(des.eps0, des.a, des.eps_min, [s_["eps"] for s_ in section.get("sequence", ())])
+    evidence = {float(e["eps"]): LmiEvidence.from_dict(e) for e in section.get("evidence", ())}
+    levels = des.saturation[0] if des.saturation is not None else None
+    return guarantee_section(k=(g.k1, g.k2), l=(g.l1, g.l2), c=c, v=v, gamma=gamma, rho_min=des.rho_min,
+                             rho_max=des.rho_max, kind=des.premises_kind, region=des.region, path=path,
+                             path_basis=basis, evidence=evidence, u_levels=levels, given=given)  # fmt: skip
 
 
 def verdict_text(verdict: str, kind: str) -> str:
@@ -554,7 +590,9 @@ def verify(certificate: Certificate | str | Path) -> list[str]:
     if not isinstance(given, Mapping):
         raise ConfigError("has no lmi section (expected the LMI's evidence)", file=source, key="lmi")
     try:
-        fresh, problems = _certify_many([design], given=[_thaw(given)])[0]
+        gg = cert.data.get("guarantee")
+        fresh, problems = _certify_many([design], given=[_thaw(given)],
+                                        given_guarantee=[_thaw(gg) if isinstance(gg, Mapping) else {}])[0]
     except ConfigError as exc:
         raise ConfigError(exc.detail, file=source, key=exc.key) from None
     diffs += problems

@@ -58,6 +58,7 @@ from typing import Any
 import numpy as np
 
 __all__ = ["LmiEvidence", "LmiScan", "closed_loop", "check_evidence", "solve_lmi", "eps_star_lmi", "tracking_bound",
+           "ultimate_set", "command_row",
            "R_GRID", "STRICTNESS", "MAX_SEQUENCE", "lmi_section", "switching_sequence",
            "worst_case_response"]  # fmt: skip
 
@@ -106,19 +107,22 @@ class LmiEvidence:
     t: tuple[float, ...]
     lam: tuple[float, ...]
     margin: float
+    s: tuple[float, ...] = ()  # with a gamma ||u|| term: the split (1 + s_j) / (1 + 1/s_j) of each multiplier
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> LmiEvidence:
         """The inverse of :meth:`to_dict` (for entries already checked: a certificate's own)."""
         mult = d["multipliers"]
         return cls(eps=float(d["eps"]), P=np.asarray(d["P"], dtype=float), t=tuple(float(m["t"]) for m in mult),
-                   lam=tuple(float(m["lambda"]) for m in mult), margin=float(d["margin"]))
+                   lam=tuple(float(m["lambda"]) for m in mult), margin=float(d["margin"]),
+                   s=tuple(float(m["s"]) for m in mult if "s" in m))  # fmt: skip
 
     def to_dict(self) -> dict[str, Any]:
-        """The JSON form: ``{"eps", "P", "multipliers": [{"t", "lambda"}], "margin"}``."""
-        return {"eps": self.eps, "P": self.P.tolist(),
-                "multipliers": [{"t": t, "lambda": lam} for t, lam in zip(self.t, self.lam, strict=True)],
-                "margin": self.margin}  # fmt: skip
+        """The JSON form: ``{"eps", "P", "multipliers": [{"t", "lambda"(, "s")}], "margin"}``."""
+        mult = [{"t": t, "lambda": lam} for t, lam in zip(self.t, self.lam, strict=True)]
+        for m, x in zip(mult, self.s, strict=False):
+            m["s"] = x
+        return {"eps": self.eps, "P": self.P.tolist(), "multipliers": mult, "margin": self.margin}
 
 
 def _definite(M: np.ndarray, E: np.ndarray, sign: float) -> tuple[float, float]:
@@ -149,23 +153,45 @@ def _definite(M: np.ndarray, E: np.ndarray, sign: float) -> tuple[float, float]:
     return rel, max(scaled, raw, 0.0)
 
 
+def command_row(k: Sequence[float], eps: float) -> np.ndarray:
+    """kappa with u = kappa . xi (u = K(eps) x_hat, x_hat = x - e): (k1/eps^2, k2/eps, -k1/eps^2, -k2/eps)."""
+    return np.array([k[0] / eps**2, k[1] / eps, -k[0] / eps**2, -k[1] / eps])
+
+
+def _s_procedure(t: np.ndarray, lam: np.ndarray, s: np.ndarray | None, k: Sequence[float], c: float, gamma: float,
+                 eps: float) -> np.ndarray:  # fmt: skip
+    """The S-procedure's quadratic form in xi: sum_j lambda_j bounds of (c |x1| + c |x2| + gamma |u|)^2.
+
+    (a + b + g)^2 <= (1 + s)((1 + t) a^2 + (1 + 1/t) b^2) + (1 + 1/s) g^2 for every t, s > 0; without
+    a gamma term the factor (1 + s) is 1 (s = infinity).
+    """
+    fs = np.ones_like(t) if s is None else 1.0 + s
+    D = np.zeros((4, 4))
+    D[0, 0] = c**2 * float(np.sum(lam * fs * (1.0 + t)))
+    D[1, 1] = c**2 * float(np.sum(lam * fs * (1.0 + 1.0 / t)))
+    if s is not None and gamma > 0:
+        kap = command_row(k, eps)
+        D += gamma**2 * float(np.sum(lam * (1.0 + 1.0 / s))) * np.outer(kap, kap)
+    return D
+
+
 def _lmi_blocks(P: np.ndarray, t: np.ndarray, lam: np.ndarray, k: Sequence[float], l: Sequence[float], c: float,
-                rho: float, eps: float) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+                rho: float, eps: float, s: np.ndarray | None = None,
+                gamma: float = 0.0) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """The LMI's 5 x 5 matrix at one rho vertex (original coordinates), and the magnitudes of its terms."""
     A = closed_loop(k, l, rho, eps)
-    D = np.zeros((4, 4))
-    D[0, 0] = float(np.sum(lam * (1.0 + t)))
-    D[1, 1] = float(np.sum(lam * (1.0 + 1.0 / t)))
+    D = _s_procedure(t, lam, s, k, c, gamma, eps)
     Pb = P @ B_DELTA
-    M = np.block([[A.T @ P + P @ A + c**2 * D, Pb[:, None]], [Pb[None, :], -np.array([[lam.sum()]])]])
+    M = np.block([[A.T @ P + P @ A + D, Pb[:, None]], [Pb[None, :], -np.array([[lam.sum()]])]])
     aA, aP = np.abs(A), np.abs(P)
     aPb = aP @ np.abs(B_DELTA)
-    E = np.block([[aA.T @ aP + aP @ aA + c**2 * D, aPb[:, None]], [aPb[None, :], np.array([[lam.sum()]])]])
+    E = np.block([[aA.T @ aP + aP @ aA + np.abs(D), aPb[:, None]], [aPb[None, :], np.array([[lam.sum()]])]])
     return M, E
 
 
 def check_evidence(P: Any, t: Sequence[float], lam: Sequence[float], *, k: Sequence[float], l: Sequence[float],
-                   c: float, rho_min: float, rho_max: float, eps: float) -> tuple[bool, float, str]:  # fmt: skip
+                   c: float, rho_min: float, rho_max: float, eps: float, gamma: float = 0.0,
+                   s: Sequence[float] | None = None) -> tuple[bool, float, str]:  # fmt: skip
     """Check a claimed solution of the LMI in float64 by eigenvalues, without a solver.
 
     P > 0 and, at both rho vertices, the 5 x 5 block of the module docstring < 0, each decided by
@@ -185,6 +211,13 @@ def check_evidence(P: Any, t: Sequence[float], lam: Sequence[float], *, k: Seque
     t, lam = np.asarray(t, dtype=float), np.asarray(lam, dtype=float)
     if P.shape != (4, 4) or t.shape != lam.shape or t.ndim != 1 or t.size == 0:
         return False, -math.inf, "expected P 4 x 4 and matching lists of t and lambda"
+    sv = None
+    if gamma > 0:  # a gamma ||u|| term needs the split s_j of every multiplier
+        if s is None or len(s) != t.size:
+            return False, -math.inf, "expected a multiplier split s for every multiplier (the premise has gamma > 0)"
+        sv = np.asarray(s, dtype=float)
+        if not (np.isfinite(sv).all() and (sv > 0).all()):
+            return False, -math.inf, "expected finite s > 0"
     if not (np.isfinite(P).all() and np.isfinite(t).all() and np.isfinite(lam).all() and math.isfinite(eps)):
         return False, -math.inf, "non-finite numbers"
     if not np.allclose(P, P.T, rtol=0.0, atol=1e-12 * max(1.0, np.abs(P).max())):
@@ -196,7 +229,7 @@ def check_evidence(P: Any, t: Sequence[float], lam: Sequence[float], *, k: Seque
     margins = [rel]
     why = "" if rel > STRICTNESS else f"P is not positive definite (relative margin {rel:.3g})"
     for rho in (rho_min, rho_max):
-        M, E = _lmi_blocks(P, t, lam, k, l, c, rho, eps)
+        M, E = _lmi_blocks(P, t, lam, k, l, c, rho, eps, sv, gamma)
         rel, _ = _definite(M, E, -1.0)
         margins.append(rel)
         if rel <= STRICTNESS and not why:
@@ -237,6 +270,96 @@ def _problem(n_mult: int, solver_form: int) -> tuple[Any, ...]:
     return prob, Q, mu, s, A_lo, A_hi, e1, d11, d22
 
 
+#: The splits s_j of the multipliers when the premise has a gamma ||u|| term (each paired with every r of R_GRID).
+S_GRID: tuple[float, ...] = (1e-2, 1e-1, 1.0, 1e1, 1e2)
+
+
+@cache
+def _problem_gamma(n_r: int, n_s: int, solver_form: int) -> tuple[Any, ...]:
+    """The LMI with a gamma ||u|| term, in the high-gain coordinates z = S xi with delta scaled by 1 / eps^2.
+
+    With P = S Q S, lambda_j = eps^3 nu_j and t_j = r_j / eps the block times eps is::
+
+        [A~^T Q + Q A~ + c^2 diag(sum nu (1 + s)(eps^4 + eps^3 r), sum nu (1 + s)(eps^2 + eps^3 / r), 0, 0)
+                       + gamma^2 sum nu (1 + 1/s) k~ k~^T,                                     Q b]
+        [b^T Q,                                                                               -sum nu] < 0,
+
+    A~ = A_cl(rho, 1), k~ = (k1, k2, -k1, -k2): the gamma term, like rho, does not fade with eps.
+    """
+    import cvxpy as cp
+
+    m = n_r * n_s
+    Q = cp.Variable((4, 4), symmetric=True)
+    nu = cp.Variable(m, nonneg=True)
+    s = cp.Variable()
+    A_lo, A_hi = cp.Parameter((4, 4)), cp.Parameter((4, 4))
+    d11, d22 = cp.Parameter(m, nonneg=True), cp.Parameter(m, nonneg=True)
+    dk = cp.Parameter(m, nonneg=True)  # gamma^2 (1 + 1/s_j)
+    kk = cp.Parameter((4, 4), PSD=True)  # k~ k~^T
+    b = B_DELTA.reshape(4, 1)
+    cons = []
+    for A in (A_lo, A_hi):
+        top = A.T @ Q + Q @ A + (dk @ nu) * kk
+        D = cp.bmat([[d11 @ nu, 0, 0, 0], [0, d22 @ nu, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0]])
+        col = Q @ b
+        N = cp.bmat([[top + D, col], [col.T, cp.reshape(-cp.sum(nu), (1, 1), order="C")]])
+        if solver_form == 0:
+            cons.append(0.5 * (N + N.T) << -s * np.eye(5))
+        else:
+            cons.append(0.5 * (N + N.T) << s * np.eye(5))
+    if solver_form == 0:
+        cons += [Q >> s * np.eye(4), cp.trace(Q) == 1, cp.sum(nu) <= 1e6]
+        prob = cp.Problem(cp.Maximize(s), cons)
+    else:
+        cons += [Q >> np.eye(4), cp.trace(Q) <= 1e6, cp.sum(nu) <= 1e8]
+        prob = cp.Problem(cp.Minimize(s), cons)
+    return prob, Q, nu, s, A_lo, A_hi, d11, d22, dk, kk
+
+
+def _solve_gamma(k: Sequence[float], l: Sequence[float], c: float, rho_min: float, rho_max: float, eps: float,
+                 gamma: float) -> LmiAttempt:  # fmt: skip
+    """:func:`solve_lmi` for a premise with a gamma ||u|| term (:func:`_problem_gamma`), verified the same way."""
+    import cvxpy as cp
+
+    r = np.repeat(np.asarray(R_GRID), len(S_GRID))
+    sp_ = np.tile(np.asarray(S_GRID), len(R_GRID))
+    t = r / eps
+    kt = np.array([k[0], k[1], -k[0], -k[1]])
+    failures: list[str] = []
+    for form, solver, opts in ((0, "CLARABEL", {}), (1, "CLARABEL", {}), (0, "SCS", {"max_iters": SCS_MAX_ITERS})):
+        prob, Q, nu, s, A_lo, A_hi, d11, d22, dk, kk = _problem_gamma(len(R_GRID), len(S_GRID), form)
+        A_lo.value, A_hi.value = closed_loop(k, l, rho_min, 1.0), closed_loop(k, l, rho_max, 1.0)
+        d11.value = c**2 * (1.0 + sp_) * (eps**4 + eps**3 * r)
+        d22.value = c**2 * (1.0 + sp_) * (eps**2 + eps**3 / r)
+        dk.value = gamma**2 * (1.0 + 1.0 / sp_)
+        kk.value = np.outer(kt, kt)
+        try:
+            with warnings.catch_warnings(), np.errstate(all="ignore"):
+                warnings.simplefilter("ignore")
+                prob.solve(solver=solver, **opts)
+        except (cp.error.SolverError, ValueError, ArithmeticError) as exc:
+            failures.append(f"{solver} (form {form}): {type(exc).__name__}")
+            continue
+        if Q.value is None or nu.value is None or s.value is None:
+            failures.append(f"{solver} (form {form}): {prob.status}")
+            continue
+        infeasible = s.value <= 0 if form == 0 else s.value >= 0
+        if prob.status == "optimal" and infeasible:
+            return LmiAttempt(eps=float(eps), evidence=None, failures=tuple(failures), infeasible=True)
+        S = np.diag([1.0, eps, 1.0, eps])
+        P = S @ np.asarray(Q.value) @ S
+        lam = eps**3 * np.maximum(np.asarray(nu.value).ravel(), 0.0)
+        ok, margin, why = check_evidence(P, t, lam, k=k, l=l, c=c, rho_min=rho_min, rho_max=rho_max, eps=eps,
+                                         gamma=gamma, s=sp_)  # fmt: skip
+        if ok:
+            ev = LmiEvidence(eps=float(eps), P=0.5 * (P + P.T), t=tuple(float(x) for x in t),
+                             lam=tuple(float(x) for x in lam), margin=margin,
+                             s=tuple(float(x) for x in sp_))  # fmt: skip
+            return LmiAttempt(eps=float(eps), evidence=ev, failures=tuple(failures))
+        failures.append(f"{solver} (form {form}): {prob.status}, not verified: {why}")
+    return LmiAttempt(eps=float(eps), evidence=None, failures=tuple(failures))
+
+
 @dataclass(frozen=True)
 class LmiAttempt:
     """One solve at one eps: the evidence when it verified, else why not."""
@@ -253,7 +376,7 @@ class LmiAttempt:
 
 
 def solve_lmi(k: Sequence[float], l: Sequence[float], c: float, rho_min: float, rho_max: float,
-              eps: float) -> LmiAttempt:  # fmt: skip
+              eps: float, gamma: float = 0.0) -> LmiAttempt:  # fmt: skip
     """Solve the LMI at ``eps`` and verify the solution in float64; never trusts a solver's status.
 
     Tries Clarabel with the trace normalisation, then Clarabel with Q >= I, then SCS (capped at
@@ -264,6 +387,8 @@ def solve_lmi(k: Sequence[float], l: Sequence[float], c: float, rho_min: float, 
     """
     import cvxpy as cp
 
+    if gamma > 0:
+        return _solve_gamma(k, l, c, rho_min, rho_max, eps, gamma)
     r = np.asarray(R_GRID)
     t = r / eps
     failures: list[str] = []
@@ -325,7 +450,8 @@ class LmiScan:
 
 
 def eps_star_lmi(k: Sequence[float], l: Sequence[float], c: float, rho_min: float, rho_max: float,
-                 eps_max: float, *, points: int = 12, resolution: float = 1e-3) -> LmiScan:  # fmt: skip
+                 eps_max: float, *, points: int = 12, resolution: float = 1e-3,
+                 gamma: float = 0.0) -> LmiScan:  # fmt: skip
     """The first eps at which the verified LMI fails: a log scan up to ``eps_max``, then bisection.
 
     Parameters
@@ -344,7 +470,7 @@ def eps_star_lmi(k: Sequence[float], l: Sequence[float], c: float, rho_min: floa
     first_bad: float | None = None
 
     def attempt(e: float) -> LmiAttempt:
-        a = solve_lmi(k, l, c, rho_min, rho_max, e)
+        a = solve_lmi(k, l, c, rho_min, rho_max, e, gamma)
         scanned.append((e, a.status))
         failures.extend((e, f) for f in a.failures)
         return a
@@ -372,7 +498,22 @@ def eps_star_lmi(k: Sequence[float], l: Sequence[float], c: float, rho_min: floa
 
 
 def tracking_bound(ev: LmiEvidence, *, k: Sequence[float], l: Sequence[float], c: float,
-                   rho_min: float, rho_max: float, v: float, coordinate: int = 0) -> float:  # fmt: skip
+                   rho_min: float, rho_max: float, v: float, coordinate: int = 0,
+                   gamma: float = 0.0) -> float:  # fmt: skip
+    """The eventual bound on |xi_coordinate| (rad for x1), the smallest over the weightings of :func:`ultimate_set`."""
+    sets = _ultimate_sets(ev, k=k, l=l, c=c, rho_min=rho_min, rho_max=rho_max, v=v, gamma=gamma)
+    return min((x[coordinate] for x in sets), default=math.inf)
+
+
+def ultimate_set(ev: LmiEvidence, *, k: Sequence[float], l: Sequence[float], c: float, rho_min: float,
+                 rho_max: float, v: float, gamma: float = 0.0) -> tuple[float, float, float, float, float]:  # fmt: skip
+    """The ultimate sublevel set of V (of the weighting with the smallest |x1| extent): see :func:`_ultimate_sets`."""
+    sets = _ultimate_sets(ev, k=k, l=l, c=c, rho_min=rho_min, rho_max=rho_max, v=v, gamma=gamma)
+    return min(sets, key=lambda x: x[0], default=(math.inf,) * 5)  # type: ignore[return-value]
+
+
+def _ultimate_sets(ev: LmiEvidence, *, k: Sequence[float], l: Sequence[float], c: float, rho_min: float,
+                   rho_max: float, v: float, gamma: float = 0.0) -> list[tuple[float, ...]]:  # fmt: skip
     """The eventual bound on |x1| (rad) for the bias v > 0 of Assumption 1, from the same P.
 
     The verified LMI at a rho vertex gives, for every (xi, delta), with L = sum_j lambda_j and
@@ -392,19 +533,33 @@ def tracking_bound(ev: LmiEvidence, *, k: Sequence[float], l: Sequence[float], c
     the rounding allowance), whose bound shrinks with eps like the loop's response (the
     equilibrated coordinates are the high-gain ones). That is the certified form of the paper's
     "tunable bound", linear in v. For five joints the same holds for ||x1|| with the joint-space
-    norms (P = I_5 kron P1). ``coordinate`` 1 gives the same ellipsoid's bound on |x2| (rad/s),
-    with (P~^-1)_22 / w_2 (2 and 3: the observer errors e1, e2).
+    norms (P = I_5 kron P1).
+
+    With a gamma ||u|| term (derived premises, ``gamma`` > 0; the evidence then carries the splits
+    s_j), a = c |x1| + c |x2| + gamma |u| and u = kappa . xi give a <= ||g / sqrt(w)|| |y| with
+    g = (c + gamma |kappa_1|, c + gamma |kappa_2|, gamma |kappa_3|, gamma |kappa_4|), which replaces
+    c alpha above; the rest is unchanged.
+
+    Returns
+    -------
+    list of tuple of float
+        Per weighting: the sublevel set's extents in |x1| (rad), |x2| (rad/s), |e1|, |e2|, and its
+        level lambda_max(P~) r^2 of V.
 
     Raises
     ------
     ValueError
         When the evidence does not verify (a bound from unverified evidence is no bound).
     """
-    ok, _, why = check_evidence(ev.P, ev.t, ev.lam, k=k, l=l, c=c, rho_min=rho_min, rho_max=rho_max, eps=ev.eps)
+    ok, _, why = check_evidence(ev.P, ev.t, ev.lam, k=k, l=l, c=c, rho_min=rho_min, rho_max=rho_max, eps=ev.eps,
+                                gamma=gamma, s=ev.s or None)  # fmt: skip
     if not ok:
         raise ValueError(f"the evidence at eps = {ev.eps:g} does not verify: {why}")
     P, t, lam = ev.P, np.asarray(ev.t), np.asarray(ev.lam)
-    blocks = [_lmi_blocks(P, t, lam, k, l, c, rho, ev.eps) for rho in (rho_min, rho_max)]
+    sv = np.asarray(ev.s) if gamma > 0 else None
+    blocks = [_lmi_blocks(P, t, lam, k, l, c, rho, ev.eps, sv, gamma) for rho in (rho_min, rho_max)]
+    # a = c |x1| + c |x2| + gamma |u| <= g . |xi| (u = kappa . xi)
+    g = np.array([c, c, 0.0, 0.0]) + gamma * np.abs(command_row(k, ev.eps))
     L = float(lam.sum())
     candidates = [(np.ones(4), min(_definite(M, E, -1.0)[1] for M, E in blocks))]
     kappa, w = math.inf, np.full(4, math.inf)
@@ -417,17 +572,17 @@ def tracking_bound(ev: LmiEvidence, *, k: Sequence[float], l: Sequence[float], c
         kappa = min(kappa, float(np.linalg.eigvalsh(As)[0]) - STRICTNESS * scale)
         w = np.minimum(w, d[:4])
     candidates.append((w, kappa))
-    best = math.inf
+    out: list[tuple[float, ...]] = []
+    Pinv = np.linalg.inv(P)
     for w, kap in candidates:
         if not kap > 0:
             continue
-        alpha = math.sqrt(1.0 / w[0] + 1.0 / w[1])
-        r = v * (L * c * alpha + math.sqrt(L**2 * c**2 * alpha**2 + kap * L)) / kap
+        ga = float(np.linalg.norm(g / np.sqrt(w)))  # a <= ga |y|, y = diag(w)^(1/2) xi
+        r = v * (L * ga + math.sqrt(L**2 * ga**2 + kap * L)) / kap
         iw = 1.0 / np.sqrt(w)
-        Pt = iw[:, None] * P * iw[None, :]
-        dt = np.eye(4)[coordinate] * iw
-        best = min(best, r * math.sqrt(float(np.linalg.eigvalsh(Pt)[-1]) * float(dt @ np.linalg.solve(Pt, dt))))
-    return best
+        level = r**2 * float(np.linalg.eigvalsh(iw[:, None] * P * iw[None, :])[-1])  # V on the ball |y| <= r
+        out.append((*(math.sqrt(level * float(Pinv[i, i])) for i in range(4)), level))
+    return out
 
 
 def worst_case_response(k: Sequence[float], l: Sequence[float], *, c: float, rho_min: float, rho_max: float,
@@ -521,7 +676,7 @@ def _entry(ev: LmiEvidence, bound: float) -> dict[str, Any]:
     return d
 
 
-def _parse_entry(x: Any, where: str) -> tuple[float, np.ndarray, list[float], list[float]]:
+def _parse_entry(x: Any, where: str) -> tuple[float, np.ndarray, list[float], list[float], list[float] | None]:
     from ..errors import ConfigError
 
     ok = (isinstance(x, Mapping) and {"eps", "P", "multipliers"} <= set(x) and isinstance(x["multipliers"], Sequence)
@@ -533,15 +688,17 @@ def _parse_entry(x: Any, where: str) -> tuple[float, np.ndarray, list[float], li
         P = np.array(x["P"], dtype=float)
         t = [float(m["t"]) for m in x["multipliers"]]
         lam = [float(m["lambda"]) for m in x["multipliers"]]
+        sv = [float(m["s"]) for m in x["multipliers"]] if all("s" in m for m in x["multipliers"]) else None
     except (TypeError, ValueError):
         raise ConfigError("expected numbers in eps, P and the multipliers", key=where) from None
-    return eps, P, t, lam
+    return eps, P, t, lam, sv
 
 
 def lmi_section(k: Sequence[float], l: Sequence[float], *, c: float, v: float, rho_min: float, rho_max: float,
                 top: float, linear_limit: float | None, eps0: float, a: float, floor: float,
                 operating: float | None, linear_stable: bool,
-                given: Mapping[str, Any] | None = None) -> tuple[dict[str, Any], list[str]]:  # fmt: skip
+                given: Mapping[str, Any] | None = None,
+                gamma: float = 0.0) -> tuple[dict[str, Any], list[str]]:  # fmt: skip
     """The certificate's ``lmi`` section, and (re-checking) what did not verify.
 
     With ``given`` None the LMI is solved: eps*_LMI by :func:`eps_star_lmi` up to ``top`` (the
@@ -557,6 +714,8 @@ def lmi_section(k: Sequence[float], l: Sequence[float], *, c: float, v: float, r
         (k1, k2), (l1, l2) of eq. (3).
     c, v, rho_min, rho_max : float
         Assumption 1 (rate c, bias v) and the interval of rho (fault model).
+    gamma : float
+        The premise's gamma ||u|| term (derived premises; 0 for assumed ones).
     top, linear_limit : float
         The top of the scan; the linear loop's largest stable eps (None: stable over the whole
         scan of the linear check).
@@ -581,7 +740,7 @@ def lmi_section(k: Sequence[float], l: Sequence[float], *, c: float, v: float, r
     if given is None and not (math.isfinite(top) and top > 0):  # the linear loop is unstable at every eps
         e_star, scanned, failures, resolution, solver = 0.0, [], [], None, _solver_label()
     elif given is None:
-        scan = eps_star_lmi(k, l, c, rho_min, rho_max, top)
+        scan = eps_star_lmi(k, l, c, rho_min, rho_max, top, gamma=gamma)
         e_star = scan.eps_star
         scanned = [[e, st] for e, st in scan.scanned]
         failures = [{"eps": e, "what": f} for e, f in scan.failures]
@@ -602,10 +761,12 @@ def lmi_section(k: Sequence[float], l: Sequence[float], *, c: float, v: float, r
         if not isinstance(entries, Sequence):
             raise ConfigError("expected a list of evidence entries", key="lmi.evidence")
         for i, x in enumerate(entries):
-            eps, P, t, lam = _parse_entry(x, f"lmi.evidence[{i}]")
-            ok, margin, why = check_evidence(P, t, lam, k=k, l=l, c=c, rho_min=rho_min, rho_max=rho_max, eps=eps)
+            eps, P, t, lam, sv = _parse_entry(x, f"lmi.evidence[{i}]")
+            ok, margin, why = check_evidence(P, t, lam, k=k, l=l, c=c, rho_min=rho_min, rho_max=rho_max, eps=eps,
+                                             gamma=gamma, s=sv)  # fmt: skip
             if ok:
-                evidence[eps] = LmiEvidence(eps=eps, P=0.5 * (P + P.T), t=tuple(t), lam=tuple(lam), margin=margin)
+                evidence[eps] = LmiEvidence(eps=eps, P=0.5 * (P + P.T), t=tuple(t), lam=tuple(lam), margin=margin,
+                                            s=tuple(sv) if sv is not None and gamma > 0 else ())  # fmt: skip
             else:
                 problems.append(f"lmi.evidence[{i}] (eps = {eps:.6g}): does not verify: {why}")
         if e_star > 0 and _lookup(evidence, e_star) is None:
@@ -619,13 +780,14 @@ def lmi_section(k: Sequence[float], l: Sequence[float], *, c: float, v: float, r
     for e in sorted(wanted, reverse=True):
         if _lookup(evidence, e) is not None or given is not None:
             continue
-        att = solve_lmi(k, l, c, rho_min, rho_max, e)
+        att = solve_lmi(k, l, c, rho_min, rho_max, e, gamma)
         failures.extend({"eps": e, "what": f} for f in att.failures)
         if att.evidence is not None:
             evidence[e] = att.evidence
     found = {e: ev for e in wanted if (ev := _lookup(evidence, e)) is not None}
-    entries_out = [_entry(found[e], tracking_bound(found[e], k=k, l=l, c=c, rho_min=rho_min, rho_max=rho_max, v=v)
-                          if v > 0 else 0.0) for e in sorted(found, reverse=True)]  # fmt: skip
+    entries_out = [_entry(found[e], tracking_bound(found[e], k=k, l=l, c=c, rho_min=rho_min, rho_max=rho_max, v=v,
+                                                   gamma=gamma) if v > 0 else 0.0)
+                   for e in sorted(found, reverse=True)]  # fmt: skip
     sequence = [{"i": i, "eps": e, "certified": e in found} for i, e in seq]
     # The first switch from which every eps of the sequence (down to the floor) is certified.
     n_sw = None
@@ -639,7 +801,8 @@ def lmi_section(k: Sequence[float], l: Sequence[float], *, c: float, v: float, r
         reasons.append("the linear closed loop is unstable at every eps: no certificate for the class exists")
     elif e_star > 0:
         reasons.append(f"the LMI (quadratic stability, one P over rho in [{rho_min:g}, {rho_max:g}], every c' <= "
-                       f"{c:g}) certifies eps = {e_star:.6g} and every eps of its scan below it"
+                       f"{c:g}" + (f", gamma = {gamma:.4g}" if gamma > 0 else "")
+                       + f") certifies eps = {e_star:.6g} and every eps of its scan below it"
                        + (f", {e_star / linear_limit:.3g} times the linear limit {linear_limit:.4g}"
                           if linear_limit else ""))  # fmt: skip
     else:

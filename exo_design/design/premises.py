@@ -35,7 +35,9 @@ finally inflated by 1e-6 relative, far above the float64 rounding of the grid ev
 
 from __future__ import annotations
 
+import hashlib
 import itertools
+import json
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
@@ -46,6 +48,7 @@ import numpy as np
 from ..errors import ComputationError, ConfigError
 
 __all__ = ["Region", "PlantSet", "DerivedPremises", "PREMISE_KINDS", "parse_premises", "derive_premises",
+           "derived_cached", "premises_dict", "covers_plant",
            "premise_bound", "premises_section", "REGION_LIMITS", "SAFETY"]  # fmt: skip
 
 PREMISE_KINDS = ("assumed", "derived")
@@ -61,11 +64,14 @@ REGION_LIMITS: dict[str, tuple[float, float]] = {
     "x2_max": (0.0, 1e3),  # rad/s
     "e2_max": (0.0, 1e3),  # rad/s
     "x1_max": (0.0, 10.0),  # rad
+    "initial_x1": (0.0, 10.0),  # rad, ||x1(0)||
+    "initial_x2": (0.0, 1e3),  # rad/s, ||x2(0)||
+    "initial_e2": (0.0, 1e3),  # rad/s, ||x2(0) - x2_hat(0)|| (the observer starts at the first measurement: e1(0) = 0)
     "tolerance": (0.0, 100.0),  # times the tabulated half-widths
     "friction": (0.0, 1e3),  # N m
 }
 _KEYS = {"kind", "conditions", "plant", "controller", "q_min", "q_max", "qd_max", "qdd_max", "x1_max", "x2_max",
-         "e2_max", "tolerance", "friction"}  # fmt: skip
+         "e2_max", "tolerance", "friction", "initial_x1", "initial_x2", "initial_e2"}  # fmt: skip
 _FORMS = ("full", "paper")
 
 
@@ -80,6 +86,9 @@ class Region:
     x1_max: float  # rad, ||x1|| (the guarantee's invariance is checked against it)
     x2_max: float  # rad/s, ||x2||
     e2_max: float  # rad/s, ||x2 - x2_hat||
+    initial_x1: float = 0.0  # rad: the initial set, ||x1(0)|| <=
+    initial_x2: float = 0.0  # rad/s: ||x2(0)|| <=
+    initial_e2: float = 0.0  # rad/s: ||x2(0) - x2_hat(0)|| <= (e1(0) = 0: the observer starts at the measurement)
 
 
 @dataclass(frozen=True)
@@ -165,7 +174,8 @@ def parse_premises(doc: Mapping[str, Any] | None, *, source: str, n: int, rho: t
         return get_range(table, key, file=source, where="premises", low=lo, high=hi)
 
     region = Region(q_min=q_min, q_max=q_max, qd_max=num("qd_max"), qdd_max=num("qdd_max"), x1_max=num("x1_max"),
-                    x2_max=num("x2_max"), e2_max=num("e2_max"))  # fmt: skip
+                    x2_max=num("x2_max"), e2_max=num("e2_max"), initial_x1=num("initial_x1", 0.0),
+                    initial_x2=num("initial_x2", 0.0), initial_e2=num("initial_e2", 0.0))  # fmt: skip
     plant = get_string(table, "plant", file=source, where="premises", default="full")
     controller = get_string(table, "controller", file=source, where="premises", default="paper")
     for key, form in (("plant", plant), ("controller", controller)):
@@ -368,10 +378,14 @@ class _Grid:
         coef = np.tensordot(w, tab.coef, axes=1)  # (E, n_mono)
         phi, dphi = self.basis(tab)
         deg = (tab.exps[:, 0::2] + tab.exps[:, 1::2])[:, self.active]  # (n_mono, n_active)
-        L1 = np.linalg.norm(np.abs(coef) @ deg, axis=0)
         L2 = np.einsum("em,mk,ml->ekl", np.abs(coef), deg, deg)
         B2 = np.sqrt((L2**2).sum(axis=0))
-        return phi @ coef.T, np.einsum("kpm,em->kpe", dphi, coef), B2, L1
+        dF = np.einsum("kpm,em->kpe", dphi, coef)
+        # sup over the box of ||d_k F||_F: its largest node value plus the second derivatives over a cell
+        # (tighter than the global coefficient bound ||(|coef| deg)_e|| by the box's smallness; the smaller is kept)
+        L1_global = np.linalg.norm(np.abs(coef) @ deg, axis=0)
+        L1_local = np.sqrt((dF**2).sum(axis=2)).max(axis=1) + B2 @ self.h if self.active else L1_global
+        return phi @ coef.T, dF, B2, np.minimum(L1_global, L1_local)
 
     def second(self, B2: np.ndarray) -> float:
         """(1/2) sum_kl B2_kl h_k h_l: the cell's second-order remainder."""
@@ -535,6 +549,46 @@ def derive_premises(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) 
                            grid=info)  # fmt: skip
 
 
+def _key(region: Region, pset: PlantSet, nodes: int) -> str:
+    from ..version import __version__
+
+    text = json.dumps({"region": asdict(region), "plant_set": asdict(pset), "version": __version__, "nodes": nodes,
+                       "safety": SAFETY}, sort_keys=True)  # fmt: skip
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def derived_cached(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) -> DerivedPremises:
+    """:func:`derive_premises`, cached on disk (``<cache>/premises``) by the region, the plant set, the grid and the
+    package version; a damaged entry is derived again, an unwritable cache tolerated."""
+    from ..cache import cache_dir
+    from ..io import atomic_write_text
+
+    path = cache_dir() / "premises" / f"{_key(region, pset, nodes)}.json"
+    try:
+        d = json.loads(path.read_text(encoding="utf-8"))
+        out = DerivedPremises(c=float(d["c"]), v=float(d["v"]), gamma=float(d["gamma"]), terms=dict(d["terms"]),
+                              grid=dict(d["grid"]))  # fmt: skip
+        if all(math.isfinite(x) and x >= 0 for x in (out.c, out.v, out.gamma)):
+            return out
+    except (OSError, ValueError, KeyError, TypeError):
+        pass
+    out = derive_premises(region, pset, nodes=nodes)
+    try:
+        atomic_write_text(path, json.dumps({"c": out.c, "v": out.v, "gamma": out.gamma, "terms": dict(out.terms),
+                                            "grid": dict(out.grid)}, allow_nan=False))  # fmt: skip
+    except ConfigError:
+        pass  # a read-only cache: derive every time
+    return out
+
+
+def premises_dict(region: Region, pset: PlantSet) -> dict[str, Any]:
+    """The resolved [premises] section of a derived design (its canonical content: conditions applied)."""
+    out: dict[str, Any] = {"kind": "derived", **asdict(region), **asdict(pset)}
+    out["q_min"], out["q_max"] = list(region.q_min), list(region.q_max)
+    del out["rho_min"], out["rho_max"]  # the design's [uncertainty] interval
+    return out
+
+
 def premises_section(kind: str, *, c: float, v: float, region: Region | None, pset: PlantSet | None,
                      derived: DerivedPremises | None) -> dict[str, Any]:  # fmt: skip
     """The certificate's ``premises`` section: what the verdict rests on."""
@@ -548,6 +602,27 @@ def premises_section(kind: str, *, c: float, v: float, region: Region | None, ps
                     "region (exo_design.design.premises)",
             "checked_against_plant": True, "region": asdict(region), "plant_set": asdict(pset),
             "evidence": {"terms": dict(derived.terms), "grid": dict(derived.grid), "safety": SAFETY}}  # fmt: skip
+
+
+def covers_plant(section: Mapping[str, Any], *, plant_form: str, controller_form: str,
+                 constants: Mapping[str, float]) -> bool:
+    """Whether a derived premise's plant set holds this plant: the same model forms, every constant within
+    nominal +- tolerance x its tabulated half-width (relative slack 1e-12). Assumed premises cover every plant."""
+    if section["kind"] != "derived":
+        return True
+    ps = section["plant_set"]
+    if plant_form != ps["plant"] or controller_form != ps["controller"]:
+        return False
+    from ..parameters import load_parameters
+
+    table = load_parameters(which="corrected")
+    for name, x in constants.items():
+        if name not in table.nominal:
+            return False
+        half = float(ps["tolerance"]) * table.tolerance[name]
+        if abs(x - table.nominal[name]) > half + 1e-12 * max(1.0, abs(table.nominal[name])):
+            return False
+    return True
 
 
 def premise_bound(section: Mapping[str, Any], *, x1: np.ndarray, x2: np.ndarray, e2: np.ndarray, u: np.ndarray,

@@ -12,6 +12,8 @@ Layout (TOML; the README has the schema with units)::
                                                                            # the proof that decides
     [implementation]  sample_rate = ..  delay = ..  observer = "exact" | "euler"   # optional: the
                    controller on the device (Hz, whole samples of delay, observer discretisation)
+    [premises]     kind = "assumed" | "derived"  conditions = "clinical"  (region and plant set: see
+                   exo_design.design.premises)   # optional: what Assumption 1 rests on (default assumed)
     [arm]          links = "second_arm" | "arm.urdf"  tip = ..  locked = [..]   or  joints = 7   # optional:
                    the arm the design is for; its number of joints n enters sigma and T(eps) (default 5)
     [controller]   dead_zone = ..  eps_min = ..  saturation = {u = .., estimates = "auto"}   # optional:
@@ -91,6 +93,8 @@ _SECTIONS = {
     "implementation": (set(), {"sample_rate", "delay", "observer"}),
     "controller": (set(), {"dead_zone", "eps_min", "saturation", "observer_start", "track_bound", "mu_track"}),
     "arm": (set(), {"links", "tip", "locked", "joints"}),
+    "premises": (set(), {"kind", "conditions", "plant", "controller", "q_min", "q_max", "qd_max", "qdd_max", "x1_max",
+                         "x2_max", "e2_max", "tolerance", "friction", "initial_x1", "initial_x2", "initial_e2"}),
 }
 #: The most joints a design may be for (the model's limit, :data:`exo_design.model.urdf.MAX_BODIES`).
 MAX_JOINTS = 64
@@ -178,6 +182,9 @@ class Design:
     track_bound: float | None = None
     mu_track: float | None = None
     joints: int = 5
+    premises_kind: str = "assumed"
+    region: Any = None  # exo_design.design.premises.Region, for derived premises
+    plant_set: Any = None  # exo_design.design.premises.PlantSet, for derived premises
 
     def canonical_sha256(self) -> str:
         """SHA-256 of the design's content (:meth:`to_dict` as canonical JSON): what the numbers depend on."""
@@ -233,6 +240,10 @@ class Design:
             out["controller"] = ctrl
         if self.joints != 5:  # left out for the paper's five, so that their canonical content is unchanged
             out["arm"] = {"joints": self.joints}
+        if self.premises_kind != "assumed":  # left out for assumed premises (the default), likewise
+            from .premises import premises_dict
+
+            out["premises"] = premises_dict(self.region, self.plant_set)
         return out
 
 
@@ -308,7 +319,7 @@ def parse_design(doc: Mapping[str, Any], *, source: str, sha256: str = "", input
     """
     required = {"gains", "uncertainty", "lyapunov", "switching"}
     check_keys(doc, file=source, where="", required=required,
-               optional={"about", "check", "implementation", "controller", "arm"})  # fmt: skip
+               optional={"about", "check", "implementation", "controller", "arm", "premises"})  # fmt: skip
     for section, (req, opt) in _SECTIONS.items():
         if section in doc:
             check_keys(doc[section], file=source, where=section, required=req, optional=opt)
@@ -388,6 +399,10 @@ def parse_design(doc: Mapping[str, Any], *, source: str, sha256: str = "", input
     saturation = None
     if "saturation" in ct:
         saturation = parse_saturation(ct["saturation"], source, n=joints)
+    from .premises import parse_premises
+
+    premises_kind, region, plant_set = parse_premises(doc.get("premises"), source=source, n=joints,
+                                                      rho=(rho_min, rho_max))  # fmt: skip
     about = doc.get("about", {})
     return Design(
         name=get_string(about, "name", file=source, where="about", default=Path(source).stem),
@@ -396,7 +411,7 @@ def parse_design(doc: Mapping[str, Any], *, source: str, sha256: str = "", input
         c=c, v=v, rho_min=rho_min, rho_max=rho_max, d=d, d_bounds=d_bounds, eps0=eps0, a=a, mu=mu, eps=eps,
         by=by, sample_rate=rate, delay=delay, observer=observer, dead_zone=dead_zone, eps_min=eps_min,
         saturation=saturation, observer_start=observer_start, track_bound=track_bound, mu_track=mu_track,
-        joints=joints, source=source,
+        joints=joints, premises_kind=premises_kind, region=region, plant_set=plant_set, source=source,
         sha256=sha256,
         input_text=input_text, overrides=tuple(overrides),
     )  # fmt: skip

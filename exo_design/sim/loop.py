@@ -199,7 +199,7 @@ def measured_premises(scenario: Scenario, cert: Certificate, plant: Model, *, t:
         (samples,), rad/s^2: c (||x1|| + ||x2||) + v (+ gamma ||u|| for derived premises); NaN where a
         derived premise does not apply (:func:`exo_design.design.premises.premise_bound`).
     """
-    from ..design.premises import premise_bound
+    from ..design.premises import covers_plant, premise_bound
     from .reference import reference_values
 
     n = scenario.n
@@ -213,4 +213,8 @@ def measured_premises(scenario: Scenario, cert: Certificate, plant: Model, *, t:
         clipped = (np.abs(tau) >= np.asarray(lim) * (1.0 - 1e-12)).any(axis=1)
     bound = premise_bound(cert["premises"], x1=x1, x2=x2, e2=x2 - x_hat[:, n:], u=u, q=q, qd_d=qd_d, qdd_d=qdd_d,
                           rho=rho, friction=friction, clipped=clipped)  # fmt: skip
+    constants = dict(zip(plant.params.names, plant.params.values, strict=True))
+    if not covers_plant(cert["premises"], plant_form=plant.form, controller_form=scenario.controller_form,
+                        constants=constants):  # fmt: skip
+        bound = np.full(len(t), np.nan)  # a plant outside the plant set: the derived premise says nothing of it
     return delta, bound

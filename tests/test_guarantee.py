@@ -1,0 +1,133 @@
+"""The certificate's guarantee and derived premises in the certificate (issue 22, items 2 and 3).
+
+The guarantee is checked against a second route: runs of the linear loop (exact matrix exponentials
+between sign switches of an admissible delta) and of the nonlinear closed loop.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from exo_design.design.certificate import certify
+from exo_design.design.gains import design_gains
+from exo_design.design.lmi import B_DELTA, closed_loop, command_row, solve_lmi, ultimate_set
+from exo_design.design.spec import load_design
+
+DERIVED = ['premises.kind="derived"', 'premises.conditions="clinical"']
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "exo_design.cli", *args], capture_output=True, text=True)
+
+
+@pytest.fixture(scope="module")
+def derived_cert():
+    return certify(load_design("clinical-tuned", DERIVED))
+
+
+def test_a_derived_certificate_says_what_it_rests_on(derived_cert, tmp_path):
+    d = derived_cert.to_dict()
+    p = d["premises"]
+    assert p["kind"] == "derived" and p["checked_against_plant"] is True and p["gamma"] > 0
+    assert p["region"]["x2_max"] == 0.5 and p["plant_set"]["plant"] == "full"
+    assert d["verdicts"]["lemma1"] == "not certified"  # its proof has no gamma ||u|| term
+    assert any("gamma" in r for r in d["reasons"] if r.startswith("Lemma 1"))
+    g = d["guarantee"]
+    assert g["path"] == pytest.approx([0.07747, 0.04498]) and g["premises"] == "derived"
+    # the LMI with the gamma term verifies on the path, but its ellipsoid leaves the region: not certified, and why
+    assert g["x1_bound"] > 0 and g["invariant"] is False and d["verdict"] == "not certified"
+    assert any("outside the region" in r for r in g["reasons"])
+    out = tmp_path / "c.json"
+    out.write_text(derived_cert.to_json())
+    v = _cli("verify", str(out))
+    assert v.returncode == 0, v.stdout + v.stderr
+    # a tampered guarantee entry does not verify
+    doc = json.loads(out.read_text())
+    doc["guarantee"]["entries"][0]["evidence"]["P"][0][0] *= -1.0
+    out.write_text(json.dumps(doc))
+    v = _cli("verify", str(out))
+    assert v.returncode == 1 and "guarantee" in v.stdout
+
+
+def test_the_guarantee_bounds_the_linear_loop_under_admissible_deltas():
+    """|x1| of the per-joint linear loop under switching rho and sign-switching admissible deltas (worst case
+    by construction: delta = +-(c (|x1| + |x2|) + gamma |u| + v), the sign pushing x1 outward, and random ones)
+    stays below the ultimate bound after the settle time."""
+    des = load_design("clinical-tuned")
+    g = design_gains(des)
+    k, l = (g.k1, g.k2), (g.l1, g.l2)
+    c, v, gamma, rho = 3.0, 2.0, 0.05, (0.6, 1.2)
+    rng = np.random.default_rng(23)
+    for eps in (0.045, 0.02):
+        ev = solve_lmi(k, l, c, *rho, eps, gamma).evidence
+        assert ev is not None and ev.s
+        x1_bound = ultimate_set(ev, k=k, l=l, c=c, rho_min=rho[0], rho_max=rho[1], v=v, gamma=gamma)[0]
+        kap = command_row(k, eps)
+        dt = eps * 1e-3
+        worst = 0.0
+        for trial in range(6):
+            xi = np.zeros(4)
+            r_now = rho[trial % 2]
+            steps = int(60 * eps / dt)
+            for i in range(steps):
+                if rng.uniform() < 0.002:
+                    r_now = rng.uniform(*rho)
+                A = closed_loop(k, l, r_now, eps)
+                size = c * (abs(xi[0]) + abs(xi[1])) + gamma * abs(kap @ xi) + v
+                sign = np.sign(xi[0]) if xi[0] != 0 else 1.0
+                delta = size * (sign if trial < 3 else rng.uniform(-1, 1))
+                # RK2 over dt with delta held (dt is 1e-3 of the loop's time scale)
+                f1 = A @ xi + B_DELTA * delta
+                f2 = A @ (xi + dt * f1) + B_DELTA * delta
+                xi = xi + 0.5 * dt * (f1 + f2)
+                if i * dt > 30 * eps:  # after the settle time (the loop's time constant is a few eps)
+                    worst = max(worst, abs(xi[0]))
+        assert 0 < worst <= x1_bound, (eps, worst, x1_bound)
+
+
+def test_the_nonlinear_clinical_run_stays_within_its_derived_premise():
+    from exo_design.sim import load_scenario, simulate
+
+    r = simulate(scenario=load_scenario("clinical"), design=load_design("clinical-tuned", DERIVED))
+    p = r.metrics["premises"]
+    assert p["kind"] == "derived" and p["holds"] is True and p["outside_fraction"] == 0.0
+    nd = np.linalg.norm(r.delta, axis=1)
+    assert (nd <= r.delta_bound).all()
+    assert p["max_delta"]["after_fault"] > 1.0  # the 25 % actuator loss: the gravity compensation term
+
+
+def test_a_plant_outside_the_plant_set_gets_no_bound():
+    from exo_design.sim import load_scenario, simulate
+
+    sc = load_scenario("clinical", ["horizon=5.2", "plant.parameters=\"sampled\"", "plant.seed=3"])
+    r = simulate(scenario=sc, design=load_design("clinical-tuned", DERIVED))
+    assert np.isnan(r.delta_bound).all() and r.metrics["premises"]["holds"] is False
+    assert r.metrics["premises"]["outside_fraction"] == 1.0
+
+
+@pytest.mark.parametrize("sets, field", [
+    (['premises.x2_max=-1.0'], "premises.x2_max"),
+    (['premises.q_max=[0.0, 0.0, 0.0, 0.0, -9.0]'], "premises.q_max"),
+    (['premises.qdd_max=1e308'], "premises.qdd_max"),
+    (['premises.e2_max=nan'], "premises.e2_max"),
+    (['premises.plant="links"'], "premises.plant"),
+])  # fmt: skip
+def test_bad_premises_exit_2_naming_the_field(sets, field):
+    args = ["certify", "clinical-tuned"]
+    for s in DERIVED + sets:
+        args += ["--set", s]
+    r = _cli(*args)
+    assert r.returncode == 2 and field in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+
+
+def test_a_region_the_derivation_cannot_bound_exits_3_naming_the_term():
+    args = ["certify", "clinical-tuned"]
+    for s in [*DERIVED, "premises.q_min=[-3.0, -3.0, -3.0, -3.0, -3.0]", "premises.q_max=[3.0, 3.0, 3.0, 3.0, 3.0]"]:
+        args += ["--set", s]
+    r = _cli(*args)
+    assert r.returncode == 3 and "cannot bound" in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
