@@ -22,6 +22,11 @@ Certification (issues 4 and 11):
   ``python -c "import control, cvxpy"``;
 * ``certify_many`` of 40 random designs (random poles and bounds), beside a plain loop over ``certify``.
 
+Premises (issue 22):
+* the derived premises of the clinical conditions (grid, Taylor cells, remainders), in-process, beside
+  ``exo-design certify clinical-tuned`` with derived premises once they are cached (new process);
+* that cached certificate, beside ``exo-design certify paper`` (assumed premises, no derivation).
+
 Simulation (issue 5):
 * the ``paper`` scenario (20 s, full plant, switching and the fault), in-process after warm-up;
 * beside it the same loop with eps fixed (``paper-no-adaptation``), once by exo_design and once
@@ -650,12 +655,52 @@ def bench_tune(quick: bool, repeats: int = 1) -> list[dict]:
     ]  # fmt: skip
 
 
+def _certify_derived(cache: str) -> float:
+    """One new process: ``exo-design certify clinical-tuned`` with premises derived for the clinical conditions (s)."""
+    cmd = [sys.executable, "-m", "exo_design.cli", "certify", "clinical-tuned", "--set", 'premises.kind="derived"',
+           "--set", 'premises.conditions="clinical"']  # fmt: skip
+    t0 = time.perf_counter()
+    r = subprocess.run(cmd, env=dict(os.environ, EXO_DESIGN_CACHE=cache), capture_output=True, cwd=REPO)
+    if r.returncode not in (0, 1):
+        raise RuntimeError(r.stderr.decode()[-400:])
+    return time.perf_counter() - t0
+
+
+def bench_premises(quick: bool) -> list[dict]:
+    """Issue 22: the derived premises of the 5-joint arm, cold (target 30 s), and the certificate that uses them once
+    they are cached (target 3 s end to end), beside ``exo-design certify paper`` (assumed premises)."""
+    from exo_design.design.premises import derive_premises, parse_premises
+
+    _, region, pset = parse_premises({"kind": "derived", "conditions": "clinical"}, source="bench", n=5,
+                                     rho=(0.6, 1.2))  # fmt: skip
+    derive_premises(region, pset)  # the model forms' compiled caches warm: the derivation itself is timed
+    cold = statistics.median(_timed(lambda: derive_premises(region, pset)) for _ in range(1 if quick else 3))
+    with tempfile.TemporaryDirectory() as cache:
+        _certify_derived(cache)  # fills the premises cache (and the compiled models)
+        warm = statistics.median(_certify_derived(cache) for _ in range(3 if quick else 5))
+    paper = statistics.median(_timed(lambda: subprocess.run([sys.executable, "-m", "exo_design.cli", "certify",
+                                                             "paper"], capture_output=True, cwd=REPO))
+                              for _ in range(3 if quick else 5))  # fmt: skip
+    return [
+        {"name": "derive the premises, clinical conditions", "unit": "s", "value": cold, "baseline": warm,
+         "baseline_name": "certify with them cached, new process", "target": 30.0},
+        {"name": "certify clinical-tuned, derived premises cached", "unit": "s", "value": warm, "baseline": paper,
+         "baseline_name": "exo-design certify paper (assumed)", "target": 3.0},
+    ]  # fmt: skip
+
+
+def _timed(fn) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", default=str(REPO / "reports" / "bench.json"))
     ap.add_argument("--quick", action="store_true", help="fewer repeats")
     groups = {"start": bench_start, "fdyn": bench_fdyn, "links": bench_links, "urdf": bench_urdf,
-              "certify": bench_certify,
+              "certify": bench_certify, "premises": bench_premises,
               "sampled": bench_sampled,
               "simulate": bench_simulate, "simulate_cli": bench_simulate_cli, "campaign": bench_campaign,
               "explore": bench_explore}  # fmt: skip

@@ -27,7 +27,10 @@ tuning, :mod:`exo_design.tune`):
   each fault (so ||x1|| must be back below the bound within ``recovery`` of every fault);
 * ``observer``: the same for the observer error ||x - x_hat|| (x = (x1, x2));
 * ``certified``: the eps the run ends at lies in the certified window, above the sampled-data
-  limit eps_min of the certificate and with verified LMI evidence at that eps.
+  limit eps_min of the certificate and with verified LMI evidence at that eps, and the certificate's
+  premises are derived (for a plant set over a region) and hold on the run: every sample inside
+  the region, ||delta|| within the derived bound (assumed premises never meet it: a verdict about
+  typed-in constants certifies nothing about the run).
 
 Each gives a value, its bound and a margin (relative: (bound - value) / bound; for ``certified``,
 in decades of eps inside the window, negative outside it or without evidence). A run meets a
@@ -400,8 +403,11 @@ def requirement_values(r: Any, reqs: Iterable[Requirement]) -> dict[str, dict[st
             lo, hi = r.eps_min_sampled, r.eps_star_lmi
             inside = min(math.log10(e / lo) if lo > 0 else math.inf, math.log10(hi / e) if hi > 0 else -math.inf)
             has = "lmi" in certified_by(r)
-            margin = min(inside, _MARGIN_CAP) if has else min(inside, 0.0) - 1.0
-            out["certified"] = {"value": e, "bound": [lo, hi], "margin": float(margin), "evidence": has}
+            prem = r.metrics.get("premises") or {}
+            grounded = prem.get("kind") == "derived" and bool(prem.get("holds"))
+            margin = min(inside, _MARGIN_CAP) if has and grounded else min(inside, 0.0) - 1.0
+            out["certified"] = {"value": e, "bound": [lo, hi], "margin": float(margin), "evidence": has,
+                                "premises": prem.get("kind"), "premises_hold": bool(prem.get("holds"))}  # fmt: skip
     return out
 
 

@@ -33,6 +33,8 @@ from exo_design.fmt import fmt
 from exo_design.report import review, review_plots
 
 des = ex.load_design(design)
+from exo_design.report import premises
+
 cert = ex.certify(des)
 n = 12 if fast else 60
 
@@ -58,6 +60,7 @@ review.show_table(f"""| quantity | value |
 | $d$ | {fmt(cert['d'], digits=6)}{' (optimised)' if cert['d_optimized'] else ''} |
 | switches to reach $\\varepsilon^*$ | {sw['switches_to_certified']} (from $\\varepsilon_0$ = {fmt(sw['eps0'], digits=6)}, $a$ = {fmt(sw['a'], digits=6)}) |
 | dead zone $2M\\varsigma$ | {fmt(sw['dead_zone_constant'], digits=6)} |
+| what the verdict rests on | {premises.rests_on(cert.to_dict())} |
 | linear loop: largest stable $\\varepsilon$ | {"stable for every eps scanned" if lc['eps_max_stable'] is None else fmt(lc['eps_max_stable'], digits=4)} |
 | $\\varepsilon^*_{{\\mathrm{{LMI}}}}$ | {fmt(cert.eps_star_lmi, digits=6)} (relative resolution {lmi['resolution']}, {len(lmi['failures'])} solver failure(s) recorded) |
 | switches to an $\\varepsilon$ certified by the LMI | {lmi['switches_to_certified']} |

@@ -75,6 +75,23 @@ review.show_table(claims_table(evaluate_claims(adaptive, fixed)))
 review.show_table(review.metrics_table({"adaptive": adaptive, "eps fixed": fixed}))
 
 # %% [markdown]
+# ## Assumption 1 measured: what the certificates rest on
+#
+# Every run records $\delta(t) = \dot x_2 - \rho u$ from the plant's dynamics and the bound of its
+# certificate's premises. The paper's design *assumes* $\|\delta\| \le c(\|x_1\| + \|x_2\|) + v$ with
+# $c = v = 0.5$; the clinical run below uses `clinical-tuned` with premises *derived* for the clinical
+# conditions (nominal plant, $\rho \in [0.6, 1.2]$), $\|\delta\| \le c(\|x_1\| + \|x_2\|) + v + \gamma\|u\|$.
+
+# %%
+from exo_design.report import premises as prem
+
+measured = {"paper (design paper, assumed)": adaptive, "clinical (clinical-tuned, derived)": prem.derived_clinical_run(fast=fast)}
+review.show(prem.fig_premises(measured), "‖δ‖ measured against the premise's bound: the paper's run violates its "
+            "assumed premises at the start (peaking) and after the fault; the clinical run stays within its derived "
+            "bound.")
+review.show_table(prem.premises_table(measured))
+
+# %% [markdown]
 # ## Every scenario of this report
 
 # %%

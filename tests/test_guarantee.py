@@ -93,8 +93,11 @@ def test_the_guarantee_bounds_the_linear_loop_under_admissible_deltas():
 def test_the_nonlinear_clinical_run_stays_within_its_derived_premise():
     from exo_design.sim import load_scenario, simulate
 
-    r = simulate(scenario=load_scenario("clinical"), design=load_design("clinical-tuned", DERIVED))
+    des = load_design("clinical-tuned", DERIVED)
+    r = simulate(scenario=load_scenario("clinical"), design=des)
     p = r.metrics["premises"]
+    bound = certify(des)["guarantee"]["x1_bound"]
+    assert (np.linalg.norm(r.x1, axis=1)[r.t >= 1.0] <= bound).all()  # after the settle time
     assert p["kind"] == "derived" and p["holds"] is True and p["outside_fraction"] == 0.0
     nd = np.linalg.norm(r.delta, axis=1)
     assert (nd <= r.delta_bound).all()
@@ -131,3 +134,27 @@ def test_a_region_the_derivation_cannot_bound_exits_3_naming_the_term():
         args += ["--set", s]
     r = _cli(*args)
     assert r.returncode == 3 and "cannot bound" in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+
+
+def test_no_sample_of_100_clinical_campaign_runs_in_the_region_exceeds_the_derived_bound(tmp_path):
+    """100 runs of the clinical scenario (fault time 4-6 s, rho 0.6-0.95, the nominal plant: the plant set) under
+    clinical-tuned with derived premises: ||delta|| never exceeds the derived bound where the state is in the region."""
+    from importlib import resources
+
+    data = resources.files("exo_design.data")
+    design = data.joinpath("designs/clinical-tuned.toml").read_text()
+    (tmp_path / "derived.toml").write_text(design + '\n[premises]\nkind = "derived"\nconditions = "clinical"\n')
+    scen = data.joinpath("scenarios/clinical.toml").read_text().replace('design = "paper"', 'design = "derived.toml"')
+    assert 'design = "derived.toml"' in scen
+    (tmp_path / "clinical.toml").write_text(scen)
+    (tmp_path / "campaign.toml").write_text('scenario = "clinical.toml"\nruns = 100\nseed = 22\n\n[vary]\n'
+                                            'fault_time = [4.0, 6.0]\nrho = [0.6, 0.95]\n')  # fmt: skip
+    r = _cli("campaign", str(tmp_path / "campaign.toml"), "--out", str(tmp_path / "out"), "--quiet")
+    assert r.returncode == 0, r.stdout + r.stderr
+    rows = [json.loads(p.read_text()) for p in sorted((tmp_path / "out" / "runs").glob("*.json"))]
+    assert len(rows) == 100 and all(row["status"] == "ok" for row in rows)
+    prem = [row["metrics"]["premises"] for row in rows]
+    assert all(p["kind"] == "derived" for p in prem)
+    assert all(p["violated_fraction"] == 0.0 for p in prem), max(p["violated_fraction"] for p in prem)
+    inside = [1.0 - p["outside_fraction"] for p in prem]
+    assert min(inside) > 0.9  # the runs stay in the region almost everywhere: the check is not vacuous

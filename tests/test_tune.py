@@ -65,7 +65,8 @@ def small(tmp_path):
     return f
 
 
-def _result(t, x1, tau, *, x_hat=None, eps=None, faults=(), lmi_eps=(0.1,), eps_min=0.01, eps_star_lmi=1.0):
+def _result(t, x1, tau, *, x_hat=None, eps=None, faults=(), lmi_eps=(0.1,), eps_min=0.01, eps_star_lmi=1.0,
+            premises=("derived", True)):
     n = t.size
     z5 = np.zeros((n, 5))
     return SimulationResult(
@@ -73,7 +74,8 @@ def _result(t, x1, tau, *, x_hat=None, eps=None, faults=(), lmi_eps=(0.1,), eps_
         x_hat=np.zeros((n, 10)) if x_hat is None else x_hat, u=z5, tau=tau,
         eps=np.full(n, 0.1) if eps is None else eps, theta=np.zeros(n), T=np.ones(n), rho=np.ones((n, 5)),
         friction=z5, mode=np.zeros(n, dtype=np.int32), switches=(), eps_star=0.03, fault_times=tuple(faults),
-        horizon=float(t[-1]), wall_time=0.0, metrics={}, eps_star_lmi=eps_star_lmi, lmi_eps=lmi_eps,
+        horizon=float(t[-1]), wall_time=0.0, metrics={"premises": {"kind": premises[0], "holds": premises[1]}},
+        eps_star_lmi=eps_star_lmi, lmi_eps=lmi_eps,
         eps_min_sampled=eps_min,
     )  # fmt: skip
 
@@ -103,6 +105,10 @@ def test_requirement_values_against_closed_forms():
     assert not no["evidence"] and no["margin"] < 0
     below = requirement_values(_result(t, x1, tau, eps_min=0.2, lmi_eps=(0.1,)), (Requirement("certified"),))
     assert below["certified"]["margin"] < 0  # below the sampled-data limit
+    # the same run under assumed premises, or derived ones that the run violates: not certified
+    for prem in (("assumed", False), ("assumed", True), ("derived", False)):
+        v3 = requirement_values(_result(t, x1, tau, premises=prem), (Requirement("certified"),))["certified"]
+        assert v3["evidence"] and v3["margin"] < 0 and v3["premises"] == prem[0], prem
 
 
 def test_observer_requirement_is_the_estimation_error():
@@ -237,15 +243,21 @@ def test_shipped_requirements_load_and_say_why():
     assert dataclasses.asdict(req.search)["validation_seed"] not in (req.search.seed, req.conditions.seed)
 
 
-def test_acceptance_clinical_tuned_passes_held_out_runs_and_paper_does_not(tmp_path):
+def test_acceptance_clinical_tuned_passes_held_out_runs_but_not_certified_and_paper_does_not(tmp_path):
     """`exo-design check clinical clinical-tuned` on the check's default campaign (seed 7, 100 runs; the search
     used seed 1), and `paper` on the same requirements."""
     out = tmp_path / "tuned.json"
     r = subprocess.run([sys.executable, "-m", "exo_design.cli", "check", "clinical", "clinical-tuned", "--json",
                         str(out), "--quiet"], capture_output=True, text=True, timeout=900)  # fmt: skip
     doc = json.loads(out.read_text())
-    assert r.returncode == 0, r.stdout + r.stderr
-    assert doc["runs"] == 100 and doc["seed"] == 7 and doc["fraction"] >= 0.95 - 1e-12
+    # Since issue 22 `certified` needs derived premises that hold on the run: clinical-tuned's are assumed, so it
+    # fails that requirement on every run, and meets every other one on at least 95 % of them.
+    assert r.returncode == 1, r.stdout + r.stderr
+    assert doc["runs"] == 100 and doc["seed"] == 7 and doc["fraction"] == 0.0
+    table = {row["requirement"]: row for row in doc["table"]}
+    assert table["certified"]["fraction"] == 0.0
+    assert all(r_["values"]["certified"]["premises"] == "assumed" for r_ in doc["rows"])
+    assert all(row["fraction"] >= 0.95 - 1e-12 for k, row in table.items() if k != "certified"), table
     p = subprocess.run([sys.executable, "-m", "exo_design.cli", "check", "clinical", "paper", "--runs", "20",
                         "--quiet"], capture_output=True, text=True, timeout=900)  # fmt: skip
     assert p.returncode == 1, p.stdout + p.stderr

@@ -77,8 +77,11 @@ def _certificate_table(cert: dict[str, Any]) -> list[str]:
     ]  # fmt: skip
     where = (f"operating ε = {fmt(op, 'eps')}." if op is not None else
              f"the switching law steps ε0 = {fmt(seq[0], 'eps')} down by a = {fmt(cert['switching']['a'])}.")
-    lines = [f"**Verdict: {cert['verdict']}**, decided by {proof_name(cert.get('certified_by'))}. Certified ε window "
-             f"{win}; {where} {_link('certificate')}", "", *rows]  # fmt: skip
+    from .premises import rests_on
+
+    lines = [f"**Verdict: {cert.get('verdict_text', cert['verdict'])}**, decided by "
+             f"{proof_name(cert.get('certified_by'))}. Certified ε window {win}; {where} {_link('certificate')}", "",
+             *rows, "", f"What it rests on: {rests_on(cert)}"]  # fmt: skip
     if cert["verdict"] != "certified":
         lines += ["", "Not certified: " + "; ".join(cert.get("reasons", [])[:3]) + "."]
     return lines
@@ -149,6 +152,15 @@ def _findings(cert: dict[str, Any], audit: dict[str, Any] | None, adaptive: Any)
                        f"rad over the last 5 s. {_link('experiment')}")  # fmt: skip
     if cert["verdict"] != "certified":
         out.append(f"- **Not certified**: {cert.get('reasons', ['no reason recorded'])[0]}. {_link('certificate')}")
+    prem = adaptive.metrics.get("premises") if adaptive is not None else None
+    if prem is not None and not prem["holds"]:
+        out.append(f"- **Assumption 1 fails on the paper's run**: the certificate's {prem['kind']} premises (c = "
+                   f"{fmt(prem['c'], digits=3)}, v = {fmt(prem['v'], digits=3)}) are violated on "
+                   f"{fmt(100 * prem['violated_fraction'], digits=3)} % of its samples (‖δ‖ up to "
+                   f"{fmt(prem['max_delta']['start'], digits=3)} rad/s² while the observer peaks, "
+                   f"{fmt(prem['max_delta']['after_fault'], digits=3)} after the fault); covering it needs v ≥ "
+                   f"{fmt(prem['needed']['v_at_c'], digits=3)}. The verdict says nothing about that run. "
+                   f"{_link('experiment')}")  # fmt: skip
     st = cert["sampled"].get("stable_at_operating")
     if st is False:
         out.append(f"- The sampled loop is unstable at the operating ε. {_link('device')}")
