@@ -15,7 +15,8 @@ import pytest
 
 from exo_design.design.certificate import certify
 from exo_design.design.gains import design_gains
-from exo_design.design.lmi import B_DELTA, closed_loop, command_row, solve_lmi, ultimate_set
+from exo_design.design.lmi import B_DELTA, closed_loop, command_row, solve_lmi
+from exo_design.design.lmi_bounds import ultimate_set
 from exo_design.design.spec import load_design
 
 DERIVED = ['premises.kind="derived"', 'premises.conditions="clinical"']
@@ -158,3 +159,16 @@ def test_no_sample_of_100_clinical_campaign_runs_in_the_region_exceeds_the_deriv
     assert all(p["violated_fraction"] == 0.0 for p in prem), max(p["violated_fraction"] for p in prem)
     inside = [1.0 - p["outside_fraction"] for p in prem]
     assert min(inside) > 0.9  # the runs stay in the region almost everywhere: the check is not vacuous
+
+
+def test_the_supervisors_path_in_closed_form():
+    from exo_design.design.guarantee import MAX_PATH, supervisor_path
+
+    seq = [0.5 / 2**i for i in range(6)]
+    path, basis = supervisor_path(0.5, 2.0, None, seq)
+    assert path == pytest.approx(seq, rel=1e-15) and "no floor" in basis
+    path, basis = supervisor_path(0.07747, 1.736, 0.04498, [])
+    assert path == pytest.approx([0.07747, 0.04498], rel=1e-15) and "floor" in basis  # 0.07747 / 1.736 < 0.04498
+    assert supervisor_path(0.5, 1e6, 1e-9, [])[0] == pytest.approx([0.5, 5e-7, 1e-9], rel=1e-15)  # a^i never formed
+    assert supervisor_path(0.5, 1e6, None, [0.5])[0] == [0.5]
+    assert len(supervisor_path(1.0, 1.01, 1e-300, [])[0]) == MAX_PATH  # cut, never endless

@@ -257,6 +257,8 @@ def test_acceptance_clinical_tuned_passes_held_out_runs_but_not_certified_and_pa
     table = {row["requirement"]: row for row in doc["table"]}
     assert table["certified"]["fraction"] == 0.0
     assert all(r_["values"]["certified"]["premises"] == "assumed" for r_ in doc["rows"])
+    assert all(r_["premises"]["kind"] == "assumed" and 0 <= r_["premises"]["violated_fraction"] <= 1
+               for r_ in doc["rows"])  # the measured premises, per run
     assert all(row["fraction"] >= 0.95 - 1e-12 for k, row in table.items() if k != "certified"), table
     p = subprocess.run([sys.executable, "-m", "exo_design.cli", "check", "clinical", "paper", "--runs", "20",
                         "--quiet"], capture_output=True, text=True, timeout=900)  # fmt: skip

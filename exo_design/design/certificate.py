@@ -296,10 +296,10 @@ def _certify_many(ds: list[Design], given: Sequence[Mapping[str, Any]] | None = 
     """The certificates, and for each what of its ``given`` LMI evidence did not verify.
 
     ``given`` (one ``lmi`` section per design, as read from certificates): the LMI is not solved
-    again, its evidence is re-checked in float64 (:func:`~exo_design.design.lmi.lmi_section`).
+    again, its evidence is re-checked in float64 (:func:`~exo_design.design.lmi_section.lmi_section`).
     ``lmi`` False: the LMI is not solved at all (:func:`trajectory_certificate`; never a verdict).
     """
-    from .lmi import lmi_section
+    from .lmi_section import lmi_section
 
     if not ds:
         return []

@@ -5,7 +5,7 @@ floor (``[controller] eps_min``, where the law stops), or, without a floor, the 
 the LMI section covers (the guarantee then rests on the law stopping inside it). At each eps_k of the
 path the verified LMI evidence P_k (:mod:`exo_design.design.lmi`, with the premise's gamma ||u|| term)
 gives V_k = xi^T P_k xi with V_k' < 0 outside the ultimate sublevel set V_k <= l_k, whose extents
-bound ||x1||, ||x2||, ||e1||, ||e2|| (:func:`~exo_design.design.lmi.ultimate_set`; for n joints
+bound ||x1||, ||x2||, ||e1||, ||e2|| (:func:`~exo_design.design.lmi_bounds.ultimate_set`; for n joints
 P = I_n kron P_k and the extents hold for the joint-space norms).
 
 * The ultimate bound ``x1_bound`` (rad) is the largest ultimate x1 extent over the path: whichever
@@ -28,7 +28,8 @@ from typing import Any
 
 import numpy as np
 
-from .lmi import LmiEvidence, command_row, solve_lmi, ultimate_set
+from .lmi import LmiEvidence, command_row, solve_lmi
+from .lmi_bounds import ultimate_set
 
 __all__ = ["supervisor_path", "guarantee_section"]
 
@@ -37,18 +38,37 @@ MAX_PATH = 64
 
 
 def supervisor_path(eps0: float, a: float, floor: float | None, sequence: Sequence[float]) -> tuple[list[float], str]:
-    """The eps the supervisor can take, in order, and what the list rests on (one phrase)."""
-    if floor is not None and floor > 0:
-        out = []
-        for i in range(MAX_PATH):
-            e = eps0 / a**i
-            if e <= floor:
-                out.append(float(floor))
-                break
-            out.append(float(e))
-        return out, f"the design's floor eps_min = {floor:g} ends the switching"
-    out = [float(eps0 / a**i) for i in range(MAX_PATH) if eps0 / a**i >= (min(sequence) if sequence else eps0)]
+    """The eps the supervisor can take, in order, and what the list rests on (one phrase).
+
+    eps_i = eps0 / a^i by repeated division (a^i overflows for a = 1e6 long before i = :data:`MAX_PATH`), down to
+    the floor (replacing the first eps at or below it), or without a floor down to the LMI sequence's last eps.
+    """
+    with_floor = floor is not None and floor > 0
+    low = float(floor) if with_floor else (min(sequence) if sequence else eps0)  # type: ignore[arg-type]
+    out: list[float] = []
+    e = float(eps0)
+    while len(out) < MAX_PATH:
+        if with_floor and e <= low:
+            out.append(low)
+            break
+        if not with_floor and e < low * (1.0 - 1e-12):
+            break
+        out.append(e)
+        e /= a
+    if with_floor:
+        return out, f"the design's floor eps_min = {low:g} ends the switching"
     return out, "the switching stops within the LMI's sequence (no floor ends it)"
+
+
+def _finite(x: Any) -> Any:
+    """The section as JSON can hold it: a bound that overflowed is null (and never passes a check)."""
+    if isinstance(x, dict):
+        return {k: _finite(v) for k, v in x.items()}
+    if isinstance(x, list):
+        return [_finite(v) for v in x]
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
 
 
 def guarantee_section(*, k: Sequence[float], l: Sequence[float], c: float, v: float, gamma: float, rho_min: float,
@@ -91,12 +111,17 @@ def guarantee_section(*, k: Sequence[float], l: Sequence[float], c: float, v: fl
         entries.append({"eps": e, "ultimate": {"x1": x1, "x2": x2, "e1": e1, "e2": e2, "level": lev},
                         "evidence": ev.to_dict()})  # fmt: skip
     out: dict[str, Any] = {"path": list(path), "path_basis": path_basis, "premises": kind, "v": v, "gamma": gamma}
-    if missing:
+    if missing or not entries:
         out.update(x1_bound=None, invariant=False if kind == "derived" else None, entries=entries,
                    reasons=[f"the LMI is not verified at eps = {', '.join(f'{e:.4g}' for e in missing)} of the "
                             "supervisor's path: no guarantee"])  # fmt: skip
-        return out
+        return _finite(out)
     x1_bound = max(en["ultimate"]["x1"] for en in entries)
+    if not math.isfinite(x1_bound):
+        out.update(x1_bound=None, invariant=False if kind == "derived" else None, entries=entries,
+                   reasons=["the ultimate bound is not a finite float64 number (the LMI's margin is too thin for "
+                            "the bias v): no guarantee"])  # fmt: skip
+        return _finite(out)
     reasons = [f"||x1|| ends below {x1_bound:.4g} rad whichever eps of the path the law settles at ({path_basis})"]
     out.update(x1_bound=x1_bound, entries=entries)
     if kind != "derived":
@@ -104,7 +129,7 @@ def guarantee_section(*, k: Sequence[float], l: Sequence[float], c: float, v: fl
         reasons.append("assumed premises hold everywhere by assumption: no region to stay in, nothing checked on a "
                        "plant")  # fmt: skip
         out["reasons"] = reasons
-        return out
+        return _finite(out)
     xi0 = math.sqrt(region.initial_x1**2 + region.initial_x2**2 + region.initial_e2**2)
     B = float(np.linalg.eigvalsh(Ps[0])[-1]) * xi0**2
     env = {"x1": 0.0, "x2": 0.0, "e2": 0.0, "u": 0.0}
@@ -138,4 +163,4 @@ def guarantee_section(*, k: Sequence[float], l: Sequence[float], c: float, v: fl
                        f"{min(u_levels):g}: {verdict}")  # fmt: skip
     out.update(invariant=all(ok.values()), envelope=env, jumps=jumps,
                initial_V=float(np.linalg.eigvalsh(Ps[0])[-1]) * xi0**2, reasons=reasons)  # fmt: skip
-    return out
+    return _finite(out)

@@ -125,8 +125,8 @@ def eps_star_map(cert: Any, c: np.ndarray, rho: np.ndarray) -> np.ndarray:
 
 def lmi_evidence_table(design: Any, cert: Any) -> str:
     """The LMI's evidence per eps (Markdown): margin, the certified tracking bound and the simulated
-    worst case of admissible deltas (:func:`~exo_design.design.lmi.worst_case_response`)."""
-    from ..design.lmi import worst_case_response
+    worst case of admissible deltas (:func:`~exo_design.design.lmi_bounds.worst_case_response`)."""
+    from ..design.lmi_bounds import worst_case_response
 
     g = cert["gains"]
     seq = {round(x["eps"], 12): x["i"] for x in cert["lmi"]["sequence"]}

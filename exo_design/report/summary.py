@@ -157,9 +157,9 @@ def _findings(cert: dict[str, Any], audit: dict[str, Any] | None, adaptive: Any)
         out.append(f"- **Assumption 1 fails on the paper's run**: the certificate's {prem['kind']} premises (c = "
                    f"{fmt(prem['c'], digits=3)}, v = {fmt(prem['v'], digits=3)}) are violated on "
                    f"{fmt(100 * prem['violated_fraction'], digits=3)} % of its samples (‖δ‖ up to "
-                   f"{fmt(prem['max_delta']['start'], digits=3)} rad/s² while the observer peaks, "
-                   f"{fmt(prem['max_delta']['after_fault'], digits=3)} after the fault); covering it needs v ≥ "
-                   f"{fmt(prem['needed']['v_at_c'], digits=3)}. The verdict says nothing about that run. "
+                   f"{fmt(prem['max_delta']['start'], digits=4)} rad/s² while the observer peaks, "
+                   f"{fmt(prem['max_delta']['after_fault'], digits=4)} after the fault); covering it needs v ≥ "
+                   f"{fmt(prem['needed']['v_at_c'], digits=4)}. The verdict says nothing about that run. "
                    f"{_link('experiment')}")  # fmt: skip
     st = cert["sampled"].get("stable_at_operating")
     if st is False:
