@@ -43,6 +43,7 @@ def test_a_derived_certificate_says_what_it_rests_on(derived_cert, tmp_path):
     # the LMI with the gamma term verifies on the path, but its ellipsoid leaves the region: not certified, and why
     assert g["x1_bound"] > 0 and g["invariant"] is False and d["verdict"] == "not certified"
     assert any("outside the region" in r for r in g["reasons"])
+    assert any("saturates its estimates" in r for r in g["reasons"])  # an unchecked premise withholds the claim
     out = tmp_path / "c.json"
     out.write_text(derived_cert.to_json())
     v = _cli("verify", str(out))

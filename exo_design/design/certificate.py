@@ -474,7 +474,8 @@ def _guarantee(des: Design, g: Any, section: Mapping[str, Any], c: float, v: flo
     levels = des.saturation[0] if des.saturation is not None else None
     return guarantee_section(k=(g.k1, g.k2), l=(g.l1, g.l2), c=c, v=v, gamma=gamma, rho_min=des.rho_min,
                              rho_max=des.rho_max, kind=des.premises_kind, region=des.region, path=path,
-                             path_basis=basis, evidence=evidence, u_levels=levels, given=given)  # fmt: skip
+                             path_basis=basis, evidence=evidence, u_levels=levels, given=given,
+                             saturated_estimates=bool(des.saturation is not None and des.saturation[1]))  # fmt: skip
 
 
 def verdict_text(verdict: str, kind: str) -> str:

@@ -74,7 +74,8 @@ def _finite(x: Any) -> Any:
 def guarantee_section(*, k: Sequence[float], l: Sequence[float], c: float, v: float, gamma: float, rho_min: float,
                       rho_max: float, kind: str, region: Any, path: Sequence[float], path_basis: str,
                       evidence: Mapping[float, LmiEvidence], u_levels: Sequence[float] | None,
-                      given: Mapping[str, Any] | None = None) -> dict[str, Any]:  # fmt: skip
+                      given: Mapping[str, Any] | None = None,
+                      saturated_estimates: bool = False) -> dict[str, Any]:  # fmt: skip
     """The certificate's ``guarantee`` section (module docstring).
 
     LMI evidence missing on the path is solved here, unless ``given`` (the section as read from a
@@ -161,6 +162,10 @@ def guarantee_section(*, k: Sequence[float], l: Sequence[float], c: float, v: fl
         verdict = "never saturated" if ok["u"] else "it may saturate (the LMI is for the linear loop)"
         reasons.append(f"the command reaches ||u|| = {env['u']:.4g} rad/s^2 against the design's saturation level "
                        f"{min(u_levels):g}: {verdict}")  # fmt: skip
+    if saturated_estimates:  # the loop clips x_hat to levels set in the simulation: not part of this proof
+        ok["estimates"] = False
+        reasons.append('the design saturates its estimates (saturation.estimates = "auto"), which the linear loop of '
+                       "the LMI does not model and this check does not bound: no invariance claim")  # fmt: skip
     out.update(invariant=all(ok.values()), envelope=env, jumps=jumps,
                initial_V=float(np.linalg.eigvalsh(Ps[0])[-1]) * xi0**2, reasons=reasons)  # fmt: skip
     return _finite(out)

@@ -321,20 +321,37 @@ def _problem_gamma(n_r: int, n_s: int, solver_form: int) -> tuple[Any, ...]:
 def _solve_gamma(k: Sequence[float], l: Sequence[float], c: float, rho_min: float, rho_max: float, eps: float,
                  gamma: float) -> LmiAttempt:  # fmt: skip
     """:func:`solve_lmi` for a premise with a gamma ||u|| term (:func:`_problem_gamma`), verified the same way."""
-    import cvxpy as cp
-
     r = np.repeat(np.asarray(R_GRID), len(S_GRID))
     sp_ = np.tile(np.asarray(S_GRID), len(R_GRID))
     t = r / eps
     kt = np.array([k[0], k[1], -k[0], -k[1]])
-    failures: list[str] = []
-    for form, solver, opts in ((0, "CLARABEL", {}), (1, "CLARABEL", {}), (0, "SCS", {"max_iters": SCS_MAX_ITERS})):
+    def setup(form: int) -> tuple[Any, Any, Any, Any]:
         prob, Q, nu, s, A_lo, A_hi, d11, d22, dk, kk = _problem_gamma(len(R_GRID), len(S_GRID), form)
         A_lo.value, A_hi.value = closed_loop(k, l, rho_min, 1.0), closed_loop(k, l, rho_max, 1.0)
         d11.value = c**2 * (1.0 + sp_) * (eps**4 + eps**3 * r)
         d22.value = c**2 * (1.0 + sp_) * (eps**2 + eps**3 / r)
         dk.value = gamma**2 * (1.0 + 1.0 / sp_)
         kk.value = np.outer(kt, kt)
+        return prob, Q, nu, s
+
+    return _attempts(setup, eps**3, k=k, l=l, c=c, rho_min=rho_min, rho_max=rho_max, eps=eps, t=t, gamma=gamma,
+                     s_split=sp_)
+
+
+def _attempts(setup: Any, lam_scale: float, *, k: Sequence[float], l: Sequence[float], c: float, rho_min: float,
+              rho_max: float, eps: float, t: np.ndarray, gamma: float = 0.0,
+              s_split: np.ndarray | None = None) -> LmiAttempt:  # fmt: skip
+    """The solvers in turn (Clarabel with the trace normalisation, Clarabel with Q >= I, SCS capped at
+    :data:`SCS_MAX_ITERS`) on the problem ``setup(form)`` returns (problem, Q, multipliers, s): the first
+    solution that :func:`check_evidence` verifies in the original coordinates (P = S Q S, lambda = lam_scale
+    times the multipliers) is the evidence, and every failure is recorded. A solver that reports no strictly
+    feasible point (an optimal margin s <= 0) ends the attempt: a negative answer can only withhold a
+    certificate, never make one."""
+    import cvxpy as cp
+
+    failures: list[str] = []
+    for form, solver, opts in ((0, "CLARABEL", {}), (1, "CLARABEL", {}), (0, "SCS", {"max_iters": SCS_MAX_ITERS})):
+        prob, Q, mult, s = setup(form)
         try:
             with warnings.catch_warnings(), np.errstate(all="ignore"):
                 warnings.simplefilter("ignore")
@@ -342,21 +359,21 @@ def _solve_gamma(k: Sequence[float], l: Sequence[float], c: float, rho_min: floa
         except (cp.error.SolverError, ValueError, ArithmeticError) as exc:
             failures.append(f"{solver} (form {form}): {type(exc).__name__}")
             continue
-        if Q.value is None or nu.value is None or s.value is None:
+        if Q.value is None or mult.value is None or s.value is None:
             failures.append(f"{solver} (form {form}): {prob.status}")
             continue
         infeasible = s.value <= 0 if form == 0 else s.value >= 0
-        if prob.status == "optimal" and infeasible:
+        if prob.status == "optimal" and infeasible:  # a negative answer: it can only withhold a certificate
             return LmiAttempt(eps=float(eps), evidence=None, failures=tuple(failures), infeasible=True)
         S = np.diag([1.0, eps, 1.0, eps])
         P = S @ np.asarray(Q.value) @ S
-        lam = eps**3 * np.maximum(np.asarray(nu.value).ravel(), 0.0)
+        lam = lam_scale * np.maximum(np.asarray(mult.value).ravel(), 0.0)
         ok, margin, why = check_evidence(P, t, lam, k=k, l=l, c=c, rho_min=rho_min, rho_max=rho_max, eps=eps,
-                                         gamma=gamma, s=sp_)  # fmt: skip
+                                         gamma=gamma, s=s_split)  # fmt: skip
         if ok:
+            split = () if s_split is None else tuple(float(x) for x in s_split)
             ev = LmiEvidence(eps=float(eps), P=0.5 * (P + P.T), t=tuple(float(x) for x in t),
-                             lam=tuple(float(x) for x in lam), margin=margin,
-                             s=tuple(float(x) for x in sp_))  # fmt: skip
+                             lam=tuple(float(x) for x in lam), margin=margin, s=split)  # fmt: skip
             return LmiAttempt(eps=float(eps), evidence=ev, failures=tuple(failures))
         failures.append(f"{solver} (form {form}): {prob.status}, not verified: {why}")
     return LmiAttempt(eps=float(eps), evidence=None, failures=tuple(failures))
@@ -387,42 +404,19 @@ def solve_lmi(k: Sequence[float], l: Sequence[float], c: float, rho_min: float, 
     optimal margin s <= 0) ends the attempt: a negative answer can only withhold a certificate,
     never make one.
     """
-    import cvxpy as cp
-
     if gamma > 0:
         return _solve_gamma(k, l, c, rho_min, rho_max, eps, gamma)
     r = np.asarray(R_GRID)
-    t = r / eps
-    failures: list[str] = []
-    for form, solver, opts in ((0, "CLARABEL", {}), (1, "CLARABEL", {}), (0, "SCS", {"max_iters": SCS_MAX_ITERS})):
+
+    def setup(form: int) -> tuple[Any, Any, Any, Any]:
         prob, Q, mu, s, A_lo, A_hi, e1, d11, d22 = _problem(r.size, form)
         A_lo.value, A_hi.value = closed_loop(k, l, rho_min, 1.0), closed_loop(k, l, rho_max, 1.0)
         e1.value = eps
         d11.value = c**2 * (eps**2 + eps * r)
         d22.value = c**2 * (1.0 + eps / r)
-        try:
-            with warnings.catch_warnings(), np.errstate(all="ignore"):
-                warnings.simplefilter("ignore")
-                prob.solve(solver=solver, **opts)
-        except (cp.error.SolverError, ValueError, ArithmeticError) as exc:
-            failures.append(f"{solver} (form {form}): {type(exc).__name__}")
-            continue
-        if Q.value is None or mu.value is None or s.value is None:
-            failures.append(f"{solver} (form {form}): {prob.status}")
-            continue
-        infeasible = s.value <= 0 if form == 0 else s.value >= 0
-        if prob.status == "optimal" and infeasible:  # a negative answer: it can only withhold a certificate
-            return LmiAttempt(eps=float(eps), evidence=None, failures=tuple(failures), infeasible=True)
-        S = np.diag([1.0, eps, 1.0, eps])
-        P = S @ np.asarray(Q.value) @ S
-        lam = eps * np.maximum(np.asarray(mu.value).ravel(), 0.0)
-        ok, margin, why = check_evidence(P, t, lam, k=k, l=l, c=c, rho_min=rho_min, rho_max=rho_max, eps=eps)
-        if ok:
-            ev = LmiEvidence(eps=float(eps), P=0.5 * (P + P.T), t=tuple(float(x) for x in t),
-                             lam=tuple(float(x) for x in lam), margin=margin)  # fmt: skip
-            return LmiAttempt(eps=float(eps), evidence=ev, failures=tuple(failures))
-        failures.append(f"{solver} (form {form}): {prob.status}, not verified: {why}")
-    return LmiAttempt(eps=float(eps), evidence=None, failures=tuple(failures))
+        return prob, Q, mu, s
+
+    return _attempts(setup, eps, k=k, l=l, c=c, rho_min=rho_min, rho_max=rho_max, eps=eps, t=r / eps)
 
 
 @dataclass(frozen=True)
