@@ -21,16 +21,18 @@ terms, quadratic in the rates (||M^-1 h(w)|| <= eta ||w||^2, ||qd|| <= qd_max + 
 ||qd_hat|| <= qd_max + e2_max + ||x2||, ||x2|| <= x2_max), split into a part linear in ||x2|| (c)
 and a constant (v).
 
-Soundness. Every supremum over the q box is a maximum over a grid plus a proven remainder. The
+Soundness. Every supremum over the q box is a maximum over cells plus a proven remainder. The
 entries of M, G and of the tensors H_i (h_i(w) = w^T H_i w) are trig polynomials, exactly, from the
-model's sympy form; |d/dq_k (s_k^a c_k^b)| <= a + b gives each entry a global Lipschitz constant
-per joint from its coefficients, and a point of the box lies within h_k / 2 of a grid node in
-joint k, so ||F(q) - F(q_g)||_F <= r_F = ||(sum_k L_ek h_k / 2)_e||. Through M^-1:
-lambda_min(M) >= min_g lambda_min(M_g) - r_M (Weyl), and for f = M^-1 w,
-||f(q) - f(q_g)|| <= m (r_w + r_M ||f(q_g)||), m = 1 / inf lambda_min. The constants enter M, h
-and G linearly (checked exactly), so the box of K adds sum_j |dK_j| sup ||F_j|| to each, and
-(M0 + dM)^-1 = (I + M0^-1 dM)^-1 M0^-1 costs a factor 1 / (1 - m0 ||dM||). Each constant is
-finally inflated by 1e-6 relative, far above the float64 rounding of the grid evaluations.
+model's sympy form (linear in the constants, which is checked). On the cell of half-widths h around a
+grid node, F(q_g + dq) = F_g + sum_k dq_k d_k F(q_g) + R with the gradient exact at the node and
+||R||_F <= (1/2) sum_kl B2_kl h_k h_l, B2_kl from the coefficients (|d_k d_l (s^a c^b)| <= deg_k deg_l);
+a norm is convex and lambda_min concave in F, so over the cell each is bounded at a vertex of the
+linearisation's box, then widened by the remainder (Weyl). Through M^-1, f = M0^-1 W has exact node
+values and gradients, d_k f = M0^-1 (d_k W - d_k M0 f), and second derivatives bounded from
+||M0^-1|| <= 1 / inf lambda_min, the first derivatives' box-local bounds and sup ||f|| itself (a fixed
+point, :func:`_composite`). The constants' box enters as M = M0 + dM, M^-1 = (I + M0^-1 dM)^-1 M0^-1,
+a factor 1 / (1 - sup ||M0^-1 dM||). Each constant is finally inflated by 1e-6 relative, far above
+the float64 rounding of the grid evaluations.
 """
 
 from __future__ import annotations
@@ -196,28 +198,10 @@ def parse_premises(doc: Mapping[str, Any] | None, *, source: str, n: int, rho: t
 @dataclass(frozen=True)
 class _Table:
     """Entries e of a function of q: sum_m coef[j, e, m] phi_m(q) for constant j (0: the constant-free part,
-    j >= 1: the coefficient of constant j - 1), phi_m = prod s_k^a c_k^b; ``lip[j, e, k]`` bounds
-    |d/dq_k| of each part globally."""
+    j >= 1: the coefficient of constant j - 1), phi_m = prod s_k^a c_k^b."""
 
     exps: np.ndarray  # (n_mono, 2n): exponents of (s_1, c_1, ..., s_n, c_n)
     coef: np.ndarray  # (1 + n_const, n_entries, n_mono)
-    lip: np.ndarray  # (1 + n_const, n_entries, n)
-
-    def part(self, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The coefficients and Lipschitz bounds of sum_j weights[j] part_j (weights[0] for the free part)."""
-        coef = np.tensordot(weights, self.coef, axes=1)
-        deg = self.exps[:, 0::2] + self.exps[:, 1::2]  # (n_mono, n)
-        return coef, np.abs(coef) @ deg
-
-    def values(self, coef: np.ndarray, S: np.ndarray, C: np.ndarray) -> np.ndarray:
-        """The entries at grid points with sines S and cosines C (P, n): (P, n_entries)."""
-        phi = np.ones((S.shape[0], self.exps.shape[0]))
-        for k in range(S.shape[1]):
-            for leaf, col in ((S[:, k], 2 * k), (C[:, k], 2 * k + 1)):
-                e = self.exps[:, col]
-                if e.any():
-                    phi *= leaf[:, None] ** e[None, :]
-        return phi @ coef.T
 
 
 def _combine(t1: _Table, w1: np.ndarray, t2: _Table, w2: np.ndarray) -> _Table:
@@ -230,9 +214,7 @@ def _combine(t1: _Table, w1: np.ndarray, t2: _Table, w2: np.ndarray) -> _Table:
     for tab, c, sgn in ((t1, c1, 1.0), (t2, c2, -1.0)):
         for m_i, row in enumerate(tab.exps):
             coef[0, :, index[tuple(row)]] += sgn * c[:, m_i]
-    exps = np.array(monos, dtype=float)
-    deg = exps[:, 0::2] + exps[:, 1::2]
-    return _Table(exps=exps, coef=coef, lip=np.abs(coef) @ deg)
+    return _Table(exps=np.array(monos, dtype=float), coef=coef)
 
 
 def _tables(form: str, n: int) -> dict[str, _Table]:
@@ -266,8 +248,7 @@ def _tables(form: str, n: int) -> dict[str, _Table]:
                     coef[j, ei, index[m]] += cf
         exps = np.array([[m[ring._s[k]] if t == 0 else m[ring._c[k]] for k in range(n) for t in (0, 1)]
                          for m in monos] or [[0] * (2 * n)], dtype=float)  # fmt: skip
-        deg = exps[:, 0::2] + exps[:, 1::2]
-        return _Table(exps=exps, coef=coef, lip=np.abs(coef) @ deg)
+        return _Table(exps=exps, coef=coef)
 
     def entry(p: Any, what: str, quad: tuple[int, int] | None = None) -> dict[tuple[int, ...], dict[int, float]]:
         out: dict[tuple[int, ...], dict[int, float]] = {}
@@ -549,11 +530,23 @@ def derive_premises(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) 
                            grid=info)  # fmt: skip
 
 
+#: The derivation's method, in the cache key: raise it whenever the bounds' arithmetic changes.
+METHOD = 1
+
+
 def _key(region: Region, pset: PlantSet, nodes: int) -> str:
+    """Everything a derivation depends on: the region, the plant set, the grid, the method, the model forms'
+    expressions (their compiled keys) and the constants' table (nominal values and half-widths)."""
+    from ..model.core import build_model
+    from ..parameters import load_parameters
     from ..version import __version__
 
+    table = load_parameters(which="corrected")
+    forms = {f: build_model(f).compiled.key for f in {pset.plant, pset.controller}}
     text = json.dumps({"region": asdict(region), "plant_set": asdict(pset), "version": __version__, "nodes": nodes,
-                       "safety": SAFETY}, sort_keys=True)  # fmt: skip
+                       "safety": SAFETY, "method": METHOD, "forms": forms,
+                       "constants": [list(table.names), list(table.values), list(table.tolerances)]},
+                      sort_keys=True)  # fmt: skip
     return hashlib.sha256(text.encode()).hexdigest()
 
 
