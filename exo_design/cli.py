@@ -167,16 +167,9 @@ def _sampled_summary(sm: dict) -> str:
     return f"{rate}: {low}; certified eps window {window}"
 
 
-def _premises_summary(p: dict) -> str:
-    """What the verdict rests on: Assumption 1's constants and where they come from."""
-    text = f"{p['kind']}: c = {p['c']:.4g}, v = {p['v']:.4g}"
-    if p.get("gamma"):
-        text += f", gamma = {p['gamma']:.4g}"
-    return text + (" (derived for the plant set over the region)" if p["kind"] == "derived"
-                   else " (typed into the design; not checked against a plant)")
-
-
 def _certificate_summary(cert: object) -> list[str]:
+    from .design.premises import rests_on
+
     d = cert.to_dict()  # type: ignore[attr-defined]
     g, nm, sw, lc = d["gains"], d["norms"], d["switching"], d["linear_check"]
     eps = "unbounded" if d["eps_star"] is None else f"{d['eps_star']:.6g}"
@@ -204,7 +197,7 @@ def _certificate_summary(cert: object) -> list[str]:
         ("sampled loop", _sampled_summary(d["sampled"])),
         ("operating eps", "-" if d["operating_eps"] is None else f"{d['operating_eps']:g}"),
         ("verdicts", f"Lemma 1: {d['verdicts']['lemma1']}; LMI: {d['verdicts']['lmi']}"),
-        ("premises", _premises_summary(d["premises"])),
+        ("premises", rests_on(d)),
         ("verdict", f"{d['verdict'].upper()} (by {'the LMI' if d['certified_by'] == 'lmi' else 'Lemma 1'}, "
                     f"[check] by): {d['verdict_text']}"),
     ]  # fmt: skip

@@ -411,15 +411,6 @@ def requirement_values(r: Any, reqs: Iterable[Requirement]) -> dict[str, dict[st
     return out
 
 
-def _json_ready(x: Any) -> Any:
-    """A run's measured premises as JSON (NaN and infinity as null)."""
-    if isinstance(x, Mapping):
-        return {k: _json_ready(v) for k, v in x.items()}
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    return x
-
-
 def _failed(reqs: Iterable[Requirement], reason: str) -> dict[str, dict[str, Any]]:
     return {q.kind: {"value": None, "bound": list(q.bound) if len(q.bound) != 1 else q.bound[0],
                      "margin": FAILED_MARGIN, "failed": reason} for q in reqs}  # fmt: skip
@@ -450,7 +441,8 @@ def evaluate_run(req: Requirements, design: Design, i: int, *, seed: int | None 
         return row
     values = requirement_values(result, req.requirements)
     row.update(status="ok", values=json.loads(json.dumps(values)), final_eps=float(result.eps[-1]),
-               n_switches=len(result.switches), premises=_json_ready(result.metrics.get("premises")))  # fmt: skip
+               n_switches=len(result.switches),
+               premises=json.loads(json.dumps(result.metrics.get("premises"))))  # fmt: skip
     row["meets"] = all(v["margin"] >= margin for v in values.values())
     return row
 

@@ -48,14 +48,18 @@ from typing import Any
 import numpy as np
 
 from ..errors import ComputationError, ConfigError
+from ..fmt import fmt as _fmt
 
 __all__ = ["Region", "PlantSet", "DerivedPremises", "PREMISE_KINDS", "parse_premises", "derive_premises",
-           "derived_cached", "premises_dict", "covers_plant",
+           "derived_cached", "premises_dict", "covers_plant", "rests_on",
            "premise_bound", "premises_section", "REGION_LIMITS", "SAFETY"]  # fmt: skip
 
 PREMISE_KINDS = ("assumed", "derived")
 #: Relative inflation of every derived constant (far above the float64 rounding of the grid evaluations).
 SAFETY = 1e-6
+#: The weight of ||d_k M||^2 in the nodes' allocation over the joints: about 2 / lambda_min(M)^2 of the exoskeleton
+#: (lambda_min ~ 0.18 kg m^2). It only spreads the nodes; every bound is sound whatever it is.
+INVERSE_WEIGHT = 40.0
 #: Grid nodes over the q box (at most; spread over the joints the model depends on).
 GRID_NODES = 20000
 #: (low, high) of the region's and the plant set's numbers ([premises] of a design).
@@ -238,7 +242,7 @@ def _tables(form: str, n: int) -> dict[str, _Table]:
     G = [ring.from_expr(sym.G[i]) for i in range(n)]
     v_gens = [ring._v[k] for k in range(n)]
 
-    def build(entries: list[dict[tuple[int, ...], dict[int, float]]], what: str) -> _Table:
+    def build(entries: list[dict[tuple[int, ...], dict[int, float]]]) -> _Table:
         monos = sorted({m for e in entries for m in e})
         index = {m: i for i, m in enumerate(monos)}
         coef = np.zeros((1 + n_const, len(entries), max(1, len(monos))))
@@ -279,9 +283,9 @@ def _tables(form: str, n: int) -> dict[str, _Table]:
                 raise ComputationError(f"cannot bound the term C(q, qd) qd (row {i + 1}): not quadratic in the rates")
     Hent = [entry(h[i], f"C(q, qd) qd (row {i + 1})", (min(a, b), max(a, b)))
             for i in range(n) for a in range(n) for b in range(n)]  # fmt: skip
-    return {"M": build([entry(M[i][j], f"M[{i + 1},{j + 1}]") for i in range(n) for j in range(n)], "M"),
-            "G": build([entry(G[i], f"G[{i + 1}]") for i in range(n)], "G"),
-            "H": build(Hent, "H")}  # fmt: skip
+    return {"M": build([entry(M[i][j], f"M[{i + 1},{j + 1}]") for i in range(n) for j in range(n)]),
+            "G": build([entry(G[i], f"G[{i + 1}]") for i in range(n)]),
+            "H": build(Hent)}  # fmt: skip
 
 
 # --- the derivation ----------------------------------------------------------------------------------------------
@@ -454,8 +458,8 @@ def derive_premises(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) 
         coef = np.tensordot(w, tab.coef, axes=1)
         deg = tab.exps[:, 0::2] + tab.exps[:, 1::2]
         curv = np.maximum(curv, np.linalg.norm(np.abs(coef) @ deg**2, axis=0))
-        if tab is T["M"]:
-            curv = np.maximum(curv, np.linalg.norm(np.abs(coef) @ deg, axis=0) ** 2 * 40.0)
+        if tab is T["M"]:  # the composites through M^-1 curve like 2 ||M^-1||^2 ||d_k M||^2
+            curv = np.maximum(curv, np.linalg.norm(np.abs(coef) @ deg, axis=0) ** 2 * INVERSE_WEIGHT)
     grid = _Grid(region.q_min, region.q_max, curv, nodes)
     P = grid.P
 
@@ -642,3 +646,22 @@ def premise_bound(section: Mapping[str, Any], *, x1: np.ndarray, x2: np.ndarray,
               & (np.ptp(rho, axis=1) <= tol) & (rho[:, 0] >= ps["rho_min"] - tol) & (rho[:, 0] <= ps["rho_max"] + tol)
               & (np.abs(friction) <= ps["friction"] + tol).all(axis=1) & ~clipped)  # fmt: skip
     return np.where(inside, bound, np.nan)
+
+
+def rests_on(cert: Mapping[str, Any]) -> str:
+    """One sentence: what the certificate's verdict rests on (premises) and what it guarantees (x1_bound)."""
+    p, g = cert["premises"], cert.get("guarantee") or {}
+    consts = f"c = {_fmt(p['c'], digits=3)}, v = {_fmt(p['v'], digits=3)}"
+    if p["kind"] == "derived":
+        ps = p["plant_set"]
+        text = (f"premises derived for a plant set (form {ps['plant']}, constants within {_fmt(ps['tolerance'])} x "
+                f"their Table 1-2 tolerance, ρ in the design's interval, friction up to {_fmt(ps['friction'])} N m) "
+                f"over a region: {consts}, γ = {_fmt(p['gamma'], digits=3)}")  # fmt: skip
+    else:
+        text = f"premises assumed ({consts} typed into the design, not checked against a plant)"
+    if g.get("x1_bound") is not None:
+        text += f"; guaranteed ‖x₁‖ ≤ {_fmt(g['x1_bound'], digits=3)} rad after the last switch"
+        if g.get("invariant") is not None:
+            text += "; the guaranteed set " + ("stays inside the region" if g["invariant"] else
+                                               "leaves the region (no guarantee on the plant)")  # fmt: skip
+    return text + "."

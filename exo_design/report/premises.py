@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from ..design.premises import rests_on  # re-exported: the summary and the certificate section read it here
 from ..fmt import fmt, fmt_percent
 from .plotting import _faults, _figure
 
@@ -65,22 +66,3 @@ def premises_table(runs: dict[str, Any]) -> str:
                     f"{fmt(p['gamma'], digits=3)} | {where} | {fmt(need['v_at_c'], digits=3)} | "
                     f"{fmt(need['c_at_v'], digits=3)} |")  # fmt: skip
     return "\n".join(rows) + "\n"
-
-
-def rests_on(cert: dict[str, Any]) -> str:
-    """One sentence: what the certificate's verdict rests on (premises) and what it guarantees (x1_bound)."""
-    p, g = cert["premises"], cert.get("guarantee") or {}
-    consts = f"c = {fmt(p['c'], digits=3)}, v = {fmt(p['v'], digits=3)}"
-    if p["kind"] == "derived":
-        ps = p["plant_set"]
-        text = (f"premises derived for a plant set (form {ps['plant']}, constants within {fmt(ps['tolerance'])} x "
-                f"their Table 1-2 tolerance, ρ in the design's interval, friction up to {fmt(ps['friction'])} N m) "
-                f"over a region: {consts}, γ = {fmt(p['gamma'], digits=3)}")  # fmt: skip
-    else:
-        text = f"premises assumed ({consts} typed into the design, not checked against a plant)"
-    if g.get("x1_bound") is not None:
-        text += f"; guaranteed ‖x₁‖ ≤ {fmt(g['x1_bound'], digits=3)} rad after the last switch"
-        if g.get("invariant") is not None:
-            text += "; the guaranteed set " + ("stays inside the region" if g["invariant"] else
-                                               "leaves the region (no guarantee on the plant)")  # fmt: skip
-    return text + "."

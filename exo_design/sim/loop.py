@@ -211,10 +211,9 @@ def measured_premises(scenario: Scenario, cert: Certificate, plant: Model, *, t:
     clipped = np.zeros(len(t), dtype=bool)
     if lim is not None:
         clipped = (np.abs(tau) >= np.asarray(lim) * (1.0 - 1e-12)).any(axis=1)
-    bound = premise_bound(cert["premises"], x1=x1, x2=x2, e2=x2 - x_hat[:, n:], u=u, q=q, qd_d=qd_d, qdd_d=qdd_d,
-                          rho=rho, friction=friction, clipped=clipped)  # fmt: skip
     constants = dict(zip(plant.params.names, plant.params.values, strict=True))
     if not covers_plant(cert["premises"], plant_form=plant.form, controller_form=scenario.controller_form,
                         constants=constants):  # fmt: skip
-        bound = np.full(len(t), np.nan)  # a plant outside the plant set: the derived premise says nothing of it
-    return delta, bound
+        return delta, np.full(len(t), np.nan)  # a plant outside the plant set: the derived premise says nothing of it
+    return delta, premise_bound(cert["premises"], x1=x1, x2=x2, e2=x2 - x_hat[:, n:], u=u, q=q, qd_d=qd_d,
+                                qdd_d=qdd_d, rho=rho, friction=friction, clipped=clipped)  # fmt: skip
