@@ -20,6 +20,9 @@ from exo_design.design.lmi_bounds import ultimate_set
 from exo_design.design.spec import load_design
 
 DERIVED = ['premises.kind="derived"', 'premises.conditions="clinical"']
+#: The clinical conditions with the plant set shrunk to the nominal constants: a premise the shipped design's LMI
+#: carries on its path, so that the guarantee's mechanics (bound, invariance, evidence) are exercised.
+NOMINAL = [*DERIVED, "premises.tolerance=0.0"]
 
 
 def _cli(*args):
@@ -28,7 +31,18 @@ def _cli(*args):
 
 @pytest.fixture(scope="module")
 def derived_cert():
-    return certify(load_design("clinical-tuned", DERIVED))
+    return certify(load_design("clinical-tuned", NOMINAL))
+
+
+def test_over_the_whole_table_box_the_shipped_design_is_not_certified():
+    """The clinical plant set is the whole Table 1-2 box: gamma grows to some 0.44 (sup ||M^-1 Mh - I|| over the box,
+    times rho_max), and the LMI of clinical-tuned verifies at no eps of its path: no guarantee, and it says so."""
+    d = certify(load_design("clinical-tuned", DERIVED)).to_dict()
+    p = d["premises"]
+    assert p["plant_set"]["tolerance"] == 1.0 and 0.2 < p["gamma"] < 1.0
+    g = d["guarantee"]
+    assert g["x1_bound"] is None and g["invariant"] is False and d["verdict"] == "not certified"
+    assert any("not verified" in r for r in g["reasons"])
 
 
 def test_a_derived_certificate_says_what_it_rests_on(derived_cert, tmp_path):
@@ -95,7 +109,7 @@ def test_the_guarantee_bounds_the_linear_loop_under_admissible_deltas():
 def test_the_nonlinear_clinical_run_stays_within_its_derived_premise():
     from exo_design.sim import load_scenario, simulate
 
-    des = load_design("clinical-tuned", DERIVED)
+    des = load_design("clinical-tuned", NOMINAL)
     r = simulate(scenario=load_scenario("clinical"), design=des)
     p = r.metrics["premises"]
     bound = certify(des)["guarantee"]["x1_bound"]
@@ -110,7 +124,7 @@ def test_a_plant_outside_the_plant_set_gets_no_bound():
     from exo_design.sim import load_scenario, simulate
 
     sc = load_scenario("clinical", ["horizon=5.2", "plant.parameters=\"sampled\"", "plant.seed=3"])
-    r = simulate(scenario=sc, design=load_design("clinical-tuned", DERIVED))
+    r = simulate(scenario=sc, design=load_design("clinical-tuned", NOMINAL))
     assert np.isnan(r.delta_bound).all() and r.metrics["premises"]["holds"] is False
     assert r.metrics["premises"]["outside_fraction"] == 1.0
 
@@ -139,7 +153,7 @@ def test_a_region_the_derivation_cannot_bound_exits_3_naming_the_term():
 
 
 def test_no_sample_of_100_clinical_campaign_runs_in_the_region_exceeds_the_derived_bound(tmp_path):
-    """100 runs of the clinical scenario (fault time 4-6 s, rho 0.6-0.95, the nominal plant: the plant set) under
+    """100 runs of the clinical scenario (fault time 4-6 s, rho 0.6-0.95, plants drawn over the Table 1-2 box: the plant set) under
     clinical-tuned with derived premises: ||delta|| never exceeds the derived bound where the state is in the region."""
     from importlib import resources
 
@@ -150,7 +164,7 @@ def test_no_sample_of_100_clinical_campaign_runs_in_the_region_exceeds_the_deriv
     assert 'design = "derived.toml"' in scen
     (tmp_path / "clinical.toml").write_text(scen)
     (tmp_path / "campaign.toml").write_text('scenario = "clinical.toml"\nruns = 100\nseed = 22\n\n[vary]\n'
-                                            'fault_time = [4.0, 6.0]\nrho = [0.6, 0.95]\n')  # fmt: skip
+                                            'plant = "tolerances"\nfault_time = [4.0, 6.0]\nrho = [0.6, 0.95]\n')  # fmt: skip
     r = _cli("campaign", str(tmp_path / "campaign.toml"), "--out", str(tmp_path / "out"), "--quiet")
     assert r.returncode == 0, r.stdout + r.stderr
     rows = [json.loads(p.read_text()) for p in sorted((tmp_path / "out" / "runs").glob("*.json"))]
@@ -159,7 +173,10 @@ def test_no_sample_of_100_clinical_campaign_runs_in_the_region_exceeds_the_deriv
     assert all(p["kind"] == "derived" for p in prem)
     assert all(p["violated_fraction"] == 0.0 for p in prem), max(p["violated_fraction"] for p in prem)
     inside = [1.0 - p["outside_fraction"] for p in prem]
-    assert min(inside) > 0.9  # the runs stay in the region almost everywhere: the check is not vacuous
+    # the runs stay in the region almost everywhere (the check is not vacuous); the samples outside it are those of
+    # the deepest losses (rho near 0.6, beyond the requirements' 0.75): joint 2 runs into its torque limit and ||x1||
+    # leaves the region's 0.05 rad (rho = 0.6 at 4 s: 10 % of the samples, from t = 7.2 s)
+    assert sum(inside) / len(inside) > 0.97 and min(inside) > 0.8, (sum(inside) / len(inside), min(inside))
 
 
 def test_the_supervisors_path_in_closed_form():
@@ -173,3 +190,16 @@ def test_the_supervisors_path_in_closed_form():
     assert supervisor_path(0.5, 1e6, 1e-9, [])[0] == pytest.approx([0.5, 5e-7, 1e-9], rel=1e-15)  # a^i never formed
     assert supervisor_path(0.5, 1e6, None, [0.5])[0] == [0.5]
     assert len(supervisor_path(1.0, 1.01, 1e-300, [])[0]) == MAX_PATH  # cut, never endless
+
+
+def test_the_premises_change_what_is_proven_never_what_runs():
+    """The anti-peaking levels are the controller's: a run under derived premises (whose LMI over the whole box has no
+    evidence) applies the same torques as under the design's assumed ones, sample for sample."""
+    from exo_design.sim import load_scenario, simulate
+
+    sc = load_scenario("clinical", ["horizon=6.0", 'plant.parameters="sampled"', "plant.seed=1"])
+    a = simulate(scenario=sc, design=load_design("clinical-tuned"))
+    d = simulate(scenario=sc, design=load_design("clinical-tuned", DERIVED))
+    assert np.allclose(a.tau, d.tau, rtol=1e-12, atol=1e-12) and np.allclose(a.q, d.q, rtol=1e-12, atol=1e-14)
+    assert a.metrics["premises"]["kind"] == "assumed" and d.metrics["premises"]["kind"] == "derived"
+    assert d.metrics["premises"]["holds"] is True  # the sampled plant lies in the box, and the run in the region

@@ -97,9 +97,25 @@ def clinical():
     return region, pset, derive_premises(region, pset)
 
 
+def _box_plant(pset, rng):
+    """A plant of the constants' box: every constant at nominal +- tolerance x its half-width, at a random vertex
+    of the box (its faces are where the worst cases sit) or, for a third of the draws, inside it."""
+    from exo_design.parameters import load_parameters
+
+    plant = build_model(pset.plant)
+    table = load_parameters(which="corrected")
+    names = [s.name for s in plant.sym.constants]
+    if rng.uniform() < 1 / 3:
+        s = rng.uniform(-1.0, 1.0, size=len(names))
+    else:
+        s = rng.choice([-1.0, 1.0], size=len(names))
+    vals = {k: table.nominal[k] + pset.tolerance * x * table.tolerance[k] for k, x in zip(names, s, strict=True)}
+    return plant.with_params(table.replace(**vals))
+
+
 def _delta(region, pset, rng, n_pts):
     """delta at random points of the region and the plant set, from the models (the loop's law, by hand)."""
-    plant, ctrl = build_model(pset.plant), build_model(pset.controller)
+    plant, ctrl = _box_plant(pset, rng), build_model(pset.controller)
     n = 5
 
     def in_ball(radius, k):
@@ -141,13 +157,18 @@ def test_the_pieces_are_upper_bounds_of_their_own_grid_values(clinical):
     region, pset, d = clinical
     rng = np.random.default_rng(5)
     lo, hi = np.array(region.q_min), np.array(region.q_max)
-    q = lo + (hi - lo) * rng.uniform(size=(20_000, 5))
-    M = build_model(pset.plant).inertia(q)
-    Mh = build_model(pset.controller).inertia(q)
-    lam = np.linalg.eigvalsh(M)[:, 0]
-    D = np.linalg.norm(np.linalg.solve(M, Mh) - np.eye(5), 2, axis=(1, 2))
-    assert d.terms["lambda_min_M"] <= lam.min() and d.terms["D"] >= D.max()
-    assert d.gamma >= pset.rho_max * D.max()
+    q = lo + (hi - lo) * rng.uniform(size=(5_000, 5))
+    M0, Mh = build_model(pset.plant).inertia(q), build_model(pset.controller).inertia(q)
+    assert d.terms["lambda_min_M"] <= np.linalg.eigvalsh(M0)[:, 0].min()  # the nominal plant's inertia
+    worst_D = worst_box = 0.0
+    for _ in range(20):  # plants of the constants' box
+        M = _box_plant(pset, rng).inertia(q)
+        worst_D = max(worst_D, float(np.linalg.norm(np.linalg.solve(M, Mh) - np.eye(5), 2, axis=(1, 2)).max()))
+        worst_box = max(worst_box, float(np.linalg.norm(np.linalg.solve(M0, M - M0), 2, axis=(1, 2)).max()))
+        assert np.linalg.norm(np.linalg.inv(M), 2, axis=(1, 2)).max() <= d.terms["inverse_inertia"]
+    assert worst_box <= d.terms["inertia_box"] and worst_D <= d.terms["D"]
+    assert d.gamma >= pset.rho_max * worst_D
+    assert worst_box > 0.1 * d.terms["inertia_box"]  # the box is the Table's, not a sliver of it
 
 
 def test_a_larger_region_or_plant_set_gives_larger_constants(clinical):
@@ -159,6 +180,8 @@ def test_a_larger_region_or_plant_set_gives_larger_constants(clinical):
     assert d2.c > d.c and d2.v > d.v and d2.gamma == pytest.approx(d.gamma, rel=1e-12)
     rough = derive_premises(region, dataclasses.replace(pset, rho_min=0.4, friction=0.5))
     assert rough.v > d.v and rough.terms["friction"] > 0
+    nominal = derive_premises(region, dataclasses.replace(pset, tolerance=0.0))  # the box shrunk to the nominal plant
+    assert nominal.c < d.c and nominal.v < d.v and nominal.gamma < d.gamma and nominal.terms["inertia_box"] == 0.0
 
 
 @pytest.mark.parametrize("doc, field", [

@@ -299,9 +299,10 @@ def _problem_gamma(n_r: int, n_s: int, solver_form: int) -> tuple[Any, ...]:
     dk = cp.Parameter(m, nonneg=True)  # gamma^2 (1 + 1/s_j)
     kk = cp.Parameter((4, 4), PSD=True)  # k~ k~^T
     b = B_DELTA.reshape(4, 1)
-    cons = []
+    w = cp.Variable(nonneg=True)  # gamma^2 sum nu (1 + 1/s): a variable of its own keeps the problem DPP
+    cons = [w == dk @ nu]
     for A in (A_lo, A_hi):
-        top = A.T @ Q + Q @ A + (dk @ nu) * kk
+        top = A.T @ Q + Q @ A + w * kk
         D = cp.bmat([[d11 @ nu, 0, 0, 0], [0, d22 @ nu, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0]])
         col = Q @ b
         N = cp.bmat([[top + D, col], [col.T, cp.reshape(-cp.sum(nu), (1, 1), order="C")]])

@@ -31,7 +31,11 @@ linearisation's box, then widened by the remainder (Weyl). Through M^-1, f = M0^
 values and gradients, d_k f = M0^-1 (d_k W - d_k M0 f), and second derivatives bounded from
 ||M0^-1|| <= 1 / inf lambda_min, the first derivatives' box-local bounds and sup ||f|| itself (a fixed
 point, :func:`_composite`). The constants' box enters as M = M0 + dM, M^-1 = (I + M0^-1 dM)^-1 M0^-1,
-a factor 1 / (1 - sup ||M0^-1 dM||). Each constant is finally inflated by 1e-6 relative, far above
+a factor 1 / (1 - sup ||M0^-1 dM||); what it adds to each term (M0^-1 dM, M0^-1 dG, M0^-1 dH, and
+M0^-1 (Mh - M) for D) is bounded by the norm of the entrywise sum sum_j dK_j |M0^-1 dF/dK_j| on each
+cell (:func:`_abs_sum`), so that the constants' signs never meet a triangle inequality over separate
+suprema: over the whole Table 1-2 box and the clinical region, sup ||M0^-1 dM|| is bounded by 0.245
+(0.14 at sampled vertices of the box). Each constant is finally inflated by 1e-6 relative, far above
 the float64 rounding of the grid evaluations.
 """
 
@@ -362,10 +366,12 @@ class _Grid:
         ||d_k d_l F||_F and L1 (n_active) on ||d_k F||_F."""
         coef = np.tensordot(w, tab.coef, axes=1)  # (E, n_mono)
         phi, dphi = self.basis(tab)
-        deg = (tab.exps[:, 0::2] + tab.exps[:, 1::2])[:, self.active]  # (n_mono, n_active)
-        L2 = np.einsum("em,mk,ml->ekl", np.abs(coef), deg, deg)
+        used = np.nonzero(np.abs(coef).max(axis=0) > 0)[0]  # the monomials these weights touch (exact zeros skipped)
+        coef, phi, dphi = coef[:, used], phi[:, used], dphi[:, :, used]
+        deg = (tab.exps[used][:, 0::2] + tab.exps[used][:, 1::2])[:, self.active]  # (n_mono, n_active)
+        L2 = np.einsum("em,mk,ml->ekl", np.abs(coef), deg, deg, optimize=True)
         B2 = np.sqrt((L2**2).sum(axis=0))
-        dF = np.einsum("kpm,em->kpe", dphi, coef)
+        dF = dphi @ coef.T
         # sup over the box of ||d_k F||_F: its largest node value plus the second derivatives over a cell
         # (tighter than the global coefficient bound ||(|coef| deg)_e|| by the box's smallness; the smaller is kept)
         L1_global = np.linalg.norm(np.abs(coef) @ deg, axis=0)
@@ -399,16 +405,15 @@ class _Grid:
         return float(np.linalg.eigvalsh(Vx)[..., 0].min()) - self.second(B2)
 
 
-def _composite(grid: _Grid, Minv: np.ndarray, dM: np.ndarray, L1M: np.ndarray, B2M: np.ndarray, m0: float,
-               W: np.ndarray, dW: np.ndarray, L1W: np.ndarray, B2W: np.ndarray, shape: tuple[int, ...], norm: str,
-               n: int) -> float:  # fmt: skip
-    """sup over the box of ||f||, f = M^-1 W (W: n rows, trailing entries flattened).
+def _through(grid: _Grid, Minv: np.ndarray, dM: np.ndarray, L1M: np.ndarray, B2M: np.ndarray, m0: float,
+             W: np.ndarray, dW: np.ndarray, L1W: np.ndarray, B2W: np.ndarray,
+             n: int) -> tuple[np.ndarray, np.ndarray, float, float]:  # fmt: skip
+    """f = M^-1 W at the nodes (P, n, e), its gradients (n_active, P, n, e), and the second-order factors.
 
     At the nodes f and d_k f = M^-1 (d_k W - d_k M f) are exact; its second derivatives,
     d_kl f = M^-1 (d_kl W - d_kl M f - d_k M d_l f - d_l M d_k f), are bounded from ||M^-1|| <= m0,
-    ||d_k M|| <= L1M_k, ||d_kl M|| <= B2M_kl, the same of W, and F = sup ||f|| itself:
-    ||d_k f|| <= m0 (L1W_k + L1M_k F), so the cell bound reads F <= lin + s_a + s_b F, whence
-    F <= (lin + s_a) / (1 - s_b) when s_b < 1 (else the term cannot be bounded on this grid).
+    ||d_k M|| <= L1M_k, ||d_kl M|| <= B2M_kl, the same of W, and F = sup ||f||_F itself
+    (||d_k f|| <= m0 (L1W_k + L1M_k F)): the cell's remainder is at most s_a + s_b F.
     """
     P = grid.P
     Wm = W.reshape(P, n, -1)
@@ -417,18 +422,74 @@ def _composite(grid: _Grid, Minv: np.ndarray, dM: np.ndarray, L1M: np.ndarray, B
     for i in range(len(grid.active)):
         dMi = dM[i].reshape(P, n, n)
         df[i] = np.einsum("pab,pbe->pae", Minv, dW[i].reshape(P, n, -1) - np.einsum("pab,pbe->pae", dMi, f))
-    lin = grid.sup_norm(f.reshape(P, -1), df.reshape(len(grid.active), P, -1), np.zeros((0, 0)), shape, norm)
-    # B2f = alpha + beta F (F = sup ||f||, Frobenius; the spectral norm is below it)
     alpha = m0 * (B2W + m0 * (np.outer(L1M, L1W) + np.outer(L1W, L1M)))
     beta = m0 * (B2M + 2.0 * m0 * np.outer(L1M, L1M))
     s_a, s_b = grid.second(alpha), grid.second(beta)
     if not s_b < 0.5:
         raise ComputationError(f"cannot bound a term through M(q)^-1 on this grid (second-order factor {s_b:.3g}); "
                                "shrink the box")  # fmt: skip
-    lin_F = lin if norm == "F" else grid.sup_norm(f.reshape(P, -1), df.reshape(len(grid.active), P, -1),
-                                                   np.zeros((0, 0)), shape, "F")  # fmt: skip
+    return f, df, s_a, s_b
+
+
+def _composite(grid: _Grid, Minv: np.ndarray, dM: np.ndarray, L1M: np.ndarray, B2M: np.ndarray, m0: float,
+               W: np.ndarray, dW: np.ndarray, L1W: np.ndarray, B2W: np.ndarray, shape: tuple[int, ...], norm: str,
+               n: int) -> float:  # fmt: skip
+    """sup over the box of ||f||, f = M^-1 W (W: n rows, trailing entries flattened).
+
+    With the node values, gradients and the remainder s_a + s_b F of :func:`_through`, the cell bound
+    reads F <= lin + s_a + s_b F, whence F <= (lin + s_a) / (1 - s_b) (s_b < 1/2).
+    """
+    P = grid.P
+    f, df, s_a, s_b = _through(grid, Minv, dM, L1M, B2M, m0, W, dW, L1W, B2W, n)
+    f, df = f.reshape(P, -1), df.reshape(len(grid.active), P, -1)
+    lin = grid.sup_norm(f, df, np.zeros((0, 0)), shape, norm)
+    lin_F = lin if norm == "F" else grid.sup_norm(f, df, np.zeros((0, 0)), shape, "F")
     F = (lin_F + s_a) / (1.0 - s_b)
     return lin + s_a + s_b * F
+
+
+def _abs_sum(grid: _Grid, Minv: np.ndarray, dM: np.ndarray, L1M: np.ndarray, B2M: np.ndarray, m0: float,
+             pieces: Sequence[tuple[_Table, np.ndarray]], shape: tuple[int, ...], norm: str,
+             n: int) -> float:  # fmt: skip
+    """sup over the q box of || sum_i |M0^-1 F_i(q)| || (entrywise absolute values; F_i = tab_i with weights w_i).
+
+    This bounds ||M0^-1 sum_i s_i F_i|| for every |s_i| <= 1: both norms used here (spectral and Frobenius) are
+    monotone on entrywise non-negative matrices. With s_i = +-1 on the constants' pieces (F_j = dK_j dF/dK_j), it
+    is the constants' box, whose signs thus never meet a triangle inequality over separate suprema. On a cell,
+    |f_i(q)| <= |f_i(q_g)| + sum_k h_k |d_k f_i(q_g)| + R_i entrywise, R_i the cell's Frobenius remainder
+    (:func:`_through`), and ||N_lin + E||_2 <= ||N_lin||_2 + ||E||_F.
+    """
+    P = grid.P
+    acc = None
+    rem = 0.0
+    for tab, w in pieces:
+        F, dF, B2, L1 = grid.taylor(tab, w)
+        if not (F.any() or dF.any()):
+            continue
+        f, df, s_a, s_b = _through(grid, Minv, dM, L1M, B2M, m0, F, dF, L1, B2, n)
+        node = np.abs(f).reshape(P, -1)
+        if grid.active:
+            node = node + np.einsum("k,kpe->pe", grid.h, np.abs(df).reshape(len(grid.active), P, -1))
+        F_sup = (float(np.sqrt((node**2).sum(axis=1)).max()) + s_a) / (1.0 - s_b)
+        acc = node if acc is None else acc + node
+        rem += s_a + s_b * F_sup
+    if acc is None:
+        return 0.0
+    if norm == "2":
+        vals = np.linalg.norm(acc.reshape(P, *shape), 2, axis=(-2, -1))
+    else:
+        vals = np.sqrt((acc**2).sum(axis=1))
+    return float(vals.max()) + rem
+
+
+def _unit_pieces(tab: _Table, dK: np.ndarray) -> list[tuple[_Table, np.ndarray]]:
+    """The constants' box of a table: one piece dK_j dF/dK_j per constant with a non-zero half-width."""
+    out = []
+    for j in np.nonzero(dK)[0]:
+        e = np.zeros(1 + dK.size)
+        e[1 + j] = dK[j]
+        out.append((tab, e))
+    return out
 
 
 def derive_premises(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) -> DerivedPremises:
@@ -476,25 +537,9 @@ def derive_premises(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) 
         """sup_q ||M0(q)^-1 W(q)|| ("2": spectral norm of the n x n result; "F": Frobenius / Euclidean)."""
         return _composite(grid, Minv, dM0, L1M, B2M, m0, W, dW, L1W, B2W, shape, norm, n)
 
-    centre = grid.Q[np.argmin(np.abs(grid.Q - 0.5 * (np.array(region.q_min) + np.array(region.q_max))).sum(axis=1))]
-    s_diag = np.abs(np.diag(Minv[int(np.argmin(np.abs(grid.Q - centre).sum(axis=1)))])) ** -1.0
-    Sm = np.tile(np.diag(s_diag).ravel(), (P, 1))
-    scale = through(Sm, np.zeros((len(grid.active), P, n * n)), np.zeros_like(B2M), np.zeros_like(L1M), (n, n), "2")
-
-    def box(tab: _Table, shape: tuple[int, ...], norm: str) -> float:
-        """sum_j |dK_j| sup_q ||M0^-1 F_j(q)|| <= ||M0^-1 S|| sum_j |dK_j| sup ||S^-1 F_j|| (S diagonal, fixed):
-        what the constants' box adds to M0^-1 F (F_j = dF / dK_j)."""
-        total = 0.0
-        rows = np.repeat(1.0 / s_diag, int(np.prod(shape)) // n)
-        for j in np.nonzero(dK)[0]:
-            e = np.zeros(1 + len(names))
-            e[1 + j] = 1.0
-            F, dF, B2, _ = grid.taylor(tab, e)
-            if not (F.any() or dF.any()):
-                continue
-            B2s = B2 * float(rows.max())
-            total += dK[j] * grid.sup_norm(F * rows, dF * rows, B2s, shape, norm)
-        return scale * total
+    def box(tab: _Table, shape: tuple[int, ...], norm: str, *extra: tuple[_Table, np.ndarray]) -> float:
+        """sup ||M0^-1 (dF + extra)|| over the q box and the constants' box (dF: what the box adds to F)."""
+        return _abs_sum(grid, Minv, dM0, L1M, B2M, m0, [*extra, *_unit_pieces(tab, dK)], shape, norm, n)
 
     eps_M = box(T["M"], (n, n), "2")  # sup ||M0^-1 dM||
     if not eps_M < 1:
@@ -505,7 +550,8 @@ def derive_premises(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) 
     one = np.ones(1)
     Nt = _combine(Th["M"], wh, T["M"], w0)  # Mh - M0, as one trig polynomial (its terms cancel exactly)
     d0 = through(*grid.taylor(Nt, one), (n, n), "2")  # D0 = M0^-1 (Mh - M0) = M0^-1 Mh - I
-    d = shrink * (d0 + eps_M)
+    # D = M^-1 Mh - I = (I + M0^-1 dM)^-1 M0^-1 (Mh - M0 - dM): the nominal difference and the box together
+    d = shrink * (min(d0 + eps_M, box(T["M"], (n, n), "2", (Nt, one))) if eps_M > 0 else d0)
     grav = max(through(*grid.taylor(_combine(Th["G"], r * wh, T["G"], w0), one), (n,), "F")
                for r in (pset.rho_min, pset.rho_max))  # rho Gh - G0: convex in rho, so its ends  # fmt: skip
     grav = shrink * (grav + box(T["G"], (n,), "F"))
@@ -535,7 +581,7 @@ def derive_premises(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) 
 
 
 #: The derivation's method, in the cache key: raise it whenever the bounds' arithmetic changes.
-METHOD = 1
+METHOD = 3
 
 
 def _key(region: Region, pset: PlantSet, nodes: int) -> str:

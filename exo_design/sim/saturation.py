@@ -63,7 +63,14 @@ class Levels:
 
 
 def region_table(cert: Any, des: Any) -> list[tuple[float, float, float]]:
-    """(eps, HEADROOM b1(eps), HEADROOM b2(eps)) for every eps with LMI evidence, eps decreasing."""
+    """(eps, HEADROOM b1(eps), HEADROOM b2(eps)) for every eps with LMI evidence, eps decreasing.
+
+    The levels are part of the controller, so they come from the design's own c and v: a certificate whose
+    premises are derived (which changes what is proven, never what runs) takes them from the certificate of the
+    same design with its premises assumed.
+    """
+    import dataclasses
+
     from ..design.lmi import LmiEvidence
     from ..design.lmi_bounds import tracking_bound
 
@@ -73,11 +80,16 @@ def region_table(cert: Any, des: Any) -> list[tuple[float, float, float]]:
     hit = _regions.get(key)
     if hit is not None and hit[0] is cert:
         return list(hit[1])
-    g = cert["gains"]
+    source = cert
+    if des.premises_kind != "assumed":
+        from ..design.certificate import certify_cached
+
+        source = certify_cached(dataclasses.replace(des, premises_kind="assumed", region=None, plant_set=None))
+    g = source["gains"]
     kw = {"k": (float(g["k1"]), float(g["k2"])), "l": (float(g["l1"]), float(g["l2"])), "c": des.c,
           "rho_min": des.rho_min, "rho_max": des.rho_max, "v": des.v}  # fmt: skip
     out = []
-    for e in cert["lmi"]["evidence"]:
+    for e in source["lmi"]["evidence"]:
         ev = LmiEvidence.from_dict(e)
         out.append((ev.eps, HEADROOM * tracking_bound(ev, **kw, coordinate=0),
                     HEADROOM * tracking_bound(ev, **kw, coordinate=1)))  # fmt: skip
