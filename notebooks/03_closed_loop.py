@@ -80,7 +80,7 @@ review.show_table(review.metrics_table({"adaptive": adaptive, "eps fixed": fixed
 # Every run records $\delta(t) = \dot x_2 - \rho u$ from the plant's dynamics and the bound of its
 # certificate's premises. The paper's design *assumes* $\|\delta\| \le c(\|x_1\| + \|x_2\|) + v$ with
 # $c = v = 0.5$; the clinical run below uses `clinical-tuned` with premises *derived* for the clinical
-# conditions (nominal plant, $\rho \in [0.6, 1.2]$), $\|\delta\| \le c(\|x_1\| + \|x_2\|) + v + \gamma\|u\|$.
+# conditions (every plant of the Table 1-2 box, $\rho \in [0.6, 1.2]$), $\|\delta\| \le c(\|x_1\| + \|x_2\|) + v + \gamma\|u\|$.
 
 # %%
 from exo_design.report import premises as prem
