@@ -198,6 +198,7 @@ def _certificate_summary(cert: object) -> list[str]:
         ("operating eps", "-" if d["operating_eps"] is None else f"{d['operating_eps']:g}"),
         ("verdicts", f"Lemma 1: {d['verdicts']['lemma1']}; LMI: {d['verdicts']['lmi']}"),
         ("premises", rests_on(d)),
+        ("guarantee", _guarantee_summary(d.get("guarantee"))),
         ("verdict", f"{d['verdict'].upper()} (by {'the LMI' if d['certified_by'] == 'lmi' else 'Lemma 1'}, "
                     f"[check] by): {d['verdict_text']}"),
     ]  # fmt: skip
@@ -205,6 +206,20 @@ def _certificate_summary(cert: object) -> list[str]:
     lines = [f"{k:<{width}}  {v}" for k, v in rows]
     lines += [f"{'':<{width}}  - {r}" for r in d["reasons"]]
     return lines
+
+
+def _guarantee_summary(g: dict | None) -> str:
+    """Per eps of the supervisor's path: the guaranteed bound on ||x1||, the simulated worst case, their ratio."""
+    if not g or not g.get("entries"):
+        return "-"
+    parts = []
+    for en in g["entries"]:
+        b, w, r = en.get("x1_bound"), en.get("worst_simulated"), en.get("ratio")
+        if b is None:
+            continue
+        tail = f" (simulated worst {w:.3g}, ratio {r:.3g})" if r is not None else ""
+        parts.append(f"eps {en['eps']:.4g}: ||x1|| <= {b:.3g} rad{tail}")
+    return "; ".join(parts) or "-"
 
 
 def _cmd_certify(args: argparse.Namespace) -> int:
@@ -344,6 +359,11 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             bar.refresh()
     else:
         progress = None  # type: ignore[assignment]
+    from .sim.envelope import envelope_warning
+
+    note = envelope_warning(scenario, design)
+    if note:
+        print(note, file=sys.stderr)
     try:
         result = simulate(design=design, scenario=scenario, progress=progress)
     finally:
@@ -442,6 +462,11 @@ def _cmd_check(args: argparse.Namespace) -> int:
     check_run_options(workers=args.workers, scheduler=args.scheduler)
     if args.json:
         check_output(args.json, field="--json")
+    from .requirements import envelope_note
+
+    note = envelope_note(req, design)
+    if note:
+        print(note, file=sys.stderr)
     with _counter(f"check {design.name}", "run", runs or req.conditions.runs, args.quiet) as progress:
         res = check_design(req, design, runs=runs, seed=seed, scheduler=args.scheduler, workers=args.workers,
                            progress=progress)  # fmt: skip

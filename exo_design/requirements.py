@@ -14,6 +14,7 @@ A requirements file (TOML; shipped example ``clinical``, addressable by name)::
     [requirements.tracking]   bound = 0.01  settle = 1.0  recovery = 1.0   # rad, s, s: ||x1||
     [requirements.observer]   bound = 0.5   settle = 1.0  recovery = 1.0   # ||x - x_hat||
     [requirements.certified]                                              # the final eps certified
+    [requirements.guaranteed] bound = 0.01  premises = "clinical"          # rad: certified for the plant set
     [search]       runs = 8  seed = 1  popsize = 4  maxiter = 12  validation_runs = 100  validation_seed = 99
                    margin = 0.05              # every requirement's margin on the search runs, at least
     [variables]    controller_pole_1 = [-8.0, -1.0]  eps_min = [0.005, 0.05]  ...   # [low, high] each
@@ -30,7 +31,12 @@ tuning, :mod:`exo_design.tune`):
   limit eps_min of the certificate and with verified LMI evidence at that eps, and the certificate's
   premises are derived (for a plant set over a region) and hold on the run: every sample inside
   the region, ||delta|| within the derived bound (assumed premises never meet it: a verdict about
-  typed-in constants certifies nothing about the run).
+  typed-in constants certifies nothing about the run);
+* ``guaranteed``: the design's certificate, with premises derived for the requirement file's own
+  conditions (``premises``: a shipped conditions file, default the conditions' scenario name; the
+  design's own [premises] are replaced by them), is "certified for the plant set over the region" and
+  its guaranteed ultimate bound ``guarantee.x1_bound`` is at most ``bound`` (rad). A property of the
+  design, not of a run: every run carries the same value (the certificate is computed once and cached).
 
 Each gives a value, its bound and a margin (relative: (bound - value) / bound; for ``certified``,
 in decades of eps inside the window, negative outside it or without evidence). A run meets a
@@ -60,7 +66,7 @@ __all__ = ["Requirement", "Requirements", "Variable", "Search", "KINDS", "VARIAB
            "design_with"]  # fmt: skip
 
 #: The requirement kinds, each a table [requirements.KIND], in the order they are reported.
-KINDS: tuple[str, ...] = ("torque", "tracking", "observer", "certified")
+KINDS: tuple[str, ...] = ("torque", "tracking", "observer", "certified", "guaranteed")
 #: A run that failed (blew up) gets this margin on every requirement (the constraints need a finite number).
 FAILED_MARGIN = -10.0
 #: The decision variables of the search: name -> (design section, key, what it is).
@@ -90,9 +96,10 @@ class Requirement:
     """One requirement (see the module docstring): ``kind``, its bounds and time windows (s)."""
 
     kind: str
-    bound: tuple[float, ...] = ()  # torque: 5 values (N m); tracking: rad; observer: 1; certified: ()
+    bound: tuple[float, ...] = ()  # torque: 5 values (N m); tracking: rad; observer: 1; certified: (); guaranteed: rad
     settle: float = 0.0
     recovery: float = 0.0
+    premises: str = ""  # guaranteed: the shipped conditions the premises are derived for
 
 
 @dataclass(frozen=True)
@@ -159,7 +166,7 @@ def _int(t: Mapping[str, Any], key: str, *, file: str, where: str, low: int, hig
     return int(v)
 
 
-def _requirement(kind: str, t: Any, file: str) -> Requirement:
+def _requirement(kind: str, t: Any, file: str, default_premises: str = "") -> Requirement:
     where = f"requirements.{kind}"
     if not isinstance(t, Mapping):
         raise ConfigError(f"expected a table, found {describe(t)}", file=file, key=where)
@@ -182,6 +189,16 @@ def _requirement(kind: str, t: Any, file: str) -> Requirement:
         recovery = (get_range(t, "recovery", file=file, where=where, low=0.0, high=3600.0, unit="s")
                     if "recovery" in t else 0.0)  # fmt: skip
         return Requirement(kind=kind, bound=(bound,), settle=settle, recovery=recovery)
+    if kind == "guaranteed":
+        from .config import shipped_names
+
+        check_keys(t, file=file, where=where, required={"bound"}, optional={"premises"})
+        bound = get_range(t, "bound", file=file, where=where, low=0.0, high=10.0, low_open=True, unit="rad")
+        name = get_string(t, "premises", file=file, where=where, default=default_premises)
+        if name not in shipped_names("premises"):
+            raise ConfigError(f"expected one of the shipped conditions ({', '.join(shipped_names('premises'))}), "
+                              f"found {name!r}", file=file, key=f"{where}.premises")  # fmt: skip
+        return Requirement(kind=kind, bound=(bound,), premises=name)
     check_keys(t, file=file, where=where)
     return Requirement(kind=kind)
 
@@ -329,12 +346,12 @@ def load_requirements(path: str | Path, overrides: Iterable[str] = ()) -> Requir
         if k not in KINDS:
             raise ConfigError(f"unknown requirement (expected one of: {', '.join(KINDS)})", file=source,
                               key=f"requirements.{k}")  # fmt: skip
-    reqs = tuple(_requirement(k, rt[k], source) for k in KINDS if k in rt)
+    reqs = tuple(_requirement(k, rt[k], source, Path(str(camp.scenario)).stem) for k in KINDS if k in rt)
     objective = get_string(doc, "objective", file=source, where="")
-    if objective not in rt or objective == "certified":
+    if objective not in rt or objective in ("certified", "guaranteed"):
         raise ConfigError(f"expected one of the requirements with a value to minimise "
-                          f"({', '.join(k for k in rt if k != 'certified')}), found {objective!r}", file=source,
-                          key="objective")  # fmt: skip
+                          f"({', '.join(k for k in rt if k not in ('certified', 'guaranteed'))}), found "
+                          f"{objective!r}", file=source, key="objective")  # fmt: skip
     pf = get_range(doc, "pass_fraction", file=source, where="", low=0.0, high=1.0, low_open=True) \
         if "pass_fraction" in doc else 0.95  # fmt: skip
     st = doc.get("search", {})
@@ -398,7 +415,7 @@ def requirement_values(r: Any, reqs: Iterable[Requirement]) -> dict[str, dict[st
             value = float(norm[sel].max()) if sel.any() else 0.0
             b = req.bound[0]
             out[req.kind] = {"value": value, "bound": b, "margin": (b - value) / b}
-        else:
+        elif req.kind == "certified":
             e = float(r.eps[-1])
             lo, hi = r.eps_min_sampled, r.eps_star_lmi
             inside = min(math.log10(e / lo) if lo > 0 else math.inf, math.log10(hi / e) if hi > 0 else -math.inf)
@@ -409,6 +426,71 @@ def requirement_values(r: Any, reqs: Iterable[Requirement]) -> dict[str, dict[st
             out["certified"] = {"value": e, "bound": [lo, hi], "margin": float(margin), "evidence": has,
                                 "premises": prem.get("kind"), "premises_hold": bool(prem.get("holds"))}  # fmt: skip
     return out
+
+
+def with_premises(req: Requirements, design: Design) -> Design:
+    """``design`` with the premises ``[requirements.guaranteed]`` names (derived for the conditions), or as it is
+    without that requirement. Premises change what is proven, never what runs."""
+    g = req.requirement("guaranteed")
+    if g is None:
+        return design
+    from .design.premises import parse_premises
+
+    kind, region, pset = parse_premises({"kind": "derived", "conditions": g.premises}, source=req.source,
+                                        n=design.joints, rho=(design.rho_min, design.rho_max))  # fmt: skip
+    return dataclasses.replace(design, premises_kind=kind, region=region, plant_set=pset)
+
+
+def envelope_note(req: Requirements, design: Design) -> str | None:
+    """One warning line when the conditions' scenario (with their settings, before the runs' variations) leaves the
+    envelope of ``design``'s derived premises, or when the variations reach outside it (the initial offsets, the
+    faults' rho and the constants' box); None otherwise."""
+    from .sim.envelope import envelope_breaches
+    from .sim.scenario import load_scenario
+
+    if design.premises_kind != "derived" or design.region is None:
+        return None
+    camp = req.conditions
+    found = envelope_breaches(load_scenario(camp.scenario, camp.scenario_set), design)
+    reg, ps = design.region, design.plant_set
+    offset = camp.initial_q
+    if offset:
+        norm = float(offset) * math.sqrt(design.joints)
+        if norm > reg.initial_x1 * (1 + 1e-9) + 1e-12:
+            found.append(f"initial offsets up to {offset:g} rad per joint ({norm:.3g} in norm) > {reg.initial_x1:g}")
+    rho = camp.rho
+    if rho and (min(rho) < ps.rho_min - 1e-12 or max(rho) > ps.rho_max + 1e-12):
+        found.append(f"fault rho in [{min(rho):g}, {max(rho):g}] outside [{ps.rho_min:g}, {ps.rho_max:g}]")
+    if camp.vary_plant and ps.tolerance < 1.0:
+        found.append(f"plants drawn over the Table 1-2 box, the premises' box is {ps.tolerance:g} x it")
+    if camp.friction and max(camp.friction) > ps.friction + 1e-12:
+        found.append(f"friction up to {max(camp.friction):g} N m > {ps.friction:g} N m")
+    if not found:
+        return None
+    more = f" (+{len(found) - 3} more)" if len(found) > 3 else ""
+    return (f"warning: the conditions of {req.name} leave the envelope design {design.name} is certified for: "
+            f"{'; '.join(found[:3])}{more}")
+
+
+def guaranteed_value(req: Requirement, design: Design) -> dict[str, Any]:
+    """The ``guaranteed`` requirement of a design (the module docstring): value x1_bound (rad), its margin, and why.
+
+    The margin is (bound - x1_bound) / bound when the certificate is certified for the plant set, else at most -1
+    (how far the bound is, when there is one, still shows)."""
+    from .design.certificate import certify_cached
+
+    cert = certify_cached(design)
+    g = cert["guarantee"] or {}
+    x1 = g.get("x1_bound")
+    b = req.bound[0]
+    for_set = cert["premises"]["kind"] == "derived" and cert.verdict == "certified" and g.get("invariant") is True
+    rel = (b - x1) / b if x1 is not None else FAILED_MARGIN
+    margin = min(rel, _MARGIN_CAP) if for_set else min(rel, 0.0) - 1.0
+    why = (cert["verdict_text"] if for_set else
+           next((r for r in reversed(cert.reasons) if "not certified" in r or "outside" in r or "not verified" in r),
+                cert["verdict_text"]))  # fmt: skip
+    return {"value": x1, "bound": b, "margin": float(max(margin, FAILED_MARGIN)), "premises": req.premises,
+            "certified_for_plant_set": for_set, "ratio": g.get("ratio"), "reason": why}  # fmt: skip
 
 
 def _failed(reqs: Iterable[Requirement], reason: str) -> dict[str, dict[str, Any]]:
@@ -425,6 +507,7 @@ def evaluate_run(req: Requirements, design: Design, i: int, *, seed: int | None 
     from .sim import simulate
 
     camp = req.conditions if seed is None else dataclasses.replace(req.conditions, seed=seed)
+    design = with_premises(req, design)
     inputs = draw(camp, i)
     row: dict[str, Any] = {"run": i, "seed": [camp.seed, i], "inputs": inputs}
     try:
@@ -440,6 +523,9 @@ def evaluate_run(req: Requirements, design: Design, i: int, *, seed: int | None 
                    values=_failed(req.requirements, "internal error"))  # fmt: skip
         return row
     values = requirement_values(result, req.requirements)
+    g = req.requirement("guaranteed")
+    if g is not None:
+        values["guaranteed"] = guaranteed_value(g, design)
     row.update(status="ok", values=json.loads(json.dumps(values)), final_eps=float(result.eps[-1]),
                n_switches=len(result.switches),
                premises=json.loads(json.dumps(result.metrics.get("premises"))))  # fmt: skip

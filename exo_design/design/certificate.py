@@ -408,7 +408,8 @@ def _certify_many(ds: list[Design], given: Sequence[Mapping[str, Any]] | None = 
         guarantee = None
         if lmi:
             guarantee = _guarantee(des, g, section, c_i, v_i, gamma,
-                                   None if given_guarantee is None else given_guarantee[i])  # fmt: skip
+                                   None if given_guarantee is None else given_guarantee[i],
+                                   None if dv is None else dv.terms)  # fmt: skip
             if des.premises_kind == "derived" and verdict == "certified" and not guarantee["invariant"]:
                 verdict = "not certified"
                 reasons.append("the guaranteed set does not stay inside the region the premises were derived for "
@@ -464,7 +465,7 @@ def _certify_many(ds: list[Design], given: Sequence[Mapping[str, Any]] | None = 
 
 
 def _guarantee(des: Design, g: Any, section: Mapping[str, Any], c: float, v: float, gamma: float,
-               given: Mapping[str, Any] | None) -> dict[str, Any]:
+               given: Mapping[str, Any] | None, terms: Mapping[str, float] | None = None) -> dict[str, Any]:
     """The ``guarantee`` section (:mod:`exo_design.design.guarantee`) on the supervisor's path of ``des``."""
     from .guarantee import guarantee_section, supervisor_path
     from .lmi import LmiEvidence
@@ -475,7 +476,8 @@ def _guarantee(des: Design, g: Any, section: Mapping[str, Any], c: float, v: flo
     return guarantee_section(k=(g.k1, g.k2), l=(g.l1, g.l2), c=c, v=v, gamma=gamma, rho_min=des.rho_min,
                              rho_max=des.rho_max, kind=des.premises_kind, region=des.region, path=path,
                              path_basis=basis, evidence=evidence, u_levels=levels, given=given,
-                             saturated_estimates=bool(des.saturation is not None and des.saturation[1]))  # fmt: skip
+                             saturated_estimates=bool(des.saturation is not None and des.saturation[1]),
+                             torque_terms=terms)  # fmt: skip
 
 
 def verdict_text(verdict: str, kind: str) -> str:

@@ -8,8 +8,15 @@ gives V_k = xi^T P_k xi with V_k' < 0 outside the ultimate sublevel set V_k <= l
 bound ||x1||, ||x2||, ||e1||, ||e2|| (:func:`~exo_design.design.lmi_bounds.ultimate_set`; for n joints
 P = I_n kron P_k and the extents hold for the joint-space norms).
 
+* Two kinds of evidence per eps of the path, each proving what it is computed for: the decay LMI's
+  (stability with a margin, the ``lmi`` section's claims) and the tight ellipsoid's
+  (:mod:`exo_design.design.lmi_tight`: the invariant set of smallest x1 extent for the premise's v and
+  gamma, computed for the guarantee). Both are Lyapunov functions of the same loop, so the state lies in
+  the sets of both: every extent below is the smaller of the two.
 * The ultimate bound ``x1_bound`` (rad) is the largest ultimate x1 extent over the path: whichever
-  eps the law settles at, ||x1|| ends below it.
+  eps the law settles at, ||x1|| ends below it. Each entry also records the simulated worst case of the
+  linear loop under constant admissible deltas
+  (:func:`~exo_design.design.lmi_bounds.worst_case_response`) and the ratio of the bound to it.
 * Invariance. From the initial set (||x1(0)||, ||x2(0)||, ||e2(0)|| of the region, e1(0) = 0),
   V_0(0) <= lambda_max(P_0) ||xi(0)||^2 =: B_0. On the interval of eps_k, V_k <= L_k = max(B_k, l_k)
   (V_k decreases outside its ultimate set); at the switch to eps_{k+1}, V_{k+1} <= J_k V_k with
@@ -29,7 +36,8 @@ from typing import Any
 import numpy as np
 
 from .lmi import LmiEvidence, command_row, solve_lmi
-from .lmi_bounds import ultimate_set
+from .lmi_bounds import ultimate_set, worst_case_response
+from .lmi_tight import TightEvidence, solve_tight, verify_tight
 
 __all__ = ["supervisor_path", "guarantee_section"]
 
@@ -74,8 +82,8 @@ def _finite(x: Any) -> Any:
 def guarantee_section(*, k: Sequence[float], l: Sequence[float], c: float, v: float, gamma: float, rho_min: float,
                       rho_max: float, kind: str, region: Any, path: Sequence[float], path_basis: str,
                       evidence: Mapping[float, LmiEvidence], u_levels: Sequence[float] | None,
-                      given: Mapping[str, Any] | None = None,
-                      saturated_estimates: bool = False) -> dict[str, Any]:  # fmt: skip
+                      given: Mapping[str, Any] | None = None, saturated_estimates: bool = False,
+                      torque_terms: Mapping[str, float] | None = None) -> dict[str, Any]:  # fmt: skip
     """The certificate's ``guarantee`` section (module docstring).
 
     LMI evidence missing on the path is solved here, unless ``given`` (the section as read from a
@@ -85,6 +93,8 @@ def guarantee_section(*, k: Sequence[float], l: Sequence[float], c: float, v: fl
     from .lmi import check_evidence
 
     evidence = dict(evidence)
+    tight_given: dict[float, TightEvidence] = {}
+    kw = {"k": k, "l": l, "c": c, "gamma": gamma, "v": v, "rho_min": rho_min, "rho_max": rho_max}
     if given is not None:
         for en in given.get("entries", ()):
             try:
@@ -95,9 +105,17 @@ def guarantee_section(*, k: Sequence[float], l: Sequence[float], c: float, v: fl
                                            eps=ev.eps, gamma=gamma, s=ev.s or None)  # fmt: skip
             if ok:
                 evidence.setdefault(ev.eps, ev)
+            try:
+                tv = verify_tight(TightEvidence.from_dict(en["tight"]["evidence"]), **kw)
+            except (KeyError, TypeError, ValueError, np.linalg.LinAlgError):
+                tv = None
+            if tv is not None:
+                tight_given.setdefault(tv.eps, tv)
+    caps = _caps(kind, region, torque_terms, u_levels)
     entries: list[dict[str, Any]] = []
     Ps: list[np.ndarray] = []
     levels: list[float] = []
+    tights: list[TightEvidence | None] = []
     missing = []
     for e in path:
         ev = next((x for eps, x in evidence.items() if math.isclose(eps, e, rel_tol=1e-12)), None)
@@ -107,49 +125,64 @@ def guarantee_section(*, k: Sequence[float], l: Sequence[float], c: float, v: fl
             missing.append(e)
             continue
         x1, x2, e1, e2, lev = ultimate_set(ev, k=k, l=l, c=c, rho_min=rho_min, rho_max=rho_max, v=v, gamma=gamma)
+        if given is None:
+            tv = solve_tight(**kw, eps=e, **caps)[0] if v > 0 else None
+        else:
+            tv = next((x for eps, x in tight_given.items() if math.isclose(eps, e, rel_tol=1e-12)), None)
         Ps.append(ev.P)
         levels.append(lev)
-        entries.append({"eps": e, "ultimate": {"x1": x1, "x2": x2, "e1": e1, "e2": e2, "level": lev},
-                        "evidence": ev.to_dict()})  # fmt: skip
+        tights.append(tv)
+        entry: dict[str, Any] = {"eps": e, "ultimate": {"x1": x1, "x2": x2, "e1": e1, "e2": e2, "level": lev},
+                                 "evidence": ev.to_dict()}  # fmt: skip
+        best = x1
+        if tv is not None:
+            t1, t2, te1, te2 = tv.extents()
+            entry["tight"] = {"ultimate": {"x1": t1, "x2": t2, "e1": te1, "e2": te2, "level": tv.ell},
+                              "evidence": tv.to_dict()}  # fmt: skip
+            best = min(best, t1)
+        worst = (worst_case_response(k, l, c=c, rho_min=rho_min, rho_max=rho_max, v=v, eps=e, gamma=gamma)
+                 if v > 0 else 0.0)  # fmt: skip
+        entry["x1_bound"] = best
+        entry["worst_simulated"] = worst
+        entry["ratio"] = best / worst if worst > 0 else None
+        entries.append(entry)
     out: dict[str, Any] = {"path": list(path), "path_basis": path_basis, "premises": kind, "v": v, "gamma": gamma}
     if missing or not entries:
         out.update(x1_bound=None, invariant=False if kind == "derived" else None, entries=entries,
                    reasons=[f"the LMI is not verified at eps = {', '.join(f'{e:.4g}' for e in missing)} of the "
                             "supervisor's path: no guarantee"])  # fmt: skip
         return _finite(out)
-    x1_bound = max(en["ultimate"]["x1"] for en in entries)
+    x1_bound = max(en["x1_bound"] for en in entries)
     if not math.isfinite(x1_bound):
         out.update(x1_bound=None, invariant=False if kind == "derived" else None, entries=entries,
                    reasons=["the ultimate bound is not a finite float64 number (the LMI's margin is too thin for "
                             "the bias v): no guarantee"])  # fmt: skip
         return _finite(out)
     reasons = [f"||x1|| ends below {x1_bound:.4g} rad whichever eps of the path the law settles at ({path_basis})"]
-    out.update(x1_bound=x1_bound, entries=entries)
+    ratios = [en["ratio"] for en in entries if en["ratio"] is not None]
+    if ratios:
+        reasons.append(f"the bound is {max(ratios):.3g} times the simulated worst case of the linear loop under "
+                       "constant admissible deltas at its eps, at most")  # fmt: skip
+    out.update(x1_bound=x1_bound, entries=entries,
+               ratio=max(ratios) if ratios else None)  # fmt: skip
     if kind != "derived":
         out["invariant"] = None
         reasons.append("assumed premises hold everywhere by assumption: no region to stay in, nothing checked on a "
                        "plant")  # fmt: skip
         out["reasons"] = reasons
         return _finite(out)
-    xi0 = math.sqrt(region.initial_x1**2 + region.initial_x2**2 + region.initial_e2**2)
-    B = float(np.linalg.eigvalsh(Ps[0])[-1]) * xi0**2
-    env = {"x1": 0.0, "x2": 0.0, "e2": 0.0, "u": 0.0}
-    jumps = []
-    for i, (P, lev) in enumerate(zip(Ps, levels, strict=True)):
-        L = max(B, lev)
-        Pinv = np.linalg.inv(P)
-        kap = command_row(k, path[i])
-        env["x1"] = max(env["x1"], math.sqrt(L * Pinv[0, 0]))
-        env["x2"] = max(env["x2"], math.sqrt(L * Pinv[1, 1]))
-        env["e2"] = max(env["e2"], math.sqrt(L * Pinv[3, 3]))
-        env["u"] = max(env["u"], math.sqrt(L * float(kap @ Pinv @ kap)))
-        entries[i]["level"] = L
-        if i + 1 < len(Ps):
-            w, U = np.linalg.eigh(P)
-            Ph = U @ np.diag(w**-0.5) @ U.T
-            J = float(np.linalg.eigvalsh(Ph @ Ps[i + 1] @ Ph)[-1])
-            jumps.append(J)
-            B = J * L
+    init = np.array([region.initial_x1, region.initial_x2, 0.0, region.initial_e2])  # e1(0) = 0
+    eps_path = [en["eps"] for en in entries]
+    env, jumps, chain = _chain(Ps, levels, eps_path, k, init)
+    for en, L in zip(entries, chain, strict=True):
+        en["level"] = L
+    if all(tv is not None for tv in tights):
+        env_t, jumps_t, chain_t = _chain([tv.P for tv in tights], [tv.ell for tv in tights], eps_path, k, init)
+        for en, L in zip(entries, chain_t, strict=True):
+            en["tight"]["level_reached"] = L
+        out["envelope_decay"], out["envelope_tight"] = dict(env), dict(env_t)
+        env = {key: min(env[key], env_t[key]) for key in env}  # the state lies in the sets of both
+        out["jumps_tight"] = jumps_t
     ok = {"x1": env["x1"] <= region.x1_max, "x2": env["x2"] <= region.x2_max, "e2": env["e2"] <= region.e2_max}
     limit = {"x1": region.x1_max, "x2": region.x2_max, "e2": region.e2_max}
     units = {"x1": "rad", "x2": "rad/s", "e2": "rad/s"}
@@ -162,10 +195,81 @@ def guarantee_section(*, k: Sequence[float], l: Sequence[float], c: float, v: fl
         verdict = "never saturated" if ok["u"] else "it may saturate (the LMI is for the linear loop)"
         reasons.append(f"the command reaches ||u|| = {env['u']:.4g} rad/s^2 against the design's saturation level "
                        f"{min(u_levels):g}: {verdict}")  # fmt: skip
+    if region.torque_max is not None and torque_terms is not None:
+        tau = torque_envelope(torque_terms, env, region)
+        ok["torque"] = all(t <= lim for t, lim in zip(tau, region.torque_max, strict=True))
+        out["torque_envelope"] = tau
+        worst = max(range(len(tau)), key=lambda i: tau[i] / region.torque_max[i])
+        reasons.append(f"the computed torque reaches at most {', '.join(f'{t:.3g}' for t in tau)} N m against the "
+                       f"limits {', '.join(f'{x:g}' for x in region.torque_max)} (joint {worst + 1} the nearest): "
+                       + ("never clipped" if ok["torque"] else "it may be clipped (the LMI is for the unclipped "
+                                                                "loop)"))  # fmt: skip
+    elif region.torque_max is None:
+        reasons.append("the region states no torque limits: the actuators are taken to deliver the computed torque")
     if saturated_estimates:  # the loop clips x_hat to levels set in the simulation: not part of this proof
         ok["estimates"] = False
         reasons.append('the design saturates its estimates (saturation.estimates = "auto"), which the linear loop of '
                        "the LMI does not model and this check does not bound: no invariance claim")  # fmt: skip
-    out.update(invariant=all(ok.values()), envelope=env, jumps=jumps,
-               initial_V=float(np.linalg.eigvalsh(Ps[0])[-1]) * xi0**2, reasons=reasons)  # fmt: skip
+    out.update(invariant=all(ok.values()), envelope=env, jumps=jumps, initial_V=chain_start(Ps[0], init),
+               reasons=reasons)  # fmt: skip
     return _finite(out)
+
+
+def chain_start(P: np.ndarray, init: np.ndarray) -> float:
+    """max of xi^T P xi over the initial set |xi_i| <= init_i (per joint; for n joints with the joint-space norms,
+    xi^T (P kron I) xi = sum_ab P_ab <xi_a, xi_b> <= sum_ab |P_ab| init_a init_b)."""
+    return float(init @ np.abs(P) @ init)
+
+
+def _chain(Ps: Sequence[np.ndarray], levels: Sequence[float], path: Sequence[float], k: Sequence[float],
+           init: np.ndarray) -> tuple[dict[str, float], list[float], list[float]]:  # fmt: skip
+    """The envelope of the sets V_k <= L_k along the path (module docstring), the jumps J_k and the levels L_k."""
+    B = chain_start(Ps[0], init)
+    env = {"x1": 0.0, "x2": 0.0, "e2": 0.0, "u": 0.0}
+    jumps: list[float] = []
+    reached: list[float] = []
+    for i, (P, lev) in enumerate(zip(Ps, levels, strict=True)):
+        L = max(B, lev)
+        Pinv = np.linalg.inv(P)
+        kap = command_row(k, path[i])
+        env["x1"] = max(env["x1"], math.sqrt(L * Pinv[0, 0]))
+        env["x2"] = max(env["x2"], math.sqrt(L * Pinv[1, 1]))
+        env["e2"] = max(env["e2"], math.sqrt(L * Pinv[3, 3]))
+        env["u"] = max(env["u"], math.sqrt(L * float(kap @ Pinv @ kap)))
+        reached.append(L)
+        if i + 1 < len(Ps):
+            w, U = np.linalg.eigh(P)
+            Ph = U @ np.diag(w**-0.5) @ U.T
+            J = float(np.linalg.eigvalsh(Ph @ Ps[i + 1] @ Ph)[-1])
+            jumps.append(J)
+            B = J * L
+    return env, jumps, reached
+
+
+def _caps(kind: str, region: Any, terms: Mapping[str, float] | None,
+          u_levels: Sequence[float] | None) -> dict[str, float | None]:  # fmt: skip
+    """What the tight set must stay within (:func:`~exo_design.design.lmi_tight.solve_tight`): for derived premises
+    the region's ||x2|| and ||x2 - x2_hat|| bounds, and a bound on ||u|| that keeps the computed torque inside the
+    region's limits (:func:`torque_envelope` solved for ||u||) and the command inside the design's saturation."""
+    caps: dict[str, float | None] = {"x2_max": None, "e2_max": None, "u_max": None}
+    if kind != "derived" or region is None:
+        return caps
+    caps["x2_max"], caps["e2_max"] = region.x2_max, region.e2_max
+    u: list[float] = [] if u_levels is None else [min(u_levels)]
+    if region.torque_max is not None and terms is not None:
+        rate = region.qd_max + region.x2_max + region.e2_max
+        u += [(lim - terms[f"Gh_{i}"] - terms[f"Hh_{i}"] * rate**2) / terms[f"Mh_row_{i}"] - region.qdd_max
+              for i, lim in enumerate(region.torque_max, start=1)]  # fmt: skip
+    if u:
+        caps["u_max"] = min(u)
+    return caps
+
+
+def torque_envelope(terms: Mapping[str, float], env: Mapping[str, float], region: Any) -> list[float]:
+    """Upper bounds on |tau_i| (N m) of the computed torque tau = Mh (qdd_d - u) + Ch(q, qd_hat) qd_hat + Gh over the
+    guaranteed set: sup ||Mh_i,:|| (qdd_max + ||u||) + sup ||Hh_i||_F (qd_max + ||x2|| + ||x2 - x2_hat||)^2 +
+    sup |Gh_i| (the sups over the region's q box, from :func:`~exo_design.design.premises.derive_premises`)."""
+    n = len(region.torque_max)
+    rate = region.qd_max + env["x2"] + env["e2"]
+    return [terms[f"Mh_row_{i}"] * (region.qdd_max + env["u"]) + terms[f"Hh_{i}"] * rate**2 + terms[f"Gh_{i}"]
+            for i in range(1, n + 1)]

@@ -8,6 +8,7 @@ drawn from it); :mod:`exo_design.design.guarantee` and the certificate's ``lmi``
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 
@@ -107,34 +108,35 @@ def _ultimate_sets(ev: LmiEvidence, *, k: Sequence[float], l: Sequence[float], c
 
 
 def worst_case_response(k: Sequence[float], l: Sequence[float], *, c: float, rho_min: float, rho_max: float,
-                        v: float, eps: float, samples: int = 400) -> float:  # fmt: skip
+                        v: float, eps: float, samples: int = 400, gamma: float = 0.0) -> float:  # fmt: skip
     """The largest |x1| (rad) of the simulated linear loop under the worst constant admissible deltas.
 
-    The deltas delta = c (s1 x1 + s2 x2) + s0 v with s0, s1, s2 = +-1 are admissible (|delta| <= c
-    (|x1| + |x2|) + v). From xi = 0, at each rho vertex and each sign pattern for which the loop
-    is stable, the run xi(t) = (A^-1 (e^{A t} - I)) b s0 v (A = A_cl + c b s^T) is simulated exactly
-    (matrix exponential of the augmented system, ``samples`` steps over 30 time constants of the
-    slowest pole), and the largest |x1(t)| is kept: what an admissible delta actually reaches, a
-    lower bound on the class's worst case, to compare a certified bound with.
+    The deltas delta = c (s1 x1 + s2 x2) + gamma s3 u + s0 v with s0, ..., s3 = +-1 are admissible
+    (|delta| <= c (|x1| + |x2|) + gamma |u| + v, u = kappa . xi). From xi = 0, at each rho vertex and each
+    sign pattern for which the loop is stable, the run xi(t) = (A^-1 (e^{A t} - I)) b s0 v (A = A_cl +
+    b (c (s1, s2, 0, 0) + gamma s3 kappa)) is simulated exactly (matrix exponential of the augmented
+    system, ``samples`` steps over 30 time constants of the slowest pole), and the largest |x1(t)| is
+    kept: what an admissible delta actually reaches, a lower bound on the class's worst case, to compare
+    a certified bound with.
     """
     from scipy.linalg import expm
 
     worst = 0.0
-    for rho in (rho_min, rho_max):
-        A0 = closed_loop(k, l, rho, eps)
-        for s1 in (-1.0, 1.0):
-            for s2 in (-1.0, 1.0):
-                A = A0 + c * np.outer(B_DELTA, [s1, s2, 0.0, 0.0])
-                slow = -float(np.linalg.eigvals(A).real.max())
-                if not slow > 0:
-                    continue
-                h = 30.0 / slow / samples
-                aug = np.zeros((5, 5))
-                aug[:4, :4], aug[:4, 4] = A, B_DELTA * v
-                step = expm(aug * h)
-                z = np.zeros(5)
-                z[4] = 1.0
-                for _ in range(samples):
-                    z = step @ z
-                    worst = max(worst, abs(float(z[0])))  # s0 = -1 mirrors the run: the same |x1|
+    kap = command_row(k, eps)
+    signs = itertools.product((-1.0, 1.0), (-1.0, 1.0), (-1.0, 1.0) if gamma > 0 else (0.0,))
+    for s1, s2, s3 in signs:
+        for rho in (rho_min, rho_max):
+            A = closed_loop(k, l, rho, eps) + np.outer(B_DELTA, c * np.array([s1, s2, 0.0, 0.0]) + gamma * s3 * kap)
+            slow = -float(np.linalg.eigvals(A).real.max())
+            if not slow > 0:
+                continue
+            h = 30.0 / slow / samples
+            aug = np.zeros((5, 5))
+            aug[:4, :4], aug[:4, 4] = A, B_DELTA * v
+            step = expm(aug * h)
+            z = np.zeros(5)
+            z[4] = 1.0
+            for _ in range(samples):
+                z = step @ z
+                worst = max(worst, abs(float(z[0])))  # s0 = -1 mirrors the run: the same |x1|
     return worst

@@ -79,9 +79,10 @@ REGION_LIMITS: dict[str, tuple[float, float]] = {
     "initial_e2": (0.0, 1e3),  # rad/s, ||x2(0) - x2_hat(0)|| (the observer starts at the first measurement: e1(0) = 0)
     "tolerance": (0.0, 100.0),  # times the tabulated half-widths
     "friction": (0.0, 1e3),  # N m
+    "torque_max": (0.0, 1e6),  # N m per joint
 }
 _KEYS = {"kind", "conditions", "plant", "controller", "q_min", "q_max", "qd_max", "qdd_max", "x1_max", "x2_max",
-         "e2_max", "tolerance", "friction", "initial_x1", "initial_x2", "initial_e2"}  # fmt: skip
+         "e2_max", "tolerance", "friction", "initial_x1", "initial_x2", "initial_e2", "torque_max"}  # fmt: skip
 _FORMS = ("full", "paper")
 
 
@@ -99,6 +100,7 @@ class Region:
     initial_x1: float = 0.0  # rad: the initial set, ||x1(0)|| <=
     initial_x2: float = 0.0  # rad/s: ||x2(0)|| <=
     initial_e2: float = 0.0  # rad/s: ||x2(0) - x2_hat(0)|| <= (e1(0) = 0: the observer starts at the measurement)
+    torque_max: tuple[float, ...] | None = None  # N m per joint: the actuators' limits the guarantee must stay inside
 
 
 @dataclass(frozen=True)
@@ -185,7 +187,8 @@ def parse_premises(doc: Mapping[str, Any] | None, *, source: str, n: int, rho: t
 
     region = Region(q_min=q_min, q_max=q_max, qd_max=num("qd_max"), qdd_max=num("qdd_max"), x1_max=num("x1_max"),
                     x2_max=num("x2_max"), e2_max=num("e2_max"), initial_x1=num("initial_x1", 0.0),
-                    initial_x2=num("initial_x2", 0.0), initial_e2=num("initial_e2", 0.0))  # fmt: skip
+                    initial_x2=num("initial_x2", 0.0), initial_e2=num("initial_e2", 0.0),
+                    torque_max=_torque_max(table, n, source))  # fmt: skip
     plant = get_string(table, "plant", file=source, where="premises", default="full")
     controller = get_string(table, "controller", file=source, where="premises", default="paper")
     for key, form in (("plant", plant), ("controller", controller)):
@@ -198,6 +201,20 @@ def parse_premises(doc: Mapping[str, Any] | None, *, source: str, n: int, rho: t
     pset = PlantSet(plant=plant, controller=controller, tolerance=num("tolerance", 1.0), rho_min=rho[0],
                     rho_max=rho[1], friction=num("friction", 0.0))  # fmt: skip
     return kind, region, pset
+
+
+def _torque_max(table: Mapping[str, Any], n: int, source: str) -> tuple[float, ...] | None:
+    """``torque_max``: one positive limit per joint (N m), or absent (the actuators deliver any torque)."""
+    if "torque_max" not in table:
+        return None
+    from ..config import number_list
+
+    vals = number_list(table["torque_max"], n, file=source, key="premises.torque_max")
+    lo, hi = REGION_LIMITS["torque_max"]
+    if not all(lo < x <= hi for x in vals):
+        raise ConfigError(f"expected {n} limits in ({lo:g}, {hi:g}] N m, found {list(vals)}", file=source,
+                          key="premises.torque_max")  # fmt: skip
+    return vals
 
 
 # --- trig polynomials as numeric tables --------------------------------------------------------------------------
@@ -570,6 +587,13 @@ def derive_premises(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) 
     terms = {"lambda_min_M": lam0, "inverse_inertia": m, "D": d, "eta_plant": eta, "eta_controller": eta_h,
              "gravity": grav, "friction": fric, "inertia_box": eps_M,
              "qdd_term": (one_minus + r_hi * d) * region.qdd_max}  # fmt: skip
+    # The controller's torque, per joint, for the guarantee's check against the actuators' limits:
+    # |tau_i| <= sup ||Mh_i,:|| ||qdd_d - u|| + sup ||Hh_i||_F ||qd_hat||^2 + sup |Gh_i| (nominal constants, exactly)
+    for name, (tab, shape) in {"Mh_row": (Th["M"], n), "Hh": (Th["H"], n * n), "Gh": (Th["G"], 1)}.items():
+        F, dF, B2, _ = grid.taylor(tab, wh)
+        for i in range(n):
+            sel = slice(i * shape, (i + 1) * shape)
+            terms[f"{name}_{i + 1}"] = grid.sup_norm(F[:, sel], dF[:, :, sel], B2, (shape,), "F")
     for name, x in {"c": c, "v": v, "gamma": gamma, **terms}.items():
         if not math.isfinite(x):
             raise ComputationError(f"cannot bound the term {name}: the bound is not finite")
@@ -581,7 +605,7 @@ def derive_premises(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) 
 
 
 #: The derivation's method, in the cache key: raise it whenever the bounds' arithmetic changes.
-METHOD = 3
+METHOD = 4
 
 
 def _key(region: Region, pset: PlantSet, nodes: int) -> str:
@@ -628,6 +652,10 @@ def premises_dict(region: Region, pset: PlantSet) -> dict[str, Any]:
     """The resolved [premises] section of a derived design (its canonical content: conditions applied)."""
     out: dict[str, Any] = {"kind": "derived", **asdict(region), **asdict(pset)}
     out["q_min"], out["q_max"] = list(region.q_min), list(region.q_max)
+    if region.torque_max is None:
+        del out["torque_max"]  # absent: no limits (TOML has no null)
+    else:
+        out["torque_max"] = list(region.torque_max)
     del out["rho_min"], out["rho_max"]  # the design's [uncertainty] interval
     return out
 
@@ -707,6 +735,8 @@ def rests_on(cert: Mapping[str, Any]) -> str:
         text = f"premises assumed ({consts} typed into the design, not checked against a plant)"
     if g.get("x1_bound") is not None:
         text += f"; guaranteed ‖x₁‖ ≤ {_fmt(g['x1_bound'], digits=3)} rad after the last switch"
+        if g.get("ratio") is not None:
+            text += f" ({_fmt(g['ratio'], digits=3)} times the simulated worst case of the linear loop)"
         if g.get("invariant") is not None:
             text += "; the guaranteed set " + ("stays inside the region" if g["invariant"] else
                                                "leaves the region (no guarantee on the plant)")  # fmt: skip

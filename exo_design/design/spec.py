@@ -94,7 +94,8 @@ _SECTIONS = {
     "controller": (set(), {"dead_zone", "eps_min", "saturation", "observer_start", "track_bound", "mu_track"}),
     "arm": (set(), {"links", "tip", "locked", "joints"}),
     "premises": (set(), {"kind", "conditions", "plant", "controller", "q_min", "q_max", "qd_max", "qdd_max", "x1_max",
-                         "x2_max", "e2_max", "tolerance", "friction", "initial_x1", "initial_x2", "initial_e2"}),
+                         "x2_max", "e2_max", "tolerance", "friction", "initial_x1", "initial_x2", "initial_e2",
+                         "torque_max"}),
 }
 #: The most joints a design may be for (the model's limit, :data:`exo_design.model.urdf.MAX_BODIES`).
 MAX_JOINTS = 64

@@ -124,21 +124,29 @@ def eps_star_map(cert: Any, c: np.ndarray, rho: np.ndarray) -> np.ndarray:
 
 
 def lmi_evidence_table(design: Any, cert: Any) -> str:
-    """The LMI's evidence per eps (Markdown): margin, the certified tracking bound and the simulated
-    worst case of admissible deltas (:func:`~exo_design.design.lmi_bounds.worst_case_response`)."""
+    """The LMI's evidence per eps (Markdown): margin, the certified tracking bound of the decay LMI, the bound of
+    the guarantee's own SDP (:func:`~exo_design.design.lmi_tight.solve_tight`, the invariant ellipsoid of smallest
+    x1 extent) and the simulated worst case of admissible deltas
+    (:func:`~exo_design.design.lmi_bounds.worst_case_response`), with the ratios of the bounds to it."""
     from ..design.lmi_bounds import worst_case_response
+    from ..design.lmi_tight import solve_tight
 
     g = cert["gains"]
+    k, l = (g["k1"], g["k2"]), (g["l1"], g["l2"])
     seq = {round(x["eps"], 12): x["i"] for x in cert["lmi"]["sequence"]}
-    rows = ["| ε | switch | margin | bound on \\|x₁\\| (rad) | simulated worst case (rad) | bound / worst |",
-            "|---|---|---|---|---|---|"]  # fmt: skip
+    rows = ["| ε | switch | margin | decay LMI: bound on \\|x₁\\| (rad) | tight SDP: bound (rad) | simulated worst "
+            "case (rad) | decay / worst | tight / worst |", "|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for e in cert["lmi"]["evidence"]:
-        worst = worst_case_response((g["k1"], g["k2"]), (g["l1"], g["l2"]), c=design.c, rho_min=design.rho_min,
-                                  rho_max=design.rho_max, v=design.v, eps=e["eps"])  # fmt: skip
+        kw = {"c": design.c, "rho_min": design.rho_min, "rho_max": design.rho_max, "v": design.v}
+        worst = worst_case_response(k, l, **kw, eps=e["eps"])
+        ev = solve_tight(k, l, gamma=0.0, eps=e["eps"], **kw)[0] if design.v > 0 else None
+        tight = ev.extents()[0] if ev is not None else None
         i = seq.get(round(e["eps"], 12))
         ratio = f"{fmt(e['tracking_bound'] / worst, digits=3)}" if worst > 0 else "-"
+        ratio_t = f"{fmt(tight / worst, digits=3)}" if worst > 0 and tight is not None else "-"
         rows.append(f"| {fmt(e['eps'], digits=6)} | {'-' if i is None else i} | {fmt(e['margin'], digits=2)} | "
-                    f"{fmt(e['tracking_bound'], digits=3)} | {fmt(worst, digits=3)} | {ratio} |")  # fmt: skip
+                    f"{fmt(e['tracking_bound'], digits=3)} | {'-' if tight is None else fmt(tight, digits=3)} | "
+                    f"{fmt(worst, digits=3)} | {ratio} | {ratio_t} |")  # fmt: skip
     return "\n".join(rows) + "\n"
 
 

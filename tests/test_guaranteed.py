@@ -1,0 +1,99 @@
+"""The requirement 'guaranteed', the operating envelope's warning and the guarantee's torque check (issue 23)."""
+
+import subprocess
+import sys
+
+import pytest
+
+from exo_design.config import ConfigError
+from exo_design.design.certificate import certify
+from exo_design.design.spec import load_design
+from exo_design.requirements import envelope_note, guaranteed_value, load_requirements, with_premises
+from exo_design.sim import load_scenario
+from exo_design.sim.envelope import envelope_breaches, envelope_warning
+
+DERIVED = ['premises.kind="derived"', 'premises.conditions="clinical"']
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "exo_design.cli", *args], capture_output=True, text=True)
+
+
+def _requirements(tmp_path, table):
+    from importlib import resources
+
+    text = resources.files("exo_design.data").joinpath("requirements/clinical.toml").read_text()
+    f = tmp_path / "req.toml"
+    f.write_text(text + "\n" + table)
+    return f
+
+
+def test_the_requirement_imposes_the_conditions_premises(tmp_path):
+    req = load_requirements(_requirements(tmp_path, "[requirements.guaranteed]\nbound = 0.01\n"))
+    g = req.requirement("guaranteed")
+    assert g.bound == (0.01,) and g.premises == "clinical"  # the conditions' scenario names the conditions
+    d = with_premises(req, load_design("clinical-tuned"))
+    assert d.premises_kind == "derived" and d.plant_set.tolerance == 1.0 and d.region.initial_x1 == pytest.approx(
+        0.02 * 5**0.5, rel=1e-3)  # the donning offsets of the requirements' own conditions
+    assert d.region.torque_max == (5.0, 80.0, 20.0, 2.0, 2.0)
+    # neither shipped design meets it, and each says why
+    for name in ("paper", "clinical-tuned"):
+        v = guaranteed_value(g, with_premises(req, load_design(name)))
+        assert v["margin"] < 0 and v["certified_for_plant_set"] is False and v["reason"], v
+
+
+@pytest.mark.parametrize(("table", "field"), [
+    ("[requirements.guaranteed]\nbound = 0.0\n", "requirements.guaranteed.bound"),
+    ("[requirements.guaranteed]\nbound = 1e308\n", "requirements.guaranteed.bound"),
+    ("[requirements.guaranteed]\nbound = 0.01\npremises = \"moon\"\n", "requirements.guaranteed.premises"),
+    ("[requirements.guaranteed]\n", "requirements.guaranteed.bound"),
+])  # fmt: skip
+def test_bad_guaranteed_requirements_name_the_field(tmp_path, table, field):
+    with pytest.raises(ConfigError) as exc:
+        load_requirements(_requirements(tmp_path, table))
+    assert exc.value.key == field
+
+
+def test_the_envelope_of_a_derived_design_warns_in_one_line():
+    des = load_design("clinical-tuned", DERIVED)
+    assert envelope_breaches(load_scenario("clinical"), des) == []  # its own conditions
+    paper = load_scenario("paper")
+    found = envelope_breaches(paper, des)
+    assert any("initial offset" in f for f in found) and any("reference rate" in f for f in found)
+    line = envelope_warning(paper, des)
+    assert line.startswith("warning:") and "\n" not in line
+    assert envelope_warning(paper, load_design("clinical-tuned")) is None  # assumed premises hold by assumption
+    r = _cli("simulate", "paper", "--design", "clinical-tuned", "--set", "horizon=0.5", "--quiet")
+    assert "warning" not in r.stderr  # the shipped clinical-tuned assumes its premises: nothing to leave
+
+
+def test_check_warns_when_the_conditions_leave_the_envelope():
+    req = load_requirements("clinical")
+    des = load_design("clinical-tuned", [*DERIVED, "premises.initial_x1=0.0"])
+    note = envelope_note(req, des)
+    assert note is not None and "initial offsets" in note and "\n" not in note
+    assert envelope_note(req, load_design("clinical-tuned", DERIVED)) is None
+
+
+def test_the_guarantee_checks_the_torque_against_the_regions_limits():
+    cert = certify(load_design("clinical-tuned", [*DERIVED, "premises.tolerance=0.0"])).to_dict()
+    g = cert["guarantee"]
+    tau = g["torque_envelope"]
+    assert len(tau) == 5 and all(t > 0 for t in tau)
+    assert any("computed torque" in r for r in g["reasons"]) and g["invariant"] is False
+    terms = cert["premises"]["evidence"]["terms"]
+    # the envelope's formula, by hand, on joint 2
+    reg = cert["premises"]["region"]
+    rate = reg["qd_max"] + g["envelope"]["x2"] + g["envelope"]["e2"]
+    by_hand = terms["Mh_row_2"] * (reg["qdd_max"] + g["envelope"]["u"]) + terms["Hh_2"] * rate**2 + terms["Gh_2"]
+    assert tau[1] == pytest.approx(by_hand, rel=1e-12)
+    # gravity alone: Gh_2 bounds the nominal gravity torque of joint 2 over the box (44 N m at the reach pose)
+    assert 30.0 < terms["Gh_2"] < 80.0
+
+
+@pytest.mark.parametrize("value", ["[5.0, 80.0]", "[5.0, 80.0, 20.0, 2.0, -2.0]", "[5.0, 80.0, 20.0, 2.0, nan]"])
+def test_bad_torque_limits_name_the_field(value):
+    r = _cli("certify", "clinical-tuned", *(x for s in DERIVED for x in ("--set", s)), "--set",
+             f"premises.torque_max={value}")
+    assert r.returncode == 2 and "premises.torque_max" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
