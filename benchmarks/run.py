@@ -27,6 +27,10 @@ Premises (issue 22):
   ``exo-design certify clinical-tuned`` with derived premises once they are cached (new process);
 * that cached certificate, beside ``exo-design certify paper`` (assumed premises, no derivation).
 
+Guarantee (issue 23):
+* the guarantee's own SDP (the invariant ellipsoid of smallest x1 extent) over the supervisor's path of
+  ``paper``, in-process, beside ``exo-design certify paper`` in a new process: what it adds to a certificate.
+
 Simulation (issue 5):
 * the ``paper`` scenario (20 s, full plant, switching and the fault), in-process after warm-up;
 * beside it the same loop with eps fixed (``paper-no-adaptation``), once by exo_design and once
@@ -689,6 +693,35 @@ def bench_premises(quick: bool) -> list[dict]:
     ]  # fmt: skip
 
 
+def bench_guarantee(quick: bool) -> list[dict]:
+    """Issue 23: what the guarantee's own SDP (``exo_design.design.lmi_tight``) adds to a certificate: its solves
+    over the supervisor's path of ``paper`` (six eps, in this process, the problem built once as in a certificate),
+    beside ``exo-design certify paper`` in a new process (target: at most 0.5 s added)."""
+    from exo_design.design.certificate import certify
+    from exo_design.design.guarantee import supervisor_path
+    from exo_design.design.lmi_tight import solve_tight
+    from exo_design.design.spec import load_design
+
+    des = load_design("paper")
+    cert = certify(des)
+    g = cert["gains"]
+    path, _ = supervisor_path(des.eps0, des.a, des.eps_min, [x["eps"] for x in cert["lmi"]["sequence"]])
+    kw = {"c": des.c, "gamma": 0.0, "v": des.v, "rho_min": des.rho_min, "rho_max": des.rho_max}
+
+    def solves() -> None:
+        for e in path:
+            solve_tight((g["k1"], g["k2"]), (g["l1"], g["l2"]), eps=e, **kw)
+
+    solves()  # the problem is built once per process, as in a certificate
+    sdp = statistics.median(_timed(solves) for _ in range(3 if quick else 5))
+    paper = statistics.median(_timed(lambda: subprocess.run([sys.executable, "-m", "exo_design.cli", "certify",
+                                                             "paper"], capture_output=True, cwd=REPO))
+                              for _ in range(3 if quick else 5))  # fmt: skip
+    return [{"name": f"the guarantee's SDP over paper's path ({len(path)} eps)", "unit": "s", "value": sdp,
+             "baseline": paper, "baseline_name": "exo-design certify paper (new process, all of it)",
+             "target": 0.5}]  # fmt: skip
+
+
 def _timed(fn) -> float:
     t0 = time.perf_counter()
     fn()
@@ -700,7 +733,7 @@ def main() -> int:
     ap.add_argument("--out", default=str(REPO / "reports" / "bench.json"))
     ap.add_argument("--quick", action="store_true", help="fewer repeats")
     groups = {"start": bench_start, "fdyn": bench_fdyn, "links": bench_links, "urdf": bench_urdf,
-              "certify": bench_certify, "premises": bench_premises,
+              "certify": bench_certify, "premises": bench_premises, "guarantee": bench_guarantee,
               "sampled": bench_sampled,
               "simulate": bench_simulate, "simulate_cli": bench_simulate_cli, "campaign": bench_campaign,
               "explore": bench_explore}  # fmt: skip

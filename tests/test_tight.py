@@ -2,6 +2,8 @@
 
 import json
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -90,3 +92,32 @@ def test_the_check_needs_no_solver_and_refuses_tampering():
     for bad in (float("nan"), -1.0, 0.0):
         ok, ell, _, why = check_tight(ev.P, bad, ev.t, ev.s, ev.tau, ev.lam, eps=ev.eps, **kw)
         assert not ok and ell == math.inf and why
+
+
+def test_verify_rechecks_the_tight_evidence_of_a_certificate(tmp_path):
+    """`exo-design verify` re-checks the guarantee's tight ellipsoids without a solver: intact it passes, a tampered
+    P or level does not."""
+    out = tmp_path / "paper.json"
+    r = subprocess.run([sys.executable, "-m", "exo_design.cli", "certify", "paper", "--json", str(out)],
+                       capture_output=True, text=True)  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(out.read_text())
+    entries = doc["guarantee"]["entries"]
+    assert all("tight" in en for en in entries) and doc["guarantee"]["ratio"] < 3.0
+    assert doc["guarantee"]["x1_bound"] == pytest.approx(max(en["x1_bound"] for en in entries), rel=1e-15)
+
+    def verify(d):
+        p = tmp_path / "v.json"
+        p.write_text(json.dumps(d))
+        return subprocess.run([sys.executable, "-m", "exo_design.cli", "verify", str(p)], capture_output=True,
+                              text=True)  # fmt: skip
+
+    assert verify(doc).returncode == 0
+    bad = json.loads(json.dumps(doc))
+    bad["guarantee"]["entries"][-1]["tight"]["evidence"]["P"][1][1] *= 1e-3
+    v = verify(bad)
+    assert v.returncode == 1 and "guarantee" in v.stdout
+    bad = json.loads(json.dumps(doc))
+    bad["guarantee"]["entries"][0]["tight"]["ultimate"]["x1"] *= 0.5  # a claimed bound the evidence does not give
+    v = verify(bad)
+    assert v.returncode == 1 and "guarantee" in v.stdout
