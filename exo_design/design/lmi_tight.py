@@ -52,8 +52,8 @@ __all__ = ["TightEvidence", "solve_tight", "check_tight", "verify_tight", "TAU_G
 TAU_GRID: tuple[float, ...] = (0.03, 0.3, 3.0)
 #: Scan points of alpha~ = eps alpha over (1e-3, 2) times the slowest rate of the loop A_cl(rho, 1), then
 #: golden-section steps around the best of them (the x1 extent is a smooth function of alpha~ where feasible).
-ALPHA_POINTS = 7
-REFINE = 5
+ALPHA_POINTS = 4
+REFINE = 4
 #: The strictness asked of the solver, relative to the normalised problem's unit scale (the float64 check is
 #: the proof; this only keeps the solver's answer off the boundary).
 SLACK = 1e-5
