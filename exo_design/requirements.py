@@ -423,6 +423,7 @@ def requirement_values(r: Any, reqs: Iterable[Requirement]) -> dict[str, dict[st
             prem = r.metrics.get("premises") or {}
             grounded = prem.get("kind") == "derived" and bool(prem.get("holds"))
             margin = min(inside, _MARGIN_CAP) if has and grounded else min(inside, 0.0) - 1.0
+            margin = max(margin, FAILED_MARGIN)  # no evidence at all (eps*_LMI = 0): the floor, never -inf
             out["certified"] = {"value": e, "bound": [lo, hi], "margin": float(margin), "evidence": has,
                                 "premises": prem.get("kind"), "premises_hold": bool(prem.get("holds"))}  # fmt: skip
     return out
@@ -649,6 +650,11 @@ def check_text(res: CheckResult) -> str:
     for row in res.table:
         lines.append(f"{row['requirement']:12s} {fmt(row['bound']):>36s} {fmt(row['worst_value']):>36s} "
                      f"{row['worst_margin']:>8.3f} {100 * row['fraction']:>11.1f}%")  # fmt: skip
+    g = next((r["values"]["guaranteed"] for r in res.rows if "reason" in r["values"].get("guaranteed", {})), None)
+    if g is not None:  # a property of the design: one line says why it is met or not
+        bound = "none" if g["value"] is None else f"{g['value']:.4g} rad"
+        lines.append(f"guaranteed: the certificate with premises derived for the conditions '{g['premises']}' "
+                     f"guarantees {bound}: {g['reason']}")  # fmt: skip
     verdict = "pass" if res.passed else "fail"
     lines.append(f"{100 * res.fraction:.1f} % of the runs meet every requirement (required: "
                  f"{100 * res.pass_fraction:.1f} %): {verdict}")  # fmt: skip

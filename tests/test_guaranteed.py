@@ -1,5 +1,6 @@
 """The requirement 'guaranteed', the operating envelope's warning and the guarantee's torque check (issue 23)."""
 
+import json
 import subprocess
 import sys
 
@@ -97,3 +98,14 @@ def test_bad_torque_limits_name_the_field(value):
              f"premises.torque_max={value}")
     assert r.returncode == 2 and "premises.torque_max" in r.stderr and len(r.stderr.strip().splitlines()) == 1
 
+
+
+@pytest.mark.parametrize("design", ["paper", "clinical-tuned"])
+def test_check_with_the_guarantee_fails_the_shipped_designs_saying_why(tmp_path, design):
+    f = _requirements(tmp_path, "[requirements.guaranteed]\nbound = 0.01\n")
+    r = _cli("check", str(f), design, "--runs", "1", "--workers", "0", "--quiet", "--json", str(tmp_path / "c.json"))
+    assert r.returncode == 1, r.stdout + r.stderr
+    line = next(x for x in r.stdout.splitlines() if x.startswith("guaranteed:"))
+    assert "'clinical'" in line and ("not certified" in line or "not verified" in line), line
+    doc = json.loads((tmp_path / "c.json").read_text())  # every margin a finite number (JSON has no infinity)
+    assert all(all(abs(v["margin"]) < 1e3 for v in row["values"].values()) for row in doc["rows"])
