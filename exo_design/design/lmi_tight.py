@@ -196,8 +196,8 @@ def _problem(m: int, capped: tuple[bool, bool, bool]) -> tuple[Any, ...]:
     return prob, Q, lam, beta, alpha, A_lo, A_hi, d11, d22, dk, const, kk, kt, caps
 
 
-#: A cap that caps nothing (normalised units squared).
-_NO_CAP = 1e12
+#: A squared cap above this (normalised units; the set's extents there are of order 1) cannot bind.
+_LOOSE = 1e8
 
 
 def solve_tight(k: Sequence[float], l: Sequence[float], *, c: float, gamma: float, v: float, rho_min: float,
@@ -221,7 +221,14 @@ def solve_tight(k: Sequence[float], l: Sequence[float], *, c: float, gamma: floa
     r = np.array([g[0] for g in grid])
     sp = np.array([g[1] for g in grid])
     ta = np.array([g[2] for g in grid])
-    given = (x2_max, e2_max, u_max)
+    sigma = eps**2 * v
+    scale = (eps / sigma, eps / sigma, eps**2 / sigma)  # x2, e2 and u in the normalised coordinates
+    if any(x is not None and not (x > 0 and math.isfinite(x)) for x in (x2_max, e2_max, u_max)):
+        return None, ["a cap on the set's extents is not positive: no set can meet it"]
+    # a cap far above the normalised unit cannot bind and would only spoil the conditioning: left out (dropping a
+    # constraint only widens the search; whatever the set reaches is checked against the region afterwards)
+    given = tuple(None if x is None or (x * f) ** 2 > _LOOSE else x
+                  for x, f in zip((x2_max, e2_max, u_max), scale, strict=True))  # fmt: skip
     prob, Q, lam, _beta, alpha, A_lo, A_hi, d11, d22, dk, const, kk, ktp, caps = _problem(
         len(grid), tuple(x is not None for x in given))  # type: ignore[arg-type]
     A1, A2 = closed_loop(k, l, rho_min, 1.0), closed_loop(k, l, rho_max, 1.0)
@@ -234,12 +241,7 @@ def solve_tight(k: Sequence[float], l: Sequence[float], *, c: float, gamma: floa
     kt = np.array([k[0], k[1], -k[0], -k[1]])
     kk.value = np.outer(kt, kt)
     ktp.value = kt.reshape(4, 1)
-    sigma = eps**2 * v
-    scale = (eps / sigma, eps / sigma, eps**2 / sigma)  # x2, e2 and u in the normalised coordinates
-    caps.value = np.array([1.0 if x is None else min((x * f) ** 2, _NO_CAP)
-                           for x, f in zip(given, scale, strict=True)])  # fmt: skip
-    if any(x is not None and not (x > 0 and math.isfinite(x)) for x in given):
-        return None, ["a cap on the set's extents is not positive: no set can meet it"]
+    caps.value = np.array([1.0 if x is None else (x * f) ** 2 for x, f in zip(given, scale, strict=True)])
     slow = min(-float(np.linalg.eigvals(A).real.max()) for A in (A1, A2))
     if not slow > 0:
         return None, ["the loop is not stable at a rho vertex"]
