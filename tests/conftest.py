@@ -50,3 +50,19 @@ def printed():
 @pytest.fixture
 def rng():
     return np.random.default_rng(20130730)
+
+
+@pytest.fixture
+def verify_json(tmp_path):
+    """``exo-design verify`` on a certificate given as a JSON document (written to a file of the test's own)."""
+    import json
+    import subprocess
+    import sys
+
+    def run(doc):
+        path = tmp_path / "verify.json"
+        path.write_text(json.dumps(doc))
+        return subprocess.run([sys.executable, "-m", "exo_design.cli", "verify", str(path)], capture_output=True,
+                              text=True)  # fmt: skip
+
+    return run

@@ -162,7 +162,7 @@ def test_the_tracking_bound_holds_under_biased_admissible_delta():
                                         coordinate=1)  # fmt: skip
 
 
-def test_the_certificate_carries_the_lmi_and_verify_rechecks_its_evidence(tmp_path):
+def test_the_certificate_carries_the_lmi_and_verify_rechecks_its_evidence(tmp_path, verify_json):
     """The `lmi` section: eps*_LMI within [1.4, the linear limit], evidence for every eps of the
     switching sequence down to Lemma 1's eps*, switches_to_certified for both proofs; `verify`
     re-checks the evidence by eigenvalues (no solver) and refuses a tampered P."""
@@ -194,12 +194,7 @@ def test_the_certificate_carries_the_lmi_and_verify_rechecks_its_evidence(tmp_pa
                               eps=0.125)  # fmt: skip
     assert worst < e125["tracking_bound"] < 100 * worst
 
-    def verify(doc):
-        bad = tmp_path / "t.json"
-        bad.write_text(json.dumps(doc))
-        return subprocess.run([sys.executable, "-m", "exo_design.cli", "verify", str(bad)], capture_output=True,
-                              text=True)  # fmt: skip
-
+    verify = verify_json
     assert verify(data).returncode == 0
     tampered = json.loads(json.dumps(data))
     P = tampered["lmi"]["evidence"][2]["P"]

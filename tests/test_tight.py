@@ -94,7 +94,7 @@ def test_the_check_needs_no_solver_and_refuses_tampering():
         assert not ok and ell == math.inf and why
 
 
-def test_verify_rechecks_the_tight_evidence_of_a_certificate(tmp_path):
+def test_verify_rechecks_the_tight_evidence_of_a_certificate(tmp_path, verify_json):
     """`exo-design verify` re-checks the guarantee's tight ellipsoids without a solver: intact it passes, a tampered
     P or level does not."""
     out = tmp_path / "paper.json"
@@ -106,12 +106,7 @@ def test_verify_rechecks_the_tight_evidence_of_a_certificate(tmp_path):
     assert all("tight" in en for en in entries) and doc["guarantee"]["ratio"] < 3.0
     assert doc["guarantee"]["x1_bound"] == pytest.approx(max(en["x1_bound"] for en in entries), rel=1e-15)
 
-    def verify(d):
-        p = tmp_path / "v.json"
-        p.write_text(json.dumps(d))
-        return subprocess.run([sys.executable, "-m", "exo_design.cli", "verify", str(p)], capture_output=True,
-                              text=True)  # fmt: skip
-
+    verify = verify_json
     assert verify(doc).returncode == 0
     bad = json.loads(json.dumps(doc))
     bad["guarantee"]["entries"][-1]["tight"]["evidence"]["P"][1][1] *= 1e-3
