@@ -210,8 +210,11 @@ def _certificate_summary(cert: object) -> list[str]:
 
 def _guarantee_summary(g: dict | None) -> str:
     """Per eps of the supervisor's path: the guaranteed bound on ||x1||, the simulated worst case, their ratio."""
-    if not g or not g.get("entries"):
+    if not g:
         return "-"
+    floor = [r for r in g.get("reasons", ()) if r.startswith("no design can keep")]
+    if not g.get("entries"):
+        return floor[0] if floor else "-"
     parts = []
     for en in g["entries"]:
         b, w, r = en.get("x1_bound"), en.get("worst_simulated"), en.get("ratio")
@@ -219,7 +222,7 @@ def _guarantee_summary(g: dict | None) -> str:
             continue
         tail = f" (simulated worst {w:.3g}, ratio {r:.3g})" if r is not None else ""
         parts.append(f"eps {en['eps']:.4g}: ||x1|| <= {b:.3g} rad{tail}")
-    return "; ".join(parts) or "-"
+    return "; ".join(parts + floor) or "-"
 
 
 def _cmd_certify(args: argparse.Namespace) -> int:

@@ -109,3 +109,23 @@ def test_check_with_the_guarantee_fails_the_shipped_designs_saying_why(tmp_path,
     assert "'clinical'" in line and ("not certified" in line or "not verified" in line), line
     doc = json.loads((tmp_path / "c.json").read_text())  # every margin a finite number (JSON has no infinity)
     assert all(all(abs(v["margin"]) < 1e3 for v in row["values"].values()) for row in doc["rows"])
+
+
+def test_the_torque_floor_bounds_every_envelope_from_below():
+    """The floor (the envelope at the equilibrium of a constant delta of norm v) is below the envelope of any verified
+    set, joint by joint, and the set's command reaches at least v / rho_max (an independent closed form)."""
+    cert = certify(load_design("clinical-tuned", [*DERIVED, "premises.tolerance=0.0"])).to_dict()
+    g = cert["guarantee"]
+    assert all(f <= t * (1 + 1e-12) for f, t in zip(g["torque_floor"], g["torque_envelope"], strict=True))
+    assert g["envelope"]["u"] >= g["v"] / 1.2 * (1 - 1e-9)  # rho_max = 1.2
+    terms, reg = cert["premises"]["evidence"]["terms"], cert["premises"]["region"]
+    by_hand = terms["Mh_row_1"] * (reg["qdd_max"] + g["v"] / 1.2) + terms["Hh_1"] * reg["qd_max"] ** 2 + terms["Gh_1"]
+    assert g["torque_floor"][0] == pytest.approx(by_hand, rel=1e-12)
+
+
+def test_the_clinical_torque_limits_cannot_be_certified_on_norm_premises():
+    """Why no design is certified for the clinical conditions: joint 1's floor is several times its 5 N m."""
+    g = certify(load_design("clinical-tuned", DERIVED)).to_dict()["guarantee"]
+    assert g["torque_floor"][0] > 5.0 * 5  # some 34 N m: ||Mh_1,:|| 4.9 kg m^2 times 0.73 + 7.24 / 1.2 rad/s^2
+    line = next(r for r in g["reasons"] if r.startswith("no design can keep"))
+    assert "joint 1" in line and "of its 5" in line

@@ -39,7 +39,7 @@ from .lmi import LmiEvidence, command_row, solve_lmi
 from .lmi_bounds import ultimate_set, worst_case_response
 from .lmi_tight import TightEvidence, solve_tight, verify_tight
 
-__all__ = ["supervisor_path", "guarantee_section"]
+__all__ = ["supervisor_path", "guarantee_section", "torque_envelope", "torque_floor"]
 
 #: At most this many eps on a supervisor's path (a longer path is cut, and the guarantee says so).
 MAX_PATH = 64
@@ -112,6 +112,10 @@ def guarantee_section(*, k: Sequence[float], l: Sequence[float], c: float, v: fl
             if tv is not None:
                 tight_given.setdefault(tv.eps, tv)
     caps = _caps(kind, region, torque_terms, u_levels)
+    floor = (torque_floor(torque_terms, region, v=v, rho_max=rho_max)
+             if kind == "derived" and region is not None and region.torque_max is not None and torque_terms is not None
+             else None)  # fmt: skip
+    floor_reasons = [] if floor is None else _floor_reasons(floor, region, v=v, rho_max=rho_max)
     entries: list[dict[str, Any]] = []
     Ps: list[np.ndarray] = []
     levels: list[float] = []
@@ -147,10 +151,12 @@ def guarantee_section(*, k: Sequence[float], l: Sequence[float], c: float, v: fl
         entry["ratio"] = best / worst if worst > 0 else None
         entries.append(entry)
     out: dict[str, Any] = {"path": list(path), "path_basis": path_basis, "premises": kind, "v": v, "gamma": gamma}
+    if floor is not None:
+        out["torque_floor"] = floor
     if missing or not entries:
         out.update(x1_bound=None, invariant=False if kind == "derived" else None, entries=entries,
                    reasons=[f"the LMI is not verified at eps = {', '.join(f'{e:.4g}' for e in missing)} of the "
-                            "supervisor's path: no guarantee"])  # fmt: skip
+                            "supervisor's path: no guarantee", *floor_reasons])  # fmt: skip
         return _finite(out)
     x1_bound = max(en["x1_bound"] for en in entries)
     if not math.isfinite(x1_bound):
@@ -199,6 +205,7 @@ def guarantee_section(*, k: Sequence[float], l: Sequence[float], c: float, v: fl
         tau = torque_envelope(torque_terms, env, region)
         ok["torque"] = all(t <= lim for t, lim in zip(tau, region.torque_max, strict=True))
         out["torque_envelope"] = tau
+        reasons.extend(floor_reasons)
         worst = max(range(len(tau)), key=lambda i: tau[i] / region.torque_max[i])
         reasons.append(f"the computed torque reaches at most {', '.join(f'{t:.3g}' for t in tau)} N m against the "
                        f"limits {', '.join(f'{x:g}' for x in region.torque_max)} (joint {worst + 1} the nearest): "
@@ -273,3 +280,30 @@ def torque_envelope(terms: Mapping[str, float], env: Mapping[str, float], region
     rate = region.qd_max + env["x2"] + env["e2"]
     return [terms[f"Mh_row_{i}"] * (region.qdd_max + env["u"]) + terms[f"Hh_{i}"] * rate**2 + terms[f"Gh_{i}"]
             for i in range(1, n + 1)]
+
+
+def torque_floor(terms: Mapping[str, float], region: Any, *, v: float, rho_max: float) -> list[float]:
+    """What :func:`torque_envelope` gives at the least command any guaranteed set holds (N m per joint).
+
+    Every invariant set that attracts the linear loop holds its equilibria. A constant delta of norm v is
+    admissible (the c and gamma terms only widen the premise), and at its equilibrium x2' = rho u + delta = 0,
+    so ||u|| = v / rho >= v / rho_max there. Whatever the gains, eps and P, the envelope is therefore at least
+    sup ||Mh_i,:|| (qdd_max + v / rho_max) + sup ||Hh_i||_F qd_max^2 + sup |Gh_i|: when that exceeds a joint's
+    limit, no design passes the torque check on these premises (they bound ||delta||, not which joints it loads).
+    """
+    n = len(region.torque_max)
+    u = v / rho_max
+    return [terms[f"Mh_row_{i}"] * (region.qdd_max + u) + terms[f"Hh_{i}"] * region.qd_max**2 + terms[f"Gh_{i}"]
+            for i in range(1, n + 1)]
+
+
+def _floor_reasons(floor: Sequence[float], region: Any, *, v: float, rho_max: float) -> list[str]:
+    """One reason when the torque floor (:func:`torque_floor`) exceeds a limit: no design can pass then."""
+    over = [i for i, (t, lim) in enumerate(zip(floor, region.torque_max, strict=True)) if t > lim]
+    if not over:
+        return []
+    i = max(over, key=lambda j: floor[j] / region.torque_max[j])
+    return [f"no design can keep the computed torque inside the limits on these premises: the command must "
+            f"cancel a constant delta of norm v = {v:.3g} (||u|| >= v / rho_max = {v / rho_max:.3g} rad/s^2 at its "
+            f"equilibrium), which asks joint {i + 1} for {floor[i]:.3g} N m of its {region.torque_max[i]:g} "
+            "(the premises bound ||delta||, not the joints it loads)"]
