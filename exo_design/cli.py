@@ -94,10 +94,14 @@ def _cmd_model(args: argparse.Namespace) -> int:
     params = None
     if args.params:
         params = load_parameters(args.params, which="printed" if args.form == "printed" else "corrected")
+    engine = {"engine": args.engine} if args.form == "links" else {}
+    if args.engine != "symbolic" and args.form != "links":
+        raise ConfigError(f"the engine is chosen for the form links only, not {args.form!r}", key="--engine")
     if args.links or args.tip or args.lock:
-        model = build_model(args.form, params, links=args.links, tip=args.tip, locked=tuple(args.lock or ()))
+        model = build_model(args.form, params, links=args.links, tip=args.tip, locked=tuple(args.lock or ()),
+                            **engine)  # fmt: skip
     else:
-        model = build_model(args.form, params)
+        model = build_model(args.form, params, **engine)
     n = model.n_joints
     for name in ("q", "qd"):
         given = getattr(args, name)
@@ -115,6 +119,11 @@ def _cmd_model(args: argparse.Namespace) -> int:
     check_finite(values, what=f"form {model.form!r} at q = {q.tolist()}", file=args.params, key="--q, --qd")
     with np.printoptions(precision=6, suppress=True, linewidth=120):
         print(f"form {model.form!r}: {model.description}")
+        if model.links is not None:
+            from .model.chain import chain_of
+
+            for note in chain_of(model.links).findings():
+                print(f"note: {note}")
         print(f"q  = {q} rad\nqd = {qd} rad/s")
         print(f"M(q) [kg m^2] =\n{values['M(q)']}")
         print(f"C(q, qd) qd [N m] = {values['C(q, qd) qd']}")
@@ -569,6 +578,9 @@ def _parser() -> argparse.ArgumentParser:
                                               "repeated)")  # fmt: skip
     s.add_argument("--qd", type=_vector, help="joint rates, rad/s (default 0.3, -0.2, 0.5, 0.1, -0.4, repeated)")
     s.add_argument("--params", help="a parameter TOML file (default: the shipped constants)")
+    s.add_argument("--engine", choices=("symbolic", "recursive"), default="symbolic",
+                   help="for the form links: the exact Lagrangian derivation (default, the audit's ground truth) or "
+                        "the recursive algorithms (RNEA, ABA; no sympy)")  # fmt: skip
     s.set_defaults(run=_cmd_model)
 
     s = sub.add_parser("links", help="link tables and URDF: export an arm as URDF")

@@ -3,11 +3,13 @@
 :func:`export_controller` generates, with casadi's ``CodeGenerator``, one C99 source and header
 from :func:`~exo_design.sim.sampled.controller_step_function`, the very Function the sampled-data
 simulations run: the discretised observer (eq. (3)), the law u = K(eps) x_hat, computed torque
-on the nominal model (``paper``), and the switching supervisor (the paper's, with the dead zone
-2 M varsigma eps of the certificate). Its single entry point::
+on the nominal model (``paper`` for the exoskeleton; for an arm named in the design's ``[arm]``,
+its recursive dynamics on the nominal chain, :mod:`exo_design.model.recursive`), and the switching
+supervisor (the paper's, with the dead zone 2 M varsigma eps of the certificate). Its single entry point::
 
-    int exo_step(const double q[5], const double q_d[5], const double qd_d[5], const double qdd_d[5],
-                 const double state[EXO_NS], double tau[5], double state_next[EXO_NS]);
+    int exo_step(const double q[EXO_NJ], const double q_d[EXO_NJ], const double qd_d[EXO_NJ],
+                 const double qdd_d[EXO_NJ], const double state[EXO_NS], double tau[EXO_NJ],
+                 double state_next[EXO_NS]);
 
 takes the measured angles and the reference, and returns the torque to apply and the next
 controller state; it uses no dynamic memory (its work arrays are on the stack, their sizes fixed
@@ -52,7 +54,8 @@ def _design_spec(design: Design, cert: Any, sample_rate: float | None, *, u_max:
         if saturate_estimates and not table:
             raise ConfigError("no LMI evidence (or v = 0): the certified region that bounds the estimates is empty",
                               key="--saturate-estimates")  # fmt: skip
-        levels = Levels(u=None if u_max is None else (float(u_max),) * 5, x1=None, x2=None, by_eps=tuple(table))
+        u = None if u_max is None else (float(u_max),) * design.joints
+        levels = Levels(u=u, x1=None, x2=None, by_eps=tuple(table))
     elif design.saturation is not None:  # the design's own anti-peaking ([controller] saturation)
         u_given, auto = design.saturation
         table = region_table(cert, design) if auto else []
@@ -89,7 +92,7 @@ def _start_text(design: Design) -> str:
             "x2_hat(0) = qd_d(0)\n(the arm at rest) in the state before the first call.")
 
 
-def generate(f: Any) -> tuple[str, str]:
+def generate(f: Any, n: int = 5) -> tuple[str, str]:
     """The C source and header of casadi Function ``f`` (named ``exo_controller_step``), with the
     ``exo_step`` wrapper appended; see the module docstring."""
     import casadi as ca
@@ -109,22 +112,25 @@ def generate(f: Any) -> tuple[str, str]:
     sz_arg, sz_res, sz_iw, sz_w = f.sz_arg(), f.sz_res(), f.sz_iw(), f.sz_w()
     src += f"""
 /* ---- exo_design: the single step function ---------------------------------------------------- */
-int exo_step(const double q[5], const double q_d[5], const double qd_d[5], const double qdd_d[5],
-             const double state[EXO_NS], double tau[5], double state_next[EXO_NS]) {{
+int exo_step(const double q[EXO_NJ], const double q_d[EXO_NJ], const double qd_d[EXO_NJ],
+             const double qdd_d[EXO_NJ], const double state[EXO_NS], double tau[EXO_NJ],
+             double state_next[EXO_NS]) {{
   const casadi_real* arg[{max(sz_arg, 5)}];
   casadi_real* res[{max(sz_res, 4)}];
   casadi_int iw[{max(sz_iw, 1)}];
   casadi_real w[{max(sz_w, 1)}];
-  casadi_real u[5], eps;
+  casadi_real u[EXO_NJ], eps;
   arg[0] = q; arg[1] = q_d; arg[2] = qd_d; arg[3] = qdd_d; arg[4] = state;
   res[0] = tau; res[1] = state_next; res[2] = u; res[3] = &eps;
   return {PREFIX}_step(arg, res, iw, w, 0);
 }}
 """
-    decl = (f"/* exo_design: one sample of the controller (see README.md); EXO_NS is the state's length. */\n"
-            f"#define EXO_NS {ns}\n"
-            "int exo_step(const double q[5], const double q_d[5], const double qd_d[5], const double qdd_d[5],\n"
-            "             const double state[EXO_NS], double tau[5], double state_next[EXO_NS]);\n")
+    decl = (f"/* exo_design: one sample of the controller (see README.md); EXO_NJ joints, EXO_NS the state's "
+            "length. */\n"
+            f"#define EXO_NJ {n}\n#define EXO_NS {ns}\n"
+            "int exo_step(const double q[EXO_NJ], const double q_d[EXO_NJ], const double qd_d[EXO_NJ],\n"
+            "             const double qdd_d[EXO_NJ], const double state[EXO_NS], double tau[EXO_NJ],\n"
+            "             double state_next[EXO_NS]);\n")
     end = '#ifdef __cplusplus\n} /* extern "C" */'
     hdr = hdr.replace(end, decl + "\n" + end, 1) if end in hdr else hdr + "\n" + decl
     if f'#include "{PREFIX}.h"' not in src:
@@ -156,27 +162,37 @@ def export_controller(design: Design, out_dir: str | Path, *, sample_rate: float
     from .model.core import build_model
     from .sim.sampled import controller_step_function
 
-    if design.joints != 5:
+    n = design.joints
+    if design.arm is not None and design.arm[0] is not None:
+        from .model.chain import load_arm
+
+        path, tip, locked = design.arm
+        arm = load_arm(path, tip=tip, locked=locked)
+        model, model_name = build_model("links", links=arm, engine="recursive"), f"{arm.name} (recursive dynamics)"
+    elif n == 5:
+        model, model_name = build_model("paper"), "paper"
+    else:
         from .errors import ConfigError
 
-        raise ConfigError(f"the C export is of the paper's five-joint controller (its model is the corrected "
-                          f"printed one); this design is for {design.joints} joints", file=design.source,
-                          key="arm.joints")  # fmt: skip
+        raise ConfigError(f"the C export needs the controller's model of the arm: this design is for {n} joints "
+                          "but names no arm (expected [arm] links = a URDF or link table)", file=design.source,
+                          key="arm.links")  # fmt: skip
     out = check_output_dir(out_dir, field="--out")
     cert = certify_cached(design)
     spec = _design_spec(design, cert, sample_rate, u_max=u_max, saturate_estimates=saturate_estimates)
-    f = controller_step_function(spec, build_model("paper"))
-    src, hdr = generate(f)
+    f = controller_step_function(spec, model)
+    src, hdr = generate(f, n)
     ns = int(f.size1_in(4))
     T0 = 1.0 / (spec.sigma * design.eps0)
     meta = {
         "exo_design_version": __version__, "design": design.to_dict(), "design_sha256": design.canonical_sha256(),
         "certificate_verdict": cert.verdict, "sample_rate": spec.sample_rate, "delay": spec.delay,
         "observer": spec.observer, "state_length": ns,
-        "state_layout": ["x1_hat (5)", "x2_hat (5)", "theta", "T"] + [f"u[k-{spec.delay - i}] (5)"
-                                                                       for i in range(spec.delay)],
-        "initial_state": [0.0] * (2 * 5) + [T0, T0] + [0.0] * (5 * spec.delay),
-        "supervisor": _supervisor_text(spec.supervisor), "nominal_model": "paper",
+        "joints": n,
+        "state_layout": [f"x1_hat ({n})", f"x2_hat ({n})", "theta", "T"] + [f"u[k-{spec.delay - i}] ({n})"
+                                                                             for i in range(spec.delay)],
+        "initial_state": [0.0] * (2 * n) + [T0, T0] + [0.0] * (n * spec.delay),
+        "supervisor": _supervisor_text(spec.supervisor), "nominal_model": model_name,
         "observer_start": design.observer_start or "zero",
         "saturation": None if spec.saturation is None else {
             "u": spec.saturation.u, "estimates_by_eps": [list(x) for x in spec.saturation.by_eps]},
@@ -186,7 +202,7 @@ def export_controller(design: Design, out_dir: str | Path, *, sample_rate: float
 Generated by exo_design {__version__} from the design `{design.name}` ({design.source}) with casadi's
 CodeGenerator: the sampled controller of `exo_design.sim.sampled` at {spec.sample_rate:g} Hz, delay
 {spec.delay} sample(s), observer discretisation "{spec.observer}", computed torque on the nominal
-model `paper`, the switching supervisor: {_supervisor_text(spec.supervisor)}. Certificate verdict of the
+model `{model_name}`, the switching supervisor: {_supervisor_text(spec.supervisor)}. Certificate verdict of the
 design: {cert.verdict}.{_start_text(design)}
 
 One function, no dynamic memory, `double` throughout (C99):
@@ -194,11 +210,11 @@ One function, no dynamic memory, `double` throughout (C99):
 ```c
 #include "exo_controller.h"
 
-double state[EXO_NS] = {{0}};          /* x1_hat, x2_hat (5 each), theta, T, then the commands in flight */
-state[10] = state[11] = {T0!r};   /* theta(0) = T(0) = 1 / (sigma eps0) */
+double state[EXO_NS] = {{0}};          /* x1_hat, x2_hat ({n} each), theta, T, then the commands in flight */
+state[{2 * n}] = state[{2 * n + 1}] = {T0!r};   /* theta(0) = T(0) = 1 / (sigma eps0) */
 
 /* every 1 / {spec.sample_rate:g} s: */
-double tau[5], next[EXO_NS];
+double tau[EXO_NJ], next[EXO_NS];
 exo_step(q_measured, q_d, qd_d, qdd_d, state, tau, next);   /* rad, rad, rad/s, rad/s^2 -> N m */
 /* apply tau; then */
 memcpy(state, next, sizeof state);

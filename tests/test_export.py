@@ -124,3 +124,60 @@ def test_the_export_of_a_tuned_design_is_the_controller_its_runs_simulate():
     sim = controller_spec(sc, cert)
     assert sim.supervisor.kind == "tracking" and sim.supervisor.eps_min == d.eps_min and sim.saturation is not None
     assert _design_spec(d, cert, None) == dataclasses.replace(sim, torque_limits=None)
+
+
+def test_the_seven_joint_arm_exports_and_its_c_step_runs_the_sampled_scenario(tmp_path):
+    """`export second-arm`: the controller with the arm's recursive dynamics inside compiles strictly, and in the
+    sampled second-arm scenario (1 kHz, one-sample delay) the compiled step equals the casadi step to 1e-12 at
+    every sample."""
+    cc = shutil.which("cc") or shutil.which("gcc")
+    assert cc is not None, "a C compiler is needed (Debian: build-essential)"
+    out = tmp_path / "arm"
+    r = subprocess.run([sys.executable, "-m", "exo_design.cli", "export", "second-arm", "--out", str(out),
+                        "--set", "implementation.delay=1", "--sample-rate", "1000"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    src = out / "exo_controller.c"
+    assert "#define EXO_NJ 7" in (out / "exo_controller.h").read_text()
+    c = subprocess.run([cc, *FLAGS, "-c", str(src), "-o", str(out / "x.o")], capture_output=True, text=True)
+    assert c.returncode == 0, c.stderr
+    so = out / "libexo.so"
+    subprocess.run([cc, *FLAGS, "-shared", "-fPIC", str(src), "-o", str(so)], check=True)
+    lib = ctypes.CDLL(str(so))
+    from exo_design.model.chain import arm_path
+
+    design = load_design("second-arm", ["implementation.delay=1"])
+    cert = _certify(design)
+    arm = build_model("links", links=arm_path("second_arm"), engine="recursive")
+    f = controller_step_function(_design_spec(design, cert, 1000.0), arm)
+    ns, n = int(f.size1_in(4)), 7
+    sc = load_scenario("second-arm", OPTS)
+    plant = plant_step_function(sc, plant_model(sc))
+    t_sym = ca.SX.sym("t")
+    ref = ca.Function("ref", [t_sym], list(reference_expressions(sc.reference, t_sym)))
+    T0 = 1.0 / (float(cert["sigma"]) * float(cert["switching"]["eps0"]))
+    q, qd = np.array(sc.q0), np.array(sc.qd0)
+    state = np.concatenate([sc.x_hat0, [T0, T0], np.zeros(n)])
+    in_flight = np.zeros(n)
+    arr = lambda x: (ctypes.c_double * len(x))(*x)  # noqa: E731
+    worst = 0.0
+    for k in range(round(sc.horizon * 1000)):
+        t = k * 1e-3
+        fault = t >= 4.0 - 1e-12
+        q_d, qd_d, qdd_d = (np.asarray(x).ravel() for x in ref(t))
+        tau, nxt = (ctypes.c_double * n)(), (ctypes.c_double * ns)()
+        assert lib.exo_step(arr(q), arr(q_d), arr(qd_d), arr(qdd_d), arr(state), tau, nxt) == 0
+        tau_c, nxt_c = np.array(tau[:]), np.array(nxt[:])
+        tau_p, nxt_p, _, _ = (np.asarray(x).ravel() for x in f(q, q_d, qd_d, qdd_d, state))
+        worst = max(worst, np.abs(tau_c - tau_p).max() / (1.0 + np.abs(tau_p).max()),
+                    np.abs(nxt_c - nxt_p).max() / (1.0 + np.abs(nxt_p).max()))  # fmt: skip
+        qn, qdn = plant(q, qd, in_flight, np.full(n, 1.2 if fault else 1.0), np.full(n, 0.5 if fault else 0.0))
+        q, qd = np.asarray(qn).ravel(), np.asarray(qdn).ravel()
+        assert np.all(np.isfinite(q)), t
+        in_flight, state = tau_c, nxt_c
+    assert worst <= 1e-12, worst
+
+
+def test_a_design_for_n_joints_without_an_arm_is_refused_in_one_line(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "exo_design.cli", "export", "paper", "--out", str(tmp_path / "x"),
+                        "--set", "arm.joints=7"], capture_output=True, text=True)  # fmt: skip
+    assert r.returncode == 2 and "arm.links" in r.stderr and r.stderr.count("\n") == 1, r.stderr

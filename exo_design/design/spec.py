@@ -183,6 +183,7 @@ class Design:
     track_bound: float | None = None
     mu_track: float | None = None
     joints: int = 5
+    arm: tuple[str | None, str | None, tuple[str, ...]] | None = None  # [arm] links (resolved path), tip, locked
     premises_kind: str = "assumed"
     region: Any = None  # exo_design.design.premises.Region, for derived premises
     plant_set: Any = None  # exo_design.design.premises.PlantSet, for derived premises
@@ -396,7 +397,7 @@ def parse_design(doc: Mapping[str, Any], *, source: str, sha256: str = "", input
     if observer_start not in (None, "zero", "measured"):
         raise ConfigError(f"expected 'zero' or 'measured', found {observer_start!r}", file=source,
                           key="controller.observer_start")  # fmt: skip
-    joints = _joints(doc.get("arm", {}), source)
+    joints, arm = _joints(doc.get("arm", {}), source)
     saturation = None
     if "saturation" in ct:
         saturation = parse_saturation(ct["saturation"], source, n=joints)
@@ -412,14 +413,15 @@ def parse_design(doc: Mapping[str, Any], *, source: str, sha256: str = "", input
         c=c, v=v, rho_min=rho_min, rho_max=rho_max, d=d, d_bounds=d_bounds, eps0=eps0, a=a, mu=mu, eps=eps,
         by=by, sample_rate=rate, delay=delay, observer=observer, dead_zone=dead_zone, eps_min=eps_min,
         saturation=saturation, observer_start=observer_start, track_bound=track_bound, mu_track=mu_track,
-        joints=joints, premises_kind=premises_kind, region=region, plant_set=plant_set, source=source,
+        joints=joints, arm=arm, premises_kind=premises_kind, region=region, plant_set=plant_set, source=source,
         sha256=sha256,
         input_text=input_text, overrides=tuple(overrides),
     )  # fmt: skip
 
 
-def _joints(arm: Mapping[str, Any], source: str) -> int:
-    """``[arm]``: the number of joints n the design is for (it enters sigma and T(eps) of Lemma 1).
+def _joints(arm: Mapping[str, Any], source: str) -> tuple[int, tuple[str | None, str | None, tuple[str, ...]] | None]:
+    """``[arm]``: the number of joints n the design is for (it enters sigma and T(eps) of Lemma 1), and the arm
+    (path, tip, locked) when ``links`` names one (the C export builds the controller's model from it).
 
     ``links`` names the arm (a URDF or link table, relative to the design file, or a shipped name:
     ``akb``, ``second_arm``) and n is its count of moving joints; ``joints`` gives n directly (and
@@ -428,6 +430,7 @@ def _joints(arm: Mapping[str, Any], source: str) -> int:
     from ..model.chain import arm_path, load_arm
 
     n = None
+    where = None
     if "links" in arm:
         text = get_string(arm, "links", file=source, where="arm")
         base = Path(source).parent if Path(source).is_file() else None
@@ -436,7 +439,8 @@ def _joints(arm: Mapping[str, Any], source: str) -> int:
             raise ConfigError(f"expected a list of joint names, found {locked!r}", file=source, key="arm.locked")
         tip = get_string(arm, "tip", file=source, where="arm", default="") or None
         try:
-            n = load_arm(arm_path(text, base=base), tip=tip, locked=tuple(locked)).n_joints
+            where = (arm_path(text, base=base), tip, tuple(locked))
+            n = load_arm(where[0], tip=tip, locked=where[2]).n_joints
         except ConfigError as exc:
             raise ConfigError(f"names an arm that cannot be used: {exc}", file=source, key="arm.links") from None
     elif "tip" in arm or "locked" in arm:
@@ -449,7 +453,7 @@ def _joints(arm: Mapping[str, Any], source: str) -> int:
         if n is not None and j != n:
             raise ConfigError(f"the arm named by links has {n} moving joints, not {j}", file=source, key="arm.joints")
         n = j
-    return 5 if n is None else n
+    return (5 if n is None else n), where
 
 
 _GAIN_PARTNERS = {"controller_poles": ("k1", "k2"), "k1": ("controller_poles",), "k2": ("controller_poles",),

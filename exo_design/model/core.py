@@ -27,7 +27,7 @@ from .links import LinkTable
 if TYPE_CHECKING:
     from .symbolic import SymbolicModel
 
-__all__ = ["Model", "build_model", "FORMS"]
+__all__ = ["Model", "build_model", "FORMS", "ENGINES"]
 
 #: The model forms :func:`build_model` knows: the explicit ones (``forms.FORM_BUILDERS``; a test
 #: holds the two lists equal), and "links" (derived). Spelled out so that the model starts without sympy.
@@ -233,6 +233,20 @@ class Model:
         """Total energy, kinetic plus potential, J (forms with a potential only)."""
         return self._eval("energy")(q, qd)
 
+    @property
+    def engine(self) -> str:
+        """"recursive" for a model of :mod:`exo_design.model.recursive`, else "symbolic"."""
+        return str(self.meta.get("engine", "symbolic"))
+
+    def torque_expression(self, q: Any, qd: Any, qdd: Any, p: Any | None = None) -> Any:
+        """The casadi expression of M(q) qdd + C(q, qd) qd + G(q) (N m), eq. (1): one RNEA pass for a recursive
+        model (O(n)), the compiled M, C and G otherwise (the closed forms' expressions, as they were audited)."""
+        pc = ca.DM(self.p) if p is None else p
+        if "rnea" in self.compiled.functions:
+            return self.function("rnea")(q, qd, qdd, pc)
+        return (ca.mtimes(self.function("inertia")(q, pc), qdd) + ca.mtimes(self.function("coriolis")(q, qd, pc), qd)
+                + self.function("gravload")(q, pc))  # fmt: skip
+
     def with_params(self, params: ParameterSet) -> Model:
         """The same compiled form with other constants bound (no recompilation)."""
         _check_params(params, self.params.names)
@@ -320,6 +334,21 @@ def _check_params(params: Any, names: tuple[str, ...]) -> None:
         raise ConfigError("parameter set does not hold the model's constants in canonical order", key="params")
 
 
+ENGINES = ("symbolic", "recursive")
+
+
+def _recursive(table: LinkTable | Chain) -> Model:
+    """A ``links`` model whose functions are the recursive algorithms of :mod:`exo_design.model.recursive`."""
+    from .recursive import recursive_functions
+
+    chain = chain_of(table)
+    key, functions = recursive_functions(chain)
+    meta = {"n_joints": chain.n_joints, "has_potential": True, "constants": [], "engine": "recursive",
+            "description": f"{chain.name}: recursive dynamics (RNEA, ABA) of the chain, in casadi"}  # fmt: skip
+    return Model(form="links", params=ParameterSet.empty(table.source), symbolic=None,
+                 compiled=CompiledModel(key=key, functions=functions, from_cache=False), links=table, meta=meta)
+
+
 def build_model(
     form: str,
     params: ParameterSet | None = None,
@@ -328,6 +357,7 @@ def build_model(
     tip: str | None = None,
     locked: tuple[str, ...] = (),
     use_cache: bool = True,
+    engine: str = "symbolic",
 ) -> Model:
     """Build a model form of eq. (1) and bind a parameter set to it.
 
@@ -350,6 +380,10 @@ def build_model(
         For a URDF file: the link the chain ends at, and the joints held at q = 0, by name.
     use_cache : bool
         Use the on-disk caches of derivations and compiled functions (default True).
+    engine : {"symbolic", "recursive"}
+        For ``"links"`` only: the Lagrangian derivation in exact arithmetic (the ground truth, for the audit),
+        or the recursive algorithms in casadi (:mod:`exo_design.model.recursive`: RNEA and ABA, O(n) per call,
+        no sympy), which the loop, the sampled controller and the C export use for any arm.
 
     Returns
     -------
@@ -368,7 +402,11 @@ def build_model(
         if params is not None:
             raise ConfigError("the 'links' form takes its numbers from the link table, not a parameter set",
                               key="params")  # fmt: skip
+        if engine not in ENGINES:
+            raise ConfigError(f"unknown engine {engine!r} (expected one of: {', '.join(ENGINES)})", key="engine")
         table = links if isinstance(links, (LinkTable, Chain)) else load_arm(links, tip=tip, locked=locked)
+        if engine == "recursive":
+            return _recursive(table)
         tag = f"links:{chain_of(table).fingerprint()}"  # the arm's every number: the key of its derivation
         quick = _explicit_quick(tag) if use_cache else None
         if quick is not None:  # compiled before: neither the polynomials nor sympy are needed
@@ -383,6 +421,8 @@ def build_model(
                      meta=meta)  # fmt: skip
     if links is not None or tip is not None or locked:
         raise ConfigError(f"a link table is only used by the 'links' form, not {form!r}", key="links")
+    if engine != "symbolic":
+        raise ConfigError(f"the engine is chosen for the 'links' form only, not {form!r}", key="engine")
     sym, compiled, meta = _explicit(form, use_cache)
     if params is None:
         params = load_parameters(which=meta["default_parameters"])

@@ -12,11 +12,19 @@ Reading (:func:`read_urdf`)
 
     The chain runs from the root link (the one no joint moves) to the ``tip`` link, which may be
     omitted when the tree does not branch (a massless link on a fixed joint, a sensor's frame, is
-    not a branch). Joints: revolute, continuous (a revolute without
-    limits), prismatic and fixed; a joint named in ``locked`` is held at q = 0; ``mimic`` is
-    refused. Each moving joint's child link needs an ``<inertial>`` whose inertia is positive
+    not a branch). Joints: revolute, continuous (a revolute without limits), prismatic and fixed; a
+    joint named in ``locked`` is held at q = 0 (``name=value``: at that value); ``mimic`` on the
+    chain is refused. Each moving joint's child link needs an ``<inertial>`` whose inertia is positive
     definite; its origin (xyz, rpy) places the centre of mass and turns the tensor into the link's
-    frame. Bodies off the chain do not enter the model and are listed in the chain's notes.
+    frame. A fixed joint's ``<axis>`` is ignored (the URDF standard's rule; ``0 0 0`` is fine there), a
+    moving joint's must be non-zero; floating and planar joints are refused.
+
+    Bodies off the chain are kept as rigid attachments of the chain link they hang from: children on
+    fixed joints, and moving joints off the chain held at 0 (or at the value ``locked`` gives them,
+    ``name=value``). Their mass, centre of mass and inertia are composed into that link exactly
+    (:func:`_compose`, the parallel-axis theorem), and one note line lists them; massless frames (a
+    sensor's, a tool point) and links fixed to the base, which do not move, are listed too. This is
+    Pinocchio's ``buildReducedModel`` with those joints locked, which the tests compare against.
 
     Two elements of the namespace ``urn:exo-design:urdf`` carry what URDF has no element for, and
     other tools skip: ``<exo:gravity xyz="0 0 -9.81"/>`` under ``<robot>`` (m/s^2 in the root
@@ -183,8 +191,10 @@ def _inertial(link: Any, el: Any, *, moving: bool, file: str) -> tuple[Fraction,
     if moving or mass > 0:
         if mass <= 0:
             raise ConfigError("a link moved by a joint needs a positive mass (kg)", file=file, key=_where(where))
-        if not ev[0] > 1e-12 * max(1.0, float(ev[-1])):
-            raise ConfigError(f"the inertia tensor is not positive definite (eigenvalues {ev.tolist()} kg m^2)",
+        scale = 1e-12 * max(1.0, float(ev[-1]))
+        if (not ev[0] > scale) if moving else ev[0] < -scale:  # a body carried rigidly may be a point mass
+            word = "positive definite" if moving else "positive semidefinite"
+            raise ConfigError(f"the inertia tensor is not {word} (eigenvalues {ev.tolist()} kg m^2)",
                               file=file, key=_where(where))  # fmt: skip
         if ev[2] - (ev[0] + ev[1]) > 1e-9 * ev[2]:
             notes.append(f"link {link.name!r}: principal moments {ev.tolist()} kg m^2 violate the triangle "
@@ -248,6 +258,147 @@ def _named(root: Any, tag: str, file: str) -> dict[str, Any]:
     return out
 
 
+_IDENTITY = ((Fraction(1), Fraction(0), Fraction(0)), (Fraction(0), Fraction(1), Fraction(0)),
+             (Fraction(0), Fraction(0), Fraction(1)))  # fmt: skip
+#: A composed constant whose exact fraction outgrows this denominator is rounded to its double (relative 1e-16):
+#: exact inputs (decimals, right angles) stay exact, and float-derived rotations do not grow without bound.
+_MAX_DENOMINATOR = 2**80
+
+
+def _tidy(x: Fraction) -> Fraction:
+    return x if x.denominator <= _MAX_DENOMINATOR else Fraction(float(x))
+
+
+def _matmul(A: Any, B: Any) -> tuple:
+    return tuple(tuple(sum((A[i][k] * B[k][j] for k in range(3)), Fraction(0)) for j in range(3)) for i in range(3))
+
+
+def _matvec(A: Any, v: Any) -> tuple:
+    return tuple(sum((A[i][k] * v[k] for k in range(3)), Fraction(0)) for i in range(3))
+
+
+def _rotation(axis: Any, angle: float) -> tuple:
+    """Rot(axis, angle) by Rodrigues, c I + s [a]x + (1 - c) a a^T (exact at multiples of pi/2)."""
+    from .chain import trig_rad
+
+    c, s_ = trig_rad(angle)
+    x, y, z = axis
+    K = ((0, -z, y), (z, 0, -x), (-y, x, 0))
+    return tuple(tuple(_tidy(c * (i == j) + s_ * K[i][j] + (1 - c) * axis[i] * axis[j]) for j in range(3))
+                 for i in range(3))  # fmt: skip
+
+
+def _locked_pose(xyz: Any, R: Any, axis: Any, jtype: str, value: float) -> tuple[tuple, tuple]:
+    """The fixed transform of a joint held at ``value`` (rad or m): (R0, p0) . motion(axis, value)."""
+    if value == 0:
+        return tuple(xyz), R
+    if jtype == "prismatic":
+        step = _matvec(R, tuple(a * exact(value) for a in axis))
+        return tuple(_tidy(p + d) for p, d in zip(xyz, step, strict=True)), R
+    return tuple(xyz), tuple(tuple(_tidy(x) for x in row) for row in _matmul(R, _rotation(axis, value)))
+
+
+def _lock_values(locked: Any, joints: dict[str, tuple[Any, Any]], file: str) -> dict[str, float]:
+    """``locked`` entries, "name" (held at 0) or "name=value" (rad or m), as {name: value}."""
+    out: dict[str, float] = {}
+    for entry in locked:
+        name, _, text = str(entry).partition("=")
+        name = name.strip()
+        if name not in joints:
+            raise ConfigError(f"joint {name!r} is not defined (joints: {', '.join(joints)})", file=file, key="locked")
+        value = 0.0
+        if text:
+            try:
+                value = float(text)
+            except ValueError:
+                value = math.nan
+            if not math.isfinite(value) or abs(value) > 1e6:
+                raise ConfigError(f"expected {name}=VALUE with a finite value within 1e6 (rad or m), found "
+                                  f"{text.strip()!r}", file=file, key="locked")  # fmt: skip
+            j = joints[name][1]
+            if j.type in ("revolute", "prismatic") and j.limit is not None:
+                lo, hi = float(j.limit.lower), float(j.limit.upper)
+                if not lo <= value <= hi:
+                    raise ConfigError(f"joint {name!r} locked at {value!r}, outside its limits [{lo!r}, {hi!r}]",
+                                      file=file, key="locked")  # fmt: skip
+        out[name] = value
+    return out
+
+
+def _limits(j: Any, el: Any, file: str) -> tuple[float, float]:
+    lo, hi = -math.inf, math.inf
+    if j.type in ("revolute", "prismatic"):
+        if j.limit is None:
+            raise ConfigError(f"a {j.type} joint needs a <limit> with lower and upper", file=file, key=_where(el))
+        lo, hi = float(j.limit.lower), float(j.limit.upper)
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+            raise ConfigError(f"expected <limit> lower < upper, found lower={lo!r}, upper={hi!r}", file=file,
+                              key=_where(el))  # fmt: skip
+    return lo, hi
+
+
+def _subtree(link: str, children: dict[str, list[str]], joints: dict[str, tuple[Any, Any]],
+             on_path: set[str]) -> list[str]:  # fmt: skip
+    """The links below ``link`` off the chain."""
+    out: list[str] = []
+    for jn in children[link]:
+        child = joints[jn][1].child
+        if child not in on_path:
+            out += [child, *_subtree(child, children, joints, set())]
+    return out
+
+
+def _attachments(link: str, children: dict[str, list[str]], joints: dict[str, tuple[Any, Any]], on_path: set[str],
+                 link_els: dict[str, Any], lock_at: dict[str, float], file: str, urdf_model: Any) -> list[tuple]:
+    """The bodies off the chain that ``link`` carries: (name, mass, com, inertia, R, p) with (R, p) their frame in
+    ``link``'s frame; moving joints among them held at their ``lock_at`` value (0 unless given)."""
+    out: list[tuple] = []
+    stack = [(jn, _IDENTITY, (Fraction(0),) * 3) for jn in children[link] if joints[jn][1].child not in on_path]
+    while stack:
+        jn, R_up, p_up = stack.pop()
+        el, j = joints[jn]
+        xyz, R = _pose(j.origin, file=file, el=el)
+        if j.type != "fixed":
+            xyz, R = _locked_pose(xyz, R, _axis(j.axis, file=file, el=el), j.type, lock_at.get(jn, 0.0))
+        R_c = tuple(tuple(_tidy(x) for x in row) for row in _matmul(R_up, R))
+        p_c = tuple(_tidy(a + b) for a, b in zip(p_up, _matvec(R_up, xyz), strict=True))
+        child_el = link_els[j.child]
+        mass, com, inertia, _ = _inertial(_read_element(urdf_model.Link, child_el, file), child_el, moving=False,
+                                          file=file)  # fmt: skip
+        out.append((j.child, mass, com, inertia, R_c, p_c))
+        stack += [(k, R_c, p_c) for k in children[j.child]]
+    return out
+
+
+def _compose(parts: list[tuple]) -> tuple[Fraction, tuple, tuple]:
+    """Mass, centre of mass and inertia about it (link frame, 6-tuple) of rigidly joined bodies (m, com, I6, R, p):
+    com = sum m_k c_k / m with c_k = p_k + R_k com_k, and I = sum R_k I_k R_k^T + m_k (|d_k|^2 E - d_k d_k^T),
+    d_k = c_k - com (the parallel-axis theorem), exactly in fractions."""
+    zero = Fraction(0)
+    mass = sum((m for m, *_ in parts), zero)
+    cs = [tuple(p[i] + sum((R[i][k] * c[k] for k in range(3)), zero) for i in range(3)) for _, c, _, R, p in parts]
+    com = (tuple(_tidy(sum((m * ck[i] for (m, *_), ck in zip(parts, cs, strict=True)), zero) / mass) for i in range(3))
+           if mass > 0 else (zero,) * 3)  # fmt: skip
+    total = [[zero] * 3 for _ in range(3)]
+    for (m, _, i6, R, _), ck in zip(parts, cs, strict=True):
+        ixx, iyy, izz, ixy, iyz, ixz = i6
+        Ic = ((ixx, ixy, ixz), (ixy, iyy, iyz), (ixz, iyz, izz))
+        IL = _matmul(_matmul(R, Ic), tuple(zip(*R, strict=True)))
+        d = [ck[i] - com[i] for i in range(3)]
+        d2 = sum((x * x for x in d), zero)
+        for a in range(3):
+            for b in range(3):
+                total[a][b] += IL[a][b] + m * ((d2 if a == b else zero) - d[a] * d[b])
+    t = [[_tidy(x) for x in row] for row in total]
+    return _tidy(mass), com, (t[0][0], t[1][1], t[2][2], t[0][1], t[1][2], t[0][2])
+
+
+def _positive_definite(i6: tuple) -> bool:
+    ixx, iyy, izz, ixy, iyz, ixz = (float(x) for x in i6)
+    ev = np.linalg.eigvalsh(np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]]))
+    return bool(ev[0] > 1e-12 * max(1.0, float(ev[-1])))
+
+
 def read_urdf(path: str | Path, *, tip: str | None = None, locked: tuple[str, ...] = ()) -> Chain:
     """Read a serial arm from a URDF file (the rules in the module docstring).
 
@@ -289,6 +440,10 @@ def read_urdf(path: str | Path, *, tip: str | None = None, locked: tuple[str, ..
     children: dict[str, list[str]] = {n: [] for n in link_els}  # link -> joint names
     for name, el in _named(root, "joint", file).items():
         jtype = el.get("type")
+        if jtype in ("floating", "planar"):
+            raise ConfigError(f"unknown or unsupported joint type {jtype!r}: a {jtype} joint has no place in a "
+                              f"fixed-base serial arm (expected one of: {', '.join(JOINT_TYPES)})", file=file,
+                              key=_where(el))  # fmt: skip
         if jtype not in JOINT_TYPES:
             raise ConfigError(f"unknown or unsupported joint type {jtype!r} (expected one of: "
                               f"{', '.join(JOINT_TYPES)})", file=file, key=_where(el))  # fmt: skip
@@ -360,16 +515,14 @@ def read_urdf(path: str | Path, *, tip: str | None = None, locked: tuple[str, ..
         at = joints[parent_of[at]][1].parent
     path_joints.reverse()
     on_path = {joints[jn][1].child for jn in path_joints} | {base}
-    for name in locked:
-        if name not in joints:
-            raise ConfigError(f"joint {name!r} is not defined (joints: {', '.join(joints)})", file=file, key="locked")
-        if name not in path_joints or joints[name][1].type == "fixed":
-            raise ConfigError(f"joint {name!r} is not a moving joint between {base!r} and {tip!r}", file=file,
-                              key="locked")  # fmt: skip
+    lock_at = _lock_values(locked, joints, file)
+    for name in lock_at:
+        if joints[name][1].type == "fixed":
+            raise ConfigError(f"joint {name!r} is fixed: only a moving joint can be locked", file=file, key="locked")
     notes: list[str] = []
-    off = sorted(n for n in link_els if n not in on_path)
-    if off:
-        notes.append(f"links off the chain {base!r} to {tip!r}, not in the model: {', '.join(off)}")
+    lumped: list[str] = []
+    frames: list[str] = []
+    static = sorted(_subtree(base, children, joints, on_path))
     bodies = []
     for jn in path_joints:
         el, j = joints[jn]
@@ -378,25 +531,41 @@ def read_urdf(path: str | Path, *, tip: str | None = None, locked: tuple[str, ..
                               file=file, key=_where(el))  # fmt: skip
         kind = {"continuous": "revolute"}.get(j.type, j.type)
         moving = kind != "fixed"
-        if jn in locked:
+        lo, hi = _limits(j, el, file)
+        xyz, R = _pose(j.origin, file=file, el=el)
+        axis = _axis(j.axis, file=file, el=el) if moving else (Fraction(1), Fraction(0), Fraction(0))
+        if jn in lock_at:
             kind = "fixed"
-        lo, hi = -math.inf, math.inf
-        if j.type in ("revolute", "prismatic"):
-            if j.limit is None:
-                raise ConfigError(f"a {j.type} joint needs a <limit> with lower and upper", file=file, key=_where(el))
-            lo, hi = float(j.limit.lower), float(j.limit.upper)
-            if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
-                raise ConfigError(f"expected <limit> lower < upper, found lower={lo!r}, upper={hi!r}", file=file,
-                                  key=_where(el))  # fmt: skip
+            xyz, R = _locked_pose(xyz, R, axis, j.type, lock_at[jn])
         link_el = link_els[j.child]
         link = _read_element(urdf_model.Link, link_el, file)
-        mass, com, inertia, more = _inertial(link, link_el, moving=moving, file=file)
+        attached = _attachments(j.child, children, joints, on_path, link_els, lock_at, file, urdf_model)
+        own = _inertial(link, link_el, moving=moving and not any(m > 0 for _, m, *_ in attached), file=file)
+        mass, com, inertia, more = own
         notes += more
-        xyz, R = _pose(j.origin, file=file, el=el)
+        if attached:
+            mass, com, inertia = _compose([(mass, com, inertia, _IDENTITY, (Fraction(0),) * 3),
+                                           *((m, c, i, Ra, pa) for _, m, c, i, Ra, pa in attached)])  # fmt: skip
+            heavy = [name for name, m, *_ in attached if m > 0]
+            frames += [name for name, m, *_ in attached if m == 0]
+            if heavy:
+                lumped.append(f"{', '.join(heavy)} into {j.child!r}")
+            if moving and not _positive_definite(inertia):
+                raise ConfigError("the inertia of the link with the bodies it carries is not positive definite",
+                                  file=file, key=_where(link_el))  # fmt: skip
         jm, gear = _actuator(el, file)
         bodies.append(Body(name=j.child, joint_name=jn, joint=kind, rotation=R, origin=xyz,  # type: ignore[arg-type]
-                           axis=_axis(j.axis, file=file, el=el), mass=mass, com=com, inertia=inertia,
+                           axis=axis, mass=mass, com=com, inertia=inertia,
                            motor_inertia=jm, gear_ratio=gear, range=(lo, hi)))  # fmt: skip
+    off_locked = sorted(n for n in lock_at if n not in path_joints)
+    if lumped:
+        at = ", ".join(f"{n} = {lock_at.get(n, 0.0):g}" for n in off_locked) if off_locked else "0"
+        notes.append(f"bodies off the chain {base!r} to {tip!r}, lumped rigidly into the chain link they hang from "
+                     f"(joints off the chain locked at {at}): {'; '.join(lumped)}")  # fmt: skip
+    if frames:
+        notes.append(f"massless frames off the chain (no dynamics): {', '.join(sorted(frames))}")
+    if static:
+        notes.append(f"links fixed to the base {base!r} off the chain (they do not move): {', '.join(static)}")
     chain = Chain(bodies=tuple(bodies), gravity=_gravity(root, file), name=root.get("name") or Path(file).stem,
                   source=file, base=base, notes=tuple(notes))  # fmt: skip
     if chain.n_joints == 0:

@@ -71,12 +71,13 @@ def plant_model(scenario: Scenario) -> Model:
 
 def _links_model(arm: tuple[str | None, str | None, tuple[str, ...]] | None,
                  perturb: tuple[tuple[str, float], ...] = ()) -> Model:  # fmt: skip
-    """The derived model of a scenario's arm (path, tip, locked), its constants scaled by ``perturb``."""
+    """The recursive model of a scenario's arm (path, tip, locked), its constants scaled by ``perturb`` (RNEA and ABA
+    in casadi, :mod:`exo_design.model.recursive`: O(n) per call, no sympy; the derivation stays the audit's)."""
     from ..model.chain import load_arm, perturbed
 
     path, tip, locked = arm if arm is not None else (None, None, ())
     table = load_arm(path, tip=tip, locked=locked)
-    return build_model("links", links=perturbed(table, perturb) if perturb else table)
+    return build_model("links", links=perturbed(table, perturb) if perturb else table, engine="recursive")
 
 
 def controller_model(scenario: Scenario) -> Model:

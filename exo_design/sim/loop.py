@@ -130,10 +130,7 @@ def build_loop(scenario: Scenario, cert: Certificate, plant: Model, controller: 
         if u_max is not None:
             u = ca.fmin(ca.fmax(u, -u_max), u_max)
         qd_hat = qd_d - xh2
-        Mh = controller.function("inertia")(q, pc)
-        Ch = controller.function("coriolis")(q, qd_hat, pc)
-        Gh = controller.function("gravload")(q, pc)
-        tau = ca.mtimes(Mh, qdd_d - u) + ca.mtimes(Ch, qd_hat) + Gh
+        tau = controller.torque_expression(q, qd_hat, qdd_d - u, pc)  # Mh (qdd_d - u) + Ch qd_hat + Gh
         if lim is not None:
             tau = ca.fmin(ca.fmax(tau, -lim), lim)
         return q_d, qd_d, x1, u, tau, eps

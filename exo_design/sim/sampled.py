@@ -172,9 +172,7 @@ def controller_step_function(spec: ControllerSpec, controller: Model) -> Any:
         u = ca.fmin(ca.fmax(u, -u_max), u_max)
     qd_hat = qd_d - r2
     pc = ca.DM(controller.p)
-    tau = (ca.mtimes(controller.function("inertia")(qm, pc), qdd_d - u)
-           + ca.mtimes(controller.function("coriolis")(qm, qd_hat, pc), qd_hat)
-           + controller.function("gravload")(qm, pc))  # fmt: skip
+    tau = controller.torque_expression(qm, qd_hat, qdd_d - u, pc)  # Mh (qdd_d - u) + Ch qd_hat + Gh
     if spec.torque_limits is not None:
         lim = ca.DM(spec.torque_limits)
         tau = ca.fmin(ca.fmax(tau, -lim), lim)
