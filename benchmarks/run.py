@@ -56,6 +56,19 @@ Campaign (issue 7):
   and of 2 worker processes, after a warm-up campaign on the same cluster; the 2-worker figure
   beside the 1-worker one (target: at least 1.7 times, and at least 4 runs per second).
 
+Scaling with the joints (issue 24, ``--only scaling``): generated chains (``exo_design.model.examples``) of
+n = 2, 3, 5, 7, 10, 14 joints, with skew axes, turned frames, full inertias and prismatic joints:
+* the forward dynamics (ABA) and the inverse dynamics (RNEA) of ``exo_design.model.recursive``, generated as C
+  by casadi and timed per call in a C harness (-O2, batches of 100 calls, the median of 2000 batches), beside
+  Pinocchio's ``aba`` and ``rnea`` on the same URDF called from Python (the anchor; it includes the binding's
+  overhead of a microsecond or so);
+* one closed-loop step (the sampled controller, whose computed torque is one RNEA pass, then one classical
+  Runge-Kutta step of the plant over 1 ms, four ABA passes) in C, beside the same Function in casadi's VM;
+* the exported controller step (``exo_step``) of ``second-arm`` in C, beside the casadi Function from Python;
+* ``exo-design simulate second-arm`` against ``simulate paper``: the integration's wall time per simulated second
+  (each command's own "wall time" line, warm caches), and the whole command;
+* the slopes of log(cost) against log(n) (1 is linear).
+
 Arm from URDF (issue 15, ``--only urdf``): the seven-joint second arm built from its URDF in a new
 process with an empty cache (parse, exact derivation, Christoffel C in the ring, translation to
 casadi), median of three, beside a warm start; target 60 s.
@@ -722,6 +735,206 @@ def bench_guarantee(quick: bool) -> list[dict]:
              "target": 0.5}]  # fmt: skip
 
 
+_C_HARNESS = r"""#define _POSIX_C_SOURCE 199309L
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+#include "fun.h"
+static int cmp(const void* a, const void* b) {
+  double x = *(const double*)a, y = *(const double*)b;
+  return (x > y) - (x < y);
+}
+int main(void) {
+  static double dt[2000];
+  static const double* arg[64];
+  static double* res[64];
+  static long long int iw[4096];
+  static double w[1 << 20];
+  static double out[16][256];
+INPUTS
+  for (int i = 0; i < NOUT; ++i) res[i] = out[i];
+  double sink = 0.0;
+  for (int b = 0; b < 2000; ++b) {
+    struct timespec t0, t1;
+    clock_gettime(CLOCK_MONOTONIC, &t0);
+    for (int k = 0; k < 100; ++k) { fun(arg, res, iw, w, 0); sink += out[0][0]; }
+    clock_gettime(CLOCK_MONOTONIC, &t1);
+    dt[b] = ((t1.tv_sec - t0.tv_sec) * 1e6 + (t1.tv_nsec - t0.tv_nsec) * 1e-3) / 100.0;
+  }
+  qsort(dt, 2000, sizeof(double), cmp);
+  printf("%.6f %g\n", dt[1000], sink);
+  return 0;
+}
+"""
+
+
+def _c_per_call(f, tmp: Path, name: str, inputs: list | None = None) -> float:
+    """Median wall time of one call of casadi Function ``f`` generated as C (-O2), in microseconds, at ``inputs``
+    (default: seeded uniform numbers in [-1, 1])."""
+    import casadi as ca
+    import numpy as np
+
+    if inputs is None:
+        rng = np.random.default_rng(0)
+        inputs = [rng.uniform(-1.0, 1.0, f.nnz_in(i)) for i in range(f.n_in())]
+    lines = []
+    for i, x in enumerate(inputs):
+        vals = ", ".join(repr(float(v)) for v in np.ravel(x)) or "0.0"
+        lines.append(f"  static const double in{i}[] = {{{vals}}};\n  arg[{i}] = in{i};")
+
+    assert f.n_in() <= 16 and f.n_out() <= 16 and max(f.nnz_in(i) for i in range(f.n_in())) <= 256
+    assert f.sz_iw() <= 4096 and f.sz_w() <= (1 << 20)
+    g = f.wrap()  # a Function named as we ask, calling f
+    g = ca.Function("fun", g.mx_in(), g.call(g.mx_in()))
+    d = tmp / name
+    d.mkdir()
+    cg = ca.CodeGenerator("fun", {"with_header": True, "casadi_real": "double", "casadi_int": "long long int"})
+    cg.add(g.expand())
+    cg.generate(str(d) + "/")
+    (d / "main.c").write_text(_C_HARNESS.replace("INPUTS", "\n".join(lines)).replace("NOUT", str(f.n_out())))
+    exe = d / "bench"
+    subprocess.run(["cc", "-O2", "-std=c99", str(d / "main.c"), str(d / "fun.c"), "-o", str(exe), "-lm"],
+                   check=True, capture_output=True)  # fmt: skip
+    return float(subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout.split()[0])
+
+
+def _loop_step(model, n: int):
+    """One sample of the closed loop on an n-joint arm: the sampled controller (paper's design for n joints), then
+    one classical Runge-Kutta step of the plant over 1 ms."""
+    import casadi as ca
+
+    from exo_design.design.spec import load_design
+    from exo_design.export import _design_spec
+    from exo_design.sim.hybrid import _certify
+    from exo_design.sim.sampled import controller_step_function
+
+    des = load_design("paper", [f"arm.joints={n}", "implementation.delay=1"])
+    ctrl = controller_step_function(_design_spec(des, _certify(des), 1000.0), model)
+    q, qd, q_d, qd_d, qdd_d = (ca.SX.sym(x, n) for x in ("q", "qd", "q_d", "qd_d", "qdd_d"))
+    st = ca.SX.sym("st", ctrl.size1_in(4))
+    tau, st_n, _, _ = ctrl(q, q_d, qd_d, qdd_d, st)
+    fd = model.function("fdyn")
+    p = ca.DM(model.p)
+    h = 1e-3
+
+    def rhs(a, b):
+        return b, fd(a, b, tau, p)
+
+    a1, b1 = rhs(q, qd)
+    a2, b2 = rhs(q + 0.5 * h * a1, qd + 0.5 * h * b1)
+    a3, b3 = rhs(q + 0.5 * h * a2, qd + 0.5 * h * b2)
+    a4, b4 = rhs(q + h * a3, qd + h * b3)
+    qn = q + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
+    qdn = qd + h / 6 * (b1 + 2 * b2 + 2 * b3 + b4)
+    return ca.Function("loop_step", [q, qd, q_d, qd_d, qdd_d, st], [qn, qdn, st_n])
+
+
+def _wall_line(cmd: list[str]) -> tuple[float, float]:
+    """(integration seconds, whole command seconds) from a simulate command's "wall time" line."""
+    import re
+
+    out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
+    line = next(x for x in out.splitlines() if x.startswith("wall time"))
+    integ = float(re.search(r"integration ([0-9.e+-]+) s", line).group(1))
+    whole = float(re.search(r"the whole command ([0-9.e+-]+) s", line).group(1))
+    return integ, whole
+
+
+def bench_scaling(quick: bool) -> list[dict]:
+    """Issue 24: the recursive dynamics over generated chains of n joints, the C step, and the 7-joint simulation."""
+    import shutil
+
+    import numpy as np
+    import pinocchio as pin
+
+    from exo_design.model.core import build_model
+    from exo_design.model.examples import example_chain, slope
+    from exo_design.model.urdf import write_urdf
+
+    out: list[dict] = []
+    rows = []
+    reps = 3 if quick else 7
+    ns = (2, 3, 5, 7, 10, 14)
+    have_cc = shutil.which("cc") is not None
+    with tempfile.TemporaryDirectory() as tmpd:
+        tmp = Path(tmpd)
+        for n in ns:
+            chain = example_chain(n)
+            model = build_model("links", links=chain, engine="recursive")
+            urdf = write_urdf(chain, tmp / f"chain{n}.urdf")
+            pm = pin.buildModelFromUrdf(str(urdf))
+            pd = pm.createData()
+            rng = np.random.default_rng(n)
+            q, v, x = (rng.uniform(-1, 1, n) for _ in range(3))
+            t_pin_aba = _median_time(lambda pm=pm, pd=pd, q=q, v=v, x=x: pin.aba(pm, pd, q, v, x), number=2000,
+                                     repeat=reps)  # fmt: skip
+            t_pin_rnea = _median_time(lambda pm=pm, pd=pd, q=q, v=v, x=x: pin.rnea(pm, pd, q, v, x), number=2000,
+                                      repeat=reps)  # fmt: skip
+            step = _loop_step(model, n)
+            args = [np.full(step.size1_in(i), 0.1) for i in range(step.n_in())]
+            t_vm = _median_time(lambda step=step, args=args: step(*args), number=200, repeat=reps)
+            row = {"n": n, "pin_aba": t_pin_aba * 1e6, "pin_rnea": t_pin_rnea * 1e6, "step_vm": t_vm * 1e6}
+            if have_cc:
+                row["aba"] = _c_per_call(model.function("fdyn"), tmp, f"aba{n}")
+                row["rnea"] = _c_per_call(model.function("rnea"), tmp, f"rnea{n}")
+                row["step"] = _c_per_call(step, tmp, f"step{n}")
+            rows.append(row)
+            if have_cc:
+                out.append({"name": f"ABA (fdyn) in C, n = {n}", "unit": "us", "value": row["aba"],
+                            "baseline": row["pin_aba"], "target": float("inf"),
+                            "baseline_name": "Pinocchio's aba from Python, same URDF"})  # fmt: skip
+                out.append({"name": f"RNEA in C, n = {n}", "unit": "us", "value": row["rnea"],
+                            "baseline": row["pin_rnea"], "target": float("inf"),
+                            "baseline_name": "Pinocchio's rnea from Python, same URDF"})  # fmt: skip
+                out.append({"name": f"closed-loop step (controller + RK4 of the plant) in C, n = {n}", "unit": "us",
+                            "value": row["step"], "baseline": row["step_vm"], "target": float("inf"),
+                            "baseline_name": "the same Function in casadi's VM, from Python"})  # fmt: skip
+        if have_cc:
+            for key, what in (("aba", "ABA in C"), ("rnea", "RNEA in C"), ("step", "the closed-loop step in C"),
+                              ("pin_aba", "Pinocchio's aba")):  # fmt: skip
+                out.append({"name": f"slope of log(cost) in log(n): {what}", "unit": "", "value": slope(rows, key),
+                            "baseline": 1.0, "target": float("inf"),
+                            "baseline_name": "linear (O(n)); a fixed cost per call lowers it"})  # fmt: skip
+            # the exported 7-joint controller step, by the same harness as the paper's (bench_sampled)
+            from exo_design.design.spec import load_design
+            from exo_design.export import _design_spec
+            from exo_design.model.chain import arm_path
+            from exo_design.sim.hybrid import _certify
+            from exo_design.sim.sampled import controller_step_function
+
+            des = load_design("second-arm", ["implementation.delay=1"])
+            arm = build_model("links", links=arm_path("second_arm"), engine="recursive")
+            f = controller_step_function(_design_spec(des, _certify(des), 1000.0), arm)
+            from exo_design.sim import load_scenario
+
+            sc = load_scenario("second-arm")
+            T0 = 1.0 / (float(_certify(des)["sigma"]) * des.eps0)
+            fargs = [np.array(sc.q0), np.array(sc.q0) + 0.05, np.full(7, 0.3), np.full(7, -0.2),
+                     np.concatenate([np.full(14, 0.01), [T0, T0], np.zeros(7)])]  # fmt: skip
+            t_c = _c_per_call(f, tmp, "second_arm_step", fargs)
+            t_py = _median_time(lambda: f(*fargs), number=200, repeat=reps)
+            out.append({"name": "exported controller step of second-arm (7 joints) in C, median", "unit": "us",
+                        "value": t_c, "baseline": t_py * 1e6, "target": 5.0,
+                        "baseline_name": "the casadi Function called from Python"})  # fmt: skip
+        # the 7-joint simulation against the paper's, each command's own timing line (warm caches)
+        cmd = [sys.executable, "-m", "exo_design.cli", "simulate"]
+        for name in ("paper", "second-arm"):
+            _wall_line([*cmd, name, "--out", str(tmp / f"{name}.nc")])  # warm every cache
+        paper, arm7 = [], []
+        for _ in range(reps):
+            paper.append(_wall_line([*cmd, "paper", "--out", str(tmp / "paper.nc")]))
+            arm7.append(_wall_line([*cmd, "second-arm", "--out", str(tmp / "second-arm.nc")]))
+    per_paper = statistics.median(p[0] for p in paper) / 20.0  # the paper scenario simulates 20 s
+    per_arm = statistics.median(a[0] for a in arm7) / 10.0  # second-arm simulates 10 s
+    out.append({"name": "simulate second-arm: integration per simulated second", "unit": "s", "value": per_arm,
+                "baseline": per_paper, "target": 3.0 * per_paper,
+                "baseline_name": "simulate paper, same run (target: 3 times it)"})  # fmt: skip
+    out.append({"name": "exo-design simulate second-arm, the whole command (warm)", "unit": "s",
+                "value": statistics.median(a[1] for a in arm7), "baseline": statistics.median(p[1] for p in paper),
+                "target": 2.0, "baseline_name": "exo-design simulate paper"})  # fmt: skip
+    return out
+
+
 def _timed(fn) -> float:
     t0 = time.perf_counter()
     fn()
@@ -736,7 +949,7 @@ def main() -> int:
               "certify": bench_certify, "premises": bench_premises, "guarantee": bench_guarantee,
               "sampled": bench_sampled,
               "simulate": bench_simulate, "simulate_cli": bench_simulate_cli, "campaign": bench_campaign,
-              "explore": bench_explore}  # fmt: skip
+              "explore": bench_explore, "scaling": bench_scaling}  # fmt: skip
     ap.add_argument("--only", nargs="+", choices=sorted([*groups, "tune"]), help="run these groups only")
     ap.add_argument("--tune-repeats", type=int, default=1, help="runs of the shipped tune (--only tune)")
     args = ap.parse_args()

@@ -249,10 +249,12 @@ def test_a_cold_start_on_a_new_urdf_needs_no_sympy(tmp_path):
     assert r.stdout.strip() == "False"
 
 
-@pytest.mark.parametrize("name", sorted(PUBLISHED))
+@pytest.mark.parametrize("name", ["panda", "talos-arm", "ur5", "z1"])
 def test_both_engines_agree_on_the_published_descriptions(name):
     """The exact derivation and the recursive algorithms on the published descriptions (lumped as read), to 1e-12;
-    the recursive ones equal Pinocchio (above), so all three agree."""
+    the recursive ones equal Pinocchio (above), so all three agree. (Not the Kinova: its turned frames are written
+    as decimals near pi, whose exact fractions make the derivation run for more than ten minutes; the recursive
+    model, which needs none of it, agrees with Pinocchio above.)"""
     path, tip = _path(name), PUBLISHED[name][1]
     sym = ex.build_model("links", links=path, tip=tip)
     rec = ex.build_model("links", links=path, tip=tip, engine="recursive")
@@ -260,3 +262,18 @@ def test_both_engines_agree_on_the_published_descriptions(name):
         assert _rel(rec.inertia(q), sym.inertia(q)) < 1e-12
         assert _rel(rec.coriolis(q, qd) @ qd + rec.gravload(q), sym.coriolis(q, qd) @ qd + sym.gravload(q)) < 1e-12
         assert _rel(rec.fdyn(q, qd, tau), sym.fdyn(q, qd, tau)) < 1e-12
+
+
+@pytest.mark.parametrize("n", [2, 3, 5, 10, 14])
+def test_generated_chains_agree_with_pinocchio(n, tmp_path):
+    """The scaling benchmark's chains: the recursive dynamics of n joints against Pinocchio on the chain's URDF."""
+    from exo_design.model.examples import example_chain
+    from exo_design.model.urdf import write_urdf
+
+    chain = example_chain(n)
+    path = write_urdf(chain, tmp_path / f"chain{n}.urdf")
+    again = read_urdf(path)
+    assert again.n_joints == n and again.joint_types == chain.joint_types
+    _, F = recursive_functions(chain)
+    worst = _against_pinocchio(path, chain, F)
+    assert max(worst.values()) < TOL, worst

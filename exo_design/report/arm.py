@@ -4,6 +4,7 @@ the model, the certificate or the run does not hold."""
 
 from __future__ import annotations
 
+import itertools
 import math
 from typing import Any
 
@@ -11,7 +12,7 @@ import numpy as np
 
 from ..fmt import fmt
 
-__all__ = ["chain_table", "n_table", "run_table"]
+__all__ = ["chain_table", "n_table", "run_table", "scaling_table"]
 
 
 def _axis(axis: Any) -> str:
@@ -59,3 +60,22 @@ def run_table(r: Any) -> str:
         f"| max ‖x₁‖ over the last 5 s | {fmt(m['max_x1_last_5s'], digits=3)} |",
         f"| peak \\|τ\\| per joint (N m; N) | {', '.join(fmt(float(v), digits=3) for v in peak)} |",
     ])  # fmt: skip
+
+
+def scaling_table(rows: list[dict[str, float]]) -> str:
+    """The recursive dynamics' cost per n (:func:`~exo_design.model.examples.scaling_rows`), with the slopes of
+    log(cost) against log(n) and the cost each joint adds (operations of ABA per added joint)."""
+    from ..model.examples import slope
+
+    out = ["| n | ABA: operations | RNEA: operations | M: operations | ABA per call (µs, casadi VM) | "
+           "RNEA per call (µs, casadi VM) |", "|---:|---:|---:|---:|---:|---:|"]  # fmt: skip
+    for r in rows:
+        out.append(f"| {r['n']} | {r['ops_aba']} | {r['ops_rnea']} | {r['ops_inertia']} | "
+                   f"{fmt(r['time_aba'] * 1e6, digits=3)} | {fmt(r['time_rnea'] * 1e6, digits=3)} |")  # fmt: skip
+    per = [(b["ops_aba"] - a["ops_aba"]) / (b["n"] - a["n"]) for a, b in itertools.pairwise(rows)]
+    out.append("")
+    out.append(f"Slopes of log(cost) against log(n): ABA operations {slope(rows, 'ops_aba'):.2f}, RNEA operations "
+               f"{slope(rows, 'ops_rnea'):.2f}, M {slope(rows, 'ops_inertia'):.2f} (n RNEA passes: O(n²)); ABA time "
+               f"{slope(rows, 'time_aba'):.2f}, RNEA time {slope(rows, 'time_rnea'):.2f}. Each added joint costs ABA "
+               f"{min(per):.0f} to {max(per):.0f} operations: linear in n, as the algorithm is.")  # fmt: skip
+    return "\n".join(out)

@@ -11,7 +11,7 @@ from .plotting import _faults, _figure
 __all__ = [
     "fig_min_eigenvalue", "fig_energy", "fig_t_minors", "fig_eps_vs_d", "fig_eps_map", "fig_linear_vs_lemma",
     "fig_tracking_all", "fig_supervisors", "fig_peaking", "fig_torque_limits", "fig_noise", "fig_saturation",
-    "fig_side_by_side",
+    "fig_side_by_side", "fig_scaling",
 ]  # fmt: skip
 
 
@@ -226,3 +226,23 @@ def fig_side_by_side(runs: dict[str, Any], track_bound: float | None = None,
         ax.legend(fontsize=7, loc="upper right")
     return fig
 
+
+
+def fig_scaling(rows: list[dict[str, float]]) -> Any:
+    """Operations and per-call time of the recursive dynamics against n (log-log), with a line of slope 1."""
+    fig = _figure(7.0, 3.0)
+    n = np.array([r["n"] for r in rows], dtype=float)
+    for k, (keys, label) in enumerate(((("ops_aba", "ops_rnea", "ops_inertia"), "operations per call"),
+                                       (("time_aba", "time_rnea"), "time per call (s, casadi VM)"))):  # fmt: skip
+        ax = fig.add_subplot(1, 2, k + 1)
+        for key in keys:
+            y = np.array([r[key] for r in rows], dtype=float)
+            ax.loglog(n, y, "o-", lw=1.0, ms=3, label={"ops_aba": "ABA", "ops_rnea": "RNEA", "ops_inertia": "M",
+                                                       "time_aba": "ABA", "time_rnea": "RNEA"}[key])  # fmt: skip
+        first = np.array([r[keys[0]] for r in rows], dtype=float)
+        ax.loglog(n, first[0] * n / n[0], color="0.6", ls="--", lw=0.8, label="slope 1")
+        ax.set_xlabel("joints n")
+        ax.set_ylabel(label)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    return fig
