@@ -150,7 +150,7 @@ def _cases(f: Path) -> list[tuple[list[str], int, str]]:
         (["simulate", "paper", "--quiet", "--set", "design=\"second-arm\""], 2, "design"),
         (["simulate", "second-arm", "--quiet", "--set", "controller.perturb={mass = 1e308}"], 2,
          "controller.perturb.mass"),
-        (["export", "second-arm", "--out", str(f / "x")], 2, "arm.joints"),
+        (["export", "paper", "--set", "arm.joints=7", "--out", str(f / "x")], 2, "arm.links"),
     ]  # fmt: skip
 
 
