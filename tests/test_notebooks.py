@@ -67,6 +67,10 @@ def test_notebooks_execute_without_errors(executed):
         nb = nbformat.read(path, as_version=4)
         errors = [o for c in nb.cells for o in c.get("outputs", []) if o.get("output_type") == "error"]
         assert not errors, name
+        # a library's warning would be typeset into the report: none may reach a cell's output
+        warned = [o.get("text", "") for c in nb.cells for o in c.get("outputs", [])
+                  if o.get("output_type") == "stream" and "Warning" in o.get("text", "")]  # fmt: skip
+        assert not warned, (name, warned)
         figures = sum("image/png" in o.get("data", {}) for c in nb.cells for o in c.get("outputs", []))
         widgets = sum("application/vnd.jupyter.widget-view+json" in o.get("data", {}) for c in nb.cells
                       for o in c.get("outputs", []))  # fmt: skip

@@ -67,14 +67,15 @@ def scaling_table(rows: list[dict[str, float]]) -> str:
     log(cost) against log(n) and the cost each joint adds (operations of ABA per added joint)."""
     from ..model.examples import slope
 
-    out = ["| n | ABA: operations | RNEA: operations | M: operations | ABA per call (µs, casadi VM) | "
-           "RNEA per call (µs, casadi VM) |", "|---:|---:|---:|---:|---:|---:|"]  # fmt: skip
+    out = ["| n | ABA (operations) | RNEA (operations) | M (operations) | ABA (µs per call) | RNEA (µs per call) |",
+           "|---:|---:|---:|---:|---:|---:|"]  # fmt: skip
     for r in rows:
         out.append(f"| {r['n']} | {r['ops_aba']} | {r['ops_rnea']} | {r['ops_inertia']} | "
                    f"{fmt(r['time_aba'] * 1e6, digits=3)} | {fmt(r['time_rnea'] * 1e6, digits=3)} |")  # fmt: skip
     per = [(b["ops_aba"] - a["ops_aba"]) / (b["n"] - a["n"]) for a, b in itertools.pairwise(rows)]
     out.append("")
-    out.append(f"Slopes of log(cost) against log(n): ABA operations {slope(rows, 'ops_aba'):.2f}, RNEA operations "
+    out.append(f"Times in casadi's virtual machine. Slopes of log(cost) against log(n): ABA operations "
+               f"{slope(rows, 'ops_aba'):.2f}, RNEA operations "
                f"{slope(rows, 'ops_rnea'):.2f}, M {slope(rows, 'ops_inertia'):.2f} (n RNEA passes: O(n²)); ABA time "
                f"{slope(rows, 'time_aba'):.2f}, RNEA time {slope(rows, 'time_rnea'):.2f}. Each added joint costs ABA "
                f"{min(per):.0f} to {max(per):.0f} operations: linear in n, as the algorithm is.")  # fmt: skip

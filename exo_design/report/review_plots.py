@@ -230,6 +230,8 @@ def fig_side_by_side(runs: dict[str, Any], track_bound: float | None = None,
 
 def fig_scaling(rows: list[dict[str, float]]) -> Any:
     """Operations and per-call time of the recursive dynamics against n (log-log), with a line of slope 1."""
+    from matplotlib.ticker import NullLocator
+
     fig = _figure(7.0, 3.0)
     n = np.array([r["n"] for r in rows], dtype=float)
     for k, (keys, label) in enumerate(((("ops_aba", "ops_rnea", "ops_inertia"), "operations per call"),
@@ -241,8 +243,9 @@ def fig_scaling(rows: list[dict[str, float]]) -> Any:
                                                        "time_aba": "ABA", "time_rnea": "RNEA"}[key])  # fmt: skip
         first = np.array([r[keys[0]] for r in rows], dtype=float)
         ax.loglog(n, first[0] * n / n[0], color="0.6", ls="--", lw=0.8, label="slope 1")
+        ax.set_xticks(n, [str(int(x)) for x in n])
+        ax.xaxis.set_minor_locator(NullLocator())
         ax.set_xlabel("joints n")
         ax.set_ylabel(label)
         ax.legend(fontsize=7)
-    fig.tight_layout()
     return fig
