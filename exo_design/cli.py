@@ -360,15 +360,11 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         design = load_design(args.design)
     bar = None
     if not args.quiet:
-        from tqdm import tqdm
-
-        bar = tqdm(total=round(scenario.horizon, 3), unit="s", desc=f"simulating {scenario.name}", file=sys.stderr,
-                   leave=False,  # the bar goes when the run ends: what stays is the result or the one-line error
-                   bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.2f}/{total:.2f} s simulated [{elapsed}]")
+        bar = _Progress(f"simulating {scenario.name}", "s", round(scenario.horizon, 3),
+                        bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.2f}/{total:.2f} s simulated [{elapsed}]")
 
         def progress(t: float, horizon: float) -> None:
-            bar.n = round(t, 3)
-            bar.refresh()
+            bar.update_to(round(t, 3))
     else:
         progress = None  # type: ignore[assignment]
     from .sim.envelope import envelope_warning
@@ -376,11 +372,13 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     note = envelope_warning(scenario, design)
     if note:
         print(note, file=sys.stderr)
+    ok = False
     try:
         result = simulate(design=design, scenario=scenario, progress=progress)
+        ok = True
     finally:
         if bar is not None:
-            bar.close()
+            bar.close(ok)
     m = dict(result.metrics)
     for line in _metrics_lines(m):
         print(line)
@@ -419,23 +417,63 @@ def _cmd_claims(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+class _Progress:
+    """Progress on standard error: a bar redrawn in place on a terminal (it goes when the command ends, so that
+    what stays is the result or the one-line error); when standard error is not a terminal (a log file, a pipe,
+    CI), one start line and one end line instead, as pip and Dask do, so that a log holds no partial lines."""
+
+    def __init__(self, desc: str, unit: str, total: float, bar_format: str | None = None) -> None:
+        self.desc, self.unit, self.total, self.n = desc, unit, total, 0.0
+        self._t0 = time.perf_counter()
+        self._bar = None
+        try:
+            tty = sys.stderr.isatty()
+        except (AttributeError, ValueError):
+            tty = False
+        if tty:
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=total, unit=unit, desc=desc, file=sys.stderr, leave=False, bar_format=bar_format)
+        else:
+            print(f"{desc}: started (total {_fmt_total(total)} {unit})", file=sys.stderr, flush=True)
+
+    def update_to(self, n: float, total: float | None = None) -> None:
+        """The count reached (and the total, when it changes)."""
+        self.n = n
+        if total is not None:
+            self.total = total
+        if self._bar is not None:
+            self._bar.total = self.total
+            self._bar.n = n
+            self._bar.refresh()
+
+    def close(self, ok: bool = True) -> None:
+        """Remove the bar, or print the end line (on success: a failure's one line is its error)."""
+        if self._bar is not None:
+            self._bar.close()
+            return
+        if ok:
+            print(f"{self.desc}: done, {_fmt_total(self.n)} of {_fmt_total(self.total)} {self.unit} in "
+                  f"{time.perf_counter() - self._t0:.3g} s", file=sys.stderr, flush=True)  # fmt: skip
+
+
+def _fmt_total(x: float) -> str:
+    return str(int(x)) if float(x).is_integer() else f"{x:g}"
+
+
 @contextlib.contextmanager
 def _counter(desc: str, unit: str, total: int, quiet: bool) -> Iterator[Callable[[int, int], None]]:
-    """A progress bar on standard error counting ``unit``s, and its callback progress(done, total); the bar goes
-    when the command ends (the one line left is the result or the error)."""
-    from tqdm import tqdm
-
-    bar = tqdm(total=total, unit=unit, desc=desc, file=sys.stderr, disable=quiet, leave=False)
-
-    def progress(done: int, total: int) -> None:
-        bar.total = total
-        bar.n = done
-        bar.refresh()
-
+    """Progress on standard error counting ``unit``s (:class:`_Progress`), and its callback progress(done, total)."""
+    if quiet:
+        yield lambda done, total: None
+        return
+    bar = _Progress(desc, unit, total)
+    ok = False
     try:
-        yield progress
+        yield lambda done, total: bar.update_to(done, total)
+        ok = True
     finally:
-        bar.close()
+        bar.close(ok)
 
 
 def _cmd_campaign(args: argparse.Namespace) -> int:
