@@ -1,6 +1,7 @@
 # exo_design: the chain from a fresh clone to the test suite and the PDF report.
 #   make test     set up .venv and run the whole test suite
 #   make report   set up .venv and the TeX packages, then build reports/design_report.pdf
+#   make docs     set up .venv and build the documentation site in docs/_build/html
 #   make bench    speed benchmarks (medians, side by side with their baselines)
 #   make explore  open the interactive design explorer (notebooks/explore.py) in JupyterLab
 #   make lint     ruff
@@ -19,18 +20,18 @@ NOTEBOOKS := $(wildcard notebooks/[0-9][0-9]_*.py)
 PIPFILTER := { grep -v "^WARNING: Location 'file://" || true; }
 PACKAGE_FILES := $(shell find exo_design -name '*.py' -o -name '*.toml' -o -name '*.j2' -o -name '*.json' -o -name '*.urdf' 2>/dev/null)
 
-.PHONY: all venv test report bench lint clean tex help explore FORCE
+.PHONY: all venv test report bench lint clean tex help explore docs FORCE
 .DEFAULT_GOAL := help
 
 help:
-	@sed -n '2,8p' Makefile | sed 's/^# //'
+	@sed -n '2,9p' Makefile | sed 's/^# //'
 
 # The virtual environment: created once, reinstalled when pyproject.toml changes.
 $(STAMP): pyproject.toml
 	@if [ ! -x $(PY) ]; then echo "==> Creating the virtual environment in $(VENV)"; $(PYTHON) -m venv $(VENV); fi
 	@echo "==> Installing exo_design and its dependencies into $(VENV) (pip; a minute or two the first time)"
 	@set -o pipefail; $(PY) -m pip install --quiet --disable-pip-version-check --upgrade pip 2>&1 | $(PIPFILTER)
-	@set -o pipefail; $(PY) -m pip install --quiet --disable-pip-version-check -e '.[notebooks,test]' 2>&1 | $(PIPFILTER)
+	@set -o pipefail; $(PY) -m pip install --quiet --disable-pip-version-check -e '.[notebooks,test,docs]' 2>&1 | $(PIPFILTER)
 	@touch $@
 	@echo "==> $(VENV) is ready"
 
@@ -44,8 +45,15 @@ test: $(STAMP)
 	@echo "==> Running the test suite (pytest)"
 	@$(PY) -m pytest -q
 
+# The documentation site (Sphinx with MyST; offline, warnings are errors). The CLI reference is generated from
+# the argparse parser at every build (docs/_ext/cli_reference.py).
+docs: $(STAMP)
+	@echo "==> Building the documentation (Sphinx, warnings as errors) into docs/_build/html"
+	@$(VENV)/bin/sphinx-build -q -W --keep-going -b html docs docs/_build/html
+	@echo "==> Documentation ready: docs/_build/html/index.html"
+
 lint: $(STAMP)
-	@$(VENV)/bin/ruff check exo_design tests notebooks benchmarks
+	@$(VENV)/bin/ruff check exo_design tests notebooks benchmarks docs
 
 bench: $(STAMP)
 	@echo "==> Running the benchmarks (medians beside their baselines; what each measures: benchmarks/run.py)"
@@ -153,5 +161,5 @@ explore: $(STAMP)
 
 clean:
 	rm -rf $(VENV) $(REPORTS)/build $(REPORTS)/runs $(REPORTS)/latex $(REPORTS)/*.pdf $(REPORTS)/*.md $(REPORTS)/*.json \
-	  .pytest_cache .ruff_cache .hypothesis
+	  .pytest_cache .ruff_cache .hypothesis docs/_build docs/_generated
 	find . -name __pycache__ -type d -prune -exec rm -rf {} +

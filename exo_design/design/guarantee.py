@@ -288,7 +288,7 @@ def torque_floor(terms: Mapping[str, float], region: Any, *, v: float, rho_max: 
     Every invariant set that attracts the linear loop holds its equilibria. A constant delta of norm v is
     admissible (the c and gamma terms only widen the premise), and at its equilibrium x2' = rho u + delta = 0,
     so ||u|| = v / rho >= v / rho_max there. Whatever the gains, eps and P, the envelope is therefore at least
-    sup ||Mh_i,:|| (qdd_max + v / rho_max) + sup ||Hh_i||_F qd_max^2 + sup |Gh_i|: when that exceeds a joint's
+    ``sup ||Mh_i,:|| (qdd_max + v / rho_max) + sup ||Hh_i||_F qd_max^2 + sup |Gh_i|``: when that exceeds a joint's
     limit, no design passes the torque check on these premises (they bound ||delta||, not which joints it loads).
     """
     n = len(region.torque_max)
