@@ -134,6 +134,19 @@ def _cmd_model(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+#: The file kinds ``exo-design schema`` describes.
+SCHEMA_KINDS = ("design",)
+
+
+def _cmd_schema(args: argparse.Namespace) -> int:
+    import json
+
+    from .design.schema import design_schema
+
+    print(json.dumps({"design": design_schema}[args.kind](), indent=2))
+    return EXIT_OK
+
+
 def _cmd_tables(args: argparse.Namespace) -> int:
     from .report.tables import write_model_tables
 
@@ -629,6 +642,10 @@ def _parser() -> argparse.ArgumentParser:
     e.add_argument("--tip", metavar="LINK", help="URDF input: the link the chain ends at")
     e.add_argument("--lock", action="append", metavar="JOINT", help="URDF input: hold this joint at q = 0")
     e.set_defaults(run=_cmd_links)
+
+    s = sub.add_parser("schema", help="print the JSON Schema (draft 2020-12) of a file kind")
+    s.add_argument("kind", choices=SCHEMA_KINDS, help="the file kind")
+    s.set_defaults(run=_cmd_schema)
 
     s = sub.add_parser("forms", help="list the model forms")
     s.set_defaults(run=_cmd_forms)

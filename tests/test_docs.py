@@ -44,6 +44,8 @@ def test_the_site_builds_without_a_warning_and_lists_every_subcommand(tmp_path):
     cli = (out / "_generated" / "cli.html").read_text()
     for name in names:
         assert f"exo-design {name}" in cli, name
+    fmt = (out / "_generated" / "design-format.html").read_text()
+    assert "rho_min" in fmt and "design.schema.json" in fmt  # the field table and the editor's how-to
     api = (out / "api.html").read_text()
     assert "build_model" in api and "read_urdf" in api and "recursive_functions" in api
 

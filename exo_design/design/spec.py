@@ -59,8 +59,9 @@ from ..config import (
 )
 from ..errors import ConfigError
 
-__all__ = ["Design", "LIMITS", "PROOFS", "load_design", "parse_design", "parse_design_text", "shipped_designs",
-           "apply_overrides", "set_fields", "parse_saturation", "SATURATION_MAX"]  # fmt: skip
+__all__ = ["Design", "LIMITS", "PROOFS", "SECTIONS", "REQUIRED_SECTIONS", "OPTIONAL_SECTIONS", "load_design",
+           "parse_design", "parse_design_text", "shipped_designs", "apply_overrides", "set_fields", "parse_saturation",
+           "SATURATION_MAX"]  # fmt: skip
 
 # (low, high): the documented ranges of the design's numbers (README, "Limits").
 LIMITS: dict[str, tuple[float, float]] = {
@@ -83,7 +84,9 @@ LIMITS: dict[str, tuple[float, float]] = {
     "controller.mu_track": (0.0, 1e9),
 }
 
-_SECTIONS = {
+#: Each section's (required, optional) keys: what the loader accepts, and the JSON Schema's properties
+#: (:mod:`exo_design.design.schema`).
+SECTIONS: dict[str, tuple[set[str], set[str]]] = {
     "about": (set(), {"name", "rationale"}),
     "gains": (set(), {"controller_poles", "k1", "k2", "observer_poles", "l1", "l2"}),
     "uncertainty": ({"c", "v", "rho_min", "rho_max"}, set()),
@@ -97,6 +100,9 @@ _SECTIONS = {
                          "x2_max", "e2_max", "tolerance", "friction", "initial_x1", "initial_x2", "initial_e2",
                          "torque_max"}),
 }
+#: The sections a design must have, and those it may have.
+REQUIRED_SECTIONS = frozenset({"gains", "uncertainty", "lyapunov", "switching"})
+OPTIONAL_SECTIONS = frozenset({"about", "check", "implementation", "controller", "arm", "premises"})
 #: The most joints a design may be for (the model's limit, :data:`exo_design.model.urdf.MAX_BODIES`).
 MAX_JOINTS = 64
 #: The observer discretisations of ``[implementation] observer`` (:mod:`exo_design.design.sampled`).
@@ -319,10 +325,8 @@ def parse_design(doc: Mapping[str, Any], *, source: str, sha256: str = "", input
     ConfigError
         Naming ``source`` and the field, for every invalid or missing entry.
     """
-    required = {"gains", "uncertainty", "lyapunov", "switching"}
-    check_keys(doc, file=source, where="", required=required,
-               optional={"about", "check", "implementation", "controller", "arm", "premises"})  # fmt: skip
-    for section, (req, opt) in _SECTIONS.items():
+    check_keys(doc, file=source, where="", required=REQUIRED_SECTIONS, optional=OPTIONAL_SECTIONS)
+    for section, (req, opt) in SECTIONS.items():
         if section in doc:
             check_keys(doc[section], file=source, where=section, required=req, optional=opt)
     g = doc["gains"]
@@ -507,7 +511,7 @@ def set_fields(
 
 def apply_overrides(doc: Mapping[str, Any], overrides: Iterable[str], *, source: str) -> dict[str, Any]:
     """:func:`set_fields` for design files (the sections of the design layout)."""
-    return set_fields(doc, overrides, source=source, sections=_SECTIONS, partners=_GAIN_PARTNERS)
+    return set_fields(doc, overrides, source=source, sections=SECTIONS, partners=_GAIN_PARTNERS)
 
 
 #: The largest magnitude of a saturation level on u (rad/s^2) a design or scenario may give.

@@ -1,0 +1,115 @@
+"""JSON Schemas (draft 2020-12) of the design file, generated from the tables the loader checks against.
+
+:func:`design_schema` reads the loader's own tables, :data:`~exo_design.design.spec.SECTIONS` (which keys each
+section requires and allows), :data:`~exo_design.design.spec.LIMITS` (the ranges of the design's numbers) and
+:data:`~exo_design.design.premises.REGION_LIMITS` (those of ``[premises]``), and adds the type of each field from
+:data:`FIELD_TYPES`. A test holds :data:`FIELD_TYPES` to exactly the keys of the sections, so that a field the
+loader learns cannot be missing from the schema. Editors validate and complete TOML with it (Taplo, "Even Better
+TOML": ``#:schema ./design.schema.json`` on a file's first line, or a ``[[rule]]`` in ``.taplo.toml``); the
+loader stays the authority on what the schema cannot say (a conjugate pair of poles, rho_max >= rho_min).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+__all__ = ["design_schema", "FIELD_TYPES", "DIALECT"]
+
+DIALECT = "https://json-schema.org/draft/2020-12/schema"
+
+_NUMBER = {"type": "number"}
+_POLE = {"anyOf": [{"type": "number"}, {"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2}]}
+
+
+def _range(name: str, table: dict[str, tuple[float, float]], *, exclusive_low: bool = False,
+           unit: str = "") -> dict[str, Any]:  # fmt: skip
+    lo, hi = table[name]
+    out: dict[str, Any] = {"type": "number", "maximum": hi}
+    out["exclusiveMinimum" if exclusive_low else "minimum"] = lo
+    if unit:
+        out["description"] = unit
+    return out
+
+
+def _numbers(item: dict[str, Any], *, min_items: int = 1) -> dict[str, Any]:
+    return {"type": "array", "items": item, "minItems": min_items}
+
+
+def _types() -> dict[str, dict[str, Any]]:
+    from .premises import PREMISE_KINDS, REGION_LIMITS
+    from .spec import LIMITS, MAX_JOINTS, OBSERVERS, PROOFS
+
+    pole = {"type": "array", "items": _POLE, "minItems": 2, "maxItems": 2,
+            "description": "two poles, 1/s at eps = 1: a number or [re, im] (a conjugate pair)"}  # fmt: skip
+    gain = {"type": "number", "description": f"|value| in [{LIMITS['gain'][0]:g}, {LIMITS['gain'][1]:g}]"}
+    R = REGION_LIMITS
+    level = {"type": "number", "exclusiveMinimum": 0, "description": "rad/s^2"}
+    return {
+        "about.name": {"type": "string"},
+        "about.rationale": {"type": "string"},
+        "gains.controller_poles": pole,
+        "gains.observer_poles": pole,
+        **{f"gains.{k}": gain for k in ("k1", "k2", "l1", "l2")},
+        "uncertainty.c": _range("uncertainty.c", LIMITS, unit="Assumption 1: ||delta|| <= c (||x1|| + ||x2||) + v"),
+        "uncertainty.v": _range("uncertainty.v", LIMITS),
+        "uncertainty.rho_min": _range("uncertainty.rho_min", LIMITS, unit="Assumption 2: rho(t) >= rho_min > 0"),
+        "uncertainty.rho_max": _range("uncertainty.rho_max", LIMITS),
+        "lyapunov.d": {"anyOf": [_range("lyapunov.d", LIMITS), {"const": "optimize"}]},
+        "lyapunov.d_bounds": {"type": "array", "items": _range("lyapunov.d", LIMITS), "minItems": 2, "maxItems": 2},
+        "switching.eps0": _range("switching.eps0", LIMITS),
+        "switching.a": _range("switching.a", LIMITS),
+        "switching.mu": _range("switching.mu", LIMITS),
+        "check.eps": _range("check.eps", LIMITS),
+        "check.by": {"enum": list(PROOFS)},
+        "implementation.sample_rate": _range("implementation.sample_rate", LIMITS, unit="Hz"),
+        "implementation.delay": {"type": "integer", "minimum": LIMITS["implementation.delay"][0],
+                                 "maximum": LIMITS["implementation.delay"][1], "description": "whole samples"},
+        "implementation.observer": {"enum": list(OBSERVERS)},
+        "controller.dead_zone": _range("controller.dead_zone", LIMITS, unit="rad"),
+        "controller.eps_min": _range("controller.eps_min", LIMITS),
+        "controller.saturation": {"anyOf": [
+            {"const": "auto"}, level, _numbers(level),
+            {"type": "object", "additionalProperties": False,
+             "properties": {"u": {"anyOf": [level, _numbers(level)]}, "estimates": {"enum": ["auto", "none"]}}}]},
+        "controller.observer_start": {"enum": ["zero", "measured"]},
+        "controller.track_bound": _range("controller.track_bound", LIMITS, exclusive_low=True, unit="rad"),
+        "controller.mu_track": _range("controller.mu_track", LIMITS, exclusive_low=True),
+        "arm.links": {"type": "string", "description": "a shipped arm's name, a URDF or a link table"},
+        "arm.tip": {"type": "string"},
+        "arm.locked": {"type": "array", "items": {"type": "string"}},
+        "arm.joints": {"type": "integer", "minimum": 1, "maximum": MAX_JOINTS},
+        "premises.kind": {"enum": list(PREMISE_KINDS)},
+        "premises.conditions": {"type": "string"},
+        "premises.plant": {"enum": ["full", "paper"]},
+        "premises.controller": {"enum": ["full", "paper"]},
+        "premises.q_min": _numbers(_range("q", R, unit="rad")),
+        "premises.q_max": _numbers(_range("q", R, unit="rad")),
+        **{f"premises.{k}": _range(k, R) for k in ("qd_max", "qdd_max", "x1_max", "x2_max", "e2_max", "tolerance",
+                                                   "friction", "initial_x1", "initial_x2", "initial_e2")},
+        "premises.torque_max": _numbers(_range("torque_max", R, exclusive_low=True, unit="N m")),
+    }
+
+
+#: The JSON Schema of each field, "section.key" (filled on first use: the tables live in the loader's modules).
+FIELD_TYPES: dict[str, dict[str, Any]] = {}
+
+
+def design_schema() -> dict[str, Any]:
+    """The design file's JSON Schema (draft 2020-12)."""
+    from .spec import OPTIONAL_SECTIONS, REQUIRED_SECTIONS, SECTIONS
+
+    if not FIELD_TYPES:
+        FIELD_TYPES.update(_types())
+    props: dict[str, Any] = {}
+    for section, (required, optional) in SECTIONS.items():
+        keys = sorted(required | optional)
+        props[section] = {"type": "object", "additionalProperties": False,
+                          "properties": {k: FIELD_TYPES[f"{section}.{k}"] for k in keys}}  # fmt: skip
+        if required:
+            props[section]["required"] = sorted(required)
+    return {"$schema": DIALECT, "$id": "urn:exo-design:schema:design", "title": "exo_design design file",
+            "description": "A controller design: gains, Assumption 1-2's bounds, the Lyapunov weight, the switching "
+                           "law, and optionally the operating eps, the implementation, the controller's extras, the "
+                           "arm and the premises (exo_design.design.spec).",
+            "type": "object", "additionalProperties": False, "required": sorted(REQUIRED_SECTIONS),
+            "properties": {k: props[k] for k in sorted(REQUIRED_SECTIONS | OPTIONAL_SECTIONS)}}  # fmt: skip
