@@ -42,6 +42,7 @@ tex:
 
 test: $(STAMP)
 	@$(MAKE) --no-print-directory tex
+	@tools/ensure_chromium.sh || echo "==> No browser: the explorer's browser test will be skipped, and say why"
 	@echo "==> Running the test suite (pytest)"
 	@$(PY) -m pytest -q
 
