@@ -66,3 +66,21 @@ def verify_json(tmp_path):
                               text=True)  # fmt: skip
 
     return run
+
+
+def pin_configuration(model, q: np.ndarray) -> np.ndarray:
+    """Pinocchio's configuration vector of joint angles q (a continuous joint is (cos q, sin q))."""
+    out: list[float] = []
+    for joint, qi in zip(model.joints[1:], q, strict=True):
+        out += [np.cos(qi), np.sin(qi)] if joint.nq == 2 else [qi]
+    return np.array(out)
+
+
+def random_states(chain, count: int = 50, seed: int = 0):
+    """``count`` seeded states (q within the joints' ranges, qd, qdd, tau) of a chain's moving joints."""
+    rng = np.random.default_rng(seed)
+    for _ in range(count):
+        q = np.array([rng.uniform(*b.range) if np.isfinite(b.range).all() else rng.uniform(-np.pi, np.pi)
+                      for b in (chain.bodies[i] for i in chain.moving)])  # fmt: skip
+        n = chain.n_joints
+        yield q, rng.uniform(-2.0, 2.0, n), rng.uniform(-3.0, 3.0, n), rng.uniform(-5.0, 5.0, n)

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin  # a test extra
 import pytest
-from conftest import REPO
+from conftest import REPO, pin_configuration, random_states
 
 import exo_design as ex
 from exo_design import ConfigError
@@ -61,22 +61,6 @@ def _reduced(path: Path, chain) -> tuple:
     return model, model.createData()
 
 
-def _pin_q(model, q: np.ndarray) -> np.ndarray:
-    out: list[float] = []
-    for joint, qi in zip(model.joints[1:], q, strict=True):
-        out += [np.cos(qi), np.sin(qi)] if joint.nq == 2 else [qi]
-    return np.array(out)
-
-
-def _states(chain, count: int = 50, seed: int = 0):
-    rng = np.random.default_rng(seed)
-    for _ in range(count):
-        q = np.array([rng.uniform(*b.range) if np.isfinite(b.range).all() else rng.uniform(-np.pi, np.pi)
-                      for b in (chain.bodies[i] for i in chain.moving)])  # fmt: skip
-        n = chain.n_joints
-        yield q, rng.uniform(-2.0, 2.0, n), rng.uniform(-3.0, 3.0, n), rng.uniform(-5.0, 5.0, n)
-
-
 def _rel(a, b) -> float:
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     return float(np.abs(a - b).max() / max(1.0, np.abs(b).max()))
@@ -86,8 +70,8 @@ def _against_pinocchio(path: Path, chain, F) -> dict[str, float]:
     """The worst relative differences of M, C qd + G, G, RNEA, ABA and the Coriolis matrix at 50 random states."""
     pm, pd = _reduced(path, chain)
     worst: dict[str, float] = {}
-    for q, qd, qdd, tau in _states(chain):
-        qp = _pin_q(pm, q)
+    for q, qd, qdd, tau in random_states(chain):
+        qp = pin_configuration(pm, q)
         Mp = pin.crba(pm, pd, qp)
         Mp = np.triu(Mp) + np.triu(Mp, 1).T
         M = np.array(F["inertia"](q, []))
@@ -208,7 +192,7 @@ def test_the_recursive_dynamics_equal_the_symbolic_derivation(which):
         "links", links=SECOND, engine="recursive")
     assert rec.engine == "recursive" and sym.engine == "symbolic" and rec.n_joints == sym.n_joints
     chain = chain_of(sym.links)
-    for q, qd, _, tau in _states(chain):
+    for q, qd, _, tau in random_states(chain):
         assert _rel(rec.inertia(q), sym.inertia(q)) < 1e-12
         assert _rel(rec.coriolis(q, qd), sym.coriolis(q, qd)) < 1e-12
         assert _rel(rec.gravload(q), sym.gravload(q)) < 1e-12
@@ -226,7 +210,7 @@ def test_the_recursive_model_passes_the_invariants():
     model = ex.build_model("links", links=SECOND, engine="recursive")
     chain = chain_of(model.links)
     h = 1e-6
-    for q, qd, _, _ in _states(chain, 10, seed=4):
+    for q, qd, _, _ in random_states(chain, 10, seed=4):
         M = model.inertia(q)
         assert np.allclose(M, M.T, rtol=0, atol=1e-14) and np.linalg.eigvalsh(M)[0] > 0
         Md = (model.inertia(q + h * qd) - model.inertia(q - h * qd)) / (2 * h)
@@ -258,7 +242,7 @@ def test_both_engines_agree_on_the_published_descriptions(name):
     path, tip = _path(name), PUBLISHED[name][1]
     sym = ex.build_model("links", links=path, tip=tip)
     rec = ex.build_model("links", links=path, tip=tip, engine="recursive")
-    for q, qd, _, tau in _states(chain_of(sym.links), 20, seed=2):
+    for q, qd, _, tau in random_states(chain_of(sym.links), 20, seed=2):
         assert _rel(rec.inertia(q), sym.inertia(q)) < 1e-12
         assert _rel(rec.coriolis(q, qd) @ qd + rec.gravload(q), sym.coriolis(q, qd) @ qd + sym.gravload(q)) < 1e-12
         assert _rel(rec.fdyn(q, qd, tau), sym.fdyn(q, qd, tau)) < 1e-12

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin  # a test extra (pyproject [test]), installed by make test: its absence is a failure
 import pytest
-from conftest import REPO
+from conftest import REPO, pin_configuration, random_states
 
 import exo_design as ex
 from exo_design import ConfigError
@@ -52,22 +52,6 @@ def _pinocchio(path: Path, chain):
     return model, model.createData()
 
 
-def _pin_q(model, q: np.ndarray) -> np.ndarray:
-    """Pinocchio's configuration of joint angles (a continuous joint is (cos q, sin q))."""
-    out: list[float] = []
-    for joint, qi in zip(model.joints[1:], q, strict=True):
-        out += [np.cos(qi), np.sin(qi)] if joint.nq == 2 else [qi]
-    return np.array(out)
-
-
-def _states(chain, count: int = 50, seed: int = 0):
-    rng = np.random.default_rng(seed)
-    for _ in range(count):
-        q = np.array([rng.uniform(*b.range) if np.isfinite(b.range).all() else rng.uniform(-np.pi, np.pi)
-                      for b in (chain.bodies[i] for i in chain.moving)])  # fmt: skip
-        yield q, rng.uniform(-2.0, 2.0, chain.n_joints)
-
-
 @pytest.mark.parametrize("which", ["shipped", "second"])
 def test_model_agrees_with_pinocchio_at_50_random_states(which, akb_urdf, second):
     if which == "shipped":
@@ -78,8 +62,8 @@ def test_model_agrees_with_pinocchio_at_50_random_states(which, akb_urdf, second
     pm, pd = _pinocchio(path, chain)
     assert pm.nv == model.n_joints == chain.n_joints
     worst = {"M": 0.0, "h": 0.0, "G": 0.0}
-    for q, qd in _states(chain):
-        qp = _pin_q(pm, q)
+    for q, qd, _, _ in random_states(chain):
+        qp = pin_configuration(pm, q)
         Mp = pin.crba(pm, pd, qp)
         Mp = np.triu(Mp) + np.triu(Mp, 1).T  # crba fills the upper triangle
         h_pin = pin.rnea(pm, pd, qp, qd, np.zeros(pm.nv))  # C qd + G: zero acceleration
@@ -113,7 +97,7 @@ def test_exported_urdf_derives_the_table_model(tmp_path, akb_urdf):
     assert all(p_table.M[a][b] == p_urdf.M[a][b] for a in range(n) for b in range(n))
     assert all(p_table.G[a] == p_urdf.G[a] for a in range(n))
     m_table, m_urdf = ex.build_model("links"), ex.build_model("links", links=akb_urdf)
-    for q, qd in _states(chain, 20, seed=3):
+    for q, qd, _, _ in random_states(chain, 20, seed=3):
         assert np.abs(m_table.inertia(q) - m_urdf.inertia(q)).max() < 1e-12
         assert np.abs(m_table.coriolis(q, qd) - m_urdf.coriolis(q, qd)).max() < 1e-12
         assert np.abs(m_table.gravload(q) - m_urdf.gravload(q)).max() < 1e-12
