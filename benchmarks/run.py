@@ -800,13 +800,13 @@ def _c_per_call(f, tmp: Path, name: str, inputs: list | None = None) -> float:
 
 def _loop_step(model, n: int):
     """One sample of the closed loop on an n-joint arm: the sampled controller (paper's design for n joints), then
-    one classical Runge-Kutta step of the plant over 1 ms."""
+    the plant over 1 ms by the sampled loop's own Runge-Kutta steps."""
     import casadi as ca
 
     from exo_design.design.spec import load_design
     from exo_design.export import _design_spec
     from exo_design.sim.hybrid import _certify
-    from exo_design.sim.sampled import controller_step_function
+    from exo_design.sim.sampled import controller_step_function, rk4_interval
 
     des = load_design("paper", [f"arm.joints={n}", "implementation.delay=1"])
     ctrl = controller_step_function(_design_spec(des, _certify(des), 1000.0), model)
@@ -815,17 +815,7 @@ def _loop_step(model, n: int):
     tau, st_n, _, _ = ctrl(q, q_d, qd_d, qdd_d, st)
     fd = model.function("fdyn")
     p = ca.DM(model.p)
-    h = 1e-3
-
-    def rhs(a, b):
-        return b, fd(a, b, tau, p)
-
-    a1, b1 = rhs(q, qd)
-    a2, b2 = rhs(q + 0.5 * h * a1, qd + 0.5 * h * b1)
-    a3, b3 = rhs(q + 0.5 * h * a2, qd + 0.5 * h * b2)
-    a4, b4 = rhs(q + h * a3, qd + h * b3)
-    qn = q + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
-    qdn = qd + h / 6 * (b1 + 2 * b2 + 2 * b3 + b4)
+    qn, qdn = rk4_interval(lambda a, b: (b, fd(a, b, tau, p)), q, qd, 1e-3)  # the sampled loop's plant step
     return ca.Function("loop_step", [q, qd, q_d, qd_d, qdd_d, st], [qn, qdn, st_n])
 
 

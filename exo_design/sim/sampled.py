@@ -52,8 +52,7 @@ from .saturation import saturate, saturation_levels
 from .scenario import Scenario
 
 __all__ = ["simulate_sampled", "observer_matrices", "controller_step_function", "controller_spec", "ControllerSpec",
-           "spec_from_certificate", "plant_step_function",
-           "MAX_SUBSTEP"]  # fmt: skip
+           "spec_from_certificate", "plant_step_function", "rk4_interval", "MAX_SUBSTEP"]  # fmt: skip
 
 MAX_SUBSTEP = 1e-3  # s: the plant's Runge-Kutta step is at most this
 _BLOWUP = 1e6
@@ -201,6 +200,22 @@ def controller_step_function(spec: ControllerSpec, controller: Model) -> Any:
                        ["q", "q_d", "qd_d", "qdd_d", "state"], ["tau", "state_next", "u", "eps"])  # fmt: skip
 
 
+def rk4_interval(rhs: Any, q: Any, qd: Any, h: float) -> tuple[Any, Any]:
+    """(q, qd) after ``h`` seconds of q' = qd, qd' = rhs(q, qd)[1] by the classical Runge-Kutta method in equal
+    steps of at most :data:`MAX_SUBSTEP` (``rhs`` returns (q', qd'))."""
+    n_sub = max(1, math.ceil(h / MAX_SUBSTEP - 1e-9))
+    dt = h / n_sub
+    qq, vv = q, qd
+    for _ in range(n_sub):
+        a1, b1 = rhs(qq, vv)
+        a2, b2 = rhs(qq + 0.5 * dt * a1, vv + 0.5 * dt * b1)
+        a3, b3 = rhs(qq + 0.5 * dt * a2, vv + 0.5 * dt * b2)
+        a4, b4 = rhs(qq + dt * a3, vv + dt * b3)
+        qq = qq + dt / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
+        vv = vv + dt / 6.0 * (b1 + 2 * b2 + 2 * b3 + b4)
+    return qq, vv
+
+
 def plant_step_function(scenario: Scenario, plant: Model) -> Any:
     """The plant over one sample with the torque held: (q, qd, tau, rho, friction) -> (q, qd) at t_k + h.
 
@@ -217,16 +232,7 @@ def plant_step_function(scenario: Scenario, plant: Model) -> Any:
     def rhs(qq: Any, vv: Any) -> tuple[Any, Any]:
         return vv, fd(qq, vv, rho * tau - fric * ca.tanh(vv / v_s), pp)
 
-    n_sub = max(1, math.ceil(h / MAX_SUBSTEP - 1e-9))
-    dt = h / n_sub
-    qq, vv = q, qd
-    for _ in range(n_sub):
-        a1, b1 = rhs(qq, vv)
-        a2, b2 = rhs(qq + 0.5 * dt * a1, vv + 0.5 * dt * b1)
-        a3, b3 = rhs(qq + 0.5 * dt * a2, vv + 0.5 * dt * b2)
-        a4, b4 = rhs(qq + dt * a3, vv + dt * b3)
-        qq = qq + dt / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
-        vv = vv + dt / 6.0 * (b1 + 2 * b2 + 2 * b3 + b4)
+    qq, vv = rk4_interval(rhs, q, qd, h)
     return ca.Function("plant_step", [q, qd, tau, rho, fric], [qq, vv], ["q", "qd", "tau", "rho", "friction"],
                        ["q_next", "qd_next"])  # fmt: skip
 
