@@ -1,6 +1,6 @@
 """The ``exo-design`` command line.
 
-Exit codes (also in the README):
+Exit codes (also in the README and docs/guide/command-line.md):
 
 * 0  success;
 * 1  the command ran and its verdict is negative (certification and verification commands);
@@ -800,8 +800,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"exo-design: interrupted ({name}); nothing half-written was left behind", file=sys.stderr)
         return EXIT_INTERRUPTED
     except MemoryError:
-        print("exo-design: error: out of memory (a limit in the README was not enough here; lower the size of the "
-              "run)", file=sys.stderr)  # fmt: skip
+        print("exo-design: error: out of memory (a documented limit, docs/guide/command-line.md, was not enough "
+              "here; lower the size of the run)", file=sys.stderr)  # fmt: skip
         return EXIT_COMPUTE
     except Exception as exc:  # a bug: one line unless debugging
         if os.environ.get("EXO_DESIGN_DEBUG"):

@@ -2,7 +2,7 @@
 
 Every error the package raises on purpose derives from :class:`ExoDesignError`; the command line
 turns each into one line on standard error and the exit code given by its ``exit_code``
-attribute (documented in the README):
+attribute (documented in docs/guide/command-line.md):
 
 * 0: success (a certificate, when one is asked for, holds);
 * 1: the command ran and its verdict is negative (reserved for certification and verification);

@@ -47,7 +47,7 @@ class Finding:
     entry : str
         The entry (``M22``, ``h1[qd1*qd3]``, ``G``, a constant name, ...).
     kind : str
-        What is wrong (see the README's audit section); for an entry, the primary aspect.
+        What is wrong (see docs/guide/model.md, the audit); for an entry, the primary aspect.
     printed : str
         What the form (or the table) has.
     derived : str

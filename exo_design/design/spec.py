@@ -1,6 +1,7 @@
 """Design files: the gains, uncertainty bounds, Lyapunov weight and switching law of a controller.
 
-Layout (TOML; the README has the schema with units)::
+Layout (TOML; ``exo-design schema design`` prints its JSON Schema, and the docs' design-file page
+has every field with its units and range)::
 
     [about]        name = "..."  rationale = "..."                       # optional
     [gains]        controller_poles = [p1, p2]   or  k1 = ..  k2 = ..       # A_K per joint
@@ -63,7 +64,7 @@ __all__ = ["Design", "LIMITS", "PROOFS", "SECTIONS", "REQUIRED_SECTIONS", "OPTIO
            "parse_design", "parse_design_text", "shipped_designs", "apply_overrides", "set_fields", "parse_saturation",
            "SATURATION_MAX"]  # fmt: skip
 
-# (low, high): the documented ranges of the design's numbers (README, "Limits").
+# (low, high): the documented ranges of the design's numbers (docs/guide/command-line.md, "Limits"; the schema).
 LIMITS: dict[str, tuple[float, float]] = {
     "pole": (1e-6, 1e6),  # |p|, 1/s at eps = 1
     "gain": (1e-12, 1e12),  # |k1|, |k2|, |l1|, |l2|

@@ -1,6 +1,6 @@
 """Scenario files: what is simulated (plant, controller model, reference, faults, supervisor).
 
-Layout (TOML; the README has the schema; shipped examples in ``exo_design/data/scenarios``)::
+Layout (TOML; docs/guide/simulation.md has the fields; shipped examples in ``exo_design/data/scenarios``)::
 
     [about]       name = "..."  description = "..."          # optional
     design = "paper"                  # a design file (relative to the scenario) or shipped name,
