@@ -591,7 +591,8 @@ def _arm_arguments(s: argparse.ArgumentParser, lead: str) -> None:
     s.add_argument("--links", metavar="FILE", help=f"{lead}a link table TOML or a URDF file (default: the shipped AKB "
                                                    "PUMA 560, joint 6 locked)")  # fmt: skip
     s.add_argument("--tip", metavar="LINK", help="URDF: the link the chain ends at (when the tree branches)")
-    s.add_argument("--lock", action="append", metavar="JOINT", help="URDF: hold this joint at q = 0 (repeatable)")
+    s.add_argument("--lock", action="append", metavar="JOINT[=VALUE]",
+                   help="URDF: hold this joint at q = 0, or at VALUE (rad or m; repeatable; on or off the chain)")
 
 
 def _cmd_links(args: argparse.Namespace) -> int:

@@ -559,7 +559,8 @@ def read_urdf(path: str | Path, *, tip: str | None = None, locked: tuple[str, ..
                            motor_inertia=jm, gear_ratio=gear, range=(lo, hi)))  # fmt: skip
     off_locked = sorted(n for n in lock_at if n not in path_joints)
     if lumped:
-        at = ", ".join(f"{n} = {lock_at.get(n, 0.0):g}" for n in off_locked) if off_locked else "0"
+        given = ", ".join(f"{n} at {lock_at[n]:g}" for n in off_locked if lock_at[n] != 0)
+        at = f"0, {given} as given" if given else "0"
         notes.append(f"bodies off the chain {base!r} to {tip!r}, lumped rigidly into the chain link they hang from "
                      f"(joints off the chain locked at {at}): {'; '.join(lumped)}")  # fmt: skip
     if frames:
