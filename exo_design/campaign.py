@@ -65,7 +65,20 @@ __all__ = ["Campaign", "load_campaign", "shipped_campaigns", "run_campaign", "ru
 MAX_RUNS = 100_000
 MAX_WORKERS = 64
 SCHEDULER_TIMEOUT = 5.0  # s
-_LIMITS = {"rho": (1e-9, 1e3), "friction": (0.0, 1e4), "fault_time": (0.0, 3600.0), "initial_q": (0.0, 10.0)}
+#: The ranges of the campaign's numbers: ``[vary]`` intervals (rho, friction in N m, fault_time in s) and spread
+#: (initial_q, rad), and the top level's whole numbers.
+LIMITS: dict[str, tuple[float, float]] = {"rho": (1e-9, 1e3), "friction": (0.0, 1e4), "fault_time": (0.0, 3600.0),
+                                          "initial_q": (0.0, 10.0), "runs": (1, MAX_RUNS),
+                                          "seed": (0, 2**63 - 1)}  # fmt: skip
+#: table -> (required keys, optional keys) of a campaign file ("" is the top level); the JSON Schema
+#: (:mod:`exo_design.formats`) is built from this table and :data:`LIMITS`.
+SECTIONS: dict[str, tuple[frozenset[str], frozenset[str]]] = {
+    "": (frozenset({"scenario", "runs"}), frozenset({"about", "scenario_set", "seed", "vary"})),
+    "about": (frozenset(), frozenset({"name", "description"})),
+    "vary": (frozenset(), frozenset({"plant", "fault_time", "rho", "friction", "initial_q"})),
+}
+#: The choices of ``[vary] plant``: the scenario's constants, or each run's drawn within Tables 1-2.
+VARY_PLANT = ("nominal", "tolerances")
 
 
 @dataclass(frozen=True)
@@ -100,7 +113,7 @@ def _range(t: dict[str, Any], key: str, file: str, *, low: float | None = None) 
     if not isinstance(v, list) or len(v) != 2:
         raise ConfigError(f"expected [low, high], found {v!r}", file=file, key=f"vary.{key}")
     lo, hi = (get_number({"v": x}, "v", file=file, where=f"vary.{key}") for x in v)
-    a, b = _LIMITS[key]
+    a, b = LIMITS[key]
     if hi < lo or lo < a or hi > b:
         raise ConfigError(f"expected {a:g} <= low <= high <= {b:g}, found [{lo}, {hi}]", file=file, key=f"vary.{key}")
     return (lo, hi)
@@ -108,8 +121,7 @@ def _range(t: dict[str, Any], key: str, file: str, *, low: float | None = None) 
 
 def parse_campaign(doc: dict[str, Any], *, source: str, base: Path | None, sha256: str = "") -> Campaign:
     """Check a parsed campaign document."""
-    check_keys(doc, file=source, where="", required={"scenario", "runs"},
-               optional={"about", "scenario_set", "seed", "vary"})  # fmt: skip
+    check_keys(doc, file=source, where="", required=SECTIONS[""][0], optional=SECTIONS[""][1])
     scen = get_string(doc, "scenario", file=source, where="")
     if base is not None and not Path(scen).is_absolute():
         # A relative path is looked up in the campaign's folder only (never the current directory).
@@ -126,20 +138,20 @@ def parse_campaign(doc: dict[str, Any], *, source: str, base: Path | None, sha25
         raise ConfigError(f"expected a list of section.key=value strings, found {sset!r}", file=source,
                           key="scenario_set")  # fmt: skip
     runs = doc["runs"]
-    if isinstance(runs, bool) or not isinstance(runs, int) or not 1 <= runs <= MAX_RUNS:
+    if isinstance(runs, bool) or not isinstance(runs, int) or not LIMITS["runs"][0] <= runs <= LIMITS["runs"][1]:
         raise ConfigError(f"expected an integer in [1, {MAX_RUNS}], found {describe(runs)}", file=source, key="runs")
     seed = doc.get("seed", 0)
-    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
+    if isinstance(seed, bool) or not isinstance(seed, int) or not LIMITS["seed"][0] <= seed <= LIMITS["seed"][1]:
         raise ConfigError(f"expected an integer in [0, 2^63), found {describe(seed)}", file=source, key="seed")
     vary = doc.get("vary", {})
-    check_keys(vary, file=source, where="vary", optional={"plant", "fault_time", "rho", "friction", "initial_q"})
+    check_keys(vary, file=source, where="vary", required=SECTIONS["vary"][0], optional=SECTIONS["vary"][1])
     plant = get_string(vary, "plant", file=source, where="vary", default="nominal")
-    if plant not in ("nominal", "tolerances"):
+    if plant not in VARY_PLANT:
         raise ConfigError(f"expected nominal or tolerances, found {plant!r}", file=source, key="vary.plant")
-    initial_q = (get_range(vary, "initial_q", file=source, where="vary", low=0.0, high=_LIMITS["initial_q"][1],
+    initial_q = (get_range(vary, "initial_q", file=source, where="vary", low=0.0, high=LIMITS["initial_q"][1],
                            unit="rad") if "initial_q" in vary else 0.0)  # fmt: skip
     about = doc.get("about", {})
-    check_keys(about, file=source, where="about", optional={"name", "description"})
+    check_keys(about, file=source, where="about", optional=SECTIONS["about"][1])
     camp = Campaign(
         name=get_string(about, "name", file=source, where="about", default=Path(source).stem),
         description=get_string(about, "description", file=source, where="about"), scenario=scen,

@@ -134,16 +134,17 @@ def _cmd_model(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-#: The file kinds ``exo-design schema`` describes.
-SCHEMA_KINDS = ("design",)
+#: The file kinds ``exo-design schema`` describes (those of :data:`exo_design.formats.KINDS`; a test holds them
+#: equal, so that the parser does not import the loaders to build its choices).
+SCHEMA_KINDS = ("design", "scenario", "campaign", "requirements", "certificate")
 
 
 def _cmd_schema(args: argparse.Namespace) -> int:
     import json
 
-    from .design.schema import design_schema
+    from .formats import schema
 
-    print(json.dumps({"design": design_schema}[args.kind](), indent=2))
+    print(json.dumps(schema(args.kind), indent=2))
     return EXIT_OK
 
 

@@ -151,8 +151,8 @@ def check_keys(
     allowed = set(required) | set(optional)
     for key in table:
         if key not in allowed:
-            expected = ", ".join(sorted(allowed))
-            raise ConfigError(f"unknown key (expected one of: {expected})", file=file, key=prefix + key)
+            expected = f"expected one of: {', '.join(sorted(allowed))}" if allowed else "this table takes no keys"
+            raise ConfigError(f"unknown key ({expected})", file=file, key=prefix + key)
 
 
 def get_number(table: Mapping[str, Any], key: str, *, file: str, where: str) -> float:

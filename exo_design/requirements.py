@@ -87,6 +87,41 @@ VARIABLES: dict[str, tuple[str, str, str]] = {
     **{f"saturation_u_{j}": ("controller", "saturation", f"the bound on u of joint {j} (rad/s^2; replaces "
                                                          "saturation_u there)") for j in range(1, 6)},
 }  # fmt: skip
+#: table -> (required keys, optional keys) of a requirements file ("" is the top level; ``conditions`` is a
+#: campaign, :data:`exo_design.campaign.SECTIONS`); the JSON Schema (:mod:`exo_design.formats`) is built from this
+#: table, :data:`LIMITS`, :data:`KINDS` and :data:`VARIABLES`.
+SECTIONS: dict[str, tuple[frozenset[str], frozenset[str]]] = {
+    "": (frozenset({"conditions", "requirements", "objective", "variables"}),
+         frozenset({"about", "pass_fraction", "design", "search"})),
+    "about": (frozenset(), frozenset({"name", "description"})),
+    "design": (frozenset(), frozenset({"base", "set"})),
+    "search": (frozenset(), frozenset({"runs", "seed", "popsize", "maxiter", "validation_runs", "validation_seed",
+                                       "margin"})),
+    "requirements.torque": (frozenset({"max"}), frozenset()),
+    "requirements.tracking": (frozenset({"bound"}), frozenset({"settle", "recovery"})),
+    "requirements.observer": (frozenset({"bound"}), frozenset({"settle", "recovery"})),
+    "requirements.certified": (frozenset(), frozenset()),
+    "requirements.guaranteed": (frozenset({"bound"}), frozenset({"premises"})),
+}  # fmt: skip
+#: The ranges of the file's numbers: (low, high); ``OPEN_LOW`` holds those whose low end is excluded.
+LIMITS: dict[str, tuple[float, float]] = {
+    "pass_fraction": (0.0, 1.0),
+    "requirements.torque.max": (0.0, 1e6),  # N m
+    "requirements.bound": (0.0, 1e3),  # tracking and observer (rad, or the norm of the error)
+    "requirements.settle": (0.0, 3600.0),  # s
+    "requirements.recovery": (0.0, 3600.0),  # s
+    "requirements.guaranteed.bound": (0.0, 10.0),  # rad
+    "search.runs": (1, 10_000),
+    "search.seed": (0, 2**62),
+    "search.popsize": (1, 1000),
+    "search.maxiter": (0, 10_000),
+    "search.validation_runs": (1, 100_000),
+    "search.validation_seed": (0, 2**62),
+    "search.margin": (0.0, 0.9),
+    "variables.pole": (-1e6, 0.0),  # 1/s: the poles' bounds, low >= -1e6, high < 0
+}
+OPEN_LOW = frozenset({"pass_fraction", "requirements.torque.max", "requirements.bound",
+                      "requirements.guaranteed.bound"})  # fmt: skip
 _MARGIN_CAP = 1.0  # margins are reported as computed; the constraints clip them to [FAILED_MARGIN, 1]
 _SIGNIFICANT = 4  # candidate values are rounded to this many significant digits (readable, reproducible files)
 
@@ -170,36 +205,36 @@ def _requirement(kind: str, t: Any, file: str, default_premises: str = "") -> Re
     where = f"requirements.{kind}"
     if not isinstance(t, Mapping):
         raise ConfigError(f"expected a table, found {describe(t)}", file=file, key=where)
+    required, optional = SECTIONS[where]
+    check_keys(t, file=file, where=where, required=required, optional=optional)
     if kind == "torque":
-        check_keys(t, file=file, where=where, required={"max"})
         v = t["max"]
         if isinstance(v, (int, float)) and not isinstance(v, bool):
             v = [v] * 5
         if not isinstance(v, list) or len(v) != 5:
             raise ConfigError(f"expected a number or 5 numbers (N m), found {describe(v)}", file=file,
                               key=f"{where}.max")  # fmt: skip
-        bound = tuple(get_range({"max": x}, "max", file=file, where=where, low=0.0, high=1e6, low_open=True,
+        lo, hi = LIMITS["requirements.torque.max"]
+        bound = tuple(get_range({"max": x}, "max", file=file, where=where, low=lo, high=hi, low_open=True,
                                 unit="N m") for x in v)  # fmt: skip
         return Requirement(kind=kind, bound=bound)
     if kind in ("tracking", "observer"):
-        check_keys(t, file=file, where=where, required={"bound"}, optional={"settle", "recovery"})
-        bound = get_range(t, "bound", file=file, where=where, low=0.0, high=1e3, low_open=True)
-        settle = (get_range(t, "settle", file=file, where=where, low=0.0, high=3600.0, unit="s")
-                  if "settle" in t else 0.0)  # fmt: skip
-        recovery = (get_range(t, "recovery", file=file, where=where, low=0.0, high=3600.0, unit="s")
-                    if "recovery" in t else 0.0)  # fmt: skip
+        bound = get_range(t, "bound", file=file, where=where, low=LIMITS["requirements.bound"][0],
+                          high=LIMITS["requirements.bound"][1], low_open=True)  # fmt: skip
+        settle, recovery = (get_range(t, k, file=file, where=where, low=LIMITS[f"requirements.{k}"][0],
+                                      high=LIMITS[f"requirements.{k}"][1], unit="s") if k in t else 0.0
+                            for k in ("settle", "recovery"))  # fmt: skip
         return Requirement(kind=kind, bound=(bound,), settle=settle, recovery=recovery)
     if kind == "guaranteed":
         from .config import shipped_names
 
-        check_keys(t, file=file, where=where, required={"bound"}, optional={"premises"})
-        bound = get_range(t, "bound", file=file, where=where, low=0.0, high=10.0, low_open=True, unit="rad")
+        lo, hi = LIMITS["requirements.guaranteed.bound"]
+        bound = get_range(t, "bound", file=file, where=where, low=lo, high=hi, low_open=True, unit="rad")
         name = get_string(t, "premises", file=file, where=where, default=default_premises)
         if name not in shipped_names("premises"):
             raise ConfigError(f"expected one of the shipped conditions ({', '.join(shipped_names('premises'))}), "
                               f"found {name!r}", file=file, key=f"{where}.premises")  # fmt: skip
         return Requirement(kind=kind, bound=(bound,), premises=name)
-    check_keys(t, file=file, where=where)
     return Requirement(kind=kind)
 
 
@@ -216,7 +251,8 @@ def _variables(t: Any, base: Design, file: str) -> tuple[Variable, ...]:
         lo, hi = (get_number({"b": x}, "b", file=file, where=key) for x in b)
         if not lo < hi:
             raise ConfigError(f"expected low < high, found [{lo!r}, {hi!r}]", file=file, key=key)
-        if name.endswith(("pole_1", "pole_2")) and not (hi < 0 and lo >= -1e6):
+        if name.endswith(("pole_1", "pole_2")) and not (hi < LIMITS["variables.pole"][1]
+                                                        and lo >= LIMITS["variables.pole"][0]):
             raise ConfigError(f"expected stable real poles, -1e6 <= low < high < 0, found [{lo!r}, {hi!r}]", file=file,
                               key=key)  # fmt: skip
         if name == "track_bound" and not lo > 0:
@@ -303,10 +339,9 @@ def load_requirements(path: str | Path, overrides: Iterable[str] = ()) -> Requir
     doc, raw, source, base_dir = read_input(path, "requirements", "requirements")
     doc = set_fields(doc, overrides, source=source, sections={"about", "conditions", "design", "search"},
                      top_level=True)  # fmt: skip
-    check_keys(doc, file=source, where="", required={"conditions", "requirements", "objective", "variables"},
-               optional={"about", "pass_fraction", "design", "search"})  # fmt: skip
+    check_keys(doc, file=source, where="", required=SECTIONS[""][0], optional=SECTIONS[""][1])
     about = doc.get("about", {})
-    check_keys(about, file=source, where="about", optional={"name", "description"})
+    check_keys(about, file=source, where="about", optional=SECTIONS["about"][1])
     cond = doc["conditions"]
     if not isinstance(cond, Mapping):
         raise ConfigError(f"expected a table, found {describe(cond)}", file=source, key="conditions")
@@ -318,7 +353,7 @@ def load_requirements(path: str | Path, overrides: Iterable[str] = ()) -> Requir
             raise
         raise ConfigError(exc.detail, file=source, key=f"conditions.{exc.key}" if exc.key else "conditions") from None
     dsec = doc.get("design", {})
-    check_keys(dsec, file=source, where="design", optional={"base", "set"})
+    check_keys(dsec, file=source, where="design", optional=SECTIONS["design"][1])
     base_name = get_string(dsec, "base", file=source, where="design", default="")
     sets = dsec.get("set", [])
     if not isinstance(sets, list) or not all(isinstance(x, str) for x in sets):
@@ -352,20 +387,21 @@ def load_requirements(path: str | Path, overrides: Iterable[str] = ()) -> Requir
         raise ConfigError(f"expected one of the requirements with a value to minimise "
                           f"({', '.join(k for k in rt if k not in ('certified', 'guaranteed'))}), found "
                           f"{objective!r}", file=source, key="objective")  # fmt: skip
-    pf = get_range(doc, "pass_fraction", file=source, where="", low=0.0, high=1.0, low_open=True) \
-        if "pass_fraction" in doc else 0.95  # fmt: skip
+    pf = get_range(doc, "pass_fraction", file=source, where="", low=LIMITS["pass_fraction"][0],
+                   high=LIMITS["pass_fraction"][1], low_open=True) if "pass_fraction" in doc else 0.95  # fmt: skip
     st = doc.get("search", {})
-    check_keys(st, file=source, where="search",
-               optional={"runs", "seed", "popsize", "maxiter", "validation_runs", "validation_seed",
-                         "margin"})  # fmt: skip
+    check_keys(st, file=source, where="search", optional=SECTIONS["search"][1])
+    defaults = Search()
+
+    def whole(key: str) -> int:
+        lo, hi = LIMITS[f"search.{key}"]
+        return _int(st, key, file=source, where="search", low=int(lo), high=int(hi), default=getattr(defaults, key))
+
     search = Search(
-        runs=_int(st, "runs", file=source, where="search", low=1, high=10_000, default=8),
-        seed=_int(st, "seed", file=source, where="search", low=0, high=2**62, default=1),
-        popsize=_int(st, "popsize", file=source, where="search", low=1, high=1000, default=4),
-        maxiter=_int(st, "maxiter", file=source, where="search", low=0, high=10_000, default=12),
-        validation_runs=_int(st, "validation_runs", file=source, where="search", low=1, high=100_000, default=100),
-        validation_seed=_int(st, "validation_seed", file=source, where="search", low=0, high=2**62, default=99),
-        margin=get_range(st, "margin", file=source, where="search", low=0.0, high=0.9) if "margin" in st else 0.0,
+        runs=whole("runs"), seed=whole("seed"), popsize=whole("popsize"), maxiter=whole("maxiter"),
+        validation_runs=whole("validation_runs"), validation_seed=whole("validation_seed"),
+        margin=get_range(st, "margin", file=source, where="search", low=LIMITS["search.margin"][0],
+                         high=LIMITS["search.margin"][1]) if "margin" in st else defaults.margin,
     )  # fmt: skip
     if search.validation_seed in (search.seed, camp.seed):
         raise ConfigError(f"expected a validation seed that neither the search ({search.seed}) nor the conditions "

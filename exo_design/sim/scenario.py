@@ -88,9 +88,53 @@ LIMITS: dict[str, tuple[float, float]] = {
     "implementation.resolution": (1e-12, 1.0),  # rad
     "implementation.encoder_counts": (1, 1e12),  # counts per revolution
     "implementation.noise": (0.0, 1.0),  # rad, standard deviation
+    "supervisor.eps": (1e-9, 1e3),  # eps and eps_min: the range of a design's eps (exo_design.design.spec.LIMITS)
+    "perturb": (0.5, 2.0),  # factors on the controller arm's constants
+    "solver.max_switches": (0, MAX_SWITCHES),
 }
-_TOP = {"about", "design", "horizon", "output_dt", "plant", "controller", "reference", "initial", "fault",
-        "supervisor", "limits", "solver", "implementation"}  # fmt: skip
+
+
+#: What ``[controller] perturb`` may scale on every body of the controller's arm (factors in [0.5, 2]).
+PERTURBABLE = ("mass", "com", "inertia", "motor_inertia")
+
+
+def _keys(required: str, optional: str = "") -> tuple[frozenset[str], frozenset[str]]:
+    return frozenset(required.split()), frozenset(optional.split())
+
+
+#: table -> (required keys, optional keys): what the loader accepts in each table of a scenario ("" is the top
+#: level; ``reference.KIND`` and ``fault.KIND`` are the kinds of those tables). The JSON Schema
+#: (``exo-design schema scenario``, :mod:`exo_design.formats`) is built from this table and :data:`LIMITS`.
+SECTIONS: dict[str, tuple[frozenset[str], frozenset[str]]] = {
+    "": _keys("design horizon reference initial supervisor",
+              "about output_dt plant controller fault limits solver implementation"),
+    "about": _keys("", "name description"),
+    "plant": _keys("", "form parameters seed file overrides links tip locked"),
+    "controller": _keys("", "form parameters saturation links tip locked perturb"),
+    "controller.perturb": _keys("", " ".join(PERTURBABLE)),
+    "reference.sinusoid": _keys("kind", "amplitude frequency phase phase_over_pi offset"),
+    "reference.hold": _keys("kind q"),
+    "reference.minimum_jerk": _keys("kind times waypoints"),
+    "initial": _keys("q", "qd x_hat"),
+    "fault.effectiveness": _keys("time kind rho"),
+    "fault.friction": _keys("time kind f v_s"),
+    "supervisor": _keys("kind", "adaptation eps dead_zone bound mu_track eps_min"),
+    "limits": _keys("", "torque"),
+    "solver": _keys("", "reltol abstol window max_switches"),
+    "implementation": _keys("sample_rate", "delay encoder_counts resolution noise seed observer"),
+}
+#: The kinds of the tables that have them, and the choices of the string fields.
+REFERENCE_KINDS = ("sinusoid", "hold", "minimum_jerk")
+FAULT_KINDS = ("effectiveness", "friction")
+SUPERVISOR_KINDS = ("estimation", "tracking")
+PLANT_PARAMETERS = ("nominal", "sampled")
+OBSERVERS = ("exact", "euler")
+
+
+def _check(t: Any, section: str, file: str, where: str | None = None) -> None:
+    required, optional = SECTIONS[section]
+    check_keys(t, file=file, where=section.split(".")[0] if where is None else where, required=required,
+               optional=optional)  # fmt: skip
 _FORMS = ("full", "paper", "printed", "links")
 
 
@@ -227,8 +271,7 @@ def _reference(t: Any, file: str, n: int = N) -> Reference:
         raise ConfigError("expected a table", file=file, key="reference")
     kind = get_string(t, "kind", file=file, where="reference")
     if kind == "sinusoid":
-        optional = {"amplitude", "frequency", "phase", "phase_over_pi", "offset"}
-        check_keys(t, file=file, where="reference", required={"kind"}, optional=optional)
+        _check(t, "reference.sinusoid", file)
         if "phase" in t and "phase_over_pi" in t:
             raise ConfigError("give phase or phase_over_pi, not both", file=file, key="reference.phase")
         if "phase_over_pi" in t:
@@ -241,10 +284,10 @@ def _reference(t: Any, file: str, n: int = N) -> Reference:
                                            limit="rate", n=n),
                          phase=phase, offset=_vector(t, "offset", file=file, where="reference", default=zeros, n=n))
     if kind == "hold":
-        check_keys(t, file=file, where="reference", required={"kind", "q"})
+        _check(t, "reference.hold", file)
         return Reference(kind=kind, q=_vector(t, "q", file=file, where="reference", n=n))
     if kind == "minimum_jerk":
-        check_keys(t, file=file, where="reference", required={"kind", "times", "waypoints"})
+        _check(t, "reference.minimum_jerk", file)
         times, wps = t["times"], t["waypoints"]
         if not isinstance(times, list) or len(times) < 2:
             raise ConfigError(f"expected two or more times, found {times!r}", file=file, key="reference.times")
@@ -256,7 +299,7 @@ def _reference(t: Any, file: str, n: int = N) -> Reference:
                               key="reference.waypoints")  # fmt: skip
         pts = tuple(_vector({"w": w}, "w", file=file, where="reference.waypoints", n=n) for w in wps)
         return Reference(kind=kind, times=tt, waypoints=pts)
-    raise ConfigError(f"expected one of sinusoid, hold, minimum_jerk, found {kind!r}", file=file, key="reference.kind")
+    raise ConfigError(f"expected one of {', '.join(REFERENCE_KINDS)}, found {kind!r}", file=file, key="reference.kind")
 
 
 def _faults(rows: Any, file: str, n: int = N) -> tuple[Fault, ...]:
@@ -267,13 +310,13 @@ def _faults(rows: Any, file: str, n: int = N) -> tuple[Fault, ...]:
         where = f"fault[{i}]"
         kind = get_string(row, "kind", file=file, where=where) if isinstance(row, Mapping) else None
         if kind == "effectiveness":
-            check_keys(row, file=file, where=where, required={"time", "kind", "rho"})
+            _check(row, "fault.effectiveness", file, where)
             rho = _vector(row, "rho", file=file, where=where, limit="rho", n=n)
             if any(r <= 0 for r in rho):
                 raise ConfigError(f"expected rho > 0 (Assumption 2), found {list(rho)}", file=file, key=f"{where}.rho")
             fault = Fault(time=get_number(row, "time", file=file, where=where), kind=kind, rho=rho)
         elif kind == "friction":
-            check_keys(row, file=file, where=where, required={"time", "kind", "f", "v_s"})
+            _check(row, "fault.friction", file, where)
             f = _vector(row, "f", file=file, where=where, limit="friction", n=n)
             if any(x < 0 for x in f):
                 raise ConfigError(f"expected f >= 0 (N m), found {list(f)}", file=file, key=f"{where}.f")
@@ -290,10 +333,9 @@ def _faults(rows: Any, file: str, n: int = N) -> tuple[Fault, ...]:
 
 
 def _supervisor(t: Any, file: str) -> Supervisor:
-    check_keys(t, file=file, where="supervisor", required={"kind"},
-               optional={"adaptation", "eps", "dead_zone", "bound", "mu_track", "eps_min"})  # fmt: skip
+    _check(t, "supervisor", file)
     kind = get_string(t, "kind", file=file, where="supervisor")
-    if kind not in ("estimation", "tracking"):
+    if kind not in SUPERVISOR_KINDS:
         raise ConfigError(f"expected estimation or tracking, found {kind!r}", file=file, key="supervisor.kind")
     adaptation = t.get("adaptation", True)
     if not isinstance(adaptation, bool):
@@ -302,8 +344,9 @@ def _supervisor(t: Any, file: str) -> Supervisor:
     def positive(key: str, default: float | None) -> float | None:
         if key not in t:
             return default
-        if key in ("eps", "eps_min"):  # the same range as a design's eps (exo_design.design.spec.LIMITS)
-            return get_range(t, key, file=file, where="supervisor", low=1e-9, high=1e3)
+        if key in ("eps", "eps_min"):
+            lo, hi = LIMITS["supervisor.eps"]
+            return get_range(t, key, file=file, where="supervisor", low=lo, high=hi)
         return get_range(t, key, file=file, where="supervisor", low=0.0, high=LIMITS["supervisor"][1], low_open=True)
 
     dz_raw = t.get("dead_zone", "certificate")
@@ -328,8 +371,7 @@ def _supervisor(t: Any, file: str) -> Supervisor:
 
 def parse_scenario(doc: Mapping[str, Any], *, source: str, base: Path | None = None, sha256: str = "") -> Scenario:
     """Check a parsed scenario document (``base``: the folder design/parameter paths are relative to)."""
-    check_keys(doc, file=source, where="", required={"design", "horizon", "reference", "initial", "supervisor"},
-               optional=_TOP)  # fmt: skip
+    _check(doc, "", source)
     design = _design(doc["design"], source, base)
     horizon = get_range(doc, "horizon", file=source, where="", low=0.0, high=LIMITS["horizon"][1], low_open=True,
                         unit="s")  # fmt: skip
@@ -340,13 +382,12 @@ def parse_scenario(doc: Mapping[str, Any], *, source: str, base: Path | None = N
                           f"may store: raise output_dt to at least {horizon / MAX_SAMPLES:.3g} s", file=source,
                           key="output_dt")  # fmt: skip
     pl = doc.get("plant", {})
-    check_keys(pl, file=source, where="plant", optional={"form", "parameters", "seed", "file", "overrides", "links",
-                                                          "tip", "locked"})  # fmt: skip
+    _check(pl, "plant", source)
     form = get_string(pl, "form", file=source, where="plant", default="full")
     if form not in _FORMS:
         raise ConfigError(f"expected one of {', '.join(_FORMS)}, found {form!r}", file=source, key="plant.form")
     which = get_string(pl, "parameters", file=source, where="plant", default="nominal")
-    if which not in ("nominal", "sampled"):
+    if which not in PLANT_PARAMETERS:
         raise ConfigError(f"expected nominal or sampled, found {which!r}", file=source, key="plant.parameters")
     seed = pl.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
@@ -380,8 +421,7 @@ def parse_scenario(doc: Mapping[str, Any], *, source: str, base: Path | None = N
     plant_arm = _arm(pl, "plant", form, source, base)
     n = _arm_joints(plant_arm, "plant", source)
     ct = doc.get("controller", {})
-    check_keys(ct, file=source, where="controller", optional={"form", "parameters", "saturation", "links", "tip",
-                                                               "locked", "perturb"})  # fmt: skip
+    _check(ct, "controller", source)
     saturation = parse_saturation(ct["saturation"], source, n=n) if "saturation" in ct else None
     cform = get_string(ct, "form", file=source, where="controller", default="paper")
     if cform not in _FORMS:
@@ -400,24 +440,25 @@ def parse_scenario(doc: Mapping[str, Any], *, source: str, base: Path | None = N
         raise ConfigError(f"the design is for {design.joints} joints ([arm] of the design), the plant has {n}",
                           file=source, key="design")  # fmt: skip
     ini = doc["initial"]
-    check_keys(ini, file=source, where="initial", required={"q"}, optional={"qd", "x_hat"})
+    _check(ini, "initial", source)
     q0 = _vector(ini, "q", file=source, where="initial", n=n)
     qd0 = _vector(ini, "qd", file=source, where="initial", default=(0.0,) * n, limit="rate", n=n)
     xh0 = _vector(ini, "x_hat", file=source, where="initial", n=2 * n, default=(0.0,) * (2 * n), limit="x_hat")
     lim = doc.get("limits", {})
-    check_keys(lim, file=source, where="limits", optional={"torque"})
+    _check(lim, "limits", source)
     limits = _vector(lim, "torque", file=source, where="limits", limit="torque", n=n) if "torque" in lim else None
     if limits is not None and any(x <= 0 for x in limits):
         raise ConfigError(f"expected torque limits > 0 (N m), found {list(limits)}", file=source, key="limits.torque")
     sv = doc.get("solver", {})
-    check_keys(sv, file=source, where="solver", optional={"reltol", "abstol", "window", "max_switches"})
+    _check(sv, "solver", source)
     tol: dict[str, float] = {}
     for k, default in (("reltol", 1e-9), ("abstol", 1e-11), ("window", 1.0)):
         lo, hi = LIMITS[f"solver.{k}"]
         tol[k] = get_range(sv, k, file=source, where="solver", low=lo, high=hi) if k in sv else default
     max_sw = sv.get("max_switches", 1000)
-    if isinstance(max_sw, bool) or not isinstance(max_sw, int) or not 0 <= max_sw <= MAX_SWITCHES:
-        raise ConfigError(f"expected an integer in [0, {MAX_SWITCHES}], found {describe(max_sw)}", file=source,
+    lo_sw, hi_sw = LIMITS["solver.max_switches"]
+    if isinstance(max_sw, bool) or not isinstance(max_sw, int) or not lo_sw <= max_sw <= hi_sw:
+        raise ConfigError(f"expected an integer in [{lo_sw}, {hi_sw}], found {describe(max_sw)}", file=source,
                           key="solver.max_switches")  # fmt: skip
     implementation = _implementation(doc["implementation"], source, horizon) if "implementation" in doc else None
     faults = _faults(doc.get("fault", []), source, n)
@@ -425,7 +466,7 @@ def parse_scenario(doc: Mapping[str, Any], *, source: str, base: Path | None = N
         if f.time >= horizon:
             raise ConfigError(f"fault at {f.time} s is not before the horizon {horizon} s", file=source, key="fault")
     about = doc.get("about", {})
-    check_keys(about, file=source, where="about", optional={"name", "description"})
+    _check(about, "about", source)
     return Scenario(
         name=get_string(about, "name", file=source, where="about", default=Path(source).stem),
         description=get_string(about, "description", file=source, where="about"),
@@ -452,8 +493,7 @@ def _implementation(t: Any, source: str, horizon: float) -> Implementation:
     """``[implementation]``: sample_rate, delay, encoder_counts or resolution, noise, seed, observer."""
     if not isinstance(t, Mapping):
         raise ConfigError(f"expected a table, found {describe(t)}", file=source, key="implementation")
-    check_keys(t, file=source, where="implementation", required={"sample_rate"},
-               optional={"delay", "encoder_counts", "resolution", "noise", "seed", "observer"})  # fmt: skip
+    _check(t, "implementation", source)
 
     def rng(key: str, *, low_open: bool = False) -> float:
         lo, hi = LIMITS[f"implementation.{key}"]
@@ -471,7 +511,7 @@ def _implementation(t: Any, source: str, horizon: float) -> Implementation:
     elif "resolution" in t:
         resolution = rng("resolution")
     observer = get_string(t, "observer", file=source, where="implementation", default="exact")
-    if observer not in ("exact", "euler"):
+    if observer not in OBSERVERS:
         raise ConfigError(f"expected 'exact' or 'euler', found {observer!r}", file=source,
                           key="implementation.observer")  # fmt: skip
     seed = t.get("seed", 0)
@@ -479,10 +519,6 @@ def _implementation(t: Any, source: str, horizon: float) -> Implementation:
         raise ConfigError(f"expected an integer >= 0, found {describe(seed)}", file=source, key="implementation.seed")
     return Implementation(sample_rate=rate, delay=_whole(t, "delay", file=source, default=0), resolution=resolution,
                           noise=rng("noise") if "noise" in t else 0.0, seed=int(seed), observer=observer)  # fmt: skip
-
-
-#: What ``[controller] perturb`` may scale on every body of the controller's arm (factors in [0.5, 2]).
-PERTURBABLE = ("mass", "com", "inertia", "motor_inertia")
 
 
 def _arm(t: Mapping[str, Any], where: str, form: str, source: str,
@@ -527,8 +563,9 @@ def _perturb(t: Mapping[str, Any], form: str, source: str) -> tuple[tuple[str, f
     if not isinstance(table, Mapping):
         raise ConfigError(f"expected a table of factors, found {describe(table)}", file=source,
                           key="controller.perturb")  # fmt: skip
-    check_keys(table, file=source, where="controller.perturb", optional=set(PERTURBABLE))
-    return tuple((k, get_range(table, k, file=source, where="controller.perturb", low=0.5, high=2.0))
+    _check(table, "controller.perturb", source, "controller.perturb")
+    lo, hi = LIMITS["perturb"]
+    return tuple((k, get_range(table, k, file=source, where="controller.perturb", low=lo, high=hi))
                  for k in PERTURBABLE if k in table)  # fmt: skip
 
 
