@@ -261,3 +261,22 @@ def test_generated_chains_agree_with_pinocchio(n, tmp_path):
     _, F = recursive_functions(chain)
     worst = _against_pinocchio(path, chain, F)
     assert max(worst.values()) < TOL, worst
+
+
+def test_the_figures_of_a_seven_joint_run_show_every_joint_and_its_own_estimate(tmp_path):
+    """`plot` of an n-joint run: one tracking and one rate figure per joint, the rate estimate being x2_hat of that
+    joint (x_hat = (x1_hat, x2_hat), n entries each), not an index fixed for five joints."""
+    from exo_design.report.plotting import fig_rate_estimate, figures, write_figures
+    from exo_design.sim.hybrid import simulate
+    from exo_design.sim.scenario import load_scenario
+
+    r = simulate(scenario=load_scenario("second-arm", ["horizon=0.5", "fault=[]"]))
+    n = r.q.shape[1]
+    assert n == 7
+    names = set(figures(n))
+    assert {f"tracking_q{j}" for j in (6, 7)} <= names and "fig07_tracking_q5" in names and len(names) == 2 * n + 4
+    for j in (1, 6):
+        line = fig_rate_estimate(r, j).axes[0].lines[1]
+        np.testing.assert_array_equal(line.get_ydata(), -r.x_hat[:, n + j - 1])
+    paths = write_figures(r, tmp_path, formats=("png",))
+    assert len(paths) == 2 * n + 4 and all(p.stat().st_size > 0 for p in paths)

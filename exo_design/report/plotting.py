@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["FIGURES", "fig_tracking", "fig_rate_estimate", "fig_switching", "fig_gain", "fig_torque",
+__all__ = ["FIGURES", "figures", "fig_tracking", "fig_rate_estimate", "fig_switching", "fig_gain", "fig_torque",
            "fig_joint1_error", "write_figures"]  # fmt: skip
 
 
@@ -29,7 +29,7 @@ def _faults(ax: Any, r: Any) -> None:
 
 
 def fig_tracking(r: Any, joint: int) -> Any:
-    """Figs. 3-7: q_i against q_di (joint 1-5), rad."""
+    """Figs. 3-7: q_i against q_di (joint 1-5 of the paper; any joint of an n-joint arm), rad."""
     fig = _figure()
     ax = fig.add_subplot()
     j = joint - 1
@@ -44,12 +44,13 @@ def fig_tracking(r: Any, joint: int) -> Any:
 
 
 def fig_rate_estimate(r: Any, joint: int) -> Any:
-    """Figs. 8-12: the rate error qd_i - qd_di and its estimate by the observer, rad/s."""
+    """Figs. 8-12: the rate error qd_i - qd_di and its estimate by the observer, rad/s (x_hat = (x1_hat, x2_hat),
+    n entries each)."""
     fig = _figure()
     ax = fig.add_subplot()
-    j = joint - 1
+    j, n = joint - 1, r.q.shape[1]
     ax.plot(r.t, -r.x2[:, j], lw=1.4, color="C0", label=rf"$\dot q_{joint} - \dot q_{{d{joint}}}$")
-    ax.plot(r.t, -r.x_hat[:, 5 + j], lw=1.0, ls="--", color="C3", label="estimate")
+    ax.plot(r.t, -r.x_hat[:, n + j], lw=1.0, ls="--", color="C3", label="estimate")
     _faults(ax, r)
     ax.set_xlabel("t (s)")
     ax.set_ylabel("rad/s")
@@ -96,7 +97,7 @@ def fig_torque(r: Any) -> Any:
     """Fig. 15: the input torques, N m (symmetric log scale: peaking spans decades)."""
     fig = _figure()
     ax = fig.add_subplot()
-    for j in range(5):
+    for j in range(r.tau.shape[1]):
         ax.plot(r.t, r.tau[:, j], lw=0.9, label=rf"$\tau_{j + 1}$")
     _faults(ax, r)
     ax.set_yscale("symlog", linthresh=1.0)
@@ -120,25 +121,37 @@ def fig_joint1_error(r: Any) -> Any:
     return fig
 
 
-FIGURES: dict[str, Callable[[Any], Any]] = {
-    **{f"fig{2 + j:02d}_tracking_q{j}": (lambda r, j=j: fig_tracking(r, j)) for j in range(1, 6)},
-    **{f"fig{7 + j:02d}_rate_estimate_q{j}": (lambda r, j=j: fig_rate_estimate(r, j)) for j in range(1, 6)},
-    "fig13_switching": fig_switching,
-    "fig14_gain": fig_gain,
-    "fig15_torque": fig_torque,
-    "fig16_joint1_error": fig_joint1_error,
-}
+def figures(n: int = 5) -> dict[str, Callable[[Any], Any]]:
+    """The figures of a run of an n-joint arm: name -> function. The paper's numbers name the tracking and rate
+    figures of joints 1-5 (Figs. 3-7 and 8-12); a joint beyond the fifth has no figure number in the paper."""
+
+    def tag(first: int, j: int) -> str:
+        return f"fig{first + j:02d}_" if j <= 5 else ""
+
+    return {
+        **{f"{tag(2, j)}tracking_q{j}": (lambda r, j=j: fig_tracking(r, j)) for j in range(1, n + 1)},
+        **{f"{tag(7, j)}rate_estimate_q{j}": (lambda r, j=j: fig_rate_estimate(r, j)) for j in range(1, n + 1)},
+        "fig13_switching": fig_switching,
+        "fig14_gain": fig_gain,
+        "fig15_torque": fig_torque,
+        "fig16_joint1_error": fig_joint1_error,
+    }
+
+
+#: The paper's figures (Figs. 3-16) of a run of the five-joint arm.
+FIGURES: dict[str, Callable[[Any], Any]] = figures(5)
 
 
 def write_figures(r: Any, out_dir: str | Path, formats: tuple[str, ...] = ("png", "pdf")) -> list[Path]:
-    """Write every figure of :data:`FIGURES` in ``formats`` into ``out_dir``; return the paths."""
+    """Write every figure of :func:`figures` for the run's joints in ``formats`` into ``out_dir``; return the
+    paths."""
     import matplotlib.pyplot as plt
 
     from ..io import atomic_write_with
 
     out = Path(out_dir)
     paths = []
-    for name, make in FIGURES.items():
+    for name, make in figures(r.q.shape[1]).items():
         fig = make(r)
         try:
             for ext in formats:

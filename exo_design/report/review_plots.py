@@ -133,11 +133,12 @@ def fig_peaking(r: Any, t_max: float = 0.5) -> Any:
     fig = _figure()
     ax = fig.add_subplot()
     sel = r.t <= t_max
-    for j in range(5):
-        ax.plot(r.t[sel], r.x_hat[sel, 5 + j], lw=0.9, label=rf"$\hat x_{{2,{j + 1}}}$")
+    n = r.q.shape[1]
+    for j in range(n):
+        ax.plot(r.t[sel], r.x_hat[sel, n + j], lw=0.9, label=rf"$\hat x_{{2,{j + 1}}}$")
     ax.set_xlabel("t (s)")
     ax.set_ylabel("rad/s")
-    ax.set_title(f"Observer peaking ({r.scenario}): peak {np.abs(r.x_hat[:, 5:]).max():.3g} rad/s", fontsize=9)
+    ax.set_title(f"Observer peaking ({r.scenario}): peak {np.abs(r.x_hat[:, n:]).max():.3g} rad/s", fontsize=9)
     ax.legend(fontsize=8, ncol=3)
     return fig
 
@@ -145,8 +146,9 @@ def fig_peaking(r: Any, t_max: float = 0.5) -> Any:
 def fig_torque_limits(r: Any, limits: Any) -> Any:
     """Torques against their limits."""
     fig = _figure(7.0, 4.0)
-    for j in range(5):
-        ax = fig.add_subplot(1, 5, j + 1)
+    n = r.tau.shape[1]
+    for j in range(n):
+        ax = fig.add_subplot(1, n, j + 1)
         ax.plot(r.t, r.tau[:, j], lw=0.8)
         if limits is not None:
             for s in (-1, 1):
