@@ -46,8 +46,9 @@ test: $(STAMP)
 	@echo "==> Running the test suite (pytest)"
 	@$(PY) -m pytest -q
 
-# The documentation site (Sphinx with MyST; offline, warnings are errors). The CLI reference is generated from
-# the argparse parser at every build (docs/_ext/cli_reference.py).
+# The documentation site (Sphinx with MyST and myst-nb; offline, warnings are errors). The CLI reference, the file
+# formats and the review notebooks' pages are generated at every build (docs/_ext/); the review pages show the
+# outputs of the last `make report` (reports/build), and the notebooks' sources without one.
 docs: $(STAMP)
 	@echo "==> Building the documentation (Sphinx, warnings as errors) into docs/_build/html"
 	@$(VENV)/bin/sphinx-build -q -W --keep-going -b html docs docs/_build/html

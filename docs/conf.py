@@ -16,9 +16,12 @@ author = "exo_design developers"
 copyright = "2026, exo_design developers"
 release = version = __version__
 
-extensions = ["myst_parser", "sphinx.ext.autodoc", "sphinx.ext.napoleon", "cli_reference"]
-source_suffix = {".md": "markdown"}
-exclude_patterns = ["_build"]
+extensions = ["myst_nb", "sphinx.ext.autodoc", "sphinx.ext.napoleon", "cli_reference", "file_formats",
+              "review_notebooks"]
+exclude_patterns = ["_build", "**.ipynb_checkpoints"]
+nb_execution_mode = "off"  # the site renders notebooks, never runs them (review_notebooks: executed by make report)
+nb_merge_streams = True
+nb_render_markdown_format = "myst"  # the notebooks' Markdown outputs hold tables, which CommonMark lacks
 myst_heading_anchors = 3
 myst_enable_extensions = ["dollarmath"]
 html_theme = "furo"

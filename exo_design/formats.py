@@ -122,7 +122,7 @@ def _scenario_types() -> dict[str, Json]:
         "about": {"$ref": "#/$defs/about"},
         "design": {"anyOf": [{"type": "string", "description": "a design file (relative to the scenario) or a "
                                                                 "shipped design's name"},
-                             {"$ref": "#/$defs/design"}]},
+                             {"$ref": "#/$defs/design-file"}]},
         "horizon": _lim(L, "horizon", open_low=True, unit="s"),
         "output_dt": _lim(L, "output_dt", unit=f"s; at most {sc.MAX_SAMPLES} stored samples (horizon / output_dt)"),
         **{k: {"$ref": f"#/$defs/{k}"} for k in ("plant", "controller", "initial", "supervisor", "limits", "solver",
@@ -183,7 +183,7 @@ def scenario_schema() -> Json:
     from .sim import scenario as sc
 
     types = _scenario_types()
-    defs: Json = {"design": _body(design_schema())}
+    defs: Json = {"design-file": _body(design_schema())}
     for section in sc.SECTIONS:
         if not section:
             continue
@@ -300,7 +300,7 @@ def _certificate_field(table: str, key: str, types: str, what: str) -> Json:
     from .design.spec import PROOFS
 
     special: dict[str, Json] = {
-        "schema": {"const": SCHEMA}, "design": {"$ref": "#/$defs/design"},
+        "schema": {"const": SCHEMA}, "design": {"$ref": "#/$defs/design-file"},
         "verdict": {"enum": list(VERDICTS)}, "verdicts.lemma1": {"enum": list(VERDICTS)},
         "verdicts.lmi": {"enum": list(VERDICTS)}, "lmi.verdict": {"enum": list(VERDICTS)},
         "certified_by": {"enum": list(PROOFS)}, "premises.kind": {"enum": list(PREMISE_KINDS)},
@@ -330,7 +330,7 @@ def certificate_schema() -> Json:
     """The certificate's JSON Schema (draft 2020-12): what ``exo-design certify --json`` writes."""
     from .design.certificate import FIELDS
 
-    defs: Json = {"design": _body(design_schema())}
+    defs: Json = {"design-file": _body(design_schema())}
     tables: dict[str, Json] = {}
     for table, fields in FIELDS.items():
         props = {k.rstrip("?"): _certificate_field(table, k.rstrip("?"), t, what) for k, (t, what) in fields.items()}

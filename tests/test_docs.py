@@ -3,13 +3,18 @@ warnings as errors, its generated command-line reference, and the README's comma
 
 from __future__ import annotations
 
+import os
 import re
 import shlex
 import subprocess
 import sys
 import tomllib
+from pathlib import Path
 
+import pytest
 from conftest import REPO
+
+sys.path.insert(0, str(REPO / "docs" / "_ext"))
 
 from exo_design.version import __version__
 
@@ -30,13 +35,27 @@ def test_the_version_and_the_changelog_agree():
     assert "## [Unreleased]" in log and "Keep a Changelog" in log
 
 
-def test_the_site_builds_without_a_warning_and_lists_every_subcommand(tmp_path):
-    out = tmp_path / "html"
+def build_site(out, **env):
+    """Build the site into ``out`` as ``make docs`` does (warnings as errors); the build's stderr."""
     r = subprocess.run([sys.executable, "-m", "sphinx", "-q", "-W", "--keep-going", "-b", "html", str(REPO / "docs"),
-                        str(out), "-d", str(tmp_path / "doctrees")], capture_output=True, text=True)  # fmt: skip
+                        str(out), "-d", str(out.parent / "doctrees")], capture_output=True, text=True,
+                       env={**os.environ, **env})  # fmt: skip
     assert r.returncode == 0, r.stdout + r.stderr
     assert r.stderr.strip() == "", r.stderr  # no warning at all
     assert (out / "index.html").is_file()
+    return r.stderr
+
+
+@pytest.fixture(scope="module")
+def site(tmp_path_factory):
+    """The site, its review notebooks shown as sources (the suite does not run the report)."""
+    out = tmp_path_factory.mktemp("site") / "html"
+    build_site(out, EXO_DOCS_NOTEBOOKS="source")
+    return out
+
+
+def test_the_site_builds_without_a_warning_and_lists_every_subcommand(site):
+    out = site
     from exo_design.cli import _parser
 
     parser = _parser()
@@ -44,10 +63,43 @@ def test_the_site_builds_without_a_warning_and_lists_every_subcommand(tmp_path):
     cli = (out / "_generated" / "cli.html").read_text()
     for name in names:
         assert f"exo-design {name}" in cli, name
-    fmt = (out / "_generated" / "design-format.html").read_text()
-    assert "rho_min" in fmt and "design.schema.json" in fmt  # the field table and the editor's how-to
     api = (out / "api.html").read_text()
     assert "build_model" in api and "read_urdf" in api and "recursive_functions" in api
+
+
+def test_every_file_kind_has_a_page_naming_every_field_the_loader_accepts(site):
+    """The format pages are generated from the schemas, which are built from the loaders' tables: every key of
+    every table appears on its kind's page, with the editor's how-to for the TOML kinds."""
+    from exo_design import campaign, requirements
+    from exo_design.design.certificate import FIELDS
+    from exo_design.design.spec import SECTIONS as DESIGN
+    from exo_design.formats import KINDS
+    from exo_design.sim import scenario
+
+    tables = {"design": DESIGN, "scenario": scenario.SECTIONS, "campaign": campaign.SECTIONS,
+              "requirements": requirements.SECTIONS,
+              "certificate": {t: (frozenset(), frozenset(k.rstrip("?") for k in f)) for t, f in FIELDS.items()}}
+    for kind in KINDS:
+        page = (site / "_generated" / "formats" / f"{kind}.html").read_text()
+        for section, (req, opt) in tables[kind].items():
+            for key in req | opt:
+                assert f">{key}<" in page, (kind, section, key)
+        assert f"{kind}.schema.json" in page and ("taplo" in page) == (kind != "certificate"), kind
+
+
+def test_the_review_notebooks_are_pages(site):
+    """Every notebook of the report is a page under "The review", listed in its index; without the report's
+    executed notebooks a page shows the source and says how to get the outputs."""
+    from review_notebooks import NOTE, review_notebooks
+
+    stems = [p.stem for p in review_notebooks(REPO)]
+    assert stems[0] == "00_summary" and len(stems) == 10
+    index = (site / "_generated" / "review" / "index.html").read_text()
+    for stem in stems:
+        page = (site / "_generated" / "review" / f"{stem}.html").read_text()
+        assert "This page shows the notebook" in page and "<img" not in page, stem
+        assert f'href="{stem}.html"' in index, stem
+    assert NOTE.startswith("*This page shows the notebook's source")
 
 
 def _tour() -> list[list[str]]:
@@ -78,3 +130,68 @@ def test_the_readme_tour_runs_as_written(tmp_path):
         r = subprocess.run([sys.executable, "-m", "exo_design.cli", *args], capture_output=True, text=True,
                            cwd=tmp_path)  # fmt: skip
         assert r.returncode in ((0, 1) if args[0] == "check" else (0,)), (args, r.stdout[-2000:], r.stderr[-2000:])
+
+
+# --- the how-to guides' examples, run as written --------------------------------------------------------------------
+HOWTO = sorted((REPO / "docs" / "howto").glob("*.md"))
+_FENCE = re.compile(r"^```(?:\{code-block\} (?P<lang>\S+)|(?P<console>console))\n(?P<body>.*?)^```$", re.M | re.S)
+_EXIT = re.compile(r"#\s*exit (\d+)\s*$")
+
+
+def _steps(page):
+    """The page's files (code blocks with a ``:caption:``, written under that name) and commands (``$`` lines of
+    console blocks, each expected to exit 0, or N when it ends in ``# exit N``), in the page's order."""
+    steps = []
+    for m in _FENCE.finditer(page.read_text()):
+        body = m.group("body")
+        if m.group("console"):
+            for line in body.splitlines():
+                if line.startswith("$ "):
+                    e = _EXIT.search(line)
+                    steps.append(("run", line[2:], int(e.group(1)) if e else 0))
+        else:
+            head, _, text = body.partition("\n\n")
+            name = next((x.split(":", 2)[2].strip() for x in head.splitlines() if x.startswith(":caption:")), None)
+            if name:
+                steps.append(("file", name, text))
+    return steps
+
+
+def _script(steps):
+    """One bash script for a page (background jobs, a scheduler, live across its commands)."""
+    out = ["set -u", "trap 'kill $(jobs -p) 2>/dev/null; wait 2>/dev/null' EXIT"]
+    for kind, a, b in steps:
+        if kind == "file":
+            continue
+        out.append(a)
+        if a.rstrip().endswith("&"):  # a server: wait until the port it names answers (at most 60 s)
+            port = re.search(r"--port (\d+)", a)
+            if port:
+                out.append(f"for i in $(seq 300); do (exec 3<>/dev/tcp/127.0.0.1/{port.group(1)}) 2>/dev/null && "
+                           "break; sleep 0.2; done")  # fmt: skip
+            continue
+        out.append(f"rc=$?; if [ $rc -ne {b} ]; then echo \"exit $rc, expected {b}: \"{shlex.quote(a)} >&2; exit 1; fi")
+    return "\n".join(out) + "\n"
+
+
+def test_every_guide_has_examples_and_the_site_lists_it():
+    index = (REPO / "docs" / "index.md").read_text()
+    assert {p.stem for p in HOWTO} == {"certify", "arm", "tune", "device", "cluster"}
+    for page in HOWTO:
+        assert f"howto/{page.stem}" in index
+        assert any(k == "run" for k, *_ in _steps(page)), page.name
+
+
+@pytest.mark.parametrize("page", HOWTO, ids=lambda p: p.stem)
+def test_the_guides_examples_run_as_written(page, tmp_path):
+    """Each guide in an empty folder: its files written, its commands run in order with the package's
+    environment on the PATH, each exiting as the page says."""
+    steps = _steps(page)
+    for kind, name, text in steps:
+        if kind == "file":
+            (tmp_path / name).write_text(text)
+    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}",
+           "MPLBACKEND": "Agg"}  # fmt: skip
+    r = subprocess.run(["bash", "-c", _script(steps)], cwd=tmp_path, env=env, capture_output=True, text=True,
+                       timeout=900)  # fmt: skip
+    assert r.returncode == 0, (r.stdout[-3000:], r.stderr[-3000:])

@@ -179,3 +179,22 @@ def test_the_comparison_report_builds(tmp_path):
     for row in ("ε* by Lemma 1", "ε* by the LMI", "sampled ε_min", "certified ε window", "every requirement"):
         assert row in text, row
     assert text.count("clinical-tuned") >= 6 and "Both designs on run" in text
+
+
+def test_the_site_shows_the_executed_notebooks(executed, tmp_path):
+    """After the notebooks ran (here fast; `make report` in full), the site's review pages are those executed
+    notebooks: their figures and tables, no note about the source, and still no warning."""
+    import sys
+
+    sys.path.insert(0, str(REPO / "docs" / "_ext"))
+    from test_docs import build_site
+
+    build, _ = executed
+    out = tmp_path / "html"
+    build_site(out, EXO_DOCS_EXECUTED=str(build))
+    pages = {p.stem: (out / "_generated" / "review" / f"{p.stem}.html").read_text() for p in REPORT_NOTEBOOKS}
+    assert not [s for s, page in pages.items() if "This page shows the notebook" in page]
+    figures = [s for s, page in pages.items() if "<img" in page]
+    assert {"01_model", "02_gains", "03_closed_loop", "08_arm"} <= set(figures), figures
+    assert "<table" in pages["00_summary"]  # the summary's Markdown tables, parsed as MyST
+    assert "every page shows its outputs" in (out / "_generated" / "review" / "index.html").read_text()

@@ -221,17 +221,6 @@ SCENARIO_HOSTILE = {  # a change to the shipped "paper" scenario -> the field th
 }  # fmt: skip
 
 
-@pytest.mark.parametrize("case", sorted(SCENARIO_HOSTILE))
-def test_hostile_scenarios_are_refused_by_the_schema_and_the_loader(case):
-    change, field = SCENARIO_HOSTILE[case]
-    doc = _shipped_doc("scenario", "paper")
-    change(doc)
-    assert _errors("scenario", doc), case
-    with pytest.raises(ConfigError) as exc:
-        scenario.parse_scenario(doc, source="hostile.toml")
-    assert field in str(exc.value), (case, str(exc.value))
-
-
 CAMPAIGN_HOSTILE = {
     "no runs": (lambda d: d.pop("runs"), "runs"),
     "runs 0": (lambda d: d.update(runs=0), "runs"),
@@ -244,14 +233,23 @@ CAMPAIGN_HOSTILE = {
 }
 
 
-@pytest.mark.parametrize("case", sorted(CAMPAIGN_HOSTILE))
-def test_hostile_campaigns_are_refused_by_the_schema_and_the_loader(case):
-    change, field = CAMPAIGN_HOSTILE[case]
-    doc = _shipped_doc("campaign", "paper-tolerances")
+#: kind -> (the shipped file the cases change, its cases, the loader of a parsed document)
+PARSED_HOSTILE = {
+    "scenario": ("paper", SCENARIO_HOSTILE, lambda doc: scenario.parse_scenario(doc, source="hostile.toml")),
+    "campaign": ("paper-tolerances", CAMPAIGN_HOSTILE,
+                 lambda doc: campaign.parse_campaign(doc, source="hostile.toml", base=None)),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("kind,case", [(k, c) for k, (_, cases, _) in PARSED_HOSTILE.items() for c in sorted(cases)])
+def test_hostile_scenarios_and_campaigns_are_refused_by_the_schema_and_the_loader(kind, case):
+    name, cases, parse = PARSED_HOSTILE[kind]
+    change, field = cases[case]
+    doc = _shipped_doc(kind, name)
     change(doc)
-    assert _errors("campaign", doc), case
+    assert _errors(kind, doc), case
     with pytest.raises(ConfigError) as exc:
-        campaign.parse_campaign(doc, source="hostile.toml", base=None)
+        parse(doc)
     assert field in str(exc.value), (case, str(exc.value))
 
 

@@ -98,7 +98,7 @@ _N, _NN, _I, _IN, _S, _B, _BN, _A = "number", "number|null", "integer", "integer
 #: optional; "|null" marks a number JSON cannot hold as such (an unbounded eps is written as null).
 FIELDS: dict[str, dict[str, tuple[str, str]]] = {
     "": {
-        "schema": (_S, f"the format, {SCHEMA!r}"),
+        "schema": (_S, "the format and its version"),
         "exo_design_version": (_S, "the version that wrote it"),
         "input_sha256": (_S, "SHA-256 of the design file as read (hex)"),
         "design_sha256": (_S, "SHA-256 of the canonical design content (hex)"),
