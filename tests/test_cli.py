@@ -124,17 +124,17 @@ def test_version():
 
 
 def test_progress_in_a_log_file_is_a_start_line_and_an_end_line(tmp_path):
-    """When standard error is not a terminal, no redrawn bar fills the log: at most 3 lines, counting a carriage
-    return as a line end (issue 25)."""
+    """When standard error is not a terminal, no redrawn bar fills the log: `exo-design simulate paper --out X.nc
+    2> log` leaves at most 3 lines, counting a carriage return as a line end (issue 25)."""
     import subprocess
     import sys
 
     log = tmp_path / "log"
     with open(log, "w") as err:
-        r = subprocess.run([sys.executable, "-m", "exo_design.cli", "simulate", "nominal", "--set", "horizon=2.0",
-                            "--out", str(tmp_path / "x.nc")], stdout=subprocess.DEVNULL, stderr=err)  # fmt: skip
+        r = subprocess.run([sys.executable, "-m", "exo_design.cli", "simulate", "paper", "--out", "X.nc"],
+                           stdout=subprocess.DEVNULL, stderr=err, cwd=tmp_path)  # fmt: skip
     assert r.returncode == 0
     text = log.read_text()
     lines = text.replace("\r\n", "\n").replace("\r", "\n").splitlines()
     assert len(lines) <= 3, text
-    assert lines[0].startswith("simulating nominal: started") and "done" in lines[-1], text
+    assert lines[0].startswith("simulating paper: started") and "done" in lines[-1], text

@@ -10,6 +10,7 @@ import json
 import subprocess
 import sys
 
+import jsonschema
 import numpy as np
 import pytest
 
@@ -18,6 +19,7 @@ from exo_design.design.gains import design_gains
 from exo_design.design.lmi import B_DELTA, closed_loop, command_row, solve_lmi
 from exo_design.design.lmi_bounds import ultimate_set
 from exo_design.design.spec import load_design
+from exo_design.formats import certificate_schema
 
 DERIVED = ['premises.kind="derived"', 'premises.conditions="clinical"']
 #: The clinical conditions with the plant set shrunk to the nominal constants: a premise the shipped design's LMI
@@ -58,6 +60,8 @@ def test_a_derived_certificate_says_what_it_rests_on(derived_cert, tmp_path):
     assert g["x1_bound"] > 0 and g["invariant"] is False and d["verdict"] == "not certified"
     assert any("outside the region" in r for r in g["reasons"])
     assert any("saturates its estimates" in r for r in g["reasons"])  # an unchecked premise withholds the claim
+    # its shape (the region's torque envelope, the tight chain) is the published schema's, which the reader checks
+    jsonschema.validate(d, certificate_schema(), cls=jsonschema.Draft202012Validator)
     out = tmp_path / "c.json"
     out.write_text(derived_cert.to_json())
     v = _cli("verify", str(out))

@@ -187,9 +187,12 @@ FIELDS: dict[str, dict[str, tuple[str, str]]] = {
         "entries": (_A, "per eps of the path: the ultimate set and its evidence"),
         "reasons": (_A, "why"), "ratio?": (_NN, "the bound over the simulated worst case"),
         "torque_floor?": (_A, "N m per joint: the least torque any certificate on these premises needs"),
+        "envelope?": ("object", "the envelope of the state along the path: ||x1||, ||x2||, ||e2||, ||u||"),
+        "jumps?": (_A, "the Lyapunov level's jumps at the switches"),
+        "initial_V?": (_N, "the Lyapunov function's largest value on the region's initial set"),
         "envelope_decay?": ("object", "the decay LMI's envelope"), "envelope_tight?": ("object", "the tight envelope"),
         "jumps_tight?": (_A, "the tight envelope's jumps at the switches"),
-        "torque_envelope?": ("object", "the certified torque per joint (N m)"),
+        "torque_envelope?": (_A, "the computed torque of the guaranteed set, per joint (N m)"),
     },
     "input": {"text": (_S, "the design file's text"), "overrides": (_A, "section.key=value strings")},
 }
