@@ -27,6 +27,7 @@ import math
 from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -75,6 +76,52 @@ def rpy_matrix(rpy: tuple[float, float, float]) -> Matrix3:
     Ry = _mat([[cp, zero, sp_], [zero, one, zero], [-sp_, zero, cp]])
     Rz = _mat([[cy, -sy, zero], [sy, cy, zero], [zero, zero, one]])
     return _mul(Rz, _mul(Ry, Rx))
+
+
+IDENTITY = ((Fraction(1), Fraction(0), Fraction(0)), (Fraction(0), Fraction(1), Fraction(0)),
+             (Fraction(0), Fraction(0), Fraction(1)))  # fmt: skip
+#: A composed constant whose exact fraction outgrows this denominator is rounded to its double (relative 1e-16):
+#: exact inputs (decimals, right angles) stay exact, and float-derived rotations do not grow without bound.
+MAX_DENOMINATOR = 2**80
+
+
+def tidy(x: Fraction) -> Fraction:
+    """x, or its double when its denominator outgrows :data:`MAX_DENOMINATOR`."""
+    return x if x.denominator <= MAX_DENOMINATOR else Fraction(float(x))
+
+
+def matmul(A: Any, B: Any) -> tuple:
+    """A B of 3 x 3 tuples, exactly."""
+    return tuple(tuple(sum((A[i][k] * B[k][j] for k in range(3)), Fraction(0)) for j in range(3)) for i in range(3))
+
+
+def matvec(A: Any, v: Any) -> tuple:
+    """A v of a 3 x 3 and a 3 tuple, exactly."""
+    return tuple(sum((A[i][k] * v[k] for k in range(3)), Fraction(0)) for i in range(3))
+
+
+def compose_bodies(parts: list[tuple]) -> tuple[Fraction, tuple, tuple]:
+    """Mass, centre of mass and inertia about it (the frame's 6-tuple) of rigidly joined bodies (m, com, I6, R, p),
+    each placed in the frame by (R, p):
+    com = sum m_k c_k / m with c_k = p_k + R_k com_k, and I = sum R_k I_k R_k^T + m_k (|d_k|^2 E - d_k d_k^T),
+    d_k = c_k - com (the parallel-axis theorem), exactly in fractions."""
+    zero = Fraction(0)
+    mass = sum((m for m, *_ in parts), zero)
+    cs = [tuple(p[i] + sum((R[i][k] * c[k] for k in range(3)), zero) for i in range(3)) for _, c, _, R, p in parts]
+    com = (tuple(tidy(sum((m * ck[i] for (m, *_), ck in zip(parts, cs, strict=True)), zero) / mass) for i in range(3))
+           if mass > 0 else (zero,) * 3)  # fmt: skip
+    total = [[zero] * 3 for _ in range(3)]
+    for (m, _, i6, R, _), ck in zip(parts, cs, strict=True):
+        ixx, iyy, izz, ixy, iyz, ixz = i6
+        Ic = ((ixx, ixy, ixz), (ixy, iyy, iyz), (ixz, iyz, izz))
+        IL = matmul(matmul(R, Ic), tuple(zip(*R, strict=True)))
+        d = [ck[i] - com[i] for i in range(3)]
+        d2 = sum((x * x for x in d), zero)
+        for a in range(3):
+            for b in range(3):
+                total[a][b] += IL[a][b] + m * ((d2 if a == b else zero) - d[a] * d[b])
+    t = [[tidy(x) for x in row] for row in total]
+    return tidy(mass), com, (t[0][0], t[1][1], t[2][2], t[0][1], t[1][2], t[0][2])
 
 
 @dataclass(frozen=True)

@@ -34,12 +34,14 @@ from __future__ import annotations
 import hashlib
 from collections.abc import Mapping
 from dataclasses import dataclass
+from fractions import Fraction
 from types import MappingProxyType
+from typing import Any
 
 import casadi as ca
 import numpy as np
 
-from .chain import Chain
+from .chain import IDENTITY, Chain, compose_bodies, matmul, matvec
 
 __all__ = ["RigidBody", "moving_bodies", "recursive_functions", "RECURSIVE_VERSION"]
 
@@ -66,41 +68,40 @@ class RigidBody:
     armature: float
 
 
-def _merge(parts: list[tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]]) -> tuple:
-    """(mass, com, Ic) of rigidly joined bodies (m, com, Ic, R, p), each placed by (R, p) in the frame."""
-    mass = sum(m for m, *_ in parts)
-    cs = [p + R @ c for _, c, _, R, p in parts]
-    com = sum(m * c for (m, *_), c in zip(parts, cs, strict=True)) / mass if mass > 0 else np.zeros(3)
-    total = np.zeros((3, 3))
-    for (m, _, Ic, R, _), c in zip(parts, cs, strict=True):
-        d = c - com
-        total += R @ Ic @ R.T + m * (float(d @ d) * np.eye(3) - np.outer(d, d))
-    return float(mass), np.asarray(com, dtype=float), total
+def _floats(v: Any) -> np.ndarray:
+    return np.array([[float(x) for x in row] for row in v] if isinstance(v[0], tuple) else [float(x) for x in v])
+
+
+def _tensor(i6: Any) -> np.ndarray:
+    ixx, iyy, izz, ixy, iyz, ixz = (float(x) for x in i6)
+    return np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
 
 
 def moving_bodies(chain: Chain) -> tuple[RigidBody, ...]:
-    """The chain's moving joints with every fixed body merged into the moving body it rides on."""
-    out: list[RigidBody] = []
+    """The chain's moving joints with every fixed body merged into the moving body it rides on.
+
+    The fixed transforms and the composition (:func:`~exo_design.model.chain.compose_bodies`) are exact, in the
+    chain's fractions, as the URDF reader's lumping is; the bodies are rounded to float64 once, at the end.
+    """
+    zero = (Fraction(0),) * 3
+    groups: list[tuple[Any, list[tuple], tuple, tuple]] = []  # (moving body, its parts, R0, p0)
     # the fixed transform accumulated since the last moving body (its frame -> the next joint frame)
-    R_acc, p_acc = np.eye(3), np.zeros(3)
+    R_acc, p_acc = IDENTITY, zero
     for b in chain.bodies:
-        R = np.array([[float(x) for x in row] for row in b.rotation])
-        p = np.array([float(x) for x in b.origin])
-        Ic = b.inertia_tensor()
-        com = np.array([float(x) for x in b.com])
+        R_b = matmul(R_acc, b.rotation)
+        p_b = tuple(a + d for a, d in zip(p_acc, matvec(R_acc, b.origin), strict=True))
         if b.joint == "fixed":
-            R_acc, p_acc = R_acc @ R, p_acc + R_acc @ p
-            if (out and float(b.mass) > 0) or (out and np.any(Ic)):
-                last = out[-1]
-                m, c, I = _merge([(last.mass, last.com, last.Ic, np.eye(3), np.zeros(3)),
-                                  (float(b.mass), com, Ic, R_acc, p_acc)])  # fmt: skip
-                out[-1] = RigidBody(last.kind, last.R0, last.p0, last.axis, m, c, I, last.armature)
+            R_acc, p_acc = R_b, p_b
+            if groups and (b.mass > 0 or any(b.inertia)):
+                groups[-1][1].append((b.mass, b.com, b.inertia, R_acc, p_acc))
             continue
-        R0, p0 = R_acc @ R, p_acc + R_acc @ p
-        axis = np.array([float(x) for x in b.axis])
-        out.append(RigidBody(kind=b.joint, R0=R0, p0=p0, axis=axis, mass=float(b.mass), com=com, Ic=Ic,
-                             armature=float(b.motor_inertia * b.gear_ratio**2)))  # fmt: skip
-        R_acc, p_acc = np.eye(3), np.zeros(3)
+        groups.append((b, [(b.mass, b.com, b.inertia, IDENTITY, zero)], R_b, p_b))
+        R_acc, p_acc = IDENTITY, zero
+    out = []
+    for b, parts, R0, p0 in groups:
+        mass, com, i6 = compose_bodies(parts) if len(parts) > 1 else (b.mass, b.com, b.inertia)
+        out.append(RigidBody(kind=b.joint, R0=_floats(R0), p0=_floats(p0), axis=_floats(b.axis), mass=float(mass),
+                             com=_floats(com), Ic=_tensor(i6), armature=float(b.motor_inertia * b.gear_ratio**2)))
     return tuple(out)
 
 

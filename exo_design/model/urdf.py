@@ -22,8 +22,8 @@ Reading (:func:`read_urdf`)
     Bodies off the chain are kept as rigid attachments of the chain link they hang from: children on
     fixed joints, and moving joints off the chain held at 0 (or at the value ``locked`` gives them,
     ``name=value``). Their mass, centre of mass and inertia are composed into that link exactly
-    (:func:`_compose`, the parallel-axis theorem), and one note line lists them; massless frames (a
-    sensor's, a tool point) and links fixed to the base, which do not move, are listed too. This is
+    (:func:`~exo_design.model.chain.compose_bodies`, the parallel-axis theorem), and one note line lists them;
+    massless frames (a sensor's, a tool point) and links fixed to the base, which do not move, are listed too. This is
     Pinocchio's ``buildReducedModel`` with those joints locked, which the tests compare against.
 
     Two elements of the namespace ``urn:exo-design:urdf`` carry what URDF has no element for, and
@@ -54,7 +54,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..io import atomic_write_text
-from .chain import Body, Chain, chain_of, exact, rpy_matrix
+from .chain import IDENTITY, Body, Chain, chain_of, compose_bodies, exact, matmul, matvec, rpy_matrix, tidy
 from .links import LinkTable
 
 __all__ = ["read_urdf", "write_urdf", "urdf_text", "EXO_NS", "JOINT_TYPES"]
@@ -258,25 +258,6 @@ def _named(root: Any, tag: str, file: str) -> dict[str, Any]:
     return out
 
 
-_IDENTITY = ((Fraction(1), Fraction(0), Fraction(0)), (Fraction(0), Fraction(1), Fraction(0)),
-             (Fraction(0), Fraction(0), Fraction(1)))  # fmt: skip
-#: A composed constant whose exact fraction outgrows this denominator is rounded to its double (relative 1e-16):
-#: exact inputs (decimals, right angles) stay exact, and float-derived rotations do not grow without bound.
-_MAX_DENOMINATOR = 2**80
-
-
-def _tidy(x: Fraction) -> Fraction:
-    return x if x.denominator <= _MAX_DENOMINATOR else Fraction(float(x))
-
-
-def _matmul(A: Any, B: Any) -> tuple:
-    return tuple(tuple(sum((A[i][k] * B[k][j] for k in range(3)), Fraction(0)) for j in range(3)) for i in range(3))
-
-
-def _matvec(A: Any, v: Any) -> tuple:
-    return tuple(sum((A[i][k] * v[k] for k in range(3)), Fraction(0)) for i in range(3))
-
-
 def _rotation(axis: Any, angle: float) -> tuple:
     """Rot(axis, angle) by Rodrigues, c I + s [a]x + (1 - c) a a^T (exact at multiples of pi/2)."""
     from .chain import trig_rad
@@ -284,7 +265,7 @@ def _rotation(axis: Any, angle: float) -> tuple:
     c, s_ = trig_rad(angle)
     x, y, z = axis
     K = ((0, -z, y), (z, 0, -x), (-y, x, 0))
-    return tuple(tuple(_tidy(c * (i == j) + s_ * K[i][j] + (1 - c) * axis[i] * axis[j]) for j in range(3))
+    return tuple(tuple(tidy(c * (i == j) + s_ * K[i][j] + (1 - c) * axis[i] * axis[j]) for j in range(3))
                  for i in range(3))  # fmt: skip
 
 
@@ -293,9 +274,9 @@ def _locked_pose(xyz: Any, R: Any, axis: Any, jtype: str, value: float) -> tuple
     if value == 0:
         return tuple(xyz), R
     if jtype == "prismatic":
-        step = _matvec(R, tuple(a * exact(value) for a in axis))
-        return tuple(_tidy(p + d) for p, d in zip(xyz, step, strict=True)), R
-    return tuple(xyz), tuple(tuple(_tidy(x) for x in row) for row in _matmul(R, _rotation(axis, value)))
+        step = matvec(R, tuple(a * exact(value) for a in axis))
+        return tuple(tidy(p + d) for p, d in zip(xyz, step, strict=True)), R
+    return tuple(xyz), tuple(tuple(tidy(x) for x in row) for row in matmul(R, _rotation(axis, value)))
 
 
 def _lock_values(locked: Any, joints: dict[str, tuple[Any, Any]], file: str) -> dict[str, float]:
@@ -353,44 +334,21 @@ def _attachments(link: str, children: dict[str, list[str]], joints: dict[str, tu
     """The bodies off the chain that ``link`` carries: (name, mass, com, inertia, R, p) with (R, p) their frame in
     ``link``'s frame; moving joints among them held at their ``lock_at`` value (0 unless given)."""
     out: list[tuple] = []
-    stack = [(jn, _IDENTITY, (Fraction(0),) * 3) for jn in children[link] if joints[jn][1].child not in on_path]
+    stack = [(jn, IDENTITY, (Fraction(0),) * 3) for jn in children[link] if joints[jn][1].child not in on_path]
     while stack:
         jn, R_up, p_up = stack.pop()
         el, j = joints[jn]
         xyz, R = _pose(j.origin, file=file, el=el)
         if j.type != "fixed":
             xyz, R = _locked_pose(xyz, R, _axis(j.axis, file=file, el=el), j.type, lock_at.get(jn, 0.0))
-        R_c = tuple(tuple(_tidy(x) for x in row) for row in _matmul(R_up, R))
-        p_c = tuple(_tidy(a + b) for a, b in zip(p_up, _matvec(R_up, xyz), strict=True))
+        R_c = tuple(tuple(tidy(x) for x in row) for row in matmul(R_up, R))
+        p_c = tuple(tidy(a + b) for a, b in zip(p_up, matvec(R_up, xyz), strict=True))
         child_el = link_els[j.child]
         mass, com, inertia, _ = _inertial(_read_element(urdf_model.Link, child_el, file), child_el, moving=False,
                                           file=file)  # fmt: skip
         out.append((j.child, mass, com, inertia, R_c, p_c))
         stack += [(k, R_c, p_c) for k in children[j.child]]
     return out
-
-
-def _compose(parts: list[tuple]) -> tuple[Fraction, tuple, tuple]:
-    """Mass, centre of mass and inertia about it (link frame, 6-tuple) of rigidly joined bodies (m, com, I6, R, p):
-    com = sum m_k c_k / m with c_k = p_k + R_k com_k, and I = sum R_k I_k R_k^T + m_k (|d_k|^2 E - d_k d_k^T),
-    d_k = c_k - com (the parallel-axis theorem), exactly in fractions."""
-    zero = Fraction(0)
-    mass = sum((m for m, *_ in parts), zero)
-    cs = [tuple(p[i] + sum((R[i][k] * c[k] for k in range(3)), zero) for i in range(3)) for _, c, _, R, p in parts]
-    com = (tuple(_tidy(sum((m * ck[i] for (m, *_), ck in zip(parts, cs, strict=True)), zero) / mass) for i in range(3))
-           if mass > 0 else (zero,) * 3)  # fmt: skip
-    total = [[zero] * 3 for _ in range(3)]
-    for (m, _, i6, R, _), ck in zip(parts, cs, strict=True):
-        ixx, iyy, izz, ixy, iyz, ixz = i6
-        Ic = ((ixx, ixy, ixz), (ixy, iyy, iyz), (ixz, iyz, izz))
-        IL = _matmul(_matmul(R, Ic), tuple(zip(*R, strict=True)))
-        d = [ck[i] - com[i] for i in range(3)]
-        d2 = sum((x * x for x in d), zero)
-        for a in range(3):
-            for b in range(3):
-                total[a][b] += IL[a][b] + m * ((d2 if a == b else zero) - d[a] * d[b])
-    t = [[_tidy(x) for x in row] for row in total]
-    return _tidy(mass), com, (t[0][0], t[1][1], t[2][2], t[0][1], t[1][2], t[0][2])
 
 
 def _positive_definite(i6: tuple) -> bool:
@@ -544,7 +502,7 @@ def read_urdf(path: str | Path, *, tip: str | None = None, locked: tuple[str, ..
         mass, com, inertia, more = own
         notes += more
         if attached:
-            mass, com, inertia = _compose([(mass, com, inertia, _IDENTITY, (Fraction(0),) * 3),
+            mass, com, inertia = compose_bodies([(mass, com, inertia, IDENTITY, (Fraction(0),) * 3),
                                            *((m, c, i, Ra, pa) for _, m, c, i, Ra, pa in attached)])  # fmt: skip
             heavy = [name for name, m, *_ in attached if m > 0]
             frames += [name for name, m, *_ in attached if m == 0]
