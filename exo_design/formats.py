@@ -84,7 +84,10 @@ def _body(schema: Json) -> Json:
     return {k: v for k, v in schema.items() if k not in ("$schema", "$id")}
 
 
-def _object(section: str, sections: Sections, types: Mapping[str, Json], *, const: Mapping[str, str] = {}) -> Json:
+def _object(section: str, sections: Sections, types: Mapping[str, Json], *,
+            const: Mapping[str, str] | None = None) -> Json:  # fmt: skip
+    """The object schema of one table: its keys' types, no others, the required ones (``const``: fixed values)."""
+    const = const or {}
     required, optional = sections[section]
     props = {}
     for k in sorted(required | optional):
@@ -130,14 +133,14 @@ def _scenario_types() -> dict[str, Json]:
         "reference": {"oneOf": list(ref.values())},
         "fault": {"type": "array", "items": {"oneOf": list(fault.values())}},
         "about.name": _STRING, "about.description": _STRING,
-        "plant.form": {"enum": list(sc._FORMS)},
+        "plant.form": {"enum": list(sc.FORMS)},
         "plant.parameters": {"enum": list(sc.PLANT_PARAMETERS)},
         "plant.seed": _num(0, integer=True),
         "plant.file": {"type": "string", "description": "a constants file (relative to the scenario)"},
         "plant.overrides": {"type": "object", "propertyNames": {"enum": list(load_parameters().names)},
                             "additionalProperties": _num(-MAX_CONSTANT, MAX_CONSTANT)},
         **{f"plant.{k}": v for k, v in arm.items()},
-        "controller.form": {"enum": list(sc._FORMS)},
+        "controller.form": {"enum": list(sc.FORMS)},
         "controller.parameters": {"const": "nominal"},
         "controller.saturation": sat,
         **{f"controller.{k}": v for k, v in arm.items()},

@@ -83,7 +83,8 @@ REGION_LIMITS: dict[str, tuple[float, float]] = {
 }
 _KEYS = {"kind", "conditions", "plant", "controller", "q_min", "q_max", "qd_max", "qdd_max", "x1_max", "x2_max",
          "e2_max", "tolerance", "friction", "initial_x1", "initial_x2", "initial_e2", "torque_max"}  # fmt: skip
-_FORMS = ("full", "paper")
+#: The model forms the premises may be derived for (the explicit five-joint forms).
+PLANT_FORMS = ("full", "paper")
 
 
 @dataclass(frozen=True)
@@ -192,8 +193,8 @@ def parse_premises(doc: Mapping[str, Any] | None, *, source: str, n: int, rho: t
     plant = get_string(table, "plant", file=source, where="premises", default="full")
     controller = get_string(table, "controller", file=source, where="premises", default="paper")
     for key, form in (("plant", plant), ("controller", controller)):
-        if form not in _FORMS:
-            raise ConfigError(f"expected one of {', '.join(repr(f) for f in _FORMS)} (the explicit five-joint "
+        if form not in PLANT_FORMS:
+            raise ConfigError(f"expected one of {', '.join(repr(f) for f in PLANT_FORMS)} (the explicit five-joint "
                               f"forms), found {form!r}", file=source, key=f"premises.{key}")  # fmt: skip
     if n != 5:
         raise ConfigError(f"derived premises are for the five-joint explicit forms; the design is for {n} joints",

@@ -36,7 +36,7 @@ def _numbers(item: dict[str, Any], *, min_items: int = 1) -> dict[str, Any]:
 
 
 def _types() -> dict[str, dict[str, Any]]:
-    from .premises import PREMISE_KINDS, REGION_LIMITS
+    from .premises import PLANT_FORMS, PREMISE_KINDS, REGION_LIMITS
     from .spec import LIMITS, MAX_JOINTS, OBSERVERS, PROOFS
 
     pole = {"type": "array", "items": _POLE, "minItems": 2, "maxItems": 2,
@@ -80,8 +80,8 @@ def _types() -> dict[str, dict[str, Any]]:
         "arm.joints": {"type": "integer", "minimum": 1, "maximum": MAX_JOINTS},
         "premises.kind": {"enum": list(PREMISE_KINDS)},
         "premises.conditions": {"type": "string"},
-        "premises.plant": {"enum": ["full", "paper"]},
-        "premises.controller": {"enum": ["full", "paper"]},
+        "premises.plant": {"enum": list(PLANT_FORMS)},
+        "premises.controller": {"enum": list(PLANT_FORMS)},
         "premises.q_min": _numbers(_range("q", R, unit="rad")),
         "premises.q_max": _numbers(_range("q", R, unit="rad")),
         **{f"premises.{k}": _range(k, R) for k in ("qd_max", "qdd_max", "x1_max", "x2_max", "e2_max", "tolerance",

@@ -135,7 +135,10 @@ def _check(t: Any, section: str, file: str, where: str | None = None) -> None:
     required, optional = SECTIONS[section]
     check_keys(t, file=file, where=section.split(".")[0] if where is None else where, required=required,
                optional=optional)  # fmt: skip
-_FORMS = ("full", "paper", "printed", "links")
+
+
+#: The model forms a scenario's plant and controller may take (``links``: an arm from its description).
+FORMS = ("full", "paper", "printed", "links")
 
 
 @dataclass(frozen=True)
@@ -384,8 +387,8 @@ def parse_scenario(doc: Mapping[str, Any], *, source: str, base: Path | None = N
     pl = doc.get("plant", {})
     _check(pl, "plant", source)
     form = get_string(pl, "form", file=source, where="plant", default="full")
-    if form not in _FORMS:
-        raise ConfigError(f"expected one of {', '.join(_FORMS)}, found {form!r}", file=source, key="plant.form")
+    if form not in FORMS:
+        raise ConfigError(f"expected one of {', '.join(FORMS)}, found {form!r}", file=source, key="plant.form")
     which = get_string(pl, "parameters", file=source, where="plant", default="nominal")
     if which not in PLANT_PARAMETERS:
         raise ConfigError(f"expected nominal or sampled, found {which!r}", file=source, key="plant.parameters")
@@ -424,8 +427,8 @@ def parse_scenario(doc: Mapping[str, Any], *, source: str, base: Path | None = N
     _check(ct, "controller", source)
     saturation = parse_saturation(ct["saturation"], source, n=n) if "saturation" in ct else None
     cform = get_string(ct, "form", file=source, where="controller", default="paper")
-    if cform not in _FORMS:
-        raise ConfigError(f"expected one of {', '.join(_FORMS)}, found {cform!r}", file=source, key="controller.form")
+    if cform not in FORMS:
+        raise ConfigError(f"expected one of {', '.join(FORMS)}, found {cform!r}", file=source, key="controller.form")
     if get_string(ct, "parameters", file=source, where="controller", default="nominal") != "nominal":
         raise ConfigError("the controller uses its model's nominal constants", file=source, key="controller.parameters")
     ctrl_arm = _arm(ct, "controller", cform, source, base)
