@@ -201,6 +201,13 @@ def _int(t: Mapping[str, Any], key: str, *, file: str, where: str, low: int, hig
     return int(v)
 
 
+def _limited(t: Mapping[str, Any], key: str, limit: str, *, file: str, where: str, unit: str = "") -> float:
+    """``t[key]`` within ``LIMITS[limit]``, its low end excluded when ``limit`` is in :data:`OPEN_LOW` (the same
+    table the schema reads)."""
+    lo, hi = LIMITS[limit]
+    return get_range(t, key, file=file, where=where, low=lo, high=hi, low_open=limit in OPEN_LOW, unit=unit)
+
+
 def _requirement(kind: str, t: Any, file: str, default_premises: str = "") -> Requirement:
     where = f"requirements.{kind}"
     if not isinstance(t, Mapping):
@@ -214,22 +221,18 @@ def _requirement(kind: str, t: Any, file: str, default_premises: str = "") -> Re
         if not isinstance(v, list) or len(v) != 5:
             raise ConfigError(f"expected a number or 5 numbers (N m), found {describe(v)}", file=file,
                               key=f"{where}.max")  # fmt: skip
-        lo, hi = LIMITS["requirements.torque.max"]
-        bound = tuple(get_range({"max": x}, "max", file=file, where=where, low=lo, high=hi, low_open=True,
-                                unit="N m") for x in v)  # fmt: skip
+        bound = tuple(_limited({"max": x}, "max", "requirements.torque.max", file=file, where=where, unit="N m")
+                      for x in v)  # fmt: skip
         return Requirement(kind=kind, bound=bound)
     if kind in ("tracking", "observer"):
-        bound = get_range(t, "bound", file=file, where=where, low=LIMITS["requirements.bound"][0],
-                          high=LIMITS["requirements.bound"][1], low_open=True)  # fmt: skip
-        settle, recovery = (get_range(t, k, file=file, where=where, low=LIMITS[f"requirements.{k}"][0],
-                                      high=LIMITS[f"requirements.{k}"][1], unit="s") if k in t else 0.0
+        bound = _limited(t, "bound", "requirements.bound", file=file, where=where)
+        settle, recovery = (_limited(t, k, f"requirements.{k}", file=file, where=where, unit="s") if k in t else 0.0
                             for k in ("settle", "recovery"))  # fmt: skip
         return Requirement(kind=kind, bound=(bound,), settle=settle, recovery=recovery)
     if kind == "guaranteed":
         from .config import shipped_names
 
-        lo, hi = LIMITS["requirements.guaranteed.bound"]
-        bound = get_range(t, "bound", file=file, where=where, low=lo, high=hi, low_open=True, unit="rad")
+        bound = _limited(t, "bound", "requirements.guaranteed.bound", file=file, where=where, unit="rad")
         name = get_string(t, "premises", file=file, where=where, default=default_premises)
         if name not in shipped_names("premises"):
             raise ConfigError(f"expected one of the shipped conditions ({', '.join(shipped_names('premises'))}), "
@@ -387,8 +390,7 @@ def load_requirements(path: str | Path, overrides: Iterable[str] = ()) -> Requir
         raise ConfigError(f"expected one of the requirements with a value to minimise "
                           f"({', '.join(k for k in rt if k not in ('certified', 'guaranteed'))}), found "
                           f"{objective!r}", file=source, key="objective")  # fmt: skip
-    pf = get_range(doc, "pass_fraction", file=source, where="", low=LIMITS["pass_fraction"][0],
-                   high=LIMITS["pass_fraction"][1], low_open=True) if "pass_fraction" in doc else 0.95  # fmt: skip
+    pf = _limited(doc, "pass_fraction", "pass_fraction", file=source, where="") if "pass_fraction" in doc else 0.95
     st = doc.get("search", {})
     check_keys(st, file=source, where="search", optional=SECTIONS["search"][1])
     defaults = Search()
@@ -400,8 +402,8 @@ def load_requirements(path: str | Path, overrides: Iterable[str] = ()) -> Requir
     search = Search(
         runs=whole("runs"), seed=whole("seed"), popsize=whole("popsize"), maxiter=whole("maxiter"),
         validation_runs=whole("validation_runs"), validation_seed=whole("validation_seed"),
-        margin=get_range(st, "margin", file=source, where="search", low=LIMITS["search.margin"][0],
-                         high=LIMITS["search.margin"][1]) if "margin" in st else defaults.margin,
+        margin=_limited(st, "margin", "search.margin", file=source, where="search") if "margin" in st
+        else defaults.margin,
     )  # fmt: skip
     if search.validation_seed in (search.seed, camp.seed):
         raise ConfigError(f"expected a validation seed that neither the search ({search.seed}) nor the conditions "
