@@ -1,11 +1,21 @@
-"""Where exo_design keeps what it compiles: one directory, chosen once, light to import."""
+"""Where exo_design keeps what it computes once: one directory, chosen once, light to import.
+
+Every entry is content-keyed: its key hashes what the result depends on, and :func:`code_key`, the package's own
+source, so that an edit of the code that computes an entry can never serve the old result. Processes that need the
+same missing entry at once (the workers of a Dask campaign, of the parallel test suite) build it once:
+:func:`exclusive` holds a lock per entry while the first builds it, and the others then read it.
+"""
 
 from __future__ import annotations
 
+import contextlib
+import functools
+import hashlib
 import os
+from collections.abc import Iterator
 from pathlib import Path
 
-__all__ = ["cache_dir"]
+__all__ = ["cache_dir", "code_key", "exclusive"]
 
 
 def cache_dir() -> Path:
@@ -20,3 +30,44 @@ def cache_dir() -> Path:
     xdg = os.environ.get("XDG_CACHE_HOME")
     base = Path(xdg) if xdg else Path.home() / ".cache"
     return base / "exo_design"
+
+
+@functools.cache
+def code_key() -> str:
+    """SHA-256 of the package's source and shipped data (every file under ``exo_design/``, by relative path).
+
+    Part of every cache key whose entry the package's code computes (certificates, premises, derivations), so that
+    a changed line recomputes. About 5 ms, once per process.
+    """
+    root = Path(__file__).resolve().parent
+    h = hashlib.sha256()
+    for path in sorted(p for p in root.rglob("*") if p.is_file() and "__pycache__" not in p.parts):
+        if path.suffix in (".pyc", ".so", ".lock"):
+            continue
+        h.update(path.relative_to(root).as_posix().encode())
+        h.update(b"\x00")
+        h.update(path.read_bytes())
+        h.update(b"\x00")
+    return h.hexdigest()
+
+
+@contextlib.contextmanager
+def exclusive(entry: Path) -> Iterator[None]:
+    """Hold the lock of the cache entry ``entry`` (a file ``entry.lock`` beside it) while building it.
+
+    Another process that asks for the same entry waits here, then finds it built. A cache that cannot be written
+    (read-only, no such folder) is no error: the body then runs without a lock, as it would without a cache.
+    """
+    import fcntl
+
+    try:
+        entry.parent.mkdir(parents=True, exist_ok=True)
+        fd = os.open(f"{entry}.lock", os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError:
+        yield
+        return
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)  # closing releases the lock

@@ -329,7 +329,10 @@ def dask_client(*, scheduler: str | None, workers: int | None) -> Iterator[Any]:
     cluster = None
     if scheduler is None:
         n = workers or os.cpu_count() or 1
+        # No dashboard: dashboard_address=None alone still binds the scheduler's HTTP server to port 8787 (and
+        # warns when another cluster holds it); its routes go on a free port of the loopback instead.
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                               scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
                                silence_logs=logging.CRITICAL)  # fmt: skip
         client = Client(cluster)
     else:

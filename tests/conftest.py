@@ -1,9 +1,20 @@
-"""Shared fixtures: a private compiled-function cache per test session, and the shipped models."""
+"""Shared fixtures: the tests' own cache, the shipped models, and results built once for the whole run.
+
+The suite runs in parallel (pytest-xdist, ``-n auto`` in pyproject.toml). Its workers share one cache of compiled
+functions, derivations, premises and certificates, kept between runs in ``.cache/tests`` (never the user's own
+cache; ``$EXO_DESIGN_TEST_CACHE`` moves it): every entry is content-keyed (:mod:`exo_design.cache`), so a warm
+run finds what it needs and an edit of the code recomputes what depends on it. What is expensive and not a cache
+entry (the executed notebooks, a docs build) is built once per run by :func:`once`, whichever worker asks first.
+"""
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
+import json
 import os
-import tempfile
+import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -13,12 +24,53 @@ from hypothesis import HealthCheck, settings
 settings.register_profile("exo", deadline=None, max_examples=60, suppress_health_check=[HealthCheck.too_slow])
 settings.load_profile("exo")
 
-# Point the compiled-function cache at a directory of this session, so that tests neither read
-# nor write the user's cache (set before any model is built).
-_CACHE = Path(tempfile.mkdtemp(prefix="exo-design-test-cache-"))
-os.environ["EXO_DESIGN_CACHE"] = str(_CACHE)
-
 REPO = Path(__file__).resolve().parents[1]
+
+# Point the cache at the tests' own folder (set before any model is built; subprocesses inherit it).
+_CACHE = Path(os.environ.get("EXO_DESIGN_TEST_CACHE") or REPO / ".cache" / "tests")
+os.environ["EXO_DESIGN_CACHE"] = str(_CACHE)
+STALE_DAYS = 14  # entries of the tests' cache untouched for this long are removed at the start of a run
+
+
+def pytest_sessionstart(session):
+    """Prune the tests' cache of entries no run has used for :data:`STALE_DAYS` (on the controller only)."""
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        return
+    cutoff = time.time() - STALE_DAYS * 86400
+    for path in _CACHE.rglob("*") if _CACHE.is_dir() else ():
+        with contextlib.suppress(OSError):
+            if path.is_file() and max(path.stat().st_atime, path.stat().st_mtime) < cutoff:
+                path.unlink()
+
+
+@pytest.fixture(scope="session")
+def run_dir(tmp_path_factory):
+    """A folder shared by every worker of this run (xdist's base temporary folder), for :func:`once`."""
+    base = tmp_path_factory.getbasetemp()
+    return base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+
+
+def once(run_dir: Path, name: str, build: Callable[[Path], object]) -> Path:
+    """Build ``name`` once in this run, whichever worker asks first: ``build(folder)`` fills ``run_dir/name``.
+
+    The others wait on its lock and then use the same folder. A build that failed is not retried: every test
+    that needs it fails with the first one's error (kept in ``error.txt``).
+    """
+    folder = run_dir / name
+    folder.mkdir(parents=True, exist_ok=True)
+    done, failed = folder / ".done", folder / "error.txt"
+    with open(folder / ".lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not done.exists() and not failed.exists():
+            try:
+                build(folder)
+            except BaseException as exc:
+                failed.write_text(f"{type(exc).__name__}: {exc}")
+                raise
+            done.write_text(json.dumps({"pid": os.getpid()}))
+    if failed.exists():
+        pytest.fail(f"building {name} failed in this run: {failed.read_text()[-2000:]}")
+    return folder
 SHIPPED_CONSTANTS = REPO / "exo_design" / "data" / "constants.toml"
 
 # The reference states of MODEL_NOTES sections 3 and 5.

@@ -12,7 +12,7 @@ import tomllib
 from pathlib import Path
 
 import pytest
-from conftest import REPO
+from conftest import REPO, once
 
 sys.path.insert(0, str(REPO / "docs" / "_ext"))
 
@@ -46,12 +46,10 @@ def build_site(out, **env):
     return r.stderr
 
 
-@pytest.fixture(scope="module")
-def site(tmp_path_factory):
-    """The site, its review notebooks shown as sources (the suite does not run the report)."""
-    out = tmp_path_factory.mktemp("site") / "html"
-    build_site(out, EXO_DOCS_NOTEBOOKS="source")
-    return out
+@pytest.fixture(scope="session")
+def site(run_dir):
+    """The site, its review notebooks shown as sources (the suite does not run the report); built once a run."""
+    return once(run_dir, "site", lambda folder: build_site(folder / "html", EXO_DOCS_NOTEBOOKS="source")) / "html"
 
 
 def test_the_site_builds_without_a_warning_and_lists_every_subcommand(site):

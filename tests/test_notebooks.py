@@ -12,7 +12,7 @@ import jupytext
 import nbformat
 import papermill
 import pytest
-from conftest import REPO
+from conftest import REPO, once
 
 NOTEBOOKS = sorted((REPO / "notebooks").glob("*.py"))
 REPORT_NOTEBOOKS = [p for p in NOTEBOOKS if p.stem[:2].isdigit()]  # the explorer is interactive: not in the PDF
@@ -28,22 +28,31 @@ def _execute(path, build, **params):
     return dst
 
 
-@pytest.fixture(scope="module")
-def executed(tmp_path_factory):
-    """Execute every notebook once (fast); name -> executed notebook path. The explorer apart (not in the PDF)."""
-    build = tmp_path_factory.mktemp("build")
-    out = {}
-    for path in NOTEBOOKS:
+def executed_notebook(run_dir, stem):
+    """The notebook ``stem`` executed (fast) once in this run, by whichever worker asks first; its path."""
+
+    def build(folder):
         params = {}
-        if path.stem == "05_robustness":
-            params["campaign_dir"] = str(build / "campaign")
-        if path.stem in ("00_summary", "07_compare"):
-            params["check_dir"] = str(build / "check")  # none there: computed
-        if path.stem == "explore":
-            out[path.stem] = _execute(path, tmp_path_factory.mktemp("explore"), **params)
-        else:
-            out[path.stem] = _execute(path, build, **params)
-    return build, out
+        if stem == "05_robustness":
+            params["campaign_dir"] = str(folder / "campaign")
+        if stem in ("00_summary", "07_compare"):
+            params["check_dir"] = str(folder / "check")  # none there: computed
+        _execute(REPO / "notebooks" / f"{stem}.py", folder, **params)
+
+    return once(run_dir, f"notebook-{stem}", build) / f"{stem}.ipynb"
+
+
+@pytest.fixture(scope="session")
+def executed(run_dir):
+    """Every report notebook executed (fast), in one build folder as `make report` lays it out: (folder, name ->
+    executed notebook). The explorer apart (not in the PDF)."""
+
+    def build(folder):
+        for path in REPORT_NOTEBOOKS:
+            (folder / f"{path.stem}.ipynb").symlink_to(executed_notebook(run_dir, path.stem))
+
+    build_dir = once(run_dir, "report-build", build)
+    return build_dir, {p.stem: build_dir / f"{p.stem}.ipynb" for p in REPORT_NOTEBOOKS}
 
 
 def test_there_are_the_report_notebooks_and_the_explorer():
@@ -61,23 +70,23 @@ def test_notebook_is_a_clean_thin_source(path):
     assert not re.search(r"^\s*(def|class) ", code, re.M), "a notebook owns no logic: no functions or classes"
 
 
-def test_notebooks_execute_without_errors(executed):
-    _, paths = executed
-    for name, path in paths.items():
-        nb = nbformat.read(path, as_version=4)
-        errors = [o for c in nb.cells for o in c.get("outputs", []) if o.get("output_type") == "error"]
-        assert not errors, name
-        # a library's warning would be typeset into the report: none may reach a cell's output
-        warned = [o.get("text", "") for c in nb.cells for o in c.get("outputs", [])
-                  if o.get("output_type") == "stream" and "Warning" in o.get("text", "")]  # fmt: skip
-        assert not warned, (name, warned)
-        figures = sum("image/png" in o.get("data", {}) for c in nb.cells for o in c.get("outputs", []))
-        widgets = sum("application/vnd.jupyter.widget-view+json" in o.get("data", {}) for c in nb.cells
-                      for o in c.get("outputs", []))  # fmt: skip
-        if name == "explore":
-            assert widgets >= 1, name
-        elif name not in ("00_summary", "09_appendix"):  # text only: the summary and the reference tables
-            assert figures >= 1, name
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
+def test_notebook_executes_without_errors(path, run_dir):
+    name = path.stem
+    nb = nbformat.read(executed_notebook(run_dir, name), as_version=4)
+    errors = [o for c in nb.cells for o in c.get("outputs", []) if o.get("output_type") == "error"]
+    assert not errors, name
+    # a library's warning would be typeset into the report: none may reach a cell's output
+    warned = [o.get("text", "") for c in nb.cells for o in c.get("outputs", [])
+              if o.get("output_type") == "stream" and "Warning" in o.get("text", "")]  # fmt: skip
+    assert not warned, (name, warned)
+    figures = sum("image/png" in o.get("data", {}) for c in nb.cells for o in c.get("outputs", []))
+    widgets = sum("application/vnd.jupyter.widget-view+json" in o.get("data", {}) for c in nb.cells
+                  for o in c.get("outputs", []))  # fmt: skip
+    if name == "explore":
+        assert widgets >= 1, name
+    elif name not in ("00_summary", "09_appendix"):  # text only: the summary and the reference tables
+        assert figures >= 1, name
 
 
 def _pdf_text(pdf, *args):
@@ -93,10 +102,10 @@ def _render(build, pdf, design="paper"):
     return pdf
 
 
-@pytest.fixture(scope="module")
-def report(executed, tmp_path_factory):
+@pytest.fixture(scope="session")
+def report(executed, run_dir):
     build, _ = executed
-    return _render(build, tmp_path_factory.mktemp("pdf") / "report.pdf")
+    return once(run_dir, "report-pdf", lambda folder: _render(build, folder / "report.pdf")) / "report.pdf"
 
 
 def test_the_pdf_report_builds_and_holds_what_it_should(report):

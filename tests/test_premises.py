@@ -15,7 +15,7 @@ import sys
 import numpy as np
 import pytest
 
-from exo_design.design.premises import Region, derive_premises, parse_premises
+from exo_design.design.premises import Region, derive_premises, derived_cached, parse_premises
 from exo_design.errors import ConfigError
 from exo_design.model.core import build_model
 from exo_design.sim import load_scenario, simulate
@@ -94,7 +94,7 @@ RHO = (0.6, 1.2)
 @pytest.fixture(scope="module")
 def clinical():
     _, region, pset = parse_premises({"kind": "derived", "conditions": "clinical"}, source="t", n=5, rho=RHO)
-    return region, pset, derive_premises(region, pset)
+    return region, pset, derived_cached(region, pset)  # derive_premises, once for the suite (content-keyed cache)
 
 
 def _box_plant(pset, rng):
@@ -176,11 +176,11 @@ def test_a_larger_region_or_plant_set_gives_larger_constants(clinical):
 
     region, pset, d = clinical
     wider = dataclasses.replace(region, x2_max=2 * region.x2_max, qdd_max=2 * region.qdd_max)
-    d2 = derive_premises(wider, pset)
+    d2 = derived_cached(wider, pset)
     assert d2.c > d.c and d2.v > d.v and d2.gamma == pytest.approx(d.gamma, rel=1e-12)
-    rough = derive_premises(region, dataclasses.replace(pset, rho_min=0.4, friction=0.5))
+    rough = derived_cached(region, dataclasses.replace(pset, rho_min=0.4, friction=0.5))
     assert rough.v > d.v and rough.terms["friction"] > 0
-    nominal = derive_premises(region, dataclasses.replace(pset, tolerance=0.0))  # the box shrunk to the nominal plant
+    nominal = derived_cached(region, dataclasses.replace(pset, tolerance=0.0))  # the box shrunk to the nominal plant
     assert nominal.c < d.c and nominal.v < d.v and nominal.gamma < d.gamma and nominal.terms["inertia_box"] == 0.0
 
 

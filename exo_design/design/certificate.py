@@ -754,8 +754,10 @@ def verify(certificate: Certificate | str | Path) -> list[str]:
 def _cache_key(design: Design) -> str:
     from importlib.metadata import PackageNotFoundError, version
 
-    parts = [SCHEMA, __version__, design.canonical_sha256(), design.source, design.sha256, design.input_text,
-             json.dumps(list(design.overrides))]  # fmt: skip
+    from ..cache import code_key
+
+    parts = [SCHEMA, __version__, code_key(), design.canonical_sha256(), design.source, design.sha256,
+             design.input_text, json.dumps(list(design.overrides))]  # fmt: skip
     for pkg in ("control", "casadi", "numpy", "scipy", "cvxpy", "clarabel", "scs"):
         try:
             parts.append(f"{pkg}={version(pkg)}")
@@ -767,26 +769,38 @@ def _cache_key(design: Design) -> str:
 def certify_cached(design: Design) -> Certificate:
     """:func:`certify`, cached on disk, content-addressed (for simulate and campaign).
 
-    The key is the SHA-256 of the design's canonical content and provenance, the certificate
-    schema, the package version and the versions of python-control, casadi, numpy and scipy, so a
-    change of any of them recomputes. A hit imports neither python-control nor casadi. A damaged
-    or inconsistent entry is recomputed; an unwritable cache is tolerated. ``exo-design certify``
+    The key is the SHA-256 of the design's canonical content and provenance, the certificate schema, the package
+    version and its source (:func:`~exo_design.cache.code_key`) and the versions of python-control, casadi, numpy,
+    scipy and the SDP solvers, so a change of any of them recomputes; processes that miss the same entry at once
+    compute it once (:func:`~exo_design.cache.exclusive`). A hit imports neither python-control nor casadi. A
+    damaged or inconsistent entry is recomputed; an unwritable cache is tolerated. ``exo-design certify``
     never uses the cache.
     """
-    from ..cache import cache_dir
+    from ..cache import cache_dir, exclusive
 
     path = cache_dir() / "certificates" / f"{_cache_key(design)}.json"
-    try:
-        cert = Certificate.from_json(path.read_text(encoding="utf-8"), source=str(path))
-        if cert.data.get("design") is not None and _thaw(cert.data["design"]) == design.to_dict():
-            return cert
-    except (OSError, UnicodeDecodeError, ConfigError):
-        pass
-    cert = certify(design)
-    try:
-        from ..io import atomic_write_text
 
-        atomic_write_text(path, cert.to_json())
-    except ConfigError:
-        pass  # a read-only cache: compute every time
+    def cached() -> Certificate | None:
+        try:
+            cert = Certificate.from_json(path.read_text(encoding="utf-8"), source=str(path))
+            if cert.data.get("design") is not None and _thaw(cert.data["design"]) == design.to_dict():
+                return cert
+        except (OSError, UnicodeDecodeError, ConfigError):
+            pass
+        return None
+
+    hit = cached()
+    if hit is not None:
+        return hit
+    with exclusive(path):  # another process computing the same certificate: wait for it
+        hit = cached()
+        if hit is not None:
+            return hit
+        cert = certify(design)
+        try:
+            from ..io import atomic_write_text
+
+            atomic_write_text(path, cert.to_json())
+        except ConfigError:
+            pass  # a read-only cache: compute every time
     return cert

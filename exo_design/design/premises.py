@@ -618,7 +618,10 @@ def _key(region: Region, pset: PlantSet, nodes: int) -> str:
 
     table = load_parameters(which="corrected")
     forms = {f: build_model(f).compiled.key for f in {pset.plant, pset.controller}}
+    from ..cache import code_key
+
     text = json.dumps({"region": asdict(region), "plant_set": asdict(pset), "version": __version__, "nodes": nodes,
+                       "code": code_key(),
                        "safety": SAFETY, "method": METHOD, "forms": forms,
                        "constants": [list(table.names), list(table.values), list(table.tolerances)]},
                       sort_keys=True)  # fmt: skip
@@ -627,25 +630,36 @@ def _key(region: Region, pset: PlantSet, nodes: int) -> str:
 
 def derived_cached(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) -> DerivedPremises:
     """:func:`derive_premises`, cached on disk (``<cache>/premises``) by the region, the plant set, the grid and the
-    package version; a damaged entry is derived again, an unwritable cache tolerated."""
-    from ..cache import cache_dir
+    package version and source; a damaged entry is derived again, an unwritable cache tolerated."""
+    from ..cache import cache_dir, exclusive
     from ..io import atomic_write_text
 
     path = cache_dir() / "premises" / f"{_key(region, pset, nodes)}.json"
-    try:
-        d = json.loads(path.read_text(encoding="utf-8"))
-        out = DerivedPremises(c=float(d["c"]), v=float(d["v"]), gamma=float(d["gamma"]), terms=dict(d["terms"]),
-                              grid=dict(d["grid"]))  # fmt: skip
-        if all(math.isfinite(x) and x >= 0 for x in (out.c, out.v, out.gamma)):
-            return out
-    except (OSError, ValueError, KeyError, TypeError):
-        pass
-    out = derive_premises(region, pset, nodes=nodes)
-    try:
-        atomic_write_text(path, json.dumps({"c": out.c, "v": out.v, "gamma": out.gamma, "terms": dict(out.terms),
-                                            "grid": dict(out.grid)}, allow_nan=False))  # fmt: skip
-    except ConfigError:
-        pass  # a read-only cache: derive every time
+
+    def cached() -> DerivedPremises | None:
+        try:
+            d = json.loads(path.read_text(encoding="utf-8"))
+            out = DerivedPremises(c=float(d["c"]), v=float(d["v"]), gamma=float(d["gamma"]), terms=dict(d["terms"]),
+                                  grid=dict(d["grid"]))  # fmt: skip
+            if all(math.isfinite(x) and x >= 0 for x in (out.c, out.v, out.gamma)):
+                return out
+        except (OSError, ValueError, KeyError, TypeError):
+            pass
+        return None
+
+    hit = cached()
+    if hit is not None:
+        return hit
+    with exclusive(path):  # another process deriving the same premises: wait for it
+        hit = cached()
+        if hit is not None:
+            return hit
+        out = derive_premises(region, pset, nodes=nodes)
+        try:
+            atomic_write_text(path, json.dumps({"c": out.c, "v": out.v, "gamma": out.gamma, "terms": dict(out.terms),
+                                                "grid": dict(out.grid)}, allow_nan=False))  # fmt: skip
+        except ConfigError:
+            pass  # a read-only cache: derive every time
     return out
 
 

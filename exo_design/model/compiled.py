@@ -44,8 +44,8 @@ from ..cache import cache_dir
 if TYPE_CHECKING:
     from .symbolic import SymbolicModel
 
-__all__ = ["CompiledModel", "compile_model", "cache_dir", "FUNCTION_INPUTS", "source_key", "load_by_source",
-           "record_source"]  # fmt: skip
+__all__ = ["CompiledModel", "compile_model", "cache_dir", "FUNCTION_INPUTS", "source_key", "source_entry",
+           "load_by_source", "record_source"]  # fmt: skip
 
 #: Bumped whenever the construction below changes (it is part of the cache key).
 COMPILE_VERSION = "2"
@@ -213,10 +213,15 @@ def source_key(form: str) -> str:
     return h.hexdigest()
 
 
+def source_entry(form: str) -> Path:
+    """The source-index entry of a form (which :func:`load_by_source` reads and :func:`record_source` writes)."""
+    return cache_dir() / "models" / "by-source" / f"{source_key(form)}.json"
+
+
 def load_by_source(form: str) -> tuple[CompiledModel, dict[str, Any]] | None:
     """The compiled set and the model's description from the source index, or None (a miss)."""
     try:
-        entry = cache_dir() / "models" / "by-source" / f"{source_key(form)}.json"
+        entry = source_entry(form)
         meta = json.loads(entry.read_text())
         key = meta["key"]
         fns = _load(cache_dir() / "models" / key, key)
@@ -235,6 +240,6 @@ def record_source(form: str, key: str, meta: Mapping[str, Any]) -> None:
         fd, tmp = tempfile.mkstemp(prefix=".tmp-", dir=folder)
         with os.fdopen(fd, "w") as fh:
             json.dump({**meta, "key": key}, fh)
-        os.replace(tmp, folder / f"{source_key(form)}.json")
+        os.replace(tmp, source_entry(form))
     except OSError:
         pass

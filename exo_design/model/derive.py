@@ -185,7 +185,9 @@ def _poly_from_json(R: Any, data: list[list[Any]]) -> PolyElement:
 
 
 def _cache_path(table: LinkTable | Chain) -> Path:
-    return cache_dir() / "derived" / f"{chain_of(table).fingerprint()}-v{DERIVE_VERSION}.json"
+    from ..cache import code_key
+
+    return cache_dir() / "derived" / f"{chain_of(table).fingerprint()}-v{DERIVE_VERSION}-{code_key()[:16]}.json"
 
 
 def _load_cached(table: LinkTable | Chain) -> TrigPolys | None:
@@ -228,12 +230,18 @@ def _store(table: LinkTable | Chain, polys: TrigPolys) -> None:
 
 def cached_polys(table: LinkTable | Chain, *, use_cache: bool = True) -> tuple[TrigPolys, bool]:
     """The derived polynomials of ``table``, from the cache when there; (polys, from_cache)."""
-    if use_cache:
+    if not use_cache:
+        return derive_polys(table), False
+    hit = _load_cached(table)
+    if hit is not None:
+        return hit, True
+    from ..cache import exclusive
+
+    with exclusive(_cache_path(table)):  # another process deriving the same arm: wait for it
         hit = _load_cached(table)
         if hit is not None:
             return hit, True
-    polys = derive_polys(table)
-    if use_cache:
+        polys = derive_polys(table)
         _store(table, polys)
     return polys, False
 
