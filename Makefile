@@ -163,5 +163,5 @@ explore: $(STAMP)
 
 clean:
 	rm -rf $(VENV) $(REPORTS)/build $(REPORTS)/runs $(REPORTS)/latex $(REPORTS)/*.pdf $(REPORTS)/*.md $(REPORTS)/*.json \
-	  .pytest_cache .ruff_cache .hypothesis docs/_build docs/_generated
+	  .pytest_cache .ruff_cache .hypothesis .cache docs/_build docs/_generated
 	find . -name __pycache__ -type d -prune -exec rm -rf {} +

@@ -199,7 +199,8 @@ def bench_links(quick: bool) -> list[dict]:
 
 def _urdf_start(cache: str) -> float:
     """One new process building the seven-joint second arm from its URDF (s)."""
-    code = "import exo_design as ex; ex.build_model('links', links='exo_design/data/arms/second_arm.urdf')"
+    code = ("import exo_design as ex; ex.build_model('links', links='exo_design/data/arms/second_arm.urdf', "
+            "engine='symbolic')")
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-c", code], env=dict(os.environ, EXO_DESIGN_CACHE=cache), check=True, cwd=REPO)
     return time.perf_counter() - t0
@@ -535,7 +536,8 @@ def _campaign_rate(workers: int, runs: int) -> float:
 
     from exo_design.campaign import load_campaign, run_campaign
 
-    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                      scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"}) as cluster:
         with tempfile.TemporaryDirectory() as tmp:
             warm = load_campaign("paper-tolerances", [f"runs={2 * workers}", "seed=1"])
             run_campaign(warm, Path(tmp) / "warm", scheduler=cluster.scheduler_address)

@@ -55,7 +55,7 @@ import numpy as np
 from .config import check_keys, describe, get_number, get_range, get_string, read_input, shipped_names
 from .design.spec import set_fields
 from .errors import ConfigError, ExoDesignError, SimulationError
-from .io import atomic_write_json, atomic_write_with, check_output_dir
+from .io import atomic_write_json, atomic_write_with, check_output_dir, read_input_json
 from .sim.results import BOUND
 
 __all__ = ["Campaign", "load_campaign", "shipped_campaigns", "run_campaign", "run_one", "campaign_table",
@@ -262,8 +262,8 @@ def _row_path(out: Path, i: int) -> Path:
 
 def _read_row(p: Path) -> dict[str, Any] | None:
     try:
-        row = json.loads(p.read_text())
-    except (OSError, ValueError):
+        row = read_input_json(p, what="campaign row")
+    except ConfigError:
         return None  # a damaged row (a kill mid-write cannot make one: rows are renamed into place)
     return row if isinstance(row, dict) else None
 
@@ -298,8 +298,8 @@ def check_resumable(c: Campaign, out: str | Path) -> None:
     meta = outp / "campaign.json"
     if meta.exists():
         try:
-            old = json.loads(meta.read_text())
-        except (OSError, ValueError):
+            old = read_input_json(meta, what="campaign record")
+        except ConfigError:
             old = {}
         if not isinstance(old, dict) or old.get("key") != c.key:
             raise ConfigError("holds the rows of another campaign (another seed, variation, scenario or design "
@@ -401,12 +401,14 @@ def run_campaign(c: Campaign, out: str | Path, *, scheduler: str | None = None, 
             for fut in as_completed(futures):
                 try:
                     row = fut.result()
+                except ExoDesignError:
+                    raise  # a bad input or a failed computation found on a worker: as in this process (exit 2, 3)
                 except Exception as exc:  # a worker that died (KilledWorker): the run is recorded
                     i = index[fut.key]
                     row = {"campaign": c.name, "inputs": draw(c, i), "status": "failed", "failure_time": None,
                            "reason": f"the worker running it was lost ({type(exc).__name__})"}  # fmt: skip
                 record(row)
-    return [json.loads(_row_path(outp, i).read_text()) for i in range(c.runs)]
+    return [read_input_json(_row_path(outp, i), what="campaign row") for i in range(c.runs)]
 
 
 def load_rows(out: str | Path, c: Campaign) -> list[dict[str, Any]]:
@@ -416,7 +418,7 @@ def load_rows(out: str | Path, c: Campaign) -> list[dict[str, Any]]:
     missing = [i for i in range(c.runs) if i not in done]
     if missing:
         raise ConfigError(f"{len(missing)} of {c.runs} runs are missing (run the campaign first)", file=str(outp))
-    return [json.loads(_row_path(outp, i).read_text()) for i in range(c.runs)]
+    return [read_input_json(_row_path(outp, i), what="campaign row") for i in range(c.runs)]
 
 
 @dataclass(frozen=True)

@@ -27,7 +27,7 @@ from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
 from .errors import ComputationError, ConfigError, ExoDesignError
-from .io import check_output, check_output_dir
+from .io import check_output, check_output_dir, read_input_json
 from .version import __version__
 
 __all__ = ["main"]
@@ -95,7 +95,7 @@ def _cmd_model(args: argparse.Namespace) -> int:
     if args.params:
         params = load_parameters(args.params, which="printed" if args.form == "printed" else "corrected")
     engine = {"engine": args.engine} if args.form == "links" else {}
-    if args.engine != "symbolic" and args.form != "links":
+    if args.engine is not None and args.form != "links":
         raise ConfigError(f"the engine is chosen for the form links only, not {args.form!r}", key="--engine")
     if args.links or args.tip or args.lock:
         model = build_model(args.form, params, links=args.links, tip=args.tip, locked=tuple(args.lock or ()),
@@ -140,7 +140,6 @@ SCHEMA_KINDS = ("design", "scenario", "campaign", "requirements", "certificate")
 
 
 def _cmd_schema(args: argparse.Namespace) -> int:
-    import json
 
     from .formats import schema
 
@@ -501,7 +500,7 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     with _counter(f"campaign {camp.name}", "run", camp.runs, args.quiet) as progress:
         rows = run_campaign(camp, args.out, scheduler=args.scheduler, workers=args.workers, progress=progress)
     paths = write_outputs(rows, args.out, figures=write_campaign_figures)
-    summary = json.loads(Path(args.out, "summary.json").read_text())
+    summary = read_input_json(Path(args.out, "summary.json"), what="campaign summary")
     print(f"wrote {len(paths)} files into {args.out}")
     if summary["eps_reached"] is None:
         reasons = sorted({str(r.get("reason", ""))[:160] for r in rows})
@@ -526,8 +525,9 @@ def _cmd_check(args: argparse.Namespace) -> int:
     check_run_options(workers=args.workers, scheduler=args.scheduler)
     if args.json:
         check_output(args.json, field="--json")
-    from .requirements import envelope_note
+    from .requirements import envelope_note, preflight
 
+    preflight(req, design)  # the requirements, the design and the conditions, before any run is sent out
     note = envelope_note(req, design)
     if note:
         print(note, file=sys.stderr)
@@ -557,11 +557,12 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     from .campaign import check_run_options
     from .report.tune_plots import write_tune_figures
     from .requirements import load_requirements
-    from .tune import check_tune_folder, tune
+    from .tune import check_tune_folder, preflight_tune, tune
 
     req = load_requirements(args.requirements, args.set or ())
     check_run_options(workers=args.workers, scheduler=args.scheduler)
     check_tune_folder(req, args.out)
+    preflight_tune(req)  # before the progress line and before any candidate is certified or sent out
     with _counter(f"tune {req.name}", "candidate", 1, args.quiet) as progress:
         res = tune(req, args.out, scheduler=args.scheduler, workers=args.workers, progress=progress,
                    figures=write_tune_figures)
@@ -631,9 +632,9 @@ def _parser() -> argparse.ArgumentParser:
                                               "repeated)")  # fmt: skip
     s.add_argument("--qd", type=_vector, help="joint rates, rad/s (default 0.3, -0.2, 0.5, 0.1, -0.4, repeated)")
     s.add_argument("--params", help="a parameter TOML file (default: the shipped constants)")
-    s.add_argument("--engine", choices=("symbolic", "recursive"), default="symbolic",
-                   help="for the form links: the exact Lagrangian derivation (default, the audit's ground truth) or "
-                        "the recursive algorithms (RNEA, ABA; no sympy)")  # fmt: skip
+    s.add_argument("--engine", choices=("symbolic", "recursive"), default=None,
+                   help="for the form links: the exact Lagrangian derivation (the audit's ground truth; default for "
+                        "a link table) or the recursive algorithms (RNEA, ABA; no sympy; default for a URDF)")
     s.set_defaults(run=_cmd_model)
 
     s = sub.add_parser("links", help="link tables and URDF: export an arm as URDF")

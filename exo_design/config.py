@@ -15,19 +15,23 @@ from pathlib import Path
 from typing import Any
 
 from .errors import ConfigError
+from .io import INPUT_LIMITS
 
-__all__ = ["read_toml", "number_list", "describe", "read_bytes", "get_range", "check_range", "get_number", "get_string",
+__all__ = ["read_toml", "number_list", "per_joint_schema", "describe", "read_bytes", "get_range", "check_range",
+           "get_number", "get_string",
            "check_keys",
            "shipped_names", "read_input", "read_data_toml"]  # fmt: skip
 
 
-def read_toml(path: str | Path) -> dict[str, Any]:
+def read_toml(path: str | Path, *, what: str = "TOML file") -> dict[str, Any]:
     """Parse a TOML file, turning every failure into a :class:`ConfigError` naming the file.
 
     Parameters
     ----------
     path : str or pathlib.Path
         The file to read.
+    what : str
+        What the file should be ("link table TOML file"), for the message.
 
     Returns
     -------
@@ -36,39 +40,24 @@ def read_toml(path: str | Path) -> dict[str, Any]:
     """
     p = Path(path)
     try:
-        text = read_bytes(p).decode("utf-8")
+        text = read_bytes(p, what=what).decode("utf-8")
     except UnicodeDecodeError as exc:
         raise ConfigError(f"not UTF-8 text ({exc.reason})", file=str(p)) from None
     return parse_toml(text, str(p))
 
 
-MAX_INPUT_BYTES = 16 * 2**20  # an input file (TOML, JSON) larger than 16 MiB is refused unread
+MAX_INPUT_BYTES = INPUT_LIMITS["text"]  # an input file (TOML, JSON) larger than 16 MiB is refused unread
 
 
 def read_bytes(path: str | Path, *, what: str = "file") -> bytes:
-    """The bytes of an input file, every failure a :class:`ConfigError` naming the file.
+    """The bytes of a text input file (TOML, JSON), every failure a :class:`ConfigError` naming the file.
 
-    Refuses folders, devices and other non-regular files, files larger than
-    :data:`MAX_INPUT_BYTES`, and files that cannot be read (permissions, ``/proc/self/mem``).
+    The package's one door for input files, :func:`exo_design.io.read_input_file`: regular files only (a folder,
+    a FIFO or a device is refused unread), at most :data:`MAX_INPUT_BYTES`.
     """
-    p = Path(path)
-    try:
-        if not p.exists():
-            raise ConfigError("no such file", file=str(p))
-        if p.is_dir():
-            raise ConfigError(f"is a directory, expected a {what}", file=str(p))
-        if not p.is_file():
-            raise ConfigError(f"is not a regular file, expected a {what}", file=str(p))
-        size = p.stat().st_size
-        if size > MAX_INPUT_BYTES:
-            raise ConfigError(f"is {size} bytes, more than the {MAX_INPUT_BYTES} an input may have", file=str(p))
-        with open(p, "rb") as fh:
-            data = fh.read(MAX_INPUT_BYTES + 1)
-    except OSError as exc:
-        raise ConfigError(f"cannot be read ({exc.strerror or type(exc).__name__})", file=str(p)) from None
-    if len(data) > MAX_INPUT_BYTES:
-        raise ConfigError(f"is larger than the {MAX_INPUT_BYTES} bytes an input may have", file=str(p))
-    return data
+    from .io import read_input_file
+
+    return read_input_file(path, what=what, limit="text")
 
 
 def parse_toml(text: str, source: str) -> dict[str, Any]:
@@ -104,10 +93,8 @@ def read_input(arg: str | Path, folder: str, what: str) -> tuple[dict[str, Any],
         is not UTF-8, or malformed TOML.
     """
     path = Path(arg)
-    if path.is_file():
-        raw, source, base = read_bytes(path), str(path), path.parent
-    elif path.exists():
-        raise ConfigError(f"is not a regular file, expected a {what} TOML file", file=str(arg))
+    if path.exists() or path.is_symlink():  # through the one door, which names what a non-regular file is
+        raw, source, base = read_bytes(path, what=f"{what} TOML file"), str(path), path.parent
     elif str(arg) in shipped_names(folder):
         raw = resources.files("exo_design.data").joinpath(folder, f"{arg}.toml").read_bytes()
         source, base = str(arg), None
@@ -224,8 +211,21 @@ def get_string(table: Mapping[str, Any], key: str, *, file: str, where: str, def
     return value
 
 
+def per_joint_schema(item: dict[str, Any], what: str = "") -> dict[str, Any]:
+    """The JSON Schema of what :func:`number_list` accepts: a number (every joint) or a list of one per joint of
+    ``item`` (the count is the loader's: it depends on the arm)."""
+    out: dict[str, Any] = {"anyOf": [item, {"type": "array", "items": item, "minItems": 1}]}
+    if what:
+        out["description"] = what
+    return out
+
+
 def number_list(v: Any, n: int, *, file: str, key: str) -> tuple[float, ...]:
-    """A number (repeated ``n`` times) or a list of ``n`` finite numbers, as floats; else exit 2 naming ``key``."""
+    """A number (repeated ``n`` times) or a list of ``n`` finite numbers, as floats; else exit 2 naming ``key``.
+
+    The one rule of broadcasting: every per-joint field of every file is read here, and its JSON Schema is
+    :func:`per_joint_schema`, so that the schema and the loader accept the same files.
+    """
     if isinstance(v, (int, float)) and not isinstance(v, bool):
         v = [v] * n
     if not isinstance(v, list) or len(v) != n:

@@ -58,6 +58,14 @@ class ConfigError(ExoDesignError, ValueError):
         prefix = ": ".join(parts)
         super().__init__(f"{prefix}: {message}" if prefix else message)
 
+    def __reduce__(self) -> tuple:
+        """Rebuilt with its file and key (an error raised on a Dask worker reaches the command as itself)."""
+        return (_rebuild_config_error, (type(self), self.detail, self.file, self.key))
+
+
+def _rebuild_config_error(cls: type, message: str, file: str | None, key: str | None) -> ConfigError:
+    return cls(message, file=file, key=key)
+
 
 class UnknownFormError(ConfigError):
     """A model form that does not exist; the message lists the valid ones."""
@@ -100,5 +108,14 @@ class SimulationError(ExoDesignError):
     def __init__(self, message: str, *, time: float, state: object) -> None:
         self.time = float(time)
         self.state = tuple(float(x) for x in state)  # type: ignore[attr-defined]
+        self.detail = message
         q = ", ".join(f"{x:.4g}" for x in self.state[:5])
         super().__init__(f"{message} (t = {self.time:.6g} s, q = [{q}] rad)")
+
+    def __reduce__(self) -> tuple:
+        """Rebuilt with its time and state (across a Dask worker's boundary)."""
+        return (_rebuild_simulation_error, (type(self), self.detail, self.time, self.state))
+
+
+def _rebuild_simulation_error(cls: type, message: str, time: float, state: tuple) -> SimulationError:
+    return cls(message, time=time, state=state)

@@ -22,6 +22,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from typing import Any
 
+from .config import per_joint_schema
 from .design.schema import DIALECT, design_schema
 
 __all__ = ["KINDS", "schema", "scenario_schema", "campaign_schema", "requirements_schema", "certificate_schema",
@@ -52,14 +53,6 @@ def _lim(table: Mapping[str, tuple[float, float]], name: str, *, open_low: bool 
 def _magnitude(table: Mapping[str, tuple[float, float]], name: str, unit: str = "") -> Json:
     """A number whose magnitude lies within the limit: [-high, high]."""
     return _num(-table[name][1], table[name][1], unit=unit)
-
-
-def _per_joint(item: Json, what: str = "") -> Json:
-    """A number for every joint, or a list of one per joint (the loader checks the count)."""
-    out: Json = {"anyOf": [item, {"type": "array", "items": item, "minItems": 1}]}
-    if what:
-        out["description"] = what
-    return out
 
 
 def _strings(description: str = "") -> Json:
@@ -111,8 +104,8 @@ def _scenario_types() -> dict[str, Json]:
     from .sim import scenario as sc
 
     L = sc.LIMITS
-    angle = _per_joint(_magnitude(L, "angle"), "rad: a number (every joint) or one per joint")
-    rate = _per_joint(_magnitude(L, "rate"), "rad/s")
+    angle = per_joint_schema(_magnitude(L, "angle"), "rad: a number (every joint) or one per joint")
+    rate = per_joint_schema(_magnitude(L, "rate"), "rad/s")
     arm = {"links": {"type": "string", "description": "a URDF, a link table or a shipped arm (form \"links\")"},
            "tip": {"type": "string", "description": "the link the chain ends at"},
            "locked": _strings("joints off the chain held at 0, or NAME=VALUE")}  # fmt: skip
@@ -147,7 +140,7 @@ def _scenario_types() -> dict[str, Json]:
         "controller.perturb": {"$ref": "#/$defs/controller.perturb"},
         **{f"controller.perturb.{k}": _lim(L, "perturb", unit="factor") for k in sc.PERTURBABLE},
         "reference.sinusoid.amplitude": angle, "reference.sinusoid.frequency": rate,
-        "reference.sinusoid.phase": angle, "reference.sinusoid.phase_over_pi": _per_joint(_magnitude(L, "angle")),
+        "reference.sinusoid.phase": angle, "reference.sinusoid.phase_over_pi": per_joint_schema(_magnitude(L, "angle")),
         "reference.sinusoid.offset": angle,
         "reference.hold.q": angle,
         "reference.minimum_jerk.times": {"type": "array", "items": _magnitude(L, "horizon"), "minItems": 2,
@@ -155,18 +148,18 @@ def _scenario_types() -> dict[str, Json]:
         "reference.minimum_jerk.waypoints": {"type": "array", "items": angle, "minItems": 2,
                                              "description": "one per time (rad)"},
         "initial.q": angle, "initial.qd": rate,
-        "initial.x_hat": _per_joint(_magnitude(L, "x_hat"), "the observer's start, 2 n values"),
+        "initial.x_hat": per_joint_schema(_magnitude(L, "x_hat"), "the observer's start, 2 n values"),
         "fault.effectiveness.time": _num(0, L["horizon"][1], unit="s, before the horizon"),
-        "fault.effectiveness.rho": _per_joint(_lim(L, "rho", open_low=True), "Assumption 2: rho > 0"),
+        "fault.effectiveness.rho": per_joint_schema(_lim(L, "rho", open_low=True), "Assumption 2: rho > 0"),
         "fault.friction.time": _num(0, L["horizon"][1], unit="s, before the horizon"),
-        "fault.friction.f": _per_joint(_lim(L, "friction"), "N m: tau_f = f tanh(qd / v_s)"),
+        "fault.friction.f": per_joint_schema(_lim(L, "friction"), "N m: tau_f = f tanh(qd / v_s)"),
         "fault.friction.v_s": _lim(L, "v_s", unit="rad/s"),
         "supervisor.kind": {"enum": list(sc.SUPERVISOR_KINDS)},
         "supervisor.adaptation": {"type": "boolean"},
         "supervisor.eps": eps, "supervisor.eps_min": eps,
         "supervisor.dead_zone": {"anyOf": [{"const": "certificate"}, _lim(L, "supervisor", unit="rad")]},
         "supervisor.bound": sup, "supervisor.mu_track": sup,
-        "limits.torque": _per_joint(_lim(L, "torque", open_low=True), "N m"),
+        "limits.torque": per_joint_schema(_lim(L, "torque", open_low=True), "N m"),
         "solver.reltol": _lim(L, "solver.reltol"), "solver.abstol": _lim(L, "solver.abstol"),
         "solver.window": _lim(L, "solver.window", unit="s"),
         "solver.max_switches": _lim(L, "solver.max_switches", integer=True),

@@ -1,4 +1,14 @@
-"""Writing result files completely or not at all, and refusing unusable output paths up front.
+"""Files in and out: one door for every input file, and results written completely or not at all.
+
+Reading (:func:`read_input_file`)
+    Every file the package reads from a user (TOML designs, scenarios, campaigns, requirements and parameter
+    sets, URDF and link tables, certificate and check JSON, NetCDF results and tune trials) comes through
+    :func:`read_input_file`. It opens the path without blocking, looks at what it opened (``fstat`` of that very
+    descriptor, so nothing can be swapped in between) and accepts a regular file only: a FIFO, a device, a socket
+    or a directory is refused with :class:`~exo_design.errors.ConfigError` (exit 2) naming the file, before a byte
+    is read. A file larger than the limit of its kind (:data:`INPUT_LIMITS`) is refused by its size, unread.
+
+Writing
 
 Every command that writes checks its output paths with :func:`check_output` before it computes
 anything, so that a 20-second simulation is not thrown away because ``--out`` names a folder that
@@ -12,14 +22,126 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import stat
 import tempfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
-from .errors import OutputError
+from .errors import ConfigError, OutputError
 
-__all__ = ["atomic_write_text", "atomic_write_json", "atomic_write_with", "check_output", "check_output_dir"]
+__all__ = ["read_input_file", "read_input_json", "parse_json", "INPUT_LIMITS", "atomic_write_text",
+           "atomic_write_json", "atomic_write_with", "check_output", "check_output_dir"]
+
+#: The largest input of each kind, in bytes: an arm's description, a result, a text input (TOML, JSON).
+INPUT_LIMITS = {"text": 16 * 2**20, "urdf": 50_000_000, "netcdf": 512 * 2**20}
+
+_KINDS = ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISCHR, "a character device"),
+          (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"))  # fmt: skip
+
+
+def read_input_file(path: str | Path, *, what: str = "file", limit: str = "text", field: str | None = None) -> bytes:
+    """The bytes of an input file: a regular file of at most ``INPUT_LIMITS[limit]`` bytes.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The file to read.
+    what : str
+        What the file should be ("design TOML file", "URDF robot description"), for the message.
+    limit : {"text", "urdf", "netcdf"}
+        Which size limit of :data:`INPUT_LIMITS` holds.
+    field : str, optional
+        The option or field that named the file (``--links``, ``plant.links``), for the message.
+
+    Returns
+    -------
+    bytes
+
+    Raises
+    ------
+    ConfigError
+        (exit code 2) Naming the file: no such file, not a regular file (a directory, a FIFO, a device, a
+        socket: refused without reading, so a FIFO cannot hang the command and a device cannot fill memory),
+        larger than the limit, or unreadable (permissions, ``/proc/self/mem``).
+    """
+    label = str(path)
+    cap = INPUT_LIMITS[limit]
+    try:
+        fd = os.open(label, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
+    except FileNotFoundError:
+        raise ConfigError(f"cannot be read: no such file (expected a {what})", file=label, key=field) from None
+    except OSError as exc:
+        if os.path.isdir(label):
+            raise ConfigError(f"is a directory, expected a {what}", file=label, key=field) from None
+        raise ConfigError(f"cannot be read ({exc.strerror or type(exc).__name__})", file=label, key=field) from None
+    try:
+        mode = os.fstat(fd).st_mode
+        for test, kind in _KINDS:
+            if test(mode):
+                raise ConfigError(f"is {kind}, not a regular file: expected a {what}", file=label, key=field)
+        if not stat.S_ISREG(mode):
+            raise ConfigError(f"is not a regular file, expected a {what}", file=label, key=field)
+        size = os.fstat(fd).st_size
+        if size > cap:
+            raise ConfigError(f"is {size} bytes, more than the {cap} a {what} may have", file=label, key=field)
+        chunks, total = [], 0
+        while True:
+            chunk = os.read(fd, min(1 << 20, cap + 1 - total))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            total += len(chunk)
+            if total > cap:  # it grew while being read
+                raise ConfigError(f"is larger than the {cap} bytes a {what} may have", file=label, key=field)
+    except OSError as exc:
+        raise ConfigError(f"cannot be read ({exc.strerror or type(exc).__name__})", file=label, key=field) from None
+    finally:
+        os.close(fd)
+    return b"".join(chunks)
+
+
+def parse_json(text: str, *, source: str, what: str = "file") -> Any:
+    """Parse JSON text as the package reads every JSON input: numbers are finite floats or integers within the
+    range of a float.
+
+    Raises
+    ------
+    ConfigError
+        (exit code 2) Naming ``source``: malformed JSON (with its line), NaN or Infinity (JSON has no such
+        number), an integer beyond the range of a float (1e309 written out in digits), nesting too deep.
+    """
+
+    def no_constant(name: str) -> Any:
+        raise ConfigError(f"holds {name}, which a {what} never does (JSON has no such number)", file=source)
+
+    def bounded_int(digits: str) -> int:
+        value = int(digits) if len(digits) <= 320 else None
+        if value is None or abs(value) > _FLOAT_MAX:
+            shown = digits if len(digits) <= 24 else f"{digits[:12]}...({len(digits)} digits)"
+            raise ConfigError(f"holds the integer {shown}, beyond the range of a float (about 1.8e308)",
+                              file=source)  # fmt: skip
+        return value
+
+    try:
+        return json.loads(text, parse_constant=no_constant, parse_int=bounded_int)
+    except json.JSONDecodeError as exc:
+        raise ConfigError(f"not valid JSON ({exc.msg}, line {exc.lineno})", file=source) from None
+    except RecursionError:
+        raise ConfigError("not valid JSON (nested too deeply)", file=source) from None
+
+
+_FLOAT_MAX = int(1.7976931348623157e308)
+
+
+def read_input_json(path: str | Path, *, what: str = "JSON file", field: str | None = None) -> Any:
+    """A JSON input file through the one door (:func:`read_input_file`), parsed by :func:`parse_json`."""
+    raw = read_input_file(path, what=what, field=field)
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"not UTF-8 text, so not a {what} ({exc.reason})", file=str(path), key=field) from None
+    return parse_json(text, source=str(path), what=what)
 
 
 def _why(exc: OSError) -> str:

@@ -229,7 +229,7 @@ def _load(path: str | Path | None, which: str) -> ParameterSet:
         doc, source = read_data_toml(CONSTANTS_FILE)
     else:
         source = str(path)
-        doc = read_toml(path)
+        doc = read_toml(path, what="parameter TOML file")
     names = _canonical_names()
     check_keys(doc, file=source, where="", required={"constants"}, optional={"schema", "provenance"})
     table = doc["constants"]

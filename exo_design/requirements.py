@@ -62,7 +62,7 @@ from .design.spec import Design, apply_overrides, load_design, parse_design, set
 from .errors import ConfigError, ExoDesignError
 
 __all__ = ["Requirement", "Requirements", "Variable", "Search", "KINDS", "VARIABLES", "load_requirements",
-           "shipped_requirements", "requirement_values", "evaluate_run", "check_design", "CheckResult",
+           "shipped_requirements", "requirement_values", "evaluate_run", "check_design", "preflight", "CheckResult",
            "design_with"]  # fmt: skip
 
 #: The requirement kinds, each a table [requirements.KIND], in the order they are reported.
@@ -376,6 +376,10 @@ def load_requirements(path: str | Path, overrides: Iterable[str] = ()) -> Requir
             base = parse_design(apply_overrides(d0.to_dict(), sets, source=source), source=source)
     except ConfigError as exc:
         raise ConfigError(f"names a design that cannot be used: {exc}", file=source, key="design.base") from None
+    from .sim.scenario import check_design_arm, load_scenario
+
+    sc = load_scenario(camp.scenario, camp.scenario_set)
+    check_design_arm(base, n=sc.n, arm=sc.plant_arm, scenario=f"{source}: conditions.scenario {sc.source}")
     rt = doc["requirements"]
     if not isinstance(rt, Mapping) or not rt:
         raise ConfigError(f"expected one or more tables [requirements.KIND] ({', '.join(KINDS)})", file=source,
@@ -478,6 +482,26 @@ def with_premises(req: Requirements, design: Design) -> Design:
     kind, region, pset = parse_premises({"kind": "derived", "conditions": g.premises}, source=req.source,
                                         n=design.joints, rho=(design.rho_min, design.rho_max))  # fmt: skip
     return dataclasses.replace(design, premises_kind=kind, region=region, plant_set=pset)
+
+
+def preflight(req: Requirements, design: Design) -> Design:
+    """Check, in the client and before any run is sent out, everything a run of ``design`` under the conditions
+    reads: the premises ``[requirements.guaranteed]`` names (derived for the design's joints), the design against
+    the conditions' arm (:func:`~exo_design.sim.scenario.check_design_arm`), and the first run's variation of the
+    scenario. Returns ``design`` with those premises (:func:`with_premises`).
+
+    Raises
+    ------
+    ConfigError
+        (exit code 2) For any of them, naming the file and the field, as a run in this process would.
+    """
+    from .campaign import _variant, draw
+    from .sim.scenario import with_design
+
+    d = with_premises(req, design)
+    camp = req.conditions
+    with_design(_variant(camp, draw(camp, 0)), d)
+    return d
 
 
 def envelope_note(req: Requirements, design: Design) -> str | None:
@@ -640,6 +664,7 @@ def check_design(req: Requirements, design: Design, *, runs: int | None = None, 
     n = req.conditions.runs if runs is None else runs
     s = req.conditions.seed if seed is None else seed
     check_run_options(workers=workers, scheduler=scheduler)
+    preflight(req, design)  # a bad input is found here, before any run is sent out
     rows: list[dict[str, Any]] = []
     if client is None and workers == 0 and scheduler is None:
         for i in range(n):
@@ -658,6 +683,8 @@ def check_design(req: Requirements, design: Design, *, runs: int | None = None, 
             for fut in as_completed(futs):
                 try:
                     rows.append(fut.result())
+                except ExoDesignError:
+                    raise  # a bad input or a failed computation found on a worker: as in this process (exit 2, 3)
                 except Exception as exc:  # a lost worker: the run is recorded as failed
                     i = index[fut.key]
                     rows.append({"run": i, "seed": [s, i], "status": "failed", "meets": False,

@@ -53,8 +53,16 @@ from typing import Any
 import numpy as np
 
 from .errors import ConfigError, ExoDesignError
-from .io import atomic_write_json, atomic_write_text, atomic_write_with, check_output_dir
-from .requirements import FAILED_MARGIN, CheckResult, Requirements, check_design, design_with, evaluate_run
+from .io import atomic_write_json, atomic_write_text, atomic_write_with, check_output_dir, read_input_json
+from .requirements import (
+    FAILED_MARGIN,
+    CheckResult,
+    Requirements,
+    check_design,
+    design_with,
+    evaluate_run,
+    preflight,
+)
 
 __all__ = ["tune", "evaluate_candidate", "TuneResult", "design_toml", "OPTIMISER"]
 
@@ -176,6 +184,8 @@ class _Evaluations:
         for fut in as_completed(list(futs)):
             try:
                 rec = fut.result()
+            except ExoDesignError:
+                raise  # a bad input or a failed computation found on a worker: as in this process (exit 2, 3)
             except Exception as exc:  # a lost worker: the candidate is recorded as failed, never retried silently
                 failed = {q.kind: FAILED_MARGIN for q in self.req.requirements}
                 rec = {"x": todo[futs[fut]], "runs": 0, "margins": failed, "values": {}, "objective": None,
@@ -201,8 +211,8 @@ class _Evaluations:
 
 def _read(p: Path) -> dict[str, Any] | None:
     try:
-        rec = json.loads(p.read_text())
-    except (OSError, ValueError):
+        rec = read_input_json(p, what="tune record")
+    except ConfigError:
         return None
     return rec if isinstance(rec, dict) else None
 
@@ -217,6 +227,21 @@ class TuneResult:
     trials: tuple[dict[str, Any], ...]
     validation: dict[str, CheckResult]
     paths: tuple[Path, ...]
+
+
+def preflight_tune(req: Requirements) -> None:
+    """Check, in the client before any candidate is certified or sent out, what every candidate's runs read: the
+    base design and the candidate at the centre of the search box, against the requirements and the conditions
+    (:func:`~exo_design.requirements.preflight`).
+
+    Raises
+    ------
+    ConfigError
+        (exit code 2) Naming the file and the field.
+    """
+    preflight(req, req.base)
+    centre = [0.5 * (v.low + v.high) for v in req.variables]
+    preflight(req, design_with(req.base, req.variables, np.asarray(centre)))
 
 
 def tune_key(req: Requirements) -> str:
@@ -264,6 +289,7 @@ def tune(req: Requirements, out: str | Path, *, scheduler: str | None = None, wo
     outp = Path(out)
     check_run_options(workers=workers, scheduler=scheduler)
     check_tune_folder(req, outp)
+    preflight_tune(req)
     try:
         (outp / "evals").mkdir(parents=True, exist_ok=True)
     except OSError as exc:

@@ -187,7 +187,7 @@ def test_floating_and_planar_joints_are_refused_in_one_line(tmp_path, kind):
 def test_the_recursive_dynamics_equal_the_symbolic_derivation(which):
     """The two engines to 1e-12 (relative) at 50 random states: the exact Lagrangian derivation (the audit's ground
     truth) and RNEA / ABA; also the energies, which the recursive model computes by forward kinematics."""
-    sym = ex.build_model("links") if which == "akb" else ex.build_model("links", links=SECOND)
+    sym = ex.build_model("links") if which == "akb" else ex.build_model("links", links=SECOND, engine="symbolic")
     rec = ex.build_model("links", engine="recursive") if which == "akb" else ex.build_model(
         "links", links=SECOND, engine="recursive")
     assert rec.engine == "recursive" and sym.engine == "symbolic" and rec.n_joints == sym.n_joints
@@ -240,7 +240,7 @@ def test_both_engines_agree_on_the_published_descriptions(name):
     as decimals near pi, whose exact fractions make the derivation run for more than ten minutes; the recursive
     model, which needs none of it, agrees with Pinocchio above.)"""
     path, tip = _path(name), PUBLISHED[name][1]
-    sym = ex.build_model("links", links=path, tip=tip)
+    sym = ex.build_model("links", links=path, tip=tip, engine="symbolic")
     rec = ex.build_model("links", links=path, tip=tip, engine="recursive")
     for q, qd, _, tau in random_states(chain_of(sym.links), 20, seed=2):
         assert _rel(rec.inertia(q), sym.inertia(q)) < 1e-12
@@ -280,3 +280,30 @@ def test_the_figures_of_a_seven_joint_run_show_every_joint_and_its_own_estimate(
         np.testing.assert_array_equal(line.get_ydata(), -r.x_hat[:, n + j - 1])
     paths = write_figures(r, tmp_path, formats=("png",))
     assert len(paths) == 2 * n + 4 and all(p.stat().st_size > 0 for p in paths)
+
+
+def test_the_kinova_arm_builds_with_the_default_engine_and_agrees_with_pinocchio():
+    """Issue 31: a published robot with the default engine (the recursive one for a URDF; the symbolic derivation of
+    the Kinova's decimal frame angles did not finish in 150 s). The model build_model gives by default, and the
+    numbers `exo-design model links` prints from it, agree with Pinocchio's reduced model: to 1e-10 through the API,
+    to the printed digits on the command line."""
+    import re
+
+    path, tip = _path("kinova"), PUBLISHED["kinova"][1]
+    model = ex.build_model("links", links=path, tip=tip)
+    assert model.engine == "recursive"
+    chain = chain_of(model.links)
+    pm, pd = _reduced(path, chain)
+    for q, qd, _, _ in random_states(chain, 20, seed=5):
+        qp = pin_configuration(pm, q)
+        Mp = pin.crba(pm, pd, qp)
+        Mp = np.triu(Mp) + np.triu(Mp, 1).T
+        assert _rel(model.inertia(q), Mp) < TOL
+        assert _rel(model.coriolis(q, qd) @ qd + model.gravload(q), pin.rnea(pm, pd, qp, qd, np.zeros(pm.nv))) < TOL
+    q = np.array([0.5, 0.4, -0.9, 0.6, -0.7, 0.5])  # the command's default state, repeated to six joints
+    r = subprocess.run([sys.executable, "-m", "exo_design.cli", "model", "links", "--links", str(path), "--tip", tip],
+                       capture_output=True, text=True, timeout=600)  # a guard against a hang, not a timing assertion
+    assert r.returncode == 0, r.stderr
+    g_text = re.search(r"G\(q\) \[N m\] = \[([^\]]*)\]", r.stdout, re.S).group(1)
+    g = np.array([float(x) for x in g_text.split()])
+    assert np.abs(g - pin.computeGeneralizedGravity(pm, pd, pin_configuration(pm, q))).max() < 1e-5  # 6 decimals

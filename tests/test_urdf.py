@@ -40,7 +40,7 @@ def akb_urdf(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="module")
 def second():
-    return ex.build_model("links", links=SECOND)
+    return ex.build_model("links", links=SECOND, engine="symbolic")  # the derivation, against Pinocchio
 
 
 def _pinocchio(path: Path, chain):
@@ -96,7 +96,7 @@ def test_exported_urdf_derives_the_table_model(tmp_path, akb_urdf):
     n = table.n_joints
     assert all(p_table.M[a][b] == p_urdf.M[a][b] for a in range(n) for b in range(n))
     assert all(p_table.G[a] == p_urdf.G[a] for a in range(n))
-    m_table, m_urdf = ex.build_model("links"), ex.build_model("links", links=akb_urdf)
+    m_table, m_urdf = ex.build_model("links"), ex.build_model("links", links=akb_urdf, engine="symbolic")
     for q, qd, _, _ in random_states(chain, 20, seed=3):
         assert np.abs(m_table.inertia(q) - m_urdf.inertia(q)).max() < 1e-12
         assert np.abs(m_table.coriolis(q, qd) - m_urdf.coriolis(q, qd)).max() < 1e-12
@@ -153,7 +153,7 @@ def test_model_command_prints_the_seven_joint_arm():
     r = _cli("model", "links", "--links", str(SECOND), "--q", "0.1,0.2,0.03,0.4,0.5,0.6,0.7")
     assert r.returncode == 0, r.stderr
     assert "M(q) [kg m^2]" in r.stdout and "G(q) [N m]" in r.stdout and "C(q, qd) qd" in r.stdout
-    m = ex.build_model("links", links=SECOND)
+    m = ex.build_model("links", links=SECOND, engine="symbolic")  # the command's default is the recursive engine
     g = m.gravload(np.array([0.1, 0.2, 0.03, 0.4, 0.5, 0.6, 0.7]))
     assert f"{g[1]:.6f}"[:7] in r.stdout
     r = _cli("model", "links", "--links", str(SECOND), "--q", "0.1,0.2")

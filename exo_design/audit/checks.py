@@ -86,7 +86,7 @@ def check_form(ar: AuditRing, f: FormPolys, *, grid: int = 37, samples: int = 20
     mesh = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, len(axes))
     qg = np.zeros((mesh.shape[0], n))
     qg[:, 1 : 1 + len(axes)] = mesh
-    model = build_model("links", links=ar.table) if f.name == "links" else build_model(f.name)
+    model = build_model("links", links=ar.table, engine="symbolic") if f.name == "links" else build_model(f.name)
     Mnum = model.inertia(qg)  # the compiled form: the same expressions, fast on a large grid
     ev = np.linalg.eigvalsh(0.5 * (Mnum + np.swapaxes(Mnum, 1, 2)))[:, 0]
     k = int(np.argmin(ev))

@@ -305,15 +305,9 @@ class Certificate:
     def from_json(cls, text: str, *, source: str = "certificate") -> Certificate:
         """Read a certificate; raises :class:`ConfigError` for invalid JSON, NaN or infinity, or another schema."""
 
-        def no_constant(name: str) -> Any:
-            raise ConfigError(f"holds {name}, which a certificate never does (JSON has no such number)", file=source)
+        from ..io import parse_json
 
-        try:
-            data = json.loads(text, parse_constant=no_constant)
-        except json.JSONDecodeError as exc:
-            raise ConfigError(f"not valid JSON ({exc.msg}, line {exc.lineno})", file=source) from None
-        except RecursionError:
-            raise ConfigError("not valid JSON (nested too deeply)", file=source) from None
+        data = parse_json(text, source=source, what="certificate")
         if not isinstance(data, dict) or data.get("schema") != SCHEMA:
             raise ConfigError(f"not an exo_design certificate (expected schema {SCHEMA!r})", file=source, key="schema")
         bad = _non_finite(data, "")

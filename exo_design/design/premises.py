@@ -459,7 +459,8 @@ def _composite(grid: _Grid, Minv: np.ndarray, dM: np.ndarray, L1M: np.ndarray, B
     """
     P = grid.P
     f, df, s_a, s_b = _through(grid, Minv, dM, L1M, B2M, m0, W, dW, L1W, B2W, n)
-    f, df = f.reshape(P, -1), df.reshape(len(grid.active), P, -1)
+    f = f.reshape(P, -1)
+    df = df.reshape(len(grid.active), P, f.shape[1])  # no joint varies: no gradients, and the bound is the node's
     lin = grid.sup_norm(f, df, np.zeros((0, 0)), shape, norm)
     lin_F = lin if norm == "F" else grid.sup_norm(f, df, np.zeros((0, 0)), shape, "F")
     F = (lin_F + s_a) / (1.0 - s_b)
@@ -487,7 +488,7 @@ def _abs_sum(grid: _Grid, Minv: np.ndarray, dM: np.ndarray, L1M: np.ndarray, B2M
         f, df, s_a, s_b = _through(grid, Minv, dM, L1M, B2M, m0, F, dF, L1, B2, n)
         node = np.abs(f).reshape(P, -1)
         if grid.active:
-            node = node + np.einsum("k,kpe->pe", grid.h, np.abs(df).reshape(len(grid.active), P, -1))
+            node = node + np.einsum("k,kpe->pe", grid.h, np.abs(df).reshape(len(grid.active), P, node.shape[1]))
         F_sup = (float(np.sqrt((node**2).sum(axis=1)).max()) + s_a) / (1.0 - s_b)
         acc = node if acc is None else acc + node
         rem += s_a + s_b * F_sup

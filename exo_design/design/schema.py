@@ -36,6 +36,7 @@ def _numbers(item: dict[str, Any], *, min_items: int = 1) -> dict[str, Any]:
 
 
 def _types() -> dict[str, dict[str, Any]]:
+    from ..config import per_joint_schema
     from .premises import PLANT_FORMS, PREMISE_KINDS, REGION_LIMITS
     from .spec import LIMITS, MAX_JOINTS, OBSERVERS, PROOFS
 
@@ -70,7 +71,7 @@ def _types() -> dict[str, dict[str, Any]]:
         "controller.saturation": {"anyOf": [
             {"const": "auto"}, level, _numbers(level),
             {"type": "object", "additionalProperties": False,
-             "properties": {"u": {"anyOf": [level, _numbers(level)]}, "estimates": {"enum": ["auto", "none"]}}}]},
+             "properties": {"u": per_joint_schema(level), "estimates": {"enum": ["auto", "none"]}}}]},
         "controller.observer_start": {"enum": ["zero", "measured"]},
         "controller.track_bound": _range("controller.track_bound", LIMITS, exclusive_low=True, unit="rad"),
         "controller.mu_track": _range("controller.mu_track", LIMITS, exclusive_low=True),
@@ -82,11 +83,11 @@ def _types() -> dict[str, dict[str, Any]]:
         "premises.conditions": {"type": "string"},
         "premises.plant": {"enum": list(PLANT_FORMS)},
         "premises.controller": {"enum": list(PLANT_FORMS)},
-        "premises.q_min": _numbers(_range("q", R, unit="rad")),
-        "premises.q_max": _numbers(_range("q", R, unit="rad")),
+        "premises.q_min": per_joint_schema(_range("q", R, unit="rad")),
+        "premises.q_max": per_joint_schema(_range("q", R, unit="rad")),
         **{f"premises.{k}": _range(k, R) for k in ("qd_max", "qdd_max", "x1_max", "x2_max", "e2_max", "tolerance",
                                                    "friction", "initial_x1", "initial_x2", "initial_e2")},
-        "premises.torque_max": _numbers(_range("torque_max", R, exclusive_low=True, unit="N m")),
+        "premises.torque_max": per_joint_schema(_range("torque_max", R, exclusive_low=True, unit="N m")),
     }
 
 

@@ -344,6 +344,12 @@ def _check_params(params: Any, names: tuple[str, ...]) -> None:
 ENGINES = ("symbolic", "recursive")
 
 
+def default_engine(table: LinkTable | Chain) -> str:
+    """The engine an arm gets unless one is asked for: "symbolic" for a link table, "recursive" for a URDF's chain
+    (or any :class:`~exo_design.model.chain.Chain`)."""
+    return "symbolic" if isinstance(table, LinkTable) else "recursive"
+
+
 def _recursive(table: LinkTable | Chain) -> Model:
     """A ``links`` model whose functions are the recursive algorithms of :mod:`exo_design.model.recursive`."""
     from .recursive import recursive_functions
@@ -364,7 +370,7 @@ def build_model(
     tip: str | None = None,
     locked: tuple[str, ...] = (),
     use_cache: bool = True,
-    engine: str = "symbolic",
+    engine: str | None = None,
 ) -> Model:
     """Build a model form of eq. (1) and bind a parameter set to it.
 
@@ -387,10 +393,12 @@ def build_model(
         For a URDF file: the link the chain ends at, and the joints held at q = 0, by name.
     use_cache : bool
         Use the on-disk caches of derivations and compiled functions (default True).
-    engine : {"symbolic", "recursive"}
+    engine : {"symbolic", "recursive"}, optional
         For ``"links"`` only: the Lagrangian derivation in exact arithmetic (the ground truth, for the audit),
         or the recursive algorithms in casadi (:mod:`exo_design.model.recursive`: RNEA and ABA, O(n) per call,
-        no sympy), which the loop, the sampled controller and the C export use for any arm.
+        no sympy), which the loop, the sampled controller and the C export use for any arm. Default: the
+        derivation for a link table (the AKB arm's is the audit's ground truth), the recursive algorithms for a
+        URDF or a chain (a published robot's derivation can take minutes; ask for "symbolic" to have it).
 
     Returns
     -------
@@ -409,9 +417,11 @@ def build_model(
         if params is not None:
             raise ConfigError("the 'links' form takes its numbers from the link table, not a parameter set",
                               key="params")  # fmt: skip
-        if engine not in ENGINES:
+        if engine is not None and engine not in ENGINES:
             raise ConfigError(f"unknown engine {engine!r} (expected one of: {', '.join(ENGINES)})", key="engine")
         table = links if isinstance(links, (LinkTable, Chain)) else load_arm(links, tip=tip, locked=locked)
+        if engine is None:
+            engine = default_engine(table)
         if engine == "recursive":
             return _recursive(table)
         tag = f"links:{chain_of(table).fingerprint()}"  # the arm's every number: the key of its derivation
@@ -429,7 +439,7 @@ def build_model(
                      meta=meta)  # fmt: skip
     if links is not None or tip is not None or locked:
         raise ConfigError(f"a link table is only used by the 'links' form, not {form!r}", key="links")
-    if engine != "symbolic":
+    if engine not in (None, "symbolic"):
         raise ConfigError(f"the engine is chosen for the 'links' form only, not {form!r}", key="engine")
     sym, compiled, meta = _explicit(form, use_cache)
     if params is None:

@@ -259,7 +259,7 @@ def load_links(path: str | Path | None = None) -> LinkTable:
         doc, source = read_data_toml(LINKS_FILE)
     else:
         source = str(path)
-        doc = read_toml(path)
+        doc = read_toml(path, what="link table TOML file (or a .urdf robot description)")
     check_keys(doc, file=source, where="", required=_TOP_REQUIRED, optional=_TOP_OPTIONAL)
     rows = doc["link"]
     if not isinstance(rows, list) or not rows:

@@ -11,7 +11,7 @@ Reading (:func:`read_urdf`)
     small (lxml and PyYAML), and leaves the checks below to us, where they name the element.
 
     The chain runs from the root link (the one no joint moves) to the ``tip`` link, which may be
-    omitted when the tree does not branch (a massless link on a fixed joint, a sensor's frame, is
+    omitted when the tree does not branch (a link of no mass and no inertia on a fixed joint, a sensor's frame, is
     not a branch). Joints: revolute, continuous (a revolute without limits), prismatic and fixed; a
     joint named in ``locked`` is held at q = 0 (``name=value``: at that value); ``mimic`` on the
     chain is refused. Each moving joint's child link needs an ``<inertial>`` whose inertia is positive
@@ -23,7 +23,9 @@ Reading (:func:`read_urdf`)
     fixed joints, and moving joints off the chain held at 0 (or at the value ``locked`` gives them,
     ``name=value``). Their mass, centre of mass and inertia are composed into that link exactly
     (:func:`~exo_design.model.chain.compose_bodies`, the parallel-axis theorem), and one note line lists them;
-    massless frames (a sensor's, a tool point) and links fixed to the base, which do not move, are listed too. This is
+    frames (links of no mass and no inertia: a sensor's, a tool point) and links fixed to the base, which do not move,
+    are listed too. A body with an inertia but no mass has dynamics and is lumped like any other, as Pinocchio does;
+    every body's inertia is checked (positive semidefinite; a moving link's own, definite). This is
     Pinocchio's ``buildReducedModel`` with those joints locked, which the tests compare against.
 
     Two elements of the namespace ``urn:exo-design:urdf`` carry what URDF has no element for, and
@@ -53,7 +55,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError
-from ..io import atomic_write_text
+from ..io import atomic_write_text, read_input_file
 from .chain import IDENTITY, Body, Chain, chain_of, compose_bodies, exact, matmul, matvec, rpy_matrix, tidy
 from .links import LinkTable
 
@@ -62,7 +64,6 @@ __all__ = ["read_urdf", "write_urdf", "urdf_text", "EXO_NS", "JOINT_TYPES"]
 EXO_NS = "urn:exo-design:urdf"
 JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed")
 DEFAULT_GRAVITY = (Fraction(0), Fraction(0), Fraction(-981, 100))
-MAX_BYTES = 50_000_000  # a robot description larger than this is not an arm's
 MAX_BODIES = 64  # moving joints in one chain (the derivation grows with the chain)
 _TOLERATED = ("Unknown tag", "Unknown attribute")  # the URDF parser's notes on extensions (gazebo, ...)
 
@@ -177,28 +178,33 @@ def _inertial(link: Any, el: Any, *, moving: bool, file: str) -> tuple[Fraction,
         return zero, (zero,) * 3, (zero,) * 6, []
     where = el.find("inertial")
     where = where if where is not None else el
+    at = _where(el) if where is el else f"{_where(el)}: inertial (line {where.sourceline})"  # names the link
     mass = float(inert.mass) if inert.mass is not None else math.nan
     if not math.isfinite(mass) or mass < 0 or mass > 1e6:
-        raise ConfigError(f"expected a mass in [0, 1e6] kg, found {inert.mass!r}", file=file, key=_where(where))
+        raise ConfigError(f"expected a mass in [0, 1e6] kg, found {inert.mass!r}", file=file, key=at)
     if inert.inertia is None:
-        raise ConfigError("an <inertial> needs an <inertia>", file=file, key=_where(where))
+        raise ConfigError("an <inertial> needs an <inertia>", file=file, key=at)
     I = np.array(inert.inertia.to_matrix(), dtype=float)
     if not np.all(np.isfinite(I)) or np.abs(I).max() > 1e6:
         raise ConfigError(f"expected finite inertia entries within 1e6 kg m^2, found {I.tolist()}", file=file,
-                          key=_where(where))  # fmt: skip
+                          key=at)  # fmt: skip
     ev = np.linalg.eigvalsh(I)
     notes: list[str] = []
-    if moving or mass > 0:
-        if mass <= 0:
-            raise ConfigError("a link moved by a joint needs a positive mass (kg)", file=file, key=_where(where))
-        scale = 1e-12 * max(1.0, float(ev[-1]))
-        if (not ev[0] > scale) if moving else ev[0] < -scale:  # a body carried rigidly may be a point mass
-            word = "positive definite" if moving else "positive semidefinite"
-            raise ConfigError(f"the inertia tensor is not {word} (eigenvalues {ev.tolist()} kg m^2)",
-                              file=file, key=_where(where))  # fmt: skip
-        if ev[2] - (ev[0] + ev[1]) > 1e-9 * ev[2]:
-            notes.append(f"link {link.name!r}: principal moments {ev.tolist()} kg m^2 violate the triangle "
-                         "inequality (accepted as given)")  # fmt: skip
+    if moving and mass <= 0:
+        raise ConfigError("a link moved by a joint needs a positive mass (kg)", file=file, key=at)
+    # Every body's tensor is checked, whatever it carries or weighs: a body carried rigidly may be a point mass
+    # (semidefinite), a moving link's own must be definite.
+    scale = 1e-12 * max(1.0, float(ev[-1]))
+    if (not ev[0] > scale) if moving else ev[0] < -scale:
+        word = "positive definite" if moving else "positive semidefinite"
+        raise ConfigError(f"the inertia tensor is not {word} (eigenvalues {ev.tolist()} kg m^2)",
+                          file=file, key=at)  # fmt: skip
+    if ev[2] > 0 and ev[2] - (ev[0] + ev[1]) > 1e-9 * ev[2]:
+        notes.append(f"link {link.name!r}: principal moments {ev.tolist()} kg m^2 violate the triangle "
+                     "inequality (accepted as given)")  # fmt: skip
+    if mass == 0 and ev[2] > 0:
+        notes.append(f"link {link.name!r}: no mass but a rotational inertia (principal moments {ev.tolist()} kg "
+                     "m^2), which has dynamics and is kept as given (as Pinocchio does)")  # fmt: skip
     xyz, R = _pose(inert.origin, file=file, el=where)
     ixx, ixy, ixz = (exact(v) for v in I[0])
     iyy, iyz = exact(I[1, 1]), exact(I[1, 2])
@@ -287,6 +293,9 @@ def _lock_values(locked: Any, joints: dict[str, tuple[Any, Any]], file: str) -> 
         name = name.strip()
         if name not in joints:
             raise ConfigError(f"joint {name!r} is not defined (joints: {', '.join(joints)})", file=file, key="locked")
+        if name in out:  # as the link table refuses a joint locked twice: no last value wins in silence
+            raise ConfigError(f"joint {name!r} is locked twice (give each joint once, with its value)", file=file,
+                              key="locked")  # fmt: skip
         value = 0.0
         if text:
             try:
@@ -331,8 +340,8 @@ def _subtree(link: str, children: dict[str, list[str]], joints: dict[str, tuple[
 
 def _attachments(link: str, children: dict[str, list[str]], joints: dict[str, tuple[Any, Any]], on_path: set[str],
                  link_els: dict[str, Any], lock_at: dict[str, float], file: str, urdf_model: Any) -> list[tuple]:
-    """The bodies off the chain that ``link`` carries: (name, mass, com, inertia, R, p) with (R, p) their frame in
-    ``link``'s frame; moving joints among them held at their ``lock_at`` value (0 unless given)."""
+    """The bodies off the chain that ``link`` carries: (name, mass, com, inertia, R, p, notes) with (R, p) their frame
+    in ``link``'s frame; moving joints among them held at their ``lock_at`` value (0 unless given)."""
     out: list[tuple] = []
     stack = [(jn, IDENTITY, (Fraction(0),) * 3) for jn in children[link] if joints[jn][1].child not in on_path]
     while stack:
@@ -344,11 +353,27 @@ def _attachments(link: str, children: dict[str, list[str]], joints: dict[str, tu
         R_c = tuple(tuple(tidy(x) for x in row) for row in matmul(R_up, R))
         p_c = tuple(tidy(a + b) for a, b in zip(p_up, matvec(R_up, xyz), strict=True))
         child_el = link_els[j.child]
-        mass, com, inertia, _ = _inertial(_read_element(urdf_model.Link, child_el, file), child_el, moving=False,
-                                          file=file)  # fmt: skip
-        out.append((j.child, mass, com, inertia, R_c, p_c))
+        mass, com, inertia, notes = _inertial(_read_element(urdf_model.Link, child_el, file), child_el, moving=False,
+                                              file=file)  # fmt: skip
+        out.append((j.child, mass, com, inertia, R_c, p_c, notes))
         stack += [(k, R_c, p_c) for k in children[j.child]]
     return out
+
+
+def _has_dynamics(link_el: Any) -> bool:
+    """Has this ``<link>`` a mass or an inertia (read from the XML; unreadable numbers count, and reading the link
+    reports them)? Otherwise it is a frame."""
+    inertial = link_el.find("inertial")
+    if inertial is None:
+        return False
+    mass, inertia = inertial.find("mass"), inertial.find("inertia")
+    values = [mass.get("value", "0")] if mass is not None else []
+    if inertia is not None:
+        values += [inertia.get(k, "0") for k in ("ixx", "iyy", "izz", "ixy", "iyz", "ixz")]
+    try:
+        return any(float(v) != 0 for v in values)
+    except ValueError:
+        return True
 
 
 def _positive_definite(i6: tuple) -> bool:
@@ -382,14 +407,7 @@ def read_urdf(path: str | Path, *, tip: str | None = None, locked: tuple[str, ..
     from urdf_parser_py import urdf as urdf_model
 
     file = str(path)
-    try:
-        size = Path(path).stat().st_size
-        if size > MAX_BYTES:
-            raise ConfigError(f"expected a robot description of at most {MAX_BYTES} bytes, found {size}", file=file)
-        text = Path(path).read_bytes()
-    except OSError as exc:
-        raise ConfigError(f"cannot be read ({exc.strerror or exc})", file=file) from None
-    root = _parse_xml(text, file)
+    root = _parse_xml(read_input_file(path, what="URDF robot description", limit="urdf"), file)
     link_els = _named(root, "link", file)
     if not link_els:
         raise ConfigError("the robot has no <link>", file=file, key=_where(root))
@@ -436,19 +454,12 @@ def read_urdf(path: str | Path, *, tip: str | None = None, locked: tuple[str, ..
         raise ConfigError(f"closed chain: links {', '.join(repr(n) for n in lost)} form a loop not joined to the "
                           f"base link {base!r}", file=file, key=_where(link_els[lost[0]]))  # fmt: skip
     def counts(jn: str) -> bool:
-        """Does this joint lead to anything but massless links on fixed joints (frames such as a sensor's)?"""
+        """Does this joint lead to anything but frames (links of no mass and no inertia, such as a sensor's) on
+        fixed joints?"""
         j = joints[jn][1]
         if j.type != "fixed":
             return True
-        inertial = link_els[j.child].find("inertial")
-        mass = inertial.find("mass") if inertial is not None else None
-        try:
-            massive = mass is not None and float(mass.get("value", "0")) != 0
-        except ValueError:
-            massive = True  # unreadable: it counts, and reading the link reports it
-        if massive:
-            return True
-        return any(counts(k) for k in children[j.child])
+        return _has_dynamics(link_els[j.child]) or any(counts(k) for k in children[j.child])
 
     if tip is None:
         for n in link_els:
@@ -503,9 +514,12 @@ def read_urdf(path: str | Path, *, tip: str | None = None, locked: tuple[str, ..
         notes += more
         if attached:
             mass, com, inertia = compose_bodies([(mass, com, inertia, IDENTITY, (Fraction(0),) * 3),
-                                           *((m, c, i, Ra, pa) for _, m, c, i, Ra, pa in attached)])  # fmt: skip
-            heavy = [name for name, m, *_ in attached if m > 0]
-            frames += [name for name, m, *_ in attached if m == 0]
+                                           *((m, c, i, Ra, pa) for _, m, c, i, Ra, pa, _ in attached)])  # fmt: skip
+            # One rule for every body, Pinocchio's: a body has dynamics, and is lumped, unless both its mass and
+            # its inertia are zero (then it is a frame).
+            heavy = [name for name, m, _, i, *_ in attached if m > 0 or any(i)]
+            frames += [name for name, m, _, i, *_ in attached if m == 0 and not any(i)]
+            notes += [n for *_, more_notes in attached for n in more_notes]
             if heavy:
                 lumped.append(f"{', '.join(heavy)} into {j.child!r}")
             if moving and not _positive_definite(inertia):
@@ -522,7 +536,7 @@ def read_urdf(path: str | Path, *, tip: str | None = None, locked: tuple[str, ..
         notes.append(f"bodies off the chain {base!r} to {tip!r}, lumped rigidly into the chain link they hang from "
                      f"(joints off the chain locked at {at}): {'; '.join(lumped)}")  # fmt: skip
     if frames:
-        notes.append(f"massless frames off the chain (no dynamics): {', '.join(sorted(frames))}")
+        notes.append(f"frames off the chain (no mass and no inertia: no dynamics): {', '.join(sorted(frames))}")
     if static:
         notes.append(f"links fixed to the base {base!r} off the chain (they do not move): {', '.join(static)}")
     chain = Chain(bodies=tuple(bodies), gravity=_gravity(root, file), name=root.get("name") or Path(file).stem,

@@ -7,7 +7,6 @@ reviewed beside it is the shipped tuned design, and the section says so.
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -75,7 +74,9 @@ def check_for(req: Any, design: str, *, runs: int, seed: int, check_dir: str | P
     if check_dir is not None:
         path = Path(check_dir) / f"{Path(design).stem}.json"
         if path.exists():
-            res = CheckResult.from_dict(json.loads(path.read_text(encoding="utf-8")), source=str(path))
+            from ..io import read_input_json
+
+            res = CheckResult.from_dict(read_input_json(path, what="check result JSON"), source=str(path))
             if (res.requirements, res.design, res.design_sha256, res.runs, res.seed) == (
                     req.name, des.name, des.canonical_sha256(), runs, seed):
                 return res

@@ -311,7 +311,6 @@ def tune_record(design: str) -> tuple[dict[str, Any], list[dict[str, Any]]] | No
     A design file's record is beside it (``DIR/design.toml`` of ``exo-design tune --out DIR``); a shipped
     design's in ``exo_design/data/tunes/<name>``.
     """
-    import json
     from importlib import resources
 
     p = Path(design)
@@ -320,14 +319,21 @@ def tune_record(design: str) -> tuple[dict[str, Any], list[dict[str, Any]]] | No
     summary, trials = folder / "summary.json", folder / "trials.nc"
     if not summary.is_file():
         return None
-    return json.loads(summary.read_text()), trials_from_netcdf(trials) if trials.is_file() else []
+    from ..io import read_input_json
+
+    return read_input_json(summary, what="tune summary JSON"), trials_from_netcdf(trials) if trials.is_file() else []
 
 
 def trials_from_netcdf(path: str | Path) -> list[dict[str, Any]]:
     """The trials of ``DIR/trials.nc`` as the records the tune figures read (values, margins, runs, x)."""
+    import io
+
     import xarray as xr
 
-    with xr.open_dataset(path, engine="h5netcdf") as ds:
+    from ..io import read_input_file
+
+    data = read_input_file(path, what="tune trials NetCDF file", limit="netcdf")
+    with xr.open_dataset(io.BytesIO(data), engine="h5netcdf") as ds:
         kinds = [str(k) for k in ds["requirement"].values]
         out = []
         for i in range(ds.sizes["trial"]):

@@ -221,8 +221,8 @@ def show_appendix_start() -> None:
 
 def read_json(path: str | Path | None) -> dict[str, Any] | None:
     """A JSON file written by ``make report`` (None when absent)."""
-    import json
+    from ..io import read_input_json
 
     if path is None or not Path(path).exists():
         return None
-    return json.loads(Path(path).read_text(encoding="utf-8"))
+    return read_input_json(path)

@@ -10,6 +10,7 @@ reading need neither xarray nor pandas, which keeps ``exo-design simulate`` quic
 from __future__ import annotations
 
 import dataclasses
+import io
 import json
 import math
 from collections.abc import Mapping
@@ -239,14 +240,12 @@ def load_result(path: str | Path) -> SimulationResult:
     """
     import h5netcdf
 
+    from ..io import read_input_file
+
     label = str(path)
-    p = Path(path)
-    if not p.exists():
-        raise ConfigError("no such file", file=label)
-    if not p.is_file():
-        raise ConfigError("is not a regular file, expected a result written by exo-design simulate --out", file=label)
+    data = read_input_file(path, what="result written by exo-design simulate --out", limit="netcdf")
     try:
-        with h5netcdf.File(p, "r") as f:
+        with h5netcdf.File(io.BytesIO(data), "r") as f:
             attrs = dict(f.attrs)
             if "scenario" not in attrs or "eps" not in f.variables:
                 raise ConfigError("not an exo_design result file (no scenario attribute)", file=label)

@@ -48,6 +48,7 @@ reported with the scenario file and the field that named it.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import itertools
 import math
@@ -62,7 +63,7 @@ from ..errors import ConfigError
 from ..parameters import load_parameters
 
 __all__ = ["Scenario", "Implementation", "Reference", "Fault", "Supervisor", "load_scenario", "shipped_scenarios", "N",
-           "with_design", "parse_saturation"]  # fmt: skip
+           "with_design", "check_design_arm", "parse_saturation"]  # fmt: skip
 
 N = 5
 MAX_SAMPLES = 2_000_000  # stored samples of one run (about 1 GiB of series in memory)
@@ -439,9 +440,7 @@ def parse_scenario(doc: Mapping[str, Any], *, source: str, base: Path | None = N
     if cform == "links" and _arm_joints(ctrl_arm, "controller", source) != n:
         raise ConfigError(f"the controller's arm has {_arm_joints(ctrl_arm, 'controller', source)} moving joints, the "
                           f"plant's {n}", file=source, key="controller.links")  # fmt: skip
-    if design.joints != n:
-        raise ConfigError(f"the design is for {design.joints} joints ([arm] of the design), the plant has {n}",
-                          file=source, key="design")  # fmt: skip
+    check_design_arm(design, n=n, arm=plant_arm, scenario=source)
     ini = doc["initial"]
     _check(ini, "initial", source)
     q0 = _vector(ini, "q", file=source, where="initial", n=n)
@@ -602,11 +601,70 @@ def _design(d: Any, source: str, base: Path | None) -> Design:
         raise ConfigError(f"names a design that cannot be used: {exc}", file=source, key="design") from None
 
 
+ArmSpec = tuple[str | None, str | None, tuple[str, ...]]
+
+
+@functools.cache
+def _arm_identity(arm: ArmSpec | None) -> tuple[str, str, int]:
+    """(fingerprint, name, joints) of an arm; None is the AKB arm of the explicit forms (the shipped table)."""
+    from ..model.chain import chain_of, load_arm
+
+    table = load_arm(None) if arm is None else load_arm(arm[0], tip=arm[1], locked=arm[2])
+    chain = chain_of(table)
+    return chain.fingerprint(), ("the AKB PUMA 560 arm (the paper's)" if arm is None or arm[0] is None else
+                                 f"the arm {Path(arm[0]).name}" + (f" to {arm[1]}" if arm[1] else "")), chain.n_joints
+
+
+def check_design_arm(design: Design, *, n: int, arm: ArmSpec | None, scenario: str) -> None:
+    """Refuse a design made for another arm than the one it is to control: the one rule, wherever a design meets a
+    scenario (its ``[design]``, ``--design``, ``[design] base`` of requirements, campaigns, check, tune, noise).
+
+    Parameters
+    ----------
+    design : Design
+        The design; its ``[arm]`` gives the joints it is for (``joints``) and, where it names one (``links``),
+        the arm.
+    n : int
+        The moving joints of the scenario's arm.
+    arm : tuple or None
+        The scenario's arm: its ``[plant]`` links, as (path, tip, locked); None for the explicit forms, which are
+        the AKB arm.
+    scenario : str
+        The scenario's name or file, for the message.
+
+    Raises
+    ------
+    ConfigError
+        (exit code 2) Naming the design (its source) and the arm: a design for another number of joints, or one
+        whose ``[arm] links`` names another arm (compared by every number of the chain) than the scenario's.
+    """
+    label = f"design {design.name!r} ({design.source})"
+    if design.joints != n:
+        what = _arm_identity(arm)[1] if arm is not None else "the AKB PUMA 560 arm (the paper's)"
+        raise ConfigError(f"the {label} is for {design.joints} joints, but the scenario runs {what}, of {n} joints: "
+                          "give a design for this arm", file=scenario, key="design")  # fmt: skip
+    if design.arm is None:
+        return  # a design for n joints, no arm named: any arm of n joints
+    mine, theirs = _arm_identity(design.arm), _arm_identity(arm)
+    if mine[0] != theirs[0]:
+        raise ConfigError(f"the {label} is for {mine[1]}, but the scenario runs {theirs[1]} (another arm, of the "
+                          "same number of joints): give a design for this arm", file=scenario,
+                          key="design")  # fmt: skip
+
+
 def with_design(scenario: Scenario, design: Design) -> Scenario:
     """The scenario run with ``design``: its design replaced, and the design's ``[controller]`` settings (dead
     zone, floor of eps, saturation, the observer's start, the tracking bound), where it gives them, in place of
-    the scenario's."""
+    the scenario's.
+
+    Raises
+    ------
+    ConfigError
+        For a design made for another arm (:func:`check_design_arm`).
+    """
     import dataclasses
+
+    check_design_arm(design, n=scenario.n, arm=scenario.plant_arm, scenario=scenario.source)
 
     sup = scenario.supervisor
     if design.dead_zone is not None:
