@@ -12,10 +12,13 @@ import contextlib
 import functools
 import hashlib
 import os
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import TypeVar
 
-__all__ = ["cache_dir", "code_key", "exclusive"]
+__all__ = ["cache_dir", "code_key", "exclusive", "build_once"]
+
+T = TypeVar("T")
 
 
 def cache_dir() -> Path:
@@ -71,3 +74,14 @@ def exclusive(entry: Path) -> Iterator[None]:
         yield
     finally:
         os.close(fd)  # closing releases the lock
+
+
+def build_once(entry: Path, load: Callable[[], T | None], build: Callable[[], T]) -> T:
+    """The cache entry ``entry``: ``load()`` when it finds it, else ``build()`` (which stores it) under the entry's
+    lock, after one more ``load()`` (another process may have built it while this one waited)."""
+    hit = load()
+    if hit is not None:
+        return hit
+    with exclusive(entry):
+        hit = load()
+        return hit if hit is not None else build()

@@ -104,7 +104,7 @@ def test_what_was_lumped_is_said_in_one_line():
     assert "'panda_hand'" in lines[0] and "locked at 0" in lines[0]
     ur5 = read_urdf(_path("ur5"))
     assert not any("lumped" in n for n in ur5.notes)  # nothing with mass hangs off its chain
-    assert any("massless" in n and "tool0" in n for n in ur5.notes)  # its frames are named, not hidden
+    assert any("no mass and no inertia" in n and "tool0" in n for n in ur5.notes)  # its frames are named, not hidden
     r = _cli("model", "links", "--links", str(_path("panda")), "--tip", "panda_hand_tcp", "--engine", "recursive")
     assert r.returncode == 0, r.stderr
     assert sum("lumped" in line for line in (r.stdout + r.stderr).splitlines()) == 1

@@ -770,7 +770,7 @@ def certify_cached(design: Design) -> Certificate:
     damaged or inconsistent entry is recomputed; an unwritable cache is tolerated. ``exo-design certify``
     never uses the cache.
     """
-    from ..cache import cache_dir, exclusive
+    from ..cache import build_once, cache_dir
 
     path = cache_dir() / "certificates" / f"{_cache_key(design)}.json"
 
@@ -783,13 +783,7 @@ def certify_cached(design: Design) -> Certificate:
             pass
         return None
 
-    hit = cached()
-    if hit is not None:
-        return hit
-    with exclusive(path):  # another process computing the same certificate: wait for it
-        hit = cached()
-        if hit is not None:
-            return hit
+    def compute() -> Certificate:
         cert = certify(design)
         try:
             from ..io import atomic_write_text
@@ -797,4 +791,6 @@ def certify_cached(design: Design) -> Certificate:
             atomic_write_text(path, cert.to_json())
         except ConfigError:
             pass  # a read-only cache: compute every time
-    return cert
+        return cert
+
+    return build_once(path, cached, compute)  # another process computing the same certificate: wait for it

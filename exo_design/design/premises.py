@@ -632,7 +632,7 @@ def _key(region: Region, pset: PlantSet, nodes: int) -> str:
 def derived_cached(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) -> DerivedPremises:
     """:func:`derive_premises`, cached on disk (``<cache>/premises``) by the region, the plant set, the grid and the
     package version and source; a damaged entry is derived again, an unwritable cache tolerated."""
-    from ..cache import cache_dir, exclusive
+    from ..cache import build_once, cache_dir
     from ..io import atomic_write_text
 
     path = cache_dir() / "premises" / f"{_key(region, pset, nodes)}.json"
@@ -648,20 +648,16 @@ def derived_cached(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) -
             pass
         return None
 
-    hit = cached()
-    if hit is not None:
-        return hit
-    with exclusive(path):  # another process deriving the same premises: wait for it
-        hit = cached()
-        if hit is not None:
-            return hit
+    def compute() -> DerivedPremises:
         out = derive_premises(region, pset, nodes=nodes)
         try:
             atomic_write_text(path, json.dumps({"c": out.c, "v": out.v, "gamma": out.gamma, "terms": dict(out.terms),
                                                 "grid": dict(out.grid)}, allow_nan=False))  # fmt: skip
         except ConfigError:
             pass  # a read-only cache: derive every time
-    return out
+        return out
+
+    return build_once(path, cached, compute)  # another process deriving the same premises: wait for it
 
 
 def premises_dict(region: Region, pset: PlantSet) -> dict[str, Any]:

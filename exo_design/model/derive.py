@@ -232,18 +232,17 @@ def cached_polys(table: LinkTable | Chain, *, use_cache: bool = True) -> tuple[T
     """The derived polynomials of ``table``, from the cache when there; (polys, from_cache)."""
     if not use_cache:
         return derive_polys(table), False
-    hit = _load_cached(table)
-    if hit is not None:
-        return hit, True
-    from ..cache import exclusive
+    from ..cache import build_once
 
-    with exclusive(_cache_path(table)):  # another process deriving the same arm: wait for it
-        hit = _load_cached(table)
-        if hit is not None:
-            return hit, True
-        polys = derive_polys(table)
-        _store(table, polys)
-    return polys, False
+    built: list[TrigPolys] = []
+
+    def compute() -> TrigPolys:
+        built.append(derive_polys(table))
+        _store(table, built[0])
+        return built[0]
+
+    polys = build_once(_cache_path(table), lambda: _load_cached(table), compute)  # another process: wait for it
+    return polys, not built
 
 
 # ----------------------------------------------------------------------------------------------
