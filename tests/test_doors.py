@@ -346,8 +346,7 @@ def test_a_degenerate_region_is_bounded_and_no_looser_than_a_box_around_it(q_min
     wide = dataclasses.replace(region, q_min=tuple(a - 0.05 for a in q_min), q_max=tuple(b + 0.05 for b in q_max))
     d, w = derive_premises(thin, pset, nodes=64), derive_premises(wide, pset, nodes=4000)
     assert all(np.isfinite([d.c, d.v, d.gamma])) and d.c > 0 and d.v > 0
-    # the thin box lies inside the wide one: its sound bounds can be no larger than the wide box's (1 % slack for
-    # the wide box's own cell remainders being smaller on a finer grid is not needed: they only add)
+    # the thin box lies inside the wide one, and its bounds are sound: they can be no larger than the wide box's
     assert d.c <= w.c * (1 + 1e-9) and d.v <= w.v * (1 + 1e-9) and d.gamma <= w.gamma * (1 + 1e-9)
 
 
@@ -422,9 +421,8 @@ def test_the_schema_and_the_loader_broadcast_the_same_numbers(field, value, tmp_
 def test_locking_a_joint_twice_is_refused_everywhere(tmp_path):
     code, err = _main(["model", "links", "--links", str(SECOND), "--lock", "shoulder_yaw=0.1", "--lock", "shoulder_yaw=0.2"])
     assert code == 2 and "locked twice" in err and "shoulder_yaw" in err, err
-    design = (REPO / "exo_design" / "data" / "designs" / "second-arm.toml").read_text()
     code, err = _main(["certify", "second-arm", "--set", 'arm.locked=["shoulder_yaw", "shoulder_yaw"]'])
-    assert code == 2 and "locked twice" in err and "arm" in err, (err, design[:0])
+    assert code == 2 and "locked twice" in err and "arm" in err, err
     code, err = _main(["simulate", "second-arm", "--quiet", "--set", 'plant.locked=["shoulder_yaw", "shoulder_yaw=0.1"]'])
     assert code == 2 and "locked twice" in err and "plant" in err, err
 
