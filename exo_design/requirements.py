@@ -362,6 +362,10 @@ def load_requirements(path: str | Path, overrides: Iterable[str] = ()) -> Requir
     if not isinstance(sets, list) or not all(isinstance(x, str) for x in sets):
         raise ConfigError(f"expected a list of section.key=value strings, found {describe(sets)}", file=source,
                           key="design.set")  # fmt: skip
+    from .campaign import _scenario
+    from .sim.scenario import check_design_arm
+
+    sc = _scenario(camp)  # the conditions' scenario, as every run varies it
     try:
         if base_name:
             p = Path(base_name)
@@ -369,16 +373,9 @@ def load_requirements(path: str | Path, overrides: Iterable[str] = ()) -> Requir
                 base_name = str(base_dir / p)
             base = load_design(base_name, sets)
         else:
-            sc = camp.scenario
-            from .sim.scenario import load_scenario
-
-            d0 = load_scenario(sc, camp.scenario_set).design
-            base = parse_design(apply_overrides(d0.to_dict(), sets, source=source), source=source)
+            base = parse_design(apply_overrides(sc.design.to_dict(), sets, source=source), source=source)
     except ConfigError as exc:
         raise ConfigError(f"names a design that cannot be used: {exc}", file=source, key="design.base") from None
-    from .sim.scenario import check_design_arm, load_scenario
-
-    sc = load_scenario(camp.scenario, camp.scenario_set)
     check_design_arm(base, n=sc.n, arm=sc.plant_arm, scenario=f"{source}: conditions.scenario {sc.source}")
     rt = doc["requirements"]
     if not isinstance(rt, Mapping) or not rt:

@@ -7,7 +7,6 @@ angles in rad, rates in rad/s, torques in N m, inertias in kg m^2, energies in J
 
 from __future__ import annotations
 
-import contextlib
 import math
 import threading
 from collections import OrderedDict
@@ -19,7 +18,7 @@ from typing import TYPE_CHECKING, Any
 import casadi as ca
 import numpy as np
 
-from ..cache import exclusive
+from ..cache import build_once
 from ..errors import ConfigError, ModelError, UnknownFormError
 from ..parameters import ParameterSet, load_parameters
 from .chain import Chain, chain_of, load_arm
@@ -286,21 +285,20 @@ def _explicit_quick(form: str) -> tuple[CompiledModel, dict[str, Any]] | None:
 
 def _explicit(form: str, use_cache: bool) -> tuple[SymbolicModel | None, CompiledModel, dict[str, Any]]:
     """An explicit form: from the start-up index without sympy when it is there, else compiled and indexed."""
-    if not use_cache:
-        sym = _symbolic(form)
-        return sym, _compile(form, sym, use_cache), _meta(sym)
-    hit = _explicit_quick(form)
-    if hit is not None:
-        return None, hit[0], hit[1]
-    with exclusive(source_entry(form)):  # another process compiling the same form: wait for it, then read it
+    def quick() -> tuple[SymbolicModel | None, CompiledModel, dict[str, Any]] | None:
         hit = _explicit_quick(form)
-        if hit is not None:
-            return None, hit[0], hit[1]
+        return None if hit is None else (None, hit[0], hit[1])
+
+    def compile_form() -> tuple[SymbolicModel | None, CompiledModel, dict[str, Any]]:
         sym = _symbolic(form)
         compiled = _compile(form, sym, use_cache)
         meta = _meta(sym)
-        record_source(form, compiled.key, meta)
-    return sym, compiled, meta
+        if use_cache:
+            record_source(form, compiled.key, meta)
+        return sym, compiled, meta
+
+    # another process compiling the same form: wait for it, then read it
+    return build_once(source_entry(form), quick, compile_form) if use_cache else compile_form()
 
 
 _lock = threading.Lock()
@@ -425,18 +423,22 @@ def build_model(
         if engine == "recursive":
             return _recursive(table)
         tag = f"links:{chain_of(table).fingerprint()}"  # the arm's every number: the key of its derivation
-        with exclusive(source_entry(tag)) if use_cache else contextlib.nullcontext():
-            quick = _explicit_quick(tag) if use_cache else None
-            if quick is not None:  # compiled before: neither the polynomials nor sympy are needed
-                return Model(form=form, params=ParameterSet.empty(table.source), symbolic=None, compiled=quick[0],
-                             links=table, meta=quick[1])  # fmt: skip
+
+        def quick() -> Model | None:  # compiled before: neither the polynomials nor sympy are needed
+            hit = _explicit_quick(tag)
+            return None if hit is None else Model(form=form, params=ParameterSet.empty(table.source), symbolic=None,
+                                                  compiled=hit[0], links=table, meta=hit[1])  # fmt: skip
+
+        def derive() -> Model:
             sym = _links_symbolic(table, use_cache)
             compiled = _compile(tag, sym, use_cache)
             meta = _meta(sym)
             if use_cache:
                 record_source(tag, compiled.key, meta)
-        return Model(form=form, params=ParameterSet.empty(table.source), symbolic=sym, compiled=compiled, links=table,
-                     meta=meta)  # fmt: skip
+            return Model(form=form, params=ParameterSet.empty(table.source), symbolic=sym, compiled=compiled,
+                         links=table, meta=meta)  # fmt: skip
+
+        return build_once(source_entry(tag), quick, derive) if use_cache else derive()
     if links is not None or tip is not None or locked:
         raise ConfigError(f"a link table is only used by the 'links' form, not {form!r}", key="links")
     if engine not in (None, "symbolic"):

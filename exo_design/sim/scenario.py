@@ -604,15 +604,20 @@ def _design(d: Any, source: str, base: Path | None) -> Design:
 ArmSpec = tuple[str | None, str | None, tuple[str, ...]]
 
 
+def _arm_name(arm: ArmSpec | None) -> str:
+    """How a message names an arm; None (and a links form without links) is the AKB arm of the explicit forms."""
+    if arm is None or arm[0] is None:
+        return "the AKB PUMA 560 arm (the paper's)"
+    return f"the arm {Path(arm[0]).name}" + (f" to {arm[1]}" if arm[1] else "")
+
+
 @functools.cache
-def _arm_identity(arm: ArmSpec | None) -> tuple[str, str, int]:
-    """(fingerprint, name, joints) of an arm; None is the AKB arm of the explicit forms (the shipped table)."""
+def _arm_fingerprint(arm: ArmSpec | None) -> str:
+    """Every number of an arm's chain (:meth:`~exo_design.model.chain.Chain.fingerprint`)."""
     from ..model.chain import chain_of, load_arm
 
-    table = load_arm(None) if arm is None else load_arm(arm[0], tip=arm[1], locked=arm[2])
-    chain = chain_of(table)
-    return chain.fingerprint(), ("the AKB PUMA 560 arm (the paper's)" if arm is None or arm[0] is None else
-                                 f"the arm {Path(arm[0]).name}" + (f" to {arm[1]}" if arm[1] else "")), chain.n_joints
+    return chain_of(load_arm(None if arm is None else arm[0], tip=None if arm is None else arm[1],
+                             locked=() if arm is None else arm[2])).fingerprint()  # fmt: skip
 
 
 def check_design_arm(design: Design, *, n: int, arm: ArmSpec | None, scenario: str) -> None:
@@ -640,15 +645,11 @@ def check_design_arm(design: Design, *, n: int, arm: ArmSpec | None, scenario: s
     """
     label = f"design {design.name!r} ({design.source})"
     if design.joints != n:
-        what = _arm_identity(arm)[1] if arm is not None else "the AKB PUMA 560 arm (the paper's)"
-        raise ConfigError(f"the {label} is for {design.joints} joints, but the scenario runs {what}, of {n} joints: "
-                          "give a design for this arm", file=scenario, key="design")  # fmt: skip
-    if design.arm is None:
-        return  # a design for n joints, no arm named: any arm of n joints
-    mine, theirs = _arm_identity(design.arm), _arm_identity(arm)
-    if mine[0] != theirs[0]:
-        raise ConfigError(f"the {label} is for {mine[1]}, but the scenario runs {theirs[1]} (another arm, of the "
-                          "same number of joints): give a design for this arm", file=scenario,
+        raise ConfigError(f"the {label} is for {design.joints} joints, but the scenario runs {_arm_name(arm)}, of {n} "
+                          "joints: give a design for this arm", file=scenario, key="design")  # fmt: skip
+    if design.arm is not None and _arm_fingerprint(design.arm) != _arm_fingerprint(arm):  # no arm named: any of n
+        raise ConfigError(f"the {label} is for {_arm_name(design.arm)}, but the scenario runs {_arm_name(arm)} "
+                          "(another arm, of the same number of joints): give a design for this arm", file=scenario,
                           key="design")  # fmt: skip
 
 
