@@ -240,8 +240,8 @@ def _random_designs(n: int, seed: int) -> list:
 
 def bench_certify(quick: bool) -> list[dict]:
     import exo_design as ex
-    from exo_design.design import lmi
     from exo_design.design.gains import design_gains
+    from exo_design.design.lmi import problem as lmi
     from exo_design.design.spec import load_design, parse_design
 
     des = load_design("paper")
@@ -709,12 +709,12 @@ def bench_premises(quick: bool) -> list[dict]:
 
 
 def bench_guarantee(quick: bool) -> list[dict]:
-    """Issue 23: what the guarantee's own SDP (``exo_design.design.lmi_tight``) adds to a certificate: its solves
+    """Issue 23: what the guarantee's own SDP (``exo_design.design.lmi.tight``) adds to a certificate: its solves
     over the supervisor's path of ``paper`` (six eps, in this process, the problem built once as in a certificate),
     beside ``exo-design certify paper`` in a new process (target: at most 0.5 s added)."""
     from exo_design.design.certificate import certify
     from exo_design.design.guarantee import supervisor_path
-    from exo_design.design.lmi_tight import solve_tight
+    from exo_design.design.lmi.tight import solve_tight
     from exo_design.design.spec import load_design
 
     des = load_design("paper")

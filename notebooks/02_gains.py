@@ -78,7 +78,7 @@ review.show_table("\n".join(f"- {r}" for r in cert.reasons))
 # the evidence's margin (the equilibrated float64 eigenvalue check, above $10^{-9}$); the eventual
 # bound on $|x_1|$ for the design's bias $v$ from the same $P$, which is chosen for the decay margin
 # (the stability claims); the bound of the guarantee's own SDP, the invariant ellipsoid of smallest
-# $x_1$ extent for the same premises (`exo_design.design.lmi_tight`, checked in float64 like the
+# $x_1$ extent for the same premises (`exo_design.design.lmi.tight`, checked in float64 like the
 # LMI); and the largest $|x_1|$ of the linear loop simulated under the worst constant admissible
 # deltas (linear-plus-bias deltas at the $\rho$ vertices): each bound's distance from a worst case
 # that is actually reached.

@@ -17,7 +17,7 @@ import pytest
 from exo_design.design.certificate import certify
 from exo_design.design.gains import design_gains
 from exo_design.design.lmi import B_DELTA, closed_loop, command_row, solve_lmi
-from exo_design.design.lmi_bounds import ultimate_set
+from exo_design.design.lmi.bounds import ultimate_set
 from exo_design.design.spec import load_design
 from exo_design.formats import certificate_schema
 

@@ -85,7 +85,7 @@ def test_no_import_runs_back_up_the_layers(path):
 
 def test_the_walk_sees_relative_and_lazy_imports():
     # The checker itself: a relative import inside a function resolves, and an upward one is caught.
-    found = dict(_targets(PACKAGE / "design" / "certificate.py"))
+    found = dict(_targets(PACKAGE / "design" / "certificate" / "certify.py"))
     assert ["exo_design", "version"] in found.values()
     assert any(t[:2] == ["exo_design", "design"] for t in found.values())
     assert _layer(["exo_design", "report", "review"]) > _layer(["exo_design", "campaign"])

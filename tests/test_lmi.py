@@ -126,7 +126,7 @@ def test_the_lmi_is_sound_under_switching_rho_and_random_admissible_delta():
 def test_the_tracking_bound_holds_under_biased_admissible_delta():
     """From xi = 0 (inside the invariant set), under delta = c s1(t) (|x1| + |x2|) + v s2(t) with
     |s1|, |s2| <= 1 and rho(t) switching between the vertices, |x1| never leaves the bound."""
-    from exo_design.design.lmi_bounds import tracking_bound
+    from exo_design.design.lmi.bounds import tracking_bound
 
     des = load_design("paper")
     g = design_gains(des)
@@ -186,7 +186,7 @@ def test_the_certificate_carries_the_lmi_and_verify_rechecks_its_evidence(tmp_pa
     for e in lmi["evidence"]:
         assert np.asarray(e["P"]).shape == (4, 4) and e["margin"] > 1e-9 and e["multipliers"]
     # The operating eps of the shipped scenario (0.125) has evidence, and its bound is above the simulated worst case.
-    from exo_design.design.lmi_bounds import worst_case_response
+    from exo_design.design.lmi.bounds import worst_case_response
 
     g = data["gains"]
     e125 = next(e for e in lmi["evidence"] if e["eps"] == pytest.approx(0.125, rel=1e-15))
@@ -219,7 +219,7 @@ def test_the_tracking_bound_shrinks_with_eps_and_stays_above_what_is_reached():
     """The certified form of the paper's tunable bound: smaller eps, smaller bound; never below the
     |x1| that the simulated worst constant admissible delta reaches; that simulation in turn reaches
     at least the closed-form steady state (A_cl + c b s^T) x = -b v at the vertices."""
-    from exo_design.design.lmi_bounds import tracking_bound, worst_case_response
+    from exo_design.design.lmi.bounds import tracking_bound, worst_case_response
 
     des = load_design("paper")
     g = design_gains(des)

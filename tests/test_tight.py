@@ -1,4 +1,4 @@
-"""The guarantee's own evidence: the invariant ellipsoid of smallest x1 extent (exo_design.design.lmi_tight)."""
+"""The guarantee's own evidence: the invariant ellipsoid of smallest x1 extent (exo_design.design.lmi.tight)."""
 
 import json
 import math
@@ -10,8 +10,8 @@ import pytest
 from scipy.linalg import expm
 
 from exo_design.design.lmi import closed_loop, command_row, solve_lmi
-from exo_design.design.lmi_bounds import tracking_bound, worst_case_response
-from exo_design.design.lmi_tight import TightEvidence, check_tight, solve_tight, verify_tight
+from exo_design.design.lmi.bounds import tracking_bound, worst_case_response
+from exo_design.design.lmi.tight import TightEvidence, check_tight, solve_tight, verify_tight
 
 
 def _gains(pc, po):

@@ -5,18 +5,18 @@ floor (``[controller] eps_min``, where the law stops), or, without a floor, the 
 the LMI section covers (the guarantee then rests on the law stopping inside it). At each eps_k of the
 path the verified LMI evidence P_k (:mod:`exo_design.design.lmi`, with the premise's gamma ||u|| term)
 gives V_k = xi^T P_k xi with V_k' < 0 outside the ultimate sublevel set V_k <= l_k, whose extents
-bound ||x1||, ||x2||, ||e1||, ||e2|| (:func:`~exo_design.design.lmi_bounds.ultimate_set`; for n joints
+bound ||x1||, ||x2||, ||e1||, ||e2|| (:func:`~exo_design.design.lmi.bounds.ultimate_set`; for n joints
 P = I_n kron P_k and the extents hold for the joint-space norms).
 
 * Two kinds of evidence per eps of the path, each proving what it is computed for: the decay LMI's
   (stability with a margin, the ``lmi`` section's claims) and the tight ellipsoid's
-  (:mod:`exo_design.design.lmi_tight`: the invariant set of smallest x1 extent for the premise's v and
+  (:mod:`exo_design.design.lmi.tight`: the invariant set of smallest x1 extent for the premise's v and
   gamma, computed for the guarantee). Both are Lyapunov functions of the same loop, so the state lies in
   the sets of both: every extent below is the smaller of the two.
 * The ultimate bound ``x1_bound`` (rad) is the largest ultimate x1 extent over the path: whichever
   eps the law settles at, ||x1|| ends below it. Each entry also records the simulated worst case of the
   linear loop under constant admissible deltas
-  (:func:`~exo_design.design.lmi_bounds.worst_case_response`) and the ratio of the bound to it.
+  (:func:`~exo_design.design.lmi.bounds.worst_case_response`) and the ratio of the bound to it.
 * Invariance. From the initial set (||x1(0)||, ||x2(0)||, ||e2(0)|| of the region, e1(0) = 0),
   V_0(0) <= lambda_max(P_0) ||xi(0)||^2 =: B_0. On the interval of eps_k, V_k <= L_k = max(B_k, l_k)
   (V_k decreases outside its ultimate set); at the switch to eps_{k+1}, V_{k+1} <= J_k V_k with
@@ -36,8 +36,8 @@ from typing import Any
 import numpy as np
 
 from .lmi import LmiEvidence, command_row, solve_lmi
-from .lmi_bounds import ultimate_set, worst_case_response
-from .lmi_tight import TightEvidence, solve_tight, verify_tight
+from .lmi.bounds import ultimate_set, worst_case_response
+from .lmi.tight import TightEvidence, solve_tight, verify_tight
 
 __all__ = ["supervisor_path", "guarantee_section", "torque_envelope", "torque_floor"]
 
@@ -255,7 +255,7 @@ def _chain(Ps: Sequence[np.ndarray], levels: Sequence[float], path: Sequence[flo
 
 def _caps(kind: str, region: Any, terms: Mapping[str, float] | None,
           u_levels: Sequence[float] | None) -> dict[str, float | None]:  # fmt: skip
-    """What the tight set must stay within (:func:`~exo_design.design.lmi_tight.solve_tight`): for derived premises
+    """What the tight set must stay within (:func:`~exo_design.design.lmi.tight.solve_tight`): for derived premises
     the region's ||x2|| and ||x2 - x2_hat|| bounds, and a bound on ||u|| that keeps the computed torque inside the
     region's limits (:func:`torque_envelope` solved for ||u||) and the command inside the design's saturation."""
     caps: dict[str, float | None] = {"x2_max": None, "e2_max": None, "u_max": None}

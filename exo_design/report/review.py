@@ -125,11 +125,11 @@ def eps_star_map(cert: Any, c: np.ndarray, rho: np.ndarray) -> np.ndarray:
 
 def lmi_evidence_table(design: Any, cert: Any) -> str:
     """The LMI's evidence per eps (Markdown): margin, the certified tracking bound of the decay LMI, the bound of
-    the guarantee's own SDP (:func:`~exo_design.design.lmi_tight.solve_tight`, the invariant ellipsoid of smallest
+    the guarantee's own SDP (:func:`~exo_design.design.lmi.tight.solve_tight`, the invariant ellipsoid of smallest
     x1 extent) and the simulated worst case of admissible deltas
-    (:func:`~exo_design.design.lmi_bounds.worst_case_response`), with the ratios of the bounds to it."""
-    from ..design.lmi_bounds import worst_case_response
-    from ..design.lmi_tight import solve_tight
+    (:func:`~exo_design.design.lmi.bounds.worst_case_response`), with the ratios of the bounds to it."""
+    from ..design.lmi.bounds import worst_case_response
+    from ..design.lmi.tight import solve_tight
 
     g = cert["gains"]
     k, l = (g["k1"], g["k2"]), (g["l1"], g["l2"])

@@ -10,7 +10,7 @@ Given levels (a number, or one per joint, rad/s^2; or the table entry ``u``) bou
 (or ``estimates = "auto"`` in the table, with or without ``u``) bounds the estimates
 instead, from the certified region at the current gain: at each eps with LMI evidence (eps0 and
 the switching sequence), the certificate's invariant ellipsoid
-(:func:`~exo_design.design.lmi_bounds.tracking_bound` for the design's bias v) has extents b1(eps)
+(:func:`~exo_design.design.lmi.bounds.tracking_bound` for the design's bias v) has extents b1(eps)
 (|x1|, rad) and b2(eps) (|x2|, rad/s), and the estimates that the law and the computed torque
 use are held within HEADROOM times them, x1_hat in [-X1, X1], x2_hat in [-X2, X2] (every joint;
 below the last certified eps, the last entry's). Bounding the
@@ -72,7 +72,7 @@ def region_table(cert: Any, des: Any) -> list[tuple[float, float, float]]:
     import dataclasses
 
     from ..design.lmi import LmiEvidence
-    from ..design.lmi_bounds import tracking_bound
+    from ..design.lmi.bounds import tracking_bound
 
     if not des.v > 0:
         return []

@@ -3,7 +3,7 @@ simulated worst case of admissible deltas to compare them with.
 
 The evidence comes from :mod:`exo_design.design.lmi` (and is checked again here before any bound is
 drawn from it); :mod:`exo_design.design.guarantee` and the certificate's ``lmi`` section
-(:mod:`exo_design.design.lmi_section`) use these bounds.
+(:mod:`exo_design.design.lmi.section`) use these bounds.
 """
 
 from __future__ import annotations
@@ -14,9 +14,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .lmi import B_DELTA, STRICTNESS, LmiEvidence, _definite, _lmi_blocks, check_evidence, closed_loop, command_row
-
-__all__ = ["tracking_bound", "ultimate_set", "worst_case_response"]
+from .problem import B_DELTA, STRICTNESS, LmiEvidence, _definite, _lmi_blocks, check_evidence, closed_loop, command_row
 
 
 def tracking_bound(ev: LmiEvidence, *, k: Sequence[float], l: Sequence[float], c: float,

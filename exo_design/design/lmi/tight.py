@@ -2,10 +2,10 @@
 
 The decay-margin LMI (:mod:`exo_design.design.lmi`) proves quadratic stability; its P is chosen for the
 margin, not for the set it leaves the state in, and the ultimate bound drawn from it
-(:func:`~exo_design.design.lmi_bounds.tracking_bound`) is 25 to 325 times the simulated worst case. This
+(:func:`~exo_design.design.lmi.bounds.tracking_bound`) is 25 to 325 times the simulated worst case. This
 module computes P for the bound itself. With the premise ||delta|| <= a + v, a = c (||x1|| + ||x2||) +
 gamma ||u|| (u = kappa . xi), and for every tau > 0 (Young) delta^2 <= (1 + tau) a^2 + (1 + 1/tau) v^2,
-where a^2 <= xi^T D(t, s) xi (:func:`~exo_design.design.lmi._s_procedure`, one multiplier). If, at both
+where a^2 <= xi^T D(t, s) xi (:func:`~exo_design.design.lmi.problem._s_procedure`, one multiplier). If, at both
 rho vertices, with alpha > 0 and multipliers lambda_j >= 0 of the grid (t_j, s_j, tau_j)::
 
     [A_cl^T P + P A_cl + alpha P + sum_j lambda_j (1 + tau_j) D(t_j, s_j),   P b          ]
@@ -21,7 +21,7 @@ as for the decay LMI.
 The SDP. In the coordinates z_hat = S xi / (eps^2 v), S = diag(1, eps, 1, eps), and the time eps t, the
 loop is A_cl(rho, 1), delta / v enters through b, and the bias is 1: with Q = (eps^2 v)^2 S^-1 P S^-1,
 alpha~ = eps alpha and lambda~_j = eps v^2 lambda_j the conditions read (d11_j, d22_j, dk_j as in
-:func:`~exo_design.design.lmi._problem_gamma`)::
+:func:`~exo_design.design.lmi.problem._problem_gamma`)::
 
     [A~^T Q + Q A~ + alpha~ Q + sum_j lambda~_j (1 + tau_j) (diag(d11_j, d22_j, 0, 0) + dk_j k~ k~^T),  Q b ]
     [b^T Q,                                                                                  -sum lambda~_j] < 0,
@@ -30,7 +30,7 @@ alpha~ = eps alpha and lambda~_j = eps v^2 lambda_j the conditions read (d11_j, 
 so that the x1 extent of {V <= ell} is at most eps^2 v sqrt(beta). alpha~ multiplies Q: it is a parameter,
 scanned over a geometric grid (the SDP is convex for each); the best verified point is kept. Nothing the
 solver says is trusted: P, alpha and the multipliers are mapped back to the original coordinates and the
-block is checked in float64 by :func:`~exo_design.design.lmi._definite`, and ell is recomputed from them.
+block is checked in float64 by :func:`~exo_design.design.lmi.problem._definite`, and ell is recomputed from them.
 """
 
 from __future__ import annotations
@@ -44,9 +44,7 @@ from typing import Any
 
 import numpy as np
 
-from .lmi import B_DELTA, R_GRID, S_GRID, STRICTNESS, _definite, _s_procedure, closed_loop
-
-__all__ = ["TightEvidence", "solve_tight", "check_tight", "verify_tight", "TAU_GRID", "ALPHA_POINTS", "REFINE"]
+from .problem import B_DELTA, R_GRID, S_GRID, STRICTNESS, _definite, _s_procedure, closed_loop
 
 #: The splits tau_j of (a + v)^2 <= (1 + tau) a^2 + (1 + 1/tau) v^2 (each paired with every t and s of the grids).
 TAU_GRID: tuple[float, ...] = (0.03, 0.3, 3.0)

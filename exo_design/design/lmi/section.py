@@ -1,7 +1,7 @@
 """The certificate's ``lmi`` section: verified evidence per eps of the switching law, computed or re-checked.
 
 The solves and checks are :mod:`exo_design.design.lmi`'s, the tracking bounds
-:mod:`exo_design.design.lmi_bounds`'.
+:mod:`exo_design.design.lmi.bounds`'.
 """
 
 from __future__ import annotations
@@ -12,11 +12,8 @@ from typing import Any
 
 import numpy as np
 
-from .lmi import STRICTNESS, LmiEvidence, check_evidence, eps_star_lmi, solve_lmi
-from .lmi_bounds import tracking_bound
-
-__all__ = ["lmi_section", "switching_sequence", "MAX_SEQUENCE"]
-
+from .bounds import tracking_bound
+from .problem import STRICTNESS, LmiEvidence, check_evidence, eps_star_lmi, solve_lmi
 
 # --- the certificate's "lmi" section: evidence per eps, computed or re-checked ----------------------------------------
 
@@ -76,7 +73,7 @@ def _entry(ev: LmiEvidence, bound: float) -> dict[str, Any]:
 
 
 def _parse_entry(x: Any, where: str) -> tuple[float, np.ndarray, list[float], list[float], list[float] | None]:
-    from ..errors import ConfigError
+    from ...errors import ConfigError
 
     ok = (isinstance(x, Mapping) and {"eps", "P", "multipliers"} <= set(x) and isinstance(x["multipliers"], Sequence)
           and all(isinstance(m, Mapping) and {"t", "lambda"} <= set(m) for m in x["multipliers"]))  # fmt: skip
@@ -147,7 +144,7 @@ def lmi_section(k: Sequence[float], l: Sequence[float], *, c: float, v: float, r
         if scan.evidence is not None:
             evidence[scan.evidence.eps] = scan.evidence
     else:
-        from ..errors import ConfigError
+        from ...errors import ConfigError
 
         raw = given.get("eps_star")
         if raw is not None and (isinstance(raw, bool) or not isinstance(raw, (int, float))):

@@ -47,7 +47,7 @@ checked in float64 by its eigenvalues, with the strictness margin :data:`STRICTN
 
 With derived premises (:mod:`exo_design.design.premises`) delta also carries gamma ||u||, u = kappa . xi:
 :func:`_problem_gamma` adds it with a split of each multiplier. What the evidence bounds is in
-:mod:`exo_design.design.lmi_bounds`, the certificate's section in :mod:`exo_design.design.lmi_section`.
+:mod:`exo_design.design.lmi.bounds`, the certificate's section in :mod:`exo_design.design.lmi.section`.
 """
 
 from __future__ import annotations
@@ -60,9 +60,6 @@ from functools import cache
 from typing import Any
 
 import numpy as np
-
-__all__ = ["LmiEvidence", "LmiScan", "LmiAttempt", "closed_loop", "command_row", "check_evidence", "solve_lmi",
-           "eps_star_lmi", "R_GRID", "S_GRID", "STRICTNESS", "B_DELTA"]  # fmt: skip
 
 #: The multipliers' t_j = r_j / eps (eps * t_j is what the high-gain coordinates see).
 R_GRID: tuple[float, ...] = (1e-3, 1e-2, 1e-1, 1.0, 1e1, 1e2, 1e3)

@@ -1,0 +1,164 @@
+"""The derivation of c, v and gamma for a plant set over a region, and its cache."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from dataclasses import asdict
+
+import numpy as np
+
+from ...errors import ComputationError, ConfigError
+from .grid import _abs_sum, _composite, _Grid, _unit_pieces
+from .region import GRID_NODES, INVERSE_WEIGHT, SAFETY, DerivedPremises, PlantSet, Region
+from .tables import _combine, _Table, _tables
+
+
+def derive_premises(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) -> DerivedPremises:
+    """Constants c, v, gamma that bound ||delta|| over ``region`` for every plant of ``pset`` (module docstring).
+
+    Raises
+    ------
+    ComputationError
+        When a term cannot be bounded (the inertia may be singular over the box, a perturbation
+        as large as the inertia itself, a non-finite bound), naming the term.
+    """
+    from ...model.core import build_model
+    from ...parameters import load_parameters
+
+    n = len(region.q_min)
+    T = _tables(pset.plant, n)
+    Th = _tables(pset.controller, n) if pset.controller != pset.plant else T
+    plant_params = load_parameters(which="corrected")
+    ctrl = build_model(pset.controller)
+    names = [s.name for s in build_model(pset.plant).sym.constants]
+    K0 = np.array([plant_params.nominal[k] for k in names])
+    dK = pset.tolerance * np.array([plant_params.tolerance[k] for k in names])
+    Kh = np.array([ctrl.params.nominal[k] for k in names])
+    w0, wh = np.concatenate([[1.0], K0]), np.concatenate([[1.0], Kh])
+    curv = np.zeros(n)
+    for tab, w in ((T["M"], w0), (T["G"], w0), (T["H"], w0), (Th["M"], wh), (Th["G"], wh), (Th["H"], wh)):
+        coef = np.tensordot(w, tab.coef, axes=1)
+        deg = tab.exps[:, 0::2] + tab.exps[:, 1::2]
+        curv = np.maximum(curv, np.linalg.norm(np.abs(coef) @ deg**2, axis=0))
+        if tab is T["M"]:  # the composites through M^-1 curve like 2 ||M^-1||^2 ||d_k M||^2
+            curv = np.maximum(curv, np.linalg.norm(np.abs(coef) @ deg, axis=0) ** 2 * INVERSE_WEIGHT)
+    grid = _Grid(region.q_min, region.q_max, curv, nodes)
+    P = grid.P
+
+    M0, dM0, B2M, L1M = grid.taylor(T["M"], w0)
+    lam0 = grid.inf_eig(M0, dM0, B2M, n)
+    if not lam0 > 0:
+        raise ComputationError("cannot bound the term M(q)^-1: lambda_min(M) is not bounded away from 0 over the "
+                               f"box (bound {lam0:.4g}); shrink q_min, q_max")  # fmt: skip
+    m0 = 1.0 / lam0
+    Minv = np.linalg.inv(0.5 * (M0.reshape(P, n, n) + np.swapaxes(M0.reshape(P, n, n), 1, 2)))
+
+    def through(W: np.ndarray, dW: np.ndarray, B2W: np.ndarray, L1W: np.ndarray, shape: tuple[int, ...],
+                norm: str) -> float:  # fmt: skip
+        """sup_q ||M0(q)^-1 W(q)|| ("2": spectral norm of the n x n result; "F": Frobenius / Euclidean)."""
+        return _composite(grid, Minv, dM0, L1M, B2M, m0, W, dW, L1W, B2W, shape, norm, n)
+
+    def box(tab: _Table, shape: tuple[int, ...], norm: str, *extra: tuple[_Table, np.ndarray]) -> float:
+        """sup ||M0^-1 (dF + extra)|| over the q box and the constants' box (dF: what the box adds to F)."""
+        return _abs_sum(grid, Minv, dM0, L1M, B2M, m0, [*extra, *_unit_pieces(tab, dK)], shape, norm, n)
+
+    eps_M = box(T["M"], (n, n), "2")  # sup ||M0^-1 dM||
+    if not eps_M < 1:
+        raise ComputationError(f"cannot bound the term M(q)^-1 over the plant set: the constants' box moves "
+                               f"M0^-1 M by {eps_M:.4g}, not below 1")  # fmt: skip
+    shrink = 1.0 / (1.0 - eps_M)  # ||(I + M0^-1 dM)^-1||: M^-1 = (I + M0^-1 dM)^-1 M0^-1
+
+    one = np.ones(1)
+    Nt = _combine(Th["M"], wh, T["M"], w0)  # Mh - M0, as one trig polynomial (its terms cancel exactly)
+    d0 = through(*grid.taylor(Nt, one), (n, n), "2")  # D0 = M0^-1 (Mh - M0) = M0^-1 Mh - I
+    # D = M^-1 Mh - I = (I + M0^-1 dM)^-1 M0^-1 (Mh - M0 - dM): the nominal difference and the box together
+    d = shrink * (min(d0 + eps_M, box(T["M"], (n, n), "2", (Nt, one))) if eps_M > 0 else d0)
+    grav = max(through(*grid.taylor(_combine(Th["G"], r * wh, T["G"], w0), one), (n,), "F")
+               for r in (pset.rho_min, pset.rho_max))  # rho Gh - G0: convex in rho, so its ends  # fmt: skip
+    grav = shrink * (grav + box(T["G"], (n,), "F"))
+    H0, dH0, B2H, L1H = grid.taylor(T["H"], w0)
+    Hh, dHh, B2Hh, L1Hh = grid.taylor(Th["H"], wh)
+    eta = shrink * (through(H0, dH0, B2H, L1H, (n * n * n,), "F") + box(T["H"], (n * n * n,), "F"))
+    eta_h = shrink * through(Hh, dHh, B2Hh, L1Hh, (n * n * n,), "F")
+    m = shrink * m0  # sup ||M^-1|| over the plant set
+    r_hi = pset.rho_max
+    one_minus = max(abs(1.0 - pset.rho_min), abs(1.0 - pset.rho_max))
+    V, E, X2 = region.qd_max, region.e2_max, region.x2_max
+    fric = m * pset.friction * math.sqrt(n)
+    c = r_hi * eta_h * (2.0 * (V + E) + X2) + eta * (2.0 * V + X2)
+    v = (one_minus + r_hi * d) * region.qdd_max + r_hi * eta_h * (V + E) ** 2 + eta * V**2 + grav + fric
+    gamma = r_hi * d
+    terms = {"lambda_min_M": lam0, "inverse_inertia": m, "D": d, "eta_plant": eta, "eta_controller": eta_h,
+             "gravity": grav, "friction": fric, "inertia_box": eps_M,
+             "qdd_term": (one_minus + r_hi * d) * region.qdd_max}  # fmt: skip
+    # The controller's torque, per joint, for the guarantee's check against the actuators' limits:
+    # |tau_i| <= sup ||Mh_i,:|| ||qdd_d - u|| + sup ||Hh_i||_F ||qd_hat||^2 + sup |Gh_i| (nominal constants, exactly)
+    for name, (tab, shape) in {"Mh_row": (Th["M"], n), "Hh": (Th["H"], n * n), "Gh": (Th["G"], 1)}.items():
+        F, dF, B2, _ = grid.taylor(tab, wh)
+        for i in range(n):
+            sel = slice(i * shape, (i + 1) * shape)
+            terms[f"{name}_{i + 1}"] = grid.sup_norm(F[:, sel], dF[:, :, sel], B2, (shape,), "F")
+    for name, x in {"c": c, "v": v, "gamma": gamma, **terms}.items():
+        if not math.isfinite(x):
+            raise ComputationError(f"cannot bound the term {name}: the bound is not finite")
+    up = 1.0 + SAFETY
+    info = {"nodes": int(P), "per_joint": [int(x) for x in grid.counts], "half_spacing": [float(h) for h in grid.half],
+            "second_order_M": grid.second(B2M)}  # fmt: skip
+    return DerivedPremises(c=c * up, v=v * up, gamma=gamma * up, terms={k: float(x) for k, x in terms.items()},
+                           grid=info)  # fmt: skip
+
+
+#: The derivation's method, in the cache key: raise it whenever the bounds' arithmetic changes.
+METHOD = 4
+
+
+def _key(region: Region, pset: PlantSet, nodes: int) -> str:
+    """Everything a derivation depends on: the region, the plant set, the grid, the method, the model forms'
+    expressions (their compiled keys) and the constants' table (nominal values and half-widths)."""
+    from ...model.core import build_model
+    from ...parameters import load_parameters
+    from ...version import __version__
+
+    table = load_parameters(which="corrected")
+    forms = {f: build_model(f).compiled.key for f in {pset.plant, pset.controller}}
+    from ...cache import code_key
+
+    text = json.dumps({"region": asdict(region), "plant_set": asdict(pset), "version": __version__, "nodes": nodes,
+                       "code": code_key(),
+                       "safety": SAFETY, "method": METHOD, "forms": forms,
+                       "constants": [list(table.names), list(table.values), list(table.tolerances)]},
+                      sort_keys=True)  # fmt: skip
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def derived_cached(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) -> DerivedPremises:
+    """:func:`derive_premises`, cached on disk (``<cache>/premises``) by the region, the plant set, the grid and the
+    package version and source; a damaged entry is derived again, an unwritable cache tolerated."""
+    from ...cache import build_once, cache_dir
+    from ...io import atomic_write_text
+
+    path = cache_dir() / "premises" / f"{_key(region, pset, nodes)}.json"
+
+    def cached() -> DerivedPremises | None:
+        try:
+            d = json.loads(path.read_text(encoding="utf-8"))
+            out = DerivedPremises(c=float(d["c"]), v=float(d["v"]), gamma=float(d["gamma"]), terms=dict(d["terms"]),
+                                  grid=dict(d["grid"]))  # fmt: skip
+            if all(math.isfinite(x) and x >= 0 for x in (out.c, out.v, out.gamma)):
+                return out
+        except (OSError, ValueError, KeyError, TypeError):
+            pass
+        return None
+
+    def compute() -> DerivedPremises:
+        out = derive_premises(region, pset, nodes=nodes)
+        try:
+            atomic_write_text(path, json.dumps({"c": out.c, "v": out.v, "gamma": out.gamma, "terms": dict(out.terms),
+                                                "grid": dict(out.grid)}, allow_nan=False))  # fmt: skip
+        except ConfigError:
+            pass  # a read-only cache: derive every time
+        return out
+
+    return build_once(path, cached, compute)  # another process deriving the same premises: wait for it

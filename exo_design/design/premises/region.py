@@ -1,0 +1,168 @@
+"""The region and the plant set of derived premises: their fields, limits and the ``[premises]`` reader."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from ...errors import ConfigError
+
+PREMISE_KINDS = ("assumed", "derived")
+#: Relative inflation of every derived constant (far above the float64 rounding of the grid evaluations).
+SAFETY = 1e-6
+#: The weight of ||d_k M||^2 in the nodes' allocation over the joints: about 2 / lambda_min(M)^2 of the exoskeleton
+#: (lambda_min ~ 0.18 kg m^2). It only spreads the nodes; every bound is sound whatever it is.
+INVERSE_WEIGHT = 40.0
+#: Grid nodes over the q box (at most; spread over the joints the model depends on).
+GRID_NODES = 20000
+#: (low, high) of the region's and the plant set's numbers ([premises] of a design).
+REGION_LIMITS: dict[str, tuple[float, float]] = {
+    "q": (-100.0, 100.0),  # rad
+    "qd_max": (0.0, 1e3),  # rad/s
+    "qdd_max": (0.0, 1e4),  # rad/s^2
+    "x2_max": (0.0, 1e3),  # rad/s
+    "e2_max": (0.0, 1e3),  # rad/s
+    "x1_max": (0.0, 10.0),  # rad
+    "initial_x1": (0.0, 10.0),  # rad, ||x1(0)||
+    "initial_x2": (0.0, 1e3),  # rad/s, ||x2(0)||
+    "initial_e2": (0.0, 1e3),  # rad/s, ||x2(0) - x2_hat(0)|| (the observer starts at the first measurement: e1(0) = 0)
+    "tolerance": (0.0, 100.0),  # times the tabulated half-widths
+    "friction": (0.0, 1e3),  # N m
+    "torque_max": (0.0, 1e6),  # N m per joint
+}
+_KEYS = {"kind", "conditions", "plant", "controller", "q_min", "q_max", "qd_max", "qdd_max", "x1_max", "x2_max",
+         "e2_max", "tolerance", "friction", "initial_x1", "initial_x2", "initial_e2", "torque_max"}  # fmt: skip
+#: The model forms the premises may be derived for (the explicit five-joint forms).
+PLANT_FORMS = ("full", "paper")
+
+
+@dataclass(frozen=True)
+class Region:
+    """Where derived premises hold: q box (rad), reference rate and acceleration bounds, error bounds."""
+
+    q_min: tuple[float, ...]
+    q_max: tuple[float, ...]
+    qd_max: float  # rad/s, ||qd_d||
+    qdd_max: float  # rad/s^2, ||qdd_d||
+    x1_max: float  # rad, ||x1|| (the guarantee's invariance is checked against it)
+    x2_max: float  # rad/s, ||x2||
+    e2_max: float  # rad/s, ||x2 - x2_hat||
+    initial_x1: float = 0.0  # rad: the initial set, ||x1(0)|| <=
+    initial_x2: float = 0.0  # rad/s: ||x2(0)|| <=
+    initial_e2: float = 0.0  # rad/s: ||x2(0) - x2_hat(0)|| <= (e1(0) = 0: the observer starts at the measurement)
+    torque_max: tuple[float, ...] | None = None  # N m per joint: the actuators' limits the guarantee must stay inside
+
+
+@dataclass(frozen=True)
+class PlantSet:
+    """The plants the derived premises cover: model forms, constants' box, rho interval, friction."""
+
+    plant: str  # the plant's model form
+    controller: str  # the controller's model form (nominal constants)
+    tolerance: float  # the constants in nominal +- tolerance x (Table 1-2 half-width)
+    rho_min: float
+    rho_max: float
+    friction: float  # N m, |tau_f,i| <= friction
+
+
+@dataclass(frozen=True)
+class DerivedPremises:
+    """The derived constants and their evidence (every number an upper bound)."""
+
+    c: float
+    v: float
+    gamma: float
+    terms: Mapping[str, float]  # the bounded pieces (inertia, D, eta, gravity, ...), for the record
+    grid: Mapping[str, Any]
+
+
+def _finite_list(v: Any, n: int, *, file: str, key: str) -> tuple[float, ...]:
+    from ...config import number_list
+
+    out = number_list(v, n, file=file, key=key)
+    lo, hi = REGION_LIMITS["q"]
+    for x in out:
+        if not lo <= x <= hi:
+            raise ConfigError(f"expected angles in [{lo:g}, {hi:g}] rad, found {x!r}", file=file, key=key)
+    return out
+
+
+def parse_premises(doc: Mapping[str, Any] | None, *, source: str, n: int, rho: tuple[float, float]
+                   ) -> tuple[str, Region | None, PlantSet | None]:  # fmt: skip
+    """The design's ``[premises]`` section: kind, and for derived premises the region and the plant set.
+
+    ``conditions = "NAME"`` reads the shipped defaults ``exo_design/data/premises/NAME.toml``; the
+    section's own keys replace them. Every field is checked: an empty or inverted box, a negative or
+    non-finite bound, or a number beyond :data:`REGION_LIMITS` raises :class:`ConfigError` naming it.
+    """
+    from ...config import check_keys, get_range, get_string, read_data_toml, shipped_names
+
+    if doc is None:
+        return "assumed", None, None
+    check_keys(doc, file=source, where="premises", optional=_KEYS)
+    kind = get_string(doc, "kind", file=source, where="premises", default="assumed")
+    if kind not in PREMISE_KINDS:
+        raise ConfigError(f"expected one of {', '.join(repr(k) for k in PREMISE_KINDS)}, found {kind!r}",
+                          file=source, key="premises.kind")  # fmt: skip
+    if kind == "assumed":
+        extra = sorted(set(doc) - {"kind"})
+        if extra:
+            raise ConfigError(f"assumed premises take no region or plant set, found {extra[0]!r}", file=source,
+                              key=f"premises.{extra[0]}")  # fmt: skip
+        return kind, None, None
+    table: dict[str, Any] = {}
+    if "conditions" in doc:
+        name = get_string(doc, "conditions", file=source, where="premises")
+        if name not in shipped_names("premises"):
+            raise ConfigError(f"expected one of the shipped conditions ({', '.join(shipped_names('premises'))}), "
+                              f"found {name!r}", file=source, key="premises.conditions")  # fmt: skip
+        table.update(read_data_toml(f"premises/{name}.toml")[0])
+    table.update({k: v for k, v in doc.items() if k not in ("kind", "conditions")})
+    missing = [k for k in ("q_min", "q_max", "qd_max", "qdd_max", "x1_max", "x2_max", "e2_max") if k not in table]
+    if missing:
+        raise ConfigError("derived premises need the region: give it or name conditions", file=source,
+                          key=f"premises.{missing[0]}")  # fmt: skip
+    q_min = _finite_list(table["q_min"], n, file=source, key="premises.q_min")
+    q_max = _finite_list(table["q_max"], n, file=source, key="premises.q_max")
+    for i, (a, b) in enumerate(zip(q_min, q_max, strict=True)):
+        if b < a:
+            raise ConfigError(f"expected q_max >= q_min on joint {i + 1}, found [{a!r}, {b!r}] (an empty box)",
+                              file=source, key="premises.q_max")  # fmt: skip
+
+    def num(key: str, default: float | None = None) -> float:
+        if key not in table and default is not None:
+            return default
+        lo, hi = REGION_LIMITS[key]
+        return get_range(table, key, file=source, where="premises", low=lo, high=hi)
+
+    region = Region(q_min=q_min, q_max=q_max, qd_max=num("qd_max"), qdd_max=num("qdd_max"), x1_max=num("x1_max"),
+                    x2_max=num("x2_max"), e2_max=num("e2_max"), initial_x1=num("initial_x1", 0.0),
+                    initial_x2=num("initial_x2", 0.0), initial_e2=num("initial_e2", 0.0),
+                    torque_max=_torque_max(table, n, source))  # fmt: skip
+    plant = get_string(table, "plant", file=source, where="premises", default="full")
+    controller = get_string(table, "controller", file=source, where="premises", default="paper")
+    for key, form in (("plant", plant), ("controller", controller)):
+        if form not in PLANT_FORMS:
+            raise ConfigError(f"expected one of {', '.join(repr(f) for f in PLANT_FORMS)} (the explicit five-joint "
+                              f"forms), found {form!r}", file=source, key=f"premises.{key}")  # fmt: skip
+    if n != 5:
+        raise ConfigError(f"derived premises are for the five-joint explicit forms; the design is for {n} joints",
+                          file=source, key="premises.kind")  # fmt: skip
+    pset = PlantSet(plant=plant, controller=controller, tolerance=num("tolerance", 1.0), rho_min=rho[0],
+                    rho_max=rho[1], friction=num("friction", 0.0))  # fmt: skip
+    return kind, region, pset
+
+
+def _torque_max(table: Mapping[str, Any], n: int, source: str) -> tuple[float, ...] | None:
+    """``torque_max``: one positive limit per joint (N m), or absent (the actuators deliver any torque)."""
+    if "torque_max" not in table:
+        return None
+    from ...config import number_list
+
+    vals = number_list(table["torque_max"], n, file=source, key="premises.torque_max")
+    lo, hi = REGION_LIMITS["torque_max"]
+    if not all(lo < x <= hi for x in vals):
+        raise ConfigError(f"expected {n} limits in ({lo:g}, {hi:g}] N m, found {list(vals)}", file=source,
+                          key="premises.torque_max")  # fmt: skip
+    return vals

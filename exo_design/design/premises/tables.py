@@ -1,0 +1,99 @@
+"""The model's entries as trig polynomials, exactly, in numeric tables (M, G and the tensors H_i)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ...errors import ComputationError
+
+
+@dataclass(frozen=True)
+class _Table:
+    """Entries e of a function of q: sum_m coef[j, e, m] phi_m(q) for constant j (0: the constant-free part,
+    j >= 1: the coefficient of constant j - 1), phi_m = prod s_k^a c_k^b."""
+
+    exps: np.ndarray  # (n_mono, 2n): exponents of (s_1, c_1, ..., s_n, c_n)
+    coef: np.ndarray  # (1 + n_const, n_entries, n_mono)
+
+
+def _combine(t1: _Table, w1: np.ndarray, t2: _Table, w2: np.ndarray) -> _Table:
+    """The table of sum_j w1_j part_j(t1) - sum_j w2_j part_j(t2) on the union of monomials, exactly cancelled."""
+    c1, c2 = np.tensordot(w1, t1.coef, axes=1), np.tensordot(w2, t2.coef, axes=1)
+    keys = {tuple(r) for r in t1.exps} | {tuple(r) for r in t2.exps}
+    monos = sorted(keys)
+    index = {m: i for i, m in enumerate(monos)}
+    coef = np.zeros((1, c1.shape[0], len(monos)))
+    for tab, c, sgn in ((t1, c1, 1.0), (t2, c2, -1.0)):
+        for m_i, row in enumerate(tab.exps):
+            coef[0, :, index[tuple(row)]] += sgn * c[:, m_i]
+    return _Table(exps=np.array(monos, dtype=float), coef=coef)
+
+
+def _tables(form: str, n: int) -> dict[str, _Table]:
+    """M (n x n entries), G (n) and H (n^3: h_i(w) = w^T H_i w) of a form, in its constants, exactly."""
+    import sympy as sp
+
+    from ...model.core import build_model
+    from ...model.trigpoly import TrigRing, fraction
+
+    sym = build_model(form).sym
+    ring = TrigRing(["revolute"] * n, sym.constants)
+    nk = ring.n_kin
+    n_const = len(sym.constants)
+    M = [[ring.from_expr(sym.M[i, j]) for j in range(n)] for i in range(n)]
+    if sym.christoffel:
+        h = ring.velocity_torque(M)
+    else:
+        qd = sp.Matrix(sym.qd)
+        Cq = sym.C * qd
+        h = tuple(ring.from_expr(sp.expand(Cq[i])) for i in range(n))
+    G = [ring.from_expr(sym.G[i]) for i in range(n)]
+    v_gens = [ring._v[k] for k in range(n)]
+
+    def build(entries: list[dict[tuple[int, ...], dict[int, float]]]) -> _Table:
+        monos = sorted({m for e in entries for m in e})
+        index = {m: i for i, m in enumerate(monos)}
+        coef = np.zeros((1 + n_const, len(entries), max(1, len(monos))))
+        for ei, e in enumerate(entries):
+            for m, parts in e.items():
+                for j, cf in parts.items():
+                    coef[j, ei, index[m]] += cf
+        exps = np.array([[m[ring._s[k]] if t == 0 else m[ring._c[k]] for k in range(n) for t in (0, 1)]
+                         for m in monos] or [[0] * (2 * n)], dtype=float)  # fmt: skip
+        return _Table(exps=exps, coef=coef)
+
+    def entry(p: Any, what: str, quad: tuple[int, int] | None = None) -> dict[tuple[int, ...], dict[int, float]]:
+        out: dict[tuple[int, ...], dict[int, float]] = {}
+        for monom, cf in p.items():
+            kin, con = monom[:nk], monom[nk:]
+            if sum(con) > 1:
+                raise ComputationError(f"cannot bound the term {what}: it is not linear in the model's constants")
+            j = 0 if sum(con) == 0 else 1 + int(np.argmax(con))
+            vpart = tuple(kin[g] for g in v_gens)
+            if quad is None and any(vpart):
+                raise ComputationError(f"cannot bound the term {what}: it depends on the rates")
+            if quad is not None:
+                a, b = quad
+                want = [0] * n
+                want[a] += 1
+                want[b] += 1
+                if list(vpart) != want:
+                    continue
+            q_only = tuple(0 if g in v_gens else e for g, e in enumerate(kin))
+            w = 1.0 if quad is None or quad[0] == quad[1] else 0.5  # w^T H w: an off-diagonal term splits in two
+            out.setdefault(q_only, {})
+            out[q_only][j] = out[q_only].get(j, 0.0) + w * float(fraction(cf))
+        return out
+
+    for i, hi in enumerate(h):
+        for monom in hi.keys():
+            if sum(monom[g] for g in v_gens) != 2:
+                raise ComputationError(f"cannot bound the term C(q, qd) qd (row {i + 1}): not quadratic in the rates")
+    Hent = [entry(h[i], f"C(q, qd) qd (row {i + 1})", (min(a, b), max(a, b)))
+            for i in range(n) for a in range(n) for b in range(n)]  # fmt: skip
+    return {"M": build([entry(M[i][j], f"M[{i + 1},{j + 1}]") for i in range(n) for j in range(n)]),
+            "G": build([entry(G[i], f"G[{i + 1}]") for i in range(n)]),
+            "H": build(Hent)}  # fmt: skip
