@@ -191,6 +191,7 @@ def _sampled_summary(sm: dict) -> str:
 
 def _certificate_summary(cert: object) -> list[str]:
     from .design.premises import rests_on
+    from .design.premises.feasibility import feasibility_words
 
     d = cert.to_dict()  # type: ignore[attr-defined]
     g, nm, sw, lc = d["gains"], d["norms"], d["switching"], d["linear_check"]
@@ -221,6 +222,7 @@ def _certificate_summary(cert: object) -> list[str]:
         ("verdicts", f"Lemma 1: {d['verdicts']['lemma1']}; LMI: {d['verdicts']['lmi']}"),
         ("premises", rests_on(d)),
         ("guarantee", _guarantee_summary(d.get("guarantee"))),
+        ("feasibility", feasibility_words(d.get("feasibility"))),
         ("verdict", f"{d['verdict'].upper()} (by {'the LMI' if d['certified_by'] == 'lmi' else 'Lemma 1'}, "
                     f"[check] by): {d['verdict_text']}"),
     ]  # fmt: skip

@@ -58,6 +58,21 @@ review.show(review_plots.fig_torque_limits(both["tracking"], sc.torque_limits),
             "Joint torques (tracking supervisor) against the torque limits (dashed).")
 
 # %% [markdown]
+# ## Feasibility: what holding the references needs
+#
+# Before any controller, following a reference of the clinical conditions exactly takes the torque
+# $(\tau_{ff} + \tau_f)/\rho$, $\tau_{ff} = M\ddot q_d + C\dot q_d + G$. The certificate bounds it per joint
+# over the region's references, every plant of the Table 1-2 box and the fault set, and gives a
+# witness state at which it is attained (`feasibility`). The simulated peaks sit beside it; a peak
+# above the need is the controller's transient, a need above the limit is the specification's.
+
+# %%
+from exo_design.report import premises as prem
+
+feasibility = prem.clinical_feasibility()
+review.show_table(prem.feasibility_table(feasibility, {"tracking supervisor": both["tracking"]}))
+
+# %% [markdown]
 # ## Peaking
 #
 # A high-gain observer started far from the state peaks: the paper's initial error of several

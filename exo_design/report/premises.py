@@ -15,7 +15,8 @@ from ..design.premises import rests_on  # re-exported: the summary and the certi
 from ..fmt import fmt, fmt_percent
 from .plotting import _faults, _figure
 
-__all__ = ["DERIVED_CLINICAL", "derived_clinical_run", "fig_premises", "premises_table", "rests_on"]
+__all__ = ["DERIVED_CLINICAL", "clinical_feasibility", "derived_clinical_run", "feasibility_table", "fig_premises",
+           "premises_table", "rests_on"]
 
 #: The shipped clinical-tuned design with its premises derived for the clinical conditions (overrides).
 DERIVED_CLINICAL = ('premises.kind="derived"', 'premises.conditions="clinical"')
@@ -66,3 +67,38 @@ def premises_table(runs: dict[str, Any]) -> str:
                     f"{fmt(p['gamma'], digits=3)} | {where} | {fmt(need['v_at_c'], digits=3)} | "
                     f"{fmt(need['c_at_v'], digits=3)} |")  # fmt: skip
     return "\n".join(rows) + "\n"
+
+
+def clinical_feasibility() -> dict[str, Any]:
+    """The certificate's ``feasibility`` section for the clinical conditions (clinical-tuned's plant set and rho
+    interval with the clinical premises): what holding the conditions' references needs, per joint."""
+    from ..design.premises import derived_cached
+    from ..design.premises.feasibility import feasibility_section
+    from ..design.spec import load_design
+
+    des = load_design("clinical-tuned", DERIVED_CLINICAL)
+    d = derived_cached(des.region, des.plant_set)  # the clinical run derives the same premises (cached)
+    return feasibility_section(d.holding, limits=des.region.torque_max, rho_min=des.rho_min, rho_max=des.rho_max)
+
+
+def feasibility_table(section: dict[str, Any], runs: dict[str, Any]) -> str:
+    """Markdown: per joint the limit, the need at rho_min (witness-sound bracket), and each run's simulated peak
+    |tau| beside the need at that run's smallest rho (the need's numerator over the run's fault); then the
+    section's findings, one per line."""
+    rho0 = section["rho_min"]
+    rows = ["| joint | limit (N m) | need at ρ_min = " + fmt(rho0, digits=3) + " (N m) | margin (N m) | "
+            + " | ".join(rf"{name}: peak \|τ\| / need at ρ = {fmt(float(np.min(r.rho)), digits=3)}"
+                         for name, r in runs.items()) + " |",
+            "|---|---|---|---|" + "---|" * len(runs)]  # fmt: skip
+    for e in section["joints"]:
+        j = e["joint"] - 1
+        cells = []
+        for r in runs.values():
+            rho = float(np.min(r.rho))
+            cells.append(f"{fmt(r.metrics['peak_abs_tau'][j], digits=3)} / {fmt(e['need'] * rho0 / rho, digits=3)}")
+        lim = "-" if e["limit"] is None else fmt(e["limit"], digits=3)
+        margin = "-" if e["margin"] is None else fmt(e["margin"], digits=3)
+        rows.append(f"| {e['joint']} | {lim} | {fmt(e['witness_need'], digits=4)}-{fmt(e['need'], digits=4)} | "
+                    f"{margin} | " + " | ".join(cells) + " |")  # fmt: skip
+    found = section["reasons"] or ["every joint's need is within its limit"]
+    return "\n".join(rows) + "\n\n" + "\n".join(f"- {r[0].upper()}{r[1:]}." for r in found) + "\n"

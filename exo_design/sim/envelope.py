@@ -45,6 +45,13 @@ def envelope_breaches(scenario: Any, design: Any = None) -> list[str]:
         out.append(f"reference rate {fmt(peak_v, digits=3)} rad/s > qd_max {fmt(reg.qd_max)}")
     if peak_a > reg.qdd_max * (1 + tol):
         out.append(f"reference acceleration {fmt(peak_a, digits=3)} rad/s^2 > qdd_max {fmt(reg.qdd_max)}")
+    for sig, bound, what in ((qd_d, reg.qd_joint_max, "rate"), (qdd_d, reg.qdd_joint_max, "acceleration")):
+        if bound is None:
+            continue
+        peak = np.abs(sig).max(axis=0)
+        for j in np.nonzero(peak > np.asarray(bound) * (1 + tol))[0]:
+            out.append(f"joint {j + 1}'s reference {what} {fmt(float(peak[j]), digits=3)} > its bound "
+                       f"{fmt(bound[j])}")  # fmt: skip
     lo, hi = np.asarray(reg.q_min) + reg.x1_max, np.asarray(reg.q_max) - reg.x1_max
     if (q_d < lo - tol).any() or (q_d > hi + tol).any():
         out.append("the reference leaves the box of joint angles (less x1_max)")

@@ -27,6 +27,7 @@ from ..lemma1 import (
 )
 from ..linear import linear_check_many
 from ..premises import premises_section
+from ..premises.feasibility import feasibility_section
 from ..spec import Design, load_design
 from .fields import _PROOF_NAMES, CONFIRM_RTOL, LYAPUNOV_RTOL, SCHEMA, Certificate, _freeze, _non_finite, _num, _thaw
 from .words import verdict_text
@@ -252,6 +253,15 @@ def _certify_many(ds: list[Design], given: Sequence[Mapping[str, Any]] | None = 
                 verdict = "not certified"
                 reasons.append("the guaranteed set does not stay inside the region the premises were derived for "
                                "(guarantee.reasons): not certified for the plant set")  # fmt: skip
+        feasibility = None
+        if dv is not None and des.region is not None:
+            feasibility = feasibility_section(dv.holding, limits=des.region.torque_max, rho_min=des.rho_min,
+                                              rho_max=des.rho_max)  # fmt: skip
+            reasons += [f"feasibility: {r}" for r in feasibility["reasons"]]
+            if feasibility["holds"] is False and verdict == "certified":
+                verdict = "not certified"
+                reasons.append("the torque limits cannot hold the region's references on this fault set "
+                               "(feasibility.reasons): not certified for the plant set")  # fmt: skip
         ev_k = np.linalg.eigvals(np.array([[0.0, 1.0], [g.k1, g.k2]]))
         ev_l = np.linalg.eigvals(np.array([[g.l1, 1.0], [g.l2, 0.0]]))
         design_sha = des.canonical_sha256()
@@ -290,6 +300,7 @@ def _certify_many(ds: list[Design], given: Sequence[Mapping[str, Any]] | None = 
             "premises": premises_section(des.premises_kind, c=c_i, v=v_i, region=des.region, pset=des.plant_set,
                                          derived=dv),
             "guarantee": guarantee,
+            "feasibility": feasibility,
             "reasons": reasons,
         }  # fmt: skip
         if des.input_text:

@@ -12,7 +12,8 @@ from typing import Any
 from ...config import describe
 from ...errors import ConfigError
 
-SCHEMA = "exo_design.certificate/5"  # 2: provenance, verdicts confirmed; 3: LMI; 4: sampled check; 5: premises
+SCHEMA = "exo_design.certificate/6"  # 2: provenance, verdicts confirmed; 3: LMI; 4: sampled check; 5: premises;
+#                                     6: feasibility
 _PROOF_NAMES = {"lmi": "LMI", "lemma1": "Lemma 1"}
 VERIFY_RTOL = 1e-9  # relative tolerance of verify on every number (machine-to-machine rounding)
 LYAPUNOV_RTOL = 1e-10  # |A^T P + P A + I| relative to 1 + 2 ||A|| ||P||: beyond it P is not trusted
@@ -63,6 +64,8 @@ FIELDS: dict[str, dict[str, tuple[str, str]]] = {
         "verdict_text": (_S, "the verdict with what it rests on"),
         "premises": ("object", "Assumption 1's constants and where they come from"),
         "guarantee": ("object|null", "the guaranteed ultimate bound on the supervisor's path (null: not computed)"),
+        "feasibility": ("object|null", "what the actuators must deliver to hold the region's references, per joint, "
+                                       "against the limits (null: assumed premises)"),
         "reasons": (_A, "why, one line each"),
         "input?": ("object", "the design file's text and the --set overrides applied to it"),
     },
@@ -124,6 +127,15 @@ FIELDS: dict[str, dict[str, tuple[str, str]]] = {
         "envelope_decay?": ("object", "the decay LMI's envelope"), "envelope_tight?": ("object", "the tight envelope"),
         "jumps_tight?": (_A, "the tight envelope's jumps at the switches"),
         "torque_envelope?": (_A, "the computed torque of the guaranteed set, per joint (N m)"),
+    },
+    "feasibility": {
+        "claim": (_S, "what is compared"),
+        "holds": (_BN, "every joint's sound need within its limit (false: a witness exceeds one; null: undecided)"),
+        "joints": (_A, "per joint: need (sound bound, N m), witness_need (attained, N m), limit, margin, witness"),
+        "rho_min": (_N, "the fault set's smallest effectiveness"),
+        "rho_min_allowed": (_NN, "the smallest rho_min at which every sound need is within its limit"),
+        "rho_min_witness": (_NN, "below this rho_min a witness exceeds a limit"),
+        "reasons": (_A, "why"),
     },
     "input": {"text": (_S, "the design file's text"), "overrides": (_A, "section.key=value strings")},
 }

@@ -110,6 +110,7 @@ def verify(certificate: Certificate | str | Path) -> list[str]:
         raise ConfigError(exc.detail, file=source, key=exc.key) from None
     diffs += problems
     _compare(cert.to_dict(), fresh.to_dict(), "", diffs)
+    diffs += _witnesses(cert, design)
     verdict, eps = cert.data.get("verdict"), cert.data.get("eps_star")
     if verdict == "certified" and not (isinstance(eps, (int, float)) and not isinstance(eps, bool) and eps > 0):
         diffs.append(f"verdict: 'certified' with eps_star {eps!r}, which is not a finite positive number")
@@ -117,3 +118,26 @@ def verify(certificate: Certificate | str | Path) -> list[str]:
         diffs.append(f"note: written by exo_design {cert.data.get('exo_design_version')}, verified by {__version__}")
     return diffs
 
+
+def _witnesses(cert: Certificate, design: Design) -> list[str]:
+    """Each feasibility witness evaluated by the plant model's own functions, and checked inside the sets."""
+    feas = cert.data.get("feasibility")
+    if not isinstance(feas, Mapping) or design.region is None or design.plant_set is None:
+        return []
+    from dataclasses import asdict
+
+    from ..premises.feasibility import check_witness
+
+    out = []
+    joints = feas.get("joints")
+    if not isinstance(joints, (list, tuple)) or len(joints) != design.joints:
+        return [f"feasibility.joints: expected {design.joints} joints' entries"]
+    for i, e in enumerate(joints):
+        if not isinstance(e, Mapping) or not isinstance(e.get("witness"), Mapping):
+            out.append(f"feasibility.joints[{i}].witness: missing (expected the state, plant and torque)")
+            continue
+        why = check_witness(e["witness"], joint=i, plant=design.plant_set.plant, region=asdict(design.region),
+                            tolerance=design.plant_set.tolerance, friction=design.plant_set.friction)  # fmt: skip
+        if why is not None:
+            out.append(f"feasibility.joints[{i}].witness: {why}")
+    return out

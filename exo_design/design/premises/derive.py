@@ -10,20 +10,14 @@ from dataclasses import asdict
 import numpy as np
 
 from ...errors import ComputationError, ConfigError
+from .feasibility import holding_need
 from .grid import _abs_sum, _composite, _Grid, _unit_pieces
 from .region import GRID_NODES, INVERSE_WEIGHT, SAFETY, DerivedPremises, PlantSet, Region
 from .tables import _combine, _Table, _tables
 
 
-def derive_premises(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) -> DerivedPremises:
-    """Constants c, v, gamma that bound ||delta|| over ``region`` for every plant of ``pset`` (module docstring).
-
-    Raises
-    ------
-    ComputationError
-        When a term cannot be bounded (the inertia may be singular over the box, a perturbation
-        as large as the inertia itself, a non-finite bound), naming the term.
-    """
+def _setup(region: Region, pset: PlantSet, nodes: int) -> dict:
+    """The grid over the region's q box and the plant set's tables, weights and constants (shared by the bounds)."""
     from ...model.core import build_model
     from ...parameters import load_parameters
 
@@ -45,6 +39,32 @@ def derive_premises(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) 
         if tab is T["M"]:  # the composites through M^-1 curve like 2 ||M^-1||^2 ||d_k M||^2
             curv = np.maximum(curv, np.linalg.norm(np.abs(coef) @ deg, axis=0) ** 2 * INVERSE_WEIGHT)
     grid = _Grid(region.q_min, region.q_max, curv, nodes)
+    return {"n": n, "T": T, "Th": Th, "grid": grid, "w0": w0, "wh": wh, "dK": dK, "names": names, "K0": K0}
+
+
+def holding_bounds(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES,
+                   setup: dict | None = None) -> tuple[dict, ...]:  # fmt: skip
+    """Per joint, the holding torque's numerator over ``region`` and ``pset`` (:func:`.feasibility.holding_need`),
+    inflated by :data:`SAFETY` like every derived bound: ``{"bound": N m, "witness": {...}}``."""
+    s = setup or _setup(region, pset, nodes)
+    out = holding_need(s["grid"], s["T"], s["w0"], s["dK"], qd_max=region.qd_max, qdd_max=region.qdd_max,
+                       friction=pset.friction, names=s["names"], K0=s["K0"], qd_joint=region.qd_joint_max,
+                       qdd_joint=region.qdd_joint_max)  # fmt: skip
+    return tuple({"bound": h["bound"] * (1.0 + SAFETY), "witness": h["witness"]} for h in out)
+
+
+def derive_premises(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) -> DerivedPremises:
+    """Constants c, v, gamma that bound ||delta|| over ``region`` for every plant of ``pset`` (module docstring).
+
+    Raises
+    ------
+    ComputationError
+        When a term cannot be bounded (the inertia may be singular over the box, a perturbation
+        as large as the inertia itself, a non-finite bound), naming the term.
+    """
+
+    st = _setup(region, pset, nodes)
+    n, T, Th, grid, w0, wh, dK = (st[k] for k in ("n", "T", "Th", "grid", "w0", "wh", "dK"))
     P = grid.P
 
     M0, dM0, B2M, L1M = grid.taylor(T["M"], w0)
@@ -100,6 +120,9 @@ def derive_premises(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) 
         for i in range(n):
             sel = slice(i * shape, (i + 1) * shape)
             terms[f"{name}_{i + 1}"] = grid.sup_norm(F[:, sel], dF[:, :, sel], B2, (shape,), "F")
+    holding = holding_bounds(region, pset, setup=st)
+    for i, h in enumerate(holding):
+        terms[f"holding_{i + 1}"] = h["bound"]
     for name, x in {"c": c, "v": v, "gamma": gamma, **terms}.items():
         if not math.isfinite(x):
             raise ComputationError(f"cannot bound the term {name}: the bound is not finite")
@@ -107,11 +130,11 @@ def derive_premises(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) 
     info = {"nodes": int(P), "per_joint": [int(x) for x in grid.counts], "half_spacing": [float(h) for h in grid.half],
             "second_order_M": grid.second(B2M)}  # fmt: skip
     return DerivedPremises(c=c * up, v=v * up, gamma=gamma * up, terms={k: float(x) for k, x in terms.items()},
-                           grid=info)  # fmt: skip
+                           grid=info, holding=tuple(holding))  # fmt: skip
 
 
 #: The derivation's method, in the cache key: raise it whenever the bounds' arithmetic changes.
-METHOD = 4
+METHOD = 5
 
 
 def _key(region: Region, pset: PlantSet, nodes: int) -> str:
@@ -145,7 +168,7 @@ def derived_cached(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) -
         try:
             d = json.loads(path.read_text(encoding="utf-8"))
             out = DerivedPremises(c=float(d["c"]), v=float(d["v"]), gamma=float(d["gamma"]), terms=dict(d["terms"]),
-                                  grid=dict(d["grid"]))  # fmt: skip
+                                  grid=dict(d["grid"]), holding=tuple(d["holding"]))  # fmt: skip
             if all(math.isfinite(x) and x >= 0 for x in (out.c, out.v, out.gamma)):
                 return out
         except (OSError, ValueError, KeyError, TypeError):
@@ -156,7 +179,8 @@ def derived_cached(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) -
         out = derive_premises(region, pset, nodes=nodes)
         try:
             atomic_write_text(path, json.dumps({"c": out.c, "v": out.v, "gamma": out.gamma, "terms": dict(out.terms),
-                                                "grid": dict(out.grid)}, allow_nan=False))  # fmt: skip
+                                                "grid": dict(out.grid), "holding": list(out.holding)},
+                                               allow_nan=False))  # fmt: skip
         except ConfigError:
             pass  # a read-only cache: derive every time
         return out

@@ -46,7 +46,8 @@ class _Grid:
         self.S, self.C = np.sin(self.Q), np.cos(self.Q)
         self.h = self.half[self.active]
         self.signs = np.array(list(itertools.product((-1.0, 1.0), repeat=len(self.active))) or [[]])
-        self._cache: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        # keyed by the monomials' array, which the entry holds: a freed table's id is never met again
+        self._cache: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
     @property
     def P(self) -> int:
@@ -54,9 +55,9 @@ class _Grid:
 
     def basis(self, tab: _Table) -> tuple[np.ndarray, np.ndarray]:
         """phi (P, n_mono) and d phi / d q_k (n_active, P, n_mono) at the nodes."""
-        hit = self._cache.get(id(tab))
-        if hit is not None:
-            return hit
+        hit = self._cache.get(id(tab.exps))
+        if hit is not None and hit[0] is tab.exps:
+            return hit[1], hit[2]
         ex = tab.exps
         P, nm = self.P, ex.shape[0]
         factors = []  # per joint: s^a c^b at the nodes, and its derivative
@@ -75,7 +76,7 @@ class _Grid:
             for j, (val, der) in enumerate(factors):
                 acc *= der if j == k else val
             dphi[i] = acc
-        self._cache[id(tab)] = (phi, dphi)
+        self._cache[id(tab.exps)] = (tab.exps, phi, dphi)
         return phi, dphi
 
     def taylor(self, tab: _Table, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

@@ -30,9 +30,12 @@ REGION_LIMITS: dict[str, tuple[float, float]] = {
     "tolerance": (0.0, 100.0),  # times the tabulated half-widths
     "friction": (0.0, 1e3),  # N m
     "torque_max": (0.0, 1e6),  # N m per joint
+    "qd_joint_max": (0.0, 1e3),  # rad/s per joint, |qd_d,i|
+    "qdd_joint_max": (0.0, 1e4),  # rad/s^2 per joint, |qdd_d,i|
 }
 _KEYS = {"kind", "conditions", "plant", "controller", "q_min", "q_max", "qd_max", "qdd_max", "x1_max", "x2_max",
-         "e2_max", "tolerance", "friction", "initial_x1", "initial_x2", "initial_e2", "torque_max"}  # fmt: skip
+         "e2_max", "tolerance", "friction", "initial_x1", "initial_x2", "initial_e2", "torque_max",
+         "qd_joint_max", "qdd_joint_max"}  # fmt: skip
 #: The model forms the premises may be derived for (the explicit five-joint forms).
 PLANT_FORMS = ("full", "paper")
 
@@ -52,6 +55,8 @@ class Region:
     initial_x2: float = 0.0  # rad/s: ||x2(0)|| <=
     initial_e2: float = 0.0  # rad/s: ||x2(0) - x2_hat(0)|| <= (e1(0) = 0: the observer starts at the measurement)
     torque_max: tuple[float, ...] | None = None  # N m per joint: the actuators' limits the guarantee must stay inside
+    qd_joint_max: tuple[float, ...] | None = None  # rad/s per joint: |qd_d,i| <= (beside the norm bound qd_max)
+    qdd_joint_max: tuple[float, ...] | None = None  # rad/s^2 per joint: |qdd_d,i| <= (beside qdd_max)
 
 
 @dataclass(frozen=True)
@@ -75,6 +80,8 @@ class DerivedPremises:
     gamma: float
     terms: Mapping[str, float]  # the bounded pieces (inertia, D, eta, gravity, ...), for the record
     grid: Mapping[str, Any]
+    #: per joint, the holding torque's numerator: its sound bound and a witness (N m; :mod:`.feasibility`)
+    holding: tuple[Mapping[str, Any], ...] = ()
 
 
 def _finite_list(v: Any, n: int, *, file: str, key: str) -> tuple[float, ...]:
@@ -139,7 +146,8 @@ def parse_premises(doc: Mapping[str, Any] | None, *, source: str, n: int, rho: t
     region = Region(q_min=q_min, q_max=q_max, qd_max=num("qd_max"), qdd_max=num("qdd_max"), x1_max=num("x1_max"),
                     x2_max=num("x2_max"), e2_max=num("e2_max"), initial_x1=num("initial_x1", 0.0),
                     initial_x2=num("initial_x2", 0.0), initial_e2=num("initial_e2", 0.0),
-                    torque_max=_torque_max(table, n, source))  # fmt: skip
+                    torque_max=_torque_max(table, n, source), qd_joint_max=_per_joint(table, "qd_joint_max", n, source),
+                    qdd_joint_max=_per_joint(table, "qdd_joint_max", n, source))  # fmt: skip
     plant = get_string(table, "plant", file=source, where="premises", default="full")
     controller = get_string(table, "controller", file=source, where="premises", default="paper")
     for key, form in (("plant", plant), ("controller", controller)):
@@ -165,4 +173,18 @@ def _torque_max(table: Mapping[str, Any], n: int, source: str) -> tuple[float, .
     if not all(lo < x <= hi for x in vals):
         raise ConfigError(f"expected {n} limits in ({lo:g}, {hi:g}] N m, found {list(vals)}", file=source,
                           key="premises.torque_max")  # fmt: skip
+    return vals
+
+
+def _per_joint(table: Mapping[str, Any], key: str, n: int, source: str) -> tuple[float, ...] | None:
+    """A per-joint bound of the reference (``qd_joint_max`` rad/s, ``qdd_joint_max`` rad/s^2), or absent."""
+    if key not in table:
+        return None
+    from ...config import number_list
+
+    vals = number_list(table[key], n, file=source, key=f"premises.{key}")
+    lo, hi = REGION_LIMITS[key]
+    if not all(lo <= x <= hi for x in vals):
+        raise ConfigError(f"expected {n} bounds in [{lo:g}, {hi:g}], found {list(vals)}", file=source,
+                          key=f"premises.{key}")  # fmt: skip
     return vals

@@ -16,10 +16,11 @@ def premises_dict(region: Region, pset: PlantSet) -> dict[str, Any]:
     """The resolved [premises] section of a derived design (its canonical content: conditions applied)."""
     out: dict[str, Any] = {"kind": "derived", **asdict(region), **asdict(pset)}
     out["q_min"], out["q_max"] = list(region.q_min), list(region.q_max)
-    if region.torque_max is None:
-        del out["torque_max"]  # absent: no limits (TOML has no null)
-    else:
-        out["torque_max"] = list(region.torque_max)
+    for key in ("torque_max", "qd_joint_max", "qdd_joint_max"):
+        if getattr(region, key) is None:
+            del out[key]  # absent: no limits (TOML has no null)
+        else:
+            out[key] = list(getattr(region, key))
     del out["rho_min"], out["rho_max"]  # the design's [uncertainty] interval
     return out
 
