@@ -190,6 +190,7 @@ def _sampled_summary(sm: dict) -> str:
 
 
 def _certificate_summary(cert: object) -> list[str]:
+    from .design.certificate.safe_set import safe_set_words
     from .design.premises import rests_on
     from .design.premises.feasibility import feasibility_words
 
@@ -223,6 +224,7 @@ def _certificate_summary(cert: object) -> list[str]:
         ("premises", rests_on(d)),
         ("guarantee", _guarantee_summary(d.get("guarantee"))),
         ("feasibility", feasibility_words(d.get("feasibility"))),
+        ("safe set", safe_set_words(d.get("safe_set"))),
         ("verdict", f"{d['verdict'].upper()} (by {'the LMI' if d['certified_by'] == 'lmi' else 'Lemma 1'}, "
                     f"[check] by): {d['verdict_text']}"),
     ]  # fmt: skip

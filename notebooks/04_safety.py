@@ -69,8 +69,19 @@ review.show(review_plots.fig_torque_limits(both["tracking"], sc.torque_limits),
 # %%
 from exo_design.report import premises as prem
 
-feasibility = prem.clinical_feasibility()
-review.show_table(prem.feasibility_table(feasibility, {"tracking supervisor": both["tracking"]}))
+certificate = prem.clinical_certificate()
+review.show_table(prem.feasibility_table(certificate["feasibility"], {"tracking supervisor": both["tracking"]}))
+
+# %% [markdown]
+# ## The safe set (Remark 5)
+#
+# What the certificate of `clinical-tuned` on the clinical premises proves about the arm, claim by claim:
+# every joint inside the arm's limits ($q_d \pm$ the certified $\|x_1\|$), the rate errors inside the
+# premises' bounds, and the computed torque inside its limits. A claim is proven only when the guaranteed
+# set stays in the region the premises were derived for.
+
+# %%
+review.show_table(prem.safe_set_table(certificate["safe_set"]))
 
 # %% [markdown]
 # ## Peaking

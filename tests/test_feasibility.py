@@ -186,17 +186,15 @@ def test_certify_states_feasibility_and_verify_rechecks_it(cert_file, tmp_path):
     assert "does not hold" in line and "rho_min >=" in line
     r = _cli("verify", str(path))
     assert r.returncode == 0, r.stdout + r.stderr
-    for tamper in ("need", "witness"):
-        d2 = copy.deepcopy(doc)
-        if tamper == "need":
-            d2["feasibility"]["joints"][1]["need"] *= 0.5
-        else:
-            d2["feasibility"]["joints"][1]["witness"]["qdd"][1] *= 3.0
-        p = tmp_path / f"{tamper}.json"
-        p.write_text(json.dumps(d2))
-        r = _cli("verify", str(p))
-        assert r.returncode == 1, (tamper, r.stdout + r.stderr)
-        assert "feasibility.joints[1]" in r.stdout, r.stdout
+    d2 = copy.deepcopy(doc)  # a halved need on joint 2 and a witness of joint 3 moved out of the region
+    d2["feasibility"]["joints"][1]["need"] *= 0.5
+    d2["feasibility"]["joints"][2]["witness"]["qdd"][2] *= 3.0
+    p = tmp_path / "tampered.json"
+    p.write_text(json.dumps(d2))
+    r = _cli("verify", str(p))
+    assert r.returncode == 1, r.stdout + r.stderr
+    assert "feasibility.joints[1].need" in r.stdout, r.stdout
+    assert "feasibility.joints[2].witness: the witness's rate or acceleration is outside" in r.stdout, r.stdout
 
 
 @pytest.mark.parametrize(("value", "why"), [("[0.2, 0.3]", "5"), ("[0.2, 0.3, 0.5, -0.1, 0.1]", ""),

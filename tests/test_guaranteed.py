@@ -126,6 +126,6 @@ def test_the_torque_floor_bounds_every_envelope_from_below():
 def test_the_clinical_torque_limits_cannot_be_certified_on_norm_premises():
     """Why no design is certified for the clinical conditions: joint 1's floor is several times its 5 N m."""
     g = certify(load_design("clinical-tuned", DERIVED)).to_dict()["guarantee"]
-    assert g["torque_floor"][0] > 5.0 * 5  # some 34 N m: ||Mh_1,:|| 4.9 kg m^2 times 0.73 + 7.24 / 1.2 rad/s^2
+    assert g["torque_floor"][0] > 5.0 * 5  # some 32.5 N m: ||Mh_1,:|| 4.9 kg m^2 times 0.73 + 6.85 / 1.2 rad/s^2
     line = next(r for r in g["reasons"] if r.startswith("no design can keep"))
     assert "joint 1" in line and "of its 5" in line

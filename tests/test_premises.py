@@ -169,6 +169,9 @@ def test_the_pieces_are_upper_bounds_of_their_own_grid_values(clinical):
     assert worst_box <= d.terms["inertia_box"] and worst_D <= d.terms["D"]
     assert d.gamma >= pset.rho_max * worst_D
     assert worst_box > 0.1 * d.terms["inertia_box"]  # the box is the Table's, not a sliver of it
+    # the derivation's own slack (issue 32): the bounds within small factors of what the sampled plants reach
+    # (measured 1.38 and 1.76; before the one remainder and the wrist nodes, 1.69 and 2.45)
+    assert d.terms["inertia_box"] <= 1.6 * worst_box and d.terms["D"] <= 2.0 * worst_D
 
 
 def test_a_larger_region_or_plant_set_gives_larger_constants(clinical):

@@ -15,8 +15,8 @@ from ..design.premises import rests_on  # re-exported: the summary and the certi
 from ..fmt import fmt, fmt_percent
 from .plotting import _faults, _figure
 
-__all__ = ["DERIVED_CLINICAL", "clinical_feasibility", "derived_clinical_run", "feasibility_table", "fig_premises",
-           "premises_table", "rests_on"]
+__all__ = ["DERIVED_CLINICAL", "clinical_certificate", "derived_clinical_run", "feasibility_table", "fig_premises",
+           "premises_table", "rests_on", "safe_set_table"]
 
 #: The shipped clinical-tuned design with its premises derived for the clinical conditions (overrides).
 DERIVED_CLINICAL = ('premises.kind="derived"', 'premises.conditions="clinical"')
@@ -69,16 +69,13 @@ def premises_table(runs: dict[str, Any]) -> str:
     return "\n".join(rows) + "\n"
 
 
-def clinical_feasibility() -> dict[str, Any]:
-    """The certificate's ``feasibility`` section for the clinical conditions (clinical-tuned's plant set and rho
-    interval with the clinical premises): what holding the conditions' references needs, per joint."""
-    from ..design.premises import derived_cached
-    from ..design.premises.feasibility import feasibility_section
+def clinical_certificate() -> dict[str, Any]:
+    """The certificate of clinical-tuned with its premises derived for the clinical conditions (cached: the
+    clinical run certifies the same design): its ``feasibility`` and ``safe_set`` sections are the report's."""
+    from ..design.certificate import certify_cached
     from ..design.spec import load_design
 
-    des = load_design("clinical-tuned", DERIVED_CLINICAL)
-    d = derived_cached(des.region, des.plant_set)  # the clinical run derives the same premises (cached)
-    return feasibility_section(d.holding, limits=des.region.torque_max, rho_min=des.rho_min, rho_max=des.rho_max)
+    return certify_cached(load_design("clinical-tuned", DERIVED_CLINICAL)).to_dict()
 
 
 def feasibility_table(section: dict[str, Any], runs: dict[str, Any]) -> str:
@@ -86,7 +83,7 @@ def feasibility_table(section: dict[str, Any], runs: dict[str, Any]) -> str:
     |tau| beside the need at that run's smallest rho (the need's numerator over the run's fault); then the
     section's findings, one per line."""
     rho0 = section["rho_min"]
-    rows = ["| joint | limit (N m) | need at ρ_min = " + fmt(rho0, digits=3) + " (N m) | margin (N m) | "
+    rows = ["| joint | limit | need at ρ_min = " + fmt(rho0, digits=3) + " | margin | "
             + " | ".join(rf"{name}: peak \|τ\| / need at ρ = {fmt(float(np.min(r.rho)), digits=3)}"
                          for name, r in runs.items()) + " |",
             "|---|---|---|---|" + "---|" * len(runs)]  # fmt: skip
@@ -98,7 +95,21 @@ def feasibility_table(section: dict[str, Any], runs: dict[str, Any]) -> str:
             cells.append(f"{fmt(r.metrics['peak_abs_tau'][j], digits=3)} / {fmt(e['need'] * rho0 / rho, digits=3)}")
         lim = "-" if e["limit"] is None else fmt(e["limit"], digits=3)
         margin = "-" if e["margin"] is None else fmt(e["margin"], digits=3)
-        rows.append(f"| {e['joint']} | {lim} | {fmt(e['witness_need'], digits=4)}-{fmt(e['need'], digits=4)} | "
+        rows.append(f"| {e['joint']} | {lim} | {fmt(e['witness_need'], digits=3)}-{fmt(e['need'], digits=3)} | "
                     f"{margin} | " + " | ".join(cells) + " |")  # fmt: skip
-    found = section["reasons"] or ["every joint's need is within its limit"]
+    found = ["torques in N m; the need is bracketed by a witness state and the sound bound",
+             *(section["reasons"] or ["every joint's need is within its limit"])]
     return "\n".join(rows) + "\n\n" + "\n".join(f"- {r[0].upper()}{r[1:]}." for r in found) + "\n"
+
+
+def safe_set_table(section: dict[str, Any] | None) -> str:
+    """Markdown: Remark 5's claims (joint range, rates, torque), each with its verdict, margin and reason."""
+    if not section:
+        return "No safe-set claims: the premises are assumed, so nothing is proven about a plant.\n"
+    units = {"joint_range": "rad", "rates": "rad/s", "torque": "N m"}
+    rows = ["| claim | proven | margin | why |", "|---|---|---|---|"]
+    for name, c in section["claims"].items():
+        margin = "-" if c["margin"] is None else f"{fmt(c['margin'], digits=3)} {units.get(name, '')}"
+        rows.append(f"| {name.replace('_', ' ')} | {'yes' if c['holds'] else 'no'} | {margin} | "
+                    f"{'; '.join(c['reasons'])} |")  # fmt: skip
+    return "\n".join(rows) + "\n"

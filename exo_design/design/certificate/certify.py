@@ -30,6 +30,7 @@ from ..premises import premises_section
 from ..premises.feasibility import feasibility_section
 from ..spec import Design, load_design
 from .fields import _PROOF_NAMES, CONFIRM_RTOL, LYAPUNOV_RTOL, SCHEMA, Certificate, _freeze, _non_finite, _num, _thaw
+from .safe_set import CLAIMS, safe_set_section
 from .words import verdict_text
 
 
@@ -262,6 +263,10 @@ def _certify_many(ds: list[Design], given: Sequence[Mapping[str, Any]] | None = 
                 verdict = "not certified"
                 reasons.append("the torque limits cannot hold the region's references on this fault set "
                                "(feasibility.reasons): not certified for the plant set")  # fmt: skip
+        safe = (safe_set_section(guarantee, des.region, des.plant_set.plant)
+                if des.premises_kind == "derived" and des.plant_set is not None else None)  # fmt: skip
+        if safe is not None:
+            reasons += [f"safe set: {r}" for name in CLAIMS for r in safe["claims"][name]["reasons"]]
         ev_k = np.linalg.eigvals(np.array([[0.0, 1.0], [g.k1, g.k2]]))
         ev_l = np.linalg.eigvals(np.array([[g.l1, 1.0], [g.l2, 0.0]]))
         design_sha = des.canonical_sha256()
@@ -301,6 +306,7 @@ def _certify_many(ds: list[Design], given: Sequence[Mapping[str, Any]] | None = 
                                          derived=dv),
             "guarantee": guarantee,
             "feasibility": feasibility,
+            "safe_set": safe,
             "reasons": reasons,
         }  # fmt: skip
         if des.input_text:

@@ -13,7 +13,7 @@ from ...config import describe
 from ...errors import ConfigError
 
 SCHEMA = "exo_design.certificate/6"  # 2: provenance, verdicts confirmed; 3: LMI; 4: sampled check; 5: premises;
-#                                     6: feasibility
+#                                     6: feasibility, the safe set
 _PROOF_NAMES = {"lmi": "LMI", "lemma1": "Lemma 1"}
 VERIFY_RTOL = 1e-9  # relative tolerance of verify on every number (machine-to-machine rounding)
 LYAPUNOV_RTOL = 1e-10  # |A^T P + P A + I| relative to 1 + 2 ||A|| ||P||: beyond it P is not trusted
@@ -66,6 +66,8 @@ FIELDS: dict[str, dict[str, tuple[str, str]]] = {
         "guarantee": ("object|null", "the guaranteed ultimate bound on the supervisor's path (null: not computed)"),
         "feasibility": ("object|null", "what the actuators must deliver to hold the region's references, per joint, "
                                        "against the limits (null: assumed premises)"),
+        "safe_set": ("object|null", "Remark 5's claims (joint range, rates, torque), each with its margin "
+                                    "(null: assumed premises or no guarantee)"),
         "reasons": (_A, "why, one line each"),
         "input?": ("object", "the design file's text and the --set overrides applied to it"),
     },
@@ -136,6 +138,11 @@ FIELDS: dict[str, dict[str, tuple[str, str]]] = {
         "rho_min_allowed": (_NN, "the smallest rho_min at which every sound need is within its limit"),
         "rho_min_witness": (_NN, "below this rho_min a witness exceeds a limit"),
         "reasons": (_A, "why"),
+    },
+    "safe_set": {
+        "holds": (_B, "every claim holds"),
+        "claims": ("object", "joint_range (rad), rates (rad/s), torque (N m): holds, margin, joints, reasons"),
+        "rests_on": (_S, "what the claims read"),
     },
     "input": {"text": (_S, "the design file's text"), "overrides": (_A, "section.key=value strings")},
 }

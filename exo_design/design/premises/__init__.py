@@ -34,8 +34,11 @@ point, :func:`_composite`). The constants' box enters as M = M0 + dM, M^-1 = (I 
 a factor 1 / (1 - sup ||M0^-1 dM||); what it adds to each term (M0^-1 dM, M0^-1 dG, M0^-1 dH, and
 M0^-1 (Mh - M) for D) is bounded by the norm of the entrywise sum sum_j dK_j |M0^-1 dF/dK_j| on each
 cell (:func:`.grid._abs_sum`), so that the constants' signs never meet a triangle inequality over separate
-suprema: over the whole Table 1-2 box and the clinical region, sup ||M0^-1 dM|| is bounded by 0.245
-(0.14 at sampled vertices of the box). Each constant is finally inflated by 1e-6 relative, far above
+suprema, and the second-order remainder is that of the signed sum, once (its derivatives bounded entry by
+entry by the pieces' sums), not one per constant. The grid gives every varying joint at least three nodes
+(:data:`.grid.MIN_NODES`). Over the whole Table 1-2 box and the clinical region, sup ||M0^-1 dM|| is
+bounded by 0.200 (0.148 at sampled vertices of the box) and sup ||M^-1 Mh - I|| by 0.266 (0.159).
+Each constant is finally inflated by 1e-6 relative, far above
 the float64 rounding of the grid evaluations.
 
 The rooms: :mod:`.region` (the region, the plant set and the ``[premises]`` reader), :mod:`.tables` (the

@@ -134,7 +134,7 @@ def derive_premises(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) 
 
 
 #: The derivation's method, in the cache key: raise it whenever the bounds' arithmetic changes.
-METHOD = 5
+METHOD = 6
 
 
 def _key(region: Region, pset: PlantSet, nodes: int) -> str:

@@ -63,7 +63,7 @@ def _bound(grid: _Grid, pieces: Sequence[tuple[_Table, np.ndarray]], shape: tupl
         values.append(F)
         node = np.abs(F)
         if grid.active:
-            node = node + np.einsum("k,kpe->pe", grid.h, np.abs(dF))
+            node = node + np.tensordot(grid.h, np.abs(dF), axes=1)
         acc = node if acc is None else acc + node
         rem += grid.second(B2)
     assert acc is not None

@@ -11,6 +11,9 @@ import numpy as np
 from ...errors import ComputationError
 from .tables import _Table
 
+#: The fewest nodes per varying joint (when the budget allows it on every joint).
+MIN_NODES = 3
+
 
 class _Grid:
     """Nodes over the q box and, per table, the monomials and their first derivatives at the nodes.
@@ -29,10 +32,13 @@ class _Grid:
         counts = np.ones(n, dtype=int)
         if self.active:
             # nodes per joint in proportion to width x sqrt(curvature), their product within the budget
+            # and at least MIN_NODES per joint when the budget allows: the remainder grows with h^2, and a joint
+            # of small curvature left at two nodes (h = half the box) dominated the terms through M^-1
             f = (nodes / np.prod(np.maximum(scale, 1e-300))) ** (1.0 / len(self.active))
+            least = MIN_NODES if MIN_NODES ** len(self.active) <= nodes else 2
             for k, s in zip(self.active, scale, strict=True):
-                counts[k] = max(2, int(s * f) + 1)
-            while np.prod(counts) > nodes and counts.max() > 2:
+                counts[k] = max(least, int(s * f) + 1)
+            while np.prod(counts) > nodes and counts.max() > least:
                 counts[int(np.argmax(counts))] -= 1
         axes, self.half = [], np.zeros(n)
         for k in range(n):
@@ -96,6 +102,16 @@ class _Grid:
         L1_local = np.sqrt((dF**2).sum(axis=2)).max(axis=1) + B2 @ self.h if self.active else L1_global
         return phi @ coef.T, dF, B2, np.minimum(L1_global, L1_local)
 
+    def entry_bounds(self, tab: _Table, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per entry, global bounds of the derivatives' magnitudes over all q: |d_k d_l F_e| <= L2[e, k, l] and
+        |d_k F_e| <= Lv[e, k] (from |coef| and the monomials' degrees, as :meth:`taylor`'s B2 and L1 before the
+        norm over the entries). For a signed sum of tables, the sums of these bound the sum's derivatives."""
+        coef = np.tensordot(w, tab.coef, axes=1)
+        used = np.nonzero(np.abs(coef).max(axis=0) > 0)[0]
+        coef = np.abs(coef[:, used])
+        deg = (tab.exps[used][:, 0::2] + tab.exps[used][:, 1::2])[:, self.active]
+        return np.einsum("em,mk,ml->ekl", coef, deg, deg, optimize=True), coef @ deg
+
     def second(self, B2: np.ndarray) -> float:
         """(1/2) sum_kl B2_kl h_k h_l: the cell's second-order remainder."""
         return 0.5 * float(self.h @ B2 @ self.h) if self.active and B2.size else 0.0
@@ -104,7 +120,7 @@ class _Grid:
         """The linearisation at every vertex of every cell: (P, n_vertices, E)."""
         if not self.active:
             return F[:, None, :]
-        step = np.einsum("vk,k,kpe->pve", self.signs, self.h, dF)
+        step = np.tensordot(self.signs * self.h, dF, axes=1).transpose(1, 0, 2)  # (P, n_vertices, E)
         return F[:, None, :] + step
 
     def sup_norm(self, F: np.ndarray, dF: np.ndarray, B2: np.ndarray, shape: tuple[int, ...], norm: str) -> float:
@@ -135,18 +151,26 @@ def _through(grid: _Grid, Minv: np.ndarray, dM: np.ndarray, L1M: np.ndarray, B2M
     """
     P = grid.P
     Wm = W.reshape(P, n, -1)
-    f = np.einsum("pab,pbe->pae", Minv, Wm)
+    f = Minv @ Wm
     df = np.empty((len(grid.active), P, n, Wm.shape[2]))
     for i in range(len(grid.active)):
         dMi = dM[i].reshape(P, n, n)
-        df[i] = np.einsum("pab,pbe->pae", Minv, dW[i].reshape(P, n, -1) - np.einsum("pab,pbe->pae", dMi, f))
+        df[i] = Minv @ (dW[i].reshape(P, n, -1) - dMi @ f)
+    s_a, s_b = _second_factors(grid, L1M, B2M, m0, L1W, B2W)
+    return f, df, s_a, s_b
+
+
+def _second_factors(grid: _Grid, L1M: np.ndarray, B2M: np.ndarray, m0: float, L1W: np.ndarray,
+                    B2W: np.ndarray) -> tuple[float, float]:  # fmt: skip
+    """The cell's remainder of f = M^-1 W is at most s_a + s_b F (:func:`_through`), from the bounds of W's and M's
+    first and second derivatives."""
     alpha = m0 * (B2W + m0 * (np.outer(L1M, L1W) + np.outer(L1W, L1M)))
     beta = m0 * (B2M + 2.0 * m0 * np.outer(L1M, L1M))
     s_a, s_b = grid.second(alpha), grid.second(beta)
     if not s_b < 0.5:
         raise ComputationError(f"cannot bound a term through M(q)^-1 on this grid (second-order factor {s_b:.3g}); "
                                "shrink the box")  # fmt: skip
-    return f, df, s_a, s_b
+    return s_a, s_b
 
 
 def _composite(grid: _Grid, Minv: np.ndarray, dM: np.ndarray, L1M: np.ndarray, B2M: np.ndarray, m0: float,
@@ -175,25 +199,36 @@ def _abs_sum(grid: _Grid, Minv: np.ndarray, dM: np.ndarray, L1M: np.ndarray, B2M
     This bounds ||M0^-1 sum_i s_i F_i|| for every |s_i| <= 1: both norms used here (spectral and Frobenius) are
     monotone on entrywise non-negative matrices. With s_i = +-1 on the constants' pieces (F_j = dK_j dF/dK_j), it
     is the constants' box, whose signs thus never meet a triangle inequality over separate suprema. On a cell,
-    |f_i(q)| <= |f_i(q_g)| + sum_k h_k |d_k f_i(q_g)| + R_i entrywise, R_i the cell's Frobenius remainder
-    (:func:`_through`), and ||N_lin + E||_2 <= ||N_lin||_2 + ||E||_F.
+    f = M0^-1 W, W = sum_i s_i F_i, is its linearisation at the node plus a remainder R: the linear part is
+    bounded entrywise by sum_i (|f_i(q_g)| + sum_k h_k |d_k f_i(q_g)|), and ||R||_F <= s_a + s_b F
+    (:func:`_through`) from bounds of W's derivatives that hold for every sign: entry by entry, the sums of the
+    pieces' bounds (:meth:`_Grid.entry_bounds`). Then ||N_lin + R||_2 <= ||N_lin||_2 + ||R||_F.
     """
     P = grid.P
     acc = None
-    rem = 0.0
+    L2 = Lv = None
+    L1_sum = 0.0
     for tab, w in pieces:
         F, dF, B2, L1 = grid.taylor(tab, w)
         if not (F.any() or dF.any()):
             continue
-        f, df, s_a, s_b = _through(grid, Minv, dM, L1M, B2M, m0, F, dF, L1, B2, n)
+        f, df, _, _ = _through(grid, Minv, dM, L1M, B2M, m0, F, dF, L1, B2, n)
         node = np.abs(f).reshape(P, -1)
         if grid.active:
-            node = node + np.einsum("k,kpe->pe", grid.h, np.abs(df).reshape(len(grid.active), P, node.shape[1]))
-        F_sup = (float(np.sqrt((node**2).sum(axis=1)).max()) + s_a) / (1.0 - s_b)
+            node = node + np.tensordot(grid.h, np.abs(df).reshape(len(grid.active), P, node.shape[1]), axes=1)
         acc = node if acc is None else acc + node
-        rem += s_a + s_b * F_sup
+        l2, lv = grid.entry_bounds(tab, w)
+        L2, Lv = (l2, lv) if L2 is None else (L2 + l2, Lv + lv)
+        L1_sum = L1_sum + L1
     if acc is None:
         return 0.0
+    # One remainder for the signed sum W = sum_i s_i F_i (|s_i| <= 1): its derivatives are bounded entry by entry by
+    # the sums of the pieces' bounds, and sup ||M0^-1 W||_F by the accumulated node bound (the fixed point F below).
+    B2W = np.sqrt((L2**2).sum(axis=0)) if L2.size else np.zeros((0, 0))
+    L1W = np.minimum(np.linalg.norm(Lv, axis=0), L1_sum)
+    s_a, s_b = _second_factors(grid, L1M, B2M, m0, L1W, B2W)
+    F_sup = (float(np.sqrt((acc**2).sum(axis=1)).max()) + s_a) / (1.0 - s_b)
+    rem = s_a + s_b * F_sup
     if norm == "2":
         vals = np.linalg.norm(acc.reshape(P, *shape), 2, axis=(-2, -1))
     else:
