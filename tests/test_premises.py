@@ -15,7 +15,7 @@ import sys
 import numpy as np
 import pytest
 
-from exo_design.design.premises import Region, derive_premises, derived_cached, parse_premises
+from exo_design.design.premises import GRID_NODES, Region, derive_premises, derived_cached, parse_premises
 from exo_design.errors import ConfigError
 from exo_design.model.core import build_model
 from exo_design.sim import load_scenario, simulate
@@ -161,9 +161,14 @@ def test_the_pieces_are_upper_bounds_of_their_own_grid_values(clinical):
     M0, Mh = build_model(pset.plant).inertia(q), build_model(pset.controller).inertia(q)
     assert d.terms["lambda_min_M"] <= np.linalg.eigvalsh(M0)[:, 0].min()  # the nominal plant's inertia
     worst_D = worst_box = 0.0
+    gain_lo, gain_hi = np.inf, 0.0
     for _ in range(20):  # plants of the constants' box
         M = _box_plant(pset, rng).inertia(q)
-        worst_D = max(worst_D, float(np.linalg.norm(np.linalg.solve(M, Mh) - np.eye(5), 2, axis=(1, 2)).max()))
+        G = np.linalg.solve(M, Mh)  # the command's gain over rho: its eigenvalues are real (similar to symmetric)
+        worst_D = max(worst_D, float(np.linalg.norm(G - np.eye(5), 2, axis=(1, 2)).max()))
+        ev = np.linalg.eigvals(G)
+        assert np.abs(ev.imag).max() <= 1e-9 * np.abs(ev).max()
+        gain_lo, gain_hi = min(gain_lo, float(ev.real.min())), max(gain_hi, float(ev.real.max()))
         worst_box = max(worst_box, float(np.linalg.norm(np.linalg.solve(M0, M - M0), 2, axis=(1, 2)).max()))
         assert np.linalg.norm(np.linalg.inv(M), 2, axis=(1, 2)).max() <= d.terms["inverse_inertia"]
     assert worst_box <= d.terms["inertia_box"] and worst_D <= d.terms["D"]
@@ -172,6 +177,15 @@ def test_the_pieces_are_upper_bounds_of_their_own_grid_values(clinical):
     # the derivation's own slack (issue 32): the bounds within small factors of what the sampled plants reach
     # (measured 1.38 and 1.76; before the one remainder and the wrist nodes, 1.69 and 2.45)
     assert d.terms["inertia_box"] <= 1.6 * worst_box and d.terms["D"] <= 2.0 * worst_D
+    # the gain's eigenvalue interval (.gain, on the derivation's grid) holds every sampled eigenvalue, and is not far
+    # outside them (measured [0.846, 1.221] against about [0.90, 1.10] sampled)
+    from exo_design.design.premises.derive import _setup
+    from exo_design.design.premises.gain import gain_interval
+
+    st = _setup(region, pset, GRID_NODES)
+    a, b = gain_interval(st["grid"], st["T"]["M"], st["Th"]["M"], st["w0"], st["wh"], st["dK"])
+    assert a <= gain_lo and gain_hi <= b, (a, b, gain_lo, gain_hi)
+    assert a >= gain_lo - 0.1 and b <= gain_hi + 0.15, (a, b, gain_lo, gain_hi)
 
 
 def test_a_larger_region_or_plant_set_gives_larger_constants(clinical):
@@ -214,3 +228,18 @@ def test_a_box_where_the_inertia_is_not_bounded_is_a_computation_error():
     with pytest.raises(ComputationError, match="cannot bound"):
         derive_premises(huge, pset, nodes=2000)
     assert isinstance(region, Region)
+
+
+def test_the_gain_interval_of_a_controller_that_knows_the_plant_is_one():
+    """With the controller's model the plant's (same form, nominal constants, no box) M^-1 Mh = I: the certified
+    interval closes on 1 up to the bisection's resolution (a quarter of the nodes' value over 2^8, at each end)."""
+    import dataclasses
+
+    from exo_design.design.premises.derive import _setup
+    from exo_design.design.premises.gain import gain_interval
+
+    _, region, pset = parse_premises({"kind": "derived", "conditions": "clinical"}, source="t", n=5, rho=RHO)
+    exact = dataclasses.replace(pset, plant="paper", controller="paper", tolerance=0.0)
+    st = _setup(region, exact, 500)
+    a, b = gain_interval(st["grid"], st["T"]["M"], st["Th"]["M"], st["w0"], st["wh"], st["dK"])
+    assert a <= 1.0 <= b and b - a <= 0.25 * 2 / 2**8 + 1e-12, (a, b)

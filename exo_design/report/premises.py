@@ -95,7 +95,7 @@ def feasibility_table(section: dict[str, Any], runs: dict[str, Any]) -> str:
             cells.append(f"{fmt(r.metrics['peak_abs_tau'][j], digits=3)} / {fmt(e['need'] * rho0 / rho, digits=3)}")
         lim = "-" if e["limit"] is None else fmt(e["limit"], digits=3)
         margin = "-" if e["margin"] is None else fmt(e["margin"], digits=3)
-        rows.append(f"| {e['joint']} | {lim} | {fmt(e['witness_need'], digits=3)}-{fmt(e['need'], digits=3)} | "
+        rows.append(f"| {e['joint']} | {lim} | {fmt(e['witness_need'], digits=4)}-{fmt(e['need'], digits=4)} | "
                     f"{margin} | " + " | ".join(cells) + " |")  # fmt: skip
     found = ["torques in N m; the need is bracketed by a witness state and the sound bound",
              *(section["reasons"] or ["every joint's need is within its limit"])]
