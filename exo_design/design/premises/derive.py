@@ -134,7 +134,7 @@ def derive_premises(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) 
 
 
 #: The derivation's method, in the cache key: raise it whenever the bounds' arithmetic changes.
-METHOD = 6
+METHOD = 7
 
 
 def _key(region: Region, pset: PlantSet, nodes: int) -> str:

@@ -17,7 +17,7 @@ numbers bracket the supremum:
 * a sound upper bound (:func:`holding_need`): on each cell of the grid (:class:`~.grid._Grid`),
   |M_i,: qdd_d| <= || M_i,: || qdd_max, |qd_d^T H_i qd_d| <= ||H_i||_2 qd_max^2 and |G_i|, each entry
   bounded over the cell and the constants' box at once (node value, first-order steps and the second-order
-  remainder, entrywise, as :func:`~.grid._abs_sum` does), the three summed per cell, not as separate
+  remainder of the signed sum, :meth:`~.grid._Grid.abs_pieces`), the three summed per cell, not as separate
   suprema;
 * a witness: an explicit state of the region, plant of the box and rho = rho_min at which the need is
   attained (the cell of the largest bound, the acceleration along M_i,:, the rate along the top
@@ -50,24 +50,6 @@ WITNESS_RTOL = 1e-7
 def _rows(tab: _Table, i: int, width: int) -> _Table:
     """The entries of row i (``width`` entries per row) of a table."""
     return _Table(exps=tab.exps, coef=tab.coef[:, i * width:(i + 1) * width, :])
-
-
-def _bound(grid: _Grid, pieces: Sequence[tuple[_Table, np.ndarray]], shape: tuple[int, ...]
-           ) -> tuple[np.ndarray, float, list[np.ndarray]]:  # fmt: skip
-    """Per node: entrywise bounds of |F| over the node's cell and every sign of the pieces, without the
-    second-order remainder (P, E); the remainder (a bound of the Frobenius norm of what is left); and each
-    piece's values at the nodes (P, E)."""
-    acc, rem, values = None, 0.0, []
-    for tab, w in pieces:
-        F, dF, B2, _ = grid.taylor(tab, w)
-        values.append(F)
-        node = np.abs(F)
-        if grid.active:
-            node = node + np.tensordot(grid.h, np.abs(dF), axes=1)
-        acc = node if acc is None else acc + node
-        rem += grid.second(B2)
-    assert acc is not None
-    return acc, rem, values
 
 
 def _term(acc: np.ndarray, rem: float, shape: tuple[int, ...], r: float, box: np.ndarray | None) -> np.ndarray:
@@ -121,7 +103,7 @@ def holding_need(grid: _Grid, T: Mapping[str, _Table], w0: np.ndarray, dK: np.nd
         parts = {}
         for key, width in (("M", n), ("H", n * n), ("G", 1)):
             tab = _rows(T[key], i, width)
-            parts[key] = _bound(grid, [(tab, w0), *_unit_pieces(tab, dK)], (width,))
+            parts[key] = grid.abs_pieces([(tab, w0), *_unit_pieces(tab, dK)])
         acc_g, rem_g, _ = parts["G"]
         per_node = (_term(parts["M"][0], parts["M"][1], (n,), qdd_max, a)
                     + _term(parts["H"][0], parts["H"][1], (n, n), qd_max, b) + acc_g[:, 0] + rem_g)  # fmt: skip

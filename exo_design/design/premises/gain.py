@@ -41,16 +41,10 @@ def _pair(Th: _Table, wh: np.ndarray, T: _Table, w0: np.ndarray) -> _Table:
 def _box(grid: _Grid, T: _Table, dK: np.ndarray, n: int, d: np.ndarray) -> np.ndarray:
     """Per node, an upper bound over its cell of || D sum_j |dK_j dM/dK_j| D ||_2, D = diag(d) the node's scaling."""
     P = grid.P
-    acc, L2 = np.zeros((P, n * n)), None
-    for tab, w in _unit_pieces(T, dK):
-        F, dF, _, _ = grid.taylor(tab, w)
-        node = np.abs(F)
-        if grid.active:
-            node = node + np.tensordot(grid.h, np.abs(dF), axes=1)
-        acc += node
-        l2, _ = grid.entry_bounds(tab, w)
-        L2 = l2 if L2 is None else L2 + l2
-    rem = grid.second(np.sqrt((L2**2).sum(axis=0))) if L2 is not None and L2.size else 0.0
+    pieces = _unit_pieces(T, dK)
+    if not pieces:  # no constants' box: nothing to charge
+        return np.zeros(P)
+    acc, rem, _ = grid.abs_pieces(pieces)
     scaled = acc.reshape(P, n, n) * d[:, :, None] * d[:, None, :]
     return np.linalg.norm(scaled, 2, axis=(1, 2)) + rem * (d**2).max(axis=1)
 

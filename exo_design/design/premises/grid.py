@@ -112,6 +112,25 @@ class _Grid:
         deg = (tab.exps[used][:, 0::2] + tab.exps[used][:, 1::2])[:, self.active]
         return np.einsum("em,mk,ml->ekl", coef, deg, deg, optimize=True), coef @ deg
 
+    def abs_pieces(self, pieces: Sequence[tuple[_Table, np.ndarray]]) -> tuple[np.ndarray, float, list[np.ndarray]]:
+        """For W = sum_i s_i F_i with every |s_i| <= 1 (F_i = tab_i with weights w_i): per node, the entrywise
+        bound sum_i (|F_i| + sum_k h_k |d_k F_i|) of W's linearisation over the cell (P, E); one second-order
+        remainder of the signed sum (a Frobenius bound, from the pieces' entry bounds summed); and each piece's
+        values at the nodes (P, E)."""
+        acc, L2, values = None, None, []
+        for tab, w in pieces:
+            F, dF, _, _ = self.taylor(tab, w)
+            values.append(F)
+            node = np.abs(F)
+            if self.active:
+                node = node + np.tensordot(self.h, np.abs(dF), axes=1)
+            acc = node if acc is None else acc + node
+            l2, _ = self.entry_bounds(tab, w)
+            L2 = l2 if L2 is None else L2 + l2
+        if acc is None or L2 is None:
+            raise ValueError("no pieces")
+        return acc, self.second(np.sqrt((L2**2).sum(axis=0))) if L2.size else 0.0, values
+
     def second(self, B2: np.ndarray) -> float:
         """(1/2) sum_kl B2_kl h_k h_l: the cell's second-order remainder."""
         return 0.5 * float(self.h @ B2 @ self.h) if self.active and B2.size else 0.0

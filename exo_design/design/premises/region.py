@@ -164,27 +164,21 @@ def parse_premises(doc: Mapping[str, Any] | None, *, source: str, n: int, rho: t
 
 def _torque_max(table: Mapping[str, Any], n: int, source: str) -> tuple[float, ...] | None:
     """``torque_max``: one positive limit per joint (N m), or absent (the actuators deliver any torque)."""
-    if "torque_max" not in table:
-        return None
-    from ...config import number_list
-
-    vals = number_list(table["torque_max"], n, file=source, key="premises.torque_max")
-    lo, hi = REGION_LIMITS["torque_max"]
-    if not all(lo < x <= hi for x in vals):
-        raise ConfigError(f"expected {n} limits in ({lo:g}, {hi:g}] N m, found {list(vals)}", file=source,
-                          key="premises.torque_max")  # fmt: skip
-    return vals
+    return _per_joint(table, "torque_max", n, source, low_open=True, unit=" N m")
 
 
-def _per_joint(table: Mapping[str, Any], key: str, n: int, source: str) -> tuple[float, ...] | None:
-    """A per-joint bound of the reference (``qd_joint_max`` rad/s, ``qdd_joint_max`` rad/s^2), or absent."""
+def _per_joint(table: Mapping[str, Any], key: str, n: int, source: str, *, low_open: bool = False,
+               unit: str = "") -> tuple[float, ...] | None:  # fmt: skip
+    """One bound per joint within :data:`REGION_LIMITS` ``[key]`` (``qd_joint_max`` rad/s, ``qdd_joint_max``
+    rad/s^2, ``torque_max`` N m, whose lower end is open), or None when absent."""
     if key not in table:
         return None
     from ...config import number_list
 
     vals = number_list(table[key], n, file=source, key=f"premises.{key}")
     lo, hi = REGION_LIMITS[key]
-    if not all(lo <= x <= hi for x in vals):
-        raise ConfigError(f"expected {n} bounds in [{lo:g}, {hi:g}], found {list(vals)}", file=source,
+    if not all((lo < x if low_open else lo <= x) and x <= hi for x in vals):
+        where = f"({lo:g}, {hi:g}]" if low_open else f"[{lo:g}, {hi:g}]"
+        raise ConfigError(f"expected {n} bounds in {where}{unit}, found {list(vals)}", file=source,
                           key=f"premises.{key}")  # fmt: skip
     return vals
