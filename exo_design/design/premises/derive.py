@@ -39,7 +39,8 @@ def _setup(region: Region, pset: PlantSet, nodes: int) -> dict:
         if tab is T["M"]:  # the composites through M^-1 curve like 2 ||M^-1||^2 ||d_k M||^2
             curv = np.maximum(curv, np.linalg.norm(np.abs(coef) @ deg, axis=0) ** 2 * INVERSE_WEIGHT)
     grid = _Grid(region.q_min, region.q_max, curv, nodes)
-    return {"n": n, "T": T, "Th": Th, "grid": grid, "w0": w0, "wh": wh, "dK": dK, "names": names, "K0": K0}
+    return {"n": n, "T": T, "Th": Th, "grid": grid, "w0": w0, "wh": wh, "dK": dK, "names": names, "K0": K0,
+            "curvature": curv}
 
 
 def holding_bounds(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES,

@@ -21,6 +21,7 @@ REGION_LIMITS: dict[str, tuple[float, float]] = {
     "q": (-100.0, 100.0),  # rad
     "qd_max": (0.0, 1e3),  # rad/s
     "qdd_max": (0.0, 1e4),  # rad/s^2
+    "qddd_max": (0.0, 1e5),  # rad/s^3, ||d qdd_d / dt|| (the reference's jerk)
     "x2_max": (0.0, 1e3),  # rad/s
     "e2_max": (0.0, 1e3),  # rad/s
     "x1_max": (0.0, 10.0),  # rad
@@ -35,7 +36,7 @@ REGION_LIMITS: dict[str, tuple[float, float]] = {
 }
 _KEYS = {"kind", "conditions", "plant", "controller", "q_min", "q_max", "qd_max", "qdd_max", "x1_max", "x2_max",
          "e2_max", "tolerance", "friction", "initial_x1", "initial_x2", "initial_e2", "torque_max",
-         "qd_joint_max", "qdd_joint_max"}  # fmt: skip
+         "qd_joint_max", "qdd_joint_max", "qddd_max"}  # fmt: skip
 #: The model forms the premises may be derived for (the explicit five-joint forms).
 PLANT_FORMS = ("full", "paper")
 
@@ -57,6 +58,7 @@ class Region:
     torque_max: tuple[float, ...] | None = None  # N m per joint: the actuators' limits the guarantee must stay inside
     qd_joint_max: tuple[float, ...] | None = None  # rad/s per joint: |qd_d,i| <= (beside the norm bound qd_max)
     qdd_joint_max: tuple[float, ...] | None = None  # rad/s^2 per joint: |qdd_d,i| <= (beside qdd_max)
+    qddd_max: float | None = None  # rad/s^3, ||qddd_d|| (the reference's jerk: the shifted equilibrium's rate)
 
 
 @dataclass(frozen=True)
@@ -147,7 +149,8 @@ def parse_premises(doc: Mapping[str, Any] | None, *, source: str, n: int, rho: t
                     x2_max=num("x2_max"), e2_max=num("e2_max"), initial_x1=num("initial_x1", 0.0),
                     initial_x2=num("initial_x2", 0.0), initial_e2=num("initial_e2", 0.0),
                     torque_max=_torque_max(table, n, source), qd_joint_max=_per_joint(table, "qd_joint_max", n, source),
-                    qdd_joint_max=_per_joint(table, "qdd_joint_max", n, source))  # fmt: skip
+                    qdd_joint_max=_per_joint(table, "qdd_joint_max", n, source),
+                    qddd_max=num("qddd_max") if "qddd_max" in table else None)  # fmt: skip
     plant = get_string(table, "plant", file=source, where="premises", default="full")
     controller = get_string(table, "controller", file=source, where="premises", default="paper")
     for key, form in (("plant", plant), ("controller", controller)):

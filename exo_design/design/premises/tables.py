@@ -97,3 +97,42 @@ def _tables(form: str, n: int) -> dict[str, _Table]:
     return {"M": build([entry(M[i][j], f"M[{i + 1},{j + 1}]") for i in range(n) for j in range(n)]),
             "G": build([entry(G[i], f"G[{i + 1}]") for i in range(n)]),
             "H": build(Hent)}  # fmt: skip
+
+
+def _derivative(tab: _Table, n: int) -> _Table:
+    """The table of the Jacobian [d F_e / d q_k], entries ordered (e, k) (so a matrix's rows stay leading), exactly:
+    d/dq_k s_k^a c_k^b = a s_k^(a-1) c_k^(b+1) - b s_k^(a+1) c_k^(b-1)."""
+    n_mono = tab.exps.shape[0]
+    rows: dict[tuple[float, ...], int] = {}
+    terms: list[tuple[int, int, int, float]] = []  # (source monomial, joint, target monomial, factor)
+    for m in range(n_mono):
+        for k in range(n):
+            a, b = tab.exps[m, 2 * k], tab.exps[m, 2 * k + 1]
+            for da, db, f in ((-1.0, 1.0, a), (1.0, -1.0, -b)):
+                if f == 0:
+                    continue
+                e = tab.exps[m].copy()
+                e[2 * k] += da
+                e[2 * k + 1] += db
+                key = tuple(e)
+                terms.append((m, k, rows.setdefault(key, len(rows)), float(f)))
+    n_const, n_ent = tab.coef.shape[0], tab.coef.shape[1]
+    coef = np.zeros((n_const, n_ent * n, max(1, len(rows))))
+    for m, k, t, f in terms:
+        coef[:, k::n, t] += f * tab.coef[:, :, m]
+    exps = np.array(list(rows) or [[0.0] * (2 * n)], dtype=float)
+    return _Table(exps=exps, coef=coef)
+
+
+def _stack(t1: _Table, w1: np.ndarray, t2: _Table, w2: np.ndarray) -> _Table:
+    """The two weighted parts on the union of monomials as one table of two "constants": weights (a, b) give
+    a sum_j w1_j part_j(t1) + b sum_j w2_j part_j(t2) (one basis at the nodes for every (a, b), exactly as
+    :func:`_combine` for (1, -1))."""
+    c1, c2 = np.tensordot(w1, t1.coef, axes=1), np.tensordot(w2, t2.coef, axes=1)
+    monos = sorted({tuple(r) for r in t1.exps} | {tuple(r) for r in t2.exps})
+    index = {m: i for i, m in enumerate(monos)}
+    coef = np.zeros((2, c1.shape[0], len(monos)))
+    for j, (tab, c) in enumerate(((t1, c1), (t2, c2))):
+        for m_i, row in enumerate(tab.exps):
+            coef[j, :, index[tuple(row)]] += c[:, m_i]
+    return _Table(exps=np.array(monos, dtype=float), coef=coef)
