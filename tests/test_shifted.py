@@ -268,3 +268,79 @@ def test_the_deviations_set_is_invariant_under_the_worst_admissible_inputs():
     # and a set smaller than ell is left: the bound is not vacuous (the worst inputs push V up to near ell)
     small = U[:, 0] * math.sqrt(0.01 * ev.ell / w[0])
     assert _worst_run(ev, prem, small) >= 0.05
+
+
+# A design of the clinical conditions whose decay and tight LMIs verify on its one-eps path (fast observer): the
+# guarantee then carries the moving equilibrium's route (its envelope leaves the region: the donning offset's
+# transient through the unsaturated high-gain command).
+FAST = ['premises.kind="derived"', 'premises.conditions="clinical"', "gains.observer_poles=[-30.0, -40.0]",
+        "gains.controller_poles=[-5.0, -8.0]", "switching.eps0=0.06", "controller.eps_min=0.06", "check.eps=0.06"]
+
+
+def _cli(*args):
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-m", "exo_design.cli", *args], capture_output=True, text=True)
+
+
+@pytest.fixture(scope="module")
+def fast_cert(tmp_path_factory):
+    import json
+
+    out = tmp_path_factory.mktemp("shifted") / "c.json"
+    r = _cli("certify", "clinical-tuned", *[x for s in FAST for x in ("--set", s)], "--json", str(out))
+    assert r.returncode == 1, r.stdout + r.stderr  # not certified: the envelope leaves the region
+    return out, json.loads(out.read_text())
+
+
+def test_the_guarantee_carries_the_moving_equilibriums_route(fast_cert):
+    """Its numbers recomputed from the certificate's own evidence and terms: the ultimate x1 bound (the deviation's
+    extent plus |zeta_1| S), the chain's level from the initial set and one step of rho, and the joint-by-joint
+    torque bound (holding torque over rho_min plus the deviation's)."""
+    _, doc = fast_cert
+    g = doc["guarantee"]
+    sh, terms = g["shifted"], doc["premises"]["evidence"]["terms"]
+    region, pset = doc["premises"]["region"], doc["premises"]["plant_set"]
+    k, l = (doc["gains"]["k1"], doc["gains"]["k2"]), (doc["gains"]["l1"], doc["gains"]["l2"])
+    (en,) = sh["entries"]
+    ev = en["evidence"]
+    P, eps, ell = np.array(ev["P"]), ev["eps"], ev["ell"]
+    z = zeta(k, l, eps)
+    Pi = np.linalg.inv(P)
+    x1 = math.sqrt(ell * Pi[0, 0]) + abs(z[0]) * sh["S"]
+    assert en["x1"] == pytest.approx(x1, rel=1e-9)
+    assert g["entries"][0]["x1_bound_shifted"] == pytest.approx(x1, rel=1e-12)
+    assert g["x1_bound"] <= x1 * (1 + 1e-12)
+    init = np.array([region["initial_x1"], region["initial_x2"], 0.0, region["initial_e2"]])
+    root = math.sqrt(float(init @ np.abs(P) @ init)) + math.sqrt(float(z @ P @ z)) * sh["S"]
+    kick = math.sqrt(float(z @ P @ z)) * (1 / pset["rho_min"] - 1 / pset["rho_max"]) * sh["hop"]
+    L = (math.sqrt(max(root**2, ell)) + pset["rho_steps"] * kick) ** 2
+    assert en["level_reached"] == pytest.approx(L, rel=1e-9)
+    kap = command_row(k, eps)
+    u_dev = math.sqrt(L * float(kap @ Pi @ kap))
+    assert sh["envelope"]["u_dev"] == pytest.approx(u_dev, rel=1e-9)
+    c = np.array([0.0, 1.0, 0.0, -1.0])
+    r = math.sqrt(L * float(c @ Pi @ c)) + abs(z[3]) * sh["S"]
+    for i, t in enumerate(sh["torque"], start=1):
+        hand = (terms[f"holding_{i}"] / pset["rho_min"] + terms[f"Mh_row_{i}"] * u_dev
+                + terms[f"Hh_{i}"] * r * (2 * region["qd_max"] + r))  # fmt: skip
+        assert t == pytest.approx(hand, rel=1e-9)
+    assert g["torque_envelope"] == pytest.approx(np.minimum(g["torque_envelope_norm"], sh["torque"]), rel=1e-12)
+    assert any(x.startswith("about the moving equilibrium") for x in g["reasons"])
+
+
+def test_verify_rechecks_the_routes_evidence_and_refuses_a_tampered_one(fast_cert, tmp_path):
+    import copy
+    import json
+
+    path, doc = fast_cert
+    r = _cli("verify", str(path))
+    assert r.returncode == 0, r.stdout + r.stderr
+    bad = copy.deepcopy(doc)
+    P = np.array(bad["guarantee"]["shifted"]["entries"][0]["evidence"]["P"])
+    bad["guarantee"]["shifted"]["entries"][0]["evidence"]["P"] = (P * np.diag([1, 1, 1, 0.25])).tolist()
+    p = tmp_path / "t.json"
+    p.write_text(json.dumps(bad))
+    r = _cli("verify", str(p))
+    assert r.returncode == 1 and "guarantee" in r.stdout, r.stdout + r.stderr

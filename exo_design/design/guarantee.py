@@ -83,12 +83,15 @@ def guarantee_section(*, k: Sequence[float], l: Sequence[float], c: float, v: fl
                       rho_max: float, kind: str, region: Any, path: Sequence[float], path_basis: str,
                       evidence: Mapping[float, LmiEvidence], u_levels: Sequence[float] | None,
                       given: Mapping[str, Any] | None = None, saturated_estimates: bool = False,
-                      torque_terms: Mapping[str, float] | None = None) -> dict[str, Any]:  # fmt: skip
+                      torque_terms: Mapping[str, float] | None = None, shift: Mapping[str, float] | None = None,
+                      rho_steps: int = 1) -> dict[str, Any]:  # fmt: skip
     """The certificate's ``guarantee`` section (module docstring).
 
     LMI evidence missing on the path is solved here, unless ``given`` (the section as read from a
     certificate, for ``verify``): then no solver runs, and its entries' evidence is used only where it
-    verifies again in float64.
+    verifies again in float64. ``shift`` (derived premises with a jerk bound:
+    :func:`~exo_design.design.premises.shifted.shift_bounds`) adds the moving equilibrium's route
+    (:func:`_shifted_route`), for a rho(t) that steps at most ``rho_steps`` times.
     """
     from .lmi import check_evidence
 
@@ -151,6 +154,17 @@ def guarantee_section(*, k: Sequence[float], l: Sequence[float], c: float, v: fl
         entry["ratio"] = best / worst if worst > 0 else None
         entries.append(entry)
     out: dict[str, Any] = {"path": list(path), "path_basis": path_basis, "premises": kind, "v": v, "gamma": gamma}
+    shifted = None
+    if shift is not None and kind == "derived" and region is not None and entries and not missing:
+        shifted = _shifted_route(k=k, l=l, path=[en["eps"] for en in entries], shift=shift, rho_min=rho_min,
+                                 rho_max=rho_max, rho_steps=rho_steps, region=region, terms=torque_terms,
+                                 given=None if given is None else given.get("shifted"))  # fmt: skip
+        out["shifted"] = shifted["section"]
+        if shifted["entries"] is not None:
+            for en, sh in zip(entries, shifted["entries"], strict=True):
+                en["x1_bound_shifted"] = sh["x1"]
+                en["x1_bound"] = min(en["x1_bound"], sh["x1"])  # the state lies in every route's set
+                en["ratio"] = en["x1_bound"] / en["worst_simulated"] if en["worst_simulated"] > 0 else None
     if floor is not None:
         out["torque_floor"] = floor
     if missing or not entries:
@@ -165,6 +179,8 @@ def guarantee_section(*, k: Sequence[float], l: Sequence[float], c: float, v: fl
                             "the bias v): no guarantee"])  # fmt: skip
         return _finite(out)
     reasons = [f"||x1|| ends below {x1_bound:.4g} rad whichever eps of the path the law settles at ({path_basis})"]
+    if shifted is not None:
+        reasons.extend(shifted["reasons"])
     ratios = [en["ratio"] for en in entries if en["ratio"] is not None]
     if ratios:
         reasons.append(f"the bound is {max(ratios):.3g} times the simulated worst case of the linear loop under "
@@ -189,6 +205,11 @@ def guarantee_section(*, k: Sequence[float], l: Sequence[float], c: float, v: fl
         out["envelope_decay"], out["envelope_tight"] = dict(env), dict(env_t)
         env = {key: min(env[key], env_t[key]) for key in env}  # the state lies in the sets of both
         out["jumps_tight"] = jumps_t
+    if shifted is not None and shifted["envelope"] is not None:
+        se = shifted["envelope"]
+        out["envelope_shifted"] = dict(se)
+        env = {"x1": min(env["x1"], se["x1"]), "x2": min(env["x2"], se["x2"]), "e2": min(env["e2"], se["e2"]),
+               "u": min(env["u"], se["u"])}  # fmt: skip
     ok = {"x1": env["x1"] <= region.x1_max, "x2": env["x2"] <= region.x2_max, "e2": env["e2"] <= region.e2_max}
     limit = {"x1": region.x1_max, "x2": region.x2_max, "e2": region.e2_max}
     units = {"x1": "rad", "x2": "rad/s", "e2": "rad/s"}
@@ -203,6 +224,9 @@ def guarantee_section(*, k: Sequence[float], l: Sequence[float], c: float, v: fl
                        f"{min(u_levels):g}: {verdict}")  # fmt: skip
     if region.torque_max is not None and torque_terms is not None:
         tau = torque_envelope(torque_terms, env, region)
+        if shifted is not None and shifted["torque"] is not None:
+            out["torque_envelope_norm"] = tau
+            tau = [min(a, b) for a, b in zip(tau, shifted["torque"], strict=True)]
         ok["torque"] = all(t <= lim for t, lim in zip(tau, region.torque_max, strict=True))
         out["torque_envelope"] = tau
         reasons.extend(floor_reasons)
@@ -307,3 +331,107 @@ def _floor_reasons(floor: Sequence[float], region: Any, *, v: float, rho_max: fl
             f"cancel a constant delta of norm v = {v:.3g} (||u|| >= v / rho_max = {v / rho_max:.3g} rad/s^2 at its "
             f"equilibrium), which asks joint {i + 1} for {floor[i]:.3g} N m of its {region.torque_max[i]:g} "
             "(the premises bound ||delta||, not the joints it loads)"]
+
+
+def _shifted_route(*, k: Sequence[float], l: Sequence[float], path: Sequence[float], shift: Mapping[str, float],
+                   rho_min: float, rho_max: float, rho_steps: int, region: Any, terms: Mapping[str, float] | None,
+                   given: Mapping[str, Any] | None) -> dict[str, Any]:  # fmt: skip
+    """The moving equilibrium's route (:mod:`exo_design.design.lmi.shifted`) along the path.
+
+    Per eps_k, the deviation xi~ = xi - zeta_k kron s has V_k = xi~^T P_k xi~ <= max(B_k, ell_k) between events;
+    the start, a step of rho and a switch of eps move xi~ (s or zeta jump), each by at most a known amount in the
+    norm of P:
+
+    * start: sqrt(B_0) <= sqrt(max of V_0 over the initial set) + sqrt(zeta_0^T P_0 zeta_0) S;
+    * each of the ``rho_steps`` steps of rho: s moves by at most (1/rho_min - 1/rho_max) hop, so sqrt(V) grows by at
+      most sqrt(zeta^T P zeta) times that (every step is charged on every interval: a step may fall on any);
+    * the switch to eps_{k+1}: sqrt(B_{k+1}) <= sqrt(J_k L_k) + sqrt(dz^T P_{k+1} dz) S, dz = zeta_k - zeta_{k+1}.
+
+    The envelope over the path bounds ||x1|| (the deviation's extent plus |zeta_1| S), ||x2||, ||x2 - x2_hat||
+    (plus |zeta_4| S), ||u|| (u = u~ - s: the deviation's extent plus S) and, joint by joint, the computed torque
+    tau = tau_ff0 / rho - Mh u~ + Hh(qd_hat) - Hh(qd_d): |tau_i| <= holding_i / rho_min + sup ||Mh_i,:|| ||u~|| +
+    sup ||Hh_i||_F r (2 qd_max + r), r the bound on ||x2_hat||. ``given`` (a certificate's ``shifted`` section):
+    its evidence is re-checked in float64, no solver runs.
+    """
+    from .lmi.shifted import ShiftedEvidence, check_shifted, deviation_extents, solve_shifted, zeta
+
+    S, hop = shift["S"], shift["hop"]
+    base = {"c_x": shift["c_x"], "c_e": shift["c_e"], "gamma": shift["gamma"], "sigma": shift["sigma"],
+            "rho_min": rho_min, "rho_max": rho_max}  # fmt: skip
+    given_ev: dict[float, ShiftedEvidence] = {}
+    for en in (given or {}).get("entries", ()) if isinstance(given, Mapping) else ():
+        try:
+            ev = ShiftedEvidence.from_dict(en["evidence"])
+        except (KeyError, TypeError, ValueError):
+            continue
+        given_ev.setdefault(ev.eps, ev)
+    evs: list[ShiftedEvidence] = []
+    entries: list[dict[str, Any]] = []
+    missing: list[float] = []
+    for e in path:
+        z = zeta(k, l, e)
+        prem = {**base, "v_r": shift["v_r"] + shift["c_e"] * abs(float(z[3])) * S}
+        if given is None:
+            ev, _ = solve_shifted(k, l, eps=e, **prem)
+        else:
+            ev = next((x for eps, x in given_ev.items() if math.isclose(eps, e, rel_tol=1e-12)), None)
+        ok = False
+        if ev is not None:
+            ok, ell, margin, _ = check_shifted(ev.P, ev.alpha, ev.t, ev.s, ev.tau, ev.lam, ev.mu, k=k, l=l, eps=e,
+                                               **prem)  # fmt: skip
+            if ok:
+                ev = ShiftedEvidence(eps=e, P=0.5 * (ev.P + ev.P.T), alpha=ev.alpha, t=ev.t, s=ev.s, tau=ev.tau,
+                                     lam=ev.lam, mu=ev.mu, ell=ell, margin=margin)  # fmt: skip
+        if not ok or ev is None:
+            missing.append(e)
+            continue
+        x = deviation_extents(ev, k, l, S)
+        evs.append(ev)
+        entries.append({"eps": e, "x1": x["x1"], "ultimate": x, "evidence": ev.to_dict()})
+    section: dict[str, Any] = {"S": S, "hop": hop, "sigma": shift["sigma"], "rho_steps": rho_steps,
+                               "entries": entries}  # fmt: skip
+    if missing:
+        why = (f"the moving equilibrium's route has no verified ellipsoid at eps = "
+               f"{', '.join(f'{e:.4g}' for e in missing)}: not used")  # fmt: skip
+        section["reasons"] = [why]
+        return {"section": section, "entries": None, "envelope": None, "torque": None, "reasons": [why]}
+    init = np.array([region.initial_x1, region.initial_x2, 0.0, region.initial_e2])
+    step = (1.0 / rho_min - 1.0 / rho_max) * hop
+    root_B = math.sqrt(chain_start(evs[0].P, init)) + math.sqrt(float(zeta(k, l, path[0]) @ evs[0].P
+                                                                    @ zeta(k, l, path[0]))) * S  # fmt: skip
+    env = {"x1": 0.0, "x2": 0.0, "e2": 0.0, "x2_hat": 0.0, "u_dev": 0.0}
+    levels = []
+    for i, ev in enumerate(evs):
+        z = zeta(k, l, ev.eps)
+        kick = rho_steps * math.sqrt(float(z @ ev.P @ z)) * step
+        L = (math.sqrt(max(root_B**2, ev.ell)) + kick) ** 2
+        levels.append(L)
+        x = deviation_extents(ev, k, l, S, level=L)
+        for key in env:
+            env[key] = max(env[key], x[key])
+        if i + 1 < len(evs):
+            nxt = evs[i + 1]
+            w, U = np.linalg.eigh(ev.P)
+            Ph = U @ np.diag(w**-0.5) @ U.T
+            J = float(np.linalg.eigvalsh(Ph @ nxt.P @ Ph)[-1])
+            dz = z - zeta(k, l, nxt.eps)
+            root_B = math.sqrt(J * L) + math.sqrt(max(float(dz @ nxt.P @ dz), 0.0)) * S
+    for en, L in zip(entries, levels, strict=True):
+        en["level_reached"] = L
+    envelope = {"x1": env["x1"], "x2": env["x2"], "e2": env["e2"], "u": env["u_dev"] + S, "u_dev": env["u_dev"],
+                "x2_hat": env["x2_hat"]}  # fmt: skip
+    section["envelope"] = envelope
+    torque = None
+    reasons = [f"about the moving equilibrium (rho stepping at most {rho_steps} time(s)): ||x1|| ends below "
+               f"{max(en['x1'] for en in entries):.4g} rad, the command stays within {env['u_dev']:.4g} rad/s^2 of "
+               f"the equilibrium's"]  # fmt: skip
+    if region.torque_max is not None and terms is not None:
+        n = len(region.torque_max)
+        r = env["x2_hat"]
+        torque = [terms[f"holding_{i}"] / rho_min + terms[f"Mh_row_{i}"] * env["u_dev"]
+                  + terms[f"Hh_{i}"] * r * (2.0 * region.qd_max + r) for i in range(1, n + 1)]  # fmt: skip
+        section["torque"] = torque
+        reasons.append("joint by joint, the computed torque is the holding torque over rho plus the deviation's: at "
+                       f"most {', '.join(f'{t:.3g}' for t in torque)} N m")  # fmt: skip
+    section["reasons"] = reasons
+    return {"section": section, "entries": entries, "envelope": envelope, "torque": torque, "reasons": reasons}

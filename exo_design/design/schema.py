@@ -90,6 +90,9 @@ def _types() -> dict[str, dict[str, Any]]:
         "premises.torque_max": per_joint_schema(_range("torque_max", R, exclusive_low=True, unit="N m")),
         "premises.qd_joint_max": per_joint_schema(_range("qd_joint_max", R, unit="rad/s")),
         "premises.qdd_joint_max": per_joint_schema(_range("qdd_joint_max", R, unit="rad/s^2")),
+        "premises.qddd_max": _range("qddd_max", R, unit="rad/s^3"),
+        "premises.rho_steps": {"type": "integer", "minimum": R["rho_steps"][0], "maximum": R["rho_steps"][1],
+                               "description": "how many times rho(t) may step (piecewise constant between)"},
     }
 
 

@@ -326,13 +326,19 @@ def _guarantee(des: Design, g: Any, section: Mapping[str, Any], c: float, v: flo
     from ..lmi import LmiEvidence
 
     path, basis = supervisor_path(des.eps0, des.a, des.eps_min, [s_["eps"] for s_ in section.get("sequence", ())])
+    shift = None
+    if des.premises_kind == "derived" and des.region is not None and des.region.qddd_max is not None and terms:
+        from ..premises.shifted import shift_cached
+
+        shift = shift_cached(des.region, des.plant_set, terms=terms)
     evidence = {float(e["eps"]): LmiEvidence.from_dict(e) for e in section.get("evidence", ())}
     levels = des.saturation[0] if des.saturation is not None else None
     return guarantee_section(k=(g.k1, g.k2), l=(g.l1, g.l2), c=c, v=v, gamma=gamma, rho_min=des.rho_min,
                              rho_max=des.rho_max, kind=des.premises_kind, region=des.region, path=path,
                              path_basis=basis, evidence=evidence, u_levels=levels, given=given,
                              saturated_estimates=bool(des.saturation is not None and des.saturation[1]),
-                             torque_terms=terms)  # fmt: skip
+                             torque_terms=terms, shift=shift,
+                             rho_steps=des.plant_set.rho_steps if des.plant_set is not None else 1)  # fmt: skip
 
 
 def trajectory_certificate(design: Design) -> Certificate:

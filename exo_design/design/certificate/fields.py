@@ -12,8 +12,8 @@ from typing import Any
 from ...config import describe
 from ...errors import ConfigError
 
-SCHEMA = "exo_design.certificate/6"  # 2: provenance, verdicts confirmed; 3: LMI; 4: sampled check; 5: premises;
-#                                     6: feasibility, the safe set
+SCHEMA = "exo_design.certificate/7"  # 2: provenance, verdicts confirmed; 3: LMI; 4: sampled check; 5: premises;
+#                                     6: feasibility, the safe set; 7: the moving equilibrium's route
 _PROOF_NAMES = {"lmi": "LMI", "lemma1": "Lemma 1"}
 VERIFY_RTOL = 1e-9  # relative tolerance of verify on every number (machine-to-machine rounding)
 LYAPUNOV_RTOL = 1e-10  # |A^T P + P A + I| relative to 1 + 2 ||A|| ||P||: beyond it P is not trusted
@@ -129,6 +129,10 @@ FIELDS: dict[str, dict[str, tuple[str, str]]] = {
         "envelope_decay?": ("object", "the decay LMI's envelope"), "envelope_tight?": ("object", "the tight envelope"),
         "jumps_tight?": (_A, "the tight envelope's jumps at the switches"),
         "torque_envelope?": (_A, "the computed torque of the guaranteed set, per joint (N m)"),
+        "shifted?": ("object", "the moving equilibrium's route: S, hop, sigma, rho_steps, entries (per eps: the "
+                               "deviation's ellipsoid, x1, level_reached), envelope, torque (N m per joint), reasons"),
+        "envelope_shifted?": ("object", "the moving equilibrium's envelope"),
+        "torque_envelope_norm?": (_A, "the torque envelope of the norm-bounded routes alone (N m per joint)"),
     },
     "feasibility": {
         "claim": (_S, "what is compared"),

@@ -33,10 +33,11 @@ REGION_LIMITS: dict[str, tuple[float, float]] = {
     "torque_max": (0.0, 1e6),  # N m per joint
     "qd_joint_max": (0.0, 1e3),  # rad/s per joint, |qd_d,i|
     "qdd_joint_max": (0.0, 1e4),  # rad/s^2 per joint, |qdd_d,i|
+    "rho_steps": (0, 1000),  # how many times rho(t) may step
 }
 _KEYS = {"kind", "conditions", "plant", "controller", "q_min", "q_max", "qd_max", "qdd_max", "x1_max", "x2_max",
          "e2_max", "tolerance", "friction", "initial_x1", "initial_x2", "initial_e2", "torque_max",
-         "qd_joint_max", "qdd_joint_max", "qddd_max"}  # fmt: skip
+         "qd_joint_max", "qdd_joint_max", "qddd_max", "rho_steps"}  # fmt: skip
 #: The model forms the premises may be derived for (the explicit five-joint forms).
 PLANT_FORMS = ("full", "paper")
 
@@ -71,6 +72,9 @@ class PlantSet:
     rho_min: float
     rho_max: float
     friction: float  # N m, |tau_f,i| <= friction
+    #: How many times rho(t) may step (piecewise constant between): the moving equilibrium's route
+    #: (:mod:`exo_design.design.lmi.shifted`) charges each step's jump of s; the other routes take any rho(t).
+    rho_steps: int = 1
 
 
 @dataclass(frozen=True)
@@ -161,8 +165,20 @@ def parse_premises(doc: Mapping[str, Any] | None, *, source: str, n: int, rho: t
         raise ConfigError(f"derived premises are for the five-joint explicit forms; the design is for {n} joints",
                           file=source, key="premises.kind")  # fmt: skip
     pset = PlantSet(plant=plant, controller=controller, tolerance=num("tolerance", 1.0), rho_min=rho[0],
-                    rho_max=rho[1], friction=num("friction", 0.0))  # fmt: skip
+                    rho_max=rho[1], friction=num("friction", 0.0), rho_steps=_count(table, "rho_steps", source, 1))
     return kind, region, pset
+
+
+def _count(table: Mapping[str, Any], key: str, source: str, default: int) -> int:
+    """A whole number within :data:`REGION_LIMITS` ``[key]`` (``rho_steps``), or ``default`` when absent."""
+    if key not in table:
+        return default
+    v = table[key]
+    lo, hi = REGION_LIMITS[key]
+    if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+        raise ConfigError(f"expected a whole number in [{lo:g}, {hi:g}], found {v!r}", file=source,
+                          key=f"premises.{key}")  # fmt: skip
+    return int(v)
 
 
 def _torque_max(table: Mapping[str, Any], n: int, source: str) -> tuple[float, ...] | None:

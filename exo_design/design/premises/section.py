@@ -21,6 +21,8 @@ def premises_dict(region: Region, pset: PlantSet) -> dict[str, Any]:
             del out[key]  # absent: no limits (TOML has no null)
         else:
             out[key] = list(getattr(region, key))
+    if region.qddd_max is None:
+        del out["qddd_max"]
     del out["rho_min"], out["rho_max"]  # the design's [uncertainty] interval
     return out
 
