@@ -113,8 +113,9 @@ def _box_plant(pset, rng):
     return plant.with_params(table.replace(**vals))
 
 
-def _delta(region, pset, rng, n_pts):
-    """delta at random points of the region and the plant set, from the models (the loop's law, by hand)."""
+def _delta(region, pset, rng, n_pts, qdd_box=None):
+    """delta at random points of the region and the plant set, from the models (the loop's law, by hand); with
+    ``qdd_box`` the reference's accelerations are also clipped to the per-joint box."""
     plant, ctrl = _box_plant(pset, rng), build_model(pset.controller)
     n = 5
 
@@ -128,6 +129,8 @@ def _delta(region, pset, rng, n_pts):
     corners = rng.uniform(size=(n_pts, n)) < 0.2  # a fifth of the coordinates on the box's faces
     q = np.where(corners, np.where(rng.uniform(size=(n_pts, n)) < 0.5, lo, hi), q)
     qd_d, qdd_d = in_ball(region.qd_max, n_pts), in_ball(region.qdd_max, n_pts)
+    if qdd_box is not None:
+        qdd_d = np.clip(qdd_d, -np.asarray(qdd_box), np.asarray(qdd_box))
     x2, e2 = in_ball(region.x2_max, n_pts), in_ball(region.e2_max, n_pts)
     x1 = in_ball(region.x1_max, n_pts)
     u = rng.normal(size=(n_pts, n)) * rng.choice([0.1, 1.0, 10.0, 1e3], size=(n_pts, 1))
@@ -151,6 +154,23 @@ def test_derived_premises_bound_delta_at_random_points(clinical):
         worst = max(worst, float(ratio.max()))
     assert worst <= 1.0, worst
     assert worst > 0.05  # the bound is not vacuous by orders of magnitude on these points
+
+
+def test_the_per_joint_premises_bound_each_joint_of_delta(clinical):
+    """|delta_j| <= v_j + c_j (||x1|| + ||x2||) + gamma_j ||u|| joint by joint at random points (the reference's
+    accelerations in the per-joint box as well), each per-joint constant at most the norm premise's."""
+    region, pset, d = clinical
+    rng = np.random.default_rng(23)
+    v, c, g = (np.array([d.terms[f"{k}_joint_{j}"] for j in range(1, 6)]) for k in ("v", "c", "gamma"))
+    assert (v <= d.v).all() and (c <= d.c).all() and (g <= d.gamma).all()
+    worst = np.zeros(5)
+    for _ in range(6):
+        x1, x2, u, delta = _delta(region, pset, rng, 10_000, qdd_box=region.qdd_joint_max)
+        s = np.linalg.norm(x1, axis=1, keepdims=True) + np.linalg.norm(x2, axis=1, keepdims=True)
+        bound = v + c * s + g * np.linalg.norm(u, axis=1, keepdims=True)
+        worst = np.maximum(worst, (np.abs(delta) / bound).max(axis=0))
+    assert (worst <= 1.0).all(), worst
+    assert (worst > 0.02).all(), worst  # not vacuous on any joint
 
 
 def test_the_pieces_are_upper_bounds_of_their_own_grid_values(clinical):

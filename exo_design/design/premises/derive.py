@@ -77,32 +77,48 @@ def derive_premises(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) 
     Minv = np.linalg.inv(0.5 * (M0.reshape(P, n, n) + np.swapaxes(M0.reshape(P, n, n), 1, 2)))
 
     def through(W: np.ndarray, dW: np.ndarray, B2W: np.ndarray, L1W: np.ndarray, shape: tuple[int, ...],
-                norm: str) -> float:  # fmt: skip
-        """sup_q ||M0(q)^-1 W(q)|| ("2": spectral norm of the n x n result; "F": Frobenius / Euclidean)."""
-        return _composite(grid, Minv, dM0, L1M, B2M, m0, W, dW, L1W, B2W, shape, norm, n)
+                norm: str) -> tuple[float, np.ndarray]:  # fmt: skip
+        """sup_q ||M0(q)^-1 W(q)|| ("2": spectral norm of the n x n result; "F": Frobenius / Euclidean) and the
+        supremum of each row's Euclidean norm."""
+        return _composite(grid, Minv, dM0, L1M, B2M, m0, W, dW, L1W, B2W, shape, norm, n, rows=True)
 
-    def box(tab: _Table, shape: tuple[int, ...], norm: str, *extra: tuple[_Table, np.ndarray]) -> float:
-        """sup ||M0^-1 (dF + extra)|| over the q box and the constants' box (dF: what the box adds to F)."""
-        return _abs_sum(grid, Minv, dM0, L1M, B2M, m0, [*extra, *_unit_pieces(tab, dK)], shape, norm, n)
+    def box(tab: _Table, shape: tuple[int, ...], norm: str,
+            *extra: tuple[_Table, np.ndarray]) -> tuple[float, np.ndarray]:  # fmt: skip
+        """sup ||M0^-1 (dF + extra)|| over the q box and the constants' box (dF: what the box adds to F), and per
+        row."""
+        return _abs_sum(grid, Minv, dM0, L1M, B2M, m0, [*extra, *_unit_pieces(tab, dK)], shape, norm, n, rows=True)
 
-    eps_M = box(T["M"], (n, n), "2")  # sup ||M0^-1 dM||
+    eps_M, _ = box(T["M"], (n, n), "2")  # sup ||M0^-1 dM||
     if not eps_M < 1:
         raise ComputationError(f"cannot bound the term M(q)^-1 over the plant set: the constants' box moves "
                                f"M0^-1 M by {eps_M:.4g}, not below 1")  # fmt: skip
     shrink = 1.0 / (1.0 - eps_M)  # ||(I + M0^-1 dM)^-1||: M^-1 = (I + M0^-1 dM)^-1 M0^-1
+    # Per row: row_j((I + X)^-1 Y) = Y_j - row_j(X (I + X)^-1 Y), and ||X (I + X)^-1|| <= eps_M / (1 - eps_M)
+    corr = eps_M * shrink
 
     one = np.ones(1)
     Nt = _combine(Th["M"], wh, T["M"], w0)  # Mh - M0, as one trig polynomial (its terms cancel exactly)
-    d0 = through(*grid.taylor(Nt, one), (n, n), "2")  # D0 = M0^-1 (Mh - M0) = M0^-1 Mh - I
+    d0, d0_rows = through(*grid.taylor(Nt, one), (n, n), "2")  # D0 = M0^-1 (Mh - M0) = M0^-1 Mh - I
     # D = M^-1 Mh - I = (I + M0^-1 dM)^-1 M0^-1 (Mh - M0 - dM): the nominal difference and the box together
-    d = shrink * (min(d0 + eps_M, box(T["M"], (n, n), "2", (Nt, one))) if eps_M > 0 else d0)
-    grav = max(through(*grid.taylor(_combine(Th["G"], r * wh, T["G"], w0), one), (n,), "F")
-               for r in (pset.rho_min, pset.rho_max))  # rho Gh - G0: convex in rho, so its ends  # fmt: skip
-    grav = shrink * (grav + box(T["G"], (n,), "F"))
+    if eps_M > 0:
+        bx, bx_rows = box(T["M"], (n, n), "2", (Nt, one))
+        y, y_rows = min(d0 + eps_M, bx), np.minimum(d0_rows + eps_M, bx_rows)
+    else:
+        y, y_rows = d0, d0_rows
+    d, d_rows = shrink * y, y_rows + corr * y
+    gravs = [through(*grid.taylor(_combine(Th["G"], r * wh, T["G"], w0), one), (n,), "F")
+             for r in (pset.rho_min, pset.rho_max)]  # rho Gh - G0: convex in rho, so its ends  # fmt: skip
+    g_box, g_box_rows = box(T["G"], (n,), "F")
+    g_glob = max(g for g, _ in gravs) + g_box
+    g_rows = np.maximum(*(r for _, r in gravs)) + g_box_rows
+    grav, grav_rows = shrink * g_glob, g_rows + corr * g_glob
     H0, dH0, B2H, L1H = grid.taylor(T["H"], w0)
     Hh, dHh, B2Hh, L1Hh = grid.taylor(Th["H"], wh)
-    eta = shrink * (through(H0, dH0, B2H, L1H, (n * n * n,), "F") + box(T["H"], (n * n * n,), "F"))
-    eta_h = shrink * through(Hh, dHh, B2Hh, L1Hh, (n * n * n,), "F")
+    e_nom, e_nom_rows = through(H0, dH0, B2H, L1H, (n * n * n,), "F")
+    e_box, e_box_rows = box(T["H"], (n * n * n,), "F")
+    eta, eta_rows = shrink * (e_nom + e_box), e_nom_rows + e_box_rows + corr * (e_nom + e_box)
+    eh, eh_rows = through(Hh, dHh, B2Hh, L1Hh, (n * n * n,), "F")
+    eta_h, eta_h_rows = shrink * eh, eh_rows + corr * eh
     m = shrink * m0  # sup ||M^-1|| over the plant set
     r_hi = pset.rho_max
     one_minus = max(abs(1.0 - pset.rho_min), abs(1.0 - pset.rho_max))
@@ -114,6 +130,17 @@ def derive_premises(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) 
     terms = {"lambda_min_M": lam0, "inverse_inertia": m, "D": d, "eta_plant": eta, "eta_controller": eta_h,
              "gravity": grav, "friction": fric, "inertia_box": eps_M,
              "qdd_term": (one_minus + r_hi * d) * region.qdd_max}  # fmt: skip
+    # The same bound joint by joint: |delta_j| <= v_j + c_j (||x1|| + ||x2||) + gamma_j ||u|| (each row's norm of
+    # every term; (1 - rho) qdd_d,j by the per-joint acceleration bound when the region gives one)
+    A_j = (np.minimum(region.qdd_max, np.array(region.qdd_joint_max)) if region.qdd_joint_max is not None
+           else np.full(n, region.qdd_max))  # fmt: skip
+    c_rows = r_hi * eta_h_rows * (2.0 * (V + E) + X2) + eta_rows * (2.0 * V + X2)
+    v_rows = (one_minus * A_j + r_hi * d_rows * region.qdd_max + r_hi * eta_h_rows * (V + E) ** 2 + eta_rows * V**2
+              + grav_rows + fric)  # fmt: skip
+    for j in range(n):
+        terms[f"v_joint_{j + 1}"] = float(min(v_rows[j], v)) * (1.0 + SAFETY)
+        terms[f"c_joint_{j + 1}"] = float(min(c_rows[j], c)) * (1.0 + SAFETY)
+        terms[f"gamma_joint_{j + 1}"] = float(min(r_hi * d_rows[j], gamma)) * (1.0 + SAFETY)
     # The controller's torque, per joint, for the guarantee's check against the actuators' limits:
     # |tau_i| <= sup ||Mh_i,:|| ||qdd_d - u|| + sup ||Hh_i||_F ||qd_hat||^2 + sup |Gh_i| (nominal constants, exactly)
     for name, (tab, shape) in {"Mh_row": (Th["M"], n), "Hh": (Th["H"], n * n), "Gh": (Th["G"], 1)}.items():
@@ -135,7 +162,7 @@ def derive_premises(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) 
 
 
 #: The derivation's method, in the cache key: raise it whenever the bounds' arithmetic changes.
-METHOD = 7
+METHOD = 8
 
 
 def _key(region: Region, pset: PlantSet, nodes: int) -> str:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -151,6 +152,12 @@ class _Grid:
             vals = np.sqrt((Vx**2).sum(axis=-1))
         return float(vals.max()) + self.second(B2)
 
+    def sup_rows(self, F: np.ndarray, dF: np.ndarray, rows: int) -> np.ndarray:
+        """Per row of F's n rows (its entries row-major), the largest Euclidean norm over the linearisation's
+        vertices (no remainder): (rows,)."""
+        Vx = self.vertices(F, dF)
+        return np.sqrt((Vx.reshape(*Vx.shape[:2], rows, -1) ** 2).sum(axis=-1)).max(axis=(0, 1))
+
     def inf_eig(self, F: np.ndarray, dF: np.ndarray, B2: np.ndarray, n: int) -> float:
         """inf over the box of lambda_min(F(q)) of a symmetric matrix field (Weyl on the remainder)."""
         Vx = self.vertices(F, dF).reshape(self.P, -1, n, n)
@@ -194,11 +201,12 @@ def _second_factors(grid: _Grid, L1M: np.ndarray, B2M: np.ndarray, m0: float, L1
 
 def _composite(grid: _Grid, Minv: np.ndarray, dM: np.ndarray, L1M: np.ndarray, B2M: np.ndarray, m0: float,
                W: np.ndarray, dW: np.ndarray, L1W: np.ndarray, B2W: np.ndarray, shape: tuple[int, ...], norm: str,
-               n: int) -> float:  # fmt: skip
+               n: int, rows: bool = False) -> Any:  # fmt: skip
     """sup over the box of ||f||, f = M^-1 W (W: n rows, trailing entries flattened).
 
     With the node values, gradients and the remainder s_a + s_b F of :func:`_through`, the cell bound
-    reads F <= lin + s_a + s_b F, whence F <= (lin + s_a) / (1 - s_b) (s_b < 1/2).
+    reads F <= lin + s_a + s_b F, whence F <= (lin + s_a) / (1 - s_b) (s_b < 1/2). With ``rows``, also the
+    supremum of each row's Euclidean norm (the same remainder bounds every row): (float, (n,) array).
     """
     P = grid.P
     f, df, s_a, s_b = _through(grid, Minv, dM, L1M, B2M, m0, W, dW, L1W, B2W, n)
@@ -207,12 +215,14 @@ def _composite(grid: _Grid, Minv: np.ndarray, dM: np.ndarray, L1M: np.ndarray, B
     lin = grid.sup_norm(f, df, np.zeros((0, 0)), shape, norm)
     lin_F = lin if norm == "F" else grid.sup_norm(f, df, np.zeros((0, 0)), shape, "F")
     F = (lin_F + s_a) / (1.0 - s_b)
+    if rows:
+        return lin + s_a + s_b * F, grid.sup_rows(f, df, n) + s_a + s_b * F
     return lin + s_a + s_b * F
 
 
 def _abs_sum(grid: _Grid, Minv: np.ndarray, dM: np.ndarray, L1M: np.ndarray, B2M: np.ndarray, m0: float,
              pieces: Sequence[tuple[_Table, np.ndarray]], shape: tuple[int, ...], norm: str,
-             n: int) -> float:  # fmt: skip
+             n: int, rows: bool = False) -> Any:  # fmt: skip
     """sup over the q box of || sum_i |M0^-1 F_i(q)| || (entrywise absolute values; F_i = tab_i with weights w_i).
 
     This bounds ||M0^-1 sum_i s_i F_i|| for every |s_i| <= 1: both norms used here (spectral and Frobenius) are
@@ -240,7 +250,7 @@ def _abs_sum(grid: _Grid, Minv: np.ndarray, dM: np.ndarray, L1M: np.ndarray, B2M
         L2, Lv = (l2, lv) if L2 is None else (L2 + l2, Lv + lv)
         L1_sum = L1_sum + L1
     if acc is None:
-        return 0.0
+        return (0.0, np.zeros(n)) if rows else 0.0
     # One remainder for the signed sum W = sum_i s_i F_i (|s_i| <= 1): its derivatives are bounded entry by entry by
     # the sums of the pieces' bounds, and sup ||M0^-1 W||_F by the accumulated node bound (the fixed point F below).
     B2W = np.sqrt((L2**2).sum(axis=0)) if L2.size else np.zeros((0, 0))
@@ -252,6 +262,8 @@ def _abs_sum(grid: _Grid, Minv: np.ndarray, dM: np.ndarray, L1M: np.ndarray, B2M
         vals = np.linalg.norm(acc.reshape(P, *shape), 2, axis=(-2, -1))
     else:
         vals = np.sqrt((acc**2).sum(axis=1))
+    if rows:  # each row of the entrywise bound, with the same remainder (it bounds every row's Frobenius norm)
+        return float(vals.max()) + rem, np.sqrt((acc.reshape(P, n, -1) ** 2).sum(axis=-1)).max(axis=0) + rem
     return float(vals.max()) + rem
 
 
