@@ -87,7 +87,9 @@ def test_the_guarantee_checks_the_torque_against_the_regions_limits():
     reg = cert["premises"]["region"]
     rate = reg["qd_max"] + g["envelope"]["x2"] + g["envelope"]["e2"]
     by_hand = terms["Mh_row_2"] * (reg["qdd_max"] + g["envelope"]["u"]) + terms["Hh_2"] * rate**2 + terms["Gh_2"]
-    assert tau[1] == pytest.approx(by_hand, rel=1e-12)
+    # the path verifies here, so the moving equilibrium's route is carried too: each joint's bound is the smaller
+    assert "shifted" in g and g["torque_envelope_norm"][1] == pytest.approx(by_hand, rel=1e-12)
+    assert tau[1] == pytest.approx(min(by_hand, g["shifted"]["torque"][1]), rel=1e-12)
     # gravity alone: Gh_2 bounds the nominal gravity torque of joint 2 over the box (44 N m at the reach pose)
     assert 30.0 < terms["Gh_2"] < 80.0
 

@@ -30,7 +30,7 @@ P = I_n kron P_k and the extents hold for the joint-space norms).
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -83,15 +83,17 @@ def guarantee_section(*, k: Sequence[float], l: Sequence[float], c: float, v: fl
                       rho_max: float, kind: str, region: Any, path: Sequence[float], path_basis: str,
                       evidence: Mapping[float, LmiEvidence], u_levels: Sequence[float] | None,
                       given: Mapping[str, Any] | None = None, saturated_estimates: bool = False,
-                      torque_terms: Mapping[str, float] | None = None, shift: Mapping[str, float] | None = None,
+                      torque_terms: Mapping[str, float] | None = None,
+                      shift: Mapping[str, float] | Callable[[], Mapping[str, float]] | None = None,
                       rho_steps: int = 1) -> dict[str, Any]:  # fmt: skip
     """The certificate's ``guarantee`` section (module docstring).
 
     LMI evidence missing on the path is solved here, unless ``given`` (the section as read from a
     certificate, for ``verify``): then no solver runs, and its entries' evidence is used only where it
     verifies again in float64. ``shift`` (derived premises with a jerk bound:
-    :func:`~exo_design.design.premises.shifted.shift_bounds`) adds the moving equilibrium's route
-    (:func:`_shifted_route`), for a rho(t) that steps at most ``rho_steps`` times.
+    :func:`~exo_design.design.premises.shifted.shift_bounds`, or a function that gives them, called only when the
+    route can be used) adds the moving equilibrium's route (:func:`_shifted_route`), for a rho(t) that steps at
+    most ``rho_steps`` times.
     """
     from .lmi import check_evidence
 
@@ -156,7 +158,8 @@ def guarantee_section(*, k: Sequence[float], l: Sequence[float], c: float, v: fl
     out: dict[str, Any] = {"path": list(path), "path_basis": path_basis, "premises": kind, "v": v, "gamma": gamma}
     shifted = None
     if shift is not None and kind == "derived" and region is not None and entries and not missing:
-        shifted = _shifted_route(k=k, l=l, path=[en["eps"] for en in entries], shift=shift, rho_min=rho_min,
+        shifted = _shifted_route(k=k, l=l, path=[en["eps"] for en in entries],
+                                 shift=shift() if callable(shift) else shift, rho_min=rho_min,
                                  rho_max=rho_max, rho_steps=rho_steps, region=region, terms=torque_terms,
                                  given=None if given is None else given.get("shifted"))  # fmt: skip
         out["shifted"] = shifted["section"]

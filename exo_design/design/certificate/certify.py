@@ -330,7 +330,8 @@ def _guarantee(des: Design, g: Any, section: Mapping[str, Any], c: float, v: flo
     if des.premises_kind == "derived" and des.region is not None and des.region.qddd_max is not None and terms:
         from ..premises.shifted import shift_cached
 
-        shift = shift_cached(des.region, des.plant_set, terms=terms)
+        def shift() -> Mapping[str, float]:  # only when the route can be used: its bounds take some 30 s cold
+            return shift_cached(des.region, des.plant_set, terms=terms)
     evidence = {float(e["eps"]): LmiEvidence.from_dict(e) for e in section.get("evidence", ())}
     levels = des.saturation[0] if des.saturation is not None else None
     return guarantee_section(k=(g.k1, g.k2), l=(g.l1, g.l2), c=c, v=v, gamma=gamma, rho_min=des.rho_min,
