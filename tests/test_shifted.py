@@ -128,6 +128,7 @@ def test_the_equilibriums_bounds_hold_on_the_models(clinical):
     lo, hi = np.array(region.q_min), np.array(region.q_max)
     V, A, X2, J = region.qd_max, region.qdd_max, region.x2_max, region.qddd_max
     worst = {"S": 0.0, "hop": 0.0, "sigma": 0.0}
+    joint = {key: np.zeros(5) for key in worst}  # per joint: |s_j|, |(Mh^-1 tau_ff0)_j|, |s_j'|
     h = 1e-5
     for _ in range(8):
         plant = _box_plant(pset, rng)
@@ -140,13 +141,17 @@ def test_the_equilibriums_bounds_hold_on_the_models(clinical):
             s, m = _s(plant, ctrl, q, qd, qdd, rho)
             worst["S"] = max(worst["S"], float(np.linalg.norm(s, axis=1).max()))
             worst["hop"] = max(worst["hop"], float(np.linalg.norm(m, axis=1).max()))
+            joint["S"], joint["hop"] = np.maximum(joint["S"], np.abs(s).max(0)), np.maximum(joint["hop"], np.abs(m).max(0))
 
             ends = [_s(plant, ctrl, q + w * t, qd + qdd * t + 0.5 * jerk * t**2, qdd + jerk * t, rho)[0]
                     for t in (h, -h)]  # fmt: skip
             ds = (ends[0] - ends[1]) / (2 * h)
             worst["sigma"] = max(worst["sigma"], float(np.linalg.norm(ds, axis=1).max()))
+            joint["sigma"] = np.maximum(joint["sigma"], np.abs(ds).max(0))
     for key, x in worst.items():
         assert x <= b[key], (key, x, b[key])
+        rows = np.array([b[f"{key}_joint_{j}"] for j in range(1, 6)])
+        assert (joint[key] <= rows).all() and (rows <= b[key] * (1 + 1e-12)).all(), (key, joint[key], rows)
     assert worst["S"] >= b["S"] / 1.6, worst
     assert worst["sigma"] >= b["sigma"] / 8.0, worst
 

@@ -125,9 +125,11 @@ def shift_bounds(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES, set
     inv = (Mhinv, dMh, L1Mh, B2Mh, mh)
     shapes = {"M": ((n, n), "2"), "H": ((n * n * n,), "F"), "G": ((n,), "F")}
 
-    def sup(parts: Sequence[tuple[_Table, np.ndarray]], name: str) -> float:
+    def sup(parts: Sequence[tuple[_Table, np.ndarray]], name: str) -> np.ndarray:
+        """The supremum of the norm and of each row's (n + 1 numbers: the whole first)."""
         shape, norm = shapes[name]
-        return _abs_sum(grid, Mhinv, dMh, L1Mh, B2Mh, mh, list(parts), shape, norm, n)
+        whole, rows = _abs_sum(grid, Mhinv, dMh, L1Mh, B2Mh, mh, list(parts), shape, norm, n, rows=True)
+        return np.concatenate([[whole], rows])
 
     V, A, X2, J = region.qd_max, region.qdd_max, region.x2_max, region.qddd_max
     out: dict[str, float] = {"lambda_min_Mh": lam}
@@ -144,31 +146,41 @@ def shift_bounds(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES, set
     D = {key: _derivative(Y[key], n) for key in ("M", "G")}
     dshape = {"M": ((n * n * n,), "F"), "G": ((n * n,), "F")}
 
-    def dsup(parts: Sequence[tuple[_Table, np.ndarray]], key: str) -> float:
+    def dsup(parts: Sequence[tuple[_Table, np.ndarray]], key: str) -> np.ndarray:
         shape, norm = dshape[key]
-        return _abs_sum(grid, Mhinv, dMh, L1Mh, B2Mh, mh, list(parts), shape, norm, n)
+        whole, rows = _abs_sum(grid, Mhinv, dMh, L1Mh, B2Mh, mh, list(parts), shape, norm, n, rows=True)
+        return np.concatenate([[whole], rows])
 
     box_T = {key: dsup(_unit_pieces(_derivative(T[key], n), dK), key) for key in ("M", "G")}
-    box_T["H"] = sum(_jacobian_sup(grid, inv, tab, wj, n) for tab, wj in _unit_pieces(T["H"], dK))
-    T_Mh = dsup([(_derivative(Th["M"], n), wh)], "M")  # sup ||Mh^-1 [d_k Mh]_k||_F
-    out["T_Mh"] = T_Mh
+    # the velocity tensor's Jacobian: its whole norm bounds every row
+    box_T["H"] = np.full(n + 1, sum(_jacobian_sup(grid, inv, tab, wj, n) for tab, wj in _unit_pieces(T["H"], dK)))
+    T_Mh = dsup([(_derivative(Th["M"], n), wh)], "M")  # sup ||Mh^-1 [d_k Mh]_k||_F, and per row
+    out["T_Mh"] = float(T_Mh[0])
     # hop: sup ||Mh^-1 tau_ff0|| over the box (the plant's part alone: weights (1, 0))
-    out["hop"] = sum((sup([(Y[key], np.array([1.0, 0.0]))], key) + box_N[key]) * weight[key] for key in keys)
+    hop_rows = sum((sup([(Y[key], np.array([1.0, 0.0]))], key) + box_N[key]) * weight[key] for key in keys)
+    out["hop"] = float(hop_rows[0])
     ends = []
     for rho in (pset.rho_min, pset.rho_max):
         part: dict[str, float] = {}
         wy = np.array([1.0 / rho, -1.0])
         for key in keys:
             part[f"N_{key}"] = sup([(Y[key], wy)], key) + box_N[key] / rho
-            node = (_jacobian_sup(grid, inv, Y[key], wy, n) if key == "H" else dsup([(D[key], wy)], key))
+            node = (np.full(n + 1, _jacobian_sup(grid, inv, Y[key], wy, n)) if key == "H"
+                    else dsup([(D[key], wy)], key))  # fmt: skip
             part[f"T_{key}"] = node + box_T[key] / rho
         part["S"] = sum(part[f"N_{key}"] * weight[key] for key in keys)
-        # s' = Mh^-1 (Y' - Mh' s): Y' = sum_k d_k Y qd_k + Y_M qddd_d + 2 Y_H(qd_d, qdd_d), ||qd|| <= V + X2
-        part["sigma"] = ((part["T_M"] * A + part["T_H"] * V**2 + part["T_G"] + T_Mh * part["S"]) * (V + X2)
+        # s' = Mh^-1 (Y' - Mh' s): Y' = sum_k d_k Y qd_k + Y_M qddd_d + 2 Y_H(qd_d, qdd_d), ||qd|| <= V + X2 (row
+        # by row, with ||s|| <= S whole)
+        part["sigma"] = ((part["T_M"] * A + part["T_H"] * V**2 + part["T_G"] + T_Mh * part["S"][0]) * (V + X2)
                          + part["N_M"] * J + 2.0 * part["N_H"] * V * A)  # fmt: skip
         ends.append(part)
-    out.update(max(ends, key=lambda p: p["sigma"]))  # the parts at the end of rho whose rate is the larger
-    out["S"] = max(p["S"] for p in ends)
+    worse = max(ends, key=lambda p: p["sigma"][0])  # the parts at the end of rho whose rate is the larger
+    out.update({k: float(x[0]) for k, x in worse.items()})
+    S_all, sig_all = np.maximum(ends[0]["S"], ends[1]["S"]), np.maximum(ends[0]["sigma"], ends[1]["sigma"])
+    out["S"], out["sigma"] = float(S_all[0]), float(sig_all[0])
+    for j in range(n):  # per joint: sup |s_j|, sup |s_j'| and the hop's row
+        out[f"S_joint_{j + 1}"], out[f"sigma_joint_{j + 1}"] = float(S_all[1 + j]), float(sig_all[1 + j])
+        out[f"hop_joint_{j + 1}"] = float(hop_rows[1 + j])
     if terms is not None:
         E, r_hi = region.e2_max, pset.rho_max
         eta, eta_h = terms["eta_plant"], terms["eta_controller"]
