@@ -53,7 +53,7 @@ from typing import Any
 import numpy as np
 
 from .problem import B_DELTA, R_GRID, S_GRID, STRICTNESS, _definite, closed_loop, command_row
-from .tight import ALPHA_POINTS, REFINE, SLACK, TAU_GRID
+from .tight import SLACK, TAU_GRID, scan_alpha
 
 __all__ = ["zeta", "ShiftedEvidence", "check_shifted", "solve_shifted", "deviation_extents"]
 
@@ -284,23 +284,7 @@ def solve_shifted(k: Sequence[float], l: Sequence[float], *, c_x: float, c_e: fl
         tried[a] = ev
         return math.sqrt(ell * float(np.linalg.inv(P)[0, 0]))
 
-    coarse = [float(x) for x in np.geomspace(1e-3 * slow, 2.0 * slow, ALPHA_POINTS)]
-    vals = [at(x) for x in coarse]
-    i = int(np.argmin(vals))
-    if math.isfinite(vals[i]):
-        lo, hi = math.log(coarse[max(i - 1, 0)]), math.log(coarse[min(i + 1, len(coarse) - 1)])
-        g = (math.sqrt(5.0) - 1.0) / 2.0
-        x1, x2 = hi - g * (hi - lo), lo + g * (hi - lo)
-        f1, f2 = at(math.exp(x1)), at(math.exp(x2))
-        for _ in range(REFINE - 2):
-            if f1 <= f2:
-                hi, x2, f2 = x2, x1, f1
-                x1 = hi - g * (hi - lo)
-                f1 = at(math.exp(x1))
-            else:
-                lo, x1, f1 = x1, x2, f2
-                x2 = lo + g * (hi - lo)
-                f2 = at(math.exp(x2))
+    scan_alpha(at, slow)
     found = [ev for ev in tried.values() if ev is not None]
     best = min(found, key=lambda ev: ev.ell * float(np.linalg.inv(ev.P)[0, 0])) if found else None
     return best, failures

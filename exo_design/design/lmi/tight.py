@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cache
 from typing import Any
@@ -274,25 +274,33 @@ def solve_tight(k: Sequence[float], l: Sequence[float], *, c: float, gamma: floa
         return ev.extents()[0]
 
     # a coarse geometric scan of alpha~, then golden-section steps in log alpha~ around its best point
+    scan_alpha(at, slow)
+    found = [ev for ev in tried.values() if ev is not None]
+    return (min(found, key=lambda ev: ev.extents()[0]) if found else None), failures
+
+
+def scan_alpha(at: Callable[[float], float], slow: float) -> None:
+    """Minimise ``at(alpha~)`` (inf where infeasible): a geometric scan of :data:`ALPHA_POINTS` points over
+    (1e-3, 2) times ``slow`` (the loop's slowest rate in the normalised time), then golden-section steps in
+    log alpha~ around its best point (:data:`REFINE` evaluations in all). ``at`` keeps what it finds."""
     coarse = [float(x) for x in np.geomspace(1e-3 * slow, 2.0 * slow, ALPHA_POINTS)]
     vals = [at(x) for x in coarse]
     i = int(np.argmin(vals))
-    if math.isfinite(vals[i]):
-        lo, hi = math.log(coarse[max(i - 1, 0)]), math.log(coarse[min(i + 1, len(coarse) - 1)])
-        g = (math.sqrt(5.0) - 1.0) / 2.0
-        x1, x2 = hi - g * (hi - lo), lo + g * (hi - lo)
-        f1, f2 = at(math.exp(x1)), at(math.exp(x2))
-        for _ in range(REFINE - 2):
-            if f1 <= f2:
-                hi, x2, f2 = x2, x1, f1
-                x1 = hi - g * (hi - lo)
-                f1 = at(math.exp(x1))
-            else:
-                lo, x1, f1 = x1, x2, f2
-                x2 = lo + g * (hi - lo)
-                f2 = at(math.exp(x2))
-    found = [ev for ev in tried.values() if ev is not None]
-    return (min(found, key=lambda ev: ev.extents()[0]) if found else None), failures
+    if not math.isfinite(vals[i]):
+        return
+    lo, hi = math.log(coarse[max(i - 1, 0)]), math.log(coarse[min(i + 1, len(coarse) - 1)])
+    g = (math.sqrt(5.0) - 1.0) / 2.0
+    x1, x2 = hi - g * (hi - lo), lo + g * (hi - lo)
+    f1, f2 = at(math.exp(x1)), at(math.exp(x2))
+    for _ in range(REFINE - 2):
+        if f1 <= f2:
+            hi, x2, f2 = x2, x1, f1
+            x1 = hi - g * (hi - lo)
+            f1 = at(math.exp(x1))
+        else:
+            lo, x1, f1 = x1, x2, f2
+            x2 = lo + g * (hi - lo)
+            f2 = at(math.exp(x2))
 
 
 def verify_tight(ev: TightEvidence, *, k: Sequence[float], l: Sequence[float], c: float, gamma: float, v: float,
