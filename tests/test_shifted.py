@@ -349,3 +349,8 @@ def test_verify_rechecks_the_routes_evidence_and_refuses_a_tampered_one(fast_cer
     p.write_text(json.dumps(bad))
     r = _cli("verify", str(p))
     assert r.returncode == 1 and "guarantee" in r.stdout, r.stdout + r.stderr
+    gone = copy.deepcopy(doc)  # without its evidence verify runs no solver: the route is missing, and it says so
+    del gone["guarantee"]["shifted"]
+    p.write_text(json.dumps(gone))
+    r = _cli("verify", str(p))
+    assert r.returncode == 1 and "guarantee" in r.stdout, r.stdout + r.stderr

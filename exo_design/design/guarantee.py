@@ -161,7 +161,7 @@ def guarantee_section(*, k: Sequence[float], l: Sequence[float], c: float, v: fl
         shifted = _shifted_route(k=k, l=l, path=[en["eps"] for en in entries],
                                  shift=shift() if callable(shift) else shift, rho_min=rho_min,
                                  rho_max=rho_max, rho_steps=rho_steps, region=region, terms=torque_terms,
-                                 given=None if given is None else given.get("shifted"))  # fmt: skip
+                                 given=None if given is None else (given.get("shifted") or {}))  # fmt: skip
         out["shifted"] = shifted["section"]
         if shifted["entries"] is not None:
             for en, sh in zip(entries, shifted["entries"], strict=True):
