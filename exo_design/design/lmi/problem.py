@@ -336,6 +336,21 @@ def _solve_gamma(k: Sequence[float], l: Sequence[float], c: float, rho_min: floa
                      s_split=sp_)
 
 
+def solve_quietly(prob: Any, solver: str = "CLARABEL", **opts: Any) -> str | None:
+    """Solve a cvxpy problem with the libraries' warnings kept off the terminal; the name of the error it raised
+    (a solver failure, a value or arithmetic error), or None. Its answer is never trusted here: the callers check
+    what it returns in float64."""
+    import cvxpy as cp
+
+    try:
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore")
+            prob.solve(solver=solver, **opts)
+    except (cp.error.SolverError, ValueError, ArithmeticError) as exc:
+        return type(exc).__name__
+    return None
+
+
 def _attempts(setup: Any, lam_scale: float, *, k: Sequence[float], l: Sequence[float], c: float, rho_min: float,
               rho_max: float, eps: float, t: np.ndarray, gamma: float = 0.0,
               s_split: np.ndarray | None = None) -> LmiAttempt:  # fmt: skip
@@ -345,17 +360,12 @@ def _attempts(setup: Any, lam_scale: float, *, k: Sequence[float], l: Sequence[f
     times the multipliers) is the evidence, and every failure is recorded. A solver that reports no strictly
     feasible point (an optimal margin s <= 0) ends the attempt: a negative answer can only withhold a
     certificate, never make one."""
-    import cvxpy as cp
-
     failures: list[str] = []
     for form, solver, opts in ((0, "CLARABEL", {}), (1, "CLARABEL", {}), (0, "SCS", {"max_iters": SCS_MAX_ITERS})):
         prob, Q, mult, s = setup(form)
-        try:
-            with warnings.catch_warnings(), np.errstate(all="ignore"):
-                warnings.simplefilter("ignore")
-                prob.solve(solver=solver, **opts)
-        except (cp.error.SolverError, ValueError, ArithmeticError) as exc:
-            failures.append(f"{solver} (form {form}): {type(exc).__name__}")
+        err = solve_quietly(prob, solver, **opts)
+        if err is not None:
+            failures.append(f"{solver} (form {form}): {err}")
             continue
         if Q.value is None or mult.value is None or s.value is None:
             failures.append(f"{solver} (form {form}): {prob.status}")

@@ -44,7 +44,6 @@ scanned as in :mod:`.tight`. Nothing the solver says is trusted: the block is ch
 from __future__ import annotations
 
 import math
-import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from functools import cache
@@ -52,7 +51,7 @@ from typing import Any
 
 import numpy as np
 
-from .problem import B_DELTA, R_GRID, S_GRID, STRICTNESS, _definite, closed_loop, command_row
+from .problem import B_DELTA, R_GRID, S_GRID, STRICTNESS, _definite, closed_loop, command_row, solve_quietly
 from .tight import SLACK, TAU_GRID, scan_alpha
 
 __all__ = ["zeta", "ShiftedEvidence", "check_shifted", "solve_shifted", "deviation_extents"]
@@ -223,7 +222,6 @@ def solve_shifted(k: Sequence[float], l: Sequence[float], *, c_x: float, c_e: fl
 
     ``v_r`` should already hold the e2 equilibrium's share c_e |zeta_4| S (module docstring).
     """
-    import cvxpy as cp
 
     failures: list[str] = []
     nrm = eps**2 * v_r + eps**3 * sigma
@@ -258,12 +256,9 @@ def solve_shifted(k: Sequence[float], l: Sequence[float], *, c_x: float, c_e: fl
     def at(a: float) -> float:
         alpha.value = a
         tried[a] = None
-        try:
-            with warnings.catch_warnings(), np.errstate(all="ignore"):
-                warnings.simplefilter("ignore")
-                prob.solve(solver="CLARABEL")
-        except (cp.error.SolverError, ValueError, ArithmeticError) as exc:
-            failures.append(f"alpha~ = {a:.3g}: {type(exc).__name__}")
+        err = solve_quietly(prob)
+        if err is not None:
+            failures.append(f"alpha~ = {a:.3g}: {err}")
             return math.inf
         if Q.value is None or lam.value is None or mu.value is None or prob.status not in ("optimal",
                                                                                           "optimal_inaccurate"):

@@ -36,7 +36,6 @@ block is checked in float64 by :func:`~exo_design.design.lmi.problem._definite`,
 from __future__ import annotations
 
 import math
-import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cache
@@ -44,7 +43,7 @@ from typing import Any
 
 import numpy as np
 
-from .problem import B_DELTA, R_GRID, S_GRID, STRICTNESS, _definite, _s_procedure, closed_loop
+from .problem import B_DELTA, R_GRID, S_GRID, STRICTNESS, _definite, _s_procedure, closed_loop, solve_quietly
 
 #: The splits tau_j of (a + v)^2 <= (1 + tau) a^2 + (1 + 1/tau) v^2 (each paired with every t and s of the grids).
 TAU_GRID: tuple[float, ...] = (0.03, 0.3, 3.0)
@@ -209,7 +208,6 @@ def solve_tight(k: Sequence[float], l: Sequence[float], *, c: float, gamma: floa
     alpha of the scan gives evidence that verifies (v <= 0 has no such set: the decay LMI's stability is the
     claim then).
     """
-    import cvxpy as cp
 
     failures: list[str] = []
     if not (v > 0 and math.isfinite(v) and eps > 0):
@@ -250,12 +248,9 @@ def solve_tight(k: Sequence[float], l: Sequence[float], *, c: float, gamma: floa
         """The verified x1 extent at alpha~ = a (inf: infeasible or not verified); the evidence kept in ``tried``."""
         alpha.value = a
         tried[a] = None
-        try:
-            with warnings.catch_warnings(), np.errstate(all="ignore"):
-                warnings.simplefilter("ignore")
-                prob.solve(solver="CLARABEL")
-        except (cp.error.SolverError, ValueError, ArithmeticError) as exc:
-            failures.append(f"alpha~ = {a:.3g}: {type(exc).__name__}")
+        err = solve_quietly(prob)
+        if err is not None:
+            failures.append(f"alpha~ = {a:.3g}: {err}")
             return math.inf
         if Q.value is None or lam.value is None or prob.status not in ("optimal", "optimal_inaccurate"):
             return math.inf  # infeasible at this alpha: an answer, not a failure
