@@ -157,9 +157,16 @@ def guarantee_section(*, k: Sequence[float], l: Sequence[float], c: float, v: fl
         entries.append(entry)
     out: dict[str, Any] = {"path": list(path), "path_basis": path_basis, "premises": kind, "v": v, "gamma": gamma}
     shifted = None
+    memo: list[Mapping[str, float]] = []
+
+    def shift_values() -> Mapping[str, float]:
+        if not memo:
+            memo.append(shift() if callable(shift) else shift)  # type: ignore[misc]
+        return memo[0]
+
     if shift is not None and kind == "derived" and region is not None and entries and not missing:
         shifted = _shifted_route(k=k, l=l, path=[en["eps"] for en in entries],
-                                 shift=shift() if callable(shift) else shift, rho_min=rho_min,
+                                 shift=shift_values(), rho_min=rho_min,
                                  rho_max=rho_max, rho_steps=rho_steps, region=region, terms=torque_terms,
                                  given=None if given is None else (given.get("shifted") or {}))  # fmt: skip
         out["shifted"] = shifted["section"]
@@ -213,6 +220,20 @@ def guarantee_section(*, k: Sequence[float], l: Sequence[float], c: float, v: fl
         out["envelope_shifted"] = dict(se)
         env = {"x1": min(env["x1"], se["x1"]), "x2": min(env["x2"], se["x2"]), "e2": min(env["e2"], se["e2"]),
                "u": min(env["u"], se["u"])}  # fmt: skip
+    sat = None
+    if (u_levels is not None and env["u"] > min(u_levels) and shift is not None and not saturated_estimates
+            and len(u_levels) == len(region.q_min)):  # fmt: skip
+        # the linear loop's sets reach the clip: the clipped loop is the one to prove
+        sat = _saturated_route(k=k, l=l, path=eps_path, shift=shift_values(), u_levels=u_levels, rho_min=rho_min,
+                               rho_max=rho_max, rho_steps=rho_steps, region=region, terms=torque_terms,
+                               given=None if given is None else (given.get("saturated") or {}))  # fmt: skip
+        out["saturated"] = sat["section"]
+        if sat["envelope"] is not None:
+            out["envelope_linear"] = dict(env)
+            env = {key: sat["envelope"][key] for key in ("x1", "x2", "e2", "u")}  # the only route for this loop
+            out["x1_bound"] = sat["x1"]
+            reasons[0] = (f"||x1|| ends below {sat['x1']:.4g} rad whichever eps of the path the law settles at "
+                          f"({path_basis}; the clipped loop's route)")  # fmt: skip
     ok = {"x1": env["x1"] <= region.x1_max, "x2": env["x2"] <= region.x2_max, "e2": env["e2"] <= region.e2_max}
     limit = {"x1": region.x1_max, "x2": region.x2_max, "e2": region.e2_max}
     units = {"x1": "rad", "x2": "rad/s", "e2": "rad/s"}
@@ -220,14 +241,22 @@ def guarantee_section(*, k: Sequence[float], l: Sequence[float], c: float, v: fl
         word = "inside" if good else "outside"
         reasons.append(f"the guaranteed set reaches ||{key if key != 'e2' else 'x2 - x2_hat'}|| = {env[key]:.4g} "
                        f"{units[key]}, {word} the region's {limit[key]:g}")  # fmt: skip
-    if u_levels is not None:
+    if sat is not None and sat["envelope"] is not None:
+        ok["u"] = True
+        reasons.extend(sat["reasons"][:1])
+    elif u_levels is not None:
         ok["u"] = env["u"] <= min(u_levels)
         verdict = "never saturated" if ok["u"] else "it may saturate (the LMI is for the linear loop)"
         reasons.append(f"the command reaches ||u|| = {env['u']:.4g} rad/s^2 against the design's saturation level "
                        f"{min(u_levels):g}: {verdict}")  # fmt: skip
+        if sat is not None:
+            reasons.extend(sat["reasons"])
     if region.torque_max is not None and torque_terms is not None:
         tau = torque_envelope(torque_terms, env, region)
-        if shifted is not None and shifted["torque"] is not None:
+        if sat is not None and sat["torque"] is not None:
+            out["torque_envelope_norm"] = tau
+            tau = [min(a, b) for a, b in zip(tau, sat["torque"], strict=True)]
+        elif shifted is not None and shifted["torque"] is not None:
             out["torque_envelope_norm"] = tau
             tau = [min(a, b) for a, b in zip(tau, shifted["torque"], strict=True)]
         ok["torque"] = all(t <= lim for t, lim in zip(tau, region.torque_max, strict=True))
@@ -400,25 +429,9 @@ def _shifted_route(*, k: Sequence[float], l: Sequence[float], path: Sequence[flo
         return {"section": section, "entries": None, "envelope": None, "torque": None, "reasons": [why]}
     init = np.array([region.initial_x1, region.initial_x2, 0.0, region.initial_e2])
     step = (1.0 / rho_min - 1.0 / rho_max) * hop
-    root_B = math.sqrt(chain_start(evs[0].P, init)) + math.sqrt(float(zeta(k, l, path[0]) @ evs[0].P
-                                                                    @ zeta(k, l, path[0]))) * S  # fmt: skip
-    env = {"x1": 0.0, "x2": 0.0, "e2": 0.0, "x2_hat": 0.0, "u_dev": 0.0}
-    levels = []
-    for i, ev in enumerate(evs):
-        z = zeta(k, l, ev.eps)
-        kick = rho_steps * math.sqrt(float(z @ ev.P @ z)) * step
-        L = (math.sqrt(max(root_B**2, ev.ell)) + kick) ** 2
-        levels.append(L)
-        x = deviation_extents(ev, k, l, S, level=L)
-        for key in env:
-            env[key] = max(env[key], x[key])
-        if i + 1 < len(evs):
-            nxt = evs[i + 1]
-            w, U = np.linalg.eigh(ev.P)
-            Ph = U @ np.diag(w**-0.5) @ U.T
-            J = float(np.linalg.eigvalsh(Ph @ nxt.P @ Ph)[-1])
-            dz = z - zeta(k, l, nxt.eps)
-            root_B = math.sqrt(J * L) + math.sqrt(max(float(dz @ nxt.P @ dz), 0.0)) * S
+    levels, env = _equilibrium_chain([ev.P for ev in evs], [ev.ell for ev in evs], [ev.eps for ev in evs], k, l,
+                                     S, init, rho_steps * step,
+                                     lambda i, L: deviation_extents(evs[i], k, l, S, level=L))  # fmt: skip
     for en, L in zip(entries, levels, strict=True):
         en["level_reached"] = L
     envelope = {"x1": env["x1"], "x2": env["x2"], "e2": env["e2"], "u": env["u_dev"] + S, "u_dev": env["u_dev"],
@@ -438,3 +451,140 @@ def _shifted_route(*, k: Sequence[float], l: Sequence[float], path: Sequence[flo
                        f"most {', '.join(f'{t:.3g}' for t in torque)} N m")  # fmt: skip
     section["reasons"] = reasons
     return {"section": section, "entries": entries, "envelope": envelope, "torque": torque, "reasons": reasons}
+
+
+def _equilibrium_chain(Ps: Sequence[np.ndarray], ells: Sequence[float], path: Sequence[float], k: Sequence[float],
+                       l: Sequence[float], S: float, init: np.ndarray, kick_s: float,
+                       extents: Callable[[int, float], Mapping[str, float]]) -> tuple[list[float], dict[str, float]]:  # fmt: skip
+    """The levels L_k reached along the path by the deviation about the moving equilibrium, and the envelope of the
+    sets {V_k <= L_k} (``extents(k, L)``; keys x1, x2, e2, x2_hat, u_dev, maxima over the path).
+
+    The start: sqrt(B_0) <= sqrt(max of V_0 over the initial set) + sqrt(zeta_0^T P_0 zeta_0) S; on the interval of
+    eps_k, V_k <= max(B_k, ell_k), and each step of rho (``kick_s``: the steps' total move of s) adds
+    sqrt(zeta^T P zeta) kick_s to sqrt(V); the switch: sqrt(B_{k+1}) <= sqrt(J_k L_k) + sqrt(dz^T P_{k+1} dz) S.
+    """
+    from .lmi.shifted import zeta
+
+    z0 = zeta(k, l, path[0])
+    root_B = math.sqrt(chain_start(Ps[0], init)) + math.sqrt(max(float(z0 @ Ps[0] @ z0), 0.0)) * S
+    env = {"x1": 0.0, "x2": 0.0, "e2": 0.0, "x2_hat": 0.0, "u_dev": 0.0}
+    levels: list[float] = []
+    for i, (P, ell) in enumerate(zip(Ps, ells, strict=True)):
+        z = zeta(k, l, path[i])
+        kick = math.sqrt(max(float(z @ P @ z), 0.0)) * kick_s
+        L = (math.sqrt(max(root_B**2, ell)) + kick) ** 2
+        levels.append(L)
+        x = extents(i, L)
+        for key in env:
+            env[key] = max(env[key], x[key])
+        if i + 1 < len(Ps):
+            w, U = np.linalg.eigh(P)
+            Ph = U @ np.diag(w**-0.5) @ U.T
+            J = float(np.linalg.eigvalsh(Ph @ Ps[i + 1] @ Ph)[-1])
+            dz = z - zeta(k, l, path[i + 1])
+            root_B = math.sqrt(J * L) + math.sqrt(max(float(dz @ Ps[i + 1] @ dz), 0.0)) * S
+    return levels, env
+
+
+def _saturated_route(*, k: Sequence[float], l: Sequence[float], path: Sequence[float], shift: Mapping[str, float],
+                     u_levels: Sequence[float], rho_min: float, rho_max: float, rho_steps: int, region: Any,
+                     terms: Mapping[str, float] | None, given: Mapping[str, Any] | None) -> dict[str, Any]:  # fmt: skip
+    """The clipped loop's route (:mod:`exo_design.design.lmi.saturated`) along the path.
+
+    Per eps_k a region {V_k <= c_k} of the clipped loop (the generalised sector condition on the slab of the joints'
+    smallest level above the equilibrium's command, U' = min_j (U_j - sup |s_j|)); the chain of
+    :func:`_equilibrium_chain` from the initial set must stay inside every c_k (the state then never leaves the slab
+    where the sector condition holds), and ends in {V_k <= ell_k}. The clipped command obeys |u_sat + s| <= |u~|
+    (the clip is a projection onto an interval that holds -s) and <= U_j + sup |s_j| per joint, so joint i's
+    computed torque is at most holding_i / rho_min + sup ||Mh_i,:|| min(u~'s extent, ||U + S_joint||) + the
+    estimated rates' Coriolis term. ``given`` (a certificate's ``saturated`` section): its evidence is re-checked in
+    float64, no solver runs.
+    """
+    from .lmi.saturated import SaturatedEvidence, check_saturated, saturated_extents, solve_saturated
+    from .lmi.shifted import zeta
+
+    n = len(u_levels)
+    S = shift["S"]
+    S_j = [shift.get(f"S_joint_{j + 1}", S) for j in range(n)]
+    room = [u - sj for u, sj in zip(u_levels, S_j, strict=True)]
+    u_prime = min(room)
+    section: dict[str, Any] = {"u_levels": list(u_levels), "S_joint": S_j, "u_level": u_prime, "entries": []}
+    fail = {"section": section, "envelope": None, "torque": None, "x1": None}
+    if not u_prime > 0:
+        j = int(np.argmin(room))
+        why = (f"the clipped loop cannot hold the equilibrium: joint {j + 1}'s level {u_levels[j]:g} rad/s^2 is below "
+               f"its equilibrium's command sup |s_{j + 1}| = {S_j[j]:.4g} rad/s^2 (the fault set's worst)")  # fmt: skip
+        section["reasons"] = [why]
+        return {**fail, "reasons": [why]}
+    base = {"c_x": shift["c_x"], "c_e": shift["c_e"], "gamma": shift["gamma"], "sigma": shift["sigma"],
+            "rho_min": rho_min, "rho_max": rho_max}  # fmt: skip
+    init = [region.initial_x1, region.initial_x2, 0.0, region.initial_e2]
+    given_ev: dict[float, SaturatedEvidence] = {}
+    for en in (given or {}).get("entries", ()) if isinstance(given, Mapping) else ():
+        try:
+            ev = SaturatedEvidence.from_dict(en["evidence"])
+        except (KeyError, TypeError, ValueError):
+            continue
+        given_ev.setdefault(ev.eps, ev)
+    evs: list[SaturatedEvidence] = []
+    missing: list[float] = []
+    step = (1.0 / rho_min - 1.0 / rho_max) * shift["hop"]
+    for e in path:
+        z = zeta(k, l, e)
+        prem = {**base, "v_r": shift["v_r"] + shift["c_e"] * abs(float(z[3])) * S}
+        if given is None:
+            ev, _ = solve_saturated(k, l, eps=e, S=S, u_level=u_prime, init=init, x1_max=region.x1_max,
+                                    x2_max=region.x2_max, e2_max=region.e2_max, s_moves=rho_steps * step,
+                                    **prem)  # fmt: skip
+        else:
+            ev = next((x for eps, x in given_ev.items() if math.isclose(eps, e, rel_tol=1e-12)), None)
+        ok = False
+        if ev is not None:
+            ok, ell, margin, _ = check_saturated(ev.P, ev.alpha, ev.T, ev.g, ev.t, ev.s, ev.tau, ev.lam, ev.mu,
+                                                 ev.level, k=k, l=l, eps=e, u_level=u_prime, **prem)  # fmt: skip
+            if ok:
+                ev = SaturatedEvidence(eps=e, P=0.5 * (ev.P + ev.P.T), alpha=ev.alpha, T=ev.T, g=ev.g, t=ev.t,
+                                       s=ev.s, tau=ev.tau, lam=ev.lam, mu=ev.mu, level=ev.level, ell=ell,
+                                       margin=margin)  # fmt: skip
+        if not ok or ev is None:
+            missing.append(e)
+            continue
+        evs.append(ev)
+        section["entries"].append({"eps": e, "ultimate": saturated_extents(ev, k, l, S, level=ev.ell),
+                                   "set": saturated_extents(ev, k, l, S), "evidence": ev.to_dict()})  # fmt: skip
+    if missing:
+        why = (f"the clipped loop has no verified region at eps = {', '.join(f'{e:.4g}' for e in missing)} (the "
+               "generalised sector condition with a quadratic function)")  # fmt: skip
+        section["reasons"] = [why]
+        return {**fail, "reasons": [why]}
+    levels, env = _equilibrium_chain([ev.P for ev in evs], [ev.ell for ev in evs], [ev.eps for ev in evs], k, l, S,
+                                     np.array(init), rho_steps * step,
+                                     lambda i, L: saturated_extents(evs[i], k, l, S, level=L))  # fmt: skip
+    for en, L in zip(section["entries"], levels, strict=True):
+        en["level_reached"] = L
+    out_of = [ev.eps for ev, L in zip(evs, levels, strict=True) if not L <= ev.level]
+    if out_of:
+        i = next(i for i, ev in enumerate(evs) if ev.eps == out_of[0])
+        why = (f"the clipped loop's chain leaves its region at eps = {out_of[0]:.4g} (V reaches {levels[i]:.4g} of "
+               f"the level {evs[i].level:.4g} where the sector condition holds)")  # fmt: skip
+        section["reasons"] = [why]
+        return {**fail, "reasons": [why]}
+    x1 = max(en["ultimate"]["x1"] for en in section["entries"])
+    u_cap = float(np.linalg.norm(np.add(u_levels, S_j)))
+    u_all = min(min(env["u_dev"], u_cap) + S, float(np.linalg.norm(u_levels)))  # ||u_sat|| <= ||u_sat + s|| + S
+    envelope = {"x1": env["x1"], "x2": env["x2"], "e2": env["e2"], "u": u_all,
+                "u_dev": env["u_dev"], "x2_hat": env["x2_hat"]}  # fmt: skip
+    section.update(envelope=envelope, x1=x1)
+    reasons = [f"the clipped loop is the one proved (the generalised sector condition, the joints' smallest level "
+               f"{u_prime:.4g} rad/s^2 above the equilibrium's command): ||x1|| ends below {x1:.4g} rad"]  # fmt: skip
+    torque = None
+    if region.torque_max is not None and terms is not None:
+        r = env["x2_hat"]
+        dev = min(env["u_dev"], u_cap)
+        torque = [terms[f"holding_{i}"] / rho_min + terms[f"Mh_row_{i}"] * dev
+                  + terms[f"Hh_{i}"] * r * (2.0 * region.qd_max + r) for i in range(1, n + 1)]  # fmt: skip
+        section["torque"] = torque
+        reasons.append("joint by joint, the clipped command's torque is at most "
+                       f"{', '.join(f'{t:.3g}' for t in torque)} N m")  # fmt: skip
+    section["reasons"] = reasons
+    return {"section": section, "envelope": envelope, "torque": torque, "x1": x1, "reasons": reasons}

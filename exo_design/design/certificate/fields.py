@@ -12,8 +12,9 @@ from typing import Any
 from ...config import describe
 from ...errors import ConfigError
 
-SCHEMA = "exo_design.certificate/7"  # 2: provenance, verdicts confirmed; 3: LMI; 4: sampled check; 5: premises;
-#                                     6: feasibility, the safe set; 7: the moving equilibrium's route
+SCHEMA = "exo_design.certificate/8"  # 2: provenance, verdicts confirmed; 3: LMI; 4: sampled check; 5: premises;
+#                                     6: feasibility, the safe set; 7: the moving equilibrium's route; 8: the clipped
+#                                     loop's route
 _PROOF_NAMES = {"lmi": "LMI", "lemma1": "Lemma 1"}
 VERIFY_RTOL = 1e-9  # relative tolerance of verify on every number (machine-to-machine rounding)
 LYAPUNOV_RTOL = 1e-10  # |A^T P + P A + I| relative to 1 + 2 ||A|| ||P||: beyond it P is not trusted
@@ -132,6 +133,10 @@ FIELDS: dict[str, dict[str, tuple[str, str]]] = {
         "shifted?": ("object", "the moving equilibrium's route: S, hop, sigma, rho_steps, entries (per eps: the "
                                "deviation's ellipsoid, x1, level_reached), envelope, torque (N m per joint), reasons"),
         "envelope_shifted?": ("object", "the moving equilibrium's envelope"),
+        "saturated?": ("object", "the clipped loop's route (the generalised sector condition): u_levels, S_joint, "
+                                 "u_level (U'), entries (per eps: the region's evidence, its set and ultimate "
+                                 "extents, level_reached), envelope, x1, torque (N m per joint), reasons"),
+        "envelope_linear?": ("object", "the linear routes' envelope, when the clipped loop's route replaces it"),
         "torque_envelope_norm?": (_A, "the torque envelope of the norm-bounded routes alone (N m per joint)"),
     },
     "feasibility": {

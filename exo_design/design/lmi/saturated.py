@@ -1,0 +1,434 @@
+"""The saturated loop: a region of attraction of the moving equilibrium by the generalised sector condition.
+
+The design's command saturation ``[controller] saturation = {u = [U_1, ..., U_n]}`` clips u per joint before the
+computed torque, and the observer reads the clipped command: u_sat = sat(u) = u - psi(u), psi the dead zone. About
+the moving equilibrium of :mod:`.shifted` (xi~ = xi - zeta kron s, u~ = u + s, u* = -s) the loop of one joint is
+
+    xi~' = A_cl(rho) xi~ - B_u(rho) psi + b d1 - zeta d2,     B_u(rho) = (0, rho, 0, rho - 1),
+
+    d1 = (delta - delta_0) + rho (Gamma - I)(u~ - psi),   |d1| <= c_x ||x2|| + c_e ||e2|| + gamma ||u~ - psi|| + v_r,
+
+(A_cl = A_bar + B_u kappa^T, the plant and the observer both receive u_sat = u~ - s - psi, and u_sat + s = u~ - psi
+carries the gain error), with d2 = s' as in :mod:`.shifted`.
+
+The generalised sector condition (Tarbouriech, Garcia, Gomes da Silva and Queinnec 2011, Lemma 1.6; Gomes da Silva
+and Tarbouriech 2005), shifted to the equilibrium: with U'_j = U_j - sup |s_j| > 0 (the per-joint premise of
+:mod:`exo_design.design.premises.shifted`), for every w with |u~_j - w| <= U'_j,
+
+    psi_j (psi_j - w) <= 0.
+
+(If psi_j > 0 then u_j > U_j, psi_j = u~_j - s_j - U_j <= u~_j - U'_j <= w: so psi_j - w <= 0; the other side by
+symmetry.) With w = g . xi~_j it holds on the slab |(kappa - g) . xi~_j| <= U' = min_j U'_j. If, at both rho
+vertices, with alpha, T > 0, mu >= 0 and lambda_j >= 0 of the grid (t_j, s_j, tau_j) of :mod:`.shifted`, in the
+variables (xi~, psi, d1, d2)::
+
+    [A_cl^T P + P A_cl + alpha P + D_xx,   -P B_u + T g - G kappa,   P b,       -P zeta]
+    [.,                                    -2 T + G,                  0,         0      ]  < 0,
+    [.,                                    .,                         -sum lam,  0      ]
+    [.,                                    .,                         .,         -mu    ]
+
+    D_xx = sum_j lambda_j (1 + tau_j)(1 + s_j)((1 + t_j) c_x^2 e_2 e_2^T + (1 + 1/t_j) c_e^2 e_4 e_4^T)
+           + G kappa kappa^T,
+    G = gamma^2 sum_j lambda_j (1 + tau_j)(1 + 1/s_j)
+
+(the S-procedure of :mod:`.shifted` with the gain error's argument u~ - psi, plus 2 T psi (g . xi~ - psi) >= 0), and
+the level c0 of the set {V <= c0}, V = xi~^T P xi~, lies in the slab,
+
+    c0 (kappa - g)^T P^-1 (kappa - g) <= U'^2,
+    ell = (v_r^2 sum_j lambda_j (1 + 1/tau_j) + mu sigma^2) / alpha <= c0,
+
+then V' <= -alpha (V - ell) wherever V <= c0: the set {V <= c0} is invariant and every trajectory in it enters
+{V <= ell}. For five joints V = sum_j xi~_j^T P xi~_j: the bounds are sums of per-joint quadratic forms (the norms
+of joint space and the sum over joints of the sector terms), so the five-joint inequality is the sum of the
+per-joint ones, and V <= c0 puts every joint in its slab.
+
+The set is the loop's region of attraction where the command is clipped: the initial set (the donning offsets) must
+lie in it, which is what :func:`solve_saturated` asks; a switch of eps and a step of rho are charged by the
+guarantee's chain as in :mod:`.shifted`.
+
+The SDP. In z = S xi~ / nz (S = diag(1, eps, 1, eps), nz a size of the initial set) and the time t / eps the loop is
+A_cl(rho, 1); psi^ = eps^2 psi / nz, g^ = eps^2 g S^-1, the slab |(kappa_1 - g^) . z| <= eps^2 U' / nz; P = S Q S / nz^2
+with the level c0 = 1, alpha = alpha~ / eps, T = T~ eps^3 / nz^2, lambda = lambda~ eps^3 / nz^2, mu = mu~ eps^5 / nz^2.
+The slab's condition [Q, T~ (kappa_1 - g^)^T; ., T~^2 (eps^2 U' / nz)^2] >= 0 is linear in (Q, T~, T~ g^) but for T~^2,
+which is replaced by its tangent 2 T~ T_0 - T_0^2 <= T~^2 (a stronger condition, so every solution is one of the
+exact problem), with T_0 from a short scan and then the last solution's T~ (a convex-concave iteration whose values
+do not increase). Nothing the solver says is trusted: :func:`check_saturated` re-checks every condition in float64.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from functools import cache
+from typing import Any
+
+import numpy as np
+
+from .problem import B_DELTA, R_GRID, S_GRID, STRICTNESS, _definite, closed_loop, command_row, solve_quietly
+from .tight import SLACK, TAU_GRID, scan_alpha
+
+__all__ = ["SaturatedEvidence", "check_saturated", "solve_saturated", "saturated_extents", "command_input",
+           "slab_level", "start_level"]  # fmt: skip
+
+#: The tangent points T_0 tried first (normalised), then :data:`CCP_STEPS` steps from the best.
+T0_GRID: tuple[float, ...] = (1e-2, 1e-1, 1.0)
+CCP_STEPS = 2
+#: The share of the start's budget given to the equilibrium's jump in the SDP's objective (the check is exact).
+THETA = 0.1
+#: The start's bound may take at most this share of the set's level (the rest is the check's room).
+START_BUDGET = 0.999
+#: The tight problem is tried at these multiples of the deepest start's alpha~.
+TIGHT_ALPHAS: tuple[float, ...] = (1.0, 0.3, 3.0, 0.1)
+
+
+def command_input(rho: float) -> np.ndarray:
+    """B_u(rho) = (0, rho, 0, rho - 1): where the clipped command enters the loop (x2' and e2')."""
+    return np.array([0.0, rho, 0.0, rho - 1.0])
+
+
+@dataclass(frozen=True)
+class SaturatedEvidence:
+    """A verified region {xi~^T P xi~ <= level} of the clipped loop at one eps (per joint), and its ultimate level."""
+
+    eps: float
+    P: np.ndarray
+    alpha: float
+    T: float
+    g: np.ndarray
+    t: tuple[float, ...]
+    s: tuple[float, ...]
+    tau: tuple[float, ...]
+    lam: tuple[float, ...]
+    mu: float
+    level: float
+    ell: float
+    margin: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON form."""
+        mult = [{"t": a, "s": b, "tau": c, "lambda": d} for a, b, c, d in zip(self.t, self.s, self.tau, self.lam,
+                                                                                 strict=True)]  # fmt: skip
+        return {"eps": self.eps, "P": self.P.tolist(), "alpha": self.alpha, "T": self.T, "g": self.g.tolist(),
+                "multipliers": mult, "mu": self.mu, "level": self.level, "ell": self.ell,
+                "margin": self.margin}  # fmt: skip
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> SaturatedEvidence:
+        """The inverse of :meth:`to_dict` (ell and the margin are recomputed by :func:`check_saturated`)."""
+        mult = d["multipliers"]
+        return cls(eps=float(d["eps"]), P=np.asarray(d["P"], dtype=float), alpha=float(d["alpha"]), T=float(d["T"]),
+                   g=np.asarray(d["g"], dtype=float), t=tuple(float(m["t"]) for m in mult),
+                   s=tuple(float(m["s"]) for m in mult), tau=tuple(float(m["tau"]) for m in mult),
+                   lam=tuple(float(m["lambda"]) for m in mult), mu=float(d["mu"]), level=float(d["level"]),
+                   ell=float(d["ell"]), margin=float(d["margin"]))  # fmt: skip
+
+
+def _weights(t: np.ndarray, s: np.ndarray, tau: np.ndarray, lam: np.ndarray, c_x: float, c_e: float,
+             gamma: float) -> tuple[float, float, float]:  # fmt: skip
+    """(the e2 e2^T, e4 e4^T and gain-error weights) of the S-procedure's form (module docstring)."""
+    w = lam * (1.0 + tau)
+    return (c_x**2 * float(np.sum(w * (1.0 + s) * (1.0 + t))), c_e**2 * float(np.sum(w * (1.0 + s) * (1.0 + 1.0 / t))),
+            gamma**2 * float(np.sum(w * (1.0 + 1.0 / s))))  # fmt: skip
+
+
+def slab_level(P: np.ndarray, kappa: np.ndarray, g: np.ndarray, u_level: float) -> float:
+    """The largest c0 with {xi^T P xi <= c0} inside |(kappa - g) . xi| <= u_level: u_level^2 / (w^T P^-1 w)."""
+    w = kappa - g
+    q = float(w @ np.linalg.solve(P, w))
+    return u_level**2 / q if q > 0 else math.inf
+
+
+def check_saturated(P: Any, alpha: float, T: float, g: Any, t: Sequence[float], s: Sequence[float],
+                    tau: Sequence[float], lam: Sequence[float], mu: float, level: float, *, k: Sequence[float],
+                    l: Sequence[float], c_x: float, c_e: float, gamma: float, v_r: float, sigma: float,
+                    u_level: float, rho_min: float, rho_max: float,
+                    eps: float) -> tuple[bool, float, float, str]:  # fmt: skip
+    """Check a claimed region of the clipped loop in float64, without a solver (module docstring).
+
+    ``u_level`` is U' = min_j (U_j - sup |s_j|) (rad/s^2), ``level`` the claimed c0.
+
+    Returns
+    -------
+    ok : bool
+    ell : float
+        The ultimate level (v_r^2 sum_j lambda_j (1 + 1/tau_j) + mu sigma^2) / alpha, rounded up (inf when not ok).
+    margin : float
+        The smallest relative margin of P > 0, the two vertex blocks < 0 and the slab's Schur complement > 0.
+    why : str
+        What failed ("" when ok).
+    """
+    from .shifted import zeta
+
+    P = np.asarray(P, dtype=float)
+    g = np.asarray(g, dtype=float)
+    t, s, tau, lam = (np.asarray(x, dtype=float) for x in (t, s, tau, lam))
+    bad = (math.inf, -math.inf)
+    if P.shape != (4, 4) or g.shape != (4,) or not (t.shape == s.shape == tau.shape == lam.shape) or t.ndim != 1 \
+            or t.size == 0:  # fmt: skip
+        return False, *bad, "expected P 4 x 4, g of 4 and matching lists of t, s, tau and lambda"
+    nums = (P, g, t, s, tau, lam, np.array([alpha, T, mu, level, eps, c_x, c_e, gamma, v_r, sigma, u_level]))
+    if not all(np.isfinite(x).all() for x in nums):
+        return False, *bad, "non-finite numbers"
+    if (t <= 0).any() or (s <= 0).any() or (tau <= 0).any() or (lam < 0).any() or mu < 0 or not (
+            alpha > 0 and eps > 0 and T > 0 and level > 0):  # fmt: skip
+        return False, *bad, "expected t, s, tau, alpha, T, level, eps > 0 and lambda, mu >= 0"
+    if min(c_x, c_e, gamma, v_r, sigma) < 0:
+        return False, *bad, "expected non-negative premise bounds"
+    if not u_level > 0:
+        return False, *bad, "the saturation level does not exceed the equilibrium's command (U' <= 0)"
+    if not np.allclose(P, P.T, rtol=0.0, atol=1e-12 * max(1.0, float(np.abs(P).max()))):
+        return False, *bad, "P is not symmetric"
+    P = 0.5 * (P + P.T)
+    rel, _ = _definite(P, np.abs(P), 1.0)
+    margins = [rel]
+    why = "" if rel > STRICTNESS else f"P is not positive definite (relative margin {rel:.3g})"
+    kap = command_row(k, eps)
+    w22, w44, G = _weights(t, s, tau, lam, c_x, c_e, gamma)
+    D = G * np.outer(kap, kap)
+    D[1, 1] += w22
+    D[3, 3] += w44
+    L = float(lam.sum())
+    z = zeta(k, l, eps)
+    Pb, Pz = P @ B_DELTA, P @ z
+    aP = np.abs(P)
+    for rho in (rho_min, rho_max):
+        A = closed_loop(k, l, rho, eps)
+        Bu = command_input(rho)
+        M = np.zeros((7, 7))
+        M[:4, :4] = A.T @ P + P @ A + alpha * P + D
+        M[:4, 4] = M[4, :4] = -P @ Bu + T * g - G * kap
+        M[4, 4] = -2.0 * T + G
+        M[:4, 5], M[5, :4] = Pb, Pb
+        M[:4, 6], M[6, :4] = -Pz, -Pz
+        M[5, 5], M[6, 6] = -L, -mu
+        aA = np.abs(A)
+        E = np.zeros((7, 7))
+        E[:4, :4] = aA.T @ aP + aP @ aA + alpha * aP + np.abs(D) + w22 + w44
+        E[:4, 4] = E[4, :4] = aP @ np.abs(Bu) + T * np.abs(g) + G * np.abs(kap)
+        E[4, 4] = 2.0 * T + G
+        E[:4, 5] = E[5, :4] = aP @ np.abs(B_DELTA)
+        E[:4, 6] = E[6, :4] = aP @ np.abs(z)
+        E[5, 5], E[6, 6] = L, mu
+        r, _ = _definite(M, E, -1.0)
+        margins.append(r)
+        if r <= STRICTNESS and not why:
+            why = f"the block at rho = {rho:g} is not negative definite (relative margin {r:.3g})"
+    # the slab: [P, w; w^T, U'^2 / c0] > 0 (Schur: c0 w^T P^-1 w < U'^2)
+    wv = kap - g
+    Sl = np.zeros((5, 5))
+    Sl[:4, :4], Sl[:4, 4], Sl[4, :4], Sl[4, 4] = P, wv, wv, u_level**2 / level
+    El = np.abs(Sl)
+    El[:4, 4] = El[4, :4] = np.abs(kap) + np.abs(g)
+    r, _ = _definite(Sl, El, 1.0)
+    margins.append(r)
+    if r <= STRICTNESS and not why:
+        why = f"the set reaches beyond the slab where the sector condition holds (relative margin {r:.3g})"
+    margin = float(min(margins))
+    if why:
+        return False, math.inf, margin, why
+    ell = (v_r**2 * float(np.sum(lam * (1.0 + 1.0 / tau))) + mu * sigma**2) / alpha * (1.0 + 1e-12 * (6 + t.size))
+    if not (math.isfinite(ell) and ell > 0):
+        return False, math.inf, margin, "the ultimate level is not a positive finite number"
+    if not ell < level * (1.0 - 1e-9):
+        return False, ell, margin, f"the ultimate level {ell:.4g} is not inside the set's level {level:.4g}"
+    return True, ell, margin, ""
+
+
+@cache
+def _problem(m: int, tight: bool) -> tuple[Any, ...]:
+    """The normalised SDP (module docstring) with alpha~, the tangent point and the design as parameters (DPP).
+
+    ``tight``: the smallest ell + beta (beta >= the set's x1 extent squared, a proxy of the ultimate x1 bound) with
+    the start inside (its bound at most :data:`START_BUDGET` of the level); otherwise the start as deep inside as
+    the conditions allow (how far it is, when it is not inside)."""
+    import cvxpy as cp
+
+    Q = cp.Variable((4, 4), symmetric=True)
+    W = cp.Variable((4, 4), symmetric=True)  # W >= |Q| entrywise: the start's bound over the initial box
+    lam = cp.Variable(m, nonneg=True)
+    mu = cp.Variable(nonneg=True)
+    T = cp.Variable(nonneg=True)
+    h = cp.Variable(4)  # T~ g^
+    G = cp.Variable(nonneg=True)
+    alpha = cp.Parameter(nonneg=True)
+    A_lo, A_hi = cp.Parameter((4, 4)), cp.Parameter((4, 4))
+    B_lo, B_hi = cp.Parameter(4), cp.Parameter(4)
+    d22, d44, dk, const = (cp.Parameter(m, nonneg=True) for _ in range(4))
+    sig2 = cp.Parameter(nonneg=True)
+    kk = cp.Parameter((4, 4), PSD=True)
+    k1 = cp.Parameter(4)
+    zt = cp.Parameter(4)
+    tan1, tan0 = cp.Parameter(nonneg=True), cp.Parameter(nonneg=True)  # 2 T_0 Ue^2 and T_0^2 Ue^2
+    radii = cp.Parameter(3, nonneg=True)  # the region's x1, x2, e2 extents, squared and normalised
+    init = cp.Parameter((4, 4), PSD=True)  # the initial box's outer product (normalised)
+    jump = cp.Parameter((4, 4), PSD=True)  # S^2 zeta_z zeta_z^T / theta
+    wi = cp.Parameter(nonneg=True)  # 1 / (1 - theta): (a + b)^2 <= a^2 / (1 - theta) + b^2 / theta
+    b = B_DELTA
+    unit = np.eye(4)
+    cons = [Q >> SLACK * np.eye(4), W >= Q, W >= -Q, G >= dk @ lam, alpha >= const @ lam + sig2 * mu]
+    for i, j in enumerate((0, 1, 3)):
+        cons.append(cp.bmat([[Q, unit[:, j : j + 1]], [unit[j : j + 1, :], cp.reshape(radii[i], (1, 1), order="C")]])
+                    >> 0)  # fmt: skip
+    col = cp.reshape(T * k1 - h, (4, 1), order="C")
+    cons.append(cp.bmat([[Q, col], [col.T, cp.reshape(tan1 * T - tan0, (1, 1), order="C")]]) >> 0)
+    for A, Bu in ((A_lo, B_lo), (A_hi, B_hi)):
+        D = cp.bmat([[0, 0, 0, 0], [0, d22 @ lam, 0, 0], [0, 0, 0, 0], [0, 0, 0, d44 @ lam]])
+        top = A.T @ Q + Q @ A + alpha * Q + D + G * kk
+        xp = cp.reshape(-(Q @ Bu) + h - G * k1, (4, 1), order="C")
+        qb = cp.reshape(Q @ b, (4, 1), order="C")
+        qz = cp.reshape(-(Q @ zt), (4, 1), order="C")
+        z1 = np.zeros((1, 1))
+        N = cp.bmat([[top, xp, qb, qz],
+                     [xp.T, cp.reshape(G - 2 * T, (1, 1), order="C"), z1, z1],
+                     [qb.T, z1, cp.reshape(-cp.sum(lam), (1, 1), order="C"), z1],
+                     [qz.T, z1, z1, cp.reshape(-mu, (1, 1), order="C")]])  # fmt: skip
+        cons.append(0.5 * (N + N.T) << -SLACK * np.eye(7))
+    start = wi * cp.sum(cp.multiply(init, W)) + cp.sum(cp.multiply(jump, Q))
+    if tight:
+        beta = cp.Variable(nonneg=True)
+        cons.append(cp.bmat([[Q, unit[:, :1]], [unit[:1, :], cp.reshape(beta, (1, 1), order="C")]]) >> 0)
+        cons.append(start <= START_BUDGET)
+        prob = cp.Problem(cp.Minimize(const @ lam + sig2 * mu + alpha * beta), cons)  # alpha (ell + beta)
+    else:
+        prob = cp.Problem(cp.Minimize(start), cons)
+    params = {"alpha": alpha, "A_lo": A_lo, "A_hi": A_hi, "B_lo": B_lo, "B_hi": B_hi, "d22": d22, "d44": d44,
+              "dk": dk, "const": const, "sig2": sig2, "kk": kk, "k1": k1, "zt": zt, "tan1": tan1, "tan0": tan0,
+              "radii": radii, "init": init, "jump": jump, "wi": wi}  # fmt: skip
+    return prob, {"Q": Q, "lam": lam, "mu": mu, "T": T, "h": h}, params
+
+
+def solve_saturated(k: Sequence[float], l: Sequence[float], *, c_x: float, c_e: float, gamma: float, v_r: float,
+                    sigma: float, S: float, u_level: float, init: Sequence[float], x1_max: float, x2_max: float,
+                    e2_max: float, rho_min: float, rho_max: float, eps: float,
+                    s_moves: float = 0.0) -> tuple[SaturatedEvidence | None, list[str]]:  # fmt: skip
+    """A verified region of the clipped loop at ``eps`` that holds the initial set as deep inside as it can.
+
+    ``init`` bounds the initial state per component (||x1||, ||x2||, ||e1||, ||e2||); ``S`` = sup ||s||. The set is
+    asked to stay inside the region (x1_max, x2_max, e2_max, with the equilibrium's shares |zeta_1| S and
+    |zeta_4| S); ``v_r`` should already hold the e2 equilibrium's share (as for :func:`.shifted.solve_shifted`).
+    ``s_moves`` (rad/s^2) is how far s may move at once on the interval (the steps of rho: the guarantee's chain
+    charges sqrt(zeta^T P zeta) per unit of it), asked of the start's room with the equilibrium's own S.
+    Returns the evidence (or None) and the failures met.
+    """
+    from .shifted import zeta
+
+    failures: list[str] = []
+    init = np.asarray(init, dtype=float)
+    nz = max(float(np.max(init)), 1e-3 * x1_max)
+    z = zeta(k, l, eps)
+    rad = np.array([x1_max - abs(z[0]) * S, eps * x2_max, eps * (e2_max - abs(z[3]) * S)])
+    if not (u_level > 0 and (rad > 0).all() and eps > 0 and math.isfinite(nz)):
+        return None, ["expected U' > 0 and a region wider than the equilibrium's offsets"]
+    grid = [(r, s_, ta) for r in R_GRID for s_ in (S_GRID if gamma > 0 else (1.0,)) for ta in TAU_GRID]
+    r = np.array([x[0] for x in grid])
+    sp = np.array([x[1] for x in grid])
+    ta = np.array([x[2] for x in grid])
+    problems = {True: _problem(len(grid), True), False: _problem(len(grid), False)}
+    A1, A2 = closed_loop(k, l, rho_min, 1.0), closed_loop(k, l, rho_max, 1.0)
+    t = r / eps
+    k1 = np.array([k[0], k[1], -k[0], -k[1]], dtype=float)
+    Sm = np.diag([1.0, eps, 1.0, eps])
+    iz, jz = Sm @ init / nz, Sm @ z / nz
+    values = {"A_lo": A1, "A_hi": A2, "B_lo": command_input(rho_min), "B_hi": command_input(rho_max),
+              "d22": (1.0 + ta) * (1.0 + sp) * (1.0 + t) * (eps * c_x) ** 2,
+              "d44": (1.0 + ta) * (1.0 + sp) * (1.0 + 1.0 / t) * (eps * c_e) ** 2,
+              "dk": (1.0 + ta) * gamma**2 * (1.0 + 1.0 / sp) if gamma > 0 else np.zeros_like(sp),
+              "const": (1.0 + 1.0 / ta) * (eps**2 * v_r / nz) ** 2, "sig2": (eps**3 * sigma / nz) ** 2,
+              "k1": k1, "kk": np.outer(k1, k1), "zt": Sm @ z / eps**2, "radii": (rad * (1.0 - 1e-6) / nz) ** 2,
+              "init": np.outer(iz, iz)}  # fmt: skip
+    for _, _, par in problems.values():
+        for key, val in values.items():
+            par[key].value = val
+    ue = eps**2 * u_level / nz
+    slow = min(-float(np.linalg.eigvals(A).real.max()) for A in (A1, A2))
+    if not slow > 0:
+        return None, ["the loop is not stable at a rho vertex"]
+    found: dict[bool, list[tuple[float, SaturatedEvidence]]] = {True: [], False: []}
+    prem = {"k": k, "l": l, "c_x": c_x, "c_e": c_e, "gamma": gamma, "v_r": v_r, "sigma": sigma, "u_level": u_level,
+            "rho_min": rho_min, "rho_max": rho_max, "eps": eps}  # fmt: skip
+    kap = command_row(k, eps)
+
+    def once(a: float, T0: float, tight: bool, theta: float = THETA) -> tuple[float, float | None]:
+        prob, var, par = problems[tight]
+        par["alpha"].value = a
+        par["wi"].value, par["jump"].value = 1.0 / (1.0 - theta), (S + s_moves) ** 2 * np.outer(jz, jz) / theta
+        par["tan1"].value, par["tan0"].value = 2.0 * T0 * ue**2, T0**2 * ue**2
+        err = solve_quietly(prob)
+        if err is not None:
+            failures.append(f"alpha~ = {a:.3g}, T0 = {T0:.3g}: {err}")
+            return math.inf, None
+        if var["Q"].value is None or prob.status not in ("optimal", "optimal_inaccurate"):
+            return math.inf, None
+        Tn = float(var["T"].value)
+        if not Tn > 0:
+            return math.inf, None
+        P = Sm @ np.asarray(var["Q"].value) @ Sm / nz**2
+        P = 0.5 * (P + P.T)
+        g = np.asarray(var["h"].value).ravel() / Tn * np.diag(Sm) / eps**2  # g^ = eps^2 g S^-1
+        lam_o = np.maximum(np.asarray(var["lam"].value).ravel(), 0.0) * eps**3 / nz**2
+        mu_o = max(float(var["mu"].value), 0.0) * eps**5 / nz**2
+        level = min(slab_level(P, kap, g, u_level) * (1.0 - 1e-7), 1.0)
+        ok, ell, margin, why = check_saturated(P, a / eps, Tn * eps**3 / nz**2, g, t, sp, ta, lam_o, mu_o, level,
+                                               **prem)  # fmt: skip
+        if not ok:
+            failures.append(f"alpha~ = {a:.3g}, T0 = {T0:.3g}: {prob.status}, not verified: {why}")
+            return math.inf, Tn
+        ev = SaturatedEvidence(eps=float(eps), P=P, alpha=a / eps, T=Tn * eps**3 / nz**2, g=g, t=tuple(map(float, t)),
+                               s=tuple(map(float, sp)), tau=tuple(map(float, ta)), lam=tuple(map(float, lam_o)),
+                               mu=mu_o, level=level, ell=ell, margin=margin)  # fmt: skip
+        inside = start_level(ev, init, k, l, S + s_moves) / level
+        if tight and not inside < 1.0:
+            return math.inf, Tn
+        cost = saturated_extents(ev, k, l, S, level=ell)["x1"] if tight else inside
+        found[tight].append((cost, ev))
+        return cost, Tn
+
+    def at(a: float, tight: bool = False, starts: Sequence[float] = T0_GRID, theta: float = THETA) -> float:
+        best, T_best = math.inf, None
+        for T0 in starts:
+            c, Tn = once(a, T0, tight, theta)
+            if c < best or (T_best is None and Tn is not None):
+                best, T_best = min(c, best), Tn
+        for _ in range(CCP_STEPS):
+            if T_best is None:
+                break
+            c, Tn = once(a, T_best, tight, theta)
+            if not c < best:
+                break
+            best, T_best = c, Tn
+        return best
+
+    # the start as deep inside as it goes (alpha~ scanned); then, where it is inside, the tightest ultimate set
+    scan_alpha(at, slow)
+    deep = sorted(found[False], key=lambda x: x[0])
+    if deep and deep[0][0] < START_BUDGET:
+        inside, ev = deep[0]
+        jump = math.sqrt(max(float(z @ ev.P @ z), 0.0)) * (S + s_moves)
+        theta = min(max(jump / math.sqrt(inside * ev.level), 1e-6), 0.5)  # the split that is exact at this P
+        for f in TIGHT_ALPHAS:
+            at(ev.alpha * eps * f, True, (ev.T * nz**2 / eps**3,), theta)
+    if found[True]:
+        return min(found[True], key=lambda x: x[0])[1], failures
+    return (deep[0][1] if deep else None), failures
+
+
+def start_level(ev: SaturatedEvidence, init: Sequence[float], k: Sequence[float], l: Sequence[float],
+                S: float) -> float:  # fmt: skip
+    """An upper bound of V at the start: (sqrt(max of V over the initial box) + sqrt(zeta^T P zeta) S)^2 (the
+    deviation's start xi(0) - zeta kron s(0), by the triangle inequality in the norm of P)."""
+    from .shifted import zeta
+
+    init = np.asarray(init, dtype=float)
+    z = zeta(k, l, ev.eps)
+    return (math.sqrt(float(init @ np.abs(ev.P) @ init)) + math.sqrt(max(float(z @ ev.P @ z), 0.0)) * S) ** 2
+
+
+def saturated_extents(ev: SaturatedEvidence, k: Sequence[float], l: Sequence[float], S: float,
+                      level: float | None = None) -> dict[str, float]:  # fmt: skip
+    """What {V <= level} (default: the region's level) bounds: as :func:`.shifted.deviation_extents` for the set."""
+    from .shifted import ShiftedEvidence, deviation_extents
+
+    sh = ShiftedEvidence(eps=ev.eps, P=ev.P, alpha=ev.alpha, t=ev.t, s=ev.s, tau=ev.tau, lam=ev.lam, mu=ev.mu,
+                         ell=ev.ell, margin=ev.margin)  # fmt: skip
+    return deviation_extents(sh, k, l, S, level=ev.level if level is None else level)
