@@ -455,7 +455,8 @@ def _shifted_route(*, k: Sequence[float], l: Sequence[float], path: Sequence[flo
 
 def _equilibrium_chain(Ps: Sequence[np.ndarray], ells: Sequence[float], path: Sequence[float], k: Sequence[float],
                        l: Sequence[float], S: float, init: np.ndarray, kick_s: float,
-                       extents: Callable[[int, float], Mapping[str, float]]) -> tuple[list[float], dict[str, float]]:  # fmt: skip
+                       extents: Callable[[int, float], Mapping[str, float]],
+                       ) -> tuple[list[float], dict[str, float]]:  # fmt: skip
     """The levels L_k reached along the path by the deviation about the moving equilibrium, and the envelope of the
     sets {V_k <= L_k} (``extents(k, L)``; keys x1, x2, e2, x2_hat, u_dev, maxima over the path).
 
