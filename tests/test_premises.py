@@ -209,15 +209,18 @@ def test_the_pieces_are_upper_bounds_of_their_own_grid_values(clinical):
 
 
 def test_a_larger_region_or_plant_set_gives_larger_constants(clinical):
+    """On one grid (half the default's nodes: the comparison needs the same cells, not the finest ones)."""
     import dataclasses
 
-    region, pset, d = clinical
+    region, pset, _ = clinical
+    nodes = GRID_NODES // 2
+    d = derived_cached(region, pset, nodes=nodes)
     wider = dataclasses.replace(region, x2_max=2 * region.x2_max, qdd_max=2 * region.qdd_max)
-    d2 = derived_cached(wider, pset)
+    d2 = derived_cached(wider, pset, nodes=nodes)
     assert d2.c > d.c and d2.v > d.v and d2.gamma == pytest.approx(d.gamma, rel=1e-12)
-    rough = derived_cached(region, dataclasses.replace(pset, rho_min=0.4, friction=0.5))
+    rough = derived_cached(region, dataclasses.replace(pset, rho_min=0.4, friction=0.5), nodes=nodes)
     assert rough.v > d.v and rough.terms["friction"] > 0
-    nominal = derived_cached(region, dataclasses.replace(pset, tolerance=0.0))  # the box shrunk to the nominal plant
+    nominal = derived_cached(region, dataclasses.replace(pset, tolerance=0.0), nodes=nodes)  # the nominal plant
     assert nominal.c < d.c and nominal.v < d.v and nominal.gamma < d.gamma and nominal.terms["inertia_box"] == 0.0
 
 

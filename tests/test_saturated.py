@@ -166,7 +166,7 @@ def _clipped_run(ev, x0, s0, *, joints=1, rng=None, T_end=0.4, dt=1e-4):
         top = max(top, float(np.sum(X * (P @ X))))
         clipped += int((np.abs(kap @ (X + np.outer(z, y[4 * n :]))) > Uj).any())
     X = y[: 4 * n].reshape(4, n)
-    return top, float(np.sum(X * (P @ X))), clipped * dt
+    return top, float(np.sum(X * (P @ X))), clipped * dt, y
 
 
 def _expected_end(ev, V0, T_end):
@@ -185,7 +185,7 @@ def test_the_clipped_loop_from_the_initial_sets_boundary_stays_in_the_set_and_se
         for s0 in (S_JOINT[0], -S_JOINT[0]):
             xi0 = np.array([x1, 0.0, 0.0, 0.0]) - z * s0
             assert float(xi0 @ ev.P @ xi0) <= V_start * (1 + 1e-12)
-            top, end, clipped = _clipped_run(ev, xi0, [s0])
+            top, end, clipped, _ = _clipped_run(ev, xi0, [s0])
             assert top <= ev.level * (1 + 1e-3)
             assert end <= _expected_end(ev, V_start, 0.4) * (1 + 1e-3) + 1e-9
             assert clipped > 2e-3  # the unclipped command would be some 500 rad/s^2: the clipped loop is tested
@@ -196,7 +196,7 @@ def test_the_clipped_loop_from_the_initial_sets_boundary_stays_in_the_set_and_se
         s0 = rng.uniform(-1, 1, 5) * S_JOINT
         s0 *= min(1.0, S_NORM / float(np.linalg.norm(s0)))
         X0 = np.vstack([x1, np.zeros((3, 5))]) - np.outer(z, s0)
-        top, end, clipped = _clipped_run(ev, X0, s0, joints=5, rng=rng, T_end=0.3)
+        top, end, clipped, _ = _clipped_run(ev, X0, s0, joints=5, rng=rng, T_end=0.3)
         assert top <= ev.level * (1 + 1e-3)
         assert clipped > 1e-3
 
@@ -209,7 +209,7 @@ def test_the_clipped_loop_from_the_sets_boundary_stays_inside(evidence):
     for _ in range(4):
         d = rng.normal(size=4)
         xi0 = d * math.sqrt(ev.level / float(d @ ev.P @ d))
-        top, end, _ = _clipped_run(ev, xi0, [0.0], T_end=0.2)
+        top, end, _, _ = _clipped_run(ev, xi0, [0.0], T_end=0.2)
         assert top <= ev.level * (1 + 1e-3)
         assert end <= _expected_end(ev, ev.level, 0.2) * (1 + 1e-3) + 1e-9
 
@@ -224,7 +224,17 @@ def test_the_sets_extents_and_the_ultimate_bound(evidence):
     assert full["u_dev"] >= U_PRIME  # and reaches where the command is clipped
 
 
-def _route(given=None):
+def _linear():
+    """The unclipped loop's ellipsoid about the equilibrium at EPS, on the same premises (for the hand-over)."""
+    from exo_design.design.lmi.shifted import solve_shifted
+
+    prem = {**PREM, "v_r": PREM["v_r"] + PREM["c_e"] * abs(zeta(K, L, EPS)[3]) * S_NORM}
+    ev, failures = solve_shifted(K, L, eps=EPS, **prem)
+    assert ev is not None, failures
+    return ev
+
+
+def _route(given=None, linear=None):
     from exo_design.design.guarantee import _saturated_route
     from exo_design.design.premises.region import Region
 
@@ -233,7 +243,8 @@ def _route(given=None):
     shift = {"S": S_NORM, "hop": 0.6, **{k: v for k, v in PREM.items() if not k.startswith("rho")}}
     shift.update({f"S_joint_{j + 1}": float(x) for j, x in enumerate(S_JOINT)})
     return _saturated_route(k=K, l=L, path=[EPS], shift=shift, u_levels=tuple(U_JOINT), rho_min=RHO[0],
-                            rho_max=RHO[1], rho_steps=1, region=region, terms=None, given=given), shift  # fmt: skip
+                            rho_max=RHO[1], rho_steps=1, region=region, terms=None, given=given,
+                            linear=linear), shift  # fmt: skip
 
 
 @pytest.fixture(scope="module")
@@ -259,7 +270,11 @@ def test_the_guarantees_clipped_route_recomputed_from_its_evidence(route):
     assert en["level_reached"] <= en["evidence"]["level"]
     ell = en["evidence"]["ell"]
     x1 = math.sqrt(ell * np.linalg.inv(P)[0, 0]) + abs(z[0]) * S_NORM
-    assert out["x1"] == pytest.approx(x1, rel=1e-9)
+    assert en["ultimate"]["x1"] == pytest.approx(x1, rel=1e-9)
+    # the nested stages (no unclipped ellipsoid given here) each end in their own ultimate set: the smallest bound
+    stages = [math.sqrt(st["ell"] * np.linalg.inv(np.array(st["P"]))[0, 0]) + abs(z[0]) * S_NORM
+              for st in en["handover"]["stages"]]  # fmt: skip
+    assert out["x1"] == pytest.approx(min([x1, *stages]), rel=1e-9)
     assert out["envelope"]["x1"] >= X1_0  # the donning offset is in the set the chain reaches
     again, _ = _route(given=sec)
     assert again["x1"] == pytest.approx(out["x1"], rel=1e-12)
@@ -280,3 +295,54 @@ def test_a_level_below_the_equilibriums_command_is_refused_with_the_joint():
     out = _saturated_route(k=K, l=L, path=[EPS], shift=shift, u_levels=levels, rho_min=RHO[0], rho_max=RHO[1],
                            rho_steps=1, region=region, terms=None, given=None)  # fmt: skip
     assert out["envelope"] is None and "joint 2" in out["reasons"][0]
+
+
+def test_the_unclipped_ellipsoid_takes_over_where_the_clipped_set_ends_inside_it(route, evidence):
+    """The hand-over's numbers by hand: each nested clipped stage holds its predecessor's ultimate set after a step
+    of rho (strictly, with room for another step); the unclipped ellipsoid's level U'^2 / (kappa^T P_lin^-1 kappa)
+    holds the last stage's; the x1 bound is then the unclipped ellipsoid's. A run of the clipped loop from the
+    donning offset under the worst inputs ends below it."""
+    from exo_design.design.lmi.saturated import contained_level
+    from exo_design.design.lmi.shifted import deviation_extents
+
+    lin = _linear()
+    out, shift = _route(given=route[0]["section"], linear={EPS: lin})
+    (en,) = out["section"]["entries"]
+    hand = en["handover"]
+    assert hand["holds"], hand
+    z, kap = zeta(K, L, EPS), command_row(K, EPS)
+    step = (1 / RHO[0] - 1 / RHO[1]) * shift["hop"]
+
+    def outer(P, ell):
+        return P / (math.sqrt(ell) + math.sqrt(z @ P @ z) * step) ** 2
+
+    cur = (np.array(en["evidence"]["P"]), en["evidence"]["ell"])
+    for st in hand["stages"]:
+        P = np.array(st["P"])
+        inner = contained_level(P, outer(*cur))
+        assert (math.sqrt(max(inner, st["ell"])) + math.sqrt(z @ P @ z) * step) ** 2 < st["level"]
+        cur = (P, st["ell"])
+    c_lin = U_PRIME**2 / float(kap @ np.linalg.inv(lin.P) @ kap)
+    assert hand["level"] == pytest.approx(c_lin, rel=1e-9)
+    need = (math.sqrt(max(contained_level(lin.P, outer(*cur)), lin.ell)) + math.sqrt(z @ lin.P @ z) * step) ** 2
+    assert hand["needed"] == pytest.approx(need, rel=1e-9) and need < c_lin
+    lin_x1 = deviation_extents(lin, K, L, S_NORM)["x1"]
+    stages = [math.sqrt(st["ell"] * np.linalg.inv(np.array(st["P"]))[0, 0]) + abs(z[0]) * S_NORM
+              for st in hand["stages"]]  # fmt: skip
+    assert out["x1"] == pytest.approx(min([en["ultimate"]["x1"], *stages, lin_x1]), rel=1e-12)
+    assert out["x1"] < 0.05 * en["ultimate"]["x1"]  # the hand-over tightens the bound by far
+    assert out["x1"] <= route[0]["x1"]
+    assert "takes over" in out["reasons"][0]
+    # verify's path: the stages re-checked, not solved; a tampered stage ends the chain there
+    again, _ = _route(given=out["section"], linear={EPS: lin})
+    assert again["x1"] == pytest.approx(out["x1"], rel=1e-12)
+    if hand["stages"]:
+        bad_stage = {**hand["stages"][0], "g": [0.0, 0.0, 0.0, 0.0]}
+        bad = {**out["section"], "entries": [{**en, "handover": {**hand, "stages": [bad_stage]}}]}
+        worse, _ = _route(given=bad, linear={EPS: lin})
+        assert worse["x1"] > out["x1"]
+    # the clipped loop itself, from the donning offset, under the worst inputs: ||x1|| ends below the bound
+    ev = evidence
+    s0 = S_JOINT[0]
+    _, _, _, y = _clipped_run(ev, np.array([X1_0, 0.0, 0.0, 0.0]) - z * s0, [s0], T_end=1.0)
+    assert abs(y[0] + z[0] * y[4]) <= out["x1"]

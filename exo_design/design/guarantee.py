@@ -224,9 +224,15 @@ def guarantee_section(*, k: Sequence[float], l: Sequence[float], c: float, v: fl
     if (u_levels is not None and env["u"] > min(u_levels) and shift is not None and not saturated_estimates
             and len(u_levels) == len(region.q_min)):  # fmt: skip
         # the linear loop's sets reach the clip: the clipped loop is the one to prove
+        linear = None
+        if shifted is not None and shifted["entries"] is not None:
+            from .lmi.shifted import ShiftedEvidence
+
+            linear = {float(en["eps"]): ShiftedEvidence.from_dict(en["evidence"]) for en in shifted["entries"]}
         sat = _saturated_route(k=k, l=l, path=eps_path, shift=shift_values(), u_levels=u_levels, rho_min=rho_min,
                                rho_max=rho_max, rho_steps=rho_steps, region=region, terms=torque_terms,
-                               given=None if given is None else (given.get("saturated") or {}))  # fmt: skip
+                               given=None if given is None else (given.get("saturated") or {}),
+                               linear=linear)  # fmt: skip
         out["saturated"] = sat["section"]
         if sat["envelope"] is not None:
             out["envelope_linear"] = dict(env)
@@ -489,7 +495,8 @@ def _equilibrium_chain(Ps: Sequence[np.ndarray], ells: Sequence[float], path: Se
 
 def _saturated_route(*, k: Sequence[float], l: Sequence[float], path: Sequence[float], shift: Mapping[str, float],
                      u_levels: Sequence[float], rho_min: float, rho_max: float, rho_steps: int, region: Any,
-                     terms: Mapping[str, float] | None, given: Mapping[str, Any] | None) -> dict[str, Any]:  # fmt: skip
+                     terms: Mapping[str, float] | None, given: Mapping[str, Any] | None,
+                     linear: Mapping[float, Any] | None = None) -> dict[str, Any]:  # fmt: skip
     """The clipped loop's route (:mod:`exo_design.design.lmi.saturated`) along the path.
 
     Per eps_k a region {V_k <= c_k} of the clipped loop (the generalised sector condition on the slab of the joints'
@@ -500,6 +507,13 @@ def _saturated_route(*, k: Sequence[float], l: Sequence[float], path: Sequence[f
     computed torque is at most holding_i / rho_min + sup ||Mh_i,:|| min(u~'s extent, ||U + S_joint||) + the
     estimated rates' Coriolis term. ``given`` (a certificate's ``saturated`` section): its evidence is re-checked in
     float64, no solver runs.
+
+    The hand-over. ``linear`` (eps -> the moving equilibrium's verified ellipsoid of the unclipped loop,
+    :mod:`exo_design.design.lmi.shifted`): where the law settles at eps_k, the state ends in every neighbourhood of
+    {V_k <= ell_k}; if that set lies inside the linear ellipsoid's largest level c_k at which the command is never
+    clipped (c_k = U'^2 / (kappa^T P_lin^-1 kappa): there |u| <= |u~| + |s_j| <= U_j), with room for the steps of
+    rho, (sqrt(max(J ell_k, ell_lin)) + kick)^2 < c_k (J = lambda_max(P_k^-1/2 P_lin P_k^-1/2)), then the loop is
+    the linear one from there on and ||x1|| ends below the linear ellipsoid's bound: the smaller is kept.
     """
     from .lmi.saturated import SaturatedEvidence, check_saturated, saturated_extents, solve_saturated
     from .lmi.shifted import zeta
@@ -570,14 +584,27 @@ def _saturated_route(*, k: Sequence[float], l: Sequence[float], path: Sequence[f
                f"the level {evs[i].level:.4g} where the sector condition holds)")  # fmt: skip
         section["reasons"] = [why]
         return {**fail, "reasons": [why]}
-    x1 = max(en["ultimate"]["x1"] for en in section["entries"])
+    x1_k = []
+    for en, ev in zip(section["entries"], evs, strict=True):
+        x1_k.append(en["ultimate"]["x1"])
+        lin = None if linear is None else next((x for eps, x in linear.items()
+                                                 if math.isclose(eps, ev.eps, rel_tol=1e-12)), None)  # fmt: skip
+        hand = _handover(ev, lin, k=k, l=l, S=S, u_prime=u_prime, kick_s=rho_steps * step, region=region,
+                         prem={**base, "v_r": shift["v_r"] + shift["c_e"] * abs(float(zeta(k, l, ev.eps)[3])) * S},
+                         given_stages=_given_stages(given, ev.eps))  # fmt: skip
+        en["handover"] = hand
+        x1_k[-1] = min(x1_k[-1], hand["x1"])
+    x1 = max(x1_k)
     u_cap = float(np.linalg.norm(np.add(u_levels, S_j)))
     u_all = min(min(env["u_dev"], u_cap) + S, float(np.linalg.norm(u_levels)))  # ||u_sat|| <= ||u_sat + s|| + S
     envelope = {"x1": env["x1"], "x2": env["x2"], "e2": env["e2"], "u": u_all,
                 "u_dev": env["u_dev"], "x2_hat": env["x2_hat"]}  # fmt: skip
     section.update(envelope=envelope, x1=x1)
+    handed = [en["eps"] for en in section["entries"] if en.get("handover", {}).get("holds")]
     reasons = [f"the clipped loop is the one proved (the generalised sector condition, the joints' smallest level "
-               f"{u_prime:.4g} rad/s^2 above the equilibrium's command): ||x1|| ends below {x1:.4g} rad"]  # fmt: skip
+               f"{u_prime:.4g} rad/s^2 above the equilibrium's command): ||x1|| ends below {x1:.4g} rad"
+               + (f" (the unclipped loop's ellipsoid takes over at eps = {', '.join(f'{e:.4g}' for e in handed)})"
+                  if handed else "")]  # fmt: skip
     torque = None
     if region.torque_max is not None and terms is not None:
         r = env["x2_hat"]
@@ -589,3 +616,81 @@ def _saturated_route(*, k: Sequence[float], l: Sequence[float], path: Sequence[f
                        f"{', '.join(f'{t:.3g}' for t in torque)} N m")  # fmt: skip
     section["reasons"] = reasons
     return {"section": section, "envelope": envelope, "torque": torque, "x1": x1, "reasons": reasons}
+
+
+#: At most this many nested clipped sets between the donning's set and the unclipped loop's ellipsoid.
+MAX_STAGES = 4
+
+
+def _given_stages(given: Mapping[str, Any] | None, eps: float) -> list[Any] | None:
+    """The hand-over's stages' evidence of a certificate's ``saturated`` section at ``eps`` (None: solve them)."""
+    if given is None:
+        return None
+    for en in given.get("entries", ()) if isinstance(given, Mapping) else ():
+        if isinstance(en, Mapping) and math.isclose(float(en.get("eps", math.nan)), eps, rel_tol=1e-12):
+            return list((en.get("handover") or {}).get("stages", ()))
+    return []
+
+
+def _handover(ev: Any, lin: Any, *, k: Sequence[float], l: Sequence[float], S: float, u_prime: float, kick_s: float,
+              region: Any, prem: Mapping[str, float], given_stages: list[Any] | None) -> dict[str, Any]:  # fmt: skip
+    """Where the law settles at ev's eps: nested clipped sets, each holding the last one's ultimate set (with a step
+    of rho's kick), down to the unclipped loop's ellipsoid ``lin`` when it can take over (:func:`_saturated_route`).
+
+    Returns ``{"x1", "stages": [evidence, ...], "level", "needed", "holds"}``: x1 the best ultimate bound of the
+    chain of stages (and of ``lin`` when ``holds``). With ``given_stages`` (a certificate's) nothing is solved: each
+    stage's evidence is re-checked and must hold its predecessor's set."""
+    from .lmi.saturated import SaturatedEvidence, check_saturated, contained_level, saturated_extents, solve_saturated
+    from .lmi.shifted import deviation_extents, zeta
+
+    z = zeta(k, l, ev.eps)
+    kap = command_row(k, ev.eps)
+
+    def outer(P: np.ndarray, ell: float) -> np.ndarray:
+        """R with {xi^T R xi <= 1} = the set {V <= (sqrt(ell) + kick)^2} a step of rho may reach from V <= ell."""
+        r = math.sqrt(ell) + math.sqrt(max(float(z @ P @ z), 0.0)) * kick_s
+        return P / r**2
+
+    best = saturated_extents(ev, k, l, S, level=ev.ell)["x1"]
+    out: dict[str, Any] = {"stages": [], "holds": False}
+    cur = ev
+    for i in range(MAX_STAGES + 1):
+        R = outer(cur.P, cur.ell)
+        if lin is not None:
+            c_lin = u_prime**2 / float(kap @ np.linalg.solve(lin.P, kap))
+            J = contained_level(lin.P, R)
+            kick = math.sqrt(max(float(z @ lin.P @ z), 0.0)) * kick_s
+            need = (math.sqrt(max(J, lin.ell)) + kick) ** 2
+            x = deviation_extents(lin, k, l, S, level=need)
+            inside = x["x1"] <= region.x1_max and x["x2"] <= region.x2_max and x["e2"] <= region.e2_max
+            out.update(level=c_lin, needed=need, holds=bool(need < c_lin * (1.0 - 1e-9) and inside))
+            if out["holds"]:
+                best = min(best, deviation_extents(lin, k, l, S)["x1"])
+                break
+        if i == MAX_STAGES:
+            break
+        if given_stages is None:
+            nxt, _ = solve_saturated(k, l, eps=ev.eps, S=S, u_level=u_prime, init=[0.0] * 4, x1_max=region.x1_max,
+                                     x2_max=region.x2_max, e2_max=region.e2_max, contain=R, **prem)  # fmt: skip
+        else:
+            try:
+                nxt = SaturatedEvidence.from_dict(given_stages[i]) if i < len(given_stages) else None
+            except (KeyError, TypeError, ValueError):
+                nxt = None
+        if nxt is None:
+            break
+        ok, ell, margin, _ = check_saturated(nxt.P, nxt.alpha, nxt.T, nxt.g, nxt.t, nxt.s, nxt.tau, nxt.lam, nxt.mu,
+                                             nxt.level, k=k, l=l, eps=ev.eps, u_level=u_prime, **prem)  # fmt: skip
+        # it holds its predecessor's set strictly (the state nears that set, it need not reach it), with room for a
+        # step of rho inside it
+        kick = math.sqrt(max(float(z @ nxt.P @ z), 0.0)) * kick_s
+        if not ok or not (math.sqrt(max(contained_level(nxt.P, R), ell)) + kick) ** 2 < nxt.level * (1.0 - 1e-9):
+            break
+        nxt = SaturatedEvidence(eps=ev.eps, P=0.5 * (nxt.P + nxt.P.T), alpha=nxt.alpha, T=nxt.T, g=nxt.g, t=nxt.t,
+                                s=nxt.s, tau=nxt.tau, lam=nxt.lam, mu=nxt.mu, level=nxt.level, ell=ell,
+                                margin=margin)  # fmt: skip
+        out["stages"].append(nxt.to_dict())
+        best = min(best, saturated_extents(nxt, k, l, S, level=ell)["x1"])
+        cur = nxt
+    out["x1"] = best
+    return out

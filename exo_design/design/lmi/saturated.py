@@ -69,7 +69,7 @@ from .problem import B_DELTA, R_GRID, S_GRID, STRICTNESS, _definite, closed_loop
 from .tight import SLACK, TAU_GRID, scan_alpha
 
 __all__ = ["SaturatedEvidence", "check_saturated", "solve_saturated", "saturated_extents", "command_input",
-           "slab_level", "start_level"]  # fmt: skip
+           "slab_level", "start_level", "contained_level"]  # fmt: skip
 
 #: The tangent points T_0 tried first (normalised), then :data:`CCP_STEPS` steps from the best.
 T0_GRID: tuple[float, ...] = (1e-2, 1e-1, 1.0)
@@ -236,12 +236,13 @@ def check_saturated(P: Any, alpha: float, T: float, g: Any, t: Sequence[float], 
 
 
 @cache
-def _problem(m: int, tight: bool) -> tuple[Any, ...]:
+def _problem(m: int, tight: bool, contain: bool = False) -> tuple[Any, ...]:
     """The normalised SDP (module docstring) with alpha~, the tangent point and the design as parameters (DPP).
 
-    ``tight``: the smallest ell + beta (beta >= the set's x1 extent squared, a proxy of the ultimate x1 bound) with
-    the start inside (its bound at most :data:`START_BUDGET` of the level); otherwise the start as deep inside as
-    the conditions allow (how far it is, when it is not inside)."""
+    ``tight``: the smallest ultimate level ell with the start inside (its bound at most :data:`START_BUDGET` of the
+    level); otherwise the start as deep inside as the conditions allow (how far it is, when it is not inside).
+    ``contain``: the start is a given ellipsoid {z^T R z <= 1} (Q <= t R, t the start's bound) instead of the
+    initial box."""
     import cvxpy as cp
 
     Q = cp.Variable((4, 4), symmetric=True)
@@ -284,24 +285,27 @@ def _problem(m: int, tight: bool) -> tuple[Any, ...]:
                      [qb.T, z1, cp.reshape(-cp.sum(lam), (1, 1), order="C"), z1],
                      [qz.T, z1, z1, cp.reshape(-mu, (1, 1), order="C")]])  # fmt: skip
         cons.append(0.5 * (N + N.T) << -SLACK * np.eye(7))
-    start = wi * cp.sum(cp.multiply(init, W)) + cp.sum(cp.multiply(jump, Q))
+    Rz = cp.Parameter((4, 4), PSD=True)
+    if contain:
+        start = cp.Variable(nonneg=True)
+        cons.append(Q << start * Rz)
+    else:
+        start = wi * cp.sum(cp.multiply(init, W)) + cp.sum(cp.multiply(jump, Q))
     if tight:
-        beta = cp.Variable(nonneg=True)
-        cons.append(cp.bmat([[Q, unit[:, :1]], [unit[:1, :], cp.reshape(beta, (1, 1), order="C")]]) >> 0)
         cons.append(start <= START_BUDGET)
-        prob = cp.Problem(cp.Minimize(const @ lam + sig2 * mu + alpha * beta), cons)  # alpha (ell + beta)
+        prob = cp.Problem(cp.Minimize(const @ lam + sig2 * mu), cons)  # alpha ell
     else:
         prob = cp.Problem(cp.Minimize(start), cons)
     params = {"alpha": alpha, "A_lo": A_lo, "A_hi": A_hi, "B_lo": B_lo, "B_hi": B_hi, "d22": d22, "d44": d44,
               "dk": dk, "const": const, "sig2": sig2, "kk": kk, "k1": k1, "zt": zt, "tan1": tan1, "tan0": tan0,
-              "radii": radii, "init": init, "jump": jump, "wi": wi}  # fmt: skip
+              "radii": radii, "init": init, "jump": jump, "wi": wi, "Rz": Rz}  # fmt: skip
     return prob, {"Q": Q, "lam": lam, "mu": mu, "T": T, "h": h}, params
 
 
 def solve_saturated(k: Sequence[float], l: Sequence[float], *, c_x: float, c_e: float, gamma: float, v_r: float,
                     sigma: float, S: float, u_level: float, init: Sequence[float], x1_max: float, x2_max: float,
-                    e2_max: float, rho_min: float, rho_max: float, eps: float,
-                    s_moves: float = 0.0) -> tuple[SaturatedEvidence | None, list[str]]:  # fmt: skip
+                    e2_max: float, rho_min: float, rho_max: float, eps: float, s_moves: float = 0.0,
+                    contain: np.ndarray | None = None) -> tuple[SaturatedEvidence | None, list[str]]:  # fmt: skip
     """A verified region of the clipped loop at ``eps`` that holds the initial set as deep inside as it can.
 
     ``init`` bounds the initial state per component (||x1||, ||x2||, ||e1||, ||e2||); ``S`` = sup ||s||. The set is
@@ -309,13 +313,19 @@ def solve_saturated(k: Sequence[float], l: Sequence[float], *, c_x: float, c_e: 
     |zeta_4| S); ``v_r`` should already hold the e2 equilibrium's share (as for :func:`.shifted.solve_shifted`).
     ``s_moves`` (rad/s^2) is how far s may move at once on the interval (the steps of rho: the guarantee's chain
     charges sqrt(zeta^T P zeta) per unit of it), asked of the start's room with the equilibrium's own S.
+    ``contain`` (4 x 4, > 0): the start is the ellipsoid {xi~^T R xi~ <= 1} instead (a set the state has reached, in
+    the deviation's coordinates: a nested stage of the guarantee's hand-over), ``init`` and ``s_moves`` unused.
     Returns the evidence (or None) and the failures met.
     """
     from .shifted import zeta
 
     failures: list[str] = []
     init = np.asarray(init, dtype=float)
-    nz = max(float(np.max(init)), 1e-3 * x1_max)
+    R = None if contain is None else 0.5 * (np.asarray(contain, dtype=float) + np.asarray(contain, dtype=float).T)
+    if R is not None and not (R.shape == (4, 4) and np.isfinite(R).all() and np.linalg.eigvalsh(R)[0] > 0):
+        return None, ["expected a positive definite 4 x 4 ellipsoid to contain"]
+    nz = (max(float(np.max(init)), 1e-3 * x1_max) if R is None
+          else max(math.sqrt(float(np.linalg.inv(R)[0, 0])), 1e-6 * x1_max))  # fmt: skip
     z = zeta(k, l, eps)
     rad = np.array([x1_max - abs(z[0]) * S, eps * x2_max, eps * (e2_max - abs(z[3]) * S)])
     if not (u_level > 0 and (rad > 0).all() and eps > 0 and math.isfinite(nz)):
@@ -324,7 +334,7 @@ def solve_saturated(k: Sequence[float], l: Sequence[float], *, c_x: float, c_e: 
     r = np.array([x[0] for x in grid])
     sp = np.array([x[1] for x in grid])
     ta = np.array([x[2] for x in grid])
-    problems = {True: _problem(len(grid), True), False: _problem(len(grid), False)}
+    problems = {True: _problem(len(grid), True, R is not None), False: _problem(len(grid), False, R is not None)}
     A1, A2 = closed_loop(k, l, rho_min, 1.0), closed_loop(k, l, rho_max, 1.0)
     t = r / eps
     k1 = np.array([k[0], k[1], -k[0], -k[1]], dtype=float)
@@ -336,7 +346,8 @@ def solve_saturated(k: Sequence[float], l: Sequence[float], *, c_x: float, c_e: 
               "dk": (1.0 + ta) * gamma**2 * (1.0 + 1.0 / sp) if gamma > 0 else np.zeros_like(sp),
               "const": (1.0 + 1.0 / ta) * (eps**2 * v_r / nz) ** 2, "sig2": (eps**3 * sigma / nz) ** 2,
               "k1": k1, "kk": np.outer(k1, k1), "zt": Sm @ z / eps**2, "radii": (rad * (1.0 - 1e-6) / nz) ** 2,
-              "init": np.outer(iz, iz)}  # fmt: skip
+              "init": np.outer(iz, iz),
+              "Rz": np.eye(4) if R is None else nz**2 * (R / np.diag(Sm)[:, None]) / np.diag(Sm)[None, :]}  # fmt: skip
     for _, _, par in problems.values():
         for key, val in values.items():
             par[key].value = val
@@ -377,7 +388,7 @@ def solve_saturated(k: Sequence[float], l: Sequence[float], *, c_x: float, c_e: 
         ev = SaturatedEvidence(eps=float(eps), P=P, alpha=a / eps, T=Tn * eps**3 / nz**2, g=g, t=tuple(map(float, t)),
                                s=tuple(map(float, sp)), tau=tuple(map(float, ta)), lam=tuple(map(float, lam_o)),
                                mu=mu_o, level=level, ell=ell, margin=margin)  # fmt: skip
-        inside = start_level(ev, init, k, l, S + s_moves) / level
+        inside = (start_level(ev, init, k, l, S + s_moves) if R is None else contained_level(ev.P, R)) / level
         if tight and not inside < 1.0:
             return math.inf, Tn
         cost = saturated_extents(ev, k, l, S, level=ell)["x1"] if tight else inside
@@ -411,6 +422,13 @@ def solve_saturated(k: Sequence[float], l: Sequence[float], *, c_x: float, c_e: 
     if found[True]:
         return min(found[True], key=lambda x: x[0])[1], failures
     return (deep[0][1] if deep else None), failures
+
+
+def contained_level(P: np.ndarray, R: np.ndarray) -> float:
+    """The largest xi^T P xi over {xi^T R xi <= 1}: lambda_max(R^-1/2 P R^-1/2)."""
+    w, U = np.linalg.eigh(0.5 * (R + R.T))
+    Rh = U @ np.diag(w**-0.5) @ U.T
+    return float(np.linalg.eigvalsh(Rh @ P @ Rh)[-1])
 
 
 def start_level(ev: SaturatedEvidence, init: Sequence[float], k: Sequence[float], l: Sequence[float],
