@@ -346,3 +346,35 @@ def test_the_unclipped_ellipsoid_takes_over_where_the_clipped_set_ends_inside_it
     s0 = S_JOINT[0]
     _, _, _, y = _clipped_run(ev, np.array([X1_0, 0.0, 0.0, 0.0]) - z * s0, [s0], T_end=1.0)
     assert abs(y[0] + z[0] * y[4]) <= out["x1"]
+
+
+def test_the_guarantee_proves_the_clipped_loop_when_the_linear_sets_reach_the_levels():
+    """guarantee_section end to end: the linear routes' envelope reaches the command's levels (the donning offset's
+    unclipped command is some 500 rad/s^2), so the clipped route is the one proved: its bound replaces theirs, entry
+    by entry, its envelope is the guarantee's and the command's claim holds by the clip."""
+    from exo_design.design.guarantee import guarantee_section
+    from exo_design.design.premises.region import Region
+
+    region = Region(q_min=(-1.0,) * 5, q_max=(1.0,) * 5, qd_max=0.5, qdd_max=0.5, x1_max=1.0, x2_max=10.0,
+                    e2_max=10.0, initial_x1=X1_0)  # fmt: skip
+    shift = {"S": S_NORM, "hop": 0.6, **{k: v for k, v in PREM.items() if not k.startswith("rho")}}
+    shift.update({f"S_joint_{j + 1}": float(x) for j, x in enumerate(S_JOINT)})
+    g = guarantee_section(k=K, l=L, c=PREM["c_x"], v=PREM["v_r"], gamma=PREM["gamma"], rho_min=RHO[0],
+                          rho_max=RHO[1], kind="derived", region=region, path=[EPS], path_basis="one eps",
+                          evidence={}, u_levels=tuple(U_JOINT), shift=shift, rho_steps=1)  # fmt: skip
+    sat = g["saturated"]
+    assert sat["envelope"] is not None, sat["reasons"]
+    assert g["envelope_linear"]["u"] > min(U_JOINT)  # the linear sets reach the clip
+    assert g["x1_bound"] == pytest.approx(sat["x1"], rel=1e-12)
+    (en,) = g["entries"]
+    assert en["x1_bound"] == pytest.approx(sat["x1"], rel=1e-12) and "x1_bound_linear" in en
+    assert g["envelope"]["x2"] == pytest.approx(sat["envelope"]["x2"], rel=1e-12)
+    assert g["envelope"]["u"] <= float(np.linalg.norm(U_JOINT)) * (1 + 1e-12)
+    assert g["invariant"] is True
+    assert any("clipped loop is the one proved" in r for r in g["reasons"])
+    assert not any("it may saturate" in r for r in g["reasons"])
+    # verify's path: the same section from the certificate's own, no solver
+    again = guarantee_section(k=K, l=L, c=PREM["c_x"], v=PREM["v_r"], gamma=PREM["gamma"], rho_min=RHO[0],
+                              rho_max=RHO[1], kind="derived", region=region, path=[EPS], path_basis="one eps",
+                              evidence={}, u_levels=tuple(U_JOINT), shift=shift, rho_steps=1, given=g)  # fmt: skip
+    assert again["x1_bound"] == pytest.approx(g["x1_bound"], rel=1e-12) and again["invariant"] is True

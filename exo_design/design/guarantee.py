@@ -238,6 +238,15 @@ def guarantee_section(*, k: Sequence[float], l: Sequence[float], c: float, v: fl
             out["envelope_linear"] = dict(env)
             env = {key: sat["envelope"][key] for key in ("x1", "x2", "e2", "u")}  # the only route for this loop
             out["x1_bound"] = sat["x1"]
+            for en, x in zip(entries, sat["x1_per_eps"], strict=True):  # the linear routes hold for another loop
+                en["x1_bound_linear"], en["x1_bound"] = en["x1_bound"], x
+                en["ratio"] = x / en["worst_simulated"] if en["worst_simulated"] > 0 else None
+            ratios = [en["ratio"] for en in entries if en["ratio"] is not None]
+            out["ratio"] = max(ratios) if ratios else None
+            reasons[:] = [r for r in reasons if not r.startswith("the bound is ")]
+            if ratios:
+                reasons.insert(1, f"the bound is {max(ratios):.3g} times the simulated worst case of the linear loop "
+                                  "under constant admissible deltas at its eps, at most")  # fmt: skip
             reasons[0] = (f"||x1|| ends below {sat['x1']:.4g} rad whichever eps of the path the law settles at "
                           f"({path_basis}; the clipped loop's route)")  # fmt: skip
     ok = {"x1": env["x1"] <= region.x1_max, "x2": env["x2"] <= region.x2_max, "e2": env["e2"] <= region.e2_max}
@@ -615,7 +624,8 @@ def _saturated_route(*, k: Sequence[float], l: Sequence[float], path: Sequence[f
         reasons.append("joint by joint, the clipped command's torque is at most "
                        f"{', '.join(f'{t:.3g}' for t in torque)} N m")  # fmt: skip
     section["reasons"] = reasons
-    return {"section": section, "envelope": envelope, "torque": torque, "x1": x1, "reasons": reasons}
+    return {"section": section, "envelope": envelope, "torque": torque, "x1": x1, "x1_per_eps": x1_k,
+            "reasons": reasons}
 
 
 #: At most this many nested clipped sets between the donning's set and the unclipped loop's ellipsoid.
