@@ -10,13 +10,16 @@ their own levels and a matrix gain error: V never leaves the level, and the runs
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
 import pytest
+from conftest import once
 
 from exo_design.design.lmi.problem import B_DELTA, closed_loop, command_row
 from exo_design.design.lmi.saturated import (
+    SaturatedEvidence,
     check_saturated,
     command_input,
     saturated_extents,
@@ -38,11 +41,17 @@ U_JOINT = np.array([151.0, 151.0, 152.0, 151.0, 152.0])  # the command's levels 
 U_PRIME = float(np.min(U_JOINT - S_JOINT))  # 150.2
 
 
-@pytest.fixture(scope="module")
-def evidence():
-    ev, failures = solve_saturated(K, L, S=S_NORM, u_level=U_PRIME, init=[X1_0, 0.0, 0.0, 0.0], x1_max=1.0,
-                                   x2_max=10.0, e2_max=10.0, eps=EPS, **PREM)  # fmt: skip
-    assert ev is not None, failures
+@pytest.fixture(scope="session")
+def evidence(run_dir):
+    """Solved once in the run, whichever worker asks first (the others read its JSON)."""
+
+    def build(folder):
+        ev, failures = solve_saturated(K, L, S=S_NORM, u_level=U_PRIME, init=[X1_0, 0.0, 0.0, 0.0], x1_max=1.0,
+                                       x2_max=10.0, e2_max=10.0, eps=EPS, **PREM)  # fmt: skip
+        assert ev is not None, failures
+        (folder / "ev.json").write_text(json.dumps(ev.to_dict()))
+
+    ev = SaturatedEvidence.from_dict(json.loads((once(run_dir, "saturated-evidence", build) / "ev.json").read_text()))
     assert start_level(ev, [X1_0, 0, 0, 0], K, L, S_NORM) < ev.level  # the initial set is inside
     return ev
 
@@ -224,6 +233,19 @@ def test_the_sets_extents_and_the_ultimate_bound(evidence):
     assert full["u_dev"] >= U_PRIME  # and reaches where the command is clipped
 
 
+def _region():
+    from exo_design.design.premises.region import Region
+
+    return Region(q_min=(-1.0,) * 5, q_max=(1.0,) * 5, qd_max=0.5, qdd_max=0.5, x1_max=1.0, x2_max=10.0, e2_max=10.0,
+                  initial_x1=X1_0)
+
+
+def _route_shift():
+    shift = {"S": S_NORM, "hop": 0.6, **{k: v for k, v in PREM.items() if not k.startswith("rho")}}
+    shift.update({f"S_joint_{j + 1}": float(x) for j, x in enumerate(S_JOINT)})
+    return shift
+
+
 def _linear():
     """The unclipped loop's ellipsoid about the equilibrium at EPS, on the same premises (for the hand-over)."""
     from exo_design.design.lmi.shifted import solve_shifted
@@ -235,21 +257,26 @@ def _linear():
 
 
 def _route(given=None, linear=None):
-    from exo_design.design.premises.region import Region
     from exo_design.design.routes import saturated_route
 
-    region = Region(q_min=(-1.0,) * 5, q_max=(1.0,) * 5, qd_max=0.5, qdd_max=0.5, x1_max=1.0, x2_max=10.0,
-                    e2_max=10.0, initial_x1=X1_0)  # fmt: skip
-    shift = {"S": S_NORM, "hop": 0.6, **{k: v for k, v in PREM.items() if not k.startswith("rho")}}
-    shift.update({f"S_joint_{j + 1}": float(x) for j, x in enumerate(S_JOINT)})
+    region = _region()
+    shift = _route_shift()
     return saturated_route(k=K, l=L, path=[EPS], shift=shift, u_levels=tuple(U_JOINT), rho_min=RHO[0],
                             rho_max=RHO[1], rho_steps=1, region=region, terms=None, given=given,
                             linear=linear), shift  # fmt: skip
 
 
-@pytest.fixture(scope="module")
-def route():
-    return _route()
+@pytest.fixture(scope="session")
+def route(run_dir):
+    """The route without an unclipped ellipsoid, solved once in the run (its section and x1 kept as JSON)."""
+
+    def build(folder):
+        out, _ = _route()
+        (folder / "route.json").write_text(json.dumps({"section": out["section"], "x1": out["x1"],
+                                                       "envelope": out["envelope"]}))  # fmt: skip
+
+    out = json.loads((once(run_dir, "saturated-route", build) / "route.json").read_text())
+    return out, _route_shift()
 
 
 def test_the_guarantees_clipped_route_recomputed_from_its_evidence(route):
@@ -353,12 +380,7 @@ def test_the_guarantee_proves_the_clipped_loop_when_the_linear_sets_reach_the_le
     unclipped command is some 500 rad/s^2), so the clipped route is the one proved: its bound replaces theirs, entry
     by entry, its envelope is the guarantee's and the command's claim holds by the clip."""
     from exo_design.design.guarantee import guarantee_section
-    from exo_design.design.premises.region import Region
-
-    region = Region(q_min=(-1.0,) * 5, q_max=(1.0,) * 5, qd_max=0.5, qdd_max=0.5, x1_max=1.0, x2_max=10.0,
-                    e2_max=10.0, initial_x1=X1_0)  # fmt: skip
-    shift = {"S": S_NORM, "hop": 0.6, **{k: v for k, v in PREM.items() if not k.startswith("rho")}}
-    shift.update({f"S_joint_{j + 1}": float(x) for j, x in enumerate(S_JOINT)})
+    region, shift = _region(), _route_shift()
     g = guarantee_section(k=K, l=L, c=PREM["c_x"], v=PREM["v_r"], gamma=PREM["gamma"], rho_min=RHO[0],
                           rho_max=RHO[1], kind="derived", region=region, path=[EPS], path_basis="one eps",
                           evidence={}, u_levels=tuple(U_JOINT), shift=shift, rho_steps=1)  # fmt: skip
