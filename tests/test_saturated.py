@@ -311,13 +311,9 @@ def test_the_guarantees_clipped_route_recomputed_from_its_evidence(route):
 
 
 def test_a_level_below_the_equilibriums_command_is_refused_with_the_joint():
-    from exo_design.design.premises.region import Region
     from exo_design.design.routes import saturated_route
 
-    region = Region(q_min=(-1.0,) * 5, q_max=(1.0,) * 5, qd_max=0.5, qdd_max=0.5, x1_max=1.0, x2_max=10.0,
-                    e2_max=10.0, initial_x1=X1_0)  # fmt: skip
-    shift = {"S": S_NORM, "hop": 0.6, **{k: v for k, v in PREM.items() if not k.startswith("rho")}}
-    shift.update({f"S_joint_{j + 1}": float(x) for j, x in enumerate(S_JOINT)})
+    region, shift = _region(), _route_shift()
     levels = (151.0, 0.5, 152.0, 151.0, 152.0)  # joint 2's level is below its sup |s_2| = 0.8
     out = saturated_route(k=K, l=L, path=[EPS], shift=shift, u_levels=levels, rho_min=RHO[0], rho_max=RHO[1],
                            rho_steps=1, region=region, terms=None, given=None)  # fmt: skip
@@ -380,6 +376,7 @@ def test_the_guarantee_proves_the_clipped_loop_when_the_linear_sets_reach_the_le
     unclipped command is some 500 rad/s^2), so the clipped route is the one proved: its bound replaces theirs, entry
     by entry, its envelope is the guarantee's and the command's claim holds by the clip."""
     from exo_design.design.guarantee import guarantee_section
+
     region, shift = _region(), _route_shift()
     g = guarantee_section(k=K, l=L, c=PREM["c_x"], v=PREM["v_r"], gamma=PREM["gamma"], rho_min=RHO[0],
                           rho_max=RHO[1], kind="derived", region=region, path=[EPS], path_basis="one eps",
