@@ -392,6 +392,7 @@ def test_the_guarantee_proves_the_clipped_loop_when_the_linear_sets_reach_the_le
     assert g["invariant"] is True
     assert any("clipped loop is the one proved" in r for r in g["reasons"])
     assert not any("it may saturate" in r for r in g["reasons"])
+    assert not any(r in g["reasons"] for r in g["shifted"]["reasons"])  # the unclipped loop's claims are not made
     # verify's path: the same section from the certificate's own, no solver
     again = guarantee_section(k=K, l=L, c=PREM["c_x"], v=PREM["v_r"], gamma=PREM["gamma"], rho_min=RHO[0],
                               rho_max=RHO[1], kind="derived", region=region, path=[EPS], path_basis="one eps",

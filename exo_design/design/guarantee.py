@@ -245,7 +245,9 @@ def guarantee_section(*, k: Sequence[float], l: Sequence[float], c: float, v: fl
                 en["ratio"] = x / en["worst_simulated"] if en["worst_simulated"] > 0 else None
             ratios = [en["ratio"] for en in entries if en["ratio"] is not None]
             out["ratio"] = max(ratios) if ratios else None
-            reasons[:] = [r for r in reasons if not r.startswith("the bound is ")]
+            # the linear routes' claims (their bound and the moving equilibrium's) are for the unclipped loop
+            linear_claims = set(shifted["reasons"]) if shifted is not None else set()
+            reasons[:] = [r for r in reasons if not r.startswith("the bound is ") and r not in linear_claims]
             if ratios:
                 reasons.insert(1, f"the bound is {max(ratios):.3g} times the simulated worst case of the linear loop "
                                   "under constant admissible deltas at its eps, at most")  # fmt: skip
