@@ -31,6 +31,19 @@ def chain_start(P: np.ndarray, init: np.ndarray) -> float:
     return float(init @ np.abs(P) @ init)
 
 
+def _given_evidence(given: Mapping[str, Any] | None, kind: Any) -> dict[float, Any]:
+    """eps -> the evidence of a certificate's route section (``kind.from_dict`` of each entry's ``evidence``; a
+    malformed entry is left out: its eps then has no evidence, and the route says so)."""
+    out: dict[float, Any] = {}
+    for en in (given or {}).get("entries", ()) if isinstance(given, Mapping) else ():
+        try:
+            ev = kind.from_dict(en["evidence"])
+        except (KeyError, TypeError, ValueError):
+            continue
+        out.setdefault(ev.eps, ev)
+    return out
+
+
 def shifted_route(*, k: Sequence[float], l: Sequence[float], path: Sequence[float], shift: Mapping[str, float],
                    rho_min: float, rho_max: float, rho_steps: int, region: Any, terms: Mapping[str, float] | None,
                    given: Mapping[str, Any] | None) -> dict[str, Any]:  # fmt: skip
@@ -56,13 +69,7 @@ def shifted_route(*, k: Sequence[float], l: Sequence[float], path: Sequence[floa
     S, hop = shift["S"], shift["hop"]
     base = {"c_x": shift["c_x"], "c_e": shift["c_e"], "gamma": shift["gamma"], "sigma": shift["sigma"],
             "rho_min": rho_min, "rho_max": rho_max}  # fmt: skip
-    given_ev: dict[float, ShiftedEvidence] = {}
-    for en in (given or {}).get("entries", ()) if isinstance(given, Mapping) else ():
-        try:
-            ev = ShiftedEvidence.from_dict(en["evidence"])
-        except (KeyError, TypeError, ValueError):
-            continue
-        given_ev.setdefault(ev.eps, ev)
+    given_ev = _given_evidence(given, ShiftedEvidence)
     evs: list[ShiftedEvidence] = []
     entries: list[dict[str, Any]] = []
     missing: list[float] = []
@@ -194,13 +201,7 @@ def saturated_route(*, k: Sequence[float], l: Sequence[float], path: Sequence[fl
     base = {"c_x": shift["c_x"], "c_e": shift["c_e"], "gamma": shift["gamma"], "sigma": shift["sigma"],
             "rho_min": rho_min, "rho_max": rho_max}  # fmt: skip
     init = [region.initial_x1, region.initial_x2, 0.0, region.initial_e2]
-    given_ev: dict[float, SaturatedEvidence] = {}
-    for en in (given or {}).get("entries", ()) if isinstance(given, Mapping) else ():
-        try:
-            ev = SaturatedEvidence.from_dict(en["evidence"])
-        except (KeyError, TypeError, ValueError):
-            continue
-        given_ev.setdefault(ev.eps, ev)
+    given_ev = _given_evidence(given, SaturatedEvidence)
     evs: list[SaturatedEvidence] = []
     missing: list[float] = []
     step = (1.0 / rho_min - 1.0 / rho_max) * shift["hop"]

@@ -66,7 +66,7 @@ from typing import Any
 import numpy as np
 
 from .problem import B_DELTA, R_GRID, S_GRID, STRICTNESS, _definite, closed_loop, command_row, solve_quietly
-from .tight import SLACK, TAU_GRID, scan_alpha
+from .tight import SLACK, TAU_GRID, multipliers_from_json, multipliers_to_json, scan_alpha
 
 __all__ = ["SaturatedEvidence", "check_saturated", "solve_saturated", "saturated_extents", "command_input",
            "slab_level", "start_level", "contained_level"]  # fmt: skip
@@ -107,8 +107,7 @@ class SaturatedEvidence:
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON form."""
-        mult = [{"t": a, "s": b, "tau": c, "lambda": d} for a, b, c, d in zip(self.t, self.s, self.tau, self.lam,
-                                                                                 strict=True)]  # fmt: skip
+        mult = multipliers_to_json(self.t, self.s, self.tau, self.lam)
         return {"eps": self.eps, "P": self.P.tolist(), "alpha": self.alpha, "T": self.T, "g": self.g.tolist(),
                 "multipliers": mult, "mu": self.mu, "level": self.level, "ell": self.ell,
                 "margin": self.margin}  # fmt: skip
@@ -116,12 +115,9 @@ class SaturatedEvidence:
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> SaturatedEvidence:
         """The inverse of :meth:`to_dict` (ell and the margin are recomputed by :func:`check_saturated`)."""
-        mult = d["multipliers"]
         return cls(eps=float(d["eps"]), P=np.asarray(d["P"], dtype=float), alpha=float(d["alpha"]), T=float(d["T"]),
-                   g=np.asarray(d["g"], dtype=float), t=tuple(float(m["t"]) for m in mult),
-                   s=tuple(float(m["s"]) for m in mult), tau=tuple(float(m["tau"]) for m in mult),
-                   lam=tuple(float(m["lambda"]) for m in mult), mu=float(d["mu"]), level=float(d["level"]),
-                   ell=float(d["ell"]), margin=float(d["margin"]))  # fmt: skip
+                   g=np.asarray(d["g"], dtype=float), **multipliers_from_json(d["multipliers"]), mu=float(d["mu"]),
+                   level=float(d["level"]), ell=float(d["ell"]), margin=float(d["margin"]))  # fmt: skip
 
 
 def _weights(t: np.ndarray, s: np.ndarray, tau: np.ndarray, lam: np.ndarray, c_x: float, c_e: float,

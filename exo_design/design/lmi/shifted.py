@@ -52,7 +52,7 @@ from typing import Any
 import numpy as np
 
 from .problem import B_DELTA, R_GRID, S_GRID, STRICTNESS, _definite, closed_loop, command_row, solve_quietly
-from .tight import SLACK, TAU_GRID, scan_alpha
+from .tight import SLACK, TAU_GRID, multipliers_from_json, multipliers_to_json, scan_alpha
 
 __all__ = ["zeta", "ShiftedEvidence", "check_shifted", "solve_shifted", "deviation_extents"]
 
@@ -87,19 +87,16 @@ class ShiftedEvidence:
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON form."""
-        mult = [{"t": a, "s": b, "tau": c, "lambda": d} for a, b, c, d in zip(self.t, self.s, self.tau, self.lam,
-                                                                                 strict=True)]  # fmt: skip
+        mult = multipliers_to_json(self.t, self.s, self.tau, self.lam)
         return {"eps": self.eps, "P": self.P.tolist(), "alpha": self.alpha, "multipliers": mult, "mu": self.mu,
                 "ell": self.ell, "margin": self.margin}  # fmt: skip
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> ShiftedEvidence:
         """The inverse of :meth:`to_dict` (the level and margin are recomputed by :func:`check_shifted`)."""
-        mult = d["multipliers"]
         return cls(eps=float(d["eps"]), P=np.asarray(d["P"], dtype=float), alpha=float(d["alpha"]),
-                   t=tuple(float(m["t"]) for m in mult), s=tuple(float(m["s"]) for m in mult),
-                   tau=tuple(float(m["tau"]) for m in mult), lam=tuple(float(m["lambda"]) for m in mult),
-                   mu=float(d["mu"]), ell=float(d["ell"]), margin=float(d["margin"]))  # fmt: skip
+                   **multipliers_from_json(d["multipliers"]), mu=float(d["mu"]), ell=float(d["ell"]),
+                   margin=float(d["margin"]))  # fmt: skip
 
 
 def _multiplier_form(t: np.ndarray, s: np.ndarray, tau: np.ndarray, lam: np.ndarray, kap: np.ndarray, c_x: float,

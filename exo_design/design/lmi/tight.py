@@ -56,6 +56,18 @@ REFINE = 4
 SLACK = 1e-5
 
 
+def multipliers_to_json(t: Sequence[float], s: Sequence[float], tau: Sequence[float],
+                        lam: Sequence[float]) -> list[dict[str, float]]:  # fmt: skip
+    """The multipliers of a grid (t_j, s_j, tau_j) with their lambda_j, as the evidence's JSON lists them."""
+    return [{"t": a, "s": b, "tau": c, "lambda": d} for a, b, c, d in zip(t, s, tau, lam, strict=True)]
+
+
+def multipliers_from_json(mult: Sequence[Mapping[str, Any]]) -> dict[str, tuple[float, ...]]:
+    """The inverse of :func:`multipliers_to_json`: ``{"t", "s", "tau", "lam"}`` as tuples of float."""
+    return {"t": tuple(float(m["t"]) for m in mult), "s": tuple(float(m["s"]) for m in mult),
+            "tau": tuple(float(m["tau"]) for m in mult), "lam": tuple(float(m["lambda"]) for m in mult)}
+
+
 @dataclass(frozen=True)
 class TightEvidence:
     """A verified invariant ellipsoid {xi^T P xi <= ell} at one eps (original coordinates, per joint).
@@ -92,19 +104,16 @@ class TightEvidence:
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON form."""
-        mult = [{"t": a, "s": b, "tau": c, "lambda": d} for a, b, c, d in zip(self.t, self.s, self.tau, self.lam,
-                                                                                 strict=True)]  # fmt: skip
+        mult = multipliers_to_json(self.t, self.s, self.tau, self.lam)
         return {"eps": self.eps, "P": self.P.tolist(), "alpha": self.alpha, "multipliers": mult, "ell": self.ell,
                 "margin": self.margin}  # fmt: skip
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> TightEvidence:
         """The inverse of :meth:`to_dict` (the level and margin are recomputed by :func:`check_tight`)."""
-        mult = d["multipliers"]
         return cls(eps=float(d["eps"]), P=np.asarray(d["P"], dtype=float), alpha=float(d["alpha"]),
-                   t=tuple(float(m["t"]) for m in mult), s=tuple(float(m["s"]) for m in mult),
-                   tau=tuple(float(m["tau"]) for m in mult), lam=tuple(float(m["lambda"]) for m in mult),
-                   ell=float(d["ell"]), margin=float(d["margin"]))  # fmt: skip
+                   **multipliers_from_json(d["multipliers"]), ell=float(d["ell"]),
+                   margin=float(d["margin"]))  # fmt: skip
 
 
 def check_tight(P: Any, alpha: float, t: Sequence[float], s: Sequence[float], tau: Sequence[float],
