@@ -33,3 +33,23 @@ def test_certification_does_not_import_sympy():
     code = "import sys, exo_design as ex; ex.certify('paper'); print('sympy' in sys.modules)"
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert r.stdout.strip() == "False"
+
+
+def test_every_data_file_the_package_tracks_is_in_its_package_data():
+    """A wheel carries only what ``[tool.setuptools.package-data]`` names: every non-Python file git tracks under
+    exo_design/ must match one of its globs (resolved as setuptools does, relative to the package's folder), or a
+    non-editable install would miss it (the anthropometric and range tables once did)."""
+    import tomllib
+
+    config = tomllib.loads((REPO / "pyproject.toml").read_text())
+    globs = config["tool"]["setuptools"]["package-data"]
+    covered = set()
+    for package, patterns in globs.items():
+        root = REPO / package.replace(".", "/")
+        for pattern in patterns:
+            covered |= {p.relative_to(REPO).as_posix() for p in root.glob(pattern) if p.is_file()}
+    tracked = subprocess.run(["git", "ls-files", "exo_design"], cwd=REPO, capture_output=True, text=True,
+                             check=True).stdout.split()
+    data = {f for f in tracked if not f.endswith(".py")}
+    assert data, "git lists no data files under exo_design/"
+    assert data <= covered, f"not in package-data: {sorted(data - covered)}"
