@@ -145,3 +145,24 @@ def random_states(chain, count: int = 50, seed: int = 0):
                       for b in (chain.bodies[i] for i in chain.moving)])  # fmt: skip
         n = chain.n_joints
         yield q, rng.uniform(-2.0, 2.0, n), rng.uniform(-3.0, 3.0, n), rng.uniform(-5.0, 5.0, n)
+
+
+def akb_frames(q) -> list[np.ndarray]:
+    """The frames 1..6 (4 x 4, in frame 0) of the shipped AKB link table at joint angles q (joints 1-5; the locked
+    joint 6 at 0), by the modified Denavit-Hartenberg product written here from the table's own rows:
+    RotX(alpha_{i-1}) TransX(a_{i-1}) RotZ(q_i) TransZ(d_i)."""
+    import math
+    import tomllib
+    from importlib import resources
+
+    rows = tomllib.loads(resources.files("exo_design.data").joinpath("links_akb.toml").read_text())["link"]
+    T, out = np.eye(4), []
+    for row, qi in zip(rows, [*np.asarray(q, dtype=float), 0.0], strict=True):
+        al, th = math.radians(row["alpha_deg"]), qi + math.radians(row.get("theta_deg", 0.0))
+        rx = np.array([[1, 0, 0, row["a"]], [0, math.cos(al), -math.sin(al), 0], [0, math.sin(al), math.cos(al), 0],
+                       [0, 0, 0, 1]])  # fmt: skip
+        rz = np.array([[math.cos(th), -math.sin(th), 0, 0], [math.sin(th), math.cos(th), 0, 0], [0, 0, 1, row["d"]],
+                       [0, 0, 0, 1]])  # fmt: skip
+        T = T @ rx @ rz
+        out.append(T)
+    return out

@@ -242,7 +242,7 @@ BAD_TABLES = {
     "non-numeric com": (lambda t: _row_edit(t, 2, "com = [0.068, 0.006, -0.016]", 'com = [0.068, "x", -0.016]'), "link[2].com"),
     "nan mass": (lambda t: _row_edit(t, 2, "mass = 17.4", "mass = nan"), "link[2].mass"),
     "unknown joint kind": (lambda t: _row_edit(t, 1, 'joint = "revolute"', 'joint = "spherical"'), "link[1].joint"),
-    "reversed range": (lambda t: _row_edit(t, 2, "range_deg = [-45.0, 225.0]", "range_deg = [225.0, -45.0]"), "link[2].range_deg"),
+    "reversed range": (lambda t: _row_edit(t, 2, "range_deg = [-225.0, 45.0]", "range_deg = [45.0, -225.0]"), "link[2].range_deg"),
     "locked joint that does not exist": (lambda t: t.replace("locked = [6]", "locked = [7]"), "locked"),
     "locked joint not an integer": (lambda t: t.replace("locked = [6]", 'locked = ["6"]'), "locked"),
     "no gravity": (lambda t: t.replace("gravity = [0.0, 0.0, -9.81]", ""), "gravity"),
@@ -325,3 +325,49 @@ def test_prismatic_joint_and_offsets_match_newton_euler(tmp_path, rng):
     # The prismatic coordinate enters polynomially, never through a sine or cosine.
     q2 = model.sym.q[1]
     assert not any(a.has(q2) for a in model.sym.M.atoms(sp.sin, sp.cos))
+
+
+# P. Corke's mdl_puma560 (Robotics Toolbox), typed here: standard Denavit-Hartenberg rows (d, a, alpha) of joints
+# 1-5, frame i reached from frame i-1 by RotZ(t_i) TransZ(d_i) TransX(a_i) RotX(alpha_i), and its joint limits.
+CORKE_DH = [(0.0, 0.0, np.pi / 2), (0.0, 0.4318, 0.0), (0.15005, 0.0203, -np.pi / 2), (0.4318, 0.0, np.pi / 2),
+            (0.0, 0.0, -np.pi / 2)]  # fmt: skip
+CORKE_QLIM_DEG = [(-160.0, 160.0), (-45.0, 225.0), (-225.0, 45.0), (-110.0, 170.0), (-100.0, 100.0)]
+
+
+def _corke_directions(t):
+    """Corke's upper arm (x2), forearm (z3, along d4) and approach (z5) directions in frame 0."""
+    T, frames = np.eye(4), []
+    for (d, a, al), ti in zip(CORKE_DH, t, strict=True):
+        ct, st, ca, sa = np.cos(ti), np.sin(ti), np.cos(al), np.sin(al)
+        T = T @ np.array([[ct, -st * ca, st * sa, a * ct], [st, ct * ca, -ct * sa, a * st], [0, sa, ca, d],
+                          [0, 0, 0, 1]])  # fmt: skip
+        frames.append(T)
+    return np.concatenate([frames[1][:3, 0], frames[2][:3, 2], frames[4][:3, 2]])
+
+
+def _akb_directions(q):
+    """The shipped table's upper arm (x2, along a2), forearm (z4, along d4) and approach (z6) directions."""
+    from conftest import akb_frames
+
+    f = akb_frames(q)
+    return np.concatenate([f[1][:3, 0], f[3][:3, 2], f[5][:3, 2]])
+
+
+def test_the_joint_ranges_are_corkes_puma_limits_in_this_tables_angles(rng):
+    """Corke's model and the AKB table describe one arm in two conventions: its links point the same ways exactly
+    when q = (t1, -t2, -t3, t4, -t5) (and under no other choice of signs), so Corke's limits on t are the table's on
+    q with joints 2, 3 and 5 reversed. Joint 2's range is [-225, 45] degrees here, joint 3's [-45, 225]."""
+    import itertools
+    import tomllib
+    from importlib import resources
+
+    qs = rng.uniform(-np.pi, np.pi, (20, 5))
+    s = np.array([1.0, -1.0, -1.0, 1.0, -1.0])
+    assert max(np.abs(_akb_directions(q) - _corke_directions(s * q)).max() for q in qs) < 1e-12
+    for other in itertools.product((1.0, -1.0), repeat=5):
+        if not np.array_equal(other, s):
+            assert max(np.abs(_akb_directions(q) - _corke_directions(np.array(other) * q)).max() for q in qs) > 0.1
+    rows = tomllib.loads(resources.files("exo_design.data").joinpath("links_akb.toml").read_text())["link"]
+    mapped = [tuple(sorted((si * lo, si * hi))) for si, (lo, hi) in zip(s, CORKE_QLIM_DEG, strict=True)]
+    assert [tuple(r["range_deg"]) for r in rows[:5]] == mapped
+    assert mapped[1] == (-225.0, 45.0) and mapped[2] == (-45.0, 225.0)

@@ -46,14 +46,61 @@ def _cli(*args: str) -> subprocess.CompletedProcess:
 
 
 def test_the_wearers_ranges_are_the_aaos_values_on_the_arms_joints():
+    """q2 and q3 extend the shoulder and the elbow from their anatomical zeros at pi/2 (the geometry: the next
+    test); q1, q4 and q5 move from q = 0."""
     ranges, source = wearer_ranges(load_links())
     d = [(math.degrees(a), math.degrees(b)) for a, b in ranges]
     assert d[0][0] == -math.inf and d[0][1] == pytest.approx(AAOS["shoulder_abduction"])  # no adduction in the table
-    assert d[1] == pytest.approx((-AAOS["shoulder_extension"], AAOS["shoulder_flexion"]))
-    assert d[2] == pytest.approx((-AAOS["elbow_extension"], AAOS["elbow_flexion"]))
+    assert d[1] == pytest.approx((90.0 - AAOS["shoulder_flexion"], 90.0 + AAOS["shoulder_extension"]))
+    assert d[2] == pytest.approx((90.0 - AAOS["elbow_flexion"], 90.0 + AAOS["elbow_extension"]))
     assert d[3] == pytest.approx((-AAOS["forearm_pronation"], AAOS["forearm_supination"]))
     assert d[4] == pytest.approx((-AAOS["wrist_extension"], AAOS["wrist_flexion"]))
     assert "AAOS" in source and "Norkin" in source
+
+
+def _segment_axes(q):
+    """The wearer's upper arm and forearm long axes in frame 0, by the arm's [[wearer]] rows ("along", in the
+    frame of the link each is strapped to) on frames computed in the test (conftest.akb_frames)."""
+    from conftest import akb_frames
+
+    chain_rows = {w["segment"]: w for w in _links_doc()["wearer"]}
+    f = akb_frames(q)
+    return [f[chain_rows[s]["link"] - 1][:3, :3] @ np.array(chain_rows[s]["along"]) for s in ("upper_arm", "forearm")]
+
+
+def _links_doc():
+    import tomllib
+    from importlib import resources
+
+    return tomllib.loads(resources.files("exo_design.data").joinpath("links_akb.toml").read_text())
+
+
+@pytest.mark.parametrize("flexion_deg", [-60.0, -20.0, 0.0, 45.0, 90.0, 150.0, 180.0])
+def test_the_wearers_anatomical_angles_are_the_arms_geometry(flexion_deg):
+    """Facing +x0 with gravity along -z0: the shoulder's flexion is the upper arm's angle forward from hanging
+    (negative: behind, extension), and the elbow's the angle between the upper arm and the forearm, the forearm
+    rising for a forward, horizontal upper arm. At the q the [[wearer_joint]] rows give for an anatomical angle,
+    the segments computed from the link rows make that angle."""
+    ranges, _ = wearer_ranges(load_links())
+    rows = {r["link"]: r for r in _links_doc()["wearer_joint"]}
+
+    def q_of(link, angle):  # the rows' map: positive motion is increasing q from the zero
+        sign = 1.0 if rows[link]["positive"].endswith("flexion") else -1.0
+        return rows[link]["zero"] + sign * math.radians(angle)
+
+    q2 = q_of(2, flexion_deg)
+    upper, _ = _segment_axes([0.0, q2, 0.0, 0.0, 0.0])
+    assert math.degrees(math.atan2(upper[0], -upper[2])) == pytest.approx(flexion_deg, abs=1e-9)
+    assert abs(upper[1]) < 1e-12
+    if 0.0 <= flexion_deg <= 150.0:  # the elbow's range: extension 0 to flexion 150
+        q3 = q_of(3, flexion_deg)
+        upper, fore = _segment_axes([0.0, 0.0, q3, 0.0, 0.0])
+        angle = math.degrees(math.acos(np.clip(upper @ fore / np.linalg.norm(upper) / np.linalg.norm(fore), -1, 1)))
+        assert angle == pytest.approx(flexion_deg, abs=1e-7)
+        if 0.0 < flexion_deg < 150.0:
+            assert fore[2] > 0  # flexing raises the forearm of a forward, horizontal upper arm
+        assert ranges[2][0] - 1e-12 <= q3 <= ranges[2][1] + 1e-12
+    assert (ranges[1][0] - 1e-12 <= q2 <= ranges[1][1] + 1e-12) is (-60.0 <= flexion_deg <= 180.0)
 
 
 def test_range_check_measures_the_margin_and_the_first_exit():
@@ -66,9 +113,10 @@ def test_range_check_measures_the_margin_and_the_first_exit():
     assert out["joints"][0]["margin"] == pytest.approx(1.0) and out["joints"][0]["left_at"] is None
 
 
-@pytest.mark.parametrize("q3, inside", [(0.6, True), (-0.1, False)])
+@pytest.mark.parametrize("q3, inside", [(0.6, True), (1.7, False)])
 def test_simulate_flags_a_run_that_leaves_the_wearers_range(tmp_path, q3, inside):
-    """An elbow held at -0.1 rad (hyperextended, beyond AAOS's 0) leaves the wearer's range from the start."""
+    """An elbow held at 1.7 rad (hyperextended by 0.13 rad, beyond AAOS's 0 at q3 = pi/2) leaves the wearer's range
+    from the start."""
     from exo_design.sim import simulate
     from exo_design.sim.scenario import load_scenario
 
@@ -77,13 +125,15 @@ def test_simulate_flags_a_run_that_leaves_the_wearers_range(tmp_path, q3, inside
     run = simulate(scenario=load_scenario(p), compile_c=False)
     rom = run.metrics["range_of_motion"]
     assert rom["inside"] is inside and rom["table"] == "aaos"
+    lo, hi = math.pi / 2 - math.radians(AAOS["elbow_flexion"]), math.pi / 2  # the elbow's range, by hand
+    by_hand = min(run.q[:, 2].min() - lo, hi - run.q[:, 2].max())  # the run's own extremes against it
     if not inside:
-        assert rom["joint"] == 3 and rom["margin"] == pytest.approx(-0.1, abs=2e-3)
+        assert rom["joint"] == 3 and rom["margin"] == pytest.approx(by_hand, rel=1e-12) and by_hand < math.pi / 2 - 1.7
         assert rom["joints"][2]["left_at"] == pytest.approx(0.0, abs=1e-9)
         r = _cli("simulate", str(p), "--quiet")
         assert r.returncode == 0 and "LEFT on joint 3" in r.stdout, r.stdout + r.stderr
     else:
-        assert rom["margin"] == pytest.approx(0.6, abs=2e-3)  # the elbow's extension end, 0 rad
+        assert rom["margin"] == pytest.approx(by_hand, rel=1e-12) and 0.0 < by_hand < math.pi / 2 - 0.6  # sags
 
 
 def test_check_fails_a_run_that_leaves_the_wearers_range(tmp_path):
@@ -91,7 +141,7 @@ def test_check_fails_a_run_that_leaves_the_wearers_range(tmp_path):
     from exo_design.requirements import evaluate_run, load_requirements
 
     p = tmp_path / "hold.toml"
-    p.write_text(HOLD.format(q3=-0.1))
+    p.write_text(HOLD.format(q3=1.7))
     req = tmp_path / "req.toml"
     req.write_text(f'objective = "tracking"\npass_fraction = 1.0\n[conditions]\nscenario = "{p}"\nruns = 1\nseed = 1\n'
                    '[conditions.vary]\ninitial_q = 0.0\n[design]\nbase = "paper"\n[requirements.tracking]\n'
@@ -107,18 +157,18 @@ def test_premises_hold_the_box_and_the_safe_set_to_the_wearers_ranges():
     from exo_design.design.premises.region import parse_premises
 
     base = {"kind": "derived", "conditions": "clinical"}
-    _, region, _ = parse_premises({**base, "range_of_motion": "aaos", "q_min": [-0.05, 0.25, -0.2, -0.05, -0.3]},
+    _, region, _ = parse_premises({**base, "range_of_motion": "aaos", "q_max": [0.4, 0.7, 1.7, 0.35, 0.05]},
                                   source="t", n=5, rho=(0.6, 1.2))  # fmt: skip
-    assert region.q_min[2] == 0.0 and region.range_of_motion == "aaos"  # the elbow's box cut at its extension end
+    assert region.q_max[2] == math.pi / 2 and region.range_of_motion == "aaos"  # cut at the elbow's extension end
     guarantee = {"envelope": {"x1": 0.01, "x2": 0.1, "e2": 0.1}, "invariant": True,
                  "torque_envelope": [1.0] * 5}  # fmt: skip
     section = safe_set_section(guarantee, region, "full")
     claim = section["claims"]["joint_range"]
     assert "AAOS" in claim["limits_from"]
     elbow = claim["joints"][2]
-    assert elbow["limits"][0] == 0.0 and elbow["limits"][1] == pytest.approx(math.radians(45.0))  # the arm's own end
+    assert elbow["limits"][0] == pytest.approx(-math.radians(45.0)) and elbow["limits"][1] == math.pi / 2  # arm, wearer
     with pytest.raises(ConfigError, match="range_of_motion"):
-        parse_premises({**base, "range_of_motion": "aaos", "q_min": [-0.05, 0.25, -0.5, -0.05, -0.3],
-                        "q_max": [0.4, 0.95, -0.1, 0.35, 0.05]}, source="t", n=5, rho=(0.6, 1.2))  # fmt: skip
+        parse_premises({**base, "range_of_motion": "aaos", "q_min": [-0.05, 0.25, 1.7, -0.05, -0.3],
+                        "q_max": [0.4, 0.7, 1.9, 0.35, 0.05]}, source="t", n=5, rho=(0.6, 1.2))  # fmt: skip
     with pytest.raises(ConfigError, match="range_of_motion"):
         parse_premises({**base, "range_of_motion": "nowhere"}, source="t", n=5, rho=(0.6, 1.2))

@@ -57,10 +57,10 @@ def test_each_claims_margin_is_its_closed_form():
         lo, hi = region.q_min[i] + region.x1_max - 0.01, region.q_max[i] - region.x1_max + 0.01
         assert e["range"] == pytest.approx([lo, hi], rel=1e-15)
         assert e["margin"] == pytest.approx(min(lo - limits[i][0], limits[i][1] - hi), rel=1e-15)
-    # the clinical reach takes the elbow (joint 3) to 1.4 rad, beyond the PUMA's 45 degrees: not inside the arm
-    assert jr["holds"] is False and min(jr["joints"], key=lambda e: e["margin"])["joint"] == 3
-    assert jr["margin"] == pytest.approx(math.radians(45.0) - (region.q_max[2] - region.x1_max + 0.01), rel=1e-12)
-    assert "joint 3 reaches" in jr["reasons"][0]
+    # the clinical reach lowers the upper arm (joint 2) to 0.9 rad, beyond the PUMA's 45 degrees: not inside the arm
+    assert jr["holds"] is False and min(jr["joints"], key=lambda e: e["margin"])["joint"] == 2
+    assert jr["margin"] == pytest.approx(math.radians(45.0) - (region.q_max[1] - region.x1_max + 0.01), rel=1e-12)
+    assert "joint 2 reaches" in jr["reasons"][0]
     r = s["claims"]["rates"]
     assert r["holds"] is True and r["margin"] == pytest.approx(min(0.5 - 0.1, 0.5 - 0.05), rel=1e-15)
     assert [e["rate_max"] for e in r["joints"]] == pytest.approx([b + 0.1 for b in region.qd_joint_max], rel=1e-15)
@@ -72,7 +72,7 @@ def test_each_claims_margin_is_its_closed_form():
 
 
 def test_a_claim_holds_only_inside_the_region_and_its_limits():
-    inside = _region(q_min=(-0.05, 0.25, -0.5, -0.05, -0.3), q_max=(0.4, 0.95, 0.6, 0.35, 0.05))
+    inside = _region(q_min=(-0.05, 0.25, -0.5, -0.05, -0.3), q_max=(0.4, 0.7, 0.6, 0.35, 0.05))
     ok = safe_set_section(_guarantee(), inside, "full")
     assert ok["holds"] is True and all(ok["claims"][c]["holds"] for c in CLAIMS)
     out = safe_set_section(_guarantee(invariant=False), inside, "full")  # the premises are not proven to hold
