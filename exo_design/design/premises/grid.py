@@ -48,6 +48,7 @@ class _Grid:
                 self.half[k] = 0.5 * width[k] / (counts[k] - 1)
             else:
                 axes.append(np.array([0.5 * (q_min[k] + q_max[k])]))
+        self.axes = axes
         self.Q = np.array(list(itertools.product(*axes)))
         self.counts = counts
         self.S, self.C = np.sin(self.Q), np.cos(self.Q)
@@ -61,28 +62,37 @@ class _Grid:
         return int(self.Q.shape[0])
 
     def basis(self, tab: _Table) -> tuple[np.ndarray, np.ndarray]:
-        """phi (P, n_mono) and d phi / d q_k (n_active, P, n_mono) at the nodes."""
+        """phi^T (n_mono, P) and d phi^T / d q_k (n_active, n_mono, P) at the nodes (a monomial's values contiguous:
+        a weighted sum reads only the monomials it uses)."""
         hit = self._cache.get(id(tab.exps))
         if hit is not None and hit[0] is tab.exps:
             return hit[1], hit[2]
         ex = tab.exps
-        P, nm = self.P, ex.shape[0]
-        factors = []  # per joint: s^a c^b at the nodes, and its derivative
-        for k in range(self.S.shape[1]):
+        P, nm, n = self.P, ex.shape[0], len(self.axes)
+        # The nodes are the product of the joints' axes, so each monomial's values are an outer product of one short
+        # vector per joint: s^a c^b (and its derivative) on each axis, multiplied out by broadcasting in the nodes'
+        # order (the first joint slowest, as itertools.product). The same factors, in the same order, as a product
+        # over (P, n_mono) arrays, at a fraction of the memory traffic.
+        vals, ders = [], []
+        for k, axis in enumerate(self.axes):
             a, b = ex[:, 2 * k], ex[:, 2 * k + 1]
-            s, c = self.S[:, k : k + 1], self.C[:, k : k + 1]
-            val = s**a * c**b
-            der = (a * s ** np.maximum(a - 1, 0) * c ** (b + 1) - b * s ** (a + 1) * c ** np.maximum(b - 1, 0))
-            factors.append((val, der))
-        phi = np.ones((P, nm))
-        for val, _ in factors:
-            phi *= val
-        dphi = np.empty((len(self.active), P, nm))
+            s, c = np.sin(axis)[:, None], np.cos(axis)[:, None]
+            shape = [nm] + [1] * n
+            shape[1 + k] = axis.size
+            vals.append((s**a * c**b).T.reshape(shape))
+            ders.append((a * s ** np.maximum(a - 1, 0) * c ** (b + 1)
+                         - b * s ** (a + 1) * c ** np.maximum(b - 1, 0)).T.reshape(shape))  # fmt: skip
+
+        def multiplied(factors: list[np.ndarray]) -> np.ndarray:
+            out = np.ones([nm] + [1] * n)
+            for f in factors:
+                out = out * f
+            return np.broadcast_to(out, (nm, *self.counts)).reshape(nm, P)
+
+        phi = multiplied(vals)
+        dphi = np.empty((len(self.active), nm, P))
         for i, k in enumerate(self.active):
-            acc = np.ones((P, nm))
-            for j, (val, der) in enumerate(factors):
-                acc *= der if j == k else val
-            dphi[i] = acc
+            dphi[i] = multiplied([ders[j] if j == k else v for j, v in enumerate(vals)])
         self._cache[id(tab.exps)] = (tab.exps, phi, dphi)
         return phi, dphi
 
@@ -92,16 +102,17 @@ class _Grid:
         coef = np.tensordot(w, tab.coef, axes=1)  # (E, n_mono)
         phi, dphi = self.basis(tab)
         used = np.nonzero(np.abs(coef).max(axis=0) > 0)[0]  # the monomials these weights touch (exact zeros skipped)
-        coef, phi, dphi = coef[:, used], phi[:, used], dphi[:, :, used]
+        coef = coef[:, used]
         deg = (tab.exps[used][:, 0::2] + tab.exps[used][:, 1::2])[:, self.active]  # (n_mono, n_active)
         L2 = np.einsum("em,mk,ml->ekl", np.abs(coef), deg, deg, optimize=True)
         B2 = np.sqrt((L2**2).sum(axis=0))
-        dF = dphi @ coef.T
+        dFt = coef @ dphi[:, used, :]  # (n_active, E, P)
         # sup over the box of ||d_k F||_F: its largest node value plus the second derivatives over a cell
         # (tighter than the global coefficient bound ||(|coef| deg)_e|| by the box's smallness; the smaller is kept)
         L1_global = np.linalg.norm(np.abs(coef) @ deg, axis=0)
-        L1_local = np.sqrt((dF**2).sum(axis=2)).max(axis=1) + B2 @ self.h if self.active else L1_global
-        return phi @ coef.T, dF, B2, np.minimum(L1_global, L1_local)
+        L1_local = np.sqrt((dFt**2).sum(axis=1)).max(axis=1) + B2 @ self.h if self.active else L1_global
+        F = np.ascontiguousarray((coef @ phi[used]).T)
+        return F, np.ascontiguousarray(dFt.transpose(0, 2, 1)), B2, np.minimum(L1_global, L1_local)
 
     def entry_bounds(self, tab: _Table, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per entry, global bounds of the derivatives' magnitudes over all q: |d_k d_l F_e| <= L2[e, k, l] and
