@@ -266,3 +266,36 @@ def test_the_gain_interval_of_a_controller_that_knows_the_plant_is_one():
     st = _setup(region, exact, 500)
     a, b = gain_interval(st["grid"], st["T"]["M"], st["Th"]["M"], st["w0"], st["wh"], st["dK"])
     assert a <= 1.0 <= b and b - a <= 0.25 * 2 / 2**8 + 1e-12, (a, b)
+
+
+def test_the_grids_monomial_basis_is_the_monomials_at_its_nodes():
+    """The grid builds each monomial's values as an outer product over the joints' axes; here they are evaluated
+    node by node as prod_k sin(q_k)^a_k cos(q_k)^b_k, and the derivatives checked against central differences, on
+    a box where every joint varies and on one with fixed joints. The weighted sums (taylor) then give the form's
+    own M(q) at the nodes."""
+    from exo_design.design.premises.grid import _Grid
+    from exo_design.design.premises.tables import _tables
+
+    T = _tables("full", 5)
+    rng = np.random.default_rng(3)
+    for q_min, q_max in (([-0.3, 0.1, 0.4, -0.2, -0.5], [0.5, 0.9, 1.5, 0.4, 0.2]),
+                         ([0.0, 0.1, 0.4, 0.3, -0.5], [0.0, 0.9, 1.5, 0.3, 0.2])):  # fmt: skip
+        grid = _Grid(q_min, q_max, np.ones(5), 400)
+        for tab in (T["M"], T["H"], T["G"]):
+            phi, dphi = grid.basis(tab)
+            def mono(q, ex=tab.exps):
+                return np.prod(np.sin(q) ** ex[:, 0::2] * np.cos(q) ** ex[:, 1::2], axis=1)
+
+            for p in rng.choice(grid.P, 12, replace=False):
+                q = grid.Q[p]
+                assert phi[:, p] == pytest.approx(mono(q), rel=1e-12, abs=1e-15)
+                for i, k in enumerate(grid.active):
+                    e = np.zeros(5)
+                    e[k] = 1e-6
+                    fd = (mono(q + e) - mono(q - e)) / 2e-6
+                    assert dphi[i, :, p] == pytest.approx(fd, rel=1e-6, abs=1e-8)
+        model = build_model("full")
+        w = np.concatenate([[1.0], model.params.values])
+        F, _, _, _ = grid.taylor(T["M"], w)
+        for p in rng.choice(grid.P, 5, replace=False):
+            assert F[p].reshape(5, 5) == pytest.approx(model.inertia(grid.Q[p]), rel=1e-10, abs=1e-12)
