@@ -25,6 +25,7 @@ fast = False
 # %%
 import exo_design as ex
 from exo_design.report import patient, review
+from exo_design.requirements import load_requirements
 from exo_design.sim.scenario import load_scenario
 
 des = ex.load_design(design)
@@ -48,6 +49,22 @@ review.show_table(patient.needed_table(rows, limits, rho))
 review.show(patient.needed_figure(rows, limits, rho),
             "The torque following the clinical reach takes on the loaded joints against the wearer's body mass, "
             "fault-free and after the loss to ρ = 0.75, with the bare arm's and the limit.")
+
+# %% [markdown]
+# ## Which wearers the drives can serve
+#
+# Wearers drawn as issue 33's population (45-120 kg, 1.50-1.95 m, both sexes) with the clinical requirements'
+# faults (ρ from 0.75 to 0.95 at 4 to 6 s): the share of them whose reference alone needs no more than the
+# requirements' torque bounds (90 % of the limits), before the fault and, divided by ρ, after it. No controller
+# serves the others within the bounds, so requirements asking 95 % of such a population on these drives cannot be
+# met by any design.
+
+# %%
+req = load_requirements("clinical")
+torque_bound = next(r.bound for r in req.requirements if r.kind == "torque")
+population = patient.population_need(torque_bound, rho=tuple(req.conditions.rho),
+                                     fault_time=tuple(req.conditions.fault_time), draws=40 if fast else 300)
+review.show_table(patient.population_table(population))
 
 # %% [markdown]
 # ## For which wearers the design holds

@@ -97,3 +97,42 @@ def test_a_check_reports_the_pass_fraction_per_patient_stratum(tmp_path):
         assert s["fraction"] == pytest.approx(sum(m["meets"] for m in members) / len(members))
     # the wearer's ranges of motion count in every row's verdict
     assert all("range_of_motion" in row["values"] for row in rows if row["status"] == "ok")
+
+
+def test_the_share_of_a_population_the_drives_serve_is_the_reference_need_by_pinocchio(tmp_path):
+    """population_need's per-draw need, recomputed by Pinocchio's RNEA on each drawn wearer's loaded arm (the
+    link table with the segments composed in, written to URDF) along the clinical reference: the largest |tau| before
+    the fault, and after it divided by rho; the shares over the bounds and per stratum follow from those."""
+    import numpy as np
+    import pinocchio as pin
+    from conftest import pin_configuration
+
+    from exo_design.model.links import load_links
+    from exo_design.model.urdf import write_urdf
+    from exo_design.patient import Patient, worn
+    from exo_design.report.patient import population_need
+    from exo_design.sim.reference import reference_values
+    from exo_design.sim.scenario import load_scenario
+
+    bounds = (4.5, 60.0, 14.0, 1.8, 1.8)
+    res = population_need(bounds, draws=5, seed=11, samples=141, sets=('plant.form="links"',))
+    sc = load_scenario("clinical")
+    t = np.linspace(0.0, max(sc.reference.times), 141)
+    q, qd, qdd = reference_values(sc.reference, t)
+    over = []
+    for i, row in enumerate(res["draws"]):
+        chain = worn(load_links(), Patient(**row["patient"]))
+        pm = pin.buildModelFromUrdf(str(write_urdf(chain, tmp_path / f"w{i}.urdf")))
+        pm.armature = np.array([float(chain.bodies[k].motor_inertia * chain.bodies[k].gear_ratio ** 2)
+                                for k in chain.moving])  # fmt: skip
+        pm.gravity.linear = np.array([float(g) for g in chain.gravity])
+        pd = pm.createData()
+        tau = np.abs([pin.rnea(pm, pd, pin_configuration(pm, a), b, c) for a, b, c in zip(q, qd, qdd, strict=True)])
+        need = np.maximum(tau[t < row["fault_time"]].max(axis=0), tau[t >= row["fault_time"]].max(axis=0) / row["rho"])
+        assert row["need"] == pytest.approx(need, rel=1e-9, abs=1e-9)
+        assert 45.0 <= row["patient"]["body_mass"] <= 120.0 and 0.75 <= row["rho"] <= 0.95
+        over.append(need > np.array(bounds))
+    over = np.array(over)
+    assert res["fraction"] == pytest.approx(over.mean(axis=0).tolist(), abs=1e-15)
+    assert res["any"] == pytest.approx(float(over.any(axis=1).mean()), abs=1e-15) and 0.0 < res["any"] < 1.0
+    assert sum(s["runs"] for s in res["strata"]) == 5

@@ -15,12 +15,15 @@ import numpy as np
 
 from ..fmt import fmt
 
-__all__ = ["WEARERS", "needed_torques", "needed_table", "needed_figure", "wearer_runs", "envelope_table",
-           "spastic_runs", "spastic_figure", "SPASTIC_CATCH"]  # fmt: skip
+__all__ = ["WEARERS", "POPULATION", "needed_torques", "needed_table", "needed_figure", "population_need",
+           "population_table", "wearer_runs", "envelope_table", "spastic_runs", "spastic_figure",
+           "SPASTIC_CATCH"]  # fmt: skip
 
 #: The wearers the section reviews: (body mass kg, stature m, sex), from a light woman to a heavy man.
 WEARERS = ((45.0, 1.55, "female"), (60.0, 1.63, "female"), (75.0, 1.75, "male"), (90.0, 1.80, "male"),
            (105.0, 1.85, "male"), (120.0, 1.90, "male"))  # fmt: skip
+#: Issue 33's population: body mass (kg) and stature (m) ranges, drawn uniformly, and the sexes, drawn evenly.
+POPULATION = {"body_mass": (45.0, 120.0), "stature": (1.50, 1.95), "sex": ("female", "male")}
 #: The spastic catch of the section: the elbow resists beyond 0.2 rad/s, four times as hard near 1 rad.
 SPASTIC_CATCH = {"gain": (0.0, 0.0, 8.0, 0.0, 0.0), "threshold": (0.0, 0.0, 0.2, 0.0, 0.0),
                  "catch_angle": (0.0, 0.0, 1.0, 0.0, 0.0), "catch_width": 0.1, "catch_gain": 3.0}  # fmt: skip
@@ -52,6 +55,66 @@ def needed_torques(wearers: tuple = WEARERS, *, scenario: str = "clinical", samp
         out.append({"wearer": "none" if w is None else _patient(w).label(), "body_mass": 0.0 if w is None else w[0],
                     "need": np.abs(tau).max(axis=0)})  # fmt: skip
     return out
+
+
+def population_need(bounds: tuple[float, ...], *, population: dict = POPULATION,
+                    rho: tuple[float, float] = (0.75, 0.95), fault_time: tuple[float, float] = (4.0, 6.0),
+                    draws: int = 300, seed: int = 2026, scenario: str = "clinical", sets: tuple[str, ...] = (),
+                    samples: int = 701) -> dict[str, Any]:  # fmt: skip
+    """Wearers and faults drawn as a campaign draws them (uniform body mass, stature, rho and fault time; the sex
+    evenly), and for each the torque following the scenario's reference exactly takes on the nominal plant carrying
+    the wearer: |M qdd_d + C qd_d + G| as is before the fault and divided by rho after it (N m per joint). A draw
+    whose need exceeds ``bounds`` on a joint cannot be served by any controller within them.
+
+    Returns
+    -------
+    dict
+        ``draws`` (per draw: ``patient``, ``rho``, ``fault_time``, ``need``, ``over``), ``fraction`` (per joint, the
+        share of draws over the bound), ``any`` (over on some joint), ``strata`` (per sex and body-mass band, the share
+        the bounds serve, as :func:`exo_design.patient.population.patient_strata`) and the inputs.
+    """
+    from ..patient import Patient, wearing
+    from ..patient.population import patient_strata
+    from ..sim.hybrid import plant_model
+    from ..sim.reference import reference_values
+    from ..sim.scenario import load_scenario
+
+    sc = load_scenario(scenario, list(sets))
+    base = plant_model(sc)
+    end = max(sc.reference.times) if sc.reference.times else sc.horizon
+    t = np.linspace(0.0, end, samples)
+    q, qd, qdd = reference_values(sc.reference, t)
+    rng = np.random.default_rng(seed)
+    limit = np.asarray(bounds, dtype=float)
+    rows = []
+    for _ in range(draws):
+        who = Patient(body_mass=float(rng.uniform(*population["body_mass"])),
+                      stature=float(rng.uniform(*population["stature"])),
+                      sex=str(population["sex"][rng.integers(len(population["sex"]))]))  # fmt: skip
+        r, tf = float(rng.uniform(*rho)), float(rng.uniform(*fault_time))
+        model = wearing(base, who)
+        tau = np.abs(np.einsum("kij,kj->ki", model.inertia(q), qdd)
+                     + np.einsum("kij,kj->ki", model.coriolis(q, qd), qd) + model.gravload(q))  # fmt: skip
+        before, after = tau[t < tf], tau[t >= tf]
+        need = np.maximum(before.max(axis=0, initial=0.0), after.max(axis=0, initial=0.0) / r)
+        rows.append({"patient": {"body_mass": who.body_mass, "stature": who.stature, "sex": who.sex}, "rho": r,
+                     "fault_time": tf, "need": need.tolist(), "over": (need > limit).tolist()})  # fmt: skip
+    over = np.array([row["over"] for row in rows], dtype=bool).reshape(len(rows), limit.size)
+    strata = patient_strata({"inputs": {"patient": row["patient"]}, "meets": not any(row["over"])} for row in rows)
+    return {"draws": rows, "fraction": over.mean(axis=0).tolist(), "any": float(over.any(axis=1).mean()),
+            "strata": strata, "bounds": limit.tolist(), "rho": list(rho), "fault_time": list(fault_time),
+            "population": {k: list(v) for k, v in population.items()}, "seed": seed, "scenario": scenario}
+
+
+def population_table(res: dict[str, Any]) -> str:
+    """Per stratum of sex and body mass, the share of drawn wearers the bounds serve, and the share over each
+    joint's bound over all draws."""
+    lines = ["| stratum | draws | served by the bounds |", "|---|---:|---:|"]
+    for s in res["strata"]:
+        lines.append(f"| {s['stratum']} | {s['runs']} | {fmt(100 * s['fraction'], digits=3)} % |")
+    over = ", ".join(f"joint {j + 1} {fmt(100 * f, digits=3)} %" for j, f in enumerate(res["fraction"]) if f > 0)
+    lines.append(f"| all | {len(res['draws'])} | {fmt(100 * (1 - res['any']), digits=3)} % (over: {over or 'none'}) |")
+    return "\n".join(lines)
 
 
 def needed_table(rows: list[dict], limits: tuple[float, ...], rho: float) -> str:
