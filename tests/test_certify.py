@@ -317,3 +317,22 @@ def test_non_hurwitz_error_names_the_eigenvalues():
     assert "eigenvalue(s) 3" in str(info.value) and info.value.key == "gains.controller_poles"
     with pytest.raises(ex.NotHurwitzError, match=r"A_L = A \+ LC is not Hurwitz: eigenvalue\(s\) 1\+2j, 1-2j"):
         design_gains(design(gains__observer_poles=[[1.0, 2.0], [1.0, -2.0]]))
+
+
+def test_a_certificate_does_not_depend_on_what_the_process_solved_before(tmp_path):
+    """A design's certificate computed in a new process with an empty cache, and in this one after certifying two
+    other designs, are the same to the last bit (cvxpy hands a cached problem's new data to its previous solver
+    unless told not to, and Clarabel then keeps the first data's scaling: the evidence moved by 2e-5)."""
+    import os
+
+    out = tmp_path / "fresh.json"
+    env = {**os.environ, "EXO_DESIGN_CACHE": str(tmp_path / "cache")}
+    r = subprocess.run([sys.executable, "-m", "exo_design.cli", "certify", "paper", "--set", "implementation.delay=1",
+                        "--json", str(out)], capture_output=True, text=True, env=env)  # fmt: skip
+    assert r.returncode == 0, r.stdout + r.stderr
+    fresh = json.loads(out.read_text())
+    for other in ("clinical-tuned", "paper"):
+        ex.certify(load_design(other))
+    again = json.loads(ex.certify(load_design("paper", ["implementation.delay=1"])).to_json())
+    assert again["lmi"]["evidence"] == fresh["lmi"]["evidence"] and len(fresh["lmi"]["evidence"]) > 1
+    assert again["gains"] == fresh["gains"]
