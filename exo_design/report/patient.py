@@ -35,6 +35,12 @@ def _patient(w: tuple[float, float, str]) -> Any:
     return Patient(body_mass=w[0], stature=w[1], sex=w[2])
 
 
+def _exact_torque(model: Any, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+    """|M(q) qdd + C(q, qd) qd + G(q)| at each sample (rows; N m): the torque following the samples exactly takes."""
+    return np.abs(np.einsum("kij,kj->ki", model.inertia(q), qdd) + np.einsum("kij,kj->ki", model.coriolis(q, qd), qd)
+                  + model.gravload(q))  # fmt: skip
+
+
 def needed_torques(wearers: tuple = WEARERS, *, scenario: str = "clinical", samples: int = 701) -> list[dict]:
     """Per wearer (and the bare arm first), the largest |M qdd_d + C qd_d + G| along the scenario's reference on
     its plant carrying the wearer (N m per joint): what following the reference exactly takes, before a fault."""
@@ -50,10 +56,8 @@ def needed_torques(wearers: tuple = WEARERS, *, scenario: str = "clinical", samp
     out = []
     for w in (None, *wearers):
         model = base if w is None else wearing(base, _patient(w))
-        tau = (np.einsum("kij,kj->ki", model.inertia(q), qdd) + np.einsum("kij,kj->ki", model.coriolis(q, qd), qd)
-               + model.gravload(q))  # fmt: skip
         out.append({"wearer": "none" if w is None else _patient(w).label(), "body_mass": 0.0 if w is None else w[0],
-                    "need": np.abs(tau).max(axis=0)})  # fmt: skip
+                    "need": _exact_torque(model, q, qd, qdd).max(axis=0)})  # fmt: skip
     return out
 
 
@@ -92,9 +96,7 @@ def population_need(bounds: tuple[float, ...], *, population: dict = POPULATION,
                       stature=float(rng.uniform(*population["stature"])),
                       sex=str(population["sex"][rng.integers(len(population["sex"]))]))  # fmt: skip
         r, tf = float(rng.uniform(*rho)), float(rng.uniform(*fault_time))
-        model = wearing(base, who)
-        tau = np.abs(np.einsum("kij,kj->ki", model.inertia(q), qdd)
-                     + np.einsum("kij,kj->ki", model.coriolis(q, qd), qd) + model.gravload(q))  # fmt: skip
+        tau = _exact_torque(wearing(base, who), q, qd, qdd)
         before, after = tau[t < tf], tau[t >= tf]
         need = np.maximum(before.max(axis=0, initial=0.0), after.max(axis=0, initial=0.0) / r)
         rows.append({"patient": {"body_mass": who.body_mass, "stature": who.stature, "sex": who.sex}, "rho": r,
