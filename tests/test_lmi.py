@@ -202,7 +202,8 @@ def test_the_certificate_carries_the_lmi_and_verify_rechecks_its_evidence(tmp_pa
     r = verify(tampered)
     assert r.returncode == 1 and "lmi.evidence[2]" in r.stdout and "does not verify" in r.stdout
     tampered = json.loads(json.dumps(data))
-    tampered["lmi"]["evidence"][0]["multipliers"][0]["lambda"] *= 1e6
+    mult = tampered["lmi"]["evidence"][0]["multipliers"]
+    max(mult, key=lambda m: m["lambda"])["lambda"] *= 1e6  # the active multiplier (others may be 0 at the optimum)
     r = verify(tampered)
     assert r.returncode == 1 and "lmi.evidence[0]" in r.stdout
     tampered = json.loads(json.dumps(data))
