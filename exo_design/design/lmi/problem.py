@@ -53,13 +53,14 @@ With derived premises (:mod:`exo_design.design.premises`) delta also carries gam
 from __future__ import annotations
 
 import math
-import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cache
 from typing import Any
 
 import numpy as np
+
+from .solver import solve_quietly
 
 #: The multipliers' t_j = r_j / eps (eps * t_j is what the high-gain coordinates see).
 R_GRID: tuple[float, ...] = (1e-3, 1e-2, 1e-1, 1.0, 1e1, 1e2, 1e3)
@@ -334,26 +335,6 @@ def _solve_gamma(k: Sequence[float], l: Sequence[float], c: float, rho_min: floa
 
     return _attempts(setup, eps**3, k=k, l=l, c=c, rho_min=rho_min, rho_max=rho_max, eps=eps, t=t, gamma=gamma,
                      s_split=sp_)
-
-
-def solve_quietly(prob: Any, solver: str = "CLARABEL", **opts: Any) -> str | None:
-    """Solve a cvxpy problem with the libraries' warnings kept off the terminal; the name of the error it raised
-    (a solver failure, a value or arithmetic error), or None. Its answer is never trusted here: the callers check
-    what it returns in float64.
-
-    Every solve starts a new solver (``warm_start=False``): cvxpy would otherwise hand a cached problem's new data
-    to the solver of its previous solve (Clarabel's ``update``, which keeps the first data's equilibration), and the
-    evidence of a design, and the levels a saturated controller takes from it, would depend on what the process had
-    solved before (2e-5 relative on P)."""
-    import cvxpy as cp
-
-    try:
-        with warnings.catch_warnings(), np.errstate(all="ignore"):
-            warnings.simplefilter("ignore")
-            prob.solve(solver=solver, **{"warm_start": False, **opts})
-    except (cp.error.SolverError, ValueError, ArithmeticError) as exc:
-        return type(exc).__name__
-    return None
 
 
 def _attempts(setup: Any, lam_scale: float, *, k: Sequence[float], l: Sequence[float], c: float, rho_min: float,

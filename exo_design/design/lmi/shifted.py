@@ -51,7 +51,8 @@ from typing import Any
 
 import numpy as np
 
-from .problem import B_DELTA, R_GRID, S_GRID, STRICTNESS, _definite, closed_loop, command_row, solve_quietly
+from .problem import B_DELTA, R_GRID, S_GRID, STRICTNESS, _definite, closed_loop, command_row
+from .solver import solve_quietly
 from .tight import SLACK, TAU_GRID, multipliers_from_json, multipliers_to_json, scan_alpha
 
 __all__ = ["zeta", "ShiftedEvidence", "check_shifted", "solve_shifted", "deviation_extents"]

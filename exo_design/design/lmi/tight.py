@@ -43,7 +43,8 @@ from typing import Any
 
 import numpy as np
 
-from .problem import B_DELTA, R_GRID, S_GRID, STRICTNESS, _definite, _s_procedure, closed_loop, solve_quietly
+from .problem import B_DELTA, R_GRID, S_GRID, STRICTNESS, _definite, _s_procedure, closed_loop
+from .solver import solve_quietly
 
 #: The splits tau_j of (a + v)^2 <= (1 + tau) a^2 + (1 + 1/tau) v^2 (each paired with every t and s of the grids).
 TAU_GRID: tuple[float, ...] = (0.03, 0.3, 3.0)
