@@ -22,7 +22,7 @@ LAYERS: dict[str, int] = {
     "audit": 2,
     "design": 3,
     "sim": 4,
-    **dict.fromkeys(("campaign", "requirements", "tune", "noise", "export", "formats"), 5),
+    **dict.fromkeys(("campaign", "campaign_summary", "requirements", "tune", "noise", "export", "formats"), 5),
     "report": 6,
     **dict.fromkeys(("cli", "__init__", "__main__"), 7),
 }
