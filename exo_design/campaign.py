@@ -171,12 +171,15 @@ def parse_campaign(doc: dict[str, Any], *, source: str, base: Path | None, sha25
     if patient is not None:  # the scenario's arm must say where a wearer is strapped
         from .model.chain import chain_of, load_arm
         from .patient import segment_parts
+        from .sim.scenario import check_wearer_joints
 
         path, tip, locked = sc.plant_arm if (sc.plant_form == "links" and sc.plant_arm) else (None, None, ())
+        table = load_arm(path, tip=tip, locked=locked)
         try:
-            segment_parts(chain_of(load_arm(path, tip=tip, locked=locked)), patient.at(0.5, 0.5, 0))
+            segment_parts(chain_of(table), patient.at(0.5, 0.5, 0))
         except ConfigError as exc:
             raise ConfigError(exc.detail, file=source, key="vary.patient") from None
+        check_wearer_joints(table, source, "vary.patient")  # refused here, not by every run
     if camp.interaction is not None and not sc.interactions:
         raise ConfigError(f"the scenario {camp.scenario!r} has no [[interaction]] rows to vary", file=source,
                           key="vary.interaction")  # fmt: skip
@@ -232,8 +235,9 @@ def draw(c: Campaign, i: int) -> dict[str, Any]:
     out["friction"] = float(rng.uniform(*c.friction)) if c.friction else None
     out["dq0"] = rng.uniform(-c.initial_q, c.initial_q, 5).tolist() if c.initial_q > 0 else [0.0] * 5
     if c.patient is not None:  # drawn after the rest, so that adding a wearer leaves every other draw as it was
-        p = c.patient.draw(rng)
-        out["patient"] = {"body_mass": p.body_mass, "stature": p.stature, "sex": p.sex, "table": p.table}
+        from .patient.population import patient_inputs
+
+        out["patient"] = patient_inputs(c.patient.draw(rng))
     if c.interaction is not None:
         out["interaction_scale"] = float(rng.uniform(*c.interaction))
     return out
@@ -254,9 +258,9 @@ def _variant(c: Campaign, inputs: dict[str, Any]) -> Any:
     overrides = tuple(inputs["plant"].items()) if inputs["plant"] else sc.plant_overrides
     extra: dict[str, Any] = {}
     if inputs.get("patient"):
-        from .patient import Patient
+        from .patient.population import patient_from_inputs
 
-        extra["patient"] = Patient(**inputs["patient"])
+        extra["patient"] = patient_from_inputs(inputs["patient"])
     if inputs.get("interaction_scale") is not None:
         s = float(inputs["interaction_scale"])
         extra["interactions"] = tuple(dataclasses.replace(r, torque=tuple(s * x for x in r.torque),

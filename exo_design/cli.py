@@ -64,10 +64,10 @@ def _cmd_parameters(args: argparse.Namespace) -> int:
     from .parameters import load_parameters
     from .report.tables import constants_table
 
-    if args.json:
+    if args.json is not None:
         check_output(args.json, field="--json")
     params = load_parameters(args.file, which=args.which)
-    if args.json:
+    if args.json is not None:
         from .io import atomic_write_json
 
         atomic_write_json(
@@ -256,12 +256,12 @@ def _cmd_certify(args: argparse.Namespace) -> int:
     from .design.certificate import certify
     from .design.spec import load_design
 
-    if args.json:
+    if args.json is not None:
         check_output(args.json, field="--json")
     cert = certify(load_design(args.design, args.set or ()))
     for line in _certificate_summary(cert):
         print(line)
-    if args.json:
+    if args.json is not None:
         from .io import atomic_write_text
 
         atomic_write_text(args.json, cert.to_json())
@@ -368,7 +368,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     from .sim import load_scenario, simulate
 
     scenario = load_scenario(args.scenario, args.set or ())
-    if args.out:
+    if args.out is not None:
         check_output(args.out, field="--out")
         check_output(args.out + ".metrics.json", field="--out")
     design = None
@@ -407,9 +407,14 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
                     else f"LEFT on joint {rom['joint']} by {-rom['margin']:.3g} rad (first at {worst['left_at']:.4g} "
                          "s)")  # fmt: skip
             print(f"{'wearer range of motion (AAOS)':34s} {text}")
+    if m.get("joint_ranges"):
+        from .sim.joint_ranges import joint_range_lines
+
+        for line in joint_range_lines(m["joint_ranges"]):
+            print(line)
     for line in _metrics_lines(m):
         print(line)
-    if args.out:
+    if args.out is not None:
         for path in result.to_netcdf(args.out):
             print(f"wrote {path}")
     total = time.perf_counter() - _STARTED
@@ -432,11 +437,11 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 def _cmd_claims(args: argparse.Namespace) -> int:
     from .report.claims import claims_text, run_claims, to_dict
 
-    if args.json:
+    if args.json is not None:
         check_output(args.json, field="--json")
     claims, _, _ = run_claims()
     print(claims_text(claims), end="")
-    if args.json:
+    if args.json is not None:
         from .io import atomic_write_json
 
         atomic_write_json(args.json, to_dict(claims))
@@ -537,7 +542,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
     runs = _int_option(args.runs, "--runs", 1, 100_000) if args.runs is not None else None
     seed = _int_option(args.seed, "--seed", 0, 2**62) if args.seed is not None else None
     check_run_options(workers=args.workers, scheduler=args.scheduler)
-    if args.json:
+    if args.json is not None:
         check_output(args.json, field="--json")
     from .requirements import envelope_note, preflight
 
@@ -549,7 +554,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
         res = check_design(req, design, runs=runs, seed=seed, scheduler=args.scheduler, workers=args.workers,
                            progress=progress)  # fmt: skip
     print(check_text(res), end="")
-    if args.json:
+    if args.json is not None:
         from .io import atomic_write_json
 
         atomic_write_json(args.json, res.to_dict())
@@ -648,15 +653,15 @@ def _patient_arguments(args: argparse.Namespace) -> Any:
 def _cmd_patient(args: argparse.Namespace) -> int:
     from .patient.report import segment_table, segment_text
 
-    if args.json:
+    if args.json is not None:
         check_output(args.json, field="--json")
     doc = segment_table(_patient_arguments(args))
-    if args.json:
+    if args.json is not None:
         from .io import atomic_write_json
 
         atomic_write_json(args.json, doc)
     print(segment_text(doc))
-    if args.json:
+    if args.json is not None:
         print(f"wrote {args.json}")
     return EXIT_OK
 

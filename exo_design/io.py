@@ -109,7 +109,8 @@ def parse_json(text: str, *, source: str, what: str = "file") -> Any:
     ------
     ConfigError
         (exit code 2) Naming ``source``: malformed JSON (with its line), NaN or Infinity (JSON has no such
-        number), an integer beyond the range of a float (1e309 written out in digits), nesting too deep.
+        number), an integer beyond the range of a float (1e309 written out in digits), nesting too deep, a key
+        given twice in one object.
     """
 
     def no_constant(name: str) -> Any:
@@ -123,8 +124,17 @@ def parse_json(text: str, *, source: str, what: str = "file") -> Any:
                               file=source)  # fmt: skip
         return value
 
+    def unique(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for k, v in pairs:
+            if k in out:  # readers disagree about which of two entries counts: refuse both
+                raise ConfigError(f"holds the key {k!r} twice in one object (JSON readers disagree about which "
+                                  "counts)", file=source, key=k)  # fmt: skip
+            out[k] = v
+        return out
+
     try:
-        return json.loads(text, parse_constant=no_constant, parse_int=bounded_int)
+        return json.loads(text, parse_constant=no_constant, parse_int=bounded_int, object_pairs_hook=unique)
     except json.JSONDecodeError as exc:
         raise ConfigError(f"not valid JSON ({exc.msg}, line {exc.lineno})", file=source) from None
     except RecursionError:

@@ -97,7 +97,7 @@ SECTIONS: dict[str, tuple[frozenset[str], frozenset[str]]] = {
     "about": (frozenset(), frozenset({"name", "description"})),
     "design": (frozenset(), frozenset({"base", "set"})),
     "search": (frozenset(), frozenset({"runs", "seed", "popsize", "maxiter", "validation_runs", "validation_seed",
-                                       "margin"})),
+                                       "margin", "exclude"})),
     "requirements.torque": (frozenset({"max"}), frozenset()),
     "requirements.tracking": (frozenset({"bound"}), frozenset({"settle", "recovery"})),
     "requirements.observer": (frozenset({"bound"}), frozenset({"settle", "recovery"})),
@@ -159,6 +159,9 @@ class Search:
     validation_runs: int = 100
     validation_seed: int = 99
     margin: float = 0.0  # the margin every requirement must keep on the search runs (room for held-out runs)
+    #: Requirements the search does not hold its candidates to (the validation still checks them): one no candidate
+    #: can meet (``certified`` for designs whose premises are assumed) would stop every candidate at its first run.
+    exclude: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -401,11 +404,18 @@ def load_requirements(path: str | Path, overrides: Iterable[str] = ()) -> Requir
         lo, hi = LIMITS[f"search.{key}"]
         return _int(st, key, file=source, where="search", low=int(lo), high=int(hi), default=getattr(defaults, key))
 
+    exclude = st.get("exclude", [])
+    kinds = [q.kind for q in reqs]
+    if (not isinstance(exclude, list) or any(not isinstance(k, str) or k not in kinds for k in exclude)
+            or objective in exclude or len(set(exclude)) < len(exclude)):  # fmt: skip
+        raise ConfigError(f"expected a list of this file's requirements other than the objective "
+                          f"({', '.join(k for k in kinds if k != objective)}), found {describe(exclude)}",
+                          file=source, key="search.exclude")  # fmt: skip
     search = Search(
         runs=whole("runs"), seed=whole("seed"), popsize=whole("popsize"), maxiter=whole("maxiter"),
         validation_runs=whole("validation_runs"), validation_seed=whole("validation_seed"),
         margin=_limited(st, "margin", "search.margin", file=source, where="search") if "margin" in st
-        else defaults.margin,
+        else defaults.margin, exclude=tuple(exclude),
     )  # fmt: skip
     if search.validation_seed in (search.seed, camp.seed):
         raise ConfigError(f"expected a validation seed that neither the search ({search.seed}) nor the conditions "
@@ -512,9 +522,22 @@ def envelope_note(req: Requirements, design: Design) -> str | None:
     if design.premises_kind != "derived" or design.region is None:
         return None
     camp = req.conditions
-    found = envelope_breaches(load_scenario(camp.scenario, camp.scenario_set), design)
+    sc = load_scenario(camp.scenario, camp.scenario_set)
+    found = envelope_breaches(sc, design)
     reg, ps = design.region, design.plant_set
     offset = camp.initial_q
+    if camp.patient is not None and sc.patient is None:
+        lo, hi = camp.patient.body_mass
+        found.append(f"wearers drawn ({lo:g}-{hi:g} kg): the premises' plant set holds the arm's constants, no wearer")
+    if camp.interaction is not None and sc.interactions:
+        from .sim.envelope import interaction_peak
+
+        peak = interaction_peak(sc.interactions, reg, max(camp.interaction))
+        if peak > ps.interaction * (1 + 1e-9) + 1e-12:
+            found.append(f"the wearer's torques drawn up to {peak:.3g} N m > the premises' interaction "
+                         f"{ps.interaction:g} N m")  # fmt: skip
+    if offset and sc.reference.start == "measured":
+        offset = 0.0  # the offsets move the reference's start (measured), not x1(0): the scenario's check has it
     if offset:
         norm = float(offset) * math.sqrt(design.joints)
         if norm > reg.initial_x1 * (1 + 1e-9) + 1e-12:

@@ -290,6 +290,7 @@ def tune(req: Requirements, out: str | Path, *, scheduler: str | None = None, wo
     check_run_options(workers=workers, scheduler=scheduler)
     check_tune_folder(req, outp)
     preflight_tune(req)
+    full, req = req, searched(req)  # the search's constraints; the validation checks every requirement
     try:
         (outp / "evals").mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -331,7 +332,7 @@ def tune(req: Requirements, out: str | Path, *, scheduler: str | None = None, wo
             from .design.spec import load_design
 
             for label, d in (("tuned", tuned), ("paper", load_design("paper"))):
-                validation[label] = check_design(req, d, runs=req.search.validation_runs,
+                validation[label] = check_design(full, d, runs=req.search.validation_runs,
                                                  seed=req.search.validation_seed, client=client,
                                                  workers=0 if client is None else None)  # fmt: skip
     summary = _summary(req, res, best, trials, history, validation, search_seconds, ev.computed, budget)
@@ -396,10 +397,21 @@ def _header(req: Requirements, s: dict[str, Any]) -> str:
         extra = f", from {q.settle:g} s, {q.recovery:g} s to recover after a fault" if windowed else ""
         lines.append(f"  {q.kind}: bound {b}{extra}; margin {s['best']['margins'][q.kind]:.3g}")
     lines.append(f"Objective: the worst-run {req.objective} value, {s['best']['objective']}.")
+    if req.search.exclude:
+        lines.append(f"Not searched for (the validation checks them): {', '.join(req.search.exclude)} (search.exclude).")
     for k, v in s["validation"].items():
+        each = ", ".join(f"{r['requirement']} {100 * r['fraction']:.0f} %" for r in v["table"])
         lines.append(f"Validation ({k}): {100 * v['fraction']:.1f} % of {v['runs']} held-out runs (seed {v['seed']}) "
-                     f"meet every requirement (required {100 * req.pass_fraction:.0f} %).")  # fmt: skip
+                     f"meet every requirement (required {100 * req.pass_fraction:.0f} %); each: {each}.")  # fmt: skip
     return "\n".join(lines)
+
+
+def searched(req: Requirements) -> Requirements:
+    """The requirements the search holds its candidates to: all but ``search.exclude``."""
+    if not req.search.exclude:
+        return req
+    return dataclasses.replace(req, requirements=tuple(q for q in req.requirements
+                                                       if q.kind not in req.search.exclude))  # fmt: skip
 
 
 def _toml_value(v: Any) -> str:

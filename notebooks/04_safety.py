@@ -73,12 +73,23 @@ certificate = prem.clinical_certificate()
 review.show_table(prem.feasibility_table(certificate["feasibility"], {"tracking supervisor": both["tracking"]}))
 
 # %% [markdown]
+# ## The start
+#
+# The clinical reference starts at the pose the device reads at $t = 0$ (`[reference] start = "measured"`): the
+# first segment's minimum-jerk blend begins there, so a donning offset moves the start, not the tracking error.
+# The certificate's initial set is then the measurement's error alone: per joint half the encoder's quantum plus
+# the noise at 4σ (the requirements' device), $\sqrt{5}\,(\pi/65536 + 4 \cdot 5\cdot 10^{-5}) = 5.5\cdot 10^{-4}$
+# rad in norm. A donning offset with the reference's fixed start (the paper's way, 0.0447 rad in norm for 0.02 rad
+# per joint) is a simulated stress case: the certificate does not cover it.
+
+# %% [markdown]
 # ## The safe set (Remark 5)
 #
 # What the certificate of `clinical-tuned` on the clinical premises proves about the arm, claim by claim:
-# every joint inside the arm's limits ($q_d \pm$ the certified $\|x_1\|$), the rate errors inside the
-# premises' bounds, and the computed torque inside its limits. A claim is proven only when the guaranteed
-# set stays in the region the premises were derived for.
+# every joint inside the exoskeleton's stops ($q_d \pm$ the certified $\|x_1\|$; the wearer's AAOS ranges of
+# motion, the PUMA 560's limits where the table gives none), the rate errors inside the premises' bounds, and the
+# computed torque inside its limits. A claim is proven only when the guaranteed set stays in the region the
+# premises were derived for.
 
 # %%
 review.show_table(prem.safe_set_table(certificate["safe_set"]))

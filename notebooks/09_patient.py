@@ -53,11 +53,12 @@ review.show(patient.needed_figure(rows, limits, rho),
 # %% [markdown]
 # ## Which wearers the drives can serve
 #
-# Wearers drawn as issue 33's population (45-120 kg, 1.50-1.95 m, both sexes) with the clinical requirements'
-# faults (ρ from 0.75 to 0.95 at 4 to 6 s): the share of them whose reference alone needs no more than the
-# requirements' torque bounds (90 % of the limits), before the fault and, divided by ρ, after it. No controller
-# serves the others within the bounds, so requirements asking 95 % of such a population on these drives cannot be
-# met by any design.
+# Wearers drawn as the clinical requirements draw them (45-120 kg, 1.50-1.95 m, both sexes) with their faults
+# (ρ from 0.75 to 0.95 at 4 to 6 s): the share of them whose reference alone needs no more than the requirements'
+# torque bounds (90 % of the drives' ratings), before the fault and, divided by ρ, after it. No controller serves
+# a wearer beyond the bounds. The drives are rated (15, 140, 35, 5, 5) N m for this population (the clinical
+# scenario's header derives the ratings); on the previous (5, 80, 20, 2, 2) N m, 13.3 % of the wearers needed
+# more than joint 2's bound.
 
 # %%
 req = load_requirements("clinical")

@@ -35,6 +35,23 @@ bound = 0.02
 eps_min = 0.01
 """
 
+#: The clinical requirements' largest donning offset (rad per joint).
+DONNING = 0.02
+
+
+def worst_donned_clinical():
+    """The clinical scenario donned with the offset that lengthens its first move most (DONNING against each joint's
+    step), its measured start resolved: the reference the premises' per-joint rate, acceleration and jerk bounds
+    must hold (their closed forms take |Delta_i| + DONNING)."""
+    import dataclasses
+
+    from exo_design.sim.scenario import load_scenario, resolve_start
+
+    sc = load_scenario("clinical")
+    step = np.subtract(sc.reference.waypoints[1], sc.reference.waypoints[0])
+    return resolve_start(dataclasses.replace(sc, q0=tuple(np.asarray(sc.q0) - DONNING * np.sign(step))))
+
+
 # Point the cache at the tests' own folder (set before any model is built; subprocesses inherit it).
 _CACHE = Path(os.environ.get("EXO_DESIGN_TEST_CACHE") or REPO / ".cache" / "tests")
 os.environ["EXO_DESIGN_CACHE"] = str(_CACHE)

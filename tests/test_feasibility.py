@@ -179,11 +179,13 @@ def test_certify_states_feasibility_and_verify_rechecks_it(cert_file, tmp_path):
     path, stdout = cert_file
     doc = json.loads(path.read_text())
     f = doc["feasibility"]
-    assert f["holds"] is False and doc["verdict"] == "not certified"
-    assert any(r.startswith("feasibility: no controller meets these limits") and "joint 2" in r
-               for r in doc["reasons"])  # fmt: skip
+    # the drives of issue 41, (15, 140, 35, 5, 5) N m, hold the arm's references at rho_min = 0.6 (they were 80 N m
+    # on joint 2, which needed 81.1): feasible, with each joint's need below its limit by the sound bound
+    assert f["holds"] is True and doc["verdict"] == "not certified"
+    assert not any(r.startswith("feasibility: no controller meets these limits") for r in doc["reasons"])
+    assert all(e["need"] <= e["limit"] for e in f["joints"]) and f["joints"][1]["need"] > 80.0
     line = next(x for x in stdout.splitlines() if "feasibility" in x)
-    assert "does not hold" in line and "rho_min >=" in line
+    assert line.split(None, 1)[1].startswith("holds at rho_min = 0.6"), line
     r = _cli("verify", str(path))
     assert r.returncode == 0, r.stdout + r.stderr
     d2 = copy.deepcopy(doc)  # a halved need on joint 2 and a witness of joint 3 moved out of the region
@@ -197,6 +199,37 @@ def test_certify_states_feasibility_and_verify_rechecks_it(cert_file, tmp_path):
     assert "feasibility.joints[2].witness: the witness's rate or acceleration is outside" in r.stdout, r.stdout
 
 
+@pytest.mark.parametrize("field", ["q", "qdd", "constants", "tau_ff", "friction", "torque"])
+def test_verify_refuses_a_witness_value_of_the_wrong_type(cert_file, tmp_path, field):
+    """Issue 41 item 8: a string, null, a list or an object where the witness holds a number, a vector or the
+    constants is refused (exit 1, naming the witness), never an internal error (exit 4)."""
+    path, _ = cert_file
+    doc = json.loads(path.read_text())
+    for k, bad in enumerate(("a string", None, [], [1.0, "x"], {"a": 1.0})):
+        d2 = copy.deepcopy(doc)
+        d2["feasibility"]["joints"][1]["witness"][field] = bad
+        p = tmp_path / f"bad{k}.json"
+        p.write_text(json.dumps(d2))
+        r = _cli("verify", str(p))
+        assert r.returncode == 1, (field, bad, r.stdout + r.stderr)
+        assert "feasibility.joints[1].witness" in r.stdout and "Traceback" not in r.stderr, (field, bad, r.stdout)
+
+
+def test_verify_refuses_a_certificate_with_a_duplicate_key(cert_file, tmp_path):
+    """Two "verdict" entries, the first "certified": JSON readers disagree about which counts, so the certificate
+    is refused (exit 2, naming the file and the key), wherever the duplicate sits."""
+    path, _ = cert_file
+    text = path.read_text()
+    top = text.replace('{', '{"verdict": "certified", ', 1)
+    inner = text.replace('"feasibility": {', '"feasibility": {"holds": true, ', 1)
+    for k, t in enumerate((top, inner)):
+        p = tmp_path / f"dup{k}.json"
+        p.write_text(t)
+        r = _cli("verify", str(p))
+        assert r.returncode == 2, r.stdout + r.stderr
+        assert str(p) in r.stderr and "twice in one object" in r.stderr and len(r.stderr.splitlines()) == 1
+
+
 @pytest.mark.parametrize(("value", "why"), [("[0.2, 0.3]", "5"), ("[0.2, 0.3, 0.5, -0.1, 0.1]", ""),
                                             ('"fast"', ""), ("[1e308, 0.3, 0.5, 0.1, 0.1]", "")])  # fmt: skip
 def test_bad_per_joint_reference_bounds_name_the_field(value, why):
@@ -208,13 +241,15 @@ def test_bad_per_joint_reference_bounds_name_the_field(value, why):
 
 def test_the_clinical_scenario_stays_inside_the_per_joint_reference_bounds():
     """The per-joint bounds are the minimum-jerk moves' closed forms (15/8 and 10/sqrt(3) times the move over the
-    time), rounded up: the clinical references stay inside them, and a faster move breaks them, by name."""
-    from exo_design.sim import load_scenario
+    time), the first move lengthened by the largest donning offset (the reference starts at the measured pose),
+    rounded up: the worst donned reference stays inside them, and a faster move breaks them, by name."""
+    from conftest import worst_donned_clinical
+
     from exo_design.sim.envelope import envelope_breaches
     from exo_design.sim.reference import reference_values
 
     des = load_design("clinical-tuned", DERIVED)
-    sc = load_scenario("clinical")
+    sc = dataclasses.replace(worst_donned_clinical(), patient=None)  # the wearer: its own envelope line
     t = np.linspace(0.0, sc.horizon, 20001)
     _, qd, qdd = reference_values(sc.reference, t)
     assert (np.abs(qd).max(axis=0) <= np.array(des.region.qd_joint_max)).all()

@@ -114,7 +114,7 @@ def test_the_nonlinear_clinical_run_stays_within_its_derived_premise():
     from exo_design.sim import load_scenario, simulate
 
     des = load_design("clinical-tuned", NOMINAL)
-    r = simulate(scenario=load_scenario("clinical"), design=des)
+    r = simulate(scenario=_no_wearer(load_scenario("clinical")), design=des)
     p = r.metrics["premises"]
     bound = certify(des)["guarantee"]["x1_bound"]
     assert (np.linalg.norm(r.x1, axis=1)[r.t >= 1.0] <= bound).all()  # after the settle time
@@ -165,6 +165,7 @@ def test_no_sample_of_100_clinical_campaign_runs_in_the_region_exceeds_the_deriv
     design = data.joinpath("designs/clinical-tuned.toml").read_text()
     (tmp_path / "derived.toml").write_text(design + '\n[premises]\nkind = "derived"\nconditions = "clinical"\n')
     scen = data.joinpath("scenarios/clinical.toml").read_text().replace('design = "paper"', 'design = "derived.toml"')
+    scen = scen[: scen.index("\n[patient]")]  # the arm alone: the premises' plant set holds no wearer
     assert 'design = "derived.toml"' in scen
     (tmp_path / "clinical.toml").write_text(scen)
     (tmp_path / "campaign.toml").write_text('scenario = "clinical.toml"\nruns = 100\nseed = 22\n\n[vary]\n'
@@ -201,9 +202,16 @@ def test_the_premises_change_what_is_proven_never_what_runs():
     evidence) applies the same torques as under the design's assumed ones, sample for sample."""
     from exo_design.sim import load_scenario, simulate
 
-    sc = load_scenario("clinical", ["horizon=6.0", 'plant.parameters="sampled"', "plant.seed=1"])
+    sc = _no_wearer(load_scenario("clinical", ["horizon=6.0", 'plant.parameters="sampled"', "plant.seed=1"]))
     a = simulate(scenario=sc, design=load_design("clinical-tuned"))
     d = simulate(scenario=sc, design=load_design("clinical-tuned", DERIVED))
     assert np.allclose(a.tau, d.tau, rtol=1e-12, atol=1e-12) and np.allclose(a.q, d.q, rtol=1e-12, atol=1e-14)
     assert a.metrics["premises"]["kind"] == "assumed" and d.metrics["premises"]["kind"] == "derived"
     assert d.metrics["premises"]["holds"] is True  # the sampled plant lies in the box, and the run in the region
+
+
+def _no_wearer(sc):
+    """The scenario without its wearer: the derived premises' plant set holds the arm's constants, no wearer."""
+    import dataclasses
+
+    return dataclasses.replace(sc, patient=None)

@@ -1,6 +1,8 @@
 """The requirement 'guaranteed', the operating envelope's warning and the guarantee's torque check (issue 23)."""
 
+import dataclasses
 import json
+import math
 import subprocess
 import sys
 
@@ -34,9 +36,12 @@ def test_the_requirement_imposes_the_conditions_premises(tmp_path):
     g = req.requirement("guaranteed")
     assert g.bound == (0.01,) and g.premises == "clinical"  # the conditions' scenario names the conditions
     d = with_premises(req, load_design("clinical-tuned"))
+    # the initial set is the measurement's error (the reference starts at the measured pose; issue 41): half the
+    # 16-bit encoder's quantum and the noise at 4 sigma, per joint
+    error = 5**0.5 * (math.pi / 65536 + 4 * 5e-5)
     assert d.premises_kind == "derived" and d.plant_set.tolerance == 1.0 and d.region.initial_x1 == pytest.approx(
-        0.02 * 5**0.5, rel=1e-3)  # the donning offsets of the requirements' own conditions
-    assert d.region.torque_max == (5.0, 80.0, 20.0, 2.0, 2.0)
+        error, rel=2e-4)
+    assert d.region.torque_max == (15.0, 140.0, 35.0, 5.0, 5.0)
     # neither shipped design meets it, and each says why
     for name in ("paper", "clinical-tuned"):
         v = guaranteed_value(g, with_premises(req, load_design(name)))
@@ -57,7 +62,9 @@ def test_bad_guaranteed_requirements_name_the_field(tmp_path, table, field):
 
 def test_the_envelope_of_a_derived_design_warns_in_one_line():
     des = load_design("clinical-tuned", DERIVED)
-    assert envelope_breaches(load_scenario("clinical"), des) == []  # its own conditions
+    clinical = load_scenario("clinical")
+    assert envelope_breaches(dataclasses.replace(clinical, patient=None), des) == []  # its own conditions
+    assert [b for b in envelope_breaches(clinical, des) if "a wearer on the links" not in b] == []  # and a wearer
     paper = load_scenario("paper")
     found = envelope_breaches(paper, des)
     assert any("initial offset" in f for f in found) and any("reference rate" in f for f in found)
@@ -72,8 +79,9 @@ def test_check_warns_when_the_conditions_leave_the_envelope():
     req = load_requirements("clinical")
     des = load_design("clinical-tuned", [*DERIVED, "premises.initial_x1=0.0"])
     note = envelope_note(req, des)
-    assert note is not None and "initial offsets" in note and "\n" not in note
-    assert envelope_note(req, load_design("clinical-tuned", DERIVED)) is None
+    assert note is not None and "initial offset" in note and "\n" not in note  # the measurement's error > 0
+    own = envelope_note(req, load_design("clinical-tuned", DERIVED))  # the drawn wearers alone leave its plant set
+    assert own is not None and "wearer" in own and "initial offset" not in own
 
 
 def test_the_guarantee_checks_the_torque_against_the_regions_limits():
@@ -126,8 +134,9 @@ def test_the_torque_floor_bounds_every_envelope_from_below():
 
 
 def test_the_clinical_torque_limits_cannot_be_certified_on_norm_premises():
-    """Why no design is certified for the clinical conditions: joint 1's floor is several times its 5 N m."""
+    """Why no design is certified for the clinical conditions on norm premises: joint 1's floor is twice its 15 N m
+    (issue 42 takes the per-joint premises into the proof)."""
     g = certify(load_design("clinical-tuned", DERIVED)).to_dict()["guarantee"]
-    assert g["torque_floor"][0] > 5.0 * 5  # some 32.5 N m: ||Mh_1,:|| 4.9 kg m^2 times 0.73 + 6.85 / 1.2 rad/s^2
+    assert g["torque_floor"][0] > 15.0 * 2  # ||Mh_1,:|| about 4.9 kg m^2 times the command's floor
     line = next(r for r in g["reasons"] if r.startswith("no design can keep"))
-    assert "joint 1" in line and "of its 5" in line
+    assert "joint 1" in line and "of its 15" in line

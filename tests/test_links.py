@@ -242,7 +242,7 @@ BAD_TABLES = {
     "non-numeric com": (lambda t: _row_edit(t, 2, "com = [0.068, 0.006, -0.016]", 'com = [0.068, "x", -0.016]'), "link[2].com"),
     "nan mass": (lambda t: _row_edit(t, 2, "mass = 17.4", "mass = nan"), "link[2].mass"),
     "unknown joint kind": (lambda t: _row_edit(t, 1, 'joint = "revolute"', 'joint = "spherical"'), "link[1].joint"),
-    "reversed range": (lambda t: _row_edit(t, 2, "range_deg = [-225.0, 45.0]", "range_deg = [45.0, -225.0]"), "link[2].range_deg"),
+    "reversed range": (lambda t: _row_edit(t, 2, "range_deg = [-90.0, 150.0]", "range_deg = [150.0, -90.0]"), "link[2].range_deg"),
     "locked joint that does not exist": (lambda t: t.replace("locked = [6]", "locked = [7]"), "locked"),
     "locked joint not an integer": (lambda t: t.replace("locked = [6]", 'locked = ["6"]'), "locked"),
     "no gravity": (lambda t: t.replace("gravity = [0.0, 0.0, -9.81]", ""), "gravity"),
@@ -353,13 +353,12 @@ def _akb_directions(q):
     return np.concatenate([f[1][:3, 0], f[3][:3, 2], f[5][:3, 2]])
 
 
-def test_the_joint_ranges_are_corkes_puma_limits_in_this_tables_angles(rng):
+def test_the_pumas_limits_in_the_provenance_are_corkes_and_map_to_this_tables_angles(rng):
     """Corke's model and the AKB table describe one arm in two conventions: its links point the same ways exactly
     when q = (t1, -t2, -t3, t4, -t5) (and under no other choice of signs), so Corke's limits on t are the table's on
-    q with joints 2, 3 and 5 reversed. Joint 2's range is [-225, 45] degrees here, joint 3's [-45, 225]."""
+    q with joints 2, 3 and 5 reversed: the PUMA's joint 2 spans [-225, 45] degrees here, joint 3 [-45, 225]. The
+    file keeps Corke's limits, as printed, in its provenance."""
     import itertools
-    import tomllib
-    from importlib import resources
 
     qs = rng.uniform(-np.pi, np.pi, (20, 5))
     s = np.array([1.0, -1.0, -1.0, 1.0, -1.0])
@@ -367,7 +366,53 @@ def test_the_joint_ranges_are_corkes_puma_limits_in_this_tables_angles(rng):
     for other in itertools.product((1.0, -1.0), repeat=5):
         if not np.array_equal(other, s):
             assert max(np.abs(_akb_directions(q) - _corke_directions(np.array(other) * q)).max() for q in qs) > 0.1
-    rows = tomllib.loads(resources.files("exo_design.data").joinpath("links_akb.toml").read_text())["link"]
-    mapped = [tuple(sorted((si * lo, si * hi))) for si, (lo, hi) in zip(s, CORKE_QLIM_DEG, strict=True)]
-    assert [tuple(r["range_deg"]) for r in rows[:5]] == mapped
+    doc = _akb_doc()
+    assert [tuple(r) for r in doc["provenance"]["puma_range_deg"][:5]] == CORKE_QLIM_DEG
+    mapped = _puma_in_table_angles()
     assert mapped[1] == (-225.0, 45.0) and mapped[2] == (-45.0, 225.0)
+
+
+def _akb_doc():
+    import tomllib
+    from importlib import resources
+
+    return tomllib.loads(resources.files("exo_design.data").joinpath("links_akb.toml").read_text())
+
+
+def _puma_in_table_angles():
+    s = (1.0, -1.0, -1.0, 1.0, -1.0)
+    return [tuple(sorted((si * lo, si * hi))) for si, (lo, hi) in zip(s, CORKE_QLIM_DEG, strict=True)]
+
+
+# The AAOS mean ranges (Norkin and White, Table A.1; degrees from the anatomical zero), typed here.
+AAOS_DEG = {"shoulder_flexion": 180.0, "shoulder_extension": 60.0, "shoulder_abduction": 180.0,
+            "elbow_flexion": 150.0, "elbow_extension": 0.0, "forearm_pronation": 80.0, "forearm_supination": 80.0,
+            "wrist_flexion": 80.0, "wrist_extension": 70.0}  # fmt: skip
+
+
+def test_the_joint_ranges_are_the_exoskeletons_stops_the_wearers_ranges_else_the_pumas():
+    """Issue 41 item 1: each end of a joint's range is the AAOS range of the motion its [[wearer_joint]] row names
+    (zero + positive motion, zero - negative motion, in degrees of q), and the PUMA's limit (in this table's angles)
+    where the row names no motion: joint 1's lower end."""
+    doc = _akb_doc()
+    puma = _puma_in_table_angles()
+    rows = {r["link"]: r for r in doc["wearer_joint"]}
+    for j, link in enumerate(doc["link"][:5], start=1):
+        r = rows[j]
+        zero = np.degrees(r["zero"])
+        lo = zero - AAOS_DEG[r["negative"]] if r.get("negative") else puma[j - 1][0]
+        hi = zero + AAOS_DEG[r["positive"]] if r.get("positive") else puma[j - 1][1]
+        assert link["range_deg"] == pytest.approx([lo, hi], abs=1e-9), j
+    assert [tuple(r["range_deg"]) for r in doc["link"][:5]] == [(-160.0, 180.0), (-90.0, 150.0), (-60.0, 90.0),
+                                                               (-80.0, 80.0), (-70.0, 80.0)]  # fmt: skip
+    assert doc["link"][5]["range_deg"] == [-266.0, 266.0]  # joint 6, locked: the PUMA's
+    # the package's own mapping of the ranges agrees with the table where the wearer gives an end
+    from exo_design.model.links import load_links
+    from exo_design.patient.ranges import wearer_ranges
+
+    table = load_links()
+    wr, _ = wearer_ranges(table)
+    for (a, b), link in zip(wr, [ln for k, ln in enumerate(table.links, 1) if k not in table.locked], strict=True):
+        if np.isfinite(a):
+            assert a == pytest.approx(link.range[0], abs=1e-12)
+        assert b == pytest.approx(link.range[1], abs=1e-12)

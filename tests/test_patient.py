@@ -9,6 +9,8 @@ conservation of the loaded arm's passive motion.
 
 from __future__ import annotations
 
+import dataclasses
+
 import json
 import subprocess
 import sys
@@ -105,11 +107,11 @@ def _segment_potential(q: np.ndarray, patient: Patient) -> float:
 
 
 def test_gravity_differs_by_the_segments_moments_at_the_reference_pose():
-    from exo_design.sim.hybrid import plant_model
+    from exo_design.sim.hybrid import bare_plant, plant_model
     from exo_design.sim.scenario import load_scenario
 
-    bare = plant_model(load_scenario("clinical"))
-    loaded = plant_model(load_scenario("clinical", ["patient.body_mass=120"]))
+    bare = bare_plant(load_scenario("clinical"))  # the arm alone (the scenario carries a default wearer)
+    loaded = plant_model(load_scenario("clinical", ["patient.body_mass=120", "patient.stature=1.741"]))
     patient = Patient(body_mass=120.0, stature=1.741, sex="male")
     for q in (np.array([0.0, 0.3, 0.6, 0.0, 0.0]), np.array([0.35, 0.9, 1.4, 0.3, -0.25])):  # the reach's ends
         h = 1e-6
@@ -186,7 +188,8 @@ def test_a_scenario_with_a_patient_runs_and_records_it(tmp_path):
     assert r.patient.startswith("male, 120 kg")
     r.to_netcdf(tmp_path / "r.nc")
     assert load_result(tmp_path / "r.nc").patient == r.patient
-    bare = simulate(scenario=load_scenario("clinical", ["horizon=6.0"]), compile_c=False)
+    bare = simulate(scenario=dataclasses.replace(load_scenario("clinical", ["horizon=6.0"]), patient=None),
+                    compile_c=False)  # fmt: skip
     # the wearer's weight shows in the wrist joint's torque, which the paper's design holds at some 0.15 N m bare
     assert np.abs(r.tau[:, 4]).max() > 5 * np.abs(bare.tau[:, 4]).max()
 

@@ -36,6 +36,8 @@ kind = "tracking"
 adaptation = true
 bound = 0.02
 eps_min = 0.01
+[limits]
+joint_ranges = "stress"  # a hold outside the wearer's range is refused otherwise (tests/test_joint_ranges.py)
 [patient]
 body_mass = 70.0
 """
@@ -128,7 +130,8 @@ def test_simulate_flags_a_run_that_leaves_the_wearers_range(tmp_path, q3, inside
     lo, hi = math.pi / 2 - math.radians(AAOS["elbow_flexion"]), math.pi / 2  # the elbow's range, by hand
     by_hand = min(run.q[:, 2].min() - lo, hi - run.q[:, 2].max())  # the run's own extremes against it
     if not inside:
-        assert rom["joint"] == 3 and rom["margin"] == pytest.approx(by_hand, rel=1e-12) and by_hand < math.pi / 2 - 1.7
+        assert rom["joint"] == 3 and rom["margin"] == pytest.approx(by_hand, rel=1e-12)
+        assert by_hand <= math.pi / 2 - 1.7 + 1e-12  # held there from t = 0 (the controller fitted to the wearer)
         assert rom["joints"][2]["left_at"] == pytest.approx(0.0, abs=1e-9)
         r = _cli("simulate", str(p), "--quiet")
         assert r.returncode == 0 and "LEFT on joint 3" in r.stdout, r.stdout + r.stderr
@@ -166,7 +169,8 @@ def test_premises_hold_the_box_and_the_safe_set_to_the_wearers_ranges():
     claim = section["claims"]["joint_range"]
     assert "AAOS" in claim["limits_from"]
     elbow = claim["joints"][2]
-    assert elbow["limits"][0] == pytest.approx(-math.radians(45.0)) and elbow["limits"][1] == math.pi / 2  # arm, wearer
+    # the device's stops are the wearer's ranges (issue 41): 150 degrees of flexion, none of extension, zero at 90
+    assert elbow["limits"][0] == pytest.approx(-math.radians(60.0)) and elbow["limits"][1] == pytest.approx(math.pi / 2)
     with pytest.raises(ConfigError, match="range_of_motion"):
         parse_premises({**base, "range_of_motion": "aaos", "q_min": [-0.05, 0.25, 1.7, -0.05, -0.3],
                         "q_max": [0.4, 0.7, 1.9, 0.35, 0.05]}, source="t", n=5, rho=(0.6, 1.2))  # fmt: skip

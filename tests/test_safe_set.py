@@ -41,7 +41,7 @@ def test_the_arm_limits_are_the_links_tables_ranges():
     by_hand = [(lo * math.pi / 180, hi * math.pi / 180) for lo, hi in (ln["range_deg"] for ln in doc["link"][:5])]
     limits, source = arm_limits("full", 5)
     assert [x for pair in limits for x in pair] == pytest.approx([x for pair in by_hand for x in pair], rel=1e-15)
-    assert "PUMA 560" in source
+    assert "PUMA 560" in source and "AAOS" in source
 
 
 def _guarantee(x1=0.01, x2=0.1, e2=0.05, tau=(1.0, 50.0, 10.0, 0.5, 0.5), invariant=True):
@@ -57,10 +57,11 @@ def test_each_claims_margin_is_its_closed_form():
         lo, hi = region.q_min[i] + region.x1_max - 0.01, region.q_max[i] - region.x1_max + 0.01
         assert e["range"] == pytest.approx([lo, hi], rel=1e-15)
         assert e["margin"] == pytest.approx(min(lo - limits[i][0], limits[i][1] - hi), rel=1e-15)
-    # the clinical reach lowers the upper arm (joint 2) to 0.9 rad, beyond the PUMA's 45 degrees: not inside the arm
-    assert jr["holds"] is False and min(jr["joints"], key=lambda e: e["margin"])["joint"] == 2
-    assert jr["margin"] == pytest.approx(math.radians(45.0) - (region.q_max[1] - region.x1_max + 0.01), rel=1e-12)
-    assert "joint 2 reaches" in jr["reasons"][0]
+    # the clinical reach is inside the exoskeleton's stops (issue 41): the nearest is the elbow's full extension
+    # (q3 = 90 degrees), the reach's 1.40 rad plus the region's x1_max and the guarantee's X1 short of it
+    assert jr["holds"] is True and min(jr["joints"], key=lambda e: e["margin"])["joint"] == 3
+    assert jr["margin"] == pytest.approx(math.pi / 2 - (region.q_max[2] - region.x1_max + 0.01), rel=1e-12)
+    assert "holds with a margin of" in jr["reasons"][0] and "AAOS" in jr["limits_from"]
     r = s["claims"]["rates"]
     assert r["holds"] is True and r["margin"] == pytest.approx(min(0.5 - 0.1, 0.5 - 0.05), rel=1e-15)
     assert [e["rate_max"] for e in r["joints"]] == pytest.approx([b + 0.1 for b in region.qd_joint_max], rel=1e-15)
@@ -68,7 +69,7 @@ def test_each_claims_margin_is_its_closed_form():
     assert t["holds"] is True
     assert t["margin"] == pytest.approx(min(lim - x for lim, x in zip(region.torque_max, _guarantee()["torque_envelope"],
                                                                      strict=True)), rel=1e-15)  # fmt: skip
-    assert s["holds"] is False and set(s["claims"]) == set(CLAIMS)
+    assert s["holds"] is True and set(s["claims"]) == set(CLAIMS)
 
 
 def test_a_claim_holds_only_inside_the_region_and_its_limits():
@@ -78,7 +79,7 @@ def test_a_claim_holds_only_inside_the_region_and_its_limits():
     out = safe_set_section(_guarantee(invariant=False), inside, "full")  # the premises are not proven to hold
     assert not any(out["claims"][c]["holds"] for c in CLAIMS)
     assert all(out["claims"][c]["reasons"][0].startswith("not proven") for c in CLAIMS)
-    hot = safe_set_section(_guarantee(tau=(1.0, 81.0, 10.0, 0.5, 0.5)), inside, "full")["claims"]["torque"]
+    hot = safe_set_section(_guarantee(tau=(1.0, 141.0, 10.0, 0.5, 0.5)), inside, "full")["claims"]["torque"]
     assert hot["holds"] is False and hot["margin"] == pytest.approx(-1.0, rel=1e-12) and "joint 2" in hot["reasons"][0]
     fast = safe_set_section(_guarantee(x2=0.6), inside, "full")["claims"]["rates"]
     assert fast["holds"] is False and fast["margin"] == pytest.approx(-0.1, rel=1e-12)
@@ -120,3 +121,18 @@ def test_certify_states_the_claims_and_verify_refuses_a_tampered_one(cert_file, 
     assert r.returncode == 1 and "safe_set.claims.torque.margin" in r.stdout, r.stdout + r.stderr
     paper = certify_cached(load_design("paper")).to_dict()
     assert paper["safe_set"] is None and paper["premises"]["kind"] == "assumed"  # no claims about a plant
+
+
+def test_without_a_guarantee_the_claim_still_reports_the_references_margin_inside_the_stops():
+    """Issue 41: the joint-range claim is computed against the device's stops, and says which (limits_from); with
+    no guaranteed set it proves nothing, but the clinical reach (the region's box less x1_max) is reported inside
+    the stops with its margin: the elbow's 1.40 rad against its full extension at pi/2."""
+    region = _region()
+    bare = safe_set_section({"invariant": False, "reasons": ["no guarantee"]}, region, "full")
+    jr = bare["claims"]["joint_range"]
+    assert jr["holds"] is False and jr["margin"] is None and "AAOS" in jr["limits_from"]
+    assert jr["reference_margin"] == pytest.approx(math.pi / 2 - (region.q_max[2] - region.x1_max), rel=1e-12)
+    assert jr["reference_margin"] > 0.15 and "0.1708" in jr["reasons"][1]
+    with_env = safe_set_section(_guarantee(), region, "full")["claims"]["joint_range"]
+    assert with_env["reference_margin"] == pytest.approx(jr["reference_margin"], rel=1e-15)
+    assert with_env["margin"] == pytest.approx(jr["reference_margin"] - 0.01, rel=1e-12)  # less the guarantee's X1

@@ -157,21 +157,24 @@ def test_the_equilibriums_bounds_hold_on_the_models(clinical):
 
 
 def test_the_clinical_jerk_bound_is_the_minimum_jerk_closed_form():
-    """qddd_max = 60 ||Delta|| / T^3 rounded up: the clinical reference's jerk (a central difference of its
-    acceleration) stays inside it and reaches it at a segment's ends."""
-    from exo_design.sim import load_scenario
+    """qddd_max = 60 ||Delta|| / T^3 rounded up, Delta the first move lengthened by the largest donning offset (the
+    reference starts at the measured pose): the worst donned reference's jerk (a central difference of its
+    acceleration) stays inside it and reaches it at the first segment's ends."""
+    from conftest import DONNING, worst_donned_clinical
+
     from exo_design.sim.reference import reference_values
 
     _, region, _ = parse_premises({"kind": "derived", "conditions": "clinical"}, source="t", n=5, rho=RHO)
-    sc = load_scenario("clinical")
+    sc = worst_donned_clinical()
     t = np.linspace(0.0, sc.horizon, 140001)
     _, _, qdd = reference_values(sc.reference, t)
     jerk = np.gradient(qdd, t, axis=0)
     peak = float(np.linalg.norm(jerk, axis=1).max())
     assert peak <= region.qddd_max
     assert peak >= 0.98 * region.qddd_max
-    delta = np.array([0.35, 0.6, 0.8, 0.3, 0.25])
-    assert region.qddd_max == pytest.approx(60 * np.linalg.norm(delta) / 27.0, abs=1e-3)
+    delta = np.array([0.35, 0.6, 0.8, 0.3, 0.25]) + DONNING
+    assert region.qddd_max == pytest.approx(60 * np.linalg.norm(delta) / 27.0, abs=1e-2)
+    assert region.qddd_max >= 60 * np.linalg.norm(delta) / 27.0
 
 
 def _evidence(eps=0.02):

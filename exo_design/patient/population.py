@@ -4,6 +4,12 @@
 run draws a body mass and a stature uniformly (stature, when not given, is the table's reference subject of the
 drawn sex) and a sex with equal chances. A check's rows are grouped by sex and body-mass band
 (:data:`MASS_BANDS`).
+
+``spread = 0.2`` (a fraction in [0, 1]): the plant's wearer differs from the entered one (the drawn body mass,
+stature and sex with the table's means, which the controller's model carries; issue 41) by a factor drawn
+uniformly in [1 - spread, 1 + spread] on every segment's mass, centre of mass and inertia (its three principal
+moments together), drawn after the wearer. 20 % is the clinical specification's choice, not a measurement: a site
+replaces it with the spread its own measurements of its wearers show.
 """
 
 from __future__ import annotations
@@ -17,12 +23,15 @@ import numpy as np
 
 from ..config import check_keys, get_number, get_string
 from ..errors import ConfigError
-from .anthropometry import BODY_MASS, SEXES, STATURE, Patient, load_table, shipped_tables
+from .anthropometry import BODY_MASS, SEGMENTS, SEXES, STATURE, Patient, load_table, segments, shipped_tables
 
-__all__ = ["Population", "parse_population", "patient_strata", "MASS_BANDS", "POPULATION_KEYS"]
+__all__ = ["Population", "parse_population", "patient_strata", "with_factors", "patient_inputs", "patient_from_inputs",
+           "MASS_BANDS", "POPULATION_KEYS", "SPREAD_FIELDS"]
 
 #: (required, optional) keys of ``[vary] patient``.
-POPULATION_KEYS = (frozenset({"body_mass"}), frozenset({"stature", "sex", "table"}))
+POPULATION_KEYS = (frozenset({"body_mass"}), frozenset({"stature", "sex", "table", "spread"}))
+#: The segment parameters a spread scales, per segment (the inertia's three moments by one factor).
+SPREAD_FIELDS = ("mass", "com", "inertia")
 #: The body-mass bands (kg) of the strata a check reports, by sex.
 MASS_BANDS = (60.0, 80.0, 100.0)
 
@@ -36,6 +45,7 @@ class Population:
     stature: tuple[float, float] | None
     sexes: tuple[str, ...]
     table: str = "de_leva_1996"
+    spread: float = 0.0  # the plant's segments differ from the entered wearer's by up to this fraction
 
     def at(self, u_mass: float, u_stature: float, k_sex: int) -> Patient:
         """The wearer at the fractions u of the intervals and the k-th sex."""
@@ -46,9 +56,45 @@ class Population:
         return Patient(body_mass=lo + u_mass * (hi - lo), stature=height, sex=sex, table=self.table)
 
     def draw(self, rng: np.random.Generator) -> Patient:
-        """One wearer (three draws of ``rng``, in a fixed order)."""
+        """One wearer (three draws of ``rng``, in a fixed order; then, with a spread, one factor per segment and
+        parameter of :data:`SPREAD_FIELDS`)."""
         u_mass, u_stature, k_sex = float(rng.uniform()), float(rng.uniform()), int(rng.integers(len(self.sexes)))
-        return self.at(u_mass, u_stature, k_sex)
+        who = self.at(u_mass, u_stature, k_sex)
+        if self.spread <= 0:
+            return who
+        factors = rng.uniform(1.0 - self.spread, 1.0 + self.spread, (len(SEGMENTS), len(SPREAD_FIELDS)))
+        return with_factors(who, factors)
+
+
+def with_factors(patient: Patient, factors: Any) -> Patient:
+    """The patient whose segments are the table's (for his body mass, stature and sex) scaled by ``factors``
+    ((segments, :data:`SPREAD_FIELDS`): mass, centre of mass, inertia), given explicitly (``Patient.given``)."""
+    import dataclasses
+
+    f = np.asarray(factors, dtype=float).reshape(len(SEGMENTS), len(SPREAD_FIELDS))
+    given = []
+    for seg, (fm, fc, fi) in zip(segments(dataclasses.replace(patient, given=())), f, strict=True):
+        given.append((seg.name, (("com", seg.com * float(fc)), ("inertia", tuple(float(fi) * x for x in seg.inertia)),
+                                 ("mass", seg.mass * float(fm)))))  # fmt: skip
+    return dataclasses.replace(patient, given=tuple(given))
+
+
+def patient_inputs(patient: Patient) -> dict[str, Any]:
+    """A drawn patient as a run's JSON inputs (its explicit segment values under ``segments``)."""
+    out: dict[str, Any] = {"body_mass": patient.body_mass, "stature": patient.stature, "sex": patient.sex,
+                           "table": patient.table}  # fmt: skip
+    if patient.given:
+        out["segments"] = {seg: {k: (list(v) if isinstance(v, tuple) else v) for k, v in vals}
+                           for seg, vals in patient.given}  # fmt: skip
+    return out
+
+
+def patient_from_inputs(inputs: Mapping[str, Any]) -> Patient:
+    """The patient of :func:`patient_inputs` (the run's record), as it was drawn."""
+    given = tuple((seg, tuple(sorted((k, tuple(v) if isinstance(v, list) else float(v)) for k, v in vals.items())))
+                  for seg, vals in inputs.get("segments", {}).items())  # fmt: skip
+    return Patient(body_mass=float(inputs["body_mass"]), stature=float(inputs["stature"]), sex=str(inputs["sex"]),
+                   table=str(inputs.get("table", "de_leva_1996")), given=given)  # fmt: skip
 
 
 def parse_population(t: Any, *, file: str, where: str = "vary.patient") -> Population:
@@ -59,7 +105,7 @@ def parse_population(t: Any, *, file: str, where: str = "vary.patient") -> Popul
         v = t[key]
         if not isinstance(v, list) or len(v) != 2:
             raise ConfigError(f"expected [low, high] {unit}, found {v!r}", file=file, key=f"{where}.{key}")
-        lo, hi = (get_number({"v": x}, "v", file=file, where=f"{where}.{key}") for x in v)
+        lo, hi = (get_number({f"{key}[{i}]": x}, f"{key}[{i}]", file=file, where=where) for i, x in enumerate(v, 1))
         if not limits[0] <= lo <= hi <= limits[1]:
             raise ConfigError(f"expected {limits[0]:g} <= low <= high <= {limits[1]:g} {unit}, found [{lo}, {hi}]",
                               file=file, key=f"{where}.{key}")  # fmt: skip
@@ -76,7 +122,13 @@ def parse_population(t: Any, *, file: str, where: str = "vary.patient") -> Popul
     if table not in shipped_tables():
         raise ConfigError(f"unknown anthropometric table {table!r} (expected one of: {', '.join(shipped_tables())})",
                           file=file, key=f"{where}.table")  # fmt: skip
-    return Population(body_mass=mass, stature=stature, sexes=tuple(sexes), table=table)
+    spread = 0.0
+    if "spread" in t:
+        spread = get_number(t, "spread", file=file, where=where)
+        if not 0.0 <= spread <= 1.0:
+            raise ConfigError(f"expected a fraction in [0, 1] (0.2 is +-20 % on every segment's mass, centre of mass "
+                              f"and inertia), found {spread!r}", file=file, key=f"{where}.spread")  # fmt: skip
+    return Population(body_mass=mass, stature=stature, sexes=tuple(sexes), table=table, spread=spread)
 
 
 def _label(sex: str, lo: float, hi: float) -> str:

@@ -16,7 +16,7 @@ import numpy as np
 from ..fmt import fmt
 
 __all__ = ["WEARERS", "POPULATION", "needed_torques", "needed_table", "needed_figure", "population_need",
-           "population_table", "wearer_runs", "envelope_table", "spastic_runs", "spastic_figure",
+           "drive_sizing", "population_table", "wearer_runs", "envelope_table", "spastic_runs", "spastic_figure",
            "SPASTIC_CATCH"]  # fmt: skip
 
 #: The wearers the section reviews: (body mass kg, stature m, sex), from a light woman to a heavy man.
@@ -45,12 +45,12 @@ def needed_torques(wearers: tuple = WEARERS, *, scenario: str = "clinical", samp
     """Per wearer (and the bare arm first), the largest |M qdd_d + C qd_d + G| along the scenario's reference on
     its plant carrying the wearer (N m per joint): what following the reference exactly takes, before a fault."""
     from ..patient import wearing
-    from ..sim.hybrid import plant_model
+    from ..sim.hybrid import bare_plant
     from ..sim.reference import reference_values
     from ..sim.scenario import load_scenario
 
     sc = load_scenario(scenario)
-    base = plant_model(sc)
+    base = bare_plant(sc)  # the arm alone: the scenario's own wearer is not added to the drawn one
     end = max(sc.reference.times) if sc.reference.times else sc.horizon
     q, qd, qdd = reference_values(sc.reference, np.linspace(0.0, end, samples))
     out = []
@@ -79,12 +79,12 @@ def population_need(bounds: tuple[float, ...], *, population: dict = POPULATION,
     """
     from ..patient import Patient, wearing
     from ..patient.population import patient_strata
-    from ..sim.hybrid import plant_model
+    from ..sim.hybrid import bare_plant
     from ..sim.reference import reference_values
     from ..sim.scenario import load_scenario
 
     sc = load_scenario(scenario, list(sets))
-    base = plant_model(sc)
+    base = bare_plant(sc)  # the arm alone: the scenario's own wearer is not added to the drawn one
     end = max(sc.reference.times) if sc.reference.times else sc.horizon
     t = np.linspace(0.0, end, samples)
     q, qd, qdd = reference_values(sc.reference, t)
@@ -106,6 +106,26 @@ def population_need(bounds: tuple[float, ...], *, population: dict = POPULATION,
     return {"draws": rows, "fraction": over.mean(axis=0).tolist(), "any": float(over.any(axis=1).mean()),
             "strata": strata, "bounds": limit.tolist(), "rho": list(rho), "fault_time": list(fault_time),
             "population": {k: list(v) for k, v in population.items()}, "seed": seed, "scenario": scenario}
+
+
+def drive_sizing(ratings: tuple[float, ...], *, rhos: tuple[float, ...] = (0.75, 0.6), draws: int = 300,
+                 seed: int = 2026, scenario: str = "clinical", sets: tuple[str, ...] = ()) -> dict[str, Any]:
+    """Why the clinical drives are rated as they are (issue 41, item 3): for each loss ``rho``, the largest torque
+    following the scenario's reference exactly takes over :data:`POPULATION`'s wearers (:func:`population_need`
+    with rho fixed, the fault time drawn in [4, 6] s; N m per joint), and the share of each rating it leaves for the
+    feedback, 1 - need / rating.
+
+    Returns
+    -------
+    dict
+        ``ratings``, and per rho (keys "0.75", ...) ``need`` (per joint, N m) and ``room`` (per joint, a fraction).
+    """
+    out: dict[str, Any] = {"ratings": [float(x) for x in ratings], "draws": draws, "seed": seed}
+    for r in rhos:
+        res = population_need(tuple(ratings), rho=(r, r), draws=draws, seed=seed, scenario=scenario, sets=sets)
+        need = np.max([d["need"] for d in res["draws"]], axis=0)
+        out[f"{r:g}"] = {"need": need.tolist(), "room": (1.0 - need / np.asarray(ratings, dtype=float)).tolist()}
+    return out
 
 
 def population_table(res: dict[str, Any]) -> str:

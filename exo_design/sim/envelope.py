@@ -2,7 +2,8 @@
 
 A design with derived premises (:mod:`exo_design.design.premises`) is certified for a region and a
 plant set: the initial set, the reference's rates and accelerations, the box of joint angles, the
-effectiveness interval, the friction level and the constants' box. :func:`envelope_breaches` lists
+effectiveness interval, the friction level, the wearer's torques and the constants' box (and no wearer on the
+links: the plant set holds the arm's constants). :func:`envelope_breaches` lists
 what of a scenario lies outside them; ``simulate`` and ``check`` print it as one warning line, since
 the run is then outside what the certificate says anything about.
 """
@@ -16,7 +17,7 @@ import numpy as np
 from ..fmt import fmt
 from .reference import reference_values
 
-__all__ = ["envelope_breaches", "envelope_warning"]
+__all__ = ["envelope_breaches", "envelope_warning", "interaction_peak"]
 
 #: Samples per second of the reference's check (its peaks are those of smooth quintic segments).
 _RATE = 1000.0
@@ -30,6 +31,9 @@ def envelope_breaches(scenario: Any, design: Any = None) -> list[str]:
         return []
     reg, ps = des.region, des.plant_set
     out: list[str] = []
+    from .scenario import resolve_start
+
+    scenario = resolve_start(scenario)  # a reference started at the measured pose starts where the arm is read
     t = np.linspace(0.0, scenario.horizon, max(2, int(scenario.horizon * _RATE) + 1))
     q_d, qd_d, qdd_d = reference_values(scenario.reference, t)
     x1_0 = float(np.linalg.norm(q_d[0] - np.asarray(scenario.q0)))
@@ -63,6 +67,14 @@ def envelope_breaches(scenario: Any, design: Any = None) -> list[str]:
             out.append("a fault with a different rho per joint (the plant set has one rho for every joint)")
         if f.kind == "friction" and max(abs(x) for x in f.f) > ps.friction + tol:
             out.append(f"friction {fmt(max(abs(x) for x in f.f), digits=3)} N m > {fmt(ps.friction)} N m")
+    if scenario.patient is not None:
+        out.append(f"a wearer on the links ({scenario.patient.label()}): the premises' plant set holds the arm's "
+                   "constants, no wearer")  # fmt: skip
+    if scenario.interactions:
+        peak = float(interaction_peak(scenario.interactions, reg))
+        if peak > ps.interaction * (1 + tol) + tol:
+            out.append(f"the wearer's torques ([[interaction]]) up to {fmt(peak, digits=3)} N m > the premises' "
+                       f"interaction {fmt(ps.interaction)} N m")  # fmt: skip
     if scenario.plant_form != ps.plant or scenario.controller_form != ps.controller:
         out.append(f"plant/controller forms {scenario.plant_form}/{scenario.controller_form}, not "
                    f"{ps.plant}/{ps.controller}")  # fmt: skip
@@ -70,6 +82,16 @@ def envelope_breaches(scenario: Any, design: Any = None) -> list[str]:
                                                              and ps.tolerance < 1.0):  # fmt: skip
         out.append("plant constants that the constants' box may not hold")
     return out
+
+
+def interaction_peak(rows: tuple, region: Any, scale: float = 1.0) -> float:
+    """A bound on the wearer's torques on any joint over the region's rates (|qd_j| <= qd_joint_max_j + x2_max; N m),
+    the rows' torques scaled by ``scale`` (:func:`exo_design.patient.torques.interaction_bound`)."""
+    from ..patient.torques import interaction_bound
+
+    n = len(region.q_min)
+    ref = np.asarray(region.qd_joint_max if region.qd_joint_max is not None else [region.qd_max] * n, dtype=float)
+    return scale * float(interaction_bound(rows, ref + region.x2_max).max(initial=0.0))
 
 
 def envelope_warning(scenario: Any, design: Any = None) -> str | None:

@@ -38,7 +38,7 @@ from .loop import ClosedLoop, build_loop, initial_state, measured_premises, stat
 from .results import SimulationResult, Switch, compute_metrics
 from .scenario import Scenario, with_design
 
-__all__ = ["simulate", "plant_model", "controller_model"]
+__all__ = ["simulate", "plant_model", "bare_plant", "controller_model"]
 
 _BLOWUP = 1e6  # |q|, |qd| or |x_hat| beyond this is a blow-up, not a trajectory
 _MAX_STEPS = 50000  # CVODES steps per window (a 1 s window of the paper scenario needs a few thousand)
@@ -54,6 +54,11 @@ def plant_model(scenario: Scenario) -> Model:
     from ..patient import wearing
 
     return wearing(model, scenario.patient)
+
+
+def bare_plant(scenario: Scenario) -> Model:
+    """The simulated plant without any wearer (the arm alone, whatever the scenario's ``[patient]``)."""
+    return _bare_plant(dataclasses.replace(scenario, patient=None))
 
 
 def _bare_plant(scenario: Scenario) -> Model:
@@ -97,10 +102,21 @@ def _links_model(arm: tuple[str | None, str | None, tuple[str, ...]] | None,
 
 
 def controller_model(scenario: Scenario) -> Model:
-    """The controller's nominal model (for "links": its arm, with ``[controller] perturb`` applied)."""
+    """The controller's nominal model (for "links": its arm, with ``[controller] perturb`` applied), carrying the
+    entered wearer when the scenario straps on a ``[patient]`` (issue 41: the device's setup enters his body mass,
+    stature and sex, and its model takes de Leva's means for them; ``[controller] fitted = false`` leaves him out).
+    """
+    from .scenario import entered_wearer
+
+    fit = entered_wearer(scenario.patient) if (scenario.patient is not None and scenario.controller_fitted) else None
     if scenario.controller_form != "links":
-        return build_model(scenario.controller_form)
-    return _links_model(scenario.controller_arm, scenario.controller_perturb)
+        model = build_model(scenario.controller_form)
+        if fit is None:
+            return model
+        from ..patient import wearing
+
+        return wearing(model, fit)
+    return _links_model(scenario.controller_arm, scenario.controller_perturb, patient=fit)
 
 
 @lru_cache(maxsize=64)
@@ -122,7 +138,8 @@ def _loop(scenario: Scenario, cert: Certificate, plant: Model, ctrl: Model, comp
     sc = dataclasses.replace(scenario, design=None, horizon=0.0, output_dt=0.0, source="", sha256="", name="",
                              description="", q0=(), qd0=(), x_hat0=(), reltol=0.0, abstol=0.0, window=0.0,
                              plant_parameters="", plant_seed=0, plant_file=None, plant_overrides=(),
-                             faults=faults)  # fmt: skip
+                             faults=faults,
+                             reference=dataclasses.replace(scenario.reference, start_offset=()))  # fmt: skip
     plant_values = () if parametric else plant.params.values
     key_parts = (repr(sc), repr(cert["gains"]), cert["sigma"], repr(cert["switching"]), plant.form, plant.p.size,
                  plant.compiled.key, plant_values, ctrl.form, ctrl.params.values, compile_c, parametric)  # fmt: skip
@@ -140,6 +157,7 @@ class _Integrators:
     reltol: float
     abstol: float
     plant_p: np.ndarray
+    start: np.ndarray  # the measured start's offset (rad; zeros for a fixed start): the loop's last parameters
 
     def __post_init__(self) -> None:
         self._by_k: dict[int, Any] = {}
@@ -167,7 +185,7 @@ def _fault_params(scenario: Scenario, t: float) -> np.ndarray:
 
 
 def _integrate(ig: _Integrators, z0: np.ndarray, fault: np.ndarray, t0: float, h: float, k: int) -> np.ndarray:
-    p = np.concatenate([fault, [t0, h], ig.plant_p])
+    p = np.concatenate([fault, [t0, h], ig.plant_p, ig.start])
     try:
         out = ig.window(k)(x0=z0, p=p)["xf"]  # inside simulate's signals.deferred() block
     except RuntimeError as exc:
@@ -257,6 +275,10 @@ def simulate(*, design: Any = None, scenario: Scenario, progress: Callable[[floa
         result = _simulate(design, scenario, progress, compile_c, parametric_plant, certificate)
     if scenario.patient is not None:  # the wearer's ranges of motion: flag a run that leaves them
         result = result.with_metrics({**result.metrics, "range_of_motion": wearer_range_metric(scenario, result)})
+    from .joint_ranges import joint_range_metric
+
+    result = result.with_metrics({**result.metrics, "joint_ranges": joint_range_metric(scenario,
+                                                                                       scenario.joint_ranges)})
     return result
 
 
@@ -289,7 +311,7 @@ def _simulate(design: Any, scenario: Scenario, progress: Callable[[float, float]
         parametric_plant = scenario.plant_parameters == "sampled" or (scenario.patient is not None
                                                                       and scenario.plant_form != "links")  # fmt: skip
     loop = _loop(scenario, cert, plant, ctrl, compile_c, parametric_plant)
-    ig = _Integrators(loop, scenario.reltol, scenario.abstol, np.asarray(plant.p, dtype=float))
+    ig = _Integrators(loop, scenario.reltol, scenario.abstol, np.asarray(plant.p, dtype=float), _start(scenario))
     z = initial_state(scenario, cert, loop)
     if not np.isfinite(z).all() or np.abs(z[:-2]).max() > _BLOWUP:
         raise SimulationError("the initial state is already a blow-up (|state| > 1e6)", time=0.0, state=z)
@@ -370,7 +392,12 @@ def _check_memory(scenario: Scenario) -> None:
                           key="output_dt")  # fmt: skip
 
 
-def _outputs(loop: ClosedLoop, t: np.ndarray, Z: np.ndarray) -> list[np.ndarray]:
+def _start(scenario: Scenario) -> np.ndarray:
+    """The offset of a reference started at the measured pose (rad per joint; zeros for a fixed start)."""
+    return np.asarray(scenario.reference.start_offset or (0.0,) * scenario.n, dtype=float)
+
+
+def _outputs(loop: ClosedLoop, t: np.ndarray, Z: np.ndarray, d: np.ndarray) -> list[np.ndarray]:
     """The loop's output signals at every sample, through one cached map of fixed width."""
     fm = _output_map(loop.outputs)
     n = Z.shape[0]
@@ -381,7 +408,7 @@ def _outputs(loop: ClosedLoop, t: np.ndarray, Z: np.ndarray) -> list[np.ndarray]
         if m < _OUT_CHUNK:
             z = np.concatenate([z, np.repeat(z[-1:], _OUT_CHUNK - m, axis=0)])
             tt = np.concatenate([tt, np.repeat(tt[-1:], _OUT_CHUNK - m)])
-        res = fm(tt[None, :], z.T)
+        res = fm(tt[None, :], z.T, np.repeat(d[:, None], _OUT_CHUNK, axis=1))
         parts.append([r.full()[:, :m] for r in res])
     return [np.concatenate([part[i] for part in parts], axis=1) for i in range(len(parts[0]))]
 
@@ -407,7 +434,7 @@ def _assemble(
     scenario: Scenario, design: Any, cert: Certificate, loop: ClosedLoop, t: np.ndarray, Z: np.ndarray,
     P: np.ndarray, switches: list[Switch], wall: float, plant: Model,
 ) -> SimulationResult:
-    q_d, qd_d, u, tau, eps = _outputs(loop, t, Z)
+    q_d, qd_d, u, tau, eps = _outputs(loop, t, Z, _start(scenario))
     n, st = scenario.n, state_slices(scenario.n)
     x1 = q_d.T - Z[:, st["q"]]
     x2 = qd_d.T - Z[:, st["qd"]]

@@ -21,9 +21,10 @@ Signals (n joints, the scenario's arm: 5 for the paper; SI units):
   tracking kind). T is a state with zero rate; a switch multiplies it by a.
 
 The state is z = (q, qd, x1_hat, x2_hat, theta, T) (4n + 2: 22 for the paper's five joints); the
-parameters p = (rho, f, t0, h, plant constants) hold the fault in force, the window [t0, t0 + h]
-(integrated in normalised time s = (t - t0)/h) and the plant's constants, so that one compiled loop serves every sampled
-plant of a campaign.
+parameters p = (rho, f, t0, h, plant constants, d) hold the fault in force, the window [t0, t0 + h]
+(integrated in normalised time s = (t - t0)/h), the plant's constants and the offset d of a reference started at the
+measured pose (``[reference] start = "measured"``; unused otherwise), so that one compiled loop serves every sampled
+plant and every start of a campaign.
 """
 
 from __future__ import annotations
@@ -70,7 +71,8 @@ class ClosedLoop:
     dae : casadi.Function
         The right-hand side in casadi's DAE signature (t = s, x = z, p), compiled to C when possible.
     outputs : casadi.Function
-        (t, z) -> (q_d, qd_d, u, tau, eps): the signals stored with the states.
+        (t, z, d) -> (q_d, qd_d, u, tau, eps): the signals stored with the states (d: the measured start's
+        offset, as in p).
     sigma, a : float
         The switching law's sigma and growth factor.
     adaptation : bool
@@ -124,11 +126,11 @@ def build_loop(scenario: Scenario, cert: Certificate, plant: Model, controller: 
 
     levels = saturation_levels(scenario, cert)
 
-    def signals(t: Any, z: Any) -> tuple[Any, ...]:
+    def signals(t: Any, z: Any, d: Any) -> tuple[Any, ...]:
         """q_d, qd_d, x1, u, tau, eps at time t and state z (the controller's side of the loop)."""
         q = z[st["q"]]
         x_hat = z[2 * n : 4 * n]
-        q_d, qd_d, qdd_d = reference_expressions(scenario.reference, t)
+        q_d, qd_d, qdd_d = reference_expressions(scenario.reference, t, d)
         T = z[4 * n + 1]
         eps = ca.fmax(1.0 / (sigma * T), eps_floor) if eps_floor > 0 else 1.0 / (sigma * T)
         x1 = q_d - q
@@ -144,12 +146,12 @@ def build_loop(scenario: Scenario, cert: Certificate, plant: Model, controller: 
 
     s = ca.SX.sym("s")
     z = ca.SX.sym("z", 4 * n + 2)
-    p = ca.SX.sym("p", 2 * n + 2 + plant.p.size)
+    p = ca.SX.sym("p", 2 * n + 2 + plant.p.size + n)
     rho, fric, t0, h = p[0:n], p[n : 2 * n], p[2 * n], p[2 * n + 1]
-    plant_p = p[2 * n + 2 :]
+    plant_p, start = p[2 * n + 2 : 2 * n + 2 + plant.p.size], p[2 * n + 2 + plant.p.size :]
     q, qd = z[st["q"]], z[st["qd"]]
     x_hat = z[2 * n : 4 * n]
-    _, _, x1, u, tau, eps = signals(t0 + s * h, z)
+    _, _, x1, u, tau, eps = signals(t0 + s * h, z, start)
     y = x1
     v_s = next((f.v_s for f in reversed(scenario.faults) if f.kind == "friction"), 1.0)
     tau_f = fric * ca.tanh(qd / v_s)
@@ -170,9 +172,9 @@ def build_loop(scenario: Scenario, cert: Certificate, plant: Model, controller: 
     ode = h * ca.vertcat(qd, qdd, dx_hat, dtheta, 0.0)
     empty = ca.SX(0, 1)
     dae = ca.Function("closed_loop", [s, z, empty, p, empty], [ode, empty, empty, empty], ca.dyn_in(), ca.dyn_out())
-    t_out = ca.SX.sym("t")
-    o_qd, o_qdd, _, o_u, o_tau, o_eps = signals(t_out, z)
-    outputs = ca.Function("loop_outputs", [t_out, z], [o_qd, o_qdd, o_u, o_tau, o_eps], ["t", "z"],
+    t_out, d_out = ca.SX.sym("t"), ca.SX.sym("d", n)
+    o_qd, o_qdd, _, o_u, o_tau, o_eps = signals(t_out, z, d_out)
+    outputs = ca.Function("loop_outputs", [t_out, z, d_out], [o_qd, o_qdd, o_u, o_tau, o_eps], ["t", "z", "d"],
                           ["q_d", "qd_d", "u", "tau", "eps"])  # fmt: skip
     if compile_c:
         from ..jit import compiled

@@ -20,8 +20,14 @@ def _quintic(u: Any, lib: Any) -> tuple[Any, Any, Any]:
     return s, ds, dds
 
 
-def _evaluate(ref: Reference, t: Any, lib: Any) -> tuple[list[Any], list[Any], list[Any]]:
-    """q_d, its rate and acceleration per joint, with ``lib`` casadi (symbolic t) or numpy."""
+def _evaluate(ref: Reference, t: Any, lib: Any, offset: Any = None) -> tuple[list[Any], list[Any], list[Any]]:
+    """q_d, its rate and acceleration per joint, with ``lib`` casadi (symbolic t) or numpy.
+
+    A minimum-jerk reference started at the measured pose (``start = "measured"``) begins its first segment at the
+    pose the device read at t = 0, first waypoint + d, d = ``offset`` (a casadi vector, the loop's run-time input)
+    or the reference's resolved ``start_offset``: q_d gains d (1 - s(u)) on the first segment, so the offset
+    blends out by the first segment's minimum-jerk profile and the rest of the reference is unchanged.
+    """
     if ref.kind == "sinusoid":
         q, qd, qdd = [], [], []
         for a, w, ph, off in zip(ref.amplitude, ref.frequency, ref.phase, ref.offset, strict=True):
@@ -48,19 +54,32 @@ def _evaluate(ref: Reference, t: Any, lib: Any) -> tuple[list[Any], list[Any], l
             q[j] = q[j] + delta * s
             qd[j] = qd[j] + delta * ds / T * inside
             qdd[j] = qdd[j] + delta * dds / T**2 * inside
+    if ref.start == "measured":
+        d = offset if offset is not None else (ref.start_offset or (0.0,) * n)
+        T = times[1] - times[0]
+        s, ds, dds = _quintic((t - times[0]) / T, lib)
+        inside = (t >= times[0]) * (t <= times[1]) if lib is np else lib.logic_and(t >= times[0], t <= times[1])
+        for j in range(n):
+            q[j] = q[j] + d[j] * (1 - s)
+            qd[j] = qd[j] - d[j] * ds / T * inside
+            qdd[j] = qdd[j] - d[j] * dds / T**2 * inside
     return q, qd, qdd
 
 
-def reference_expressions(ref: Reference, t: Any) -> tuple[Any, Any, Any]:
-    """casadi column vectors (q_d, qd_d, qdd_d) of a symbolic time ``t`` (rad, rad/s, rad/s^2)."""
+def reference_expressions(ref: Reference, t: Any, offset: Any = None) -> tuple[Any, Any, Any]:
+    """casadi column vectors (q_d, qd_d, qdd_d) of a symbolic time ``t`` (rad, rad/s, rad/s^2).
+
+    ``offset``: for a reference started at the measured pose, the start's offset as a casadi vector (rad), so that
+    one expression serves every start; default the reference's resolved ``start_offset``.
+    """
     import casadi as ca
 
-    q, qd, qdd = _evaluate(ref, t, ca)
+    q, qd, qdd = _evaluate(ref, t, ca, offset)
     return ca.vertcat(*q), ca.vertcat(*qd), ca.vertcat(*qdd)
 
 
 def reference_values(ref: Reference, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The same, numerically, at times ``t`` (shape (n,)): arrays of shape (n, 5)."""
+    """The same, numerically, at times ``t`` (shape (k,)): arrays of shape (k, n), with the resolved start."""
     t = np.asarray(t, dtype=float)
     q, qd, qdd = _evaluate(ref, t, np)
     return (np.stack([np.broadcast_to(x, t.shape) for x in q], axis=-1),

@@ -251,7 +251,8 @@ def _step_function(scenario: Scenario, cert: Certificate, plant: Model, controll
                    trace: bool = False) -> tuple[Any, int, int]:  # fmt: skip
     """The controller's sample and the plant's interval as one casadi Function (z, w) -> (z+, out).
 
-    z = (q, qd, the controller's state, the torques in flight (delay x 5)); w = (t_k, rho, friction, noise).
+    z = (q, qd, the controller's state, the torques in flight (delay x 5)); w = (t_k, rho, friction, noise, d), d the
+    offset of a reference started at the measured pose (unused for a fixed start).
     """
     N = scenario.n  # joints of this loop
     impl = scenario.implementation
@@ -262,10 +263,10 @@ def _step_function(scenario: Scenario, cert: Certificate, plant: Model, controll
     ns = 2 * N + 2 + N * d
     nz = 2 * N + ns + N * d
     z = ca.SX.sym("z", nz)
-    w = ca.SX.sym("w", 1 + 3 * N)
-    t, rho, fric, noise = w[0], w[1 : 1 + N], w[1 + N : 1 + 2 * N], w[1 + 2 * N :]
+    w = ca.SX.sym("w", 1 + 4 * N)
+    t, rho, fric, noise, start = w[0], w[1 : 1 + N], w[1 + N : 1 + 2 * N], w[1 + 2 * N : 1 + 3 * N], w[1 + 3 * N :]
     q, qd, cst, buf_tau = z[0:N], z[N : 2 * N], z[2 * N : 2 * N + ns], z[2 * N + ns :]
-    q_d, qd_d, qdd_d = reference_expressions(scenario.reference, t)
+    q_d, qd_d, qdd_d = reference_expressions(scenario.reference, t, start)
     qm = q + noise
     if impl.resolution > 0:
         qm = impl.resolution * ca.floor(qm / impl.resolution + 0.5)
@@ -308,7 +309,8 @@ def simulate_sampled(design: Any, scenario: Scenario, cert: Certificate, plant: 
             fric[on] = f.f
     noise = (np.random.default_rng(impl.seed).normal(0.0, impl.noise, size=(K, N)) if impl.noise > 0
              else np.zeros((K, N)))  # fmt: skip
-    W = np.column_stack([t, rho, fric, noise]).T
+    start = np.broadcast_to(np.asarray(scenario.reference.start_offset or (0.0,) * N, dtype=float), (K, N))
+    W = np.column_stack([t, rho, fric, noise, start]).T
     sup = scenario.supervisor
     eps0 = float(cert["switching"]["eps0"]) if sup.adaptation else float(sup.eps or cert["switching"]["eps0"])
     T0 = 1.0 / (float(cert["sigma"]) * eps0)
@@ -414,9 +416,10 @@ def _step(scenario: Scenario, cert: Certificate, plant: Model, controller: Model
     faults = tuple(dataclasses.replace(f, time=0.0, rho=(), f=()) for f in scenario.faults)
     impl = dataclasses.replace(scenario.implementation, noise=0.0, seed=0)
     sup = dataclasses.replace(scenario.supervisor, eps=None)  # a fixed eps enters the initial T only
+    ref = dataclasses.replace(scenario.reference, start_offset=())  # the measured start's offset: an input (w)
     sc = dataclasses.replace(scenario, design=None, horizon=0.0, output_dt=0.0, source="", sha256="", name="",
                              description="", q0=(), qd0=(), x_hat0=(), faults=faults, implementation=impl,
-                             max_switches=0, supervisor=sup)  # fmt: skip
+                             max_switches=0, supervisor=sup, reference=ref)  # fmt: skip
     parts = (repr(sc), repr(cert["gains"]), cert["sigma"], repr(cert["switching"]), plant.form,
              plant.compiled.key, plant.params.values, controller.form, controller.params.values, compile_c, trace)
     key = hashlib.sha256(repr(parts).encode()).hexdigest()

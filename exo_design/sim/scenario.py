@@ -65,6 +65,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..config import check_keys, describe, get_number, get_range, get_string, number_list, read_input, shipped_names
 from ..design.spec import SATURATION_MAX, Design, load_design, parse_design, parse_saturation, set_fields
 from ..errors import ConfigError
@@ -120,16 +122,16 @@ SECTIONS: dict[str, tuple[frozenset[str], frozenset[str]]] = {
               "about output_dt plant controller fault limits solver implementation patient interaction"),
     "about": _keys("", "name description"),
     "plant": _keys("", "form parameters seed file overrides links tip locked"),
-    "controller": _keys("", "form parameters saturation links tip locked perturb"),
+    "controller": _keys("", "form parameters saturation links tip locked perturb fitted"),
     "controller.perturb": _keys("", " ".join(PERTURBABLE)),
     "reference.sinusoid": _keys("kind", "amplitude frequency phase phase_over_pi offset"),
     "reference.hold": _keys("kind q"),
-    "reference.minimum_jerk": _keys("kind times waypoints"),
+    "reference.minimum_jerk": _keys("kind times waypoints", "start"),
     "initial": _keys("q", "qd x_hat"),
     "fault.effectiveness": _keys("time kind rho"),
     "fault.friction": _keys("time kind f v_s"),
     "supervisor": _keys("kind", "adaptation eps dead_zone bound mu_track eps_min"),
-    "limits": _keys("", "torque"),
+    "limits": _keys("", "torque joint_ranges"),
     "solver": _keys("", "reltol abstol window max_switches"),
     "implementation": _keys("sample_rate", "delay encoder_counts resolution noise seed observer"),
     "patient": _keys("body_mass", "sex stature table segments"),
@@ -137,6 +139,8 @@ SECTIONS: dict[str, tuple[frozenset[str], frozenset[str]]] = {
 }
 #: The kinds of the tables that have them, and the choices of the string fields.
 REFERENCE_KINDS = ("sinusoid", "hold", "minimum_jerk")
+#: Where a minimum-jerk reference starts: its first waypoint, or the pose the device reads at t = 0.
+REFERENCE_STARTS = ("fixed", "measured")
 FAULT_KINDS = ("effectiveness", "friction")
 SUPERVISOR_KINDS = ("estimation", "tracking")
 PLANT_PARAMETERS = ("nominal", "sampled")
@@ -170,6 +174,8 @@ class Reference:
     q: tuple[float, ...] = ()
     times: tuple[float, ...] = ()
     waypoints: tuple[tuple[float, ...], ...] = ()
+    start: str = "fixed"  # minimum_jerk: "fixed" (the first waypoint) or "measured" (the pose read at t = 0)
+    start_offset: tuple[float, ...] = ()  # "measured": the reading at t = 0 less the first waypoint (resolve_start)
 
 
 @dataclass(frozen=True)
@@ -255,6 +261,8 @@ class Scenario:
     controller_perturb: tuple[tuple[str, float], ...] = ()  # factors on the controller arm's constants
     patient: Any = None  # a wearer strapped to the plant's links (exo_design.patient.Patient), or None
     interactions: tuple = ()  # the wearer's torques on the joints ([[interaction]]; exo_design.patient.torques)
+    joint_ranges: str = "refuse"  # a reference leaving the joint ranges: "refuse" (exit 2) or "stress" (run anyway)
+    controller_fitted: bool = True  # [controller] fitted: its model carries the entered wearer (the [patient], means)
 
 
 def shipped_scenarios() -> tuple[str, ...]:
@@ -314,8 +322,13 @@ def _reference(t: Any, file: str, n: int = N) -> Reference:
         if not isinstance(wps, list) or len(wps) != len(tt):
             raise ConfigError(f"expected {len(tt)} waypoints (one per time), found {wps!r}", file=file,
                               key="reference.waypoints")  # fmt: skip
-        pts = tuple(_vector({"w": w}, "w", file=file, where="reference.waypoints", n=n) for w in wps)
-        return Reference(kind=kind, times=tt, waypoints=pts)
+        pts = tuple(_vector({f"waypoints[{i}]": w}, f"waypoints[{i}]", file=file, where="reference", n=n)
+                    for i, w in enumerate(wps, 1))  # fmt: skip
+        start = get_string(t, "start", file=file, where="reference", default="fixed")
+        if start not in REFERENCE_STARTS:
+            raise ConfigError(f"expected one of {', '.join(REFERENCE_STARTS)}, found {start!r}", file=file,
+                              key="reference.start")  # fmt: skip
+        return Reference(kind=kind, times=tt, waypoints=pts, start=start)
     raise ConfigError(f"expected one of {', '.join(REFERENCE_KINDS)}, found {kind!r}", file=file, key="reference.kind")
 
 
@@ -447,6 +460,10 @@ def parse_scenario(doc: Mapping[str, Any], *, source: str, base: Path | None = N
         raise ConfigError("the controller uses its model's nominal constants", file=source, key="controller.parameters")
     ctrl_arm = _arm(ct, "controller", cform, source, base)
     perturb = _perturb(ct, cform, source)
+    fitted = ct.get("fitted", True)
+    if not isinstance(fitted, bool):
+        raise ConfigError(f"expected true (the controller's model carries the entered wearer) or false, found "
+                          f"{describe(fitted)}", file=source, key="controller.fitted")  # fmt: skip
     if (cform == "links") != (form == "links") and n != 5:
         raise ConfigError(f"the plant is a {n}-joint arm; the controller's model must be of it too (form = "
                           "\"links\")", file=source, key="controller.form")  # fmt: skip
@@ -464,6 +481,12 @@ def parse_scenario(doc: Mapping[str, Any], *, source: str, base: Path | None = N
     limits = _vector(lim, "torque", file=source, where="limits", limit="torque", n=n) if "torque" in lim else None
     if limits is not None and any(x <= 0 for x in limits):
         raise ConfigError(f"expected torque limits > 0 (N m), found {list(limits)}", file=source, key="limits.torque")
+    from .joint_ranges import JOINT_RANGE_POLICIES
+
+    range_policy = get_string(lim, "joint_ranges", file=source, where="limits", default="refuse")
+    if range_policy not in JOINT_RANGE_POLICIES:
+        raise ConfigError(f"expected one of {', '.join(JOINT_RANGE_POLICIES)}, found {range_policy!r}", file=source,
+                          key="limits.joint_ranges")  # fmt: skip
     sv = doc.get("solver", {})
     _check(sv, "solver", source)
     tol: dict[str, float] = {}
@@ -483,6 +506,8 @@ def parse_scenario(doc: Mapping[str, Any], *, source: str, base: Path | None = N
     about = doc.get("about", {})
     _check(about, "about", source)
     patient = _patient(doc["patient"], form, plant_arm, n, source) if "patient" in doc else None
+    if patient is not None and fitted:  # the controller's model carries the entered wearer: its arm must hold him
+        _controller_wearer(patient, cform, ctrl_arm, source)
     interactions = ()
     if "interaction" in doc:
         from ..patient.torques import parse_interactions
@@ -491,7 +516,7 @@ def parse_scenario(doc: Mapping[str, Any], *, source: str, base: Path | None = N
                    if implementation is not None else
                    (0.5 / output_dt, f"the stored samples every {output_dt:g} s"))  # fmt: skip
         interactions = parse_interactions(doc["interaction"], file=source, n=n, horizon=horizon, nyquist=nyquist)
-    return Scenario(
+    scenario = Scenario(
         name=get_string(about, "name", file=source, where="about", default=Path(source).stem),
         description=get_string(about, "description", file=source, where="about"),
         design=design, horizon=horizon, output_dt=output_dt, plant_form=form, plant_parameters=which,
@@ -500,8 +525,13 @@ def parse_scenario(doc: Mapping[str, Any], *, source: str, base: Path | None = N
         supervisor=_supervisor(doc["supervisor"], source), torque_limits=limits, reltol=tol["reltol"],
         abstol=tol["abstol"], window=tol["window"], max_switches=int(max_sw), source=source, sha256=sha256,
         implementation=implementation, saturation=saturation, n=n, plant_arm=plant_arm, controller_arm=ctrl_arm,
-        controller_perturb=perturb, patient=patient, interactions=interactions,
+        controller_perturb=perturb, patient=patient, interactions=interactions, joint_ranges=range_policy,
+        controller_fitted=fitted,
     )  # fmt: skip
+    from .joint_ranges import check_reference_ranges
+
+    check_reference_ranges(scenario, range_policy)  # what no device can do is refused before any run
+    return scenario
 
 
 def _patient(t: Any, form: str, arm: Any, n: int, source: str) -> Any:
@@ -511,11 +541,50 @@ def _patient(t: Any, form: str, arm: Any, n: int, source: str) -> Any:
 
     patient = parse_patient(t, file=source)
     path, tip, locked = arm if (form == "links" and arm is not None) else (None, None, ())
+    table = load_arm(path, tip=tip, locked=locked)
     try:
-        segment_parts(chain_of(load_arm(path, tip=tip, locked=locked)), patient)
+        segment_parts(chain_of(table), patient)
     except ConfigError as exc:
         raise ConfigError(exc.detail, file=source, key="patient") from None
+    check_wearer_joints(table, source, "patient")
     return patient
+
+
+def check_wearer_joints(table: Any, source: str, key: str) -> None:
+    """Refuse, before any run, an arm whose ``[[wearer_joint]]`` rows are missing or name motions the ranges'
+    table does not have (the wearer's ranges of motion are checked on every run that straps him on)."""
+    from ..model.chain import chain_of
+    from ..patient.ranges import wearer_ranges
+
+    try:
+        wearer_ranges(table)
+    except ConfigError as exc:
+        chain = chain_of(table)
+        where = f"{exc.key}: " if exc.key else ""
+        raise ConfigError(f"the arm's link table {chain.source} cannot hold the wearer's ranges of motion ({where}"
+                          f"{exc.detail})", file=source, key=key) from None  # fmt: skip
+
+
+def entered_wearer(patient: Any) -> Any:
+    """The wearer the device's setup enters for its controller: the patient's body mass, stature and sex with the
+    table's means (de Leva 1996), not the plant's own segment values (``[patient] segments``, a drawn spread)."""
+    import dataclasses
+
+    return dataclasses.replace(patient, given=()) if patient.given else patient
+
+
+def _controller_wearer(patient: Any, form: str, arm: Any, source: str) -> None:
+    """Refuse a wearer entered for a controller whose arm has no mapping for him (``[[wearer]]`` rows)."""
+    from ..model.chain import chain_of, load_arm
+    from ..patient import segment_parts
+
+    path, tip, locked = arm if (form == "links" and arm is not None) else (None, None, ())
+    try:
+        segment_parts(chain_of(load_arm(path, tip=tip, locked=locked)), entered_wearer(patient))
+    except ConfigError as exc:
+        raise ConfigError(f"the wearer is entered for the controller, whose arm cannot hold him ({exc.detail}); set "
+                          "controller.fitted = false to run the controller without him", file=source,
+                          key="controller.fitted") from None  # fmt: skip
 
 
 def _whole(table: Mapping[str, Any], key: str, *, file: str, default: int) -> int:
@@ -689,10 +758,37 @@ def check_design_arm(design: Design, *, n: int, arm: ArmSpec | None, scenario: s
                           key="design")  # fmt: skip
 
 
+def measured_pose(scenario: Scenario) -> np.ndarray:
+    """The joint angles the device reads at t = 0 (rad): q0 in the continuous loop; on the device
+    (``[implementation]``) the first sample's reading, quantise(q0 + n_0), with the same seeded noise draw as the
+    sampled loop's (:func:`exo_design.sim.sampled.simulate_sampled`)."""
+    q0 = np.asarray(scenario.q0, dtype=float)
+    impl = scenario.implementation
+    if impl is None:
+        return q0
+    qm = q0 + (np.random.default_rng(impl.seed).normal(0.0, impl.noise, size=q0.size) if impl.noise > 0 else 0.0)
+    if impl.resolution > 0:
+        qm = impl.resolution * np.floor(qm / impl.resolution + 0.5)
+    return qm
+
+
+def resolve_start(scenario: Scenario) -> Scenario:
+    """The scenario with a measured start resolved (``[reference] start = "measured"``): the first segment begins
+    at the pose the device reads at t = 0 (:func:`measured_pose`), recorded as the reference's ``start_offset``
+    from its first waypoint. Idempotent; a fixed start is returned as is."""
+    import dataclasses
+
+    ref = scenario.reference
+    if ref.start != "measured":
+        return scenario
+    offset = tuple(float(v) for v in measured_pose(scenario) - np.asarray(ref.waypoints[0], dtype=float))
+    return dataclasses.replace(scenario, reference=dataclasses.replace(ref, start_offset=offset))
+
+
 def with_design(scenario: Scenario, design: Design) -> Scenario:
     """The scenario run with ``design``: its design replaced, and the design's ``[controller]`` settings (dead
     zone, floor of eps, saturation, the observer's start, the tracking bound), where it gives them, in place of
-    the scenario's.
+    the scenario's; a measured start is resolved (:func:`resolve_start`).
 
     Raises
     ------
@@ -702,7 +798,7 @@ def with_design(scenario: Scenario, design: Design) -> Scenario:
     import dataclasses
 
     check_design_arm(design, n=scenario.n, arm=scenario.plant_arm, scenario=scenario.source)
-
+    scenario = resolve_start(scenario)
     sup = scenario.supervisor
     if design.dead_zone is not None:
         sup = dataclasses.replace(sup, dead_zone=design.dead_zone)

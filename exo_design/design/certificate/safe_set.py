@@ -26,7 +26,7 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-__all__ = ["safe_set_section", "safe_set_words", "arm_limits", "CLAIMS"]
+__all__ = ["safe_set_section", "safe_set_words", "arm_limits", "reference_margin", "CLAIMS"]
 
 _RESTS_ON = ("the guarantee's envelope along the supervisor's path (guarantee.envelope, guarantee.torque_envelope), "
              "for the plant set and the fault set over the region")
@@ -37,13 +37,38 @@ CLAIMS = ("joint_range", "rates", "torque")
 def arm_limits(plant: str, n: int) -> tuple[list[tuple[float, float]], str]:
     """The joint limits (rad) of the arm the explicit model forms stand for, and where they come from.
 
-    The forms "full" and "paper" are the PUMA 560 of the shipped links table (joints 1-5; joint 6 locked).
+    The forms "full" and "paper" are the arm of the shipped links table (the PUMA 560's links, joints 1-5; joint 6
+    locked), whose ranges are the exoskeleton's own stops: the wearer's AAOS ranges of motion, the PUMA's limits
+    where the table gives none (``exo_design/data/links_akb.toml``, issue 41).
     """
     from ...model.links import load_links
 
     table = load_links()
     moving = [ln for k, ln in enumerate(table.links, start=1) if k not in table.locked][:n]
-    return [(float(a), float(b)) for a, b in (ln.range for ln in moving)], f"the links table '{table.name}'"
+    return ([(float(a), float(b)) for a, b in (ln.range for ln in moving)],
+            f"the exoskeleton's stops (the AAOS ranges of motion, the PUMA 560's limits where the table gives none; "
+            f"the links table '{table.name}')")  # fmt: skip
+
+
+def _limits(region: Any, plant: str, n: int) -> tuple[list[tuple[float, float]], str]:
+    """The joint limits the claim holds the arm to: the arm's, within the wearer's ranges of motion when the region
+    names a table of them."""
+    limits, source = arm_limits(plant, n)
+    if getattr(region, "range_of_motion", None):  # the wearer's ranges of motion, within the arm's own limits
+        from ...model.links import load_links
+        from ...patient.ranges import wearer_ranges
+
+        wr, wsource = wearer_ranges(load_links(), region.range_of_motion)
+        limits = [(max(a, r[0]), min(b, r[1])) for (a, b), r in zip(limits, wr, strict=True)]
+        source = f"{wsource}, within {source}"
+    return limits, source
+
+
+def reference_margin(region: Any, limits: Sequence[tuple[float, float]]) -> float:
+    """How far inside the limits the region's references stay (rad): the box less x1_max on every joint, the
+    nearest end. The joints themselves are q_d - x1: the claim adds the guarantee's X1."""
+    return float(min(min(lo + region.x1_max - a, b - (hi - region.x1_max))
+                     for lo, hi, (a, b) in zip(region.q_min, region.q_max, limits, strict=True)))  # fmt: skip
 
 
 def _claim(joints: list[dict[str, Any]], valid: bool, why_not: str, what: str, unit: str) -> dict[str, Any]:
@@ -73,23 +98,21 @@ def safe_set_section(guarantee: Mapping[str, Any] | None, region: Any, plant: st
     """
     if region is None or not guarantee:
         return None
+    n = len(region.q_min)
+    limits, source = _limits(region, plant, n)
     env = guarantee.get("envelope")
     if not isinstance(env, Mapping):
         none = {"holds": False, "margin": None, "joints": [],
                 "reasons": ["not proven: the guarantee bounds no state on the path (guarantee.reasons)"]}  # fmt: skip
-        return {"holds": False, "claims": {name: copy.deepcopy(none) for name in CLAIMS}, "rests_on": _RESTS_ON}
-    n = len(region.q_min)
+        claims = {name: copy.deepcopy(none) for name in CLAIMS}
+        ref = reference_margin(region, limits)
+        claims["joint_range"].update(limits_from=source, reference_margin=ref)
+        claims["joint_range"]["reasons"].append(f"the reference (the region's box less x1_max) lies inside {source} "
+                                                f"with a margin of {ref:.4g} rad; the joints are not proven")  # fmt: skip
+        return {"holds": False, "claims": claims, "rests_on": _RESTS_ON}
     valid = guarantee.get("invariant") is True
     why_not = "the guaranteed set does not stay in the region the premises hold on (guarantee.reasons)"
     X1, X2, E2 = (float(env[k]) for k in ("x1", "x2", "e2"))
-    limits, source = arm_limits(plant, n)
-    if getattr(region, "range_of_motion", None):  # the wearer's ranges of motion, within the arm's own limits
-        from ...model.links import load_links
-        from ...patient.ranges import wearer_ranges
-
-        wr, wsource = wearer_ranges(load_links(), region.range_of_motion)
-        limits = [(max(a, r[0]), min(b, r[1])) for (a, b), r in zip(limits, wr, strict=True)]
-        source = f"{wsource}, within {source}"
     rng = []
     for i in range(n):
         lo = region.q_min[i] + region.x1_max - X1
@@ -99,6 +122,7 @@ def safe_set_section(guarantee: Mapping[str, Any] | None, region: Any, plant: st
     claims = {"joint_range": _claim(rng, valid, why_not, "every joint stays inside the arm's limits", "rad")}
     claims["joint_range"]["limits_from"] = source
     claims["joint_range"]["x1"] = X1
+    claims["joint_range"]["reference_margin"] = reference_margin(region, limits)
     ref = [region.qd_max if region.qd_joint_max is None else min(region.qd_max, region.qd_joint_max[i])
            for i in range(n)]  # fmt: skip
     rates = [{"joint": i + 1, "rate_max": ref[i] + X2, "margin": min(region.x2_max - X2, region.e2_max - E2)}

@@ -197,10 +197,12 @@ def check_witness(witness: Mapping[str, Any], *, joint: int, plant: str, region:
     table = load_parameters(which="corrected")
     try:
         q, qd, qdd = (np.asarray(witness[k], dtype=float) for k in ("q", "qd", "qdd"))
+        if not isinstance(witness["constants"], Mapping):
+            raise TypeError(f"constants: expected an object of names and values, found {type(witness['constants'])}")
         consts = {str(k): float(v) for k, v in witness["constants"].items()}
         tau_rec, fr = float(witness["tau_ff"]), np.asarray(witness["friction"], dtype=float)
-    except (KeyError, TypeError, ValueError) as exc:
-        return f"the witness is incomplete ({exc})"
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:  # a value of the wrong type is refused, not a bug
+        return f"the witness is incomplete or of the wrong type ({exc})"
     if set(consts) - set(table.names):
         return f"the witness names unknown constants ({sorted(set(consts) - set(table.names))[0]})"
     model = build_model(plant)
