@@ -398,7 +398,8 @@ def _header(req: Requirements, s: dict[str, Any]) -> str:
         lines.append(f"  {q.kind}: bound {b}{extra}; margin {s['best']['margins'][q.kind]:.3g}")
     lines.append(f"Objective: the worst-run {req.objective} value, {s['best']['objective']}.")
     if req.search.exclude:
-        lines.append(f"Not searched for (the validation checks them): {', '.join(req.search.exclude)} (search.exclude).")
+        lines.append(f"Not searched for (the validation checks them): {', '.join(req.search.exclude)} "
+                     "(search.exclude).")
     for k, v in s["validation"].items():
         each = ", ".join(f"{r['requirement']} {100 * r['fraction']:.0f} %" for r in v["table"])
         lines.append(f"Validation ({k}): {100 * v['fraction']:.1f} % of {v['runs']} held-out runs (seed {v['seed']}) "

@@ -10,7 +10,6 @@ conservation of the loaded arm's passive motion.
 from __future__ import annotations
 
 import dataclasses
-
 import json
 import subprocess
 import sys

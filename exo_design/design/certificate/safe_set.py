@@ -107,8 +107,9 @@ def safe_set_section(guarantee: Mapping[str, Any] | None, region: Any, plant: st
         claims = {name: copy.deepcopy(none) for name in CLAIMS}
         ref = reference_margin(region, limits)
         claims["joint_range"].update(limits_from=source, reference_margin=ref)
-        claims["joint_range"]["reasons"].append(f"the reference (the region's box less x1_max) lies inside {source} "
-                                                f"with a margin of {ref:.4g} rad; the joints are not proven")  # fmt: skip
+        claims["joint_range"]["reasons"].append(
+            f"the reference (the region's box less x1_max) lies inside {source} with a margin of {ref:.4g} rad; the "
+            "joints are not proven")
         return {"holds": False, "claims": claims, "rests_on": _RESTS_ON}
     valid = guarantee.get("invariant") is True
     why_not = "the guaranteed set does not stay in the region the premises hold on (guarantee.reasons)"
