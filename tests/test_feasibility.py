@@ -275,3 +275,57 @@ def test_the_report_puts_the_need_beside_the_simulated_peaks(clinical):
     need2 = s["joints"][1]["need"]
     assert f"{need2 * 0.6 / 0.75:.3g}" in rows[0] and "70" in rows[0]  # the need at the run's rho, its peak
     assert "No controller meets these limits" in text and "joint 2" in text
+
+
+def test_the_wearers_box_holds_every_drawn_wearers_change_of_the_constants():
+    """The wearers enter the feasibility check as a box of the full form's constants' changes: every wearer the
+    clinical requirements draw (with the segments' spread) moves the constants inside it, as wearing's own fit of
+    the loaded arm gives them (route 1, checked there against the wearer's M, G and C qd + G to 1e-9)."""
+    from exo_design.campaign import draw
+    from exo_design.design.premises.wearers import wearer_box
+    from exo_design.model.core import build_model
+    from exo_design.model.links import load_links
+    from exo_design.patient.population import patient_from_inputs
+    from exo_design.patient.wearer import _as_constants, wearer_only
+    from exo_design.requirements import load_requirements
+
+    req = load_requirements("clinical")
+    box = wearer_box(req.conditions.patient)
+    lo, hi = np.array(box.low), np.array(box.high)
+    base, arm = build_model("full"), load_links()
+    assert tuple(base.params.names) == box.names
+    for i in range(12):
+        who = patient_from_inputs(draw(req.conditions, i)["patient"])
+        dp = _as_constants(base, wearer_only(arm, who))
+        assert dp is not None and (lo <= dp).all() and (dp <= hi).all(), who.label()
+    g1 = box.names.index("g1")
+    assert lo[g1] < -20.0 and hi[g1] < -3.0  # the shoulder's gravity constant: some 4 to 22 N m more for a wearer
+
+
+def test_the_wearers_feasibility_bounds_the_populations_need_and_verify_rechecks_it(cert_file, tmp_path):
+    """feasibility.wearers: the sound need over the plant set carrying any wearer bounds the need the population's
+    drawn wearers have along the clinical reference (exo_design.report.patient.population_need at rho = 0.6, which
+    tests/test_population.py recomputes with Pinocchio), holds on the drives of issue 41, would not on the previous
+    (joint 2's 80 N m), and verify refuses a witness moved outside the widened box or a tampered shift."""
+    from exo_design.report.patient import population_need
+
+    path, stdout = cert_file
+    doc = json.loads(path.read_text())
+    w = doc["feasibility"]["wearers"]
+    assert w["holds"] is True and w["population"]["body_mass"] == [45.0, 120.0] and w["population"]["spread"] == 0.2
+    sampled = population_need((15.0, 140.0, 35.0, 5.0, 5.0), rho=(0.6, 0.6), draws=60, seed=5)
+    worst = np.max([d["need"] for d in sampled["draws"]], axis=0)
+    need = np.array([e["need"] for e in w["joints"]])
+    assert (need >= worst).all() and need[1] > 80.0 > worst[1] * 0.7
+    assert all(e["need"] <= e["limit"] for e in w["joints"])
+    assert "with the wearers (45-120 kg, spread 0.2) it holds" in stdout
+    for k, change in enumerate(("witness", "shift")):
+        d2 = copy.deepcopy(doc)
+        if change == "witness":
+            d2["feasibility"]["wearers"]["joints"][1]["witness"]["constants"]["g1"] -= 30.0
+        else:
+            d2["feasibility"]["wearers"]["constants_shift"]["g1"] = [0.0, 0.0]
+        p = tmp_path / f"t{k}.json"
+        p.write_text(json.dumps(d2))
+        r = _cli("verify", str(p))
+        assert r.returncode == 1 and "feasibility.wearers" in r.stdout, (change, r.stdout + r.stderr)

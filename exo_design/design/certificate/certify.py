@@ -259,6 +259,9 @@ def _certify_many(ds: list[Design], given: Sequence[Mapping[str, Any]] | None = 
             feasibility = feasibility_section(dv.holding, limits=des.region.torque_max, rho_min=des.rho_min,
                                               rho_max=des.rho_max)  # fmt: skip
             reasons += [f"feasibility: {r}" for r in feasibility["reasons"]]
+            if dv.holding_wearers:  # a statement about the drives and the population (not about the verdict)
+                feasibility["wearers"] = _wearers_feasibility(des, dv)
+                reasons += [f"feasibility (wearers): {r}" for r in feasibility["wearers"]["reasons"]]
             if feasibility["holds"] is False and verdict == "certified":
                 verdict = "not certified"
                 reasons.append("the torque limits cannot hold the region's references on this fault set "
@@ -408,3 +411,18 @@ def certify_cached(design: Design) -> Certificate:
         return cert
 
     return build_once(path, cached, compute)  # another process computing the same certificate: wait for it
+
+
+def _wearers_feasibility(des: Any, dv: Any) -> dict[str, Any]:
+    """``feasibility.wearers``: the holding need over the plant set carrying any wearer of the premises' population
+    (:func:`exo_design.design.premises.derive.holding_wearers`), against the limits."""
+    from ..premises.feasibility import CLAIM_WEARERS
+    from ..premises.wearers import population_doc
+
+    out = feasibility_section(dv.holding_wearers, limits=des.region.torque_max, rho_min=des.rho_min,
+                              rho_max=des.rho_max)  # fmt: skip
+    if out["holds"] is True:
+        out["reasons"] = [f"holds for every wearer of the population at rho_min = {des.rho_min:g}"]
+    out.update(claim=CLAIM_WEARERS, population=population_doc(des.plant_set.feasibility_wearers),
+               constants_shift=dict(dv.wearer_box or {}))
+    return out

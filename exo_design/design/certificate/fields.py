@@ -147,6 +147,8 @@ FIELDS: dict[str, dict[str, tuple[str, str]]] = {
         "rho_min_allowed": (_NN, "the smallest rho_min at which every sound need is within its limit"),
         "rho_min_witness": (_NN, "below this rho_min a witness exceeds a limit"),
         "reasons": (_A, "why"),
+        "wearers?": ("object", "the same for every plant carrying any wearer of the premises' feasibility_wearers "
+                               "(and population, constants_shift: per constant the wearers' change [low, high])"),
     },
     "safe_set": {
         "holds": (_B, "every claim holds"),

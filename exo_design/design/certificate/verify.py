@@ -141,4 +141,19 @@ def _witnesses(cert: Certificate, design: Design) -> list[str]:
                             friction=design.plant_set.friction + design.plant_set.interaction)  # fmt: skip
         if why is not None:
             out.append(f"feasibility.joints[{i}].witness: {why}")
+    wearers = feas.get("wearers")
+    if design.plant_set.feasibility_wearers is None:
+        return out
+    if not isinstance(wearers, Mapping) or not isinstance(wearers.get("joints"), (list, tuple)) or not isinstance(
+            wearers.get("constants_shift"), Mapping) or len(wearers["joints"]) != design.joints:  # fmt: skip
+        return [*out, f"feasibility.wearers: expected {design.joints} joints' entries and the constants' shift"]
+    for i, e in enumerate(wearers["joints"]):
+        if not isinstance(e, Mapping) or not isinstance(e.get("witness"), Mapping):
+            out.append(f"feasibility.wearers.joints[{i}].witness: missing (expected the state, plant and torque)")
+            continue
+        why = check_witness(e["witness"], joint=i, plant=design.plant_set.plant, region=asdict(design.region),
+                            tolerance=design.plant_set.tolerance, shift=wearers["constants_shift"],
+                            friction=design.plant_set.friction + design.plant_set.interaction)  # fmt: skip
+        if why is not None:
+            out.append(f"feasibility.wearers.joints[{i}].witness: {why}")
     return out

@@ -54,6 +54,26 @@ def holding_bounds(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES,
     return tuple({"bound": h["bound"] * (1.0 + SAFETY), "witness": h["witness"]} for h in out)
 
 
+def holding_wearers(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES,
+                    setup: dict | None = None) -> tuple[tuple[dict, ...], dict[str, list[float]]]:  # fmt: skip
+    """:func:`holding_bounds` over the plant set's box widened by the change of the constants that carries any
+    wearer of ``pset.feasibility_wearers`` (:func:`.wearers.wearer_box`), and that change per constant."""
+    from .wearers import wearer_box
+
+    s = setup or _setup(region, pset, nodes)
+    box = wearer_box(pset.feasibility_wearers, plant=pset.plant)
+    shift = dict(zip(box.names, zip(box.low, box.high, strict=True), strict=True))
+    lo = np.array([shift[k][0] for k in s["names"]])
+    hi = np.array([shift[k][1] for k in s["names"]])
+    K0 = s["K0"] + 0.5 * (lo + hi)
+    dK = s["dK"] + 0.5 * (hi - lo)
+    out = holding_need(s["grid"], s["T"], np.concatenate([[1.0], K0]), dK, qd_max=region.qd_max,
+                       qdd_max=region.qdd_max, friction=pset.friction + pset.interaction, names=s["names"], K0=K0,
+                       qd_joint=region.qd_joint_max, qdd_joint=region.qdd_joint_max)  # fmt: skip
+    return (tuple({"bound": h["bound"] * (1.0 + SAFETY), "witness": h["witness"]} for h in out),
+            {k: [float(a), float(b)] for k, a, b in zip(s["names"], lo, hi, strict=True)})  # fmt: skip
+
+
 def derive_premises(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) -> DerivedPremises:
     """Constants c, v, gamma that bound ||delta|| over ``region`` for every plant of ``pset`` (module docstring).
 
@@ -152,6 +172,11 @@ def derive_premises(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) 
     holding = holding_bounds(region, pset, setup=st)
     for i, h in enumerate(holding):
         terms[f"holding_{i + 1}"] = h["bound"]
+    holding_w, box = (), None
+    if pset.feasibility_wearers is not None:
+        holding_w, box = holding_wearers(region, pset, setup=st)
+        for i, h in enumerate(holding_w):
+            terms[f"holding_wearers_{i + 1}"] = h["bound"]
     for name, x in {"c": c, "v": v, "gamma": gamma, **terms}.items():
         if not math.isfinite(x):
             raise ComputationError(f"cannot bound the term {name}: the bound is not finite")
@@ -159,7 +184,8 @@ def derive_premises(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) 
     info = {"nodes": int(P), "per_joint": [int(x) for x in grid.counts], "half_spacing": [float(h) for h in grid.half],
             "second_order_M": grid.second(B2M)}  # fmt: skip
     return DerivedPremises(c=c * up, v=v * up, gamma=gamma * up, terms={k: float(x) for k, x in terms.items()},
-                           grid=info, holding=tuple(holding))  # fmt: skip
+                           grid=info, holding=tuple(holding), holding_wearers=tuple(holding_w),
+                           wearer_box=box)  # fmt: skip
 
 
 #: The derivation's method, in the cache key: raise it whenever the bounds' arithmetic changes.
@@ -177,7 +203,9 @@ def _key(region: Region, pset: PlantSet, nodes: int) -> str:
     forms = {f: build_model(f).compiled.key for f in {pset.plant, pset.controller}}
     from ...cache import code_key
 
-    ps = asdict(pset)
+    from .section import plant_set_dict
+
+    ps = plant_set_dict(pset)  # no population in the feasibility check: the key of the premises before it existed
     if not ps["interaction"]:
         del ps["interaction"]  # no wearer's torques: the key of the premises derived before they existed
     rg = asdict(region)
@@ -203,7 +231,9 @@ def derived_cached(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) -
         try:
             d = json.loads(path.read_text(encoding="utf-8"))
             out = DerivedPremises(c=float(d["c"]), v=float(d["v"]), gamma=float(d["gamma"]), terms=dict(d["terms"]),
-                                  grid=dict(d["grid"]), holding=tuple(d["holding"]))  # fmt: skip
+                                  grid=dict(d["grid"]), holding=tuple(d["holding"]),
+                                  holding_wearers=tuple(d.get("holding_wearers", ())),
+                                  wearer_box=d.get("wearer_box"))  # fmt: skip
             if all(math.isfinite(x) and x >= 0 for x in (out.c, out.v, out.gamma)):
                 return out
         except (OSError, ValueError, KeyError, TypeError):
@@ -214,8 +244,9 @@ def derived_cached(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) -
         out = derive_premises(region, pset, nodes=nodes)
         try:
             atomic_write_text(path, json.dumps({"c": out.c, "v": out.v, "gamma": out.gamma, "terms": dict(out.terms),
-                                                "grid": dict(out.grid), "holding": list(out.holding)},
-                                               allow_nan=False))  # fmt: skip
+                                                "grid": dict(out.grid), "holding": list(out.holding),
+                                                "holding_wearers": list(out.holding_wearers),
+                                                "wearer_box": out.wearer_box}, allow_nan=False))  # fmt: skip
         except ConfigError:
             pass  # a read-only cache: derive every time
         return out

@@ -184,12 +184,14 @@ def _witness(q: np.ndarray, parts: Mapping[str, list[np.ndarray]], p: int, dK: n
 
 
 def check_witness(witness: Mapping[str, Any], *, joint: int, plant: str, region: Mapping[str, Any] | None = None,
-                  tolerance: float | None = None, friction: float | None = None) -> str | None:
+                  tolerance: float | None = None, friction: float | None = None,
+                  shift: Mapping[str, Any] | None = None) -> str | None:  # fmt: skip
     """Re-evaluate a witness with the model's own numeric functions (casadi, not the bounds' tables).
 
     Returns None when tau_ff,i = (M qdd + C qd + G)_i at the witness's state and constants agrees with its record
-    to :data:`WITNESS_RTOL` and, when given, the state lies in the region, the constants in the plant set's box and
-    the friction within its level; otherwise what fails.
+    to :data:`WITNESS_RTOL` and, when given, the state lies in the region, the constants in the plant set's box
+    (widened by ``shift``, per constant the wearers' change [low, high], :mod:`.wearers`) and the friction within its
+    level; otherwise what fails.
     """
     from ...model.core import build_model
     from ...parameters import load_parameters
@@ -225,7 +227,9 @@ def check_witness(witness: Mapping[str, Any], *, joint: int, plant: str, region:
                 return f"the witness's {'rate' if key == 'qd_joint_max' else 'acceleration'} exceeds {key}"
     if tolerance is not None:
         for name, x in consts.items():
-            if abs(x - table.nominal[name]) > tolerance * table.tolerance[name] * (1 + slack) + 1e-12:
+            w = tolerance * table.tolerance[name] * (1 + slack) + 1e-12
+            lo, hi = _shift_of(shift, name)
+            if not table.nominal[name] - w + lo <= x <= table.nominal[name] + w + hi:
                 return f"the witness's constant {name} is outside the plant set's box"
     if friction is not None and np.abs(fr).max(initial=0.0) > friction * (1 + slack):
         return "the witness's friction exceeds the plant set's level"
@@ -238,6 +242,18 @@ def check_witness(witness: Mapping[str, Any], *, joint: int, plant: str, region:
                                                               rel_tol=WITNESS_RTOL)):  # fmt: skip
         return f"the witness's torque {torque!r} is not |tau_ff| + its friction"
     return None
+
+
+def _shift_of(shift: Mapping[str, Any] | None, name: str) -> tuple[float, float]:
+    """A constant's change [low, high] in ``shift`` (0, 0 without one), read defensively (a certificate's field)."""
+    if shift is None or name not in shift:
+        return 0.0, 0.0
+    v = shift[name]
+    try:
+        lo, hi = (float(x) for x in v)
+    except (TypeError, ValueError):
+        return math.inf, -math.inf  # an unreadable change admits no constant
+    return (lo, hi) if math.isfinite(lo) and math.isfinite(hi) and lo <= hi else (math.inf, -math.inf)
 
 
 def feasibility_section(needs: Sequence[Mapping[str, Any]], *, limits: Sequence[float] | None, rho_min: float,
@@ -285,6 +301,11 @@ def feasibility_section(needs: Sequence[Mapping[str, Any]], *, limits: Sequence[
             "rho_min_witness": witness, "reasons": reasons, "claim": _CLAIM}  # fmt: skip
 
 
+#: What the wearers' feasibility claims (``feasibility.wearers``).
+CLAIM_WEARERS = ("per joint, (sup |tau_ff,i| + friction) / rho_min over the same references and fault set, for every "
+                 "plant of the plant set carrying any wearer of the population (the box of constants widened by the "
+                 "wearers' change of them, exo_design.design.premises.wearers): what any controller must deliver "
+                 "for them")
 _CLAIM = ("per joint, (sup |tau_ff,i| + friction) / rho_min, tau_ff = M qdd_d + C qd_d + G over the region's "
           "references, the plant set and the fault set, against the torque limit: what any controller must deliver")
 
@@ -299,4 +320,13 @@ def feasibility_words(section: Mapping[str, Any] | None) -> str:
     head = {True: "holds", False: "does not hold", None: "undecided"}[section["holds"]]
     tail = ("" if section["rho_min_allowed"] is None
             else f"; the drives allow rho_min >= {section['rho_min_allowed']:.4g}")  # fmt: skip
-    return f"{head} at rho_min = {section['rho_min']:g} ({joints}){tail}"
+    out = f"{head} at rho_min = {section['rho_min']:g} ({joints}){tail}"
+    w = section.get("wearers")
+    if isinstance(w, Mapping):
+        pop = w.get("population", {})
+        who = f"{pop.get('body_mass', ['?', '?'])[0]:g}-{pop.get('body_mass', ['?', '?'])[1]:g} kg"
+        worst = max(w["joints"], key=lambda e: e["need"] / e["limit"] if e["limit"] else 0.0)
+        wh = {True: "holds", False: "does not hold", None: "undecided"}[w["holds"]]
+        out += (f"; with the wearers ({who}, spread {pop.get('spread', 0):g}) it {wh} (joint {worst['joint']} needs "
+                f"{worst['witness_need']:.3g}-{worst['need']:.3g} of {worst['limit']:.3g} N m)")  # fmt: skip
+    return out

@@ -38,7 +38,8 @@ REGION_LIMITS: dict[str, tuple[float, float]] = {
 }
 _KEYS = {"kind", "conditions", "plant", "controller", "q_min", "q_max", "qd_max", "qdd_max", "x1_max", "x2_max",
          "e2_max", "tolerance", "friction", "initial_x1", "initial_x2", "initial_e2", "torque_max",
-         "qd_joint_max", "qdd_joint_max", "qddd_max", "rho_steps", "interaction", "range_of_motion"}  # fmt: skip
+         "qd_joint_max", "qdd_joint_max", "qddd_max", "rho_steps", "interaction", "range_of_motion",
+         "feasibility_wearers"}  # fmt: skip
 #: The model forms the premises may be derived for (the explicit five-joint forms).
 PLANT_FORMS = ("full", "paper")
 
@@ -82,6 +83,9 @@ class PlantSet:
     #: N m per joint, |tau_h,i| <= interaction: the wearer's own torques (voluntary effort, spasticity, tremor;
     #: :mod:`exo_design.patient.torques`), a bounded term in delta like the friction.
     interaction: float = 0.0
+    #: The wearers the feasibility check's holding torque covers (a :class:`~exo_design.patient.population.Population`;
+    #: :mod:`.wearers`): a statement about the drives. The delta premises (c, v, gamma) hold the arm's constants only.
+    feasibility_wearers: Any = None
 
 
 @dataclass(frozen=True)
@@ -95,6 +99,10 @@ class DerivedPremises:
     grid: Mapping[str, Any]
     #: per joint, the holding torque's numerator: its sound bound and a witness (N m; :mod:`.feasibility`)
     holding: tuple[Mapping[str, Any], ...] = ()
+    #: the same over the plant set's box widened by the wearers' change of the constants (``feasibility_wearers``)
+    holding_wearers: tuple[Mapping[str, Any], ...] = ()
+    #: that change, per constant [low, high] (the plant form's constants; :func:`.wearers.wearer_box`)
+    wearer_box: Mapping[str, Any] | None = None
 
 
 def _finite_list(v: Any, n: int, *, file: str, key: str) -> tuple[float, ...]:
@@ -175,9 +183,18 @@ def parse_premises(doc: Mapping[str, Any] | None, *, source: str, n: int, rho: t
     if n != 5:
         raise ConfigError(f"derived premises are for the five-joint explicit forms; the design is for {n} joints",
                           file=source, key="premises.kind")  # fmt: skip
+    wearers = None
+    if "feasibility_wearers" in table:
+        from ...patient.population import parse_population
+
+        if plant != "full":
+            raise ConfigError("the wearers enter the feasibility check through the full form's constants: give "
+                              f"plant = \"full\", found {plant!r}", file=source,
+                              key="premises.feasibility_wearers")  # fmt: skip
+        wearers = parse_population(table["feasibility_wearers"], file=source, where="premises.feasibility_wearers")
     pset = PlantSet(plant=plant, controller=controller, tolerance=num("tolerance", 1.0), rho_min=rho[0],
                     rho_max=rho[1], friction=num("friction", 0.0), rho_steps=_count(table, "rho_steps", source, 1),
-                    interaction=num("interaction", 0.0))
+                    interaction=num("interaction", 0.0), feasibility_wearers=wearers)
     return kind, region, pset
 
 

@@ -28,6 +28,12 @@ def premises_dict(region: Region, pset: PlantSet) -> dict[str, Any]:
     del out["rho_min"], out["rho_max"]  # the design's [uncertainty] interval
     if not out["interaction"]:
         del out["interaction"]  # no wearer's torques: absent, as before they existed
+    if pset.feasibility_wearers is None:
+        del out["feasibility_wearers"]  # no population in the feasibility check: absent, as before it existed
+    else:
+        from .wearers import population_doc
+
+        out["feasibility_wearers"] = population_doc(pset.feasibility_wearers)
     return out
 
 
@@ -42,8 +48,20 @@ def premises_section(kind: str, *, c: float, v: float, region: Region | None, ps
     return {"kind": "derived", "c": derived.c, "v": derived.v, "gamma": derived.gamma,
             "form": "||delta|| <= c (||x1|| + ||x2||) + v + gamma ||u||, for every plant of the plant set over the "
                     "region (exo_design.design.premises)",
-            "checked_against_plant": True, "region": asdict(region), "plant_set": asdict(pset),
+            "checked_against_plant": True, "region": asdict(region), "plant_set": plant_set_dict(pset),
             "evidence": {"terms": dict(derived.terms), "grid": dict(derived.grid), "safety": SAFETY}}  # fmt: skip
+
+
+def plant_set_dict(pset: PlantSet) -> dict[str, Any]:
+    """The plant set as the certificate records it (a population in the feasibility check as its table)."""
+    out = asdict(pset)
+    if pset.feasibility_wearers is None:
+        del out["feasibility_wearers"]
+    else:
+        from .wearers import population_doc
+
+        out["feasibility_wearers"] = population_doc(pset.feasibility_wearers)
+    return out
 
 
 def covers_plant(section: Mapping[str, Any], *, plant_form: str, controller_form: str,
