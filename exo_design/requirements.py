@@ -754,9 +754,10 @@ def check_text(res: CheckResult) -> str:
         lines.append(f"guaranteed: the certificate with premises derived for the conditions '{g['premises']}' "
                      f"guarantees {bound}: {g['reason']}")  # fmt: skip
     strata = patient_strata(res.rows)
-    if strata:  # the runs drew wearers: the pass fraction per stratum
-        lines.append("per patient stratum (sex, body mass): " + "; ".join(
-            f"{s['stratum']}: {100 * s['fraction']:.0f} % of {s['runs']}" for s in strata))
+    if strata:  # the runs drew wearers: the pass fraction per stratum (every requirement, and the simulated ones)
+        lines.append("per patient stratum (sex, body mass; every requirement / the simulated ones): " + "; ".join(
+            f"{s['stratum']}: {100 * s['fraction']:.0f} % / {100 * s['simulated']:.0f} % of {s['runs']}"
+            for s in strata))  # fmt: skip
     verdict = "pass" if res.passed else "fail"
     lines.append(f"{100 * res.fraction:.1f} % of the runs meet every requirement (required: "
                  f"{100 * res.pass_fraction:.1f} %): {verdict}")  # fmt: skip

@@ -95,6 +95,11 @@ def test_a_check_reports_the_pass_fraction_per_patient_stratum(tmp_path):
                    and lo <= row["inputs"]["patient"]["body_mass"] < (hi if hi is not None else 1e9)]  # fmt: skip
         assert len(members) == s["runs"]
         assert s["fraction"] == pytest.approx(sum(m["meets"] for m in members) / len(members))
+        for kind, frac in s["requirements"].items():  # each requirement's share in the stratum, by the margins
+            assert frac == pytest.approx(sum(m["values"][kind]["margin"] >= 0 for m in members) / len(members))
+        sim = [all(m["values"][k]["margin"] >= 0 for k in m["values"] if k not in ("certified", "guaranteed"))
+               for m in members]  # fmt: skip
+        assert s["simulated"] == pytest.approx(sum(sim) / len(members)) and set(s["requirements"]) >= {"torque"}
     # the wearer's ranges of motion count in every row's verdict
     assert all("range_of_motion" in row["values"] for row in rows if row["status"] == "ok")
 

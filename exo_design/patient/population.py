@@ -139,20 +139,36 @@ def _label(sex: str, lo: float, hi: float) -> str:
     return f"{sex}, {lo:g}-{hi:g} kg"
 
 
+#: The requirements that are proofs about the design, not measurements of a run (left out of ``simulated``).
+PROOF_REQUIREMENTS = ("certified", "guaranteed")
+
+
 def patient_strata(rows: Iterable[Mapping[str, Any]]) -> list[dict[str, Any]]:
     """The pass fraction per patient stratum (sex, body-mass band of :data:`MASS_BANDS`) of a check's rows whose
-    runs drew a wearer (``inputs.patient``, ``meets``); empty when none did."""
-    groups: dict[tuple[str, int], list[bool]] = {}
+    runs drew a wearer (``inputs.patient``, ``meets``); empty when none did. Each stratum also gives the fraction
+    meeting each requirement (``requirements``, by the rows' margins) and every simulated one (``simulated``: all
+    but :data:`PROOF_REQUIREMENTS`)."""
+    groups: dict[tuple[str, int], list[Mapping[str, Any]]] = {}
     for r in rows:
         p = (r.get("inputs") or {}).get("patient")
         if not p:
             continue
         band = int(np.searchsorted(MASS_BANDS, float(p["body_mass"]), side="right"))
-        groups.setdefault((str(p["sex"]), band), []).append(bool(r.get("meets")))
+        groups.setdefault((str(p["sex"]), band), []).append(r)
     edges = (0.0, *MASS_BANDS, math.inf)
     out = []
-    for (sex, band), meets in sorted(groups.items()):
+    for (sex, band), members in sorted(groups.items()):
         lo, hi = edges[band], edges[band + 1]
+        kinds = sorted({k for r in members for k in (r.get("values") or {})})
+
+        def meets(r: Mapping[str, Any], k: str) -> bool:
+            v = (r.get("values") or {}).get(k)
+            return isinstance(v, Mapping) and v.get("margin") is not None and float(v["margin"]) >= 0
+
+        each = {k: sum(meets(r, k) for r in members) / len(members) for k in kinds}
+        simulated = sum(r.get("status", "ok") == "ok" and all(meets(r, k) for k in kinds if k not in PROOF_REQUIREMENTS)
+                        for r in members) / len(members)  # fmt: skip
         out.append({"stratum": _label(sex, lo, hi), "sex": sex, "body_mass": [lo, None if hi == math.inf else hi],
-                    "runs": len(meets), "fraction": sum(meets) / len(meets)})  # fmt: skip
+                    "runs": len(members), "fraction": sum(bool(r.get("meets")) for r in members) / len(members),
+                    "simulated": simulated, "requirements": each})  # fmt: skip
     return out
