@@ -396,13 +396,19 @@ def bench_patient(quick: bool) -> list[dict]:
     a patient adds no more than 10 %). The overhead is measured with a wearer of negligible mass (segments of
     1 mg, the same trajectory and integrator steps as the bare arm, every step of the patient's route taken);
     a 120 kg and a 45 kg wearer change the motion itself (more switches, the torque limits reached)."""
+    import dataclasses
+
     from exo_design.sim import load_scenario, simulate
 
     tiny = ", ".join(f"{s} = {{ mass = 1e-6 }}" for s in ("upper_arm", "forearm", "hand"))
-    light = ["patient.body_mass=70", f"patient.segments={{ {tiny} }}"]
-    cases = {"bare": [], "light": light, "120": ["patient.body_mass=120"],
-             "45": ["patient.body_mass=45", 'patient.sex="female"']}
+    light = ["patient.body_mass=70", f"patient.segments={{ {tiny} }}", "controller.fitted=false"]
+    cases = {"light": light, "120": ["patient.body_mass=120"],
+             "45": ["patient.body_mass=45", 'patient.sex="female"'], "shipped": []}
     scenarios = {k: load_scenario("clinical", v) for k, v in cases.items()}
+    # the bare arm, and the clinical scenario as it was before issue 41 (no wearer, the reference's fixed start)
+    scenarios["bare"] = dataclasses.replace(scenarios["shipped"], patient=None)
+    ref = dataclasses.replace(scenarios["shipped"].reference, start="fixed")
+    scenarios["before"] = dataclasses.replace(scenarios["bare"], reference=ref)
     reps = 5 if quick else 11
     for sc in scenarios.values():
         simulate(scenario=sc)
@@ -421,6 +427,10 @@ def bench_patient(quick: bool) -> list[dict]:
          "value": t["120"], "baseline": t["bare"], "baseline_name": "the bare arm", "target": float("inf")},
         {"name": "simulate 'clinical' with a 45 kg woman on the links", "unit": "s", "value": t["45"],
          "baseline": t["bare"], "baseline_name": "the bare arm", "target": float("inf")},
+        {"name": "simulate 'clinical' as shipped (issue 41: its 75 kg man, the controller fitted to him, the measured "
+                 "start)", "unit": "s", "value": t["shipped"], "baseline": t["before"],
+         "baseline_name": "the scenario as before issue 41 (no wearer, the fixed start)", "target": float("inf"),
+         "ratio_target": 1 / 1.10},
     ]  # fmt: skip
 
 
