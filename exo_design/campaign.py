@@ -171,7 +171,7 @@ def parse_campaign(doc: dict[str, Any], *, source: str, base: Path | None, sha25
     if patient is not None:  # the scenario's arm must say where a wearer is strapped
         from .model.chain import chain_of, load_arm
         from .patient import segment_parts
-        from .sim.scenario import check_wearer_joints
+        from .sim.fitting import check_wearer_joints
 
         path, tip, locked = sc.plant_arm if (sc.plant_form == "links" and sc.plant_arm) else (None, None, ())
         table = load_arm(path, tip=tip, locked=locked)

@@ -45,7 +45,8 @@ def worst_donned_clinical():
     must hold (their closed forms take |Delta_i| + DONNING)."""
     import dataclasses
 
-    from exo_design.sim.scenario import load_scenario, resolve_start
+    from exo_design.sim.scenario import load_scenario
+    from exo_design.sim.start import resolve_start
 
     sc = load_scenario("clinical")
     step = np.subtract(sc.reference.waypoints[1], sc.reference.waypoints[0])

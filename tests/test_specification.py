@@ -21,7 +21,8 @@ import pytest
 
 from exo_design.errors import ConfigError
 from exo_design.sim.reference import reference_expressions, reference_values
-from exo_design.sim.scenario import load_scenario, measured_pose, resolve_start
+from exo_design.sim.scenario import load_scenario
+from exo_design.sim.start import measured_pose, resolve_start
 
 RATINGS = (15.0, 140.0, 35.0, 5.0, 5.0)  # N m, the decision
 DEVICE = ["implementation.sample_rate=1000.0", "implementation.delay=1", "implementation.encoder_counts=65536",

@@ -31,7 +31,7 @@ def envelope_breaches(scenario: Any, design: Any = None) -> list[str]:
         return []
     reg, ps = des.region, des.plant_set
     out: list[str] = []
-    from .scenario import resolve_start
+    from .start import resolve_start
 
     scenario = resolve_start(scenario)  # a reference started at the measured pose starts where the arm is read
     t = np.linspace(0.0, scenario.horizon, max(2, int(scenario.horizon * _RATE) + 1))

@@ -106,7 +106,7 @@ def controller_model(scenario: Scenario) -> Model:
     entered wearer when the scenario straps on a ``[patient]`` (issue 41: the device's setup enters his body mass,
     stature and sex, and its model takes de Leva's means for them; ``[controller] fitted = false`` leaves him out).
     """
-    from .scenario import entered_wearer
+    from .fitting import entered_wearer
 
     fit = entered_wearer(scenario.patient) if (scenario.patient is not None and scenario.controller_fitted) else None
     if scenario.controller_form != "links":

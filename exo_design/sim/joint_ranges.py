@@ -54,7 +54,7 @@ def reference_ranges(scenario: Any) -> dict[str, Any]:
     margin, rad, negative when it leaves, and the first time), plus ``source``."""
     from ..patient.ranges import range_check
     from .reference import reference_values
-    from .scenario import resolve_start
+    from .start import resolve_start
 
     sc = resolve_start(scenario)
     t = np.linspace(0.0, sc.horizon, max(2, int(sc.horizon * _RATE) + 1))

@@ -65,8 +65,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from ..config import check_keys, describe, get_number, get_range, get_string, number_list, read_input, shipped_names
 from ..design.spec import SATURATION_MAX, Design, load_design, parse_design, parse_saturation, set_fields
 from ..errors import ConfigError
@@ -507,7 +505,9 @@ def parse_scenario(doc: Mapping[str, Any], *, source: str, base: Path | None = N
     _check(about, "about", source)
     patient = _patient(doc["patient"], form, plant_arm, n, source) if "patient" in doc else None
     if patient is not None and fitted:  # the controller's model carries the entered wearer: its arm must hold him
-        _controller_wearer(patient, cform, ctrl_arm, source)
+        from .fitting import controller_wearer
+
+        controller_wearer(patient, cform, ctrl_arm, source)
     interactions = ()
     if "interaction" in doc:
         from ..patient.torques import parse_interactions
@@ -546,45 +546,10 @@ def _patient(t: Any, form: str, arm: Any, n: int, source: str) -> Any:
         segment_parts(chain_of(table), patient)
     except ConfigError as exc:
         raise ConfigError(exc.detail, file=source, key="patient") from None
+    from .fitting import check_wearer_joints
+
     check_wearer_joints(table, source, "patient")
     return patient
-
-
-def check_wearer_joints(table: Any, source: str, key: str) -> None:
-    """Refuse, before any run, an arm whose ``[[wearer_joint]]`` rows are missing or name motions the ranges'
-    table does not have (the wearer's ranges of motion are checked on every run that straps him on)."""
-    from ..model.chain import chain_of
-    from ..patient.ranges import wearer_ranges
-
-    try:
-        wearer_ranges(table)
-    except ConfigError as exc:
-        chain = chain_of(table)
-        where = f"{exc.key}: " if exc.key else ""
-        raise ConfigError(f"the arm's link table {chain.source} cannot hold the wearer's ranges of motion ({where}"
-                          f"{exc.detail})", file=source, key=key) from None  # fmt: skip
-
-
-def entered_wearer(patient: Any) -> Any:
-    """The wearer the device's setup enters for its controller: the patient's body mass, stature and sex with the
-    table's means (de Leva 1996), not the plant's own segment values (``[patient] segments``, a drawn spread)."""
-    import dataclasses
-
-    return dataclasses.replace(patient, given=()) if patient.given else patient
-
-
-def _controller_wearer(patient: Any, form: str, arm: Any, source: str) -> None:
-    """Refuse a wearer entered for a controller whose arm has no mapping for him (``[[wearer]]`` rows)."""
-    from ..model.chain import chain_of, load_arm
-    from ..patient import segment_parts
-
-    path, tip, locked = arm if (form == "links" and arm is not None) else (None, None, ())
-    try:
-        segment_parts(chain_of(load_arm(path, tip=tip, locked=locked)), entered_wearer(patient))
-    except ConfigError as exc:
-        raise ConfigError(f"the wearer is entered for the controller, whose arm cannot hold him ({exc.detail}); set "
-                          "controller.fitted = false to run the controller without him", file=source,
-                          key="controller.fitted") from None  # fmt: skip
 
 
 def _whole(table: Mapping[str, Any], key: str, *, file: str, default: int) -> int:
@@ -758,33 +723,6 @@ def check_design_arm(design: Design, *, n: int, arm: ArmSpec | None, scenario: s
                           key="design")  # fmt: skip
 
 
-def measured_pose(scenario: Scenario) -> np.ndarray:
-    """The joint angles the device reads at t = 0 (rad): q0 in the continuous loop; on the device
-    (``[implementation]``) the first sample's reading, quantise(q0 + n_0), with the same seeded noise draw as the
-    sampled loop's (:func:`exo_design.sim.sampled.simulate_sampled`)."""
-    q0 = np.asarray(scenario.q0, dtype=float)
-    impl = scenario.implementation
-    if impl is None:
-        return q0
-    qm = q0 + (np.random.default_rng(impl.seed).normal(0.0, impl.noise, size=q0.size) if impl.noise > 0 else 0.0)
-    if impl.resolution > 0:
-        qm = impl.resolution * np.floor(qm / impl.resolution + 0.5)
-    return qm
-
-
-def resolve_start(scenario: Scenario) -> Scenario:
-    """The scenario with a measured start resolved (``[reference] start = "measured"``): the first segment begins
-    at the pose the device reads at t = 0 (:func:`measured_pose`), recorded as the reference's ``start_offset``
-    from its first waypoint. Idempotent; a fixed start is returned as is."""
-    import dataclasses
-
-    ref = scenario.reference
-    if ref.start != "measured":
-        return scenario
-    offset = tuple(float(v) for v in measured_pose(scenario) - np.asarray(ref.waypoints[0], dtype=float))
-    return dataclasses.replace(scenario, reference=dataclasses.replace(ref, start_offset=offset))
-
-
 def with_design(scenario: Scenario, design: Design) -> Scenario:
     """The scenario run with ``design``: its design replaced, and the design's ``[controller]`` settings (dead
     zone, floor of eps, saturation, the observer's start, the tracking bound), where it gives them, in place of
@@ -798,6 +736,8 @@ def with_design(scenario: Scenario, design: Design) -> Scenario:
     import dataclasses
 
     check_design_arm(design, n=scenario.n, arm=scenario.plant_arm, scenario=scenario.source)
+    from .start import resolve_start
+
     scenario = resolve_start(scenario)
     sup = scenario.supervisor
     if design.dead_zone is not None:

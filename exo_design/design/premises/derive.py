@@ -202,7 +202,6 @@ def _key(region: Region, pset: PlantSet, nodes: int) -> str:
     table = load_parameters(which="corrected")
     forms = {f: build_model(f).compiled.key for f in {pset.plant, pset.controller}}
     from ...cache import code_key
-
     from .section import plant_set_dict
 
     ps = plant_set_dict(pset)  # no population in the feasibility check: the key of the premises before it existed

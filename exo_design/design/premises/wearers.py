@@ -34,7 +34,7 @@ from ...errors import ComputationError
 
 __all__ = ["MONOMIALS", "WearerBox", "wearer_box", "population_doc"]
 
-#: A segment's monomials, in the order of Phi's columns (per segment of :data:`exo_design.patient.anthropometry.SEGMENTS`).
+#: A segment's monomials, in the order of Phi's columns (per segment of exo_design.patient.anthropometry.SEGMENTS).
 MONOMIALS = ("m", "mc", "mc2", "I_f", "I_t", "I_l")
 #: How closely Phi must reproduce the wearers' constants (relative to the largest change).
 FIT_TOLERANCE = 1e-9
