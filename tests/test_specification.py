@@ -431,3 +431,30 @@ def test_the_search_leaves_out_what_no_candidate_can_meet_and_the_validation_kee
         with pytest.raises(ConfigError) as exc:
             load_requirements(p)
         assert exc.value.key == "search.exclude", (bad, exc.value)
+
+
+def test_a_designs_wearer_takes_the_scenarios_place_in_the_controllers_model(tmp_path):
+    """A design's [patient] is the wearer it was fitted to: its controller's model carries him (de Leva's means),
+    whoever the scenario straps on; written back by to_dict, refused with explicit segments or a bad body mass."""
+    from exo_design.design.spec import load_design
+    from exo_design.sim.hybrid import bare_plant, controller_model, plant_model
+    from exo_design.sim.scenario import with_design
+
+    des = load_design("clinical-tuned", ["patient.body_mass=120.0", "patient.stature=1.9"])
+    assert des.to_dict()["patient"] == {"body_mass": 120.0, "stature": 1.9, "sex": "male", "table": "de_leva_1996"}
+    heavy = load_scenario("clinical", ['plant.form="paper"', "patient.body_mass=120.0", "patient.stature=1.9"])
+    default = load_scenario("clinical", ['plant.form="paper"'])  # the scenario's 75 kg man on the plant
+    q = np.array([0.1, 0.5, 0.9, 0.1, -0.1])
+    fitted = controller_model(with_design(default, des)).gravload(q)
+    assert fitted == pytest.approx(plant_model(heavy).gravload(q), abs=1e-9)
+    assert np.abs(fitted - controller_model(default).gravload(q)).max() > 5.0
+    assert np.abs(bare_plant(default).gravload(q) - fitted).max() > 10.0
+    with pytest.raises(ConfigError) as exc:
+        load_design("clinical-tuned", ["patient.body_mass=1e308"])
+    assert exc.value.key == "patient.body_mass"
+    text = resources.files("exo_design.data").joinpath("designs", "clinical-tuned.toml").read_text()
+    p = tmp_path / "d.toml"
+    p.write_text(text + '\n[patient]\nbody_mass = 70.0\nsegments = { hand = { mass = 0.5 } }\n')
+    with pytest.raises(ConfigError) as exc:
+        load_design(p)
+    assert exc.value.key.startswith("patient"), exc.value

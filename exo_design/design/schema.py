@@ -35,8 +35,14 @@ def _numbers(item: dict[str, Any], *, min_items: int = 1) -> dict[str, Any]:
     return {"type": "array", "items": item, "minItems": min_items}
 
 
+def _interval(lo: float, hi: float, unit: str) -> dict[str, Any]:
+    return {"type": "array", "items": {"type": "number", "minimum": lo, "maximum": hi}, "minItems": 2, "maxItems": 2,
+            "description": f"[low, high], {unit}"}
+
+
 def _types() -> dict[str, dict[str, Any]]:
     from ..config import per_joint_schema
+    from ..patient.anthropometry import BODY_MASS, SEXES, STATURE, shipped_tables
     from ..patient.ranges import shipped_ranges as _shipped_ranges
     from .premises import PLANT_FORMS, PREMISE_KINDS, REGION_LIMITS
     from .spec import LIMITS, MAX_JOINTS, OBSERVERS, PROOFS
@@ -98,6 +104,20 @@ def _types() -> dict[str, dict[str, Any]]:
         "premises.qddd_max": _range("qddd_max", R, unit="rad/s^3"),
         "premises.rho_steps": {"type": "integer", "minimum": R["rho_steps"][0], "maximum": R["rho_steps"][1],
                                "description": "how many times rho(t) may step (piecewise constant between)"},
+        "premises.feasibility_wearers": {
+            "type": "object", "additionalProperties": False, "required": ["body_mass"],
+            "description": "the wearers the feasibility check covers (the [vary] patient keys; "
+                           "exo_design.design.premises.wearers)",
+            "properties": {"body_mass": _interval(*BODY_MASS, "kg"), "stature": _interval(*STATURE, "m"),
+                           "sex": {"anyOf": [{"enum": list(SEXES)}, {"type": "array", "items": {"enum": list(SEXES)},
+                                                                     "minItems": 1, "uniqueItems": True}]},
+                           "table": {"enum": list(shipped_tables())},
+                           "spread": {"type": "number", "minimum": 0, "maximum": 1}}},
+        "patient.body_mass": {"type": "number", "minimum": BODY_MASS[0], "maximum": BODY_MASS[1],
+                              "description": "kg: the wearer the controller's model is fitted to (de Leva's means)"},
+        "patient.stature": {"type": "number", "minimum": STATURE[0], "maximum": STATURE[1], "description": "m"},
+        "patient.sex": {"enum": list(SEXES)},
+        "patient.table": {"enum": list(shipped_tables())},
     }
 
 

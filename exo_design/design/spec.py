@@ -101,10 +101,11 @@ SECTIONS: dict[str, tuple[set[str], set[str]]] = {
                          "x2_max", "e2_max", "tolerance", "friction", "initial_x1", "initial_x2", "initial_e2",
                          "torque_max", "qd_joint_max", "qdd_joint_max", "qddd_max", "rho_steps", "interaction",
                          "range_of_motion", "feasibility_wearers"}),
+    "patient": ({"body_mass"}, {"stature", "sex", "table"}),
 }
 #: The sections a design must have, and those it may have.
 REQUIRED_SECTIONS = frozenset({"gains", "uncertainty", "lyapunov", "switching"})
-OPTIONAL_SECTIONS = frozenset({"about", "check", "implementation", "controller", "arm", "premises"})
+OPTIONAL_SECTIONS = frozenset({"about", "check", "implementation", "controller", "arm", "premises", "patient"})
 #: The most joints a design may be for (the model's limit, :data:`exo_design.model.urdf.MAX_BODIES`).
 MAX_JOINTS = 64
 #: The observer discretisations of ``[implementation] observer`` (:mod:`exo_design.design.sampled`).
@@ -195,6 +196,9 @@ class Design:
     premises_kind: str = "assumed"
     region: Any = None  # exo_design.design.premises.Region, for derived premises
     plant_set: Any = None  # exo_design.design.premises.PlantSet, for derived premises
+    #: ``[patient]``: the wearer the controller's model is fitted to (exo_design.patient.Patient, de Leva's means),
+    #: in place of the scenario's (issue 41); None: the scenario's entered wearer
+    patient: Any = None
 
     def canonical_sha256(self) -> str:
         """SHA-256 of the design's content (:meth:`to_dict` as canonical JSON): what the numbers depend on."""
@@ -254,6 +258,9 @@ class Design:
             from .premises import premises_dict
 
             out["premises"] = premises_dict(self.region, self.plant_set)
+        if self.patient is not None:  # left out without one, likewise
+            p = self.patient
+            out["patient"] = {"body_mass": p.body_mass, "stature": p.stature, "sex": p.sex, "table": p.table}
         return out
 
 
@@ -411,6 +418,11 @@ def parse_design(doc: Mapping[str, Any], *, source: str, sha256: str = "", input
 
     premises_kind, region, plant_set = parse_premises(doc.get("premises"), source=source, n=joints,
                                                       rho=(rho_min, rho_max))  # fmt: skip
+    patient = None
+    if "patient" in doc:
+        from ..patient import parse_patient
+
+        patient = parse_patient(doc["patient"], file=source, where="patient")
     about = doc.get("about", {})
     return Design(
         name=get_string(about, "name", file=source, where="about", default=Path(source).stem),
@@ -419,7 +431,8 @@ def parse_design(doc: Mapping[str, Any], *, source: str, sha256: str = "", input
         c=c, v=v, rho_min=rho_min, rho_max=rho_max, d=d, d_bounds=d_bounds, eps0=eps0, a=a, mu=mu, eps=eps,
         by=by, sample_rate=rate, delay=delay, observer=observer, dead_zone=dead_zone, eps_min=eps_min,
         saturation=saturation, observer_start=observer_start, track_bound=track_bound, mu_track=mu_track,
-        joints=joints, arm=arm, premises_kind=premises_kind, region=region, plant_set=plant_set, source=source,
+        joints=joints, arm=arm, premises_kind=premises_kind, region=region, plant_set=plant_set, patient=patient,
+        source=source,
         sha256=sha256,
         input_text=input_text, overrides=tuple(overrides),
     )  # fmt: skip

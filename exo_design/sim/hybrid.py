@@ -105,10 +105,13 @@ def controller_model(scenario: Scenario) -> Model:
     """The controller's nominal model (for "links": its arm, with ``[controller] perturb`` applied), carrying the
     entered wearer when the scenario straps on a ``[patient]`` (issue 41: the device's setup enters his body mass,
     stature and sex, and its model takes de Leva's means for them; ``[controller] fitted = false`` leaves him out).
+    A design's own ``[patient]`` (the wearer it was fitted to) takes the scenario's place in the controller's model.
     """
     from .fitting import entered_wearer
 
-    fit = entered_wearer(scenario.patient) if (scenario.patient is not None and scenario.controller_fitted) else None
+    design = scenario.design
+    entered = design.patient if getattr(design, "patient", None) is not None else scenario.patient
+    fit = entered_wearer(entered) if (entered is not None and scenario.controller_fitted) else None
     if scenario.controller_form != "links":
         model = build_model(scenario.controller_form)
         if fit is None:
