@@ -17,8 +17,9 @@
 # baseline is `paper` unless set): their certificates, their requirement checks on held-out runs
 # and one run of both. The requirements are the shipped `clinical` ones unless set: the
 # reach-and-return movement on the device (1 kHz, one sample of delay, a 16-bit encoder, noise),
-# over the plant's tolerances, a 5-25 % actuator loss at a time in [4, 6] s and donning offsets;
-# torques within 90 % of the drives' ratings, the tracking error below 1e-2 rad from 1 s on (back
+# over the plant's tolerances, a 5-25 % actuator loss at a time in [4, 6] s, donning offsets (the reference
+# starts at the measured pose) and wearers of 45-120 kg with the controller fitted to each (the segments spread
+# by 20 %); torques within 90 % of the drives' ratings (15, 140, 35, 5, 5) N m, the tracking error below 1e-2 rad from 1 s on (back
 # within it 1 s after the fault), the observer error below 0.1, and the final $\varepsilon$
 # certified. `exo-design tune` synthesised the shipped `clinical-tuned` from them.
 

@@ -26,6 +26,7 @@ plant set. It is a statement about the drives; the delta premises (c, v, gamma) 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cache
 from typing import Any
 
 import numpy as np
@@ -161,8 +162,10 @@ def _extremes(pop: Any) -> list[Any]:
     return out
 
 
+@cache
 def wearer_box(pop: Any, *, plant: str = "full") -> WearerBox:
-    """The changes of ``plant``'s constants over the population ``pop`` (module docstring), on the AKB arm.
+    """The changes of ``plant``'s constants over the population ``pop`` (module docstring), on the AKB arm (memoised
+    per population and form: the identification takes a few seconds).
 
     Raises
     ------
