@@ -753,6 +753,21 @@ def check_text(res: CheckResult) -> str:
         bound = "none" if g["value"] is None else f"{g['value']:.4g} rad"
         lines.append(f"guaranteed: the certificate with premises derived for the conditions '{g['premises']}' "
                      f"guarantees {bound}: {g['reason']}")  # fmt: skip
+    cert = [r["values"]["certified"] for r in res.rows if r.get("status") == "ok" and "certified" in r["values"]]
+    missed = [c for c in cert if c["margin"] < 0]
+    if missed:  # why the proof-requirement is missed, in one line
+        assumed = sum(c.get("premises") != "derived" for c in missed)
+        unheld = sum(c.get("premises") == "derived" and not c.get("premises_hold") for c in missed)
+        why = []
+        if assumed:
+            why.append(f"{assumed} on premises assumed (typed into the design), which no run's eps can rest on")
+        if unheld:
+            why.append(f"{unheld} whose derived premises do not hold on the run (the run leaves the plant set or "
+                       "the region)")  # fmt: skip
+        rest = len(missed) - assumed - unheld
+        if rest:
+            why.append(f"{rest} ending at an eps outside the certified window or without LMI evidence")
+        lines.append(f"certified: missed on {len(missed)} of {len(cert)} runs: {'; '.join(why)}")
     strata = patient_strata(res.rows)
     if strata:  # the runs drew wearers: the pass fraction per stratum (every requirement, and the simulated ones)
         lines.append("per patient stratum (sex, body mass; every requirement / the simulated ones): " + "; ".join(
