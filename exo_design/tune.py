@@ -245,8 +245,9 @@ def preflight_tune(req: Requirements) -> None:
 
 
 def tune_key(req: Requirements) -> str:
-    """SHA-256 of what every evaluation depends on (the requirements' key and the search runs and seed)."""
-    parts = [req.key(), req.search.runs, req.search.seed, req.search.margin]
+    """SHA-256 of what every evaluation depends on (the searched requirements' key, :func:`searched`, and the search
+    runs and seed): a requirement the search leaves out changes no evaluation."""
+    parts = [searched(req).key(), req.search.runs, req.search.seed, req.search.margin]
     return hashlib.sha256(json.dumps(parts).encode()).hexdigest()
 
 

@@ -418,10 +418,11 @@ def test_the_search_leaves_out_what_no_candidate_can_meet_and_the_validation_kee
     (certified asks for derived premises holding on the run, which no candidate's assumed premises give), the
     validation to every requirement; a bad list is refused naming search.exclude."""
     from exo_design.requirements import load_requirements
-    from exo_design.tune import searched
+    from exo_design.tune import searched, tune_key
 
     req = load_requirements("clinical")
     assert req.search.exclude == ("certified",)
+    assert tune_key(req) == tune_key(searched(req))  # a left-out requirement changes no evaluation (a tune resumes)
     assert [q.kind for q in searched(req).requirements] == [q.kind for q in req.requirements if q.kind != "certified"]
     assert "certified" in [q.kind for q in req.requirements]
     text = resources.files("exo_design.data").joinpath("requirements", "clinical.toml").read_text()
