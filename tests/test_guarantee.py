@@ -37,14 +37,17 @@ def derived_cert():
 
 
 def test_over_the_whole_table_box_the_shipped_design_is_not_certified():
-    """The clinical plant set is the whole Table 1-2 box: gamma grows to some 0.44 (sup ||M^-1 Mh - I|| over the box,
-    times rho_max), and the LMI of clinical-tuned verifies at no eps of its path: no guarantee, and it says so."""
+    """The clinical plant set is the whole Table 1-2 box: gamma grows to some 0.33 (sup ||M^-1 Mh - I|| over the box,
+    times rho_max), and whatever the LMI of clinical-tuned gives on its path (issue 41's tune verifies it there),
+    the guaranteed set does not stay in the region: not certified, and it says why."""
     d = certify(load_design("clinical-tuned", DERIVED)).to_dict()
     p = d["premises"]
     assert p["plant_set"]["tolerance"] == 1.0 and 0.2 < p["gamma"] < 1.0
     g = d["guarantee"]
-    assert g["x1_bound"] is None and g["invariant"] is False and d["verdict"] == "not certified"
-    assert any("not verified" in r for r in g["reasons"])
+    assert g["invariant"] is False and d["verdict"] == "not certified"
+    x1_max = p["region"]["x1_max"]
+    assert g["x1_bound"] is None or g["x1_bound"] > x1_max  # no bound, or one far outside the region's 0.05 rad
+    assert any("not verified" in r or "outside the region" in r for r in g["reasons"])
 
 
 def test_a_derived_certificate_says_what_it_rests_on(derived_cert, tmp_path):
@@ -55,10 +58,13 @@ def test_a_derived_certificate_says_what_it_rests_on(derived_cert, tmp_path):
     assert d["verdicts"]["lemma1"] == "not certified"  # its proof has no gamma ||u|| term
     assert any("gamma" in r for r in d["reasons"] if r.startswith("Lemma 1"))
     g = d["guarantee"]
-    assert g["path"] == pytest.approx([0.07747, 0.04498]) and g["premises"] == "derived"
-    # the LMI with the gamma term verifies on the path, but its ellipsoid leaves the region: not certified, and why
+    des = load_design("clinical-tuned")
+    assert g["path"] == pytest.approx([des.eps0, des.eps_min]) and g["premises"] == "derived"
+    # the LMI with the gamma term verifies on the path, but its set leaves the region (the tune of issue 41 keeps the
+    # states inside it; its command may saturate and its torque be clipped, which the LMI's loop does not model):
+    # not certified, and why
     assert g["x1_bound"] > 0 and g["invariant"] is False and d["verdict"] == "not certified"
-    assert any("outside the region" in r for r in g["reasons"])
+    assert any("outside the region" in r or "may be clipped" in r for r in g["reasons"])
     assert any("saturates its estimates" in r for r in g["reasons"])  # an unchecked premise withholds the claim
     # its shape (the region's torque envelope, the tight chain) is the published schema's, which the reader checks
     jsonschema.validate(d, certificate_schema(), cls=jsonschema.Draft202012Validator)

@@ -328,7 +328,8 @@ def test_the_dead_zone_finding_names_the_dead_zone_the_run_used():
     import exo_design as ex
     from exo_design.report import review, summary
 
-    for name, phrase in (("clinical-tuned", "the design's dead zone (0.0154 rad)"),
+    tuned = ex.load_design("clinical-tuned").dead_zone  # the shipped tune's own (0.00447 rad since issue 41)
+    for name, phrase in (("clinical-tuned", f"the design's dead zone ({tuned:.3g} rad)"),
                          ("paper", "the paper's dead zone (constant 2Mς = 4.26)")):  # fmt: skip
         cert = ex.certify(name).to_dict()
         run = review.load_runs(None, ["paper"], design=ex.load_design(name), fast=True, horizon=5.0)["paper"]
