@@ -98,9 +98,11 @@ def population_need(bounds: tuple[float, ...], *, population: dict = POPULATION,
         r, tf = float(rng.uniform(*rho)), float(rng.uniform(*fault_time))
         tau = _exact_torque(wearing(base, who), q, qd, qdd)
         before, after = tau[t < tf], tau[t >= tf]
-        need = np.maximum(before.max(axis=0, initial=0.0), after.max(axis=0, initial=0.0) / r)
+        b, a = before.max(axis=0, initial=0.0), after.max(axis=0, initial=0.0)
+        need = np.maximum(b, a / r)
         rows.append({"patient": {"body_mass": who.body_mass, "stature": who.stature, "sex": who.sex}, "rho": r,
-                     "fault_time": tf, "need": need.tolist(), "over": (need > limit).tolist()})  # fmt: skip
+                     "fault_time": tf, "need": need.tolist(), "over": (need > limit).tolist(),
+                     "before": b.tolist(), "after": a.tolist()})  # fmt: skip
     over = np.array([row["over"] for row in rows], dtype=bool).reshape(len(rows), limit.size)
     strata = patient_strata({"inputs": {"patient": row["patient"]}, "meets": not any(row["over"])} for row in rows)
     return {"draws": rows, "fraction": over.mean(axis=0).tolist(), "any": float(over.any(axis=1).mean()),
@@ -121,9 +123,13 @@ def drive_sizing(ratings: tuple[float, ...], *, rhos: tuple[float, ...] = (0.75,
         ``ratings``, and per rho (keys "0.75", ...) ``need`` (per joint, N m) and ``room`` (per joint, a fraction).
     """
     out: dict[str, Any] = {"ratings": [float(x) for x in ratings], "draws": draws, "seed": seed}
+    # one pass: a draw's need at any rho is max(before, after / rho), the same wearers and fault times for every rho
+    res = population_need(tuple(ratings), rho=(rhos[0], rhos[0]), draws=draws, seed=seed, scenario=scenario,
+                          sets=sets)  # fmt: skip
+    before = np.array([d["before"] for d in res["draws"]])
+    after = np.array([d["after"] for d in res["draws"]])
     for r in rhos:
-        res = population_need(tuple(ratings), rho=(r, r), draws=draws, seed=seed, scenario=scenario, sets=sets)
-        need = np.max([d["need"] for d in res["draws"]], axis=0)
+        need = np.maximum(before, after / r).max(axis=0)
         out[f"{r:g}"] = {"need": need.tolist(), "room": (1.0 - need / np.asarray(ratings, dtype=float)).tolist()}
     return out
 
