@@ -14,7 +14,8 @@
 # # The patient on the links
 #
 # The wearer's arm is strapped to the links (issue 33): de Leva's (1996) segments, composed into the arm the
-# `[[wearer]]` rows say, carried by the simulated plant and not by the controller's model. This section asks
+# `[[wearer]]` rows say, carried by the simulated plant and, as the device's setup enters him, by the controller's
+# model with de Leva's means (issue 41; the clinical scenario's default wearer is a 75 kg man). This section asks
 # what a wearer costs the joints, for which wearers the design holds in simulation and what its certificate
 # covers, and how it tracks under a spastic catch (`exo_design.report.patient`; the guide, docs/guide/patient.md).
 

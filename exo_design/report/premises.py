@@ -111,5 +111,10 @@ def safe_set_table(section: dict[str, Any] | None) -> str:
     for name, c in section["claims"].items():
         margin = "-" if c["margin"] is None else f"{fmt(c['margin'], digits=3)} {units.get(name, '')}"
         rows.append(f"| {name.replace('_', ' ')} | {'yes' if c['holds'] else 'no'} | {margin} | "
-                    f"{'; '.join(c['reasons'])} |")  # fmt: skip
+                    f"{c['reasons'][0]} |")  # fmt: skip
+    jr = section["claims"].get("joint_range", {})
+    if jr.get("reference_margin") is not None:  # the reference itself, whatever the guarantee proves
+        rows.append("")
+        rows.append(f"The joint ranges are {jr.get('limits_from', 'the arm')}: the region's references (its box less "
+                    f"x1_max) lie inside them with a margin of {fmt(jr['reference_margin'], digits=3)} rad.")
     return "\n".join(rows) + "\n"
