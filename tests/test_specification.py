@@ -194,7 +194,7 @@ def test_the_papers_experiment_runs_with_its_initial_state_as_a_line():
     from exo_design.sim.joint_ranges import device_ranges, joint_range_lines, joint_range_metric
 
     sc = load_scenario("paper")
-    m = joint_range_metric(sc, sc.joint_ranges)
+    m = joint_range_metric(sc)
     ranges, _ = device_ranges(sc)
     by_hand = [min(q - a, b - q) for q, (a, b) in zip(sc.q0, ranges, strict=True)]
     assert m["reference_inside"] and not m["stress"]

@@ -37,6 +37,7 @@ from ..parameters import load_parameters
 from .loop import ClosedLoop, build_loop, initial_state, measured_premises, state_slices
 from .results import SimulationResult, Switch, compute_metrics
 from .scenario import Scenario, with_design
+from .start import start_offset
 
 __all__ = ["simulate", "plant_model", "bare_plant", "controller_model"]
 
@@ -280,8 +281,7 @@ def simulate(*, design: Any = None, scenario: Scenario, progress: Callable[[floa
         result = result.with_metrics({**result.metrics, "range_of_motion": wearer_range_metric(scenario, result)})
     from .joint_ranges import joint_range_metric
 
-    result = result.with_metrics({**result.metrics, "joint_ranges": joint_range_metric(scenario,
-                                                                                       scenario.joint_ranges)})
+    result = result.with_metrics({**result.metrics, "joint_ranges": joint_range_metric(scenario)})
     return result
 
 
@@ -314,7 +314,7 @@ def _simulate(design: Any, scenario: Scenario, progress: Callable[[float, float]
         parametric_plant = scenario.plant_parameters == "sampled" or (scenario.patient is not None
                                                                       and scenario.plant_form != "links")  # fmt: skip
     loop = _loop(scenario, cert, plant, ctrl, compile_c, parametric_plant)
-    ig = _Integrators(loop, scenario.reltol, scenario.abstol, np.asarray(plant.p, dtype=float), _start(scenario))
+    ig = _Integrators(loop, scenario.reltol, scenario.abstol, np.asarray(plant.p, dtype=float), start_offset(scenario))
     z = initial_state(scenario, cert, loop)
     if not np.isfinite(z).all() or np.abs(z[:-2]).max() > _BLOWUP:
         raise SimulationError("the initial state is already a blow-up (|state| > 1e6)", time=0.0, state=z)
@@ -395,11 +395,6 @@ def _check_memory(scenario: Scenario) -> None:
                           key="output_dt")  # fmt: skip
 
 
-def _start(scenario: Scenario) -> np.ndarray:
-    """The offset of a reference started at the measured pose (rad per joint; zeros for a fixed start)."""
-    return np.asarray(scenario.reference.start_offset or (0.0,) * scenario.n, dtype=float)
-
-
 def _outputs(loop: ClosedLoop, t: np.ndarray, Z: np.ndarray, d: np.ndarray) -> list[np.ndarray]:
     """The loop's output signals at every sample, through one cached map of fixed width."""
     fm = _output_map(loop.outputs)
@@ -437,7 +432,7 @@ def _assemble(
     scenario: Scenario, design: Any, cert: Certificate, loop: ClosedLoop, t: np.ndarray, Z: np.ndarray,
     P: np.ndarray, switches: list[Switch], wall: float, plant: Model,
 ) -> SimulationResult:
-    q_d, qd_d, u, tau, eps = _outputs(loop, t, Z, _start(scenario))
+    q_d, qd_d, u, tau, eps = _outputs(loop, t, Z, start_offset(scenario))
     n, st = scenario.n, state_slices(scenario.n)
     x1 = q_d.T - Z[:, st["q"]]
     x2 = qd_d.T - Z[:, st["qd"]]

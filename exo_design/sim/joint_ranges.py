@@ -51,7 +51,7 @@ def device_ranges(scenario: Any) -> tuple[list[tuple[float, float]], str]:
 def reference_ranges(scenario: Any) -> dict[str, Any]:
     """Whether the reference (with a measured start, from the initial pose) stays inside :func:`device_ranges`
     over the horizon, sampled at 1 kHz: :func:`exo_design.patient.ranges.range_check`'s fields (per joint the
-    margin, rad, negative when it leaves, and the first time), plus ``source``."""
+    margin, rad, negative when it leaves, and the first time), plus ``source`` and the ``ranges`` themselves."""
     from ..patient.ranges import range_check
     from .reference import reference_values
     from .start import resolve_start
@@ -60,12 +60,13 @@ def reference_ranges(scenario: Any) -> dict[str, Any]:
     t = np.linspace(0.0, sc.horizon, max(2, int(sc.horizon * _RATE) + 1))
     q_d, _, _ = reference_values(sc.reference, t)
     ranges, source = device_ranges(sc)
-    return {**range_check(q_d, t, ranges), "source": source}
+    return {**range_check(q_d, t, ranges), "source": source, "ranges": ranges}
 
 
-def check_reference_ranges(scenario: Any, policy: str) -> None:
-    """Refuse (ConfigError, key ``reference``) a reference that leaves the ranges, unless ``policy`` is "stress"."""
-    if policy == "stress":
+def check_reference_ranges(scenario: Any) -> None:
+    """Refuse (ConfigError, key ``reference``) a reference that leaves the ranges, unless the scenario's
+    ``[limits] joint_ranges`` is "stress"."""
+    if scenario.joint_ranges == "stress":
         return
     res = reference_ranges(scenario)
     if res["inside"]:
@@ -78,17 +79,16 @@ def check_reference_ranges(scenario: Any, policy: str) -> None:
                       file=scenario.source, key="reference")  # fmt: skip
 
 
-def joint_range_metric(scenario: Any, policy: str) -> dict[str, Any]:
+def joint_range_metric(scenario: Any) -> dict[str, Any]:
     """The run's verdict on the ranges: the reference's margin (and whether it ran as a stress case), and whether
     the initial state lies inside (per joint its margin, rad)."""
     ref = reference_ranges(scenario)
-    ranges, _ = device_ranges(scenario)
     q0 = np.asarray(scenario.q0, dtype=float)
-    margins = [float(min(q - a, b - q)) for q, (a, b) in zip(q0, ranges, strict=True)]
+    margins = [float(min(q - a, b - q)) for q, (a, b) in zip(q0, ref["ranges"], strict=True)]
     j0 = int(np.argmin(margins))
     return {"reference_inside": bool(ref["inside"]), "reference_margin": float(ref["margin"]),
             "reference_joint": int(ref["joint"]), "left_at": ref["joints"][ref["joint"] - 1]["left_at"],
-            "stress": policy == "stress" and not ref["inside"], "initial_inside": bool(margins[j0] >= 0),
+            "stress": scenario.joint_ranges == "stress" and not ref["inside"], "initial_inside": bool(margins[j0] >= 0),
             "initial_margin": margins[j0], "initial_joint": j0 + 1, "source": ref["source"]}  # fmt: skip
 
 

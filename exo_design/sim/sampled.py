@@ -309,7 +309,9 @@ def simulate_sampled(design: Any, scenario: Scenario, cert: Certificate, plant: 
             fric[on] = f.f
     noise = (np.random.default_rng(impl.seed).normal(0.0, impl.noise, size=(K, N)) if impl.noise > 0
              else np.zeros((K, N)))  # fmt: skip
-    start = np.broadcast_to(np.asarray(scenario.reference.start_offset or (0.0,) * N, dtype=float), (K, N))
+    from .start import start_offset
+
+    start = np.broadcast_to(start_offset(scenario), (K, N))
     W = np.column_stack([t, rho, fric, noise, start]).T
     sup = scenario.supervisor
     eps0 = float(cert["switching"]["eps0"]) if sup.adaptation else float(sup.eps or cert["switching"]["eps0"])

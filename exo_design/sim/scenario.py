@@ -530,7 +530,7 @@ def parse_scenario(doc: Mapping[str, Any], *, source: str, base: Path | None = N
     )  # fmt: skip
     from .joint_ranges import check_reference_ranges
 
-    check_reference_ranges(scenario, range_policy)  # what no device can do is refused before any run
+    check_reference_ranges(scenario)  # what no device can do is refused before any run
     return scenario
 
 

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["measured_pose", "resolve_start"]
+__all__ = ["measured_pose", "resolve_start", "start_offset"]
 
 
 def measured_pose(scenario: Any) -> np.ndarray:
@@ -39,3 +39,9 @@ def resolve_start(scenario: Any) -> Any:
         return scenario
     offset = tuple(float(v) for v in measured_pose(scenario) - np.asarray(ref.waypoints[0], dtype=float))
     return dataclasses.replace(scenario, reference=dataclasses.replace(ref, start_offset=offset))
+
+
+def start_offset(scenario: Any) -> np.ndarray:
+    """The resolved offset of a reference started at the measured pose (rad per joint; zeros for a fixed start):
+    the compiled loops' run-time input."""
+    return np.asarray(scenario.reference.start_offset or (0.0,) * scenario.n, dtype=float)

@@ -120,40 +120,40 @@ def verify(certificate: Certificate | str | Path) -> list[str]:
 
 
 def _witnesses(cert: Certificate, design: Design) -> list[str]:
-    """Each feasibility witness evaluated by the plant model's own functions, and checked inside the sets."""
+    """Each feasibility witness evaluated by the plant model's own functions, and checked inside the sets (the
+    wearers' witnesses inside the plant set's box widened by the wearers' change of the constants)."""
     feas = cert.data.get("feasibility")
     if not isinstance(feas, Mapping) or design.region is None or design.plant_set is None:
         return []
+    joints = feas.get("joints")
+    if not isinstance(joints, (list, tuple)) or len(joints) != design.joints:
+        return [f"feasibility.joints: expected {design.joints} joints' entries"]
+    out = _check_entries(joints, design, "feasibility.joints", shift=None)
+    if design.plant_set.feasibility_wearers is None:
+        return out
+    wearers = feas.get("wearers")
+    if not isinstance(wearers, Mapping) or not isinstance(wearers.get("joints"), (list, tuple)) or not isinstance(
+            wearers.get("constants_shift"), Mapping) or len(wearers["joints"]) != design.joints:  # fmt: skip
+        return [*out, f"feasibility.wearers: expected {design.joints} joints' entries and the constants' shift"]
+    return out + _check_entries(wearers["joints"], design, "feasibility.wearers.joints",
+                                shift=wearers["constants_shift"])  # fmt: skip
+
+
+def _check_entries(entries: Any, design: Design, where: str, *, shift: Mapping[str, Any] | None) -> list[str]:
+    """Each joint's witness of a feasibility section, by :func:`~exo_design.design.premises.feasibility.check_witness`
+    inside the region, the plant set's box (widened by ``shift``) and its friction."""
     from dataclasses import asdict
 
     from ..premises.feasibility import check_witness
 
     out = []
-    joints = feas.get("joints")
-    if not isinstance(joints, (list, tuple)) or len(joints) != design.joints:
-        return [f"feasibility.joints: expected {design.joints} joints' entries"]
-    for i, e in enumerate(joints):
+    ps = design.plant_set
+    for i, e in enumerate(entries):
         if not isinstance(e, Mapping) or not isinstance(e.get("witness"), Mapping):
-            out.append(f"feasibility.joints[{i}].witness: missing (expected the state, plant and torque)")
+            out.append(f"{where}[{i}].witness: missing (expected the state, plant and torque)")
             continue
-        why = check_witness(e["witness"], joint=i, plant=design.plant_set.plant, region=asdict(design.region),
-                            tolerance=design.plant_set.tolerance,
-                            friction=design.plant_set.friction + design.plant_set.interaction)  # fmt: skip
+        why = check_witness(e["witness"], joint=i, plant=ps.plant, region=asdict(design.region),
+                            tolerance=ps.tolerance, shift=shift, friction=ps.friction + ps.interaction)  # fmt: skip
         if why is not None:
-            out.append(f"feasibility.joints[{i}].witness: {why}")
-    wearers = feas.get("wearers")
-    if design.plant_set.feasibility_wearers is None:
-        return out
-    if not isinstance(wearers, Mapping) or not isinstance(wearers.get("joints"), (list, tuple)) or not isinstance(
-            wearers.get("constants_shift"), Mapping) or len(wearers["joints"]) != design.joints:  # fmt: skip
-        return [*out, f"feasibility.wearers: expected {design.joints} joints' entries and the constants' shift"]
-    for i, e in enumerate(wearers["joints"]):
-        if not isinstance(e, Mapping) or not isinstance(e.get("witness"), Mapping):
-            out.append(f"feasibility.wearers.joints[{i}].witness: missing (expected the state, plant and torque)")
-            continue
-        why = check_witness(e["witness"], joint=i, plant=design.plant_set.plant, region=asdict(design.region),
-                            tolerance=design.plant_set.tolerance, shift=wearers["constants_shift"],
-                            friction=design.plant_set.friction + design.plant_set.interaction)  # fmt: skip
-        if why is not None:
-            out.append(f"feasibility.wearers.joints[{i}].witness: {why}")
+            out.append(f"{where}[{i}].witness: {why}")
     return out

@@ -14,7 +14,7 @@ from .region import SAFETY, DerivedPremises, PlantSet, Region
 
 def premises_dict(region: Region, pset: PlantSet) -> dict[str, Any]:
     """The resolved [premises] section of a derived design (its canonical content: conditions applied)."""
-    out: dict[str, Any] = {"kind": "derived", **asdict(region), **asdict(pset)}
+    out: dict[str, Any] = {"kind": "derived", **asdict(region), **plant_set_dict(pset)}
     out["q_min"], out["q_max"] = list(region.q_min), list(region.q_max)
     for key in ("torque_max", "qd_joint_max", "qdd_joint_max"):
         if getattr(region, key) is None:
@@ -28,12 +28,6 @@ def premises_dict(region: Region, pset: PlantSet) -> dict[str, Any]:
     del out["rho_min"], out["rho_max"]  # the design's [uncertainty] interval
     if not out["interaction"]:
         del out["interaction"]  # no wearer's torques: absent, as before they existed
-    if pset.feasibility_wearers is None:
-        del out["feasibility_wearers"]  # no population in the feasibility check: absent, as before it existed
-    else:
-        from .wearers import population_doc
-
-        out["feasibility_wearers"] = population_doc(pset.feasibility_wearers)
     return out
 
 
@@ -53,7 +47,8 @@ def premises_section(kind: str, *, c: float, v: float, region: Region | None, ps
 
 
 def plant_set_dict(pset: PlantSet) -> dict[str, Any]:
-    """The plant set as the certificate records it (a population in the feasibility check as its table)."""
+    """The plant set as the certificate records it (a population in the feasibility check as its table; absent
+    without one, as before it existed)."""
     out = asdict(pset)
     if pset.feasibility_wearers is None:
         del out["feasibility_wearers"]
