@@ -25,7 +25,9 @@ from typing import Any
 
 __all__ = ["compiled", "jit_enabled"]
 
-_FLAGS = ("-O2", "-shared", "-fPIC")
+#: -O1: the paper's closed loop (12k lines of C) compiles in 1.05 s against -O2's 1.57 s, and its 20 s run takes
+#: the same time (0.230 s against 0.236 s, medians of 7): the integrator's own work dominates the right-hand side's.
+_FLAGS = ("-O1", "-shared", "-fPIC")
 #: Functions with more operations than this run in casadi's virtual machine (the paper's
 #: five-joint closed loop has some 10^4; a derived seven-joint arm's, about 10^6).
 MAX_INSTRUCTIONS = 50_000

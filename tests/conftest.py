@@ -13,6 +13,8 @@ import contextlib
 import fcntl
 import json
 import os
+import subprocess
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -98,6 +100,30 @@ def once(run_dir: Path, name: str, build: Callable[[Path], object]) -> Path:
     if failed.exists():
         pytest.fail(f"building {name} failed in this run: {failed.read_text()[-2000:]}")
     return folder
+def cli(*args: str) -> subprocess.CompletedProcess:
+    """``exo-design args`` as its own process (what a terminal or a CI job sees: the exit code, stdout, stderr)."""
+    return subprocess.run([sys.executable, "-m", "exo_design.cli", *map(str, args)], capture_output=True, text=True)
+
+
+def cli_here(*args: str) -> subprocess.CompletedProcess:
+    """``exo-design args`` in this process: the same exit code and output as :func:`cli` without a new interpreter
+    (a second or more of imports per call), for the tests that read what a command computes. What only a process
+    shows (signals, the libraries' warnings on the terminal, a closed stdout) is the business of the tests that run
+    :func:`cli`."""
+    import io
+    import warnings
+
+    from exo_design.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err), warnings.catch_warnings():
+        try:
+            code = main([str(a) for a in args])
+        except SystemExit as exc:  # argparse's usage errors
+            code = exc.code if isinstance(exc.code, int) else 2
+    return subprocess.CompletedProcess(list(args), code, out.getvalue(), err.getvalue())
+
+
 SHIPPED_CONSTANTS = REPO / "exo_design" / "data" / "constants.toml"
 
 # The reference states of MODEL_NOTES sections 3 and 5.

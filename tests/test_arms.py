@@ -16,6 +16,7 @@ import numpy as np
 import pinocchio as pin  # a test extra
 import pytest
 from conftest import REPO, pin_configuration, random_states
+from conftest import cli_here as _cli
 
 import exo_design as ex
 from exo_design import ConfigError
@@ -36,9 +37,6 @@ PUBLISHED = {
     "kinova": ("kinova_description/robots/kinova.urdf", "j2s6s200_end_effector", "continuous joints, zero axes"),
 }
 
-
-def _cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "exo_design.cli", *args], capture_output=True, text=True)
 
 
 def _path(name: str) -> Path:

@@ -12,6 +12,7 @@ import sys
 
 import numpy as np
 import pytest
+from conftest import cli as _cli
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -198,9 +199,6 @@ def test_certificate_json_round_trip_and_verify(tmp_path):
     f.write_text(cert.to_json())
     assert ex.verify(f) == []
 
-
-def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "exo_design.cli", *args], capture_output=True, text=True)
 
 
 def test_cli_certify_verify_and_exit_codes(tmp_path):

@@ -12,11 +12,10 @@ import copy
 import dataclasses
 import json
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
+from conftest import cli_here as _cli
 
 from exo_design.config import ConfigError
 from exo_design.design.premises import PlantSet, Region, derived_cached, parse_premises
@@ -29,9 +28,6 @@ from exo_design.parameters import load_parameters
 DERIVED = ['premises.kind="derived"', 'premises.conditions="clinical"']
 RHO = (0.6, 1.2)
 
-
-def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "exo_design.cli", *args], capture_output=True, text=True)
 
 
 def _point(q, *, qd_max=0.0, qdd_max=0.0, qdd_joint=None):

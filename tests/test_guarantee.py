@@ -7,12 +7,11 @@ between sign switches of an admissible delta) and of the nonlinear closed loop.
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import jsonschema
 import numpy as np
 import pytest
+from conftest import cli_here as _cli
 
 from exo_design.design.certificate import certify
 from exo_design.design.gains import design_gains
@@ -26,9 +25,6 @@ DERIVED = ['premises.kind="derived"', 'premises.conditions="clinical"']
 #: carries on its path, so that the guarantee's mechanics (bound, invariance, evidence) are exercised.
 NOMINAL = [*DERIVED, "premises.tolerance=0.0"]
 
-
-def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "exo_design.cli", *args], capture_output=True, text=True)
 
 
 @pytest.fixture(scope="module")

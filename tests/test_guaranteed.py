@@ -3,10 +3,9 @@
 import dataclasses
 import json
 import math
-import subprocess
-import sys
 
 import pytest
+from conftest import cli_here as _cli
 
 from exo_design.config import ConfigError
 from exo_design.design.certificate import certify
@@ -17,9 +16,6 @@ from exo_design.sim.envelope import envelope_breaches, envelope_warning
 
 DERIVED = ['premises.kind="derived"', 'premises.conditions="clinical"']
 
-
-def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "exo_design.cli", *args], capture_output=True, text=True)
 
 
 def _requirements(tmp_path, table):

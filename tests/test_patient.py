@@ -11,13 +11,12 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import subprocess
-import sys
 from fractions import Fraction
 
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import cli_here as _cli
 from conftest import pin_configuration, random_states
 
 import exo_design as ex
@@ -37,9 +36,6 @@ PRINTED = {
 }  # fmt: skip
 STATURE_REF = {"male": 1.741, "female": 1.735}
 
-
-def _cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "exo_design.cli", *args], capture_output=True, text=True)
 
 
 def test_the_patient_command_writes_the_published_fractions(tmp_path):

@@ -9,21 +9,16 @@ again here, by hand).
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
+from conftest import cli_here as _cli
 
 from exo_design.design.premises import GRID_NODES, Region, derive_premises, derived_cached, parse_premises
 from exo_design.errors import ConfigError
 from exo_design.model.core import build_model
 from exo_design.sim import load_scenario, simulate
 from exo_design.sim.results import load_result
-
-
-def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "exo_design.cli", *args], capture_output=True, text=True)
 
 
 @pytest.fixture(scope="module")
@@ -209,11 +204,11 @@ def test_the_pieces_are_upper_bounds_of_their_own_grid_values(clinical):
 
 
 def test_a_larger_region_or_plant_set_gives_larger_constants(clinical):
-    """On one grid (half the default's nodes: the comparison needs the same cells, not the finest ones)."""
+    """On one grid (a quarter of the default's nodes: the comparison needs the same cells, not the finest ones)."""
     import dataclasses
 
     region, pset, _ = clinical
-    nodes = GRID_NODES // 2
+    nodes = GRID_NODES // 4
     d = derived_cached(region, pset, nodes=nodes)
     wider = dataclasses.replace(region, x2_max=2 * region.x2_max, qdd_max=2 * region.qdd_max)
     d2 = derived_cached(wider, pset, nodes=nodes)

@@ -8,11 +8,10 @@ the package reads from its data file and maps through the arm's [[wearer_joint]]
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
+from conftest import cli_here as _cli
 
 from exo_design import ConfigError
 from exo_design.model.links import load_links
@@ -42,9 +41,6 @@ joint_ranges = "stress"  # a hold outside the wearer's range is refused otherwis
 body_mass = 70.0
 """
 
-
-def _cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "exo_design.cli", *args], capture_output=True, text=True)
 
 
 def test_the_wearers_ranges_are_the_aaos_values_on_the_arms_joints():

@@ -11,12 +11,11 @@ import copy
 import dataclasses
 import json
 import math
-import subprocess
-import sys
 import tomllib
 from importlib import resources
 
 import pytest
+from conftest import cli_here as _cli
 
 from exo_design.design.certificate import certify_cached
 from exo_design.design.certificate.safe_set import CLAIMS, arm_limits, safe_set_section
@@ -26,9 +25,6 @@ from exo_design.design.spec import load_design
 RHO = (0.6, 1.2)
 DERIVED = ['premises.kind="derived"', 'premises.conditions="clinical"']
 
-
-def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "exo_design.cli", *args], capture_output=True, text=True)
 
 
 def _region(**changes):

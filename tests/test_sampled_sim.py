@@ -3,11 +3,9 @@ the exact observer's closed form, and bad [implementation] fields."""
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import numpy as np
 import pytest
+from conftest import cli_here
 from scipy.linalg import expm
 
 from exo_design.design.certificate import certify
@@ -89,9 +87,7 @@ BAD = {
 @pytest.mark.parametrize("case", sorted(BAD))
 def test_bad_implementation_fields_exit_2_naming_the_field(case):
     override, field = BAD[case]
-    r = subprocess.run([sys.executable, "-m", "exo_design.cli", "simulate", "paper", "--set",
-                        "implementation.sample_rate=1000", "--set", override, "--quiet"],
-                       capture_output=True, text=True, timeout=300)  # fmt: skip
+    r = cli_here("simulate", "paper", "--set", "implementation.sample_rate=1000", "--set", override, "--quiet")
     assert r.returncode == 2, (case, r.stderr)
     assert field in r.stderr and r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
 
@@ -135,7 +131,6 @@ BAD_SAT = {
 @pytest.mark.parametrize("case", sorted(BAD_SAT))
 def test_bad_saturation_fields_exit_2_naming_the_field(case):
     override, field = BAD_SAT[case]
-    r = subprocess.run([sys.executable, "-m", "exo_design.cli", "simulate", "paper", "--set", override, "--quiet"],
-                       capture_output=True, text=True, timeout=300)  # fmt: skip
+    r = cli_here("simulate", "paper", "--set", override, "--quiet")
     assert r.returncode == 2, (case, r.stderr)
     assert field in r.stderr and r.stderr.count("\n") == 1 and "Traceback" not in r.stderr

@@ -5,13 +5,12 @@ by both the schema and the loader."""
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 import tomllib
 from importlib import resources
 
 import jsonschema
 import pytest
+from conftest import cli_here as _cli
 
 from exo_design import ConfigError, campaign, requirements
 from exo_design import formats as fm
@@ -20,10 +19,6 @@ from exo_design.design.certificate import FIELDS, Certificate, certify
 from exo_design.design.schema import FIELD_TYPES, design_schema
 from exo_design.design.spec import SECTIONS, load_design, parse_design_text, shipped_designs
 from exo_design.sim import scenario
-
-
-def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "exo_design.cli", *args], capture_output=True, text=True)
 
 
 def test_the_schema_is_a_valid_draft_2020_12_schema_and_the_command_prints_it():

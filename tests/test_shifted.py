@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import cli_here as _cli
 
 from exo_design.design.lmi.problem import B_DELTA, closed_loop, command_row
 from exo_design.design.lmi.shifted import check_shifted, deviation_extents, solve_shifted, zeta
@@ -284,12 +285,6 @@ def test_the_deviations_set_is_invariant_under_the_worst_admissible_inputs():
 FAST = ['premises.kind="derived"', 'premises.conditions="clinical"', "gains.observer_poles=[-30.0, -40.0]",
         "gains.controller_poles=[-5.0, -8.0]", "switching.eps0=0.06", "controller.eps_min=0.06", "check.eps=0.06"]
 
-
-def _cli(*args):
-    import subprocess
-    import sys
-
-    return subprocess.run([sys.executable, "-m", "exo_design.cli", *args], capture_output=True, text=True)
 
 
 @pytest.fixture(scope="module")

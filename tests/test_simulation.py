@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import subprocess
-import sys
 
 import casadi as ca
 import numpy as np
 import pytest
+from conftest import cli as _cli
+from conftest import cli_here
 from scipy.linalg import expm
 
 from exo_design import ConfigError, SimulationError
@@ -191,9 +191,6 @@ def test_an_integrator_failure_becomes_a_simulation_error(monkeypatch):
     assert info.value.time == 0.0 and "CV_CONV_FAILURE" in str(info.value) and len(info.value.state) == 22
 
 
-def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "exo_design.cli", *args], capture_output=True, text=True)
-
 
 def test_cli_simulate_plot_and_errors(tmp_path):
     out = tmp_path / "run.nc"
@@ -235,7 +232,7 @@ BAD = {
 @pytest.mark.parametrize("case", sorted(BAD))
 def test_invalid_scenario_field_exits_2_naming_it(case):
     override, field = BAD[case]
-    r = _cli("simulate", "paper", "--set", override, "--quiet")
+    r = cli_here("simulate", "paper", "--set", override, "--quiet")
     assert r.returncode == 2, (r.stdout, r.stderr)
     assert field in r.stderr and "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
 
@@ -252,7 +249,7 @@ def test_invalid_faults_exit_2(tmp_path):
                        (base.replace("time = 4.0\nkind = \"friction\"", "time = 40.0\nkind = \"friction\""), "fault")):  # fmt: skip
         f = tmp_path / "s.toml"
         f.write_text(bad)
-        r = _cli("simulate", str(f), "--quiet")
+        r = cli_here("simulate", str(f), "--quiet")
         assert r.returncode == 2 and field in r.stderr, (field, r.stderr)
 
 

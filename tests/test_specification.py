@@ -11,13 +11,12 @@ from __future__ import annotations
 import dataclasses
 import math
 import re
-import subprocess
-import sys
 import tomllib
 from importlib import resources
 
 import numpy as np
 import pytest
+from conftest import cli_here as _cli
 
 from exo_design.errors import ConfigError
 from exo_design.sim.reference import reference_expressions, reference_values
@@ -28,9 +27,6 @@ RATINGS = (15.0, 140.0, 35.0, 5.0, 5.0)  # N m, the issue's decision
 DEVICE = ["implementation.sample_rate=1000.0", "implementation.delay=1", "implementation.encoder_counts=65536",
           "implementation.noise=5e-5"]  # the clinical requirements' electronics  # fmt: skip
 
-
-def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "exo_design.cli", *args], capture_output=True, text=True)
 
 
 def _data(*parts):

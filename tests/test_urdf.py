@@ -9,14 +9,13 @@ exact arithmetic. Agreement within 1e-10 at 50 random states is the check.
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin  # a test extra (pyproject [test]), installed by make test: its absence is a failure
 import pytest
 from conftest import REPO, pin_configuration, random_states
+from conftest import cli_here as _cli
 
 import exo_design as ex
 from exo_design import ConfigError
@@ -28,9 +27,6 @@ from exo_design.model.urdf import read_urdf, urdf_text, write_urdf
 SECOND = REPO / "exo_design" / "data" / "arms" / "second_arm.urdf"
 TOL = 1e-10
 
-
-def _cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "exo_design.cli", *args], capture_output=True, text=True)
 
 
 @pytest.fixture(scope="module")

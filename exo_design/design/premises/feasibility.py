@@ -38,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from .grid import _Grid, _unit_pieces
+from .grid import _Grid, _unit_pieces, _Values
 from .tables import _Table
 
 __all__ = ["holding_need", "check_witness", "feasibility_section", "feasibility_words", "WITNESS_RTOL"]
@@ -143,12 +143,12 @@ def _best_quadratic(H: np.ndarray, r: float, box: np.ndarray | None) -> np.ndarr
     return max(cands, key=lambda x: float(x @ H @ x))
 
 
-def _witness(q: np.ndarray, parts: Mapping[str, list[np.ndarray]], p: int, dK: np.ndarray, names: Sequence[str],
+def _witness(q: np.ndarray, parts: Mapping[str, list[_Values]], p: int, dK: np.ndarray, names: Sequence[str],
              K0: np.ndarray, *, n: int, joint: int, qd_set: tuple[float, np.ndarray | None],
              qdd_set: tuple[float, np.ndarray | None], friction: float) -> dict[str, Any]:  # fmt: skip
     """An explicit state and plant at node ``p`` whose |tau_ff,i| is large: directions and constants' vertex
     chosen in turn (tau_ff is linear in the constants, so each vertex choice is exact for given directions)."""
-    vals = {k: [v[p] for v in parts[k]] for k in parts}  # per piece: the entries at the node
+    vals = {k: [v.at(p) for v in parts[k]] for k in parts}  # per piece: the entries at the node
     active = [j for j in range(dK.size) if dK[j] > 0]
     best: dict[str, Any] | None = None
 

@@ -16,6 +16,19 @@ from .tables import _Table
 MIN_NODES = 3
 
 
+class _Values:
+    """A piece's values at the grid's nodes on the entries it touches (the others are zero): ``at(p)`` is the whole
+    entry vector at node p."""
+
+    def __init__(self, idx: np.ndarray, F: np.ndarray, size: int) -> None:
+        self.idx, self.F, self.size = idx, F, size
+
+    def at(self, p: int) -> np.ndarray:
+        out = np.zeros(self.size)
+        out[self.idx] = self.F[p]
+        return out
+
+
 class _Grid:
     """Nodes over the q box and, per table, the monomials and their first derivatives at the nodes.
 
@@ -98,21 +111,39 @@ class _Grid:
 
     def taylor(self, tab: _Table, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Values F (P, E), gradients dF (n_active, P, E), and the global bounds: B2 (n_active x n_active) on
-        ||d_k d_l F||_F and L1 (n_active) on ||d_k F||_F."""
+        ||d_k d_l F||_F and L1 (n_active) on ||d_k F||_F (:meth:`taylor_entries`, its entries scattered into the
+        whole table's)."""
+        idx, F, dF, B2, L1 = self.taylor_entries(tab, w)
+        E = tab.coef.shape[1]
+        if idx.size == E:
+            return F, dF, B2, L1
+        full, dfull = np.zeros((self.P, E)), np.zeros((len(self.active), self.P, E))
+        full[:, idx], dfull[:, :, idx] = F, dF
+        return full, dfull, B2, L1
+
+    def taylor_entries(self, tab: _Table,
+                       w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+        """:meth:`taylor` on the entries the weights touch: their indices ``idx`` (r,), values F (P, r), gradients
+        dF (n_active, P, r), and B2, L1 (the other entries are exactly zero, and add nothing to either norm).
+
+        A piece of one constant touches few entries (a tenth of H's, for most), so the constants' box costs what its
+        non-zero entries cost, not the whole table's."""
         coef = np.tensordot(w, tab.coef, axes=1)  # (E, n_mono)
         phi, dphi = self.basis(tab)
-        used = np.nonzero(np.abs(coef).max(axis=0) > 0)[0]  # the monomials these weights touch (exact zeros skipped)
-        coef = coef[:, used]
+        mag = np.abs(coef)
+        idx = np.nonzero(mag.max(axis=1) > 0)[0]  # the entries and monomials these weights touch (exact zeros out)
+        used = np.nonzero(mag.max(axis=0) > 0)[0]
+        coef = coef[np.ix_(idx, used)]
         deg = (tab.exps[used][:, 0::2] + tab.exps[used][:, 1::2])[:, self.active]  # (n_mono, n_active)
         L2 = np.einsum("em,mk,ml->ekl", np.abs(coef), deg, deg, optimize=True)
         B2 = np.sqrt((L2**2).sum(axis=0))
-        dFt = coef @ dphi[:, used, :]  # (n_active, E, P)
+        dFt = coef @ dphi[:, used, :]  # (n_active, r, P)
         # sup over the box of ||d_k F||_F: its largest node value plus the second derivatives over a cell
         # (tighter than the global coefficient bound ||(|coef| deg)_e|| by the box's smallness; the smaller is kept)
         L1_global = np.linalg.norm(np.abs(coef) @ deg, axis=0)
         L1_local = np.sqrt((dFt**2).sum(axis=1)).max(axis=1) + B2 @ self.h if self.active else L1_global
         F = np.ascontiguousarray((coef @ phi[used]).T)
-        return F, np.ascontiguousarray(dFt.transpose(0, 2, 1)), B2, np.minimum(L1_global, L1_local)
+        return idx, F, np.ascontiguousarray(dFt.transpose(0, 2, 1)), B2, np.minimum(L1_global, L1_local)
 
     def entry_bounds(self, tab: _Table, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per entry, global bounds of the derivatives' magnitudes over all q: |d_k d_l F_e| <= L2[e, k, l] and
@@ -124,19 +155,21 @@ class _Grid:
         deg = (tab.exps[used][:, 0::2] + tab.exps[used][:, 1::2])[:, self.active]
         return np.einsum("em,mk,ml->ekl", coef, deg, deg, optimize=True), coef @ deg
 
-    def abs_pieces(self, pieces: Sequence[tuple[_Table, np.ndarray]]) -> tuple[np.ndarray, float, list[np.ndarray]]:
+    def abs_pieces(self, pieces: Sequence[tuple[_Table, np.ndarray]]) -> tuple[np.ndarray, float, list[_Values]]:
         """For W = sum_i s_i F_i with every |s_i| <= 1 (F_i = tab_i with weights w_i): per node, the entrywise
         bound sum_i (|F_i| + sum_k h_k |d_k F_i|) of W's linearisation over the cell (P, E); one second-order
         remainder of the signed sum (a Frobenius bound, from the pieces' entry bounds summed); and each piece's
-        values at the nodes (P, E)."""
+        values at the nodes (:class:`_Values`: the entries it touches)."""
         acc, L2, values = None, None, []
         for tab, w in pieces:
-            F, dF, _, _ = self.taylor(tab, w)
-            values.append(F)
+            idx, F, dF, _, _ = self.taylor_entries(tab, w)
+            values.append(_Values(idx, F, tab.coef.shape[1]))
             node = np.abs(F)
             if self.active:
                 node = node + np.tensordot(self.h, np.abs(dF), axes=1)
-            acc = node if acc is None else acc + node
+            if acc is None:
+                acc = np.zeros((self.P, tab.coef.shape[1]))
+            acc[:, idx] += node
             l2, _ = self.entry_bounds(tab, w)
             L2 = l2 if L2 is None else L2 + l2
         if acc is None or L2 is None:
@@ -186,6 +219,14 @@ def _through(grid: _Grid, Minv: np.ndarray, dM: np.ndarray, L1M: np.ndarray, B2M
     ||d_k M|| <= L1M_k, ||d_kl M|| <= B2M_kl, the same of W, and F = sup ||f||_F itself
     (||d_k f|| <= m0 (L1W_k + L1M_k F)): the cell's remainder is at most s_a + s_b F.
     """
+    f, df = _mix(grid, Minv, dM, W, dW, n)
+    s_a, s_b = _second_factors(grid, L1M, B2M, m0, L1W, B2W)
+    return f, df, s_a, s_b
+
+
+def _mix(grid: _Grid, Minv: np.ndarray, dM: np.ndarray, W: np.ndarray, dW: np.ndarray,
+         n: int) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """f = M^-1 W (P, n, e) and d_k f = M^-1 (d_k W - d_k M f) (n_active, P, n, e) at the nodes, exactly."""
     P = grid.P
     Wm = W.reshape(P, n, -1)
     f = Minv @ Wm
@@ -193,8 +234,7 @@ def _through(grid: _Grid, Minv: np.ndarray, dM: np.ndarray, L1M: np.ndarray, B2M
     for i in range(len(grid.active)):
         dMi = dM[i].reshape(P, n, n)
         df[i] = Minv @ (dW[i].reshape(P, n, -1) - dMi @ f)
-    s_a, s_b = _second_factors(grid, L1M, B2M, m0, L1W, B2W)
-    return f, df, s_a, s_b
+    return f, df
 
 
 def _second_factors(grid: _Grid, L1M: np.ndarray, B2M: np.ndarray, m0: float, L1W: np.ndarray,
@@ -249,19 +289,23 @@ def _abs_sum(grid: _Grid, Minv: np.ndarray, dM: np.ndarray, L1M: np.ndarray, B2M
     L2 = Lv = None
     L1_sum = 0.0
     for tab, w in pieces:
-        F, dF, B2, L1 = grid.taylor(tab, w)
+        idx, F, dF, _, L1 = grid.taylor_entries(tab, w)
         if not (F.any() or dF.any()):
             continue
-        f, df, _, _ = _through(grid, Minv, dM, L1M, B2M, m0, F, dF, L1, B2, n)
-        node = np.abs(f).reshape(P, -1)
+        cols, W, dW = _columns(idx, F, dF, tab.coef.shape[1], n)  # M^-1 mixes rows: the columns it touches
+        f, df = _mix(grid, Minv, dM, W, dW, n)
+        node = np.abs(f)
         if grid.active:
-            node = node + np.tensordot(grid.h, np.abs(df).reshape(len(grid.active), P, node.shape[1]), axes=1)
-        acc = node if acc is None else acc + node
+            node = node + np.tensordot(grid.h, np.abs(df), axes=1)
+        if acc is None:
+            acc = np.zeros((P, n, tab.coef.shape[1] // n))
+        acc[:, :, cols] += node
         l2, lv = grid.entry_bounds(tab, w)
         L2, Lv = (l2, lv) if L2 is None else (L2 + l2, Lv + lv)
         L1_sum = L1_sum + L1
     if acc is None:
         return (0.0, np.zeros(n)) if rows else 0.0
+    acc = acc.reshape(P, -1)
     # One remainder for the signed sum W = sum_i s_i F_i (|s_i| <= 1): its derivatives are bounded entry by entry by
     # the sums of the pieces' bounds, and sup ||M0^-1 W||_F by the accumulated node bound (the fixed point F below).
     B2W = np.sqrt((L2**2).sum(axis=0)) if L2.size else np.zeros((0, 0))
@@ -276,6 +320,20 @@ def _abs_sum(grid: _Grid, Minv: np.ndarray, dM: np.ndarray, L1M: np.ndarray, B2M
     if rows:  # each row of the entrywise bound, with the same remainder (it bounds every row's Frobenius norm)
         return float(vals.max()) + rem, np.sqrt((acc.reshape(P, n, -1) ** 2).sum(axis=-1)).max(axis=0) + rem
     return float(vals.max()) + rem
+
+
+def _columns(idx: np.ndarray, F: np.ndarray, dF: np.ndarray, size: int,
+             n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    """A table of n rows (``size`` entries, row-major) given on its entries ``idx`` (:meth:`_Grid.taylor_entries`) as
+    the columns those entries touch, every row of them: (cols, W (P, n |cols|), dW (n_active, P, n |cols|)), zero
+    where untouched. M^-1 W mixes the rows of each column, and leaves a zero column zero."""
+    e = size // n
+    cols = np.unique(idx % e)
+    flat = (idx // e) * cols.size + np.searchsorted(cols, idx % e)
+    W = np.zeros((F.shape[0], n * cols.size))
+    dW = np.zeros((dF.shape[0], F.shape[0], n * cols.size))
+    W[:, flat], dW[:, :, flat] = F, dF
+    return cols, W, dW
 
 
 def _unit_pieces(tab: _Table, dK: np.ndarray) -> list[tuple[_Table, np.ndarray]]:

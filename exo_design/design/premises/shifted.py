@@ -49,7 +49,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from ...errors import ComputationError
-from .grid import _abs_sum, _Grid, _through, _unit_pieces
+from .grid import _abs_sum, _columns, _Grid, _through, _unit_pieces
 from .region import GRID_NODES, SAFETY, PlantSet, Region
 from .tables import _derivative, _stack, _Table
 
@@ -62,10 +62,11 @@ def _jacobian_sup(grid: _Grid, inv: tuple[np.ndarray, np.ndarray, np.ndarray, np
     sum_l h_l (alpha_kl + beta_kl F), F a bound on sup ||f||_F (module docstring).
     """
     Minv, dM, L1M, B2M, m0 = inv
-    F, dF, B2W, L1W = grid.taylor(tab, w)
+    idx, F, dF, B2W, L1W = grid.taylor_entries(tab, w)
     if not (F.any() or dF.any()) or not grid.active:
         return 0.0
-    f, df, s_a, s_b = _through(grid, Minv, dM, L1M, B2M, m0, F, dF, L1W, B2W, n)
+    _, W, dW = _columns(idx, F, dF, tab.coef.shape[1], n)  # the untouched columns of f are zero: no norm's part
+    f, df, s_a, s_b = _through(grid, Minv, dM, L1M, B2M, m0, W, dW, L1W, B2W, n)
     P = grid.P
     fl = f.reshape(P, -1)
     dfl = df.reshape(len(grid.active), P, -1)
