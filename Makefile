@@ -20,7 +20,7 @@ NOTEBOOKS := $(wildcard notebooks/[0-9][0-9]_*.py)
 PIPFILTER := { grep -v "^WARNING: Location 'file://" || true; }
 PACKAGE_FILES := $(shell find exo_design -name '*.py' -o -name '*.toml' -o -name '*.j2' -o -name '*.json' -o -name '*.urdf' 2>/dev/null)
 
-.PHONY: all venv test report bench lint clean tex help explore docs FORCE
+.PHONY: all venv test report bench lint clean tex help explore docs bytecode FORCE
 .DEFAULT_GOAL := help
 
 help:
@@ -40,7 +40,12 @@ venv: $(STAMP)
 tex:
 	@tools/ensure_tex.sh
 
-test: $(STAMP)
+# The package's bytecode, written once (this machine's Python is told not to write it, PYTHONDONTWRITEBYTECODE, so
+# every process of the suite and the report would compile the package's source again: some 0.15 s each).
+bytecode: $(STAMP)
+	@$(PY) -m compileall -q exo_design > /dev/null
+
+test: $(STAMP) bytecode
 	@$(MAKE) --no-print-directory tex
 	@tools/ensure_chromium.sh || echo "==> No browser: the explorer's browser test will be skipped, and say why"
 	@echo "==> Running the test suite (pytest)"
@@ -152,7 +157,7 @@ $(REPORTS)/design_report.pdf: $(EXECUTED) $(REPORTS)/model_tables.md $(REPORTS)/
 	@echo "==> Rendering $@ (nbconvert, XeLaTeX)"
 	@$(PY) -m exo_design.report $(BUILD) $@ --design "$(DESIGN)" --baseline "$(BASELINE)" --scenarios "$(SCENARIOS)"
 
-report: $(REPORTS)/design_report.pdf
+report: bytecode $(REPORTS)/design_report.pdf
 	@echo "==> Report ready: $(REPORTS)/design_report.pdf"
 
 # The explorer: JupyterLab on the project, the explorer notebook paired (jupytext) and opened.

@@ -72,6 +72,18 @@ def pytest_sessionstart(session):
                 path.unlink()
 
 
+#: The modules whose tests take longest (tens of seconds each: notebooks, guides, tunes, hundred-run campaigns), run
+#: first: the two workers then end on short tests, not one of them alone on a minute-long one.
+HEAVY_FIRST = ("test_notebooks.py", "test_tune.py", "test_docs.py", "test_guarantee.py", "test_hardening.py",
+               "test_arms.py", "test_specification.py", "test_certify.py")  # fmt: skip
+
+
+def pytest_collection_modifyitems(session, config, items):
+    """Put :data:`HEAVY_FIRST`'s tests at the front, in that order (the rest keep theirs)."""
+    rank = {name: i for i, name in enumerate(HEAVY_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))
+
+
 @pytest.fixture(scope="session")
 def run_dir(tmp_path_factory):
     """A folder shared by every worker of this run (xdist's base temporary folder), for :func:`once`."""
