@@ -12,13 +12,14 @@ mapped back to the original coordinates and checked in float64 by eigenvalues be
   worst case of admissible deltas to compare them with;
 * :mod:`.tight`: the guarantee's own decay-margin evidence and its tight set;
 * :mod:`.section`: the certificate's ``lmi`` section, computed or re-checked from its entries.
+* :mod:`.blocks`: the one float64 checker every route's evidence goes through (signs, margins, levels).
 """
 
+from .blocks import STRICTNESS
 from .problem import (
     B_DELTA,
     R_GRID,
     S_GRID,
-    STRICTNESS,
     LmiAttempt,
     LmiEvidence,
     LmiScan,

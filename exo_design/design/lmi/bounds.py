@@ -14,7 +14,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .problem import B_DELTA, STRICTNESS, LmiEvidence, _definite, _lmi_blocks, check_evidence, closed_loop, command_row
+from .blocks import STRICTNESS, _definite
+from .problem import B_DELTA, LmiEvidence, _lmi_blocks, check_evidence, closed_loop, command_row
 
 
 def tracking_bound(ev: LmiEvidence, *, k: Sequence[float], l: Sequence[float], c: float,

@@ -60,16 +60,11 @@ from typing import Any
 
 import numpy as np
 
+from .blocks import Margins, inputs_problem, sdp_block, sdp_diagonal, vertex_block
 from .solver import solve_quietly
 
 #: The multipliers' t_j = r_j / eps (eps * t_j is what the high-gain coordinates see).
 R_GRID: tuple[float, ...] = (1e-3, 1e-2, 1e-1, 1.0, 1e1, 1e2, 1e3)
-#: A block is "negative definite" only when its largest eigenvalue is below -STRICTNESS times its
-#: scale (the norms that enter its float64 rounding), and P "positive definite" likewise.
-STRICTNESS = 1e-9
-#: The rounding allowance, relative to the magnitudes of its terms, of a 5 x 5 matrix summed from 4 x 4 products
-#: and of its eigenvalues by LAPACK (some 4500 units of roundoff: n u per product and per eigenvalue, times 100s).
-ROUNDING = 1e-12
 B_DELTA = np.array([0.0, 1.0, 0.0, 1.0])
 SCS_MAX_ITERS = 5000  # the fallback solver's cap (SCS is slow and often inaccurate here; its answer is checked)
 
@@ -125,34 +120,6 @@ class LmiEvidence:
         return {"eps": self.eps, "P": self.P.tolist(), "multipliers": mult, "margin": self.margin}
 
 
-def _definite(M: np.ndarray, E: np.ndarray, sign: float) -> tuple[float, float]:
-    """Decide ``sign * M > 0`` in float64, soundly and independently of the scaling of the coordinates.
-
-    ``M`` is the computed matrix, ``E`` (entrywise >= 0) the magnitudes of the terms it was summed
-    from, which bound its rounding error entrywise (times a few units of roundoff). The check runs
-    on the Jacobi-equilibrated W (sign M) W, W = diag(M_ii)^(-1/2) (a congruence: the inertia is
-    Sylvester's), so that a loop at small eps, whose raw entries grow like 1/eps^2, is judged on
-    its equilibrated margin. Returns the relative margin lambda_min / (||W E W|| + ||W M W||) (>
-    STRICTNESS: definite, the rounding being far below) and a lower bound on lambda_min(sign M)
-    itself: the better of (lambda_min(W sign M W) - STRICTNESS times its scale) min_i |M_ii| and the
-    raw lambda_min(sign M) - :data:`ROUNDING` (||E|| + ||M||).
-    """
-    A = sign * 0.5 * (M + M.T)
-    d = np.diag(A).copy()
-    if not (d > 0).all():  # a definite matrix has a diagonal of its sign
-        return -math.inf, 0.0
-    w = 1.0 / np.sqrt(d)
-    As, Es = w[:, None] * A * w[None, :], w[:, None] * E * w[None, :]
-    scale = float(np.linalg.norm(Es, 2) + np.linalg.norm(As, 2))
-    low = float(np.linalg.eigvalsh(As)[0])
-    rel = low / scale
-    # Two sound lower bounds on lambda_min(sign M): from the equilibrated matrix, and from the raw one
-    # with a rounding allowance of ROUNDING times its magnitudes (the better one is kept).
-    scaled = max(low - STRICTNESS * scale, 0.0) * float(d.min())
-    raw = float(np.linalg.eigvalsh(A)[0]) - ROUNDING * float(np.linalg.norm(E, 2) + np.linalg.norm(A, 2))
-    return rel, max(scaled, raw, 0.0)
-
-
 def command_row(k: Sequence[float], eps: float) -> np.ndarray:
     """kappa with u = kappa . xi (u = K(eps) x_hat, x_hat = x - e): (k1/eps^2, k2/eps, -k1/eps^2, -k2/eps)."""
     return np.array([k[0] / eps**2, k[1] / eps, -k[0] / eps**2, -k[1] / eps])
@@ -179,14 +146,9 @@ def _lmi_blocks(P: np.ndarray, t: np.ndarray, lam: np.ndarray, k: Sequence[float
                 rho: float, eps: float, s: np.ndarray | None = None,
                 gamma: float = 0.0) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """The LMI's 5 x 5 matrix at one rho vertex (original coordinates), and the magnitudes of its terms."""
-    A = closed_loop(k, l, rho, eps)
     D = _s_procedure(t, lam, s, k, c, gamma, eps)
-    Pb = P @ B_DELTA
-    M = np.block([[A.T @ P + P @ A + D, Pb[:, None]], [Pb[None, :], -np.array([[lam.sum()]])]])
-    aA, aP = np.abs(A), np.abs(P)
-    aPb = aP @ np.abs(B_DELTA)
-    E = np.block([[aA.T @ aP + aP @ aA + np.abs(D), aPb[:, None]], [aPb[None, :], np.array([[lam.sum()]])]])
-    return M, E
+    return vertex_block(P, closed_loop(k, l, rho, eps), 0.0, D, [P @ B_DELTA], [-float(lam.sum())],
+                        columns_abs=[np.abs(P) @ np.abs(B_DELTA)])  # fmt: skip
 
 
 def check_evidence(P: Any, t: Sequence[float], lam: Sequence[float], *, k: Sequence[float], l: Sequence[float],
@@ -195,7 +157,7 @@ def check_evidence(P: Any, t: Sequence[float], lam: Sequence[float], *, k: Seque
     """Check a claimed solution of the LMI in float64 by eigenvalues, without a solver.
 
     P > 0 and, at both rho vertices, the 5 x 5 block of the module docstring < 0, each decided by
-    :func:`_definite`: the relative margin of the equilibrated matrix must exceed
+    :func:`~.blocks._definite`: the relative margin of the equilibrated matrix must exceed
     :data:`STRICTNESS` (1e-9, some 10^6 units of roundoff: far above the rounding of the 4 x 4
     products and of the eigenvalue solver, so a passed check is not an artefact of rounding).
 
@@ -218,24 +180,16 @@ def check_evidence(P: Any, t: Sequence[float], lam: Sequence[float], *, k: Seque
         sv = np.asarray(s, dtype=float)
         if not (np.isfinite(sv).all() and (sv > 0).all()):
             return False, -math.inf, "expected finite s > 0"
-    if not (np.isfinite(P).all() and np.isfinite(t).all() and np.isfinite(lam).all() and math.isfinite(eps)):
-        return False, -math.inf, "non-finite numbers"
-    if not np.allclose(P, P.T, rtol=0.0, atol=1e-12 * max(1.0, np.abs(P).max())):
-        return False, -math.inf, "P is not symmetric"
-    if (t <= 0).any() or (lam < 0).any() or eps <= 0:
-        return False, -math.inf, "expected t > 0, lambda >= 0 and eps > 0"
+    problem = inputs_problem(P, {"t": t, "lambda": lam}, {"eps": eps}, positive=("t", "eps"), nonneg=("lambda",),
+                             sign_words="expected t > 0, lambda >= 0 and eps > 0")  # fmt: skip
+    if problem:
+        return False, -math.inf, problem
     P = 0.5 * (P + P.T)
-    rel, _ = _definite(P, np.abs(P), 1.0)
-    margins = [rel]
-    why = "" if rel > STRICTNESS else f"P is not positive definite (relative margin {rel:.3g})"
+    claim = Margins()
+    claim.positive(P)
     for rho in (rho_min, rho_max):
-        M, E = _lmi_blocks(P, t, lam, k, l, c, rho, eps, sv, gamma)
-        rel, _ = _definite(M, E, -1.0)
-        margins.append(rel)
-        if rel <= STRICTNESS and not why:
-            why = f"the LMI block at rho = {rho:g} is not negative definite (relative margin {rel:.3g})"
-    margin = float(min(margins))
-    return (not why), margin, why
+        claim.negative_at(rho, *_lmi_blocks(P, t, lam, k, l, c, rho, eps, sv, gamma), what="the LMI block")
+    return claim.ok, claim.margin, claim.why
 
 
 @cache
@@ -253,14 +207,11 @@ def _problem(n_mult: int, solver_form: int) -> tuple[Any, ...]:
     b = B_DELTA.reshape(4, 1)
     cons = [mu >= 0]
     for A in (A_lo, A_hi):
-        top = A.T @ Q + Q @ A
-        D = cp.bmat([[d11 @ mu, 0, 0, 0], [0, d22 @ mu, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0]])
-        col = e1 * (Q @ b)
-        N = cp.bmat([[top + D, col], [col.T, cp.reshape(-cp.sum(mu), (1, 1), order="C")]])
-        if solver_form == 0:  # trace(Q) = 1, maximise the common margin s
-            cons.append(0.5 * (N + N.T) << -s * np.eye(5))
-        else:  # Q >= I, minimise the largest eigenvalue bound s of the blocks (s < 0: feasible)
-            cons.append(0.5 * (N + N.T) << s * np.eye(5))
+        N = sdp_block([A.T @ Q, Q @ A, sdp_diagonal([d11 @ mu, d22 @ mu, None, None])], [e1 * (Q @ b)],
+                      [-cp.sum(mu)])  # fmt: skip
+        # form 0: trace(Q) = 1, maximise the common margin s; form 1: Q >= I, minimise the largest eigenvalue bound
+        # s of the blocks (s < 0: feasible)
+        cons.append(N << (-s if solver_form == 0 else s) * np.eye(5))
     if solver_form == 0:
         cons += [Q >> s * np.eye(4), cp.trace(Q) == 1, cp.sum(mu) <= 1e6]
         prob = cp.Problem(cp.Maximize(s), cons)
@@ -300,14 +251,9 @@ def _problem_gamma(n_r: int, n_s: int, solver_form: int) -> tuple[Any, ...]:
     w = cp.Variable(nonneg=True)  # gamma^2 sum nu (1 + 1/s): a variable of its own keeps the problem DPP
     cons = [w == dk @ nu]
     for A in (A_lo, A_hi):
-        top = A.T @ Q + Q @ A + w * kk
-        D = cp.bmat([[d11 @ nu, 0, 0, 0], [0, d22 @ nu, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0]])
-        col = Q @ b
-        N = cp.bmat([[top + D, col], [col.T, cp.reshape(-cp.sum(nu), (1, 1), order="C")]])
-        if solver_form == 0:
-            cons.append(0.5 * (N + N.T) << -s * np.eye(5))
-        else:
-            cons.append(0.5 * (N + N.T) << s * np.eye(5))
+        N = sdp_block([A.T @ Q, Q @ A, w * kk, sdp_diagonal([d11 @ nu, d22 @ nu, None, None])], [Q @ b],
+                      [-cp.sum(nu)])  # fmt: skip
+        cons.append(N << (-s if solver_form == 0 else s) * np.eye(5))
     if solver_form == 0:
         cons += [Q >> s * np.eye(4), cp.trace(Q) == 1, cp.sum(nu) <= 1e6]
         prob = cp.Problem(cp.Maximize(s), cons)

@@ -58,16 +58,18 @@ do not increase). Nothing the solver says is trusted: :func:`check_saturated` re
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cache
 from typing import Any
 
 import numpy as np
 
-from .problem import B_DELTA, R_GRID, S_GRID, STRICTNESS, _definite, closed_loop, command_row
+from .blocks import EvidenceJSON, Margins, deviation_weights, inputs_problem, sdp_block, sdp_diagonal, vertex_block
+from .blocks import level as ultimate_level
+from .problem import B_DELTA, R_GRID, S_GRID, closed_loop, command_row
 from .solver import solve_quietly
-from .tight import SLACK, TAU_GRID, multipliers_from_json, multipliers_to_json, scan_alpha
+from .tight import SLACK, TAU_GRID, scan_alpha
 
 __all__ = ["SaturatedEvidence", "check_saturated", "solve_saturated", "saturated_extents", "command_input",
            "slab_level", "start_level", "contained_level"]  # fmt: skip
@@ -89,7 +91,7 @@ def command_input(rho: float) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class SaturatedEvidence:
+class SaturatedEvidence(EvidenceJSON):
     """A verified region {xi~^T P xi~ <= level} of the clipped loop at one eps (per joint), and its ultimate level."""
 
     eps: float
@@ -105,28 +107,6 @@ class SaturatedEvidence:
     level: float
     ell: float
     margin: float
-
-    def to_dict(self) -> dict[str, Any]:
-        """The JSON form."""
-        mult = multipliers_to_json(self.t, self.s, self.tau, self.lam)
-        return {"eps": self.eps, "P": self.P.tolist(), "alpha": self.alpha, "T": self.T, "g": self.g.tolist(),
-                "multipliers": mult, "mu": self.mu, "level": self.level, "ell": self.ell,
-                "margin": self.margin}  # fmt: skip
-
-    @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> SaturatedEvidence:
-        """The inverse of :meth:`to_dict` (ell and the margin are recomputed by :func:`check_saturated`)."""
-        return cls(eps=float(d["eps"]), P=np.asarray(d["P"], dtype=float), alpha=float(d["alpha"]), T=float(d["T"]),
-                   g=np.asarray(d["g"], dtype=float), **multipliers_from_json(d["multipliers"]), mu=float(d["mu"]),
-                   level=float(d["level"]), ell=float(d["ell"]), margin=float(d["margin"]))  # fmt: skip
-
-
-def _weights(t: np.ndarray, s: np.ndarray, tau: np.ndarray, lam: np.ndarray, c_x: float, c_e: float,
-             gamma: float) -> tuple[float, float, float]:  # fmt: skip
-    """(the e2 e2^T, e4 e4^T and gain-error weights) of the S-procedure's form (module docstring)."""
-    w = lam * (1.0 + tau)
-    return (c_x**2 * float(np.sum(w * (1.0 + s) * (1.0 + t))), c_e**2 * float(np.sum(w * (1.0 + s) * (1.0 + 1.0 / t))),
-            gamma**2 * float(np.sum(w * (1.0 + 1.0 / s))))  # fmt: skip
 
 
 def slab_level(P: np.ndarray, kappa: np.ndarray, g: np.ndarray, u_level: float) -> float:
@@ -160,76 +140,53 @@ def check_saturated(P: Any, alpha: float, T: float, g: Any, t: Sequence[float], 
     P = np.asarray(P, dtype=float)
     g = np.asarray(g, dtype=float)
     t, s, tau, lam = (np.asarray(x, dtype=float) for x in (t, s, tau, lam))
-    bad = (math.inf, -math.inf)
-    if P.shape != (4, 4) or g.shape != (4,) or not (t.shape == s.shape == tau.shape == lam.shape) or t.ndim != 1 \
-            or t.size == 0:  # fmt: skip
-        return False, *bad, "expected P 4 x 4, g of 4 and matching lists of t, s, tau and lambda"
-    nums = (P, g, t, s, tau, lam, np.array([alpha, T, mu, level, eps, c_x, c_e, gamma, v_r, sigma, u_level]))
-    if not all(np.isfinite(x).all() for x in nums):
-        return False, *bad, "non-finite numbers"
-    if (t <= 0).any() or (s <= 0).any() or (tau <= 0).any() or (lam < 0).any() or mu < 0 or not (
-            alpha > 0 and eps > 0 and T > 0 and level > 0):  # fmt: skip
-        return False, *bad, "expected t, s, tau, alpha, T, level, eps > 0 and lambda, mu >= 0"
-    if min(c_x, c_e, gamma, v_r, sigma) < 0:
-        return False, *bad, "expected non-negative premise bounds"
-    if not u_level > 0:
-        return False, *bad, "the saturation level does not exceed the equilibrium's command (U' <= 0)"
-    if not np.allclose(P, P.T, rtol=0.0, atol=1e-12 * max(1.0, float(np.abs(P).max()))):
-        return False, *bad, "P is not symmetric"
+    problem = inputs_problem(P, {"t": t, "s": s, "tau": tau, "lambda": lam},
+                             {"alpha": alpha, "T": T, "mu": mu, "level": level, "eps": eps, "c_x": c_x, "c_e": c_e,
+                              "gamma": gamma, "v_r": v_r, "sigma": sigma, "u_level": u_level},
+                             shapes=", g of 4", positive=("t", "s", "tau", "alpha", "eps", "T", "level"),
+                             nonneg=("lambda", "mu"), premises=("c_x", "c_e", "gamma", "v_r", "sigma"),
+                             sign_words="expected t, s, tau, alpha, T, level, eps > 0 and lambda, mu >= 0")  # fmt: skip
+    if problem is None and (g.shape != (4,) or not np.isfinite(g).all()):
+        problem = "expected P 4 x 4, g of 4 and matching lists of t, s, tau and lambda" if g.shape != (4,) else \
+            "non-finite numbers"
+    if problem is None and not u_level > 0:
+        problem = "the saturation level does not exceed the equilibrium's command (U' <= 0)"
+    if problem:
+        return False, math.inf, -math.inf, problem
     P = 0.5 * (P + P.T)
-    rel, _ = _definite(P, np.abs(P), 1.0)
-    margins = [rel]
-    why = "" if rel > STRICTNESS else f"P is not positive definite (relative margin {rel:.3g})"
+    claim = Margins()
+    claim.positive(P)
     kap = command_row(k, eps)
-    w22, w44, G = _weights(t, s, tau, lam, c_x, c_e, gamma)
+    w22, w44, G = deviation_weights(t, s, tau, lam, c_x, c_e, gamma)
     D = G * np.outer(kap, kap)
     D[1, 1] += w22
     D[3, 3] += w44
     L = float(lam.sum())
     z = zeta(k, l, eps)
-    Pb, Pz = P @ B_DELTA, P @ z
     aP = np.abs(P)
     for rho in (rho_min, rho_max):
-        A = closed_loop(k, l, rho, eps)
         Bu = command_input(rho)
-        M = np.zeros((7, 7))
-        M[:4, :4] = A.T @ P + P @ A + alpha * P + D
-        M[:4, 4] = M[4, :4] = -P @ Bu + T * g - G * kap
-        M[4, 4] = -2.0 * T + G
-        M[:4, 5], M[5, :4] = Pb, Pb
-        M[:4, 6], M[6, :4] = -Pz, -Pz
-        M[5, 5], M[6, 6] = -L, -mu
-        aA = np.abs(A)
-        E = np.zeros((7, 7))
-        E[:4, :4] = aA.T @ aP + aP @ aA + alpha * aP + np.abs(D) + w22 + w44
-        E[:4, 4] = E[4, :4] = aP @ np.abs(Bu) + T * np.abs(g) + G * np.abs(kap)
-        E[4, 4] = 2.0 * T + G
-        E[:4, 5] = E[5, :4] = aP @ np.abs(B_DELTA)
-        E[:4, 6] = E[6, :4] = aP @ np.abs(z)
-        E[5, 5], E[6, 6] = L, mu
-        r, _ = _definite(M, E, -1.0)
-        margins.append(r)
-        if r <= STRICTNESS and not why:
-            why = f"the block at rho = {rho:g} is not negative definite (relative margin {r:.3g})"
+        # the clipped command's column, with its corner -2 T + G (the sector condition's multiplier T)
+        claim.negative_at(rho, *vertex_block(
+            P, closed_loop(k, l, rho, eps), alpha, D, [-P @ Bu + T * g - G * kap, P @ B_DELTA, -(P @ z)],
+            [-2.0 * T + G, -L, -mu], D_abs=np.abs(D) + w22 + w44,
+            columns_abs=[aP @ np.abs(Bu) + T * np.abs(g) + G * np.abs(kap), aP @ np.abs(B_DELTA), aP @ np.abs(z)],
+            corner_abs=[2.0 * T + G, L, mu]))  # fmt: skip
     # the slab: [P, w; w^T, U'^2 / c0] > 0 (Schur: c0 w^T P^-1 w < U'^2)
     wv = kap - g
     Sl = np.zeros((5, 5))
     Sl[:4, :4], Sl[:4, 4], Sl[4, :4], Sl[4, 4] = P, wv, wv, u_level**2 / level
     El = np.abs(Sl)
     El[:4, 4] = El[4, :4] = np.abs(kap) + np.abs(g)
-    r, _ = _definite(Sl, El, 1.0)
-    margins.append(r)
-    if r <= STRICTNESS and not why:
-        why = f"the set reaches beyond the slab where the sector condition holds (relative margin {r:.3g})"
-    margin = float(min(margins))
-    if why:
-        return False, math.inf, margin, why
-    ell = (v_r**2 * float(np.sum(lam * (1.0 + 1.0 / tau))) + mu * sigma**2) / alpha * (1.0 + 1e-12 * (6 + t.size))
+    claim.check(Sl, El, 1.0, "the set reaches beyond the slab where the sector condition holds")
+    if not claim.ok:
+        return False, math.inf, claim.margin, claim.why
+    ell = ultimate_level(v_r, lam, tau, alpha, 6, mu=mu, sigma=sigma)
     if not (math.isfinite(ell) and ell > 0):
-        return False, math.inf, margin, "the ultimate level is not a positive finite number"
+        return False, math.inf, claim.margin, "the ultimate level is not a positive finite number"
     if not ell < level * (1.0 - 1e-9):
-        return False, ell, margin, f"the ultimate level {ell:.4g} is not inside the set's level {level:.4g}"
-    return True, ell, margin, ""
+        return False, ell, claim.margin, f"the ultimate level {ell:.4g} is not inside the set's level {level:.4g}"
+    return True, ell, claim.margin, ""
 
 
 @cache
@@ -271,17 +228,12 @@ def _problem(m: int, tight: bool, contain: bool = False) -> tuple[Any, ...]:
     col = cp.reshape(T * k1 - h, (4, 1), order="C")
     cons.append(cp.bmat([[Q, col], [col.T, cp.reshape(tan1 * T - tan0, (1, 1), order="C")]]) >> 0)
     for A, Bu in ((A_lo, B_lo), (A_hi, B_hi)):
-        D = cp.bmat([[0, 0, 0, 0], [0, d22 @ lam, 0, 0], [0, 0, 0, 0], [0, 0, 0, d44 @ lam]])
-        top = A.T @ Q + Q @ A + alpha * Q + D + G * kk
-        xp = cp.reshape(-(Q @ Bu) + h - G * k1, (4, 1), order="C")
+        D = sdp_diagonal([None, d22 @ lam, None, d44 @ lam])
+        xp = cp.reshape(-(Q @ Bu) + h - G * k1, (4, 1), order="C")  # the clipped command's column (sector, T)
         qb = cp.reshape(Q @ b, (4, 1), order="C")
         qz = cp.reshape(-(Q @ zt), (4, 1), order="C")
-        z1 = np.zeros((1, 1))
-        N = cp.bmat([[top, xp, qb, qz],
-                     [xp.T, cp.reshape(G - 2 * T, (1, 1), order="C"), z1, z1],
-                     [qb.T, z1, cp.reshape(-cp.sum(lam), (1, 1), order="C"), z1],
-                     [qz.T, z1, z1, cp.reshape(-mu, (1, 1), order="C")]])  # fmt: skip
-        cons.append(0.5 * (N + N.T) << -SLACK * np.eye(7))
+        cons.append(sdp_block([A.T @ Q, Q @ A, alpha * Q, D, G * kk], [xp, qb, qz], [G - 2 * T, -cp.sum(lam), -mu])
+                    << -SLACK * np.eye(7))  # fmt: skip
     Rz = cp.Parameter((4, 4), PSD=True)
     if contain:
         start = cp.Variable(nonneg=True)

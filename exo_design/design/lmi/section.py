@@ -12,8 +12,9 @@ from typing import Any
 
 import numpy as np
 
+from .blocks import STRICTNESS
 from .bounds import tracking_bound
-from .problem import STRICTNESS, LmiEvidence, check_evidence, eps_star_lmi, solve_lmi
+from .problem import LmiEvidence, check_evidence, eps_star_lmi, solve_lmi
 
 # --- the certificate's "lmi" section: evidence per eps, computed or re-checked ----------------------------------------
 

@@ -38,22 +38,32 @@ The SDP. In z^ = S xi~ / nrm (S = diag(1, eps, 1, eps), nrm = eps^2 v_r + eps^3 
 loop is A_cl(rho, 1), the inputs b and zeta~ = S zeta / eps^2 (independent of eps), with bounds of unit sum;
 P = S Q S / nrm^2, alpha = alpha~ / eps, lambda = lambda~ eps^3 / nrm^2 and mu = mu~ eps^5 / nrm^2. alpha~ is
 scanned as in :mod:`.tight`. Nothing the solver says is trusted: the block is checked in float64 by
-:func:`~exo_design.design.lmi.problem._definite` in the original coordinates, and ell is recomputed.
+:func:`~exo_design.design.lmi.blocks._definite` in the original coordinates, and ell is recomputed.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cache
 from typing import Any
 
 import numpy as np
 
-from .problem import B_DELTA, R_GRID, S_GRID, STRICTNESS, _definite, closed_loop, command_row
+from .blocks import (
+    EvidenceJSON,
+    Margins,
+    deviation_weights,
+    inputs_problem,
+    level,
+    sdp_block,
+    sdp_diagonal,
+    vertex_block,
+)
+from .problem import B_DELTA, R_GRID, S_GRID, closed_loop, command_row
 from .solver import solve_quietly
-from .tight import SLACK, TAU_GRID, multipliers_from_json, multipliers_to_json, scan_alpha
+from .tight import SLACK, TAU_GRID, scan_alpha
 
 __all__ = ["zeta", "ShiftedEvidence", "check_shifted", "solve_shifted", "deviation_extents"]
 
@@ -72,7 +82,7 @@ def zeta(k: Sequence[float], l: Sequence[float], eps: float) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class ShiftedEvidence:
+class ShiftedEvidence(EvidenceJSON):
     """A verified invariant ellipsoid {xi~^T P xi~ <= ell} of the deviation at one eps (per joint)."""
 
     eps: float
@@ -86,28 +96,14 @@ class ShiftedEvidence:
     ell: float
     margin: float
 
-    def to_dict(self) -> dict[str, Any]:
-        """The JSON form."""
-        mult = multipliers_to_json(self.t, self.s, self.tau, self.lam)
-        return {"eps": self.eps, "P": self.P.tolist(), "alpha": self.alpha, "multipliers": mult, "mu": self.mu,
-                "ell": self.ell, "margin": self.margin}  # fmt: skip
-
-    @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> ShiftedEvidence:
-        """The inverse of :meth:`to_dict` (the level and margin are recomputed by :func:`check_shifted`)."""
-        return cls(eps=float(d["eps"]), P=np.asarray(d["P"], dtype=float), alpha=float(d["alpha"]),
-                   **multipliers_from_json(d["multipliers"]), mu=float(d["mu"]), ell=float(d["ell"]),
-                   margin=float(d["margin"]))  # fmt: skip
-
 
 def _multiplier_form(t: np.ndarray, s: np.ndarray, tau: np.ndarray, lam: np.ndarray, kap: np.ndarray, c_x: float,
                      c_e: float, gamma: float) -> np.ndarray:  # fmt: skip
     """sum_j lambda_j D_j (module docstring), 4 x 4."""
-    w = lam * (1.0 + tau)
+    w22, w44, g = deviation_weights(t, s, tau, lam, c_x, c_e, gamma)
     D = np.zeros((4, 4))
-    D[1, 1] = c_x**2 * float(np.sum(w * (1.0 + s) * (1.0 + t)))
-    D[3, 3] = c_e**2 * float(np.sum(w * (1.0 + s) * (1.0 + 1.0 / t)))
-    return D + gamma**2 * float(np.sum(w * (1.0 + 1.0 / s))) * np.outer(kap, kap)
+    D[1, 1], D[3, 3] = w22, w44
+    return D + g * np.outer(kap, kap)
 
 
 def check_shifted(P: Any, alpha: float, t: Sequence[float], s: Sequence[float], tau: Sequence[float],
@@ -131,53 +127,31 @@ def check_shifted(P: Any, alpha: float, t: Sequence[float], s: Sequence[float], 
     """
     P = np.asarray(P, dtype=float)
     t, s, tau, lam = (np.asarray(x, dtype=float) for x in (t, s, tau, lam))
-    bad = (math.inf, -math.inf)
-    if P.shape != (4, 4) or not (t.shape == s.shape == tau.shape == lam.shape) or t.ndim != 1 or t.size == 0:
-        return False, *bad, "expected P 4 x 4 and matching lists of t, s, tau and lambda"
-    nums = (P, t, s, tau, lam, np.array([alpha, mu, eps, c_x, c_e, gamma, v_r, sigma, drift]))
-    if not all(np.isfinite(x).all() for x in nums):
-        return False, *bad, "non-finite numbers"
-    if (t <= 0).any() or (s <= 0).any() or (tau <= 0).any() or (lam < 0).any() or mu < 0 or not (alpha > 0
-                                                                                              and eps > 0):
-        return False, *bad, "expected t, s, tau, alpha, eps > 0 and lambda, mu >= 0"
-    if min(c_x, c_e, gamma, v_r, sigma, drift) < 0:
-        return False, *bad, "expected non-negative premise bounds"
-    if not np.allclose(P, P.T, rtol=0.0, atol=1e-12 * max(1.0, float(np.abs(P).max()))):
-        return False, *bad, "P is not symmetric"
+    problem = inputs_problem(P, {"t": t, "s": s, "tau": tau, "lambda": lam},
+                             {"alpha": alpha, "mu": mu, "eps": eps, "c_x": c_x, "c_e": c_e, "gamma": gamma, "v_r": v_r,
+                              "sigma": sigma, "drift": drift},
+                             positive=("t", "s", "tau", "alpha", "eps"), nonneg=("lambda", "mu"),
+                             premises=("c_x", "c_e", "gamma", "v_r", "sigma", "drift"),
+                             sign_words="expected t, s, tau, alpha, eps > 0 and lambda, mu >= 0")  # fmt: skip
+    if problem:
+        return False, math.inf, -math.inf, problem
     P = 0.5 * (P + P.T)
-    rel, _ = _definite(P, np.abs(P), 1.0)
-    margins = [rel]
-    why = "" if rel > STRICTNESS else f"P is not positive definite (relative margin {rel:.3g})"
+    claim = Margins()
+    claim.positive(P)
     kap = command_row(k, eps)
     D = _multiplier_form(t, s, tau, lam, kap, c_x, c_e, gamma)
-    L = float(lam.sum())
     z = zeta(k, l, eps)
-    Pb, Pz = P @ B_DELTA, P @ z
     aP = np.abs(P)
     for rho in (rho_min, rho_max):
-        A = closed_loop(k, l, rho, eps)
-        M = np.zeros((6, 6))
-        M[:4, :4] = A.T @ P + P @ A + (alpha + drift) * P + D
-        M[:4, 4], M[4, :4] = Pb, Pb
-        M[:4, 5], M[5, :4] = -Pz, -Pz
-        M[4, 4], M[5, 5] = -L, -mu
-        aA = np.abs(A)
-        E = np.zeros((6, 6))
-        E[:4, :4] = aA.T @ aP + aP @ aA + (alpha + drift) * aP + np.abs(D)
-        E[:4, 4] = E[4, :4] = aP @ np.abs(B_DELTA)
-        E[:4, 5] = E[5, :4] = aP @ np.abs(z)
-        E[4, 4], E[5, 5] = L, mu
-        r, _ = _definite(M, E, -1.0)
-        margins.append(r)
-        if r <= STRICTNESS and not why:
-            why = f"the block at rho = {rho:g} is not negative definite (relative margin {r:.3g})"
-    margin = float(min(margins))
-    if why:
-        return False, math.inf, margin, why
-    ell = (v_r**2 * float(np.sum(lam * (1.0 + 1.0 / tau))) + mu * sigma**2) / alpha * (1.0 + 1e-12 * (6 + t.size))
+        claim.negative_at(rho, *vertex_block(P, closed_loop(k, l, rho, eps), alpha + drift, D,
+                                             [P @ B_DELTA, -(P @ z)], [-float(lam.sum()), -mu],
+                                             columns_abs=[aP @ np.abs(B_DELTA), aP @ np.abs(z)]))  # fmt: skip
+    if not claim.ok:
+        return False, math.inf, claim.margin, claim.why
+    ell = level(v_r, lam, tau, alpha, 6, mu=mu, sigma=sigma)
     if not (math.isfinite(ell) and ell > 0):
-        return False, math.inf, margin, "the level is not a positive finite number"
-    return True, ell, margin, ""
+        return False, math.inf, claim.margin, "the level is not a positive finite number"
+    return True, ell, claim.margin, ""
 
 
 @cache
@@ -202,13 +176,10 @@ def _problem(m: int) -> tuple[Any, ...]:
     cons = [wk >= dk @ lam, alpha >= const @ lam + sig2 * mu, Q >> SLACK * np.eye(4),
             cp.bmat([[Q, unit[:, :1]], [unit[:1, :], cp.reshape(beta, (1, 1), order="C")]]) >> 0]  # fmt: skip
     for A in (A_lo, A_hi):
-        top = A.T @ Q + Q @ A + alpha * Q + drift * Q + wk * kk
-        D = cp.bmat([[0, 0, 0, 0], [0, d22 @ lam, 0, 0], [0, 0, 0, 0], [0, 0, 0, d44 @ lam]])
-        z1 = np.zeros((1, 1))
-        N = cp.bmat([[top + D, Q @ b, -(Q @ zt)],
-                     [b.T @ Q, cp.reshape(-cp.sum(lam), (1, 1), order="C"), z1],
-                     [-(zt.T @ Q), z1, cp.reshape(-mu, (1, 1), order="C")]])  # fmt: skip
-        cons.append(0.5 * (N + N.T) << -SLACK * np.eye(6))
+        D = sdp_diagonal([None, d22 @ lam, None, d44 @ lam])
+        cons.append(sdp_block([A.T @ Q, Q @ A, alpha * Q, drift * Q, wk * kk, D],
+                              [(Q @ b, b.T @ Q), (-(Q @ zt), -(zt.T @ Q))], [-cp.sum(lam), -mu])
+                    << -SLACK * np.eye(6))  # fmt: skip
     prob = cp.Problem(cp.Minimize(beta), cons)
     return prob, Q, lam, mu, alpha, A_lo, A_hi, d22, d44, dk, const, sig2, kk, zt, drift
 

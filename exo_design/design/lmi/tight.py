@@ -30,20 +30,21 @@ alpha~ = eps alpha and lambda~_j = eps v^2 lambda_j the conditions read (d11_j, 
 so that the x1 extent of {V <= ell} is at most eps^2 v sqrt(beta). alpha~ multiplies Q: it is a parameter,
 scanned over a geometric grid (the SDP is convex for each); the best verified point is kept. Nothing the
 solver says is trusted: P, alpha and the multipliers are mapped back to the original coordinates and the
-block is checked in float64 by :func:`~exo_design.design.lmi.problem._definite`, and ell is recomputed from them.
+block is checked in float64 by :func:`~exo_design.design.lmi.blocks._definite`, and ell is recomputed from them.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import cache
 from typing import Any
 
 import numpy as np
 
-from .problem import B_DELTA, R_GRID, S_GRID, STRICTNESS, _definite, _s_procedure, closed_loop
+from .blocks import EvidenceJSON, Margins, inputs_problem, level, sdp_block, sdp_diagonal, vertex_block
+from .problem import B_DELTA, R_GRID, S_GRID, _s_procedure, closed_loop
 from .solver import solve_quietly
 
 #: The splits tau_j of (a + v)^2 <= (1 + tau) a^2 + (1 + 1/tau) v^2 (each paired with every t and s of the grids).
@@ -57,20 +58,8 @@ REFINE = 4
 SLACK = 1e-5
 
 
-def multipliers_to_json(t: Sequence[float], s: Sequence[float], tau: Sequence[float],
-                        lam: Sequence[float]) -> list[dict[str, float]]:  # fmt: skip
-    """The multipliers of a grid (t_j, s_j, tau_j) with their lambda_j, as the evidence's JSON lists them."""
-    return [{"t": a, "s": b, "tau": c, "lambda": d} for a, b, c, d in zip(t, s, tau, lam, strict=True)]
-
-
-def multipliers_from_json(mult: Sequence[Mapping[str, Any]]) -> dict[str, tuple[float, ...]]:
-    """The inverse of :func:`multipliers_to_json`: ``{"t", "s", "tau", "lam"}`` as tuples of float."""
-    return {"t": tuple(float(m["t"]) for m in mult), "s": tuple(float(m["s"]) for m in mult),
-            "tau": tuple(float(m["tau"]) for m in mult), "lam": tuple(float(m["lambda"]) for m in mult)}
-
-
 @dataclass(frozen=True)
-class TightEvidence:
+class TightEvidence(EvidenceJSON):
     """A verified invariant ellipsoid {xi^T P xi <= ell} at one eps (original coordinates, per joint).
 
     Attributes
@@ -103,19 +92,6 @@ class TightEvidence:
         Pinv = np.linalg.inv(self.P)
         return tuple(math.sqrt(self.ell * max(float(Pinv[i, i]), 0.0)) for i in range(4))  # type: ignore[return-value]
 
-    def to_dict(self) -> dict[str, Any]:
-        """The JSON form."""
-        mult = multipliers_to_json(self.t, self.s, self.tau, self.lam)
-        return {"eps": self.eps, "P": self.P.tolist(), "alpha": self.alpha, "multipliers": mult, "ell": self.ell,
-                "margin": self.margin}  # fmt: skip
-
-    @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> TightEvidence:
-        """The inverse of :meth:`to_dict` (the level and margin are recomputed by :func:`check_tight`)."""
-        return cls(eps=float(d["eps"]), P=np.asarray(d["P"], dtype=float), alpha=float(d["alpha"]),
-                   **multipliers_from_json(d["multipliers"]), ell=float(d["ell"]),
-                   margin=float(d["margin"]))  # fmt: skip
-
 
 def check_tight(P: Any, alpha: float, t: Sequence[float], s: Sequence[float], tau: Sequence[float],
                 lam: Sequence[float], *, k: Sequence[float], l: Sequence[float], c: float, gamma: float, v: float,
@@ -134,41 +110,26 @@ def check_tight(P: Any, alpha: float, t: Sequence[float], s: Sequence[float], ta
     """
     P = np.asarray(P, dtype=float)
     t, s, tau, lam = (np.asarray(x, dtype=float) for x in (t, s, tau, lam))
-    bad = (math.inf, -math.inf)
-    if P.shape != (4, 4) or not (t.shape == s.shape == tau.shape == lam.shape) or t.ndim != 1 or t.size == 0:
-        return False, *bad, "expected P 4 x 4 and matching lists of t, s, tau and lambda"
-    nums = (P, t, s, tau, lam, np.array([alpha, eps, v, c, gamma]))
-    if not all(np.isfinite(x).all() for x in nums):
-        return False, *bad, "non-finite numbers"
-    if (t <= 0).any() or (s <= 0).any() or (tau <= 0).any() or (lam < 0).any() or not (alpha > 0 and eps > 0):
-        return False, *bad, "expected t, s, tau, alpha, eps > 0 and lambda >= 0"
-    if not np.allclose(P, P.T, rtol=0.0, atol=1e-12 * max(1.0, float(np.abs(P).max()))):
-        return False, *bad, "P is not symmetric"
+    problem = inputs_problem(P, {"t": t, "s": s, "tau": tau, "lambda": lam},
+                             {"alpha": alpha, "eps": eps, "v": v, "c": c, "gamma": gamma},
+                             positive=("t", "s", "tau", "alpha", "eps"), nonneg=("lambda",),
+                             sign_words="expected t, s, tau, alpha, eps > 0 and lambda >= 0")  # fmt: skip
+    if problem:
+        return False, math.inf, -math.inf, problem
     P = 0.5 * (P + P.T)
-    rel, _ = _definite(P, np.abs(P), 1.0)
-    margins = [rel]
-    why = "" if rel > STRICTNESS else f"P is not positive definite (relative margin {rel:.3g})"
-    w = lam * (1.0 + tau)
-    D = _s_procedure(t, w, s if gamma > 0 else None, k, c, gamma, eps)
-    L = float(lam.sum())
+    claim = Margins()
+    claim.positive(P)
+    D = _s_procedure(t, lam * (1.0 + tau), s if gamma > 0 else None, k, c, gamma, eps)
+    Pb = P @ B_DELTA
     for rho in (rho_min, rho_max):
-        A = closed_loop(k, l, rho, eps)
-        Pb = P @ B_DELTA
-        M = np.block([[A.T @ P + P @ A + alpha * P + D, Pb[:, None]], [Pb[None, :], -np.array([[L]])]])
-        aA, aP = np.abs(A), np.abs(P)
-        aPb = aP @ np.abs(B_DELTA)
-        E = np.block([[aA.T @ aP + aP @ aA + alpha * aP + np.abs(D), aPb[:, None]], [aPb[None, :], np.array([[L]])]])
-        r, _ = _definite(M, E, -1.0)
-        margins.append(r)
-        if r <= STRICTNESS and not why:
-            why = f"the block at rho = {rho:g} is not negative definite (relative margin {r:.3g})"
-    margin = float(min(margins))
-    if why:
-        return False, math.inf, margin, why
-    ell = v**2 * float(np.sum(lam * (1.0 + 1.0 / tau))) / alpha * (1.0 + 1e-12 * (4 + t.size))
+        claim.negative_at(rho, *vertex_block(P, closed_loop(k, l, rho, eps), alpha, D, [Pb], [-float(lam.sum())],
+                                             columns_abs=[np.abs(P) @ np.abs(B_DELTA)]))  # fmt: skip
+    if not claim.ok:
+        return False, math.inf, claim.margin, claim.why
+    ell = level(v, lam, tau, alpha, 4)
     if not (math.isfinite(ell) and ell > 0):
-        return False, math.inf, margin, "the level is not a positive finite number"
-    return True, ell, margin, ""
+        return False, math.inf, claim.margin, "the level is not a positive finite number"
+    return True, ell, claim.margin, ""
 
 
 @cache
@@ -195,10 +156,9 @@ def _problem(m: int, capped: tuple[bool, bool, bool]) -> tuple[Any, ...]:
         if capped[j]:  # an absent cap is no constraint (a huge number would spoil the conditioning)
             cons.append(cp.bmat([[Q, col], [col.T, cp.reshape(caps[j], (1, 1), order="C")]]) >> 0)
     for A in (A_lo, A_hi):
-        top = A.T @ Q + Q @ A + alpha * Q + wk * kk
-        D = cp.bmat([[d11 @ lam, 0, 0, 0], [0, d22 @ lam, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0]])
-        N = cp.bmat([[top + D, Q @ b], [b.T @ Q, cp.reshape(-cp.sum(lam), (1, 1), order="C")]])
-        cons.append(0.5 * (N + N.T) << -SLACK * np.eye(5))
+        D = sdp_diagonal([d11 @ lam, d22 @ lam, None, None])
+        cons.append(sdp_block([A.T @ Q, Q @ A, alpha * Q, wk * kk, D], [(Q @ b, b.T @ Q)], [-cp.sum(lam)])
+                    << -SLACK * np.eye(5))  # fmt: skip
     prob = cp.Problem(cp.Minimize(beta), cons)
     return prob, Q, lam, beta, alpha, A_lo, A_hi, d11, d22, dk, const, kk, kt, caps
 
