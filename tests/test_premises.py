@@ -208,6 +208,7 @@ def test_a_larger_region_or_plant_set_gives_larger_constants(clinical):
     import dataclasses
 
     region, pset, _ = clinical
+    pset = dataclasses.replace(pset, feasibility_wearers=None)  # c, v and gamma only: not the population's need
     nodes = GRID_NODES // 4
     d = derived_cached(region, pset, nodes=nodes)
     wider = dataclasses.replace(region, x2_max=2 * region.x2_max, qdd_max=2 * region.qdd_max)
