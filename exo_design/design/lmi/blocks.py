@@ -9,7 +9,7 @@ Each route proves its claim by a few symmetric matrices of fixed sign: P > 0 and
 bordered by the columns of its inputs (delta through P b, the equilibrium's drift through P zeta, the clipped
 command's direction) and their corner C. What differs between the routes is only D, the columns and the corner;
 what is the same is here: the inputs' checks (shapes, finite numbers, signs, symmetry), the assembly of a block
-and of the magnitudes of its terms (the rounding allowance of :func:`~.problem._definite`), the decision of each
+and of the magnitudes of its terms (the rounding allowance of :func:`_definite`), the decision of each
 sign with its relative margin, the first failure's reason, and the level of an S-procedure's set; and, for the
 solver, the same block in cvxpy (:func:`sdp_block`), its S-procedure's diagonal (:func:`sdp_diagonal`), so that a
 route states only its own terms.
@@ -63,7 +63,6 @@ def _definite(M: np.ndarray, E: np.ndarray, sign: float) -> tuple[float, float]:
     return rel, max(scaled, raw, 0.0)
 
 
-
 class Margins:
     """The relative margins of a claim's sign checks and the first one that failed (:func:`_definite`)."""
 
@@ -95,6 +94,7 @@ class Margins:
 
     @property
     def ok(self) -> bool:
+        """Whether every check passed."""
         return not self.why
 
 
