@@ -171,16 +171,13 @@ def rng():
 
 @pytest.fixture
 def verify_json(tmp_path):
-    """``exo-design verify`` on a certificate given as a JSON document (written to a file of the test's own)."""
-    import json
-    import subprocess
-    import sys
+    """``exo-design verify`` on a certificate given as a JSON document (written to a file of the test's own), in
+    this process (:func:`cli_here`)."""
 
     def run(doc):
         path = tmp_path / "verify.json"
         path.write_text(json.dumps(doc))
-        return subprocess.run([sys.executable, "-m", "exo_design.cli", "verify", str(path)], capture_output=True,
-                              text=True)  # fmt: skip
+        return cli_here("verify", str(path))
 
     return run
 

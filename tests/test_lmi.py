@@ -6,6 +6,7 @@ import itertools
 
 import numpy as np
 import pytest
+from conftest import cli_here
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
@@ -167,12 +168,9 @@ def test_the_certificate_carries_the_lmi_and_verify_rechecks_its_evidence(tmp_pa
     switching sequence down to Lemma 1's eps*, switches_to_certified for both proofs; `verify`
     re-checks the evidence by eigenvalues (no solver) and refuses a tampered P."""
     import json
-    import subprocess
-    import sys
 
     out = tmp_path / "c.json"
-    r = subprocess.run([sys.executable, "-m", "exo_design.cli", "certify", "paper", "--json", str(out)],
-                       capture_output=True, text=True)  # fmt: skip
+    r = cli_here("certify", "paper", "--json", str(out))
     assert r.returncode == 0, r.stderr
     data = json.loads(out.read_text())
     lmi, lin = data["lmi"], data["linear_check"]["eps_max_stable"]

@@ -2,11 +2,10 @@
 
 import json
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
+from conftest import cli_here
 from scipy.linalg import expm
 
 from exo_design.design.lmi import closed_loop, command_row, solve_lmi
@@ -98,8 +97,7 @@ def test_verify_rechecks_the_tight_evidence_of_a_certificate(tmp_path, verify_js
     """`exo-design verify` re-checks the guarantee's tight ellipsoids without a solver: intact it passes, a tampered
     P or level does not."""
     out = tmp_path / "paper.json"
-    r = subprocess.run([sys.executable, "-m", "exo_design.cli", "certify", "paper", "--json", str(out)],
-                       capture_output=True, text=True)  # fmt: skip
+    r = cli_here("certify", "paper", "--json", str(out))
     assert r.returncode == 0, r.stderr
     doc = json.loads(out.read_text())
     entries = doc["guarantee"]["entries"]
