@@ -8,12 +8,9 @@ import sys
 
 import pytest
 from conftest import SHIPPED_CONSTANTS
+from conftest import cli as _run
 
 from exo_design.cli import main
-
-
-def _run(*args):
-    return subprocess.run([sys.executable, "-m", "exo_design.cli", *args], capture_output=True, text=True)
 
 
 def test_forms_lists_every_form_build_model_knows(capsys):
@@ -126,8 +123,6 @@ def test_version():
 def test_progress_in_a_log_file_is_a_start_line_and_an_end_line(tmp_path):
     """When standard error is not a terminal, no redrawn bar fills the log: `exo-design simulate paper --out X.nc
     2> log` leaves at most 3 lines, counting a carriage return as a line end (issue 25)."""
-    import subprocess
-    import sys
 
     log = tmp_path / "log"
     with open(log, "w") as err:

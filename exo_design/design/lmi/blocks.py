@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["STRICTNESS", "ROUNDING", "Margins", "inputs_problem", "vertex_block", "deviation_weights", "level",
+__all__ = ["STRICTNESS", "ROUNDING", "Margins", "inputs_problem", "vertex_block", "deviation_form", "level",
            "sdp_block", "sdp_diagonal", "EvidenceJSON"]
 
 #: A block is "negative definite" only when its largest eigenvalue is below -STRICTNESS times its
@@ -99,22 +99,24 @@ class Margins:
 
 
 def inputs_problem(P: np.ndarray, lists: Mapping[str, np.ndarray], numbers: Mapping[str, float], *,
-                   shapes: str = "", positive: Sequence[str] = (), nonneg: Sequence[str] = (),
-                   premises: Sequence[str] = (), sign_words: str = "") -> str | None:  # fmt: skip
+                   vectors: Mapping[str, np.ndarray] | None = None, positive: Sequence[str] = (),
+                   nonneg: Sequence[str] = (), premises: Sequence[str] = (),
+                   sign_words: str = "") -> str | None:  # fmt: skip
     """What is wrong with a claim's inputs before any eigenvalue, or None.
 
     ``P`` must be 4 x 4 and symmetric (to 1e-12 of its largest entry), every list (the multipliers' grids and
     lambda) one-dimensional, non-empty and of one length, every number finite; the named ``positive`` entries
-    (lists or numbers) > 0, the ``nonneg`` ones >= 0, the ``premises`` >= 0. ``shapes`` and ``sign_words`` are the
-    messages' words for a route's own inputs (their checks are the route's).
+    (lists or numbers) > 0, the ``nonneg`` ones >= 0, the ``premises`` >= 0; each of a route's own ``vectors`` 4
+    finite numbers. ``sign_words`` is the message for a sign out of place.
     """
-    arrays = list(lists.values())
+    arrays, vecs = list(lists.values()), dict(vectors or {})
     first = arrays[0]
-    if P.shape != (4, 4) or not all(a.shape == first.shape for a in arrays) or first.ndim != 1 or first.size == 0:
+    if (P.shape != (4, 4) or any(v.shape != (4,) for v in vecs.values())
+            or not all(a.shape == first.shape for a in arrays) or first.ndim != 1 or first.size == 0):  # fmt: skip
         keys = list(lists)
         names = f"{', '.join(keys[:-1])} and {keys[-1]}" if len(keys) > 1 else keys[0]
-        return f"expected P 4 x 4{shapes} and matching lists of {names}"
-    if not (np.isfinite(P).all() and all(np.isfinite(a).all() for a in arrays)
+        return f"expected P 4 x 4{''.join(f', {k} of 4' for k in vecs)} and matching lists of {names}"
+    if not (np.isfinite(P).all() and all(np.isfinite(a).all() for a in [*arrays, *vecs.values()])
             and all(math.isfinite(x) for x in numbers.values())):  # fmt: skip
         return "non-finite numbers"
     values = {**lists, **numbers}
@@ -152,13 +154,18 @@ def vertex_block(P: np.ndarray, A: np.ndarray, rate: float, D: np.ndarray, colum
     return M, E
 
 
-def deviation_weights(t: np.ndarray, s: np.ndarray, tau: np.ndarray, lam: np.ndarray, c_x: float, c_e: float,
-                      gamma: float) -> tuple[float, float, float]:  # fmt: skip
-    """The weights of e_2 e_2^T, e_4 e_4^T and kappa kappa^T in sum_j lambda_j D_j of the deviation's premise
-    ||d1|| <= c_x ||x2|| + c_e ||e2|| + gamma ||u~|| + v_r (:mod:`.shifted`, :mod:`.saturated`)."""
+def deviation_form(t: np.ndarray, s: np.ndarray, tau: np.ndarray, lam: np.ndarray, kap: np.ndarray, c_x: float,
+                   c_e: float, gamma: float) -> tuple[np.ndarray, tuple[float, float, float]]:  # fmt: skip
+    """sum_j lambda_j D_j of the deviation's premise ||d1|| <= c_x ||x2|| + c_e ||e2|| + gamma ||u~|| + v_r
+    (:mod:`.shifted`, :mod:`.saturated`), 4 x 4, and its weights (of e_2 e_2^T, e_4 e_4^T and kappa kappa^T)."""
     w = lam * (1.0 + tau)
-    return (c_x**2 * float(np.sum(w * (1.0 + s) * (1.0 + t))), c_e**2 * float(np.sum(w * (1.0 + s) * (1.0 + 1.0 / t))),
-            gamma**2 * float(np.sum(w * (1.0 + 1.0 / s))))  # fmt: skip
+    w22 = c_x**2 * float(np.sum(w * (1.0 + s) * (1.0 + t)))
+    w44 = c_e**2 * float(np.sum(w * (1.0 + s) * (1.0 + 1.0 / t)))
+    g = gamma**2 * float(np.sum(w * (1.0 + 1.0 / s)))
+    D = g * np.outer(kap, kap)
+    D[1, 1] += w22
+    D[3, 3] += w44
+    return D, (w22, w44, g)
 
 
 def level(v: float, lam: np.ndarray, tau: np.ndarray, alpha: float, terms: int, *, mu: float = 0.0,

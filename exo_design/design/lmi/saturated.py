@@ -65,7 +65,7 @@ from typing import Any
 
 import numpy as np
 
-from .blocks import EvidenceJSON, Margins, deviation_weights, inputs_problem, sdp_block, sdp_diagonal, vertex_block
+from .blocks import EvidenceJSON, Margins, deviation_form, inputs_problem, sdp_block, sdp_diagonal, vertex_block
 from .blocks import level as ultimate_level
 from .problem import B_DELTA, R_GRID, S_GRID, closed_loop, command_row
 from .solver import solve_quietly
@@ -143,12 +143,9 @@ def check_saturated(P: Any, alpha: float, T: float, g: Any, t: Sequence[float], 
     problem = inputs_problem(P, {"t": t, "s": s, "tau": tau, "lambda": lam},
                              {"alpha": alpha, "T": T, "mu": mu, "level": level, "eps": eps, "c_x": c_x, "c_e": c_e,
                               "gamma": gamma, "v_r": v_r, "sigma": sigma, "u_level": u_level},
-                             shapes=", g of 4", positive=("t", "s", "tau", "alpha", "eps", "T", "level"),
+                             vectors={"g": g}, positive=("t", "s", "tau", "alpha", "eps", "T", "level"),
                              nonneg=("lambda", "mu"), premises=("c_x", "c_e", "gamma", "v_r", "sigma"),
                              sign_words="expected t, s, tau, alpha, T, level, eps > 0 and lambda, mu >= 0")  # fmt: skip
-    if problem is None and (g.shape != (4,) or not np.isfinite(g).all()):
-        problem = "expected P 4 x 4, g of 4 and matching lists of t, s, tau and lambda" if g.shape != (4,) else \
-            "non-finite numbers"
     if problem is None and not u_level > 0:
         problem = "the saturation level does not exceed the equilibrium's command (U' <= 0)"
     if problem:
@@ -157,10 +154,7 @@ def check_saturated(P: Any, alpha: float, T: float, g: Any, t: Sequence[float], 
     claim = Margins()
     claim.positive(P)
     kap = command_row(k, eps)
-    w22, w44, G = deviation_weights(t, s, tau, lam, c_x, c_e, gamma)
-    D = G * np.outer(kap, kap)
-    D[1, 1] += w22
-    D[3, 3] += w44
+    D, (w22, w44, G) = deviation_form(t, s, tau, lam, kap, c_x, c_e, gamma)
     L = float(lam.sum())
     z = zeta(k, l, eps)
     aP = np.abs(P)

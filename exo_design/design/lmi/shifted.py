@@ -54,7 +54,7 @@ import numpy as np
 from .blocks import (
     EvidenceJSON,
     Margins,
-    deviation_weights,
+    deviation_form,
     inputs_problem,
     level,
     sdp_block,
@@ -97,15 +97,6 @@ class ShiftedEvidence(EvidenceJSON):
     margin: float
 
 
-def _multiplier_form(t: np.ndarray, s: np.ndarray, tau: np.ndarray, lam: np.ndarray, kap: np.ndarray, c_x: float,
-                     c_e: float, gamma: float) -> np.ndarray:  # fmt: skip
-    """sum_j lambda_j D_j (module docstring), 4 x 4."""
-    w22, w44, g = deviation_weights(t, s, tau, lam, c_x, c_e, gamma)
-    D = np.zeros((4, 4))
-    D[1, 1], D[3, 3] = w22, w44
-    return D + g * np.outer(kap, kap)
-
-
 def check_shifted(P: Any, alpha: float, t: Sequence[float], s: Sequence[float], tau: Sequence[float],
                   lam: Sequence[float], mu: float, *, k: Sequence[float], l: Sequence[float], c_x: float, c_e: float,
                   gamma: float, v_r: float, sigma: float, rho_min: float, rho_max: float, eps: float,
@@ -139,7 +130,7 @@ def check_shifted(P: Any, alpha: float, t: Sequence[float], s: Sequence[float], 
     claim = Margins()
     claim.positive(P)
     kap = command_row(k, eps)
-    D = _multiplier_form(t, s, tau, lam, kap, c_x, c_e, gamma)
+    D, _ = deviation_form(t, s, tau, lam, kap, c_x, c_e, gamma)
     z = zeta(k, l, eps)
     aP = np.abs(P)
     for rho in (rho_min, rho_max):
