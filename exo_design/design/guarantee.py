@@ -38,6 +38,7 @@ import numpy as np
 from .lmi import LmiEvidence, command_row, solve_lmi
 from .lmi.bounds import ultimate_set, worst_case_response
 from .lmi.tight import TightEvidence, solve_tight, verify_tight
+from .peak import peak_route
 from .routes import chain_start, saturated_route, shifted_route
 
 __all__ = ["supervisor_path", "guarantee_section", "torque_envelope", "torque_floor"]
@@ -86,7 +87,7 @@ def guarantee_section(*, k: Sequence[float], l: Sequence[float], c: float, v: fl
                       given: Mapping[str, Any] | None = None, saturated_estimates: bool = False,
                       torque_terms: Mapping[str, float] | None = None,
                       shift: Mapping[str, float] | Callable[[], Mapping[str, float]] | None = None,
-                      rho_steps: int = 1) -> dict[str, Any]:  # fmt: skip
+                      rho_steps: int = 1, step_after: float = 0.0) -> dict[str, Any]:  # fmt: skip
     """The certificate's ``guarantee`` section (module docstring).
 
     LMI evidence missing on the path is solved here, unless ``given`` (the section as read from a
@@ -95,7 +96,9 @@ def guarantee_section(*, k: Sequence[float], l: Sequence[float], c: float, v: fl
     :func:`~exo_design.design.premises.shifted.shift_bounds`, or a function that gives them, called only when the
     route can be used) adds the moving equilibrium's route (:func:`~exo_design.design.routes.shifted_route`), for
     a rho(t) that steps at most ``rho_steps`` times, and, when the linear routes' sets reach the design's command
-    levels ``u_levels``, the clipped loop's (:func:`~exo_design.design.routes.saturated_route`) in their place.
+    levels ``u_levels``, the clipped loop's (:func:`~exo_design.design.routes.saturated_route`) in their place; and
+    for a law that does not switch, the peak route in time (:func:`~exo_design.design.peak.peak_route`, rho's step
+    at or after ``step_after`` s), whose bounds hold for the same loop: every extent is the smallest of the routes'.
     """
     from .lmi import check_evidence
 
@@ -158,7 +161,7 @@ def guarantee_section(*, k: Sequence[float], l: Sequence[float], c: float, v: fl
         entry["ratio"] = best / worst if worst > 0 else None
         entries.append(entry)
     out: dict[str, Any] = {"path": list(path), "path_basis": path_basis, "premises": kind, "v": v, "gamma": gamma}
-    shifted = None
+    shifted = peak = None
     memo: list[Mapping[str, float]] = []
 
     def shift_values() -> Mapping[str, float]:
@@ -177,6 +180,15 @@ def guarantee_section(*, k: Sequence[float], l: Sequence[float], c: float, v: fl
                 en["x1_bound_shifted"] = sh["x1"]
                 en["x1_bound"] = min(en["x1_bound"], sh["x1"])  # the state lies in every route's set
                 en["ratio"] = en["x1_bound"] / en["worst_simulated"] if en["worst_simulated"] > 0 else None
+        peak = peak_route(k=k, l=l, path=[en["eps"] for en in entries], shift=shift_values(), rho_min=rho_min,
+                          rho_max=rho_max, rho_steps=rho_steps, step_after=step_after, region=region,
+                          terms=torque_terms)  # fmt: skip
+        out["peak"] = peak["section"]
+        if peak["x1"] is not None:
+            (en,) = entries  # the route covers a path of one eps
+            en["x1_bound_peak"] = peak["x1"]
+            en["x1_bound"] = min(en["x1_bound"], peak["x1"])
+            en["ratio"] = en["x1_bound"] / en["worst_simulated"] if en["worst_simulated"] > 0 else None
     if floor is not None:
         out["torque_floor"] = floor
     if missing or not entries:
@@ -193,6 +205,8 @@ def guarantee_section(*, k: Sequence[float], l: Sequence[float], c: float, v: fl
     reasons = [f"||x1|| ends below {x1_bound:.4g} rad whichever eps of the path the law settles at ({path_basis})"]
     if shifted is not None:
         reasons.extend(shifted["reasons"])
+    if peak is not None and peak["envelope"] is not None:
+        reasons.extend(peak["reasons"])
     ratios = [en["ratio"] for en in entries if en["ratio"] is not None]
     if ratios:
         reasons.append(f"the bound is {max(ratios):.3g} times the simulated worst case of the linear loop under "
@@ -222,6 +236,10 @@ def guarantee_section(*, k: Sequence[float], l: Sequence[float], c: float, v: fl
         out["envelope_shifted"] = dict(se)
         env = {"x1": min(env["x1"], se["x1"]), "x2": min(env["x2"], se["x2"]), "e2": min(env["e2"], se["e2"]),
                "u": min(env["u"], se["u"])}  # fmt: skip
+    if peak is not None and peak["envelope"] is not None:
+        pe = peak["envelope"]
+        out["envelope_peak"] = {key: pe[key] for key in ("x1", "x2", "e2", "u")}
+        env = {key: min(env[key], pe[key]) for key in ("x1", "x2", "e2", "u")}
     sat = None
     if (u_levels is not None and env["u"] > min(u_levels) and shift is not None and not saturated_estimates
             and len(u_levels) == len(region.q_min)):  # fmt: skip
@@ -247,6 +265,8 @@ def guarantee_section(*, k: Sequence[float], l: Sequence[float], c: float, v: fl
             out["ratio"] = max(ratios) if ratios else None
             # the linear routes' claims (their bound and the moving equilibrium's) are for the unclipped loop
             linear_claims = set(shifted["reasons"]) if shifted is not None else set()
+            if peak is not None and peak["envelope"] is not None:
+                linear_claims |= set(peak["reasons"])
             reasons[:] = [r for r in reasons if not r.startswith("the bound is ") and r not in linear_claims]
             if ratios:
                 reasons.insert(1, f"the bound is {max(ratios):.3g} times the simulated worst case of the linear loop "
@@ -275,9 +295,11 @@ def guarantee_section(*, k: Sequence[float], l: Sequence[float], c: float, v: fl
         if sat is not None and sat["torque"] is not None:
             out["torque_envelope_norm"] = tau
             tau = [min(a, b) for a, b in zip(tau, sat["torque"], strict=True)]
-        elif shifted is not None and shifted["torque"] is not None:
-            out["torque_envelope_norm"] = tau
-            tau = [min(a, b) for a, b in zip(tau, shifted["torque"], strict=True)]
+        else:
+            for route in (shifted, peak):
+                if route is not None and route["torque"] is not None:
+                    out["torque_envelope_norm"] = out.get("torque_envelope_norm", tau)
+                    tau = [min(a, b) for a, b in zip(tau, route["torque"], strict=True)]
         ok["torque"] = all(t <= lim for t, lim in zip(tau, region.torque_max, strict=True))
         out["torque_envelope"] = tau
         reasons.extend(floor_reasons)

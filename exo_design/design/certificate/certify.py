@@ -342,7 +342,8 @@ def _guarantee(des: Design, g: Any, section: Mapping[str, Any], c: float, v: flo
                              path_basis=basis, evidence=evidence, u_levels=levels, given=given,
                              saturated_estimates=bool(des.saturation is not None and des.saturation[1]),
                              torque_terms=terms, shift=shift,
-                             rho_steps=des.plant_set.rho_steps if des.plant_set is not None else 1)  # fmt: skip
+                             rho_steps=des.plant_set.rho_steps if des.plant_set is not None else 1,
+                             step_after=des.plant_set.step_after if des.plant_set is not None else 0.0)  # fmt: skip
 
 
 def trajectory_certificate(design: Design) -> Certificate:

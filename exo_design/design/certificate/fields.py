@@ -12,9 +12,9 @@ from typing import Any
 from ...config import describe
 from ...errors import ConfigError
 
-SCHEMA = "exo_design.certificate/8"  # 2: provenance, verdicts confirmed; 3: LMI; 4: sampled check; 5: premises;
+SCHEMA = "exo_design.certificate/9"  # 2: provenance, verdicts confirmed; 3: LMI; 4: sampled check; 5: premises;
 #                                     6: feasibility, the safe set; 7: the moving equilibrium's route; 8: the clipped
-#                                     loop's route
+#                                     loop's route; 9: the peak route
 _PROOF_NAMES = {"lmi": "LMI", "lemma1": "Lemma 1"}
 VERIFY_RTOL = 1e-9  # relative tolerance of verify on every number (machine-to-machine rounding)
 LYAPUNOV_RTOL = 1e-10  # |A^T P + P A + I| relative to 1 + 2 ||A|| ||P||: beyond it P is not trusted
@@ -133,6 +133,10 @@ FIELDS: dict[str, dict[str, tuple[str, str]]] = {
         "shifted?": ("object", "the moving equilibrium's route: S, hop, sigma, rho_steps, entries (per eps: the "
                                "deviation's ellipsoid, x1, level_reached), envelope, torque (N m per joint), reasons"),
         "envelope_shifted?": ("object", "the moving equilibrium's envelope"),
+        "peak?": ("object", "the peak route in time (exo_design.design.peak): eps, cells, step_after, psi (the "
+                            "transients' command share), over, x1_ultimate, envelope, p_before, p_after, torque (N m "
+                            "per joint), reasons (one, when not used)"),
+        "envelope_peak?": ("object", "the peak route's envelope"),
         "saturated?": ("object", "the clipped loop's route (the generalised sector condition): u_levels, S_joint, "
                                  "u_level (U'), entries (per eps: the region's evidence, its set and ultimate "
                                  "extents, level_reached), envelope, x1, torque (N m per joint), reasons"),

@@ -205,6 +205,7 @@ def _key(region: Region, pset: PlantSet, nodes: int) -> str:
     from .section import plant_set_dict
 
     ps = plant_set_dict(pset)  # no population in the feasibility check: the key of the premises before it existed
+    ps.pop("step_after", None)  # the fault's time enters no derivation
     if not ps["interaction"]:
         del ps["interaction"]  # no wearer's torques: the key of the premises derived before they existed
     rg = asdict(region)

@@ -35,11 +35,12 @@ REGION_LIMITS: dict[str, tuple[float, float]] = {
     "qd_joint_max": (0.0, 1e3),  # rad/s per joint, |qd_d,i|
     "qdd_joint_max": (0.0, 1e4),  # rad/s^2 per joint, |qdd_d,i|
     "rho_steps": (0, 1000),  # how many times rho(t) may step
+    "step_after": (0.0, 1e6),  # s: rho's step comes at or after this time (the peak route's fault model)
 }
 _KEYS = {"kind", "conditions", "plant", "controller", "q_min", "q_max", "qd_max", "qdd_max", "x1_max", "x2_max",
          "e2_max", "tolerance", "friction", "initial_x1", "initial_x2", "initial_e2", "torque_max",
          "qd_joint_max", "qdd_joint_max", "qddd_max", "rho_steps", "interaction", "range_of_motion",
-         "feasibility_wearers"}  # fmt: skip
+         "feasibility_wearers", "step_after"}  # fmt: skip
 #: The model forms the premises may be derived for (the explicit five-joint forms).
 PLANT_FORMS = ("full", "paper")
 
@@ -86,6 +87,9 @@ class PlantSet:
     #: The wearers the feasibility check's holding torque covers (a :class:`~exo_design.patient.population.Population`;
     #: :mod:`.wearers`): a statement about the drives. The delta premises (c, v, gamma) hold the arm's constants only.
     feasibility_wearers: Any = None
+    #: s: the earliest time of rho's step (the fault model; the start's transient has decayed by then in the peak
+    #: route, :mod:`exo_design.design.peak`). 0: any time.
+    step_after: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -194,7 +198,8 @@ def parse_premises(doc: Mapping[str, Any] | None, *, source: str, n: int, rho: t
         wearers = parse_population(table["feasibility_wearers"], file=source, where="premises.feasibility_wearers")
     pset = PlantSet(plant=plant, controller=controller, tolerance=num("tolerance", 1.0), rho_min=rho[0],
                     rho_max=rho[1], friction=num("friction", 0.0), rho_steps=_count(table, "rho_steps", source, 1),
-                    interaction=num("interaction", 0.0), feasibility_wearers=wearers)
+                    interaction=num("interaction", 0.0), feasibility_wearers=wearers,
+                    step_after=num("step_after", 0.0))
     return kind, region, pset
 
 

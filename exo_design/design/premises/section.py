@@ -50,6 +50,8 @@ def plant_set_dict(pset: PlantSet) -> dict[str, Any]:
     """The plant set as the certificate records it (a population in the feasibility check as its table; absent
     without one, as before it existed)."""
     out = asdict(pset)
+    if not pset.step_after:
+        del out["step_after"]  # any time: the plant set as recorded before the field existed
     if pset.feasibility_wearers is None:
         del out["feasibility_wearers"]
     else:

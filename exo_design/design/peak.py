@@ -1,0 +1,423 @@
+"""The peak route: the loop about its moving equilibrium bounded in time, by the L1 norms of its impulse responses.
+
+The invariant ellipsoids of :mod:`exo_design.design.lmi.shifted` bound a bounded input's effect by a set that holds
+every direction at once, which overstates the command's peak several times. For a loop frozen at one rho, the
+exact peak gain of a bounded input is the L1 norm of the impulse response; this route uses it, per joint of the
+joint-space norms (every kernel below is scalar: the five joints are I_5 kron one joint's loop).
+
+The loop. With xi~ = xi - zeta kron s(t) (:mod:`exo_design.design.lmi.shifted`), A = A_cl(rho, eps) and
+b, zeta, kappa of that module,
+
+    xi~' = (A kron I) xi~ + (b kron I) d1 - (zeta kron I) s',   ||d1|| <= c_x ||x2|| + c_e ||e2|| + g_rho ||u~|| + v_r,
+
+where the gain's share g_rho = gamma rho / rho_max is the frozen rho's (gamma = rho_max sup ||Gamma - I||).
+
+The transients in closed form. From rest the command starts at u = 0, a deviation u~ = s(0) from the equilibrium's;
+a step of rho from rho_a to rho_b moves the equilibrium by D_s = s_a - s_b = (1/rho_a - 1/rho_b) Mh^-1 tau_ff0.
+Each is a homogeneous response h = eta(t) kron w(t), eta(t) = e^{A t} zeta, with w = -s_a(t) from the start and
+w = D_s(t) from the step (the step's time t_0 >= the plant set's ``step_after``); psi(t) = -kappa . eta(t) is its
+command's share (psi(0) = 1). The computed torque is then a combination of equilibrium torques whose weights sum
+to one:
+
+    before the step:  tau = (1 - psi) tau_ff0 / rho_a + psi tau_ff0^ - Mh u~_p + (Hh(qd_hat) - Hh(qd_d)),
+    after it:         tau = ((1 - psi) / rho_b + psi / rho_a) tau_ff0 - Mh u~_p + (...),
+
+(Mh s_a = tau_ff0 / rho_a - tau_ff0^ exactly at every t), so that joint i carries its own holding torque, never
+another joint's, and the step is charged by the weights' range, not as a deviation on top of the holding torque:
+|tau_i| <= max over psi in [psi_lo, psi_hi] of |1 - psi| holding_i / rho_min + |psi| ff_i before the step, and
+holding_i (1 / rho_min + over (1 / rho_min - 1 / rho_max)) after it, over = max(0, psi_hi - 1, -psi_lo).
+
+The rest, p = xi~ - h, is driven by four bounded inputs: d1's share that p's own state does not account for (at
+most r(t) ||w||, r = c_x |eta_2| + c_e |eta_4| + g_rho |kappa . eta|: a pulse), d1's share that it does, the
+equilibrium's rate s' through zeta and, from h's moving w, through eta (||w'|| <= sigma from the start, 2 sigma from
+the step: int_0^t c e^{A (t - s)} eta(s) ds = t c . eta(t)). For an output c of p (the command u~_p = kappa . p,
+x1, x2, e1, e2, x2 - e2), sup_t |c . p| <= a_c + L1(c, b) ||d1_p||, with
+
+    a_c = (initial state's) + pulse_c ||w|| + (L1(c, zeta) + m T1(c, zeta)) sigma,
+    pulse_c = min(sup |c e^{At} b| int r, L1(c, b) sup r),   T1 = sup_t t |c . eta(t)|,   m = 1 or 2,
+
+and ||d1_p|| <= c_x Y_x2 + c_e Y_e2 + g_rho Y_u + v_r: a rank-one small gain, g = c_x L1(x2, b) + c_e L1(e2, b) +
+g_rho L1(u, b) < 1, solved in closed form. The start's p(0) = xi(0) lies in the initial set; at the step p takes
+over the start's transient, at most sup_{t >= step_after} |eta_k(t)| S per component (folded into p's state), and
+p's bounds before it. As t grows the transients and the initial state decay: ||x1|| ends below the bound with
+a_c = L1(x1, zeta) sigma alone.
+
+The kernels, soundly. Per rho of a grid (cells of half-width d), at times t_i = i h: the kernel and its derivative
+exactly (matrix exponentials stepped in blocks), the cell's maximum by its linearisation plus the second-order
+remainder h^2 / 2 ||A^2' c||_{P^-1} ||x(t_i)||_P (P with (A + beta)' P + P (A + beta) < 0, checked in float64:
+then ||e^{A s} x||_P <= e^{-beta s} ||x||_P), sums over the cells, and the tail beyond the grid's end from the same
+decay. Between the grid's rho, A(rho) = A_j + delta b kappa' (|delta| <= d) and a small gain on the command
+(w = w_j + delta h_kb * w) gives L1, sup and t-weighted bounds from the grid's own (:func:`_widen`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from itertools import pairwise
+from typing import Any
+
+import numpy as np
+
+from ..errors import ComputationError
+from .lmi.blocks import Margins
+from .lmi.problem import B_DELTA, closed_loop, command_row
+
+__all__ = ["kernel_bounds", "peak_route", "peak_torque", "OUTPUTS", "RHO_CELLS"]
+
+#: The outputs of p the route bounds (rows c): the command's deviation, the state's components, the rate estimate's.
+OUTPUTS = ("u", "x1", "x2", "e1", "e2", "x2_hat")
+#: The inputs (columns v): delta's column b, the equilibrium's zeta and the unit vectors (the initial state).
+INPUTS = ("b", "zeta", "s1", "s2", "s3", "s4")
+#: Cells of rho over the fault interval (the small gain between them: their half-width times L1(u, b) << 1).
+RHO_CELLS = 24
+#: Time steps per the loop's fastest time constant, and the grid's end in the decay's time constants.
+STEPS_PER_TAU = 100.0
+HORIZON = 25.0
+#: Time steps stepped exactly at once (their exponentials built once).
+BLOCK = 64
+#: At most this many time steps per rho (a stiffer loop is refused, not approximated).
+MAX_STEPS = 400_000
+#: Late windows between the start and rho's earliest step (each contracts d1's bound by the small gain once).
+LEVELS = 4
+#: Relative allowance for the rounding of the stepped exponentials and the sums.
+ROUNDING = 1e-9
+
+
+def _rows(k: Sequence[float], eps: float) -> np.ndarray:
+    """The rows c of :data:`OUTPUTS`."""
+    kap = command_row(k, eps)
+    e = np.eye(4)
+    return np.array([kap, e[0], e[1], e[2], e[3], e[1] - e[3]])
+
+
+def _lyapunov(A: np.ndarray, eps: float) -> tuple[np.ndarray, float]:
+    """P and beta with (A + beta I)^T P + P (A + beta I) < 0, checked in float64 (module docstring)."""
+    from scipy.linalg import solve_continuous_lyapunov
+
+    S = np.diag([1.0, eps, 1.0, eps])  # the loop's own scales: P is built in them
+    As = S @ A @ np.linalg.inv(S)
+    slow = -float(np.linalg.eigvals(A).real.max())
+    if not slow > 0:
+        raise ComputationError("the loop is not stable at a rho of the fault interval: no peak bound")
+    for frac in (0.8, 0.5, 0.25):
+        beta = frac * slow
+        Ps = solve_continuous_lyapunov((As + beta * np.eye(4)).T, -np.eye(4))
+        P = S.T @ (0.5 * (Ps + Ps.T)) @ S
+        Ab = A + beta * np.eye(4)
+        claim = Margins()
+        claim.positive(P)
+        M = Ab.T @ P + P @ Ab
+        claim.check(M, np.abs(Ab).T @ np.abs(P) + np.abs(P) @ np.abs(Ab), -1.0, "the decay is not verified")
+        if claim.ok:
+            return P, beta
+    raise ComputationError("cannot verify a decay rate of the loop in float64: no peak bound")
+
+
+def _at(k: Sequence[float], l: Sequence[float], eps: float, rho: float, step_after: float,
+        pulse: tuple[float, float, float]) -> dict[str, np.ndarray]:  # fmt: skip
+    """Sound bounds of the kernels c e^{A t} v at one rho (module docstring): arrays (outputs x inputs) ``L1``,
+    ``SUP``, ``TSUP`` (sup t |.|), ``TL1`` (int t |.|), ``AFTER`` (sup over t >= step_after), and ``HI``, ``LO``
+    (the signed extremes); and for the pulse r = w . (|eta_2|, |eta_4|, |kappa . eta|), w = ``pulse``, its ``IR``
+    (int r), ``SR`` (sup r) and per output ``CONV``, sup_t of (|c e^{A t} b| * r)(t)."""
+    from scipy.linalg import expm
+    from scipy.signal import fftconvolve
+
+    A = closed_loop(k, l, rho, eps)
+    P, beta = _lyapunov(A, eps)
+    Pinv = np.linalg.inv(P)
+    C = _rows(k, eps)
+    from .lmi.shifted import zeta
+
+    V = np.column_stack([B_DELTA, zeta(k, l, eps), np.eye(4)])
+    fast = float(np.abs(np.linalg.eigvals(A)).max())
+    h = 1.0 / (STEPS_PER_TAU * fast)
+    T = HORIZON / beta
+    n_blocks = math.ceil(T / (h * BLOCK))
+    if n_blocks * BLOCK > MAX_STEPS:
+        raise ComputationError(f"the loop at rho = {rho:g} spans {fast / beta:.3g} time scales: more than "
+                               f"{MAX_STEPS} steps for its peak bounds")  # fmt: skip
+    E = np.stack([expm(A * (h * i)) for i in range(BLOCK)])
+    jump = expm(A * (h * BLOCK))
+    X = np.empty((n_blocks, BLOCK, 4, V.shape[1]))
+    x = V.copy()
+    for j in range(n_blocks):
+        X[j] = E @ x
+        x = jump @ x
+    X = X.reshape(-1, 4, V.shape[1])
+    T = n_blocks * BLOCK * h  # the grid's end; x is the state there
+    t = np.arange(X.shape[0]) * h
+    Y = np.einsum("ck,nkv->ncv", C, X)
+    Yd = np.einsum("ck,nkv->ncv", C @ A, X)
+    xP = np.sqrt(np.maximum(np.einsum("nkv,kl,nlv->nv", X, P, X), 0.0))
+    c2 = np.sqrt(np.maximum(np.einsum("ck,kl,cl->c", C @ A @ A, Pinv, C @ A @ A), 0.0))
+    cn = np.sqrt(np.maximum(np.einsum("ck,kl,cl->c", C, Pinv, C), 0.0))
+    R = 0.5 * h**2 * c2[None, :, None] * xP[:, None, :]
+    end = Y + h * Yd
+    hi = np.maximum(Y, end) + R
+    lo = np.minimum(Y, end) - R
+    top = np.maximum(np.abs(hi), np.abs(lo))
+    xT = np.sqrt(np.maximum(np.einsum("kv,kl,lv->v", x, P, x), 0.0))  # ||x(T)||_P per input
+    tail = cn[:, None] * xT[None, :]  # sup |c . x(t)| for t >= T (decaying at beta)
+    t_end = t + h
+    # int over a cell of |y| <= int |y_i + s y'_i| ds + h R: the tangent's integral in closed form
+    a_, b_ = Y, h * Yd  # over s in [0, 1] (times h): |a + b s|
+    cross = a_ * (a_ + b_) < 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        split = np.where(cross, (a_**2 + (a_ + b_) ** 2) / (2.0 * np.abs(b_)), 0.0)
+    line = np.where(cross, split, np.abs(a_ + 0.5 * b_))
+    area = h * (line + R)
+    out = {
+        "L1": area.sum(axis=0) + tail / beta,
+        "TL1": h * (t_end[:, None, None] * top).sum(axis=0) + tail * (T / beta + 1.0 / beta**2),
+        "SUP": np.maximum(top.max(axis=0), tail),
+        "TSUP": np.maximum((t_end[:, None, None] * top).max(axis=0),
+                           tail * (T if beta * T >= 1.0 else math.exp(beta * T - 1.0) / beta)),
+        "HI": np.maximum(hi.max(axis=0), tail),
+        "LO": np.minimum(lo.min(axis=0), -tail),
+    }  # fmt: skip
+    # late windows t >= t_j = step_after j / LEVELS (the start's transients have decayed there): the sup of each
+    # kernel and of t times it, and each kernel's L1 beyond the lag step_after / LEVELS (the memory of d1)
+    marks = [step_after * j / LEVELS for j in range(1, LEVELS + 1)]
+
+    def tail_t(t0: float) -> float:
+        """sup over t >= max(T, t0) of t e^{-beta (t - T)}."""
+        a = max(T, t0)
+        return a * math.exp(-beta * (a - T)) if beta * a >= 1.0 else math.exp(beta * T - 1.0) / beta
+
+    after, tafter = [], []
+    for mark in marks:
+        late = t_end >= mark
+        decay = math.exp(-beta * max(mark - T, 0.0))
+        after.append(np.maximum(top[late].max(axis=0) if late.any() else 0.0, tail * decay))
+        tafter.append(np.maximum((t_end[:, None, None] * top)[late].max(axis=0) if late.any() else 0.0,
+                                 tail * tail_t(mark)))  # fmt: skip
+    out["AFTER"], out["TAFTER"] = np.array(after), np.array(tafter)
+    lag = step_after / LEVELS
+    beyond = t >= lag
+    out["TAIL"] = area[beyond].sum(axis=0) + tail * math.exp(-beta * max(lag - T, 0.0)) / beta
+    # the pulse r(t) and its convolution with |c e^{At} b|: on the grid from the cells' maxima (f(t - s) over a
+    # cell of s lies under the larger of two neighbouring cells' maxima), beyond it from the tails
+    iu, ix2, ie2 = OUTPUTS.index("u"), OUTPUTS.index("x2"), OUTPUTS.index("e2")
+    wv = np.array(pulse)
+    r = top[:, [ix2, ie2, iu], 1] @ wv
+    r_tail = float(tail[[ix2, ie2, iu], 1] @ wv)
+    f = top[:, :, 0]
+    f2 = np.vstack([f[:1], np.maximum(f[1:], f[:-1])])
+    full = np.array([fftconvolve(f2[:, c], r) for c in range(f.shape[1])]) * h  # (outputs, 2 n - 1)
+    full += ROUNDING * h * (f2.sum(axis=0) * r.sum())[:, None]  # the FFT's rounding
+    t_conv = np.arange(full.shape[1]) * h + h
+    out["IR"] = np.array(h * r.sum() + r_tail / beta)
+    out["SR"] = np.array(max(float(r.max()), r_tail))
+    spill = out["SUP"][:, 0] * r_tail / beta + float(out["SR"]) * tail[:, 0] / beta  # what lies beyond the grid
+    out["CONV"] = full.max(axis=1) + spill
+    out["CAFTER"] = np.array([(full[:, t_conv >= mark].max(axis=1) if (t_conv >= mark).any() else 0.0) + spill
+                              for mark in marks])  # fmt: skip
+    for key in ("L1", "TL1", "SUP", "TSUP", "AFTER", "TAFTER", "TAIL"):
+        out[key] = out[key] * (1.0 + ROUNDING) + ROUNDING * out["SUP"]
+    out["HI"] = out["HI"] + ROUNDING * out["SUP"]
+    out["LO"] = out["LO"] - ROUNDING * out["SUP"]
+    out["CONV"], out["CAFTER"] = out["CONV"] * (1.0 + ROUNDING), out["CAFTER"] * (1.0 + ROUNDING)
+    out["IR"], out["SR"] = out["IR"] * (1.0 + ROUNDING), out["SR"] * (1.0 + ROUNDING)
+    return out
+
+
+def _widen(s: Mapping[str, np.ndarray], d: float, pulse: tuple[float, float, float]) -> dict[str, np.ndarray] | None:
+    """The bounds of :func:`_at` over rho in [rho_j - d, rho_j + d] (module docstring), or None when the small gain
+    on the command does not close (d L1(u, b) >= 1/2)."""
+    Lkb = float(s["L1"][0, 0])
+    if not d * Lkb < 0.5:
+        return None
+    W1 = s["L1"][0] / (1.0 - d * Lkb)  # ||w_v||_1 per input v, w_v the command's kernel at the cell's rho
+    TW1 = (s["TL1"][0] + d * s["TL1"][0, 0] * W1) / (1.0 - d * Lkb)
+    L1b, SUPb, TSUPb, TL1b = (s[k][:, :1] for k in ("L1", "SUP", "TSUP", "TL1"))
+    out = {
+        "L1": s["L1"] + d * L1b * W1[None, :],
+        "SUP": s["SUP"] + d * SUPb * W1[None, :],
+        "TSUP": s["TSUP"] + d * (TSUPb * W1[None, :] + SUPb * TW1[None, :]),
+        "TL1": s["TL1"] + d * (TL1b * W1[None, :] + L1b * TW1[None, :]),
+        "AFTER": s["AFTER"] + d * SUPb * W1[None, :],
+        "TAFTER": s["TAFTER"] + d * (TSUPb * W1[None, :] + SUPb * TW1[None, :]),
+        "TAIL": s["TAIL"] + d * L1b * W1[None, :],
+        "HI": s["HI"] + d * SUPb * W1[None, :],
+        "LO": s["LO"] - d * SUPb * W1[None, :],
+    }  # fmt: skip
+    # the pulse: r moves by at most w . (|d eta_2|, |d eta_4|, |d kappa . eta|), whose integrals are the L1 widening's
+    iu, ix2, ie2 = OUTPUTS.index("u"), OUTPUTS.index("x2"), OUTPUTS.index("e2")
+    wv = np.array(pulse)
+    d_int = d * float(W1[1] * (s["L1"][[ix2, ie2, iu], 0] @ wv))
+    d_sup = d * float(W1[1] * (s["SUP"][[ix2, ie2, iu], 0] @ wv))
+    out["IR"] = s["IR"] + d_int
+    out["SR"] = s["SR"] + d_sup
+    extra = s["SUP"][:, 0] * d_int + d * s["SUP"][:, 0] * W1[0] * out["IR"]
+    out["CONV"], out["CAFTER"] = s["CONV"] + extra, s["CAFTER"] + extra
+    return out
+
+
+def kernel_bounds(k: Sequence[float], l: Sequence[float], eps: float, rho_min: float, rho_max: float,
+                  step_after: float = 0.0, pulse: tuple[float, float, float] = (0.0, 0.0, 0.0),
+                  cells: int = RHO_CELLS) -> list[tuple[float, float, dict[str, np.ndarray]]]:  # fmt: skip
+    """Per cell of rho (low, high, bounds): the kernels' bounds of :func:`_at`, widened over the cell (:func:`_widen`;
+    a cell whose small gain does not close is split). ``pulse`` = (c_x, c_e, gamma): the pulse's weights, the last
+    scaled by the cell's top rho / rho_max. Raises ComputationError when a cell cannot be bounded."""
+    edges = list(np.linspace(rho_min, rho_max, cells + 1)) if rho_max > rho_min else [rho_min, rho_max]
+    todo = list(pairwise(edges))
+    out = []
+    while todo:
+        a, b = todo.pop(0)
+        mid = 0.5 * (a + b)
+        wts = (pulse[0], pulse[1], pulse[2] * b / rho_max)
+        w = _widen(_at(k, l, eps, mid, step_after, wts), 0.5 * (b - a), wts)
+        if w is None:
+            if b - a < 1e-6 * max(1.0, abs(rho_max)):
+                raise ComputationError(f"the command's small gain does not close at rho = {mid:g}: no peak bound")
+            todo[:0] = [(a, mid), (mid, b)]
+            continue
+        out.append((a, b, w))
+    return out
+
+
+def _solve(s: Mapping[str, np.ndarray], a: np.ndarray, cx: float, ce: float, g: float, v_r: float) -> np.ndarray | None:
+    """sup |c . p| per output from a_c and the rank-one small gain (module docstring), or None when it does not
+    close."""
+    L = s["L1"][:, 0]
+    w = np.zeros(len(OUTPUTS))
+    w[OUTPUTS.index("x2")], w[OUTPUTS.index("e2")], w[OUTPUTS.index("u")] = cx, ce, g
+    loop = float(w @ L)
+    if not loop < 1.0:
+        return None
+    sw = (float(w @ a) + loop * v_r) / (1.0 - loop)
+    return a + L * (sw + v_r)
+
+
+def peak_route(*, k: Sequence[float], l: Sequence[float], path: Sequence[float], shift: Mapping[str, float],
+               rho_min: float, rho_max: float, rho_steps: int, step_after: float, region: Any,
+               terms: Mapping[str, float] | None) -> dict[str, Any]:  # fmt: skip
+    """The peak route's section (module docstring): its envelope, the ultimate x1 bound, the torque per joint and the
+    reasons; ``envelope`` None (and one reason) where the route does not apply."""
+    from .lmi.shifted import zeta
+
+    def unused(why: str) -> dict[str, Any]:
+        return {"section": {"reasons": [why]}, "envelope": None, "torque": None, "x1": None, "reasons": [why]}
+
+    if len(path) != 1:
+        return unused(f"the peak route covers a law that does not switch (a path of one eps); this path has "
+                      f"{len(path)}: not used")  # fmt: skip
+    if rho_steps > 1:
+        return unused(f"the peak route covers rho stepping at most once; the plant set allows {rho_steps}: not used")
+    eps = float(path[0])
+    cx, ce, gam, v_r0, sig = (shift[x] for x in ("c_x", "c_e", "gamma", "v_r", "sigma"))
+    S, hop = shift["S"], shift["hop"]
+    z = zeta(k, l, eps)
+    v_r = v_r0 + ce * abs(float(z[3])) * S  # the equilibrium's e2 = zeta_4 s
+    step = (1.0 / rho_min - 1.0 / rho_max) * hop if rho_steps else 0.0
+    try:
+        cells = kernel_bounds(k, l, eps, rho_min, rho_max, step_after, pulse=(cx, ce, gam))
+    except ComputationError as exc:
+        return unused(f"the peak route has no bound: {exc}")
+    iu, ix1, ix2, _, ie2, ihat = range(len(OUTPUTS))
+    init = np.array([region.initial_x1, region.initial_x2, 0.0, region.initial_e2])
+
+    def a_terms(s: Mapping[str, np.ndarray], w: float, m: float, level: int | None = None) -> np.ndarray:
+        """The pulse's share (w its size) and the rates' (m: 1 from the start, 2 from the step), over all t or (at
+        ``level`` j) over the late window t >= step_after (j + 1) / LEVELS."""
+        conv, tsup = (s["CONV"], s["TSUP"]) if level is None else (s["CAFTER"][level], s["TAFTER"][level])
+        pulse = np.minimum(conv, np.minimum(s["SUP"][:, 0] * s["IR"], s["L1"][:, 0] * s["SR"]))
+        return pulse * w + (s["L1"][:, 1] + m * tsup[:, 1]) * sig
+
+    wts = np.zeros(len(OUTPUTS))
+
+    # before the step (rho_a in any cell): p from the initial set, the start's pulse and the rates
+    p1, late, ult, zeta_sup, after = [], [], [], [], []
+    psi_hi, psi_lo = -math.inf, math.inf
+    for a, b, s in cells:
+        g = gam * b / rho_max
+        wts[[ix2, ie2, iu]] = cx, ce, g
+        Y = _solve(s, s["SUP"][:, 2:] @ init + a_terms(s, S, 1.0), cx, ce, g, v_r)
+        Yu = _solve(s, s["L1"][:, 1] * sig, cx, ce, g, v_r)
+        if Y is None or Yu is None:
+            return unused(f"the peak route's small gain does not close at rho in [{a:.4g}, {b:.4g}]: not used")
+        # the late windows: d1 within the lag step_after / LEVELS bounded by the window before, older d1 by the
+        # global bound through the kernels' tails
+        D1_all = float(wts @ Y) + v_r
+        D1, Yj = D1_all, Y
+        for j in range(LEVELS if step_after > 0 else 0):
+            aj = s["AFTER"][j][:, 2:] @ init + a_terms(s, S, 1.0, j) + s["TAIL"][:, 0] * D1_all
+            Yj = np.minimum(Yj, aj + s["L1"][:, 0] * D1)
+            D1 = float(wts @ Yj) + v_r
+        p1.append(Y)
+        late.append(Yj)
+        ult.append(Yu)
+        zeta_sup.append(s["SUP"][:, 1])
+        after.append(s["AFTER"][-1][:, 1])
+        psi_hi, psi_lo = max(psi_hi, -float(s["LO"][iu, 1])), min(psi_lo, -float(s["HI"][iu, 1]))
+    Y1 = np.max(p1, axis=0)
+    Z1 = np.max([y + zs * S for y, zs in zip(p1, zeta_sup, strict=True)], axis=0)
+    # after it (rho_b in any cell): p = p_a + q, p_a the free continuation of p and of the start's transient under
+    # rho_a (at most p's late bound + sup_{t >= step_after} |c . eta_a| S), q the rho_b loop's response from 0 to
+    # the step's pulse, the rates, d1 and the switch's own input (rho_b - rho_a) b u_pa
+    Pa = np.max(late, axis=0) + np.max(after, axis=0) * S
+    Y2 = np.zeros_like(Y1)
+    Z2 = np.zeros_like(Y1)
+    if rho_steps:
+        for a, b, s in cells:
+            g = gam * b / rho_max
+            wts[[ix2, ie2, iu]] = cx, ce, g
+            jump = max(b - rho_min, rho_max - a)  # |rho_b - rho_a| over the fault interval
+            Yq = _solve(s, a_terms(s, step, 2.0), cx, ce, g, v_r + float(wts @ Pa) + jump * float(Pa[iu]))
+            if Yq is None:
+                return unused(f"the peak route's small gain does not close at rho in [{a:.4g}, {b:.4g}]: not used")
+            Y2 = np.maximum(Y2, Pa + Yq)
+            Z2 = np.maximum(Z2, Pa + Yq + s["SUP"][:, 1] * step)
+    Z = np.maximum(Z1, Z2)
+    x1_ult = float(np.max(ult, axis=0)[ix1]) + abs(float(z[0])) * S
+    env = {"x1": float(Z[ix1]) + abs(float(z[0])) * S, "x2": float(Z[ix2]),
+           "e2": float(Z[ie2]) + abs(float(z[3])) * S, "x2_hat": float(Z[ihat]) + abs(float(z[3])) * S,
+           "u_dev": float(Z[iu])}  # fmt: skip
+    env["u"] = env["u_dev"] + S
+    over = max(0.0, psi_hi - 1.0, -psi_lo)
+    section: dict[str, Any] = {
+        "eps": eps, "cells": len(cells), "step_after": step_after, "psi": [psi_lo, psi_hi], "over": over,
+        "x1_ultimate": x1_ult, "envelope": env,
+        "p_before": {name: float(Y1[i]) for i, name in enumerate(OUTPUTS)},
+        "p_late": {name: float(x) for name, x in zip(OUTPUTS, np.max(late, axis=0), strict=True)},
+        "p_after": {name: float(Y2[i]) for i, name in enumerate(OUTPUTS)},
+    }  # fmt: skip
+    reasons = [f"in time (the peak route, L1 norms of the loop's responses at every rho of [{rho_min:g}, "
+               f"{rho_max:g}], the step after t = {step_after:g} s): ||x1|| ends below {x1_ult:.4g} rad; the "
+               f"command's share of the transients stays in psi in [{psi_lo:.3g}, {psi_hi:.3g}]"]  # fmt: skip
+    torque = None
+    if region.torque_max is not None and terms is not None:
+        shift_e2 = abs(float(z[3])) * S
+        u_after = float(Y2[iu]) if rho_steps else None
+        rates = (float(Z1[ihat]) + shift_e2, float(Z2[ihat]) + shift_e2)
+        torque = peak_torque(terms, region, psi=(psi_lo, psi_hi), rho_min=rho_min, rho_max=rho_max,
+                             u_p=(float(Y1[iu]), u_after), r=rates)  # fmt: skip
+        section["torque"] = torque
+        listed = ", ".join(f"{t:.3g}" for t in torque)
+        reasons.append("joint by joint, the computed torque is a combination of the equilibria's torques with the "
+                       f"transients' weights, plus the rest's: at most {listed} N m")  # fmt: skip
+    section["reasons"] = reasons
+    return {"section": section, "envelope": env, "torque": torque, "x1": x1_ult, "reasons": reasons}
+
+
+def peak_torque(terms: Mapping[str, float], region: Any, *, psi: tuple[float, float], rho_min: float,
+                rho_max: float, u_p: tuple[float, float | None], r: tuple[float, float]) -> list[float]:  # fmt: skip
+    """|tau_i| (N m) per joint over the route (module docstring): before the step max over psi of |1 - psi|
+    holding_i / rho_min + |psi| ff_i (ff_i = sup ||Mh_i,:|| qdd_max + sup ||Hh_i||_F qd_max^2 + sup |Gh_i|, the
+    controller's feedforward), after it holding_i (1 / rho_min + over (1 / rho_min - 1 / rho_max)); each plus
+    sup ||Mh_i,:|| times the rest's command bound ``u_p`` and the estimated rates' Coriolis term
+    sup ||Hh_i||_F r (2 qd_max + r), ``r`` the bound on ||qd_hat - qd_d|| (before, after)."""
+    lo, hi = psi
+    over = max(0.0, hi - 1.0, -lo)
+    out = []
+    for i in range(1, len(region.torque_max) + 1):
+        hold, row, hh = terms[f"holding_{i}"], terms[f"Mh_row_{i}"], terms[f"Hh_{i}"]
+        ff = row * region.qdd_max + hh * region.qd_max**2 + terms[f"Gh_{i}"]
+        before = max(abs(1.0 - p) * hold / rho_min + abs(p) * ff for p in (lo, hi))
+        t = before + row * u_p[0] + hh * r[0] * (2.0 * region.qd_max + r[0])
+        if u_p[1] is not None:
+            t2 = hold * (1.0 / rho_min + over * (1.0 / rho_min - 1.0 / rho_max)) + row * u_p[1]
+            t = max(t, t2 + hh * r[1] * (2.0 * region.qd_max + r[1]))
+        out.append(t)
+    return out

@@ -1,0 +1,254 @@
+"""The peak route (issue 42): the loop about its moving equilibrium bounded in time by L1 norms.
+
+Checked: the kernels' bounds against a second algorithm (the loop's impulse responses integrated by an adaptive
+ODE solver at tight tolerances: each bound lies above the integral and within 2 % of it, or of 1e-4 of its output's largest, on the outputs the route's claims use), also at rho between
+the grid's points (the widening); and the whole route against simulations of a one-joint loop with a known
+equilibrium torque, rho stepping once, the worst admissible deltas (at the premise's bound, switching sign with the
+command, constant, and in the fault's direction) from the initial set's corners: the state, the command, the
+computed torque (the law's own tau = tau^ - Mh u) and the ultimate x1 stay inside the route's bounds.
+"""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+from scipy.linalg import expm
+
+from exo_design.design.lmi.problem import B_DELTA, closed_loop, command_row
+from exo_design.design.lmi.shifted import zeta
+from exo_design.design.peak import OUTPUTS, _at, kernel_bounds, peak_route
+
+# the probe of issue 42 (controller poles -5, -8, observer poles -30, -40) at eps = 0.06
+K, L, EPS = (-40.0, -13.0), (-70.0, -1200.0), 0.06
+
+
+def _rows(eps: float) -> np.ndarray:
+    """u, x1, x2, e1, e2, x2 - e2 (the route's outputs, built here on their own)."""
+    e, kap = np.eye(4), command_row(K, eps)
+    return np.array([kap, e[0], e[1], e[2], e[3], e[1] - e[3]])
+
+
+def _reference(rho: float, v: np.ndarray, T: float) -> tuple[np.ndarray, np.ndarray]:
+    """L1 and sup of c e^{A t} v per output by an adaptive ODE solver (dense output on a fine grid)."""
+    A = closed_loop(K, L, rho, EPS)
+    sol = solve_ivp(lambda t, x: A @ x, (0.0, T), v, method="DOP853", rtol=1e-11, atol=1e-14, dense_output=True)
+    t = np.linspace(0.0, T, 400_001)
+    y = _rows(EPS) @ sol.sol(t)
+    return np.trapezoid(np.abs(y), t, axis=1), np.abs(y).max(axis=1)
+
+
+@pytest.mark.parametrize("rho", [0.6, 1.2])
+def test_the_kernel_bounds_lie_just_above_the_responses(rho):
+    s = _at(K, L, EPS, rho, 0.0, (1.0, 1.0, 0.3))
+    T = 0.6  # the slowest mode at rho = 0.6 decays like e^{-48 t}: beyond 0.6 s nothing is left
+    cols = {0: B_DELTA, 1: zeta(K, L, EPS), 2: np.eye(4)[0], 5: np.eye(4)[3]}
+    ref = {col: _reference(rho, v, T) for col, v in cols.items()}
+    # the slack allowed: 2 % of the response, or 1e-4 of the row's largest response (an output's kernels span decades)
+    scale_l1 = np.max([r[0] for r in ref.values()], axis=0)
+    scale_sup = np.max([r[1] for r in ref.values()], axis=0)
+    used = [OUTPUTS.index(x) for x in ("u", "x1", "x2", "e2", "x2_hat")]  # the outputs the route's claims use
+    for col, (l1, sup) in ref.items():
+        assert np.all(s["L1"][:, col] >= l1 * (1 - 1e-6)), (OUTPUTS, s["L1"][:, col], l1)
+        assert np.all(s["SUP"][:, col] >= sup * (1 - 1e-9))
+        assert np.all(s["L1"][used, col] <= (l1 * 1.02 + 1e-4 * scale_l1)[used]), (s["L1"][:, col], l1)
+        assert np.all(s["SUP"][used, col] <= (sup * 1.02 + 1e-4 * scale_sup)[used])
+    # psi = -kappa . eta: starts at 1; its signed extremes bracket the response's
+    A = closed_loop(K, L, rho, EPS)
+    t = np.linspace(0.0, T, 200_001)
+    psi = -np.array([command_row(K, EPS) @ expm(A * x) @ zeta(K, L, EPS) for x in t[::50]])
+    assert -s["LO"][0, 1] >= psi.max() - 1e-9 and -s["HI"][0, 1] <= psi.min() + 1e-9
+    assert psi[0] == pytest.approx(1.0, rel=1e-12)
+
+
+def test_the_widened_bounds_hold_between_the_grids_rho():
+    """A cell's bounds hold at every rho inside it (here its ends and a quarter), not only at its centre."""
+    cells = kernel_bounds(K, L, EPS, 0.6, 1.2, 0.0, pulse=(1.0, 1.0, 0.3), cells=4)
+    for a, b, s in cells:
+        for rho in (a, a + 0.25 * (b - a), b):
+            for col, v in ((0, B_DELTA), (1, zeta(K, L, EPS))):
+                l1, sup = _reference(rho, v, 0.6)
+                assert np.all(s["L1"][:, col] >= l1 * (1 - 1e-6))
+                assert np.all(s["SUP"][:, col] >= sup * (1 - 1e-9))
+
+
+# --- the route against a one-joint loop -------------------------------------------------------------------------
+
+
+SHIFT = {"c_x": 0.8, "c_e": 0.5, "gamma": 0.15, "v_r": 0.02, "sigma": 0.0}
+TAU_FF0, TAU_HAT, MH = 3.0, 2.6, 0.9  # N m, N m, kg m^2: the equilibrium torque, the controller's, the inertia
+RHO_MIN, RHO_MAX = 0.6, 1.2
+
+
+def _s(rho: float) -> float:
+    """The equilibrium's command: Mh s = tau_ff0 / rho - tau_ff0^."""
+    return (TAU_FF0 / rho - TAU_HAT) / MH
+
+
+@pytest.fixture(scope="module")
+def route():
+    S = max(abs(_s(RHO_MIN)), abs(_s(RHO_MAX)))
+    shift = {**SHIFT, "S": S, "hop": TAU_FF0 / MH}
+    region = SimpleNamespace(initial_x1=2e-4, initial_x2=0.0, initial_e2=0.0, torque_max=(50.0,), qd_max=0.0,
+                             qdd_max=0.0)  # fmt: skip
+    terms = {"holding_1": TAU_FF0, "Mh_row_1": MH, "Hh_1": 0.0, "Gh_1": TAU_HAT}
+    r = peak_route(k=K, l=L, path=[EPS], shift=shift, rho_min=RHO_MIN, rho_max=RHO_MAX, rho_steps=1,
+                   step_after=0.3, region=region, terms=terms)  # fmt: skip
+    assert r["envelope"] is not None, r["reasons"]
+    return r
+
+
+def _simulate(rho_a: float, rho_b: float, t0: float, x1_0: float, mode: str, rng, T: float = 0.9,
+              dt: float = 2e-5) -> dict[str, np.ndarray]:  # fmt: skip
+    """The one-joint loop xi' = A(rho) xi + b (rho s + d1), from (x1_0, 0, 0, 0), rho stepping at t0, with
+    d1 = 0.995 times the premise's bound c_x |x2| + c_e |e2| + gamma_rho |u~| + v_r and a sign by ``mode``."""
+    kap = command_row(K, EPS)
+    out = {k: [] for k in ("t", "x1", "x2", "e2", "u_dev", "tau")}
+    xi = np.array([x1_0, 0.0, 0.0, 0.0])
+    steps = round(T / dt)
+    maps = {}
+    for rho in (rho_a, rho_b):
+        A = closed_loop(K, L, rho, EPS)
+        Phi = expm(A * dt)
+        G = np.linalg.solve(A, (Phi - np.eye(4)) @ B_DELTA)  # int_0^dt e^{A s} ds b
+        maps[rho] = (Phi, G)
+    sign, next_flip = 1.0, 0.0
+    for i in range(steps):
+        t = i * dt
+        rho = rho_a if t < t0 else rho_b
+        s = _s(rho)
+        u = float(kap @ xi)
+        u_dev = u + s
+        g = SHIFT["gamma"] * rho / RHO_MAX
+        bound = SHIFT["c_x"] * abs(xi[1]) + SHIFT["c_e"] * abs(xi[3]) + g * abs(u_dev) + SHIFT["v_r"]
+        if mode == "against":  # push the command's deviation up
+            sign = 1.0 if u_dev >= 0 else -1.0
+        elif mode == "switching" and t >= next_flip:
+            sign, next_flip = -sign, t + rng.uniform(0.002, 0.05)
+        elif mode == "fault":  # along the fault's direction: the sign of the equilibrium's move
+            sign = 1.0 if _s(rho_b) - _s(rho_a) >= 0 else -1.0
+        d1 = 0.995 * bound * sign
+        out["t"].append(t)
+        out["x1"].append(xi[0])
+        out["x2"].append(xi[1])
+        out["e2"].append(xi[3])
+        out["u_dev"].append(u_dev)
+        out["tau"].append(TAU_HAT - MH * u)  # the law's torque (Hh = 0 here), the equilibrium's: tau_ff0 / rho
+        Phi, G = maps[rho]
+        xi = Phi @ xi + G * (rho * s + d1)
+    return {k: np.array(v) for k, v in out.items()}
+
+
+@pytest.mark.parametrize("rho_a, rho_b", [(1.2, 0.6), (0.6, 1.2), (1.0, 0.75), (0.6, 0.6)])
+@pytest.mark.parametrize("mode", ["against", "switching", "fault"])
+def test_the_route_holds_on_the_one_joint_loop_with_adversarial_deltas(route, rho_a, rho_b, mode, rng):
+    env, (tau,) = route["envelope"], route["torque"]
+    z = zeta(K, L, EPS)
+    for x1_0 in (2e-4, -2e-4):
+        r = _simulate(rho_a, rho_b, 0.3, x1_0, mode, rng)
+        assert np.abs(r["x1"]).max() <= env["x1"]
+        assert np.abs(r["x2"]).max() <= env["x2"]
+        assert np.abs(r["e2"]).max() <= env["e2"]
+        assert np.abs(r["u_dev"]).max() <= env["u_dev"]
+        assert np.abs(r["tau"]).max() <= tau, (np.abs(r["tau"]).max(), tau)
+        late = r["t"] >= 0.75  # the step's transient has decayed (the slowest mode like e^{-48 t})
+        assert np.abs(r["x1"][late]).max() <= route["x1"] * (1 + 1e-3)
+    assert math.isfinite(float(z[0]))
+
+
+def test_the_route_is_not_vacuous(route, rng):
+    """The bounds are within a small factor of what the worst simulated inputs reach."""
+    r = _simulate(1.2, 0.6, 0.3, 2e-4, "against", rng)
+    assert np.abs(r["tau"]).max() >= 0.5 * route["torque"][0]
+    assert np.abs(r["u_dev"]).max() >= 0.4 * route["envelope"]["u_dev"]
+    # the ultimate bound is what a constant delta at the premise's bound reaches, to a few percent
+    assert np.abs(r["x1"][r["t"] >= 0.75]).max() >= 0.95 * route["x1"]
+
+
+def test_the_route_says_when_it_does_not_apply(route):
+    region = SimpleNamespace(initial_x1=0.0, initial_x2=0.0, initial_e2=0.0, torque_max=None, qd_max=0.0, qdd_max=0.0)
+    shift = {**SHIFT, "S": 1.0, "hop": 1.0}
+    r = peak_route(k=K, l=L, path=[EPS, EPS / 2], shift=shift, rho_min=RHO_MIN, rho_max=RHO_MAX, rho_steps=1,
+                   step_after=0.0, region=region, terms=None)  # fmt: skip
+    assert r["envelope"] is None and "path of one eps" in r["reasons"][0]
+    r = peak_route(k=K, l=L, path=[EPS], shift=shift, rho_min=RHO_MIN, rho_max=RHO_MAX, rho_steps=2,
+                   step_after=0.0, region=region, terms=None)  # fmt: skip
+    assert r["envelope"] is None and "at most once" in r["reasons"][0]
+    big = {**shift, "gamma": 5.0}  # the gain's share alone closes no small gain
+    r = peak_route(k=K, l=L, path=[EPS], shift=big, rho_min=RHO_MIN, rho_max=RHO_MAX, rho_steps=1, step_after=0.0,
+                   region=region, terms=None)  # fmt: skip
+    assert r["envelope"] is None and "small gain" in r["reasons"][0]
+
+
+# --- the route in the certificate ---------------------------------------------------------------------------------
+
+PROBE = ['premises.kind="derived"', 'premises.conditions="clinical"', "gains.observer_poles=[-30.0, -40.0]",
+         "gains.controller_poles=[-5.0, -8.0]", "switching.eps0=0.06", "controller.eps_min=0.06", "check.eps=0.06",
+         "premises.step_after=4.0"]  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def probe_cert(tmp_path_factory):
+    import json
+
+    from conftest import cli_here
+
+    out = tmp_path_factory.mktemp("peak") / "c.json"
+    r = cli_here("certify", "clinical-tuned", *[x for s in PROBE for x in ("--set", s)], "--json", str(out))
+    assert r.returncode == 1, r.stdout + r.stderr  # not certified: the torque leaves the drives' limits
+    return out, json.loads(out.read_text())
+
+
+def test_the_guarantee_keeps_the_smallest_of_the_routes_bounds(probe_cert):
+    """The state lies in every route's set: each extent, the ultimate x1 bound and each joint's torque are the
+    smallest of the routes' (the peak route's recomputed here from its own section's numbers)."""
+    _, doc = probe_cert
+    g = doc["guarantee"]
+    pk, (en,) = g["peak"], g["entries"]
+    assert doc["premises"]["plant_set"]["step_after"] == 4.0 and pk["step_after"] == 4.0
+    assert en["x1_bound_peak"] == pk["x1_ultimate"]
+    routes = [en["x1_bound_shifted"], en["ultimate"]["x1"], pk["x1_ultimate"]]
+    if "tight" in en:
+        routes.append(en["tight"]["ultimate"]["x1"])
+    assert en["x1_bound"] == pytest.approx(min(routes), rel=1e-12)
+    for key in ("x1", "x2", "e2", "u"):
+        assert g["envelope"][key] <= g["envelope_peak"][key] * (1 + 1e-12)
+        assert g["envelope"][key] <= g["envelope_shifted"][key] * (1 + 1e-12)
+    best = np.minimum.reduce([g["torque_envelope_norm"], g["shifted"]["torque"], pk["torque"]])
+    assert g["torque_envelope"] == pytest.approx(best, rel=1e-12)
+    # the torque from the section's own numbers (module docstring of exo_design.design.peak)
+    terms, region = doc["premises"]["evidence"]["terms"], doc["premises"]["region"]
+    lo, hi = pk["psi"]
+    rmin, rmax = doc["premises"]["plant_set"]["rho_min"], doc["premises"]["plant_set"]["rho_max"]
+    for i, t in enumerate(pk["torque"], start=1):
+        hold, row, hh = terms[f"holding_{i}"], terms[f"Mh_row_{i}"], terms[f"Hh_{i}"]
+        ff = row * region["qdd_max"] + hh * region["qd_max"] ** 2 + terms[f"Gh_{i}"]
+        before = max(abs(1 - p) * hold / rmin + abs(p) * ff for p in (lo, hi)) + row * pk["p_before"]["u"]
+        after = hold * (1 / rmin + pk["over"] * (1 / rmin - 1 / rmax)) + row * pk["p_after"]["u"]
+        assert t >= max(before, after) * (1 - 1e-12)  # the estimated rates' Coriolis term on top
+        r = pk["envelope"]["x2_hat"]
+        assert t <= max(before, after) + hh * r * (2 * region["qd_max"] + r) * (1 + 1e-9)
+
+
+def test_verify_recomputes_the_peak_route_and_refuses_a_tampered_one(probe_cert, tmp_path):
+    import copy
+    import json
+
+    from conftest import cli_here
+
+    path, doc = probe_cert
+    r = cli_here("verify", str(path))
+    assert r.returncode == 0, r.stdout + r.stderr
+    for where in (("peak", "torque", 1), ("peak", "envelope", "u_dev"), ("peak", "psi", 0)):
+        bad = copy.deepcopy(doc)
+        node = bad["guarantee"]
+        for key in where[:-1]:
+            node = node[key]
+        node[where[-1]] *= 0.5
+        p = tmp_path / "t.json"
+        p.write_text(json.dumps(bad))
+        r = cli_here("verify", str(p))
+        assert r.returncode == 1 and "guarantee.peak" in r.stdout, (where, r.stdout + r.stderr)
