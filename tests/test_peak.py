@@ -177,8 +177,8 @@ def test_the_route_says_when_it_does_not_apply(route):
     r = peak_route(k=K, l=L, path=[EPS], shift=shift, rho_min=RHO_MIN, rho_max=RHO_MAX, rho_steps=2,
                    step_after=0.0, region=region, terms=None)  # fmt: skip
     assert r["envelope"] is None and "at most once" in r["reasons"][0]
-    big = {**shift, "gamma": 5.0}  # the gain's share alone closes no small gain
-    r = peak_route(k=K, l=L, path=[EPS], shift=big, rho_min=RHO_MIN, rho_max=RHO_MAX, rho_steps=1, step_after=0.0,
+    big = {**shift, "gamma": 5.0}  # the gain's share alone closes no small gain (one rho: a single cell)
+    r = peak_route(k=K, l=L, path=[EPS], shift=big, rho_min=1.0, rho_max=1.0, rho_steps=1, step_after=0.0,
                    region=region, terms=None)  # fmt: skip
     assert r["envelope"] is None and "small gain" in r["reasons"][0]
 
@@ -242,13 +242,18 @@ def test_verify_recomputes_the_peak_route_and_refuses_a_tampered_one(probe_cert,
     path, doc = probe_cert
     r = cli_here("verify", str(path))
     assert r.returncode == 0, r.stdout + r.stderr
-    for where in (("peak", "torque", 1), ("peak", "envelope", "u_dev"), ("peak", "psi", 0)):
-        bad = copy.deepcopy(doc)
+    bad = copy.deepcopy(doc)  # three numbers tampered at once: verify names each
+    places = (("peak", "torque", 1), ("peak", "envelope", "u_dev"), ("peak", "psi", 0))
+    for where in places:
         node = bad["guarantee"]
         for key in where[:-1]:
             node = node[key]
         node[where[-1]] *= 0.5
-        p = tmp_path / "t.json"
-        p.write_text(json.dumps(bad))
-        r = cli_here("verify", str(p))
-        assert r.returncode == 1 and "guarantee.peak" in r.stdout, (where, r.stdout + r.stderr)
+    p = tmp_path / "t.json"
+    p.write_text(json.dumps(bad))
+    r = cli_here("verify", str(p))
+    assert r.returncode == 1, r.stdout + r.stderr
+    for where in places:
+        name = "guarantee." + ".".join(str(x) for x in where[:-1]) + (f"[{where[-1]}]" if isinstance(where[-1], int)
+                                                                       else f".{where[-1]}")  # fmt: skip
+        assert name in r.stdout, (name, r.stdout)

@@ -47,7 +47,14 @@ exactly (matrix exponentials stepped in blocks), the cell's maximum by its linea
 remainder h^2 / 2 ||A^2' c||_{P^-1} ||x(t_i)||_P (P with (A + beta)' P + P (A + beta) < 0, checked in float64:
 then ||e^{A s} x||_P <= e^{-beta s} ||x||_P), sums over the cells, and the tail beyond the grid's end from the same
 decay. Between the grid's rho, A(rho) = A_j + delta b kappa' (|delta| <= d) and a small gain on the command
-(w = w_j + delta h_kb * w) gives L1, sup and t-weighted bounds from the grid's own (:func:`_widen`).
+(w = w_j + delta h_kb * w) gives L1, sup and t-weighted bounds from the grid's own (:func:`_widen`); the same small
+gain on the kernels weighted by e^{mu t} (mu = beta / 2) bounds them late, |K(t)| <= e^{-mu t} sup e^{mu s} |K(s)|,
+where the plain widening would carry the start's transients into the late windows.
+
+The late windows. Between the start and the step's earliest time the bounds contract: for t >= t_j = step_after
+j / LEVELS the initial state's and the start's pulse's responses are their kernels' late sups, and d1 older than
+the lag step_after / LEVELS reaches p only through the kernels' tails, so d1's bound over each window follows from
+the window before (one small-gain contraction per window).
 """
 
 from __future__ import annotations
@@ -73,7 +80,7 @@ INPUTS = ("b", "zeta", "s1", "s2", "s3", "s4")
 RHO_CELLS = 24
 #: Time steps per the loop's fastest time constant, and the grid's end in the decay's time constants.
 STEPS_PER_TAU = 100.0
-HORIZON = 25.0
+HORIZON = 15.0
 #: Time steps stepped exactly at once (their exponentials built once).
 BLOCK = 64
 #: At most this many time steps per rho (a stiffer loop is refused, not approximated).
@@ -147,9 +154,9 @@ def _at(k: Sequence[float], l: Sequence[float], eps: float, rho: float, step_aft
     X = X.reshape(-1, 4, V.shape[1])
     T = n_blocks * BLOCK * h  # the grid's end; x is the state there
     t = np.arange(X.shape[0]) * h
-    Y = np.einsum("ck,nkv->ncv", C, X)
-    Yd = np.einsum("ck,nkv->ncv", C @ A, X)
-    xP = np.sqrt(np.maximum(np.einsum("nkv,kl,nlv->nv", X, P, X), 0.0))
+    Y = np.matmul(C, X)  # (n, outputs, inputs)
+    Yd = np.matmul(C @ A, X)
+    xP = np.sqrt(np.maximum((X * np.matmul(P, X)).sum(axis=1), 0.0))
     c2 = np.sqrt(np.maximum(np.einsum("ck,kl,cl->c", C @ A @ A, Pinv, C @ A @ A), 0.0))
     cn = np.sqrt(np.maximum(np.einsum("ck,kl,cl->c", C, Pinv, C), 0.0))
     R = 0.5 * h**2 * c2[None, :, None] * xP[:, None, :]
@@ -186,16 +193,25 @@ def _at(k: Sequence[float], l: Sequence[float], eps: float, rho: float, step_aft
         return a * math.exp(-beta * (a - T)) if beta * a >= 1.0 else math.exp(beta * T - 1.0) / beta
 
     after, tafter = [], []
+    weighted = t_end[:, None, None] * top
     for mark in marks:
         late = t_end >= mark
         decay = math.exp(-beta * max(mark - T, 0.0))
         after.append(np.maximum(top[late].max(axis=0) if late.any() else 0.0, tail * decay))
-        tafter.append(np.maximum((t_end[:, None, None] * top)[late].max(axis=0) if late.any() else 0.0,
+        tafter.append(np.maximum(weighted[late].max(axis=0) if late.any() else 0.0,
                                  tail * tail_t(mark)))  # fmt: skip
     out["AFTER"], out["TAFTER"] = np.array(after), np.array(tafter)
     lag = step_after / LEVELS
     beyond = t >= lag
     out["TAIL"] = area[beyond].sum(axis=0) + tail * math.exp(-beta * max(lag - T, 0.0)) / beta
+    # the kernels weighted by e^{mu t} (mu = beta / 2): their L1 norms and peaks give the late windows' bounds for
+    # every rho of a cell (|K(t)| <= e^{-mu t} sup e^{mu s} |K(s)|, the weighted small gain of :func:`_widen`)
+    mu = 0.5 * beta
+    ew = np.exp(mu * t_end)[:, None, None]
+    grow = math.exp(mu * T)
+    out["L1W"] = (area * ew).sum(axis=0) + tail * grow / (beta - mu)
+    out["SUPW"] = np.maximum((top * ew).max(axis=0), tail * grow)
+    out["MU"], out["MARKS"], out["LAG"] = np.array(mu), np.array(marks), np.array(lag)
     # the pulse r(t) and its convolution with |c e^{At} b|: on the grid from the cells' maxima (f(t - s) over a
     # cell of s lies under the larger of two neighbouring cells' maxima), beyond it from the tails
     iu, ix2, ie2 = OUTPUTS.index("u"), OUTPUTS.index("x2"), OUTPUTS.index("e2")
@@ -213,7 +229,7 @@ def _at(k: Sequence[float], l: Sequence[float], eps: float, rho: float, step_aft
     out["CONV"] = full.max(axis=1) + spill
     out["CAFTER"] = np.array([(full[:, t_conv >= mark].max(axis=1) if (t_conv >= mark).any() else 0.0) + spill
                               for mark in marks])  # fmt: skip
-    for key in ("L1", "TL1", "SUP", "TSUP", "AFTER", "TAFTER", "TAIL"):
+    for key in ("L1", "TL1", "SUP", "TSUP", "AFTER", "TAFTER", "TAIL", "L1W", "SUPW"):
         out[key] = out[key] * (1.0 + ROUNDING) + ROUNDING * out["SUP"]
     out["HI"] = out["HI"] + ROUNDING * out["SUP"]
     out["LO"] = out["LO"] - ROUNDING * out["SUP"]
@@ -251,6 +267,24 @@ def _widen(s: Mapping[str, np.ndarray], d: float, pulse: tuple[float, float, flo
     out["SR"] = s["SR"] + d_sup
     extra = s["SUP"][:, 0] * d_int + d * s["SUP"][:, 0] * W1[0] * out["IR"]
     out["CONV"], out["CAFTER"] = s["CONV"] + extra, s["CAFTER"] + extra
+    for key in ("MU", "MARKS", "LAG"):
+        out[key] = s[key]
+    # the late windows also from the weighted kernels (e^{mu t} K): the same small gain on weighted L1 norms bounds
+    # every rho of the cell, |K(t)| <= e^{-mu t} SUPW; the widening above does not see the decay
+    LW = float(s["L1W"][0, 0])
+    if d * LW < 0.5:
+        W1w = s["L1W"][0] / (1.0 - d * LW)
+        supw = s["SUPW"] + d * s["SUPW"][:, :1] * W1w[None, :]
+        l1w = s["L1W"] + d * s["L1W"][:, :1] * W1w[None, :]
+        irw = float(l1w[[ix2, ie2, iu], 1] @ wv)  # int e^{mu t} r(t) dt
+        mu = float(s["MU"])
+        for j, mark in enumerate(s["MARKS"]):
+            decay = math.exp(-mu * mark)
+            t_sup = mark * decay if mu * mark >= 1.0 else 1.0 / (math.e * mu)  # sup_{t >= mark} t e^{-mu t}
+            out["AFTER"][j] = np.minimum(out["AFTER"][j], supw * decay)
+            out["TAFTER"][j] = np.minimum(out["TAFTER"][j], supw * t_sup)
+            out["CAFTER"][j] = np.minimum(out["CAFTER"][j], supw[:, 0] * irw * decay)
+        out["TAIL"] = np.minimum(out["TAIL"], l1w * math.exp(-mu * float(s["LAG"])))
     return out
 
 
