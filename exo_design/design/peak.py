@@ -212,6 +212,11 @@ def _at(k: Sequence[float], l: Sequence[float], eps: float, rho: float, step_aft
     out["L1W"] = (area * ew).sum(axis=0) + tail * grow / (beta - mu)
     out["SUPW"] = np.maximum((top * ew).max(axis=0), tail * grow)
     out["MU"], out["MARKS"], out["LAG"] = np.array(mu), np.array(marks), np.array(lag)
+    # for the switch of rho (:func:`_switch`): the command's tails T_v(t_m) = int_{t_m}^inf |kappa e^{A t} v| on the
+    # grid (v = b, zeta), the cells' maxima of |c e^{A t} b| and what lies beyond the grid
+    for key, col in (("TB", 0), ("TZ", 1)):
+        out[key] = np.cumsum(area[::-1, 0, col])[::-1] + tail[0, col] / beta  # output 0: the command
+    out["FUP"], out["H"], out["FTAIL"] = top[:, :, 0].copy(), np.array(h), tail[:, 0] / beta
     # the pulse r(t) and its convolution with |c e^{At} b|: on the grid from the cells' maxima (f(t - s) over a
     # cell of s lies under the larger of two neighbouring cells' maxima), beyond it from the tails
     iu, ix2, ie2 = OUTPUTS.index("u"), OUTPUTS.index("x2"), OUTPUTS.index("e2")
@@ -267,8 +272,10 @@ def _widen(s: Mapping[str, np.ndarray], d: float, pulse: tuple[float, float, flo
     out["SR"] = s["SR"] + d_sup
     extra = s["SUP"][:, 0] * d_int + d * s["SUP"][:, 0] * W1[0] * out["IR"]
     out["CONV"], out["CAFTER"] = s["CONV"] + extra, s["CAFTER"] + extra
-    for key in ("MU", "MARKS", "LAG"):
+    for key in ("MU", "MARKS", "LAG", "FUP", "H", "FTAIL"):
         out[key] = s[key]
+    out["TB"], out["TZ"] = s["TB"] + d * L1b[0, 0] * W1[0], s["TZ"] + d * L1b[0, 0] * W1[1]
+    out["FWIDE"] = d * L1b[:, 0] * W1[0]  # the convolution's widening per unit of sup g: L1(h_cb * w_b)
     # the late windows also from the weighted kernels (e^{mu t} K): the same small gain on weighted L1 norms bounds
     # every rho of the cell, |K(t)| <= e^{-mu t} SUPW; the widening above does not see the decay
     LW = float(s["L1W"][0, 0])
@@ -309,6 +316,32 @@ def kernel_bounds(k: Sequence[float], l: Sequence[float], eps: float, rho_min: f
             continue
         out.append((a, b, w))
     return out
+
+
+def _switch(cells: Sequence[tuple[float, float, Mapping[str, np.ndarray]]], U: Sequence[tuple[np.ndarray, float]],
+            s: Mapping[str, np.ndarray]) -> np.ndarray:  # fmt: skip
+    """sup_t (|c e^{A_b t} b| * U)(t) per output c over the cell ``s`` of rho_b, U = max over the cells of rho_a of
+    their decreasing bounds on the free continuation's command ((values on the cell's grid, its step) in ``U``).
+
+    Each U_a is decreasing, so on any grid its value at a cell's left end bounds it over the cell: the envelope on
+    s's grid, then the convolution with the cells' maxima of |c e^{A t} b| (their grid's FFT), what lies beyond the
+    grid (the kernel's tail times sup U, the kernel's L1 times U at the grid's end) and the widening over s's cell.
+    """
+    from scipy.signal import fftconvolve
+
+    h, f = float(s["H"]), s["FUP"]
+    n = f.shape[0]
+    grid = np.arange(2 * n + 1) * h
+    env = np.zeros_like(grid)
+    for vals, step in U:
+        idx = np.minimum((grid / step).astype(np.int64), len(vals) - 1)  # the left end's point (floor)
+        env = np.maximum(env, vals[idx])
+    G = np.concatenate([env[:1], env])  # G[m - i] bounds U over the cell m - i - 1 (U(0) before the first)
+    conv = np.array([fftconvolve(f[:, c], G[: 2 * n + 1])[: 2 * n].max() for c in range(f.shape[1])]) * h
+    conv += ROUNDING * h * f.sum(axis=0) * float(G[: 2 * n + 1].sum())
+    L1f = h * f.sum(axis=0) + s["FTAIL"]
+    top = float(env[0])
+    return np.maximum(conv, L1f * float(env[n])) + s["FTAIL"] * top + s["FWIDE"] * top
 
 
 def _solve(s: Mapping[str, np.ndarray], a: np.ndarray, cx: float, ce: float, g: float, v_r: float) -> np.ndarray | None:
@@ -363,6 +396,7 @@ def peak_route(*, k: Sequence[float], l: Sequence[float], path: Sequence[float],
 
     # before the step (rho_a in any cell): p from the initial set, the start's pulse and the rates
     p1, late, ult, zeta_sup, after = [], [], [], [], []
+    U: list[tuple[np.ndarray, float]] = []
     psi_hi, psi_lo = -math.inf, math.inf
     for a, b, s in cells:
         g = gam * b / rho_max
@@ -374,11 +408,17 @@ def peak_route(*, k: Sequence[float], l: Sequence[float], path: Sequence[float],
         # the late windows: d1 within the lag step_after / LEVELS bounded by the window before, older d1 by the
         # global bound through the kernels' tails
         D1_all = float(wts @ Y) + v_r
-        D1, Yj = D1_all, Y
+        D1, Yj, D1_prev = D1_all, Y, D1_all
         for j in range(LEVELS if step_after > 0 else 0):
             aj = s["AFTER"][j][:, 2:] @ init + a_terms(s, S, 1.0, j) + s["TAIL"][:, 0] * D1_all
             Yj = np.minimum(Yj, aj + s["L1"][:, 0] * D1)
-            D1 = float(wts @ Yj) + v_r
+            D1_prev, D1 = D1, float(wts @ Yj) + v_r
+        # the free continuation's command after a step at t0 >= step_after: d1 within the lag (at most D1_prev), older
+        # d1, the rate through zeta, and the decayed rest (the initial state, the start's pulse, its transient)
+        rest = (float(s["AFTER"][-1][iu, 2:] @ init) + float(s["CAFTER"][-1][iu]) * S
+                + float(s["TAFTER"][-1][iu, 1]) * sig + float(s["AFTER"][-1][iu, 1]) * S)  # fmt: skip
+        lag_i = min(int(float(s["LAG"]) / float(s["H"])), len(s["TB"]) - 1)
+        U.append((D1_prev * s["TB"] + sig * s["TZ"] + D1_all * float(s["TB"][lag_i]) + rest, float(s["H"])))
         p1.append(Y)
         late.append(Yj)
         ult.append(Yu)
@@ -398,7 +438,7 @@ def peak_route(*, k: Sequence[float], l: Sequence[float], path: Sequence[float],
             g = gam * b / rho_max
             wts[[ix2, ie2, iu]] = cx, ce, g
             jump = max(b - rho_min, rho_max - a)  # |rho_b - rho_a| over the fault interval
-            Yq = _solve(s, a_terms(s, step, 2.0), cx, ce, g, v_r + float(wts @ Pa) + jump * float(Pa[iu]))
+            Yq = _solve(s, a_terms(s, step, 2.0) + jump * _switch(cells, U, s), cx, ce, g, v_r + float(wts @ Pa))
             if Yq is None:
                 return unused(f"the peak route's small gain does not close at rho in [{a:.4g}, {b:.4g}]: not used")
             Y2 = np.maximum(Y2, Pa + Yq)
