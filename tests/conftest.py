@@ -112,6 +112,28 @@ def once(run_dir: Path, name: str, build: Callable[[Path], object]) -> Path:
     if failed.exists():
         pytest.fail(f"building {name} failed in this run: {failed.read_text()[-2000:]}")
     return folder
+#: The fast probe design of issue 42 on the clinical premises (poles -5, -8 and -30, -40, eps fixed at 0.06, rho's step
+#: after 4 s): its decay and tight LMIs verify on its one-eps path, so its guarantee carries the moving equilibrium's
+#: route and the peak route; not certified (the torque leaves the drives' limits).
+PROBE = ('premises.kind="derived"', 'premises.conditions="clinical"', "gains.observer_poles=[-30.0, -40.0]",
+         "gains.controller_poles=[-5.0, -8.0]", "switching.eps0=0.06", "controller.eps_min=0.06", "check.eps=0.06",
+         "premises.step_after=4.0")  # fmt: skip
+
+
+@pytest.fixture(scope="session")
+def probe_certificate(run_dir) -> tuple[Path, dict]:
+    """The certificate of :data:`PROBE` (``certify clinical-tuned --set ...``), built once per run: its path and
+    its JSON."""
+
+    def build(folder: Path) -> None:
+        r = cli_here("certify", "clinical-tuned", *[x for s in PROBE for x in ("--set", s)], "--json",
+                     str(folder / "c.json"))  # fmt: skip
+        assert r.returncode == 1, r.stdout + r.stderr
+
+    path = once(run_dir, "probe-certificate", build) / "c.json"
+    return path, json.loads(path.read_text())
+
+
 def cli(*args: str) -> subprocess.CompletedProcess:
     """``exo-design args`` as its own process (what a terminal or a CI job sees: the exit code, stdout, stderr)."""
     return subprocess.run([sys.executable, "-m", "exo_design.cli", *map(str, args)], capture_output=True, text=True)

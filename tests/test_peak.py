@@ -185,21 +185,10 @@ def test_the_route_says_when_it_does_not_apply(route):
 
 # --- the route in the certificate ---------------------------------------------------------------------------------
 
-PROBE = ['premises.kind="derived"', 'premises.conditions="clinical"', "gains.observer_poles=[-30.0, -40.0]",
-         "gains.controller_poles=[-5.0, -8.0]", "switching.eps0=0.06", "controller.eps_min=0.06", "check.eps=0.06",
-         "premises.step_after=4.0"]  # fmt: skip
-
-
 @pytest.fixture(scope="module")
-def probe_cert(tmp_path_factory):
-    import json
-
-    from conftest import cli_here
-
-    out = tmp_path_factory.mktemp("peak") / "c.json"
-    r = cli_here("certify", "clinical-tuned", *[x for s in PROBE for x in ("--set", s)], "--json", str(out))
-    assert r.returncode == 1, r.stdout + r.stderr  # not certified: the torque leaves the drives' limits
-    return out, json.loads(out.read_text())
+def probe_cert(probe_certificate):
+    """conftest.PROBE's certificate (built once per run, shared with tests/test_shifted.py)."""
+    return probe_certificate
 
 
 def test_the_guarantee_keeps_the_smallest_of_the_routes_bounds(probe_cert):

@@ -280,21 +280,12 @@ def test_the_deviations_set_is_invariant_under_the_worst_admissible_inputs():
 
 
 # A design of the clinical conditions whose decay and tight LMIs verify on its one-eps path (fast observer): the
-# guarantee then carries the moving equilibrium's route (its envelope leaves the region: the donning offset's
-# transient through the unsaturated high-gain command).
-FAST = ['premises.kind="derived"', 'premises.conditions="clinical"', "gains.observer_poles=[-30.0, -40.0]",
-        "gains.controller_poles=[-5.0, -8.0]", "switching.eps0=0.06", "controller.eps_min=0.06", "check.eps=0.06"]
-
+# guarantee then carries the moving equilibrium's route (conftest.PROBE, certified once per run).
 
 
 @pytest.fixture(scope="module")
-def fast_cert(tmp_path_factory):
-    import json
-
-    out = tmp_path_factory.mktemp("shifted") / "c.json"
-    r = _cli("certify", "clinical-tuned", *[x for s in FAST for x in ("--set", s)], "--json", str(out))
-    assert r.returncode == 1, r.stdout + r.stderr  # not certified: the envelope leaves the region
-    return out, json.loads(out.read_text())
+def fast_cert(probe_certificate):
+    return probe_certificate
 
 
 def test_the_guarantee_carries_the_moving_equilibriums_route(fast_cert):
@@ -329,7 +320,8 @@ def test_the_guarantee_carries_the_moving_equilibriums_route(fast_cert):
         hand = (terms[f"holding_{i}"] / pset["rho_min"] + terms[f"Mh_row_{i}"] * u_dev
                 + terms[f"Hh_{i}"] * r * (2 * region["qd_max"] + r))  # fmt: skip
         assert t == pytest.approx(hand, rel=1e-9)
-    assert g["torque_envelope"] == pytest.approx(np.minimum(g["torque_envelope_norm"], sh["torque"]), rel=1e-12)
+    routes = [g["torque_envelope_norm"], sh["torque"]] + ([g["peak"]["torque"]] if "torque" in g["peak"] else [])
+    assert g["torque_envelope"] == pytest.approx(np.minimum.reduce(routes), rel=1e-12)  # every route's: the least
     assert any(x.startswith("about the moving equilibrium") for x in g["reasons"])
 
 
