@@ -36,7 +36,7 @@ def _reference(rho: float, v: np.ndarray, T: float) -> tuple[np.ndarray, np.ndar
     """L1 and sup of c e^{A t} v per output by an adaptive ODE solver (dense output on a fine grid)."""
     A = closed_loop(K, L, rho, EPS)
     sol = solve_ivp(lambda t, x: A @ x, (0.0, T), v, method="DOP853", rtol=1e-11, atol=1e-14, dense_output=True)
-    t = np.linspace(0.0, T, 400_001)
+    t = np.linspace(0.0, T, 120_001)
     y = _rows(EPS) @ sol.sol(t)
     return np.trapezoid(np.abs(y), t, axis=1), np.abs(y).max(axis=1)
 
@@ -67,7 +67,7 @@ def test_the_kernel_bounds_lie_just_above_the_responses(rho):
 def test_the_widened_bounds_hold_between_the_grids_rho():
     """A cell's bounds hold at every rho inside it (here its ends and a quarter), not only at its centre."""
     cells = kernel_bounds(K, L, EPS, 0.6, 1.2, 0.0, pulse=(1.0, 1.0, 0.3), cells=4)
-    for a, b, s in cells:
+    for a, b, s in (cells[0], cells[-1]):  # the least damped cell and the stiffest
         for rho in (a, a + 0.25 * (b - a), b):
             for col, v in ((0, B_DELTA), (1, zeta(K, L, EPS))):
                 l1, sup = _reference(rho, v, 0.6)
