@@ -102,10 +102,13 @@ def route():
 
 
 def _simulate(rho_a: float, rho_b: float, t0: float, x1_0: float, mode: str, rng, T: float = 0.9,
-              dt: float = 2e-5) -> dict[str, np.ndarray]:  # fmt: skip
-    """The one-joint loop xi' = A(rho) xi + b (rho s + d1), from (x1_0, 0, 0, 0), rho stepping at t0, with
-    d1 = 0.995 times the premise's bound c_x |x2| + c_e |e2| + gamma_rho |u~| + v_r and a sign by ``mode``."""
+              dt: float = 2e-5, noise: float = 0.0) -> dict[str, np.ndarray]:  # fmt: skip
+    """The one-joint loop xi' = A(rho) xi + b (rho s + d1) + v_n n, from (x1_0, 0, 0, 0), rho stepping at t0, with
+    d1 = 0.995 times the premise's bound c_x |x2| + c_e |e2| + gamma_rho |u~| + v_r and a sign by ``mode``, and the
+    measurement's error n = +-0.995 ``noise`` switching at random (a few to a few tens of samples)."""
     kap = command_row(K, EPS)
+    v_n = np.array([0.0, 0.0, -L[0] / EPS, -L[1] / EPS**2])  # y = x1 - n enters the observer
+    n_sign, n_flip = 1.0, 0.0
     out = {k: [] for k in ("t", "x1", "x2", "e2", "u_dev", "tau")}
     xi = np.array([x1_0, 0.0, 0.0, 0.0])
     steps = round(T / dt)
@@ -114,7 +117,7 @@ def _simulate(rho_a: float, rho_b: float, t0: float, x1_0: float, mode: str, rng
         A = closed_loop(K, L, rho, EPS)
         Phi = expm(A * dt)
         G = np.linalg.solve(A, (Phi - np.eye(4)) @ B_DELTA)  # int_0^dt e^{A s} ds b
-        maps[rho] = (Phi, G)
+        maps[rho] = (Phi, G, np.linalg.solve(A, (Phi - np.eye(4)) @ v_n))
     sign, next_flip = 1.0, 0.0
     for i in range(steps):
         t = i * dt
@@ -137,8 +140,10 @@ def _simulate(rho_a: float, rho_b: float, t0: float, x1_0: float, mode: str, rng
         out["e2"].append(xi[3])
         out["u_dev"].append(u_dev)
         out["tau"].append(TAU_HAT - MH * u)  # the law's torque (Hh = 0 here), the equilibrium's: tau_ff0 / rho
-        Phi, G = maps[rho]
-        xi = Phi @ xi + G * (rho * s + d1)
+        Phi, G, Gn = maps[rho]
+        if t >= n_flip:
+            n_sign, n_flip = -n_sign, t + dt * rng.integers(2, 40)
+        xi = Phi @ xi + G * (rho * s + d1) + Gn * (0.995 * noise * n_sign)
     return {k: np.array(v) for k, v in out.items()}
 
 
@@ -157,6 +162,28 @@ def test_the_route_holds_on_the_one_joint_loop_with_adversarial_deltas(route, rh
         late = r["t"] >= 0.75  # the step's transient has decayed (the slowest mode like e^{-48 t})
         assert np.abs(r["x1"][late]).max() <= route["x1"] * (1 + 1e-3)
     assert math.isfinite(float(z[0]))
+
+
+def test_the_route_with_the_measurements_error_holds_on_the_one_joint_loop(rng):
+    """With the position measurement's error at its bound (any sign at any sample) the measured route's bounds hold,
+    and they are wider than the exact measurements' (the high-gain observer amplifies it)."""
+    S = max(abs(_s(RHO_MIN)), abs(_s(RHO_MAX)))
+    shift = {**SHIFT, "S": S, "hop": TAU_FF0 / MH}
+    region = SimpleNamespace(initial_x1=2e-4, initial_x2=0.0, initial_e2=0.0, torque_max=(50.0,), qd_max=0.0,
+                             qdd_max=0.0)  # fmt: skip
+    terms = {"holding_1": TAU_FF0, "Mh_row_1": MH, "Hh_1": 0.0, "Gh_1": TAU_HAT}
+    kw = dict(k=K, l=L, path=[EPS], shift=shift, rho_min=RHO_MIN, rho_max=RHO_MAX, rho_steps=1, step_after=0.3,
+              region=region, terms=terms)  # fmt: skip
+    exact, measured = peak_route(**kw), peak_route(**kw, noise=1e-5)
+    assert measured["torque"][0] > exact["torque"][0] and measured["x1"] > exact["x1"]
+    env = measured["envelope"]
+    for rho_a, rho_b, mode in ((1.2, 0.6, "against"), (0.6, 1.2, "switching"), (0.9, 0.9, "fault")):
+        r = _simulate(rho_a, rho_b, 0.3, 2e-4, mode, rng, noise=1e-5)
+        assert np.abs(r["x1"]).max() <= env["x1"] and np.abs(r["x2"]).max() <= env["x2"]
+        assert np.abs(r["u_dev"]).max() <= env["u_dev"] and np.abs(r["tau"]).max() <= measured["torque"][0]
+        assert np.abs(r["x1"][r["t"] >= 0.75]).max() <= measured["x1"]
+    assert any("measurement's error" in x for x in measured["reasons"])
+    assert any("exact measurements" in x for x in exact["reasons"])
 
 
 def test_the_route_is_not_vacuous(route, rng):
@@ -246,3 +273,22 @@ def test_verify_recomputes_the_peak_route_and_refuses_a_tampered_one(probe_cert,
         name = "guarantee." + ".".join(str(x) for x in where[:-1]) + (f"[{where[-1]}]" if isinstance(where[-1], int)
                                                                        else f".{where[-1]}")  # fmt: skip
         assert name in r.stdout, (name, r.stdout)
+
+
+def test_a_measurement_error_in_the_premises_gives_the_measured_loops_claims_beside(tmp_path):
+    """``[premises] measurement_max``: the guarantee keeps the exact measurements' least of the routes and states the
+    measured loop's bounds (the peak route with the error at its bound) in one more line; verify recomputes both."""
+    import json
+
+    from conftest import PROBE, cli_here
+
+    out = tmp_path / "m.json"
+    r = cli_here("certify", "clinical-tuned", *[x for s in (*PROBE, "premises.measurement_max=4.794e-5")
+                                                for x in ("--set", s)], "--json", str(out))  # fmt: skip
+    assert r.returncode == 1, r.stdout + r.stderr
+    g = json.loads(out.read_text())["guarantee"]
+    m = g["peak"]["measured"]
+    assert all(a > b for a, b in zip(m["torque"], g["peak"]["torque"], strict=True))
+    assert m["x1_ultimate"] > g["peak"]["x1_ultimate"]
+    assert any(x.startswith("with the position measurement's error at its bound") for x in g["reasons"])
+    assert cli_here("verify", str(out)).returncode == 0

@@ -184,6 +184,13 @@ def guarantee_section(*, k: Sequence[float], l: Sequence[float], c: float, v: fl
                           rho_max=rho_max, rho_steps=rho_steps, step_after=step_after, region=region,
                           terms=torque_terms)  # fmt: skip
         out["peak"] = peak["section"]
+        noise = float(getattr(region, "measurement_max", 0.0) or 0.0)
+        if noise > 0 and peak["envelope"] is not None:  # the loop that runs: its own claims, beside the others'
+            measured = peak_route(k=k, l=l, path=[en["eps"] for en in entries], shift=shift_values(),
+                                  rho_min=rho_min, rho_max=rho_max, rho_steps=rho_steps, step_after=step_after,
+                                  region=region, terms=torque_terms, noise=noise)  # fmt: skip
+            out["peak"]["measured"] = {key: measured["section"].get(key) for key in
+                                       ("x1_ultimate", "envelope", "torque", "reasons")}  # fmt: skip
         if peak["x1"] is not None:
             (en,) = entries  # the route covers a path of one eps
             en["x1_bound_peak"] = peak["x1"]
@@ -207,6 +214,12 @@ def guarantee_section(*, k: Sequence[float], l: Sequence[float], c: float, v: fl
         reasons.extend(shifted["reasons"])
     if peak is not None and peak["envelope"] is not None:
         reasons.extend(peak["reasons"])
+        m = out["peak"].get("measured")
+        if m is not None and m.get("torque") is not None:
+            reasons.append(f"with the position measurement's error at its bound ({region.measurement_max:.4g} rad at "
+                           f"every instant) the peak route gives ||x1|| below {m['x1_ultimate']:.4g} rad and the "
+                           f"torque within {', '.join(f'{t:.3g}' for t in m['torque'])} N m: the other claims are "
+                           "for exact measurements")  # fmt: skip
     ratios = [en["ratio"] for en in entries if en["ratio"] is not None]
     if ratios:
         reasons.append(f"the bound is {max(ratios):.3g} times the simulated worst case of the linear loop under "

@@ -74,8 +74,9 @@ __all__ = ["kernel_bounds", "peak_route", "peak_torque", "OUTPUTS", "RHO_CELLS"]
 
 #: The outputs of p the route bounds (rows c): the command's deviation, the state's components, the rate estimate's.
 OUTPUTS = ("u", "x1", "x2", "e1", "e2", "x2_hat")
-#: The inputs (columns v): delta's column b, the equilibrium's zeta and the unit vectors (the initial state).
-INPUTS = ("b", "zeta", "s1", "s2", "s3", "s4")
+#: The inputs (columns v): delta's column b, the equilibrium's zeta, the unit vectors (the initial state) and the
+#: position measurement's error n through the observer (y = x1 - n: e1' gets -(l1/eps) n, e2' gets -(l2/eps^2) n).
+INPUTS = ("b", "zeta", "s1", "s2", "s3", "s4", "n")
 #: Cells of rho over the fault interval (the small gain between them: their half-width times L1(u, b) << 1).
 RHO_CELLS = 24
 #: Time steps per the loop's fastest time constant, and the grid's end in the decay's time constants.
@@ -136,7 +137,7 @@ def _at(k: Sequence[float], l: Sequence[float], eps: float, rho: float, step_aft
     C = _rows(k, eps)
     from .lmi.shifted import zeta
 
-    V = np.column_stack([B_DELTA, zeta(k, l, eps), np.eye(4)])
+    V = np.column_stack([B_DELTA, zeta(k, l, eps), np.eye(4), [0.0, 0.0, -l[0] / eps, -l[1] / eps**2]])
     fast = float(np.abs(np.linalg.eigvals(A)).max())
     h = 1.0 / (STEPS_PER_TAU * fast)
     T = HORIZON / beta
@@ -359,9 +360,10 @@ def _solve(s: Mapping[str, np.ndarray], a: np.ndarray, cx: float, ce: float, g: 
 
 def peak_route(*, k: Sequence[float], l: Sequence[float], path: Sequence[float], shift: Mapping[str, float],
                rho_min: float, rho_max: float, rho_steps: int, step_after: float, region: Any,
-               terms: Mapping[str, float] | None) -> dict[str, Any]:  # fmt: skip
+               terms: Mapping[str, float] | None, noise: float = 0.0) -> dict[str, Any]:  # fmt: skip
     """The peak route's section (module docstring): its envelope, the ultimate x1 bound, the torque per joint and the
-    reasons; ``envelope`` None (and one reason) where the route does not apply."""
+    reasons; ``envelope`` None (and one reason) where the route does not apply. ``noise`` (rad): the bound on the
+    position measurement's error ||y - x1|| at every instant (0: exact measurements)."""
     from .lmi.shifted import zeta
 
     def unused(why: str) -> dict[str, Any]:
@@ -390,7 +392,7 @@ def peak_route(*, k: Sequence[float], l: Sequence[float], path: Sequence[float],
         ``level`` j) over the late window t >= step_after (j + 1) / LEVELS."""
         conv, tsup = (s["CONV"], s["TSUP"]) if level is None else (s["CAFTER"][level], s["TAFTER"][level])
         pulse = np.minimum(conv, np.minimum(s["SUP"][:, 0] * s["IR"], s["L1"][:, 0] * s["SR"]))
-        return pulse * w + (s["L1"][:, 1] + m * tsup[:, 1]) * sig
+        return pulse * w + (s["L1"][:, 1] + m * tsup[:, 1]) * sig + s["L1"][:, 6] * noise
 
     wts = np.zeros(len(OUTPUTS))
 
@@ -401,8 +403,8 @@ def peak_route(*, k: Sequence[float], l: Sequence[float], path: Sequence[float],
     for a, b, s in cells:
         g = gam * b / rho_max
         wts[[ix2, ie2, iu]] = cx, ce, g
-        Y = _solve(s, s["SUP"][:, 2:] @ init + a_terms(s, S, 1.0), cx, ce, g, v_r)
-        Yu = _solve(s, s["L1"][:, 1] * sig, cx, ce, g, v_r)
+        Y = _solve(s, s["SUP"][:, 2:6] @ init + a_terms(s, S, 1.0), cx, ce, g, v_r)
+        Yu = _solve(s, s["L1"][:, 1] * sig + s["L1"][:, 6] * noise, cx, ce, g, v_r)
         if Y is None or Yu is None:
             return unused(f"the peak route's small gain does not close at rho in [{a:.4g}, {b:.4g}]: not used")
         # the late windows: d1 within the lag step_after / LEVELS bounded by the window before, older d1 by the
@@ -410,13 +412,14 @@ def peak_route(*, k: Sequence[float], l: Sequence[float], path: Sequence[float],
         D1_all = float(wts @ Y) + v_r
         D1, Yj, D1_prev = D1_all, Y, D1_all
         for j in range(LEVELS if step_after > 0 else 0):
-            aj = s["AFTER"][j][:, 2:] @ init + a_terms(s, S, 1.0, j) + s["TAIL"][:, 0] * D1_all
+            aj = s["AFTER"][j][:, 2:6] @ init + a_terms(s, S, 1.0, j) + s["TAIL"][:, 0] * D1_all
             Yj = np.minimum(Yj, aj + s["L1"][:, 0] * D1)
             D1_prev, D1 = D1, float(wts @ Yj) + v_r
         # the free continuation's command after a step at t0 >= step_after: d1 within the lag (at most D1_prev), older
         # d1, the rate through zeta, and the decayed rest (the initial state, the start's pulse, its transient)
-        rest = (float(s["AFTER"][-1][iu, 2:] @ init) + float(s["CAFTER"][-1][iu]) * S
-                + float(s["TAFTER"][-1][iu, 1]) * sig + float(s["AFTER"][-1][iu, 1]) * S)  # fmt: skip
+        rest = (float(s["AFTER"][-1][iu, 2:6] @ init) + float(s["CAFTER"][-1][iu]) * S
+                + float(s["TAFTER"][-1][iu, 1]) * sig + float(s["AFTER"][-1][iu, 1]) * S
+                + float(s["L1"][iu, 6]) * noise)  # fmt: skip
         lag_i = min(int(float(s["LAG"]) / float(s["H"])), len(s["TB"]) - 1)
         U.append((D1_prev * s["TB"] + sig * s["TZ"] + D1_all * float(s["TB"][lag_i]) + rest, float(s["H"])))
         p1.append(Y)
@@ -459,7 +462,11 @@ def peak_route(*, k: Sequence[float], l: Sequence[float], path: Sequence[float],
     }  # fmt: skip
     reasons = [f"in time (the peak route, L1 norms of the loop's responses at every rho of [{rho_min:g}, "
                f"{rho_max:g}], the step after t = {step_after:g} s): ||x1|| ends below {x1_ult:.4g} rad; the "
-               f"command's share of the transients stays in psi in [{psi_lo:.3g}, {psi_hi:.3g}]"]  # fmt: skip
+               f"command's share of the transients stays in psi in [{psi_lo:.3g}, {psi_hi:.3g}]",
+               (f"the position measurement's error (||n|| <= {noise:.4g} rad: the encoder's quantum and the noise's "
+                "bound) enters the route through the observer; the sampled loop's hold and delay stay outside it"
+                if noise > 0 else "the route is for the continuous loop with exact measurements: the encoder's "
+                "quantum, the noise and the sampled loop's hold and delay stay outside it")]  # fmt: skip
     torque = None
     if region.torque_max is not None and terms is not None:
         shift_e2 = abs(float(z[3])) * S

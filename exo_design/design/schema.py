@@ -102,6 +102,9 @@ def _types() -> dict[str, dict[str, Any]]:
         "premises.qd_joint_max": per_joint_schema(_range("qd_joint_max", R, unit="rad/s")),
         "premises.qdd_joint_max": per_joint_schema(_range("qdd_joint_max", R, unit="rad/s^2")),
         "premises.qddd_max": _range("qddd_max", R, unit="rad/s^3"),
+        "premises.measurement_max": _range("measurement_max", R,
+                                           unit="rad, ||y - x1||: the position measurement's error (the encoder's "
+                                                "quantum and the noise's bound)"),
         "premises.step_after": _range("step_after", R, unit="s: rho's step comes at or after this time (the fault "
                                                            "model of the peak route)"),
         "premises.rho_steps": {"type": "integer", "minimum": R["rho_steps"][0], "maximum": R["rho_steps"][1],

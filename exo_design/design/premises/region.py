@@ -36,11 +36,12 @@ REGION_LIMITS: dict[str, tuple[float, float]] = {
     "qdd_joint_max": (0.0, 1e4),  # rad/s^2 per joint, |qdd_d,i|
     "rho_steps": (0, 1000),  # how many times rho(t) may step
     "step_after": (0.0, 1e6),  # s: rho's step comes at or after this time (the peak route's fault model)
+    "measurement_max": (0.0, 10.0),  # rad, ||y - x1||: the position measurement's error (quantum and noise bound)
 }
 _KEYS = {"kind", "conditions", "plant", "controller", "q_min", "q_max", "qd_max", "qdd_max", "x1_max", "x2_max",
          "e2_max", "tolerance", "friction", "initial_x1", "initial_x2", "initial_e2", "torque_max",
          "qd_joint_max", "qdd_joint_max", "qddd_max", "rho_steps", "interaction", "range_of_motion",
-         "feasibility_wearers", "step_after"}  # fmt: skip
+         "feasibility_wearers", "step_after", "measurement_max"}  # fmt: skip
 #: The model forms the premises may be derived for (the explicit five-joint forms).
 PLANT_FORMS = ("full", "paper")
 
@@ -63,6 +64,9 @@ class Region:
     qd_joint_max: tuple[float, ...] | None = None  # rad/s per joint: |qd_d,i| <= (beside the norm bound qd_max)
     qdd_joint_max: tuple[float, ...] | None = None  # rad/s^2 per joint: |qdd_d,i| <= (beside qdd_max)
     qddd_max: float | None = None  # rad/s^3, ||qddd_d|| (the reference's jerk: the shifted equilibrium's rate)
+    #: rad, ||y - x1|| <= measurement_max: the position measurement's error at every sample (half the encoder's quantum
+    #: plus the noise's bound), an input of the peak route (:mod:`exo_design.design.peak`); 0: exact measurements
+    measurement_max: float = 0.0
     #: the wearer's ranges of motion (a table of exo_design/data/ranges on the AKB arm's [[wearer_joint]] rows): the
     #: q box lies inside them, and the safe set's joint-range claim holds the joints to them
     range_of_motion: str | None = None
@@ -177,7 +181,8 @@ def parse_premises(doc: Mapping[str, Any] | None, *, source: str, n: int, rho: t
                     initial_x2=num("initial_x2", 0.0), initial_e2=num("initial_e2", 0.0),
                     torque_max=_torque_max(table, n, source), qd_joint_max=_per_joint(table, "qd_joint_max", n, source),
                     qdd_joint_max=_per_joint(table, "qdd_joint_max", n, source),
-                    qddd_max=num("qddd_max") if "qddd_max" in table else None, range_of_motion=rom)  # fmt: skip
+                    qddd_max=num("qddd_max") if "qddd_max" in table else None, range_of_motion=rom,
+                    measurement_max=num("measurement_max", 0.0))  # fmt: skip
     plant = get_string(table, "plant", file=source, where="premises", default="full")
     controller = get_string(table, "controller", file=source, where="premises", default="paper")
     for key, form in (("plant", plant), ("controller", controller)):

@@ -28,6 +28,8 @@ def premises_dict(region: Region, pset: PlantSet) -> dict[str, Any]:
     del out["rho_min"], out["rho_max"]  # the design's [uncertainty] interval
     if not out["interaction"]:
         del out["interaction"]  # no wearer's torques: absent, as before they existed
+    if not out["measurement_max"]:
+        del out["measurement_max"]  # exact measurements: absent, as before the field existed
     return out
 
 
