@@ -18,9 +18,10 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
+from exo_design.design.kernels import OUTPUTS, _at, kernel_bounds
 from exo_design.design.lmi.problem import B_DELTA, closed_loop, command_row
 from exo_design.design.lmi.shifted import zeta
-from exo_design.design.peak import OUTPUTS, _at, kernel_bounds, peak_route
+from exo_design.design.peak import peak_route
 
 # the probe of issue 42 (controller poles -5, -8, observer poles -30, -40) at eps = 0.06
 K, L, EPS = (-40.0, -13.0), (-70.0, -1200.0), 0.06
