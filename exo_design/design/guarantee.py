@@ -212,14 +212,16 @@ def guarantee_section(*, k: Sequence[float], l: Sequence[float], c: float, v: fl
     reasons = [f"||x1|| ends below {x1_bound:.4g} rad whichever eps of the path the law settles at ({path_basis})"]
     if shifted is not None:
         reasons.extend(shifted["reasons"])
+    peak_lines: list[str] = []  # the peak route's claims (for the unclipped loop, like the shifted route's)
     if peak is not None and peak["envelope"] is not None:
-        reasons.extend(peak["reasons"])
+        peak_lines = list(peak["reasons"])
         m = out["peak"].get("measured")
         if m is not None and m.get("torque") is not None:
-            reasons.append(f"with the position measurement's error at its bound ({region.measurement_max:.4g} rad at "
-                           f"every instant) the peak route gives ||x1|| below {m['x1_ultimate']:.4g} rad and the "
-                           f"torque within {', '.join(f'{t:.3g}' for t in m['torque'])} N m: the other claims are "
-                           "for exact measurements")  # fmt: skip
+            peak_lines.append(f"with the position measurement's error at its bound ({region.measurement_max:.4g} rad "
+                              f"at every instant) the peak route gives ||x1|| below {m['x1_ultimate']:.4g} rad and "
+                              f"the torque within {', '.join(f'{t:.3g}' for t in m['torque'])} N m: the other "
+                              "claims are for exact measurements")  # fmt: skip
+        reasons.extend(peak_lines)
     ratios = [en["ratio"] for en in entries if en["ratio"] is not None]
     if ratios:
         reasons.append(f"the bound is {max(ratios):.3g} times the simulated worst case of the linear loop under "
@@ -278,8 +280,7 @@ def guarantee_section(*, k: Sequence[float], l: Sequence[float], c: float, v: fl
             out["ratio"] = max(ratios) if ratios else None
             # the linear routes' claims (their bound and the moving equilibrium's) are for the unclipped loop
             linear_claims = set(shifted["reasons"]) if shifted is not None else set()
-            if peak is not None and peak["envelope"] is not None:
-                linear_claims |= set(peak["reasons"])
+            linear_claims |= set(peak_lines)
             reasons[:] = [r for r in reasons if not r.startswith("the bound is ") and r not in linear_claims]
             if ratios:
                 reasons.insert(1, f"the bound is {max(ratios):.3g} times the simulated worst case of the linear loop "
