@@ -132,11 +132,12 @@ def _at(k: Sequence[float], l: Sequence[float], eps: float, rho: float, step_aft
         split = np.where(cross, (a_**2 + (a_ + b_) ** 2) / (2.0 * np.abs(b_)), 0.0)
     line = np.where(cross, split, np.abs(a_ + 0.5 * b_))
     area = h * (line + R)
+    weighted = t_end[:, None, None] * top  # t |K| over each cell, above
     out = {
         "L1": area.sum(axis=0) + tail / beta,
-        "TL1": h * (t_end[:, None, None] * top).sum(axis=0) + tail * (T / beta + 1.0 / beta**2),
+        "TL1": h * weighted.sum(axis=0) + tail * (T / beta + 1.0 / beta**2),
         "SUP": np.maximum(top.max(axis=0), tail),
-        "TSUP": np.maximum((t_end[:, None, None] * top).max(axis=0),
+        "TSUP": np.maximum(weighted.max(axis=0),
                            tail * (T if beta * T >= 1.0 else math.exp(beta * T - 1.0) / beta)),
         "HI": np.maximum(hi.max(axis=0), tail),
         "LO": np.minimum(lo.min(axis=0), -tail),
@@ -151,7 +152,6 @@ def _at(k: Sequence[float], l: Sequence[float], eps: float, rho: float, step_aft
         return a * math.exp(-beta * (a - T)) if beta * a >= 1.0 else math.exp(beta * T - 1.0) / beta
 
     after, tafter = [], []
-    weighted = t_end[:, None, None] * top
     for mark in marks:
         late = t_end >= mark
         decay = math.exp(-beta * max(mark - T, 0.0))
