@@ -211,6 +211,126 @@ def test_the_route_says_when_it_does_not_apply(route):
     assert r["envelope"] is None and "small gain" in r["reasons"][0]
 
 
+# --- the route joint by joint, against a two-joint loop -----------------------------------------------------------
+
+# joint 1 carries a holding torque, joint 2 a small one; Mh couples them; each joint's residual has its own rates
+MH2 = np.array([[0.9, 0.1], [0.1, 0.4]])
+TAU0, THAT0 = np.array([3.0, 0.2]), np.array([2.6, 0.17])  # N m at the base of the equilibrium's swing
+SWING, OMEGA = 0.3, 6.0  # tau_ff0(t) = TAU0 (1 + SWING sin(OMEGA t)), the controller's likewise
+JOINTS = {"c_x": (0.75, 0.1), "c_e": (0.45, 0.05), "gamma": (0.12, 0.02)}
+X0 = 2e-5  # rad: the initial set's radius (small, so that the joints' own inputs, not the start, set their bounds)
+
+
+def _s2(rho: float) -> np.ndarray:
+    """The equilibrium's command at the swing's base: Mh s0 = TAU0 / rho - THAT0."""
+    return np.linalg.solve(MH2, TAU0 / rho - THAT0)
+
+
+def _two_joint_shift(per_joint: bool) -> dict[str, float]:
+    ends = [np.abs(_s2(r)) for r in (RHO_MIN, RHO_MAX)]
+    top = np.maximum(*ends)
+    hop = np.abs(np.linalg.solve(MH2, TAU0)) * (1 + SWING)
+    sh = {**SHIFT, "S": (1 + SWING) * max(float(np.linalg.norm(e)) for e in ends), "hop": float(np.linalg.norm(hop)),
+          "sigma": SWING * OMEGA * max(float(np.linalg.norm(e)) for e in ends)}  # fmt: skip
+    for j in range(2):
+        sh[f"S_joint_{j + 1}"], sh[f"sigma_joint_{j + 1}"] = (1 + SWING) * top[j], SWING * OMEGA * top[j]
+        sh[f"hop_joint_{j + 1}"] = float(hop[j])
+        if per_joint:
+            for key, vals in JOINTS.items():
+                sh[f"{key}_joint_{j + 1}"] = vals[j]
+    return sh
+
+
+@pytest.fixture(scope="module")
+def route2():
+    region = SimpleNamespace(initial_x1=X0, initial_x2=0.0, initial_e2=0.0, torque_max=(50.0, 50.0), qd_max=0.0,
+                             qdd_max=0.0)  # fmt: skip
+    terms = {}
+    for i in range(2):
+        terms.update({f"holding_{i + 1}": (1 + SWING) * TAU0[i], f"Gh_{i + 1}": (1 + SWING) * THAT0[i],
+                      f"Hh_{i + 1}": 0.0, f"Mh_row_{i + 1}": float(np.linalg.norm(MH2[i]))})  # fmt: skip
+        terms.update({f"Mh_abs_{i + 1}_{j + 1}": abs(float(MH2[i, j])) for j in range(2)})
+    kw = dict(k=K, l=L, path=[EPS], rho_min=RHO_MIN, rho_max=RHO_MAX, rho_steps=1, step_after=0.3, region=region,
+              terms=terms)  # fmt: skip
+    whole, joints = peak_route(shift=_two_joint_shift(False), **kw), peak_route(shift=_two_joint_shift(True), **kw)
+    assert whole["envelope"] is not None and joints["envelope"] is not None, joints["reasons"]
+    assert "joints" not in whole["section"] and "joints" in joints["section"]
+    return whole, joints
+
+
+def _simulate2(rho_a: float, rho_b: float, t0: float, x1_0: np.ndarray, mode: str, rng, T: float = 0.9,
+               dt: float = 5e-5) -> dict[str, np.ndarray]:  # fmt: skip
+    """The two-joint loop (A kron I_2) with the equilibrium swinging, rho stepping at t0 and each joint's d1 at
+    0.995 of its own premise c_x,j ||x2|| + c_e,j ||e2|| + gamma_j rho / rho_max ||u~|| + v_r (the norms over both
+    joints), its sign by ``mode``; the law's torque tau = tau^(t) - Mh u."""
+    kap = command_row(K, EPS)
+    cxj, cej, gj = (np.array(JOINTS[k]) for k in ("c_x", "c_e", "gamma"))
+    xi = np.zeros((4, 2))
+    xi[0] = x1_0
+    maps = {}
+    for rho in (rho_a, rho_b):
+        A = closed_loop(K, L, rho, EPS)
+        Phi = expm(A * dt)
+        maps[rho] = (Phi, np.linalg.solve(A, (Phi - np.eye(4)) @ B_DELTA))
+    out = {k: [] for k in ("t", "x1", "x2", "e2", "u_dev", "tau")}
+    sign, flip = np.ones(2), np.zeros(2)
+    for i in range(round(T / dt)):
+        t = i * dt
+        rho = rho_a if t < t0 else rho_b
+        swing = 1.0 + SWING * math.sin(OMEGA * t)
+        s = swing * _s2(rho)
+        u = kap @ xi
+        u_dev = u + s
+        norms = np.linalg.norm(xi[1]), np.linalg.norm(xi[3]), np.linalg.norm(u_dev)
+        bound = cxj * norms[0] + cej * norms[1] + gj * rho / RHO_MAX * norms[2] + SHIFT["v_r"]
+        if mode == "against":
+            sign = np.where(u_dev >= 0, 1.0, -1.0)
+        elif mode == "switching":
+            due = t >= flip
+            sign = np.where(due, -sign, sign)
+            flip = np.where(due, t + rng.uniform(0.002, 0.05, 2), flip)
+        else:  # the fault's direction, joint by joint
+            sign = np.where(_s2(rho_b) - _s2(rho_a) >= 0, 1.0, -1.0)
+        for key, val in (("t", t), ("x1", xi[0].copy()), ("x2", xi[1].copy()), ("e2", xi[3].copy()),
+                         ("u_dev", u_dev), ("tau", swing * THAT0 - MH2 @ u)):  # fmt: skip
+            out[key].append(val)
+        Phi, G = maps[rho]
+        xi = Phi @ xi + np.outer(G, rho * s + 0.995 * bound * sign)
+    return {k: np.array(v) for k, v in out.items()}
+
+
+@pytest.mark.parametrize("rho_a, rho_b, mode", [(1.2, 0.6, "against"), (0.6, 1.2, "switching"),
+                                                (1.0, 0.75, "fault"), (1.2, 0.6, "switching")])  # fmt: skip
+def test_the_route_joint_by_joint_holds_on_a_two_joint_loop(route2, rho_a, rho_b, mode, rng):
+    """Each joint's extents, its ultimate x1 and each joint's torque hold against the worst admissible inputs from
+    the initial set's corners (one joint displaced, or both)."""
+    _, r2 = route2
+    J, torque = r2["section"]["joints"], r2["torque"]
+    for x1_0 in (np.array([X0, 0.0]), np.array([0.0, -X0]), np.array([1.0, -1.0]) * X0 / math.sqrt(2)):
+        r = _simulate2(rho_a, rho_b, 0.3, x1_0, mode, rng)
+        for key in ("x1", "x2", "e2", "u_dev"):
+            assert np.all(np.abs(r[key]).max(axis=0) <= np.array(J[key])), (key, np.abs(r[key]).max(axis=0), J[key])
+        assert np.all(np.abs(r["tau"]).max(axis=0) <= np.array(torque)), (np.abs(r["tau"]).max(axis=0), torque)
+        late = r["t"] >= 0.75
+        assert np.all(np.abs(r["x1"][late]).max(axis=0) <= np.array(J["x1_ultimate"]) * (1 + 1e-3))
+
+
+def test_the_joints_bounds_are_tighter_than_the_wholes_and_not_vacuous(route2, rng):
+    """Joint by joint, no bound is looser than the whole's; the light joint's torque bound is well below what the
+    whole route charges it (its neighbour's command no longer lands on it through ||Mh_2,:||), and the simulated
+    worst reaches a fair share of it."""
+    whole, r2 = route2
+    J = r2["section"]["joints"]
+    assert all(a <= b * (1 + 1e-12) for a, b in zip(r2["torque"], whole["torque"], strict=True))
+    for key in ("x1", "x2", "e2", "u_dev"):
+        assert max(J[key]) <= whole["envelope"][key] * (1 + 1e-12)
+    assert J["u_after"][1] <= 0.5 * whole["section"]["p_after"]["u"], (J, whole["section"]["p_after"])
+    assert r2["torque"][1] <= 0.9 * whole["torque"][1], (r2["torque"], whole["torque"])
+    r = _simulate2(1.2, 0.6, 0.3, np.array([0.0, X0]), "against", rng)
+    assert np.abs(r["tau"][:, 1]).max() >= 0.3 * r2["torque"][1]
+    assert np.abs(r["u_dev"][:, 1]).max() >= 0.3 * J["u_dev"][1]
+
+
 # --- the route in the certificate ---------------------------------------------------------------------------------
 
 @pytest.fixture(scope="module")
@@ -240,11 +360,16 @@ def test_the_guarantee_keeps_the_smallest_of_the_routes_bounds(probe_cert):
     terms, region = doc["premises"]["evidence"]["terms"], doc["premises"]["region"]
     lo, hi = pk["psi"]
     rmin, rmax = doc["premises"]["plant_set"]["rho_min"], doc["premises"]["plant_set"]["rho_max"]
+    J = pk["joints"]
+    n = len(pk["torque"])
     for i, t in enumerate(pk["torque"], start=1):
         hold, row, hh = terms[f"holding_{i}"], terms[f"Mh_row_{i}"], terms[f"Hh_{i}"]
         ff = row * region["qdd_max"] + hh * region["qd_max"] ** 2 + terms[f"Gh_{i}"]
-        before = max(abs(1 - p) * hold / rmin + abs(p) * ff for p in (lo, hi)) + row * pk["p_before"]["u"]
-        after = hold * (1 / rmin + pk["over"] * (1 / rmin - 1 / rmax)) + row * pk["p_after"]["u"]
+        # the rest's command: the whole's bound through the row's norm, or each joint's through the row's entries
+        cmd = [min(row * pk[f"p_{when}"]["u"], sum(terms[f"Mh_abs_{i}_{j}"] * J[f"u_{when}"][j - 1]
+                                                  for j in range(1, n + 1))) for when in ("before", "after")]
+        before = max(abs(1 - p) * hold / rmin + abs(p) * ff for p in (lo, hi)) + cmd[0]
+        after = hold * (1 / rmin + pk["over"] * (1 / rmin - 1 / rmax)) + cmd[1]
         assert t >= max(before, after) * (1 - 1e-12)  # the estimated rates' Coriolis term on top
         r = pk["envelope"]["x2_hat"]
         assert t <= max(before, after) + hh * r * (2 * region["qd_max"] + r) * (1 + 1e-9)

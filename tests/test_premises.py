@@ -176,17 +176,30 @@ def test_the_pieces_are_upper_bounds_of_their_own_grid_values(clinical):
     M0, Mh = build_model(pset.plant).inertia(q), build_model(pset.controller).inertia(q)
     assert d.terms["lambda_min_M"] <= np.linalg.eigvalsh(M0)[:, 0].min()  # the nominal plant's inertia
     worst_D = worst_box = 0.0
+    worst_D_rows = np.zeros(5)
     gain_lo, gain_hi = np.inf, 0.0
     for _ in range(20):  # plants of the constants' box
         M = _box_plant(pset, rng).inertia(q)
         G = np.linalg.solve(M, Mh)  # the command's gain over rho: its eigenvalues are real (similar to symmetric)
         worst_D = max(worst_D, float(np.linalg.norm(G - np.eye(5), 2, axis=(1, 2)).max()))
+        worst_D_rows = np.maximum(worst_D_rows, np.linalg.norm(G - np.eye(5), axis=2).max(axis=0))
         ev = np.linalg.eigvals(G)
         assert np.abs(ev.imag).max() <= 1e-9 * np.abs(ev).max()
         gain_lo, gain_hi = min(gain_lo, float(ev.real.min())), max(gain_hi, float(ev.real.max()))
         worst_box = max(worst_box, float(np.linalg.norm(np.linalg.solve(M0, M - M0), 2, axis=(1, 2)).max()))
         assert np.linalg.norm(np.linalg.inv(M), 2, axis=(1, 2)).max() <= d.terms["inverse_inertia"]
     assert worst_box <= d.terms["inertia_box"] and worst_D <= d.terms["D"]
+    # each row of M^-1 Mh - I (the peak route's per-joint gain error), and each entry of Mh (its torque, joint by
+    # joint): above every sampled value, each at most the whole's, and the entries within 2 % of the sampled largest
+    D_rows = np.array([d.terms[f"D_joint_{j}"] for j in range(1, 6)])
+    assert (worst_D_rows <= D_rows).all() and (D_rows <= d.terms["D"]).all(), (worst_D_rows, D_rows)
+    Mh_abs = np.array([[d.terms[f"Mh_abs_{i}_{j}"] for j in range(1, 6)] for i in range(1, 6)])
+    sampled = np.abs(Mh).max(axis=0)
+    assert (sampled <= Mh_abs).all() and np.allclose(Mh_abs, Mh_abs.T, rtol=1e-12, atol=0)
+    big = sampled > 0.05 * sampled.max()
+    assert (Mh_abs[big] <= 1.02 * sampled[big]).all(), (Mh_abs, sampled)
+    rows = np.array([d.terms[f"Mh_row_{i}"] for i in range(1, 6)])
+    assert (Mh_abs.max(axis=1) <= rows * (1 + 1e-9)).all()
     assert d.gamma >= pset.rho_max * worst_D
     assert worst_box > 0.1 * d.terms["inertia_box"]  # the box is the Table's, not a sliver of it
     # the derivation's own slack (issue 32): the bounds within small factors of what the sampled plants reach

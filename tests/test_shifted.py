@@ -157,6 +157,39 @@ def test_the_equilibriums_bounds_hold_on_the_models(clinical):
     assert worst["sigma"] >= b["sigma"] / 8.0, worst
 
 
+def test_the_residuals_rates_bound_each_joint_on_the_models(clinical):
+    """Joint by joint (the peak route's premise): |(delta - delta_0)_j| <= c_x,j ||x2|| + c_e,j ||e2|| + v_r at
+    random and adversarial states, plants of the box and both ends of rho, with delta - delta_0 = M^-1 (H(qd) -
+    H(qd_d)) - rho M^-1 (Hh(qd_hat) - Hh(qd_d)) from the models (qd = qd_d - x2, qd_hat = qd_d - x2 + e2); each
+    joint's rate at most the whole's, and not vacuous on the joints whose residual is not negligible."""
+    region, pset, b = clinical
+    rng = np.random.default_rng(41)
+    ctrl = build_model("paper")
+    lo, hi = np.array(region.q_min), np.array(region.q_max)
+    cx, ce = (np.array([b[f"{k}_joint_{j}"] for j in range(1, 6)]) for k in ("c_x", "c_e"))
+    assert (cx <= b["c_x"]).all() and (ce <= b["c_e"]).all()
+    worst = np.zeros(5)
+
+    def H(model, q, w):
+        return np.einsum("pab,pb->pa", model.coriolis(q, w), w)
+
+    for _ in range(6):
+        plant = _box_plant(pset, rng)
+        k = 1500
+        q = lo + (hi - lo) * rng.uniform(size=(k, 5))
+        q = np.where(rng.uniform(size=q.shape) < 0.4, np.where(rng.uniform(size=q.shape) < 0.5, lo, hi), q)
+        qd_d, x2, e2 = _ball(rng, k, region.qd_max), _ball(rng, k, region.x2_max), _ball(rng, k, region.e2_max)
+        M = plant.inertia(q)
+        for rho in RHO:
+            r = np.linalg.solve(M, (H(plant, q, qd_d - x2) - H(plant, q, qd_d)
+                                    - rho * (H(ctrl, q, qd_d - x2 + e2) - H(ctrl, q, qd_d)))[..., None])[..., 0]
+            bound = (cx * np.linalg.norm(x2, axis=1, keepdims=True) + ce * np.linalg.norm(e2, axis=1, keepdims=True)
+                     + b["v_r"])  # fmt: skip
+            worst = np.maximum(worst, (np.abs(r) / bound).max(axis=0))
+    assert (worst <= 1.0).all(), worst
+    assert (worst[:3] > 0.05).all(), worst  # the wrist's residual is tiny beside its rows' bound
+
+
 def test_the_clinical_jerk_bound_is_the_minimum_jerk_closed_form():
     """qddd_max = 60 ||Delta|| / T^3 rounded up, Delta the first move lengthened by the largest donning offset (the
     reference starts at the measured pose): the worst donned reference's jerk (a central difference of its

@@ -51,6 +51,17 @@ j / LEVELS the initial state's and the start's pulse's responses are their kerne
 the lag step_after / LEVELS reaches p only through the kernels' tails, so d1's bound over each window follows from
 the window before (one small-gain contraction per window).
 
+Joint by joint. Joint j's p is driven by d1_j alone, and the premises bound each row: |d1_j| <= c_x,j ||x2|| +
+c_e,j ||e2|| + g_j ||u~|| + v_r,j (the rows' norms of the same parts, ``c_x_joint_j`` of
+:func:`~exo_design.design.premises.shifted.shift_bounds`), the norms at most the whole route's proven bounds, so
+no second small gain is needed. The start's pulse, the rates and the step are each joint's (the pulse's rates
+scaled by kap_j, the largest share of the rows' constants in the whole's; S_j, sigma_j, hop_j), the switch's input
+by the largest share of the continuation's terms; each bound is the smaller of the joint's and the whole's. The
+section's ``joints`` lists, per joint, the extents of x1_j, x2_j, e2_j, x2_j - e2_j, the command's deviation and
+the command, the ultimate x1_j and the rest's command before and after the step, and the torque's command term is
+min(sup ||Mh_i,:|| ||u~_p||, sum_j sup |Mh_ij| |u~_p,j|): a joint's torque no longer carries its neighbours'
+deviations through its row's norm alone.
+
 The kernels' bounds (their L1 norms, peaks and tails at every rho of the fault interval, soundly) are
 :mod:`exo_design.design.kernels`'.
 """
@@ -110,18 +121,21 @@ def peak_route(*, k: Sequence[float], l: Sequence[float], path: Sequence[float],
     iu, ix1, ix2, _, ie2, ihat = range(len(OUTPUTS))
     init = np.array([region.initial_x1, region.initial_x2, 0.0, region.initial_e2])
 
-    def a_terms(s: Mapping[str, np.ndarray], w: float, m: float, level: int | None = None) -> np.ndarray:
-        """The pulse's share (w its size) and the rates' (m: 1 from the start, 2 from the step), over all t or (at
-        ``level`` j) over the late window t >= step_after (j + 1) / LEVELS."""
+    def a_terms(s: Mapping[str, np.ndarray], w: float, m: float, level: int | None = None, kap: float = 1.0,
+                sigma: float = sig) -> np.ndarray:  # fmt: skip
+        """The pulse's share (w its size, kap the share of its rates a joint's d1 carries) and the rates' (m: 1 from
+        the start, 2 from the step; ``sigma`` the equilibrium's rate), over all t or (at ``level`` j) over the late
+        window t >= step_after (j + 1) / LEVELS."""
         conv, tsup = (s["CONV"], s["TSUP"]) if level is None else (s["CAFTER"][level], s["TAFTER"][level])
         pulse = np.minimum(conv, np.minimum(s["SUP"][:, 0] * s["IR"], s["L1"][:, 0] * s["SR"]))
-        return pulse * w + (s["L1"][:, 1] + m * tsup[:, 1]) * sig + s["L1"][:, 6] * noise
+        return kap * pulse * w + (s["L1"][:, 1] + m * tsup[:, 1]) * sigma + s["L1"][:, 6] * noise
 
     wts = np.zeros(len(OUTPUTS))
 
     # before the step (rho_a in any cell): p from the initial set, the start's pulse and the rates
     p1, late, ult, zeta_sup, after = [], [], [], [], []
     U: list[tuple[np.ndarray, float]] = []
+    record: list[dict[str, Any]] = []  # per cell, what the joints' bounds start from
     psi_hi, psi_lo = -math.inf, math.inf
     for a, b, s in cells:
         g = gam * b / rho_max
@@ -133,11 +147,13 @@ def peak_route(*, k: Sequence[float], l: Sequence[float], path: Sequence[float],
         # the late windows: d1 within the lag step_after / LEVELS bounded by the window before, older d1 by the
         # global bound through the kernels' tails
         D1_all = float(wts @ Y) + v_r
-        D1, Yj, D1_prev = D1_all, Y, D1_all
+        D1, Yj, D1_prev, Y_prev = D1_all, Y, D1_all, Y
         for j in range(LEVELS if step_after > 0 else 0):
             aj = s["AFTER"][j][:, 2:6] @ init + a_terms(s, S, 1.0, j) + s["TAIL"][:, 0] * D1_all
-            Yj = np.minimum(Yj, aj + s["L1"][:, 0] * D1)
+            Y_prev, Yj = Yj, np.minimum(Yj, aj + s["L1"][:, 0] * D1)
             D1_prev, D1 = D1, float(wts @ Yj) + v_r
+        record.append({"Y": Y, "Yu": Yu, "late": Yj, "late_prev": Y_prev, "g": g, "D1_all": D1_all,
+                       "D1_prev": D1_prev})  # fmt: skip
         # the free continuation's command after a step at t0 >= step_after: d1 within the lag (at most D1_prev), older
         # d1, the rate through zeta, and the decayed rest (the initial state, the start's pulse, its transient)
         rest = (float(s["AFTER"][-1][iu, 2:6] @ init) + float(s["CAFTER"][-1][iu]) * S
@@ -160,15 +176,17 @@ def peak_route(*, k: Sequence[float], l: Sequence[float], path: Sequence[float],
     Y2 = np.zeros_like(Y1)
     Z2 = np.zeros_like(Y1)
     if rho_steps:
-        for a, b, s in cells:
+        for (a, b, s), rec in zip(cells, record, strict=True):
             g = gam * b / rho_max
             wts[[ix2, ie2, iu]] = cx, ce, g
             jump = max(b - rho_min, rho_max - a)  # |rho_b - rho_a| over the fault interval
-            Yq = _solve(s, a_terms(s, step, 2.0) + jump * switch_bound(cells, U, s), cx, ce, g, v_r + float(wts @ Pa))
+            sw = jump * switch_bound(cells, U, s)
+            Yq = _solve(s, a_terms(s, step, 2.0) + sw, cx, ce, g, v_r + float(wts @ Pa))
             if Yq is None:
                 return unused(f"the peak route's small gain does not close at rho in [{a:.4g}, {b:.4g}]: not used")
             Y2 = np.maximum(Y2, Pa + Yq)
             Z2 = np.maximum(Z2, Pa + Yq + s["SUP"][:, 1] * step)
+            rec.update(Yq=Yq, Dq=float(wts @ Yq) + v_r + float(wts @ Pa), switch=sw)
     Z = np.maximum(Z1, Z2)
     x1_ult = float(np.max(ult, axis=0)[ix1]) + abs(float(z[0])) * S
     env = {"x1": float(Z[ix1]) + abs(float(z[0])) * S, "x2": float(Z[ix2]),
@@ -190,13 +208,19 @@ def peak_route(*, k: Sequence[float], l: Sequence[float], path: Sequence[float],
                 "bound) enters the route through the observer; the sampled loop's hold and delay stay outside it"
                 if noise > 0 else "the route is for the continuous loop with exact measurements: the encoder's "
                 "quantum, the noise and the sampled loop's hold and delay stay outside it")]  # fmt: skip
+    joints = _joints(cells, record, shift, a_terms, init=init, S=S, sig=sig, noise=noise, step_after=step_after,
+                     rho_min=rho_min, rho_max=rho_max, rho_steps=rho_steps, z=z, v_r0=v_r0,
+                     norm=(Y1, Z1, Y2, Z2, Pa))  # fmt: skip
+    if joints is not None:
+        section["joints"] = joints
     torque = None
     if region.torque_max is not None and terms is not None:
         shift_e2 = abs(float(z[3])) * S
         u_after = float(Y2[iu]) if rho_steps else None
         rates = (float(Z1[ihat]) + shift_e2, float(Z2[ihat]) + shift_e2)
+        per = None if joints is None else (joints["u_before"], joints["u_after"] if rho_steps else None)
         torque = peak_torque(terms, region, psi=(psi_lo, psi_hi), rho_min=rho_min, rho_max=rho_max,
-                             u_p=(float(Y1[iu]), u_after), r=rates)  # fmt: skip
+                             u_p=(float(Y1[iu]), u_after), r=rates, u_joint=per)  # fmt: skip
         section["torque"] = torque
         listed = ", ".join(f"{t:.3g}" for t in torque)
         reasons.append("joint by joint, the computed torque is a combination of the equilibria's torques with the "
@@ -206,22 +230,120 @@ def peak_route(*, k: Sequence[float], l: Sequence[float], path: Sequence[float],
 
 
 def peak_torque(terms: Mapping[str, float], region: Any, *, psi: tuple[float, float], rho_min: float,
-                rho_max: float, u_p: tuple[float, float | None], r: tuple[float, float]) -> list[float]:  # fmt: skip
+                rho_max: float, u_p: tuple[float, float | None], r: tuple[float, float],
+                u_joint: tuple[Sequence[float], Sequence[float] | None] | None = None) -> list[float]:  # fmt: skip
     """|tau_i| (N m) per joint over the route (module docstring): before the step max over psi of |1 - psi|
     holding_i / rho_min + |psi| ff_i (ff_i = sup ||Mh_i,:|| qdd_max + sup ||Hh_i||_F qd_max^2 + sup |Gh_i|, the
-    controller's feedforward), after it holding_i (1 / rho_min + over (1 / rho_min - 1 / rho_max)); each plus
-    sup ||Mh_i,:|| times the rest's command bound ``u_p`` and the estimated rates' Coriolis term
-    sup ||Hh_i||_F r (2 qd_max + r), ``r`` the bound on ||qd_hat - qd_d|| (before, after)."""
+    controller's feedforward), after it holding_i (1 / rho_min + over (1 / rho_min - 1 / rho_max)); each plus the
+    rest's command term, min(sup ||Mh_i,:|| ``u_p``, sum_j sup |Mh_ij| ``u_joint``_j) (the whole bound of the rest's
+    command and each joint's, before and after), and the estimated rates' Coriolis term sup ||Hh_i||_F r (2 qd_max +
+    r), ``r`` the bound on ||qd_hat - qd_d|| (before, after)."""
     lo, hi = psi
     over = max(0.0, hi - 1.0, -lo)
+    n = len(region.torque_max)
     out = []
-    for i in range(1, len(region.torque_max) + 1):
+
+    def command(i: int, whole: float, joint: Sequence[float] | None) -> float:
+        row = terms[f"Mh_row_{i}"] * whole
+        if joint is None or f"Mh_abs_{i}_1" not in terms:
+            return row
+        return min(row, sum(terms[f"Mh_abs_{i}_{j}"] * float(joint[j - 1]) for j in range(1, n + 1)))
+
+    for i in range(1, n + 1):
         hold, row, hh = terms[f"holding_{i}"], terms[f"Mh_row_{i}"], terms[f"Hh_{i}"]
         ff = row * region.qdd_max + hh * region.qd_max**2 + terms[f"Gh_{i}"]
         before = max(abs(1.0 - p) * hold / rho_min + abs(p) * ff for p in (lo, hi))
-        t = before + row * u_p[0] + hh * r[0] * (2.0 * region.qd_max + r[0])
+        t = before + command(i, u_p[0], u_joint and u_joint[0]) + hh * r[0] * (2.0 * region.qd_max + r[0])
         if u_p[1] is not None:
-            t2 = hold * (1.0 / rho_min + over * (1.0 / rho_min - 1.0 / rho_max)) + row * u_p[1]
+            t2 = (hold * (1.0 / rho_min + over * (1.0 / rho_min - 1.0 / rho_max))
+                  + command(i, u_p[1], u_joint and u_joint[1]))  # fmt: skip
             t = max(t, t2 + hh * r[1] * (2.0 * region.qd_max + r[1]))
         out.append(t)
     return out
+
+
+def _joints(cells: Sequence[tuple[float, float, Mapping[str, np.ndarray]]], record: Sequence[Mapping[str, Any]],
+            shift: Mapping[str, float], a_terms: Any, *, init: np.ndarray, S: float, sig: float, noise: float,
+            step_after: float,
+            rho_min: float, rho_max: float, rho_steps: int, z: np.ndarray, v_r0: float,
+            norm: tuple[np.ndarray, ...]) -> dict[str, Any] | None:  # fmt: skip
+    """The route joint by joint, from the whole's proven bounds (module docstring, "Joint by joint"); None when the
+    moving equilibrium's bounds carry no rows.
+
+    Joint j's p is driven by d1_j alone (the kernels are I_n kron one joint's), and |d1_j| <= c_x,j ||x2|| +
+    c_e,j ||e2|| + g_j ||u~|| + v_r,j with the norms at most the whole route's bounds: no second small gain. The
+    equilibrium's size, rate and step are each joint's (S_j, sigma_j, hop_j), the pulse's rates scaled by the largest
+    share kap_j of the rows' constants, and the continuation's command (the switch's input) by the largest share of
+    its terms. Each bound is the smaller of the joint's and the whole's."""
+    n = 0
+    while f"c_x_joint_{n + 1}" in shift and f"S_joint_{n + 1}" in shift:
+        n += 1
+    if n == 0:
+        return None
+    Y1, Z1, Y2, Z2, Pa = norm
+    iu, ix1, ix2, _, ie2, ihat = range(len(OUTPUTS))
+    cx, ce, gam = shift["c_x"], shift["c_e"], shift["gamma"]
+    z0, z3 = abs(float(z[0])), abs(float(z[3]))
+
+    def share(x: float, whole: float) -> float:
+        return 0.0 if x <= 0 else (x / whole if whole > 0 else math.inf)
+
+    rows: dict[str, list[Any]] = {key: [] for key in ("x1", "x2", "e2", "x2_hat", "u_dev", "u", "x1_ultimate",
+                                                       "u_before", "u_after")}  # fmt: skip
+    for j in range(1, n + 1):
+        cxj, cej, gj = (min(shift[f"{key}_joint_{j}"], shift[key]) for key in ("c_x", "c_e", "gamma"))
+        Sj, sj = min(shift[f"S_joint_{j}"], S), min(shift[f"sigma_joint_{j}"], sig)
+        hopj = min(shift[f"hop_joint_{j}"], shift["hop"])
+        kap = max(share(cxj, cx), share(cej, ce), share(gj, gam))
+        v_rj = v_r0 + cej * z3 * S
+        stepj = (1.0 / rho_min - 1.0 / rho_max) * hopj if rho_steps else 0.0
+        y1 = np.zeros(len(OUTPUTS))
+        z1, lates, afters, yu = y1.copy(), [], [], y1.copy()
+        k_switch = 0.0
+        for (_, b, s), rec in zip(cells, record, strict=True):
+            L = s["L1"][:, 0]
+            w, wj = np.zeros(len(OUTPUTS)), np.zeros(len(OUTPUTS))
+            w[[ix2, ie2, iu]] = cx, ce, rec["g"]
+            wj[[ix2, ie2, iu]] = cxj, cej, gj * b / rho_max
+            D_all = min(rec["D1_all"], float(wj @ rec["Y"]) + v_rj)
+            Y = np.minimum(rec["Y"], s["SUP"][:, 2:6] @ init + a_terms(s, S, 1.0, kap=kap, sigma=sj) + L * D_all)
+            Du = min(float(w @ rec["Yu"]) + shift["v_r"] + ce * z3 * S, float(wj @ rec["Yu"]) + v_rj)
+            yu = np.maximum(yu, np.minimum(rec["Yu"], a_terms(s, 0.0, 0.0, sigma=sj) + L * Du))
+            y1, z1 = np.maximum(y1, Y), np.maximum(z1, Y + s["SUP"][:, 1] * Sj)
+            late, D_prev = Y, D_all
+            if step_after > 0:
+                D_prev = min(rec["D1_prev"], float(wj @ rec["late_prev"]) + v_rj)
+                aj = s["AFTER"][-1][:, 2:6] @ init + a_terms(s, S, 1.0, LEVELS - 1, kap, sj) + s["TAIL"][:, 0] * D_all
+                late = np.minimum(rec["late"], aj + L * D_prev)
+            lates.append(late)
+            afters.append(s["AFTER"][-1][:, 1])
+            # the free continuation's command, term by term against the whole's (the switch's input)
+            parts = (s["AFTER"][-1][iu, 2:6] @ init, float(s["CAFTER"][-1][iu]) * S, float(s["TAFTER"][-1][iu, 1]),
+                     float(s["AFTER"][-1][iu, 1]), float(s["L1"][iu, 6]))  # fmt: skip
+            rest = parts[0] + parts[1] + parts[2] * sig + parts[3] * S + parts[4] * noise
+            rest_j = parts[0] + kap * parts[1] + parts[2] * sj + parts[3] * Sj + parts[4] * noise
+            k_switch = max(k_switch, share(D_prev, rec["D1_prev"]), share(sj, sig), share(D_all, rec["D1_all"]),
+                           share(rest_j, rest))  # fmt: skip
+        Pj = np.minimum(Pa, np.max(lates, axis=0) + np.max(afters, axis=0) * Sj)
+        y2, z2 = np.zeros(len(OUTPUTS)), np.zeros(len(OUTPUTS))
+        if rho_steps:
+            for (_, b, s), rec in zip(cells, record, strict=True):
+                wj = np.zeros(len(OUTPUTS))
+                wj[[ix2, ie2, iu]] = cxj, cej, gj * b / rho_max
+                step = (1.0 / rho_min - 1.0 / rho_max) * shift["hop"]
+                Dq = min(rec["Dq"], float(wj @ (rec["Yq"] + Pa)) + v_rj)
+                q = np.minimum(rec["Yq"], a_terms(s, step, 2.0, kap=kap, sigma=sj) + k_switch * rec["switch"]
+                               + s["L1"][:, 0] * Dq)  # fmt: skip
+                y2, z2 = np.maximum(y2, Pj + q), np.maximum(z2, Pj + q + s["SUP"][:, 1] * stepj)
+            y2, z2 = np.minimum(y2, Y2), np.minimum(z2, Z2)
+        Z = np.maximum(np.minimum(z1, Z1), z2)
+        rows["x1"].append(float(Z[ix1]) + z0 * Sj)
+        rows["x2"].append(float(Z[ix2]))
+        rows["e2"].append(float(Z[ie2]) + z3 * Sj)
+        rows["x2_hat"].append(float(Z[ihat]) + z3 * Sj)
+        rows["u_dev"].append(float(Z[iu]))
+        rows["u"].append(float(Z[iu]) + Sj)
+        rows["x1_ultimate"].append(float(yu[ix1]) + z0 * Sj)
+        rows["u_before"].append(float(min(y1[iu], Y1[iu])))
+        rows["u_after"].append(float(y2[iu]))
+    return rows

@@ -134,8 +134,9 @@ FIELDS: dict[str, dict[str, tuple[str, str]]] = {
                                "deviation's ellipsoid, x1, level_reached), envelope, torque (N m per joint), reasons"),
         "envelope_shifted?": ("object", "the moving equilibrium's envelope"),
         "peak?": ("object", "the peak route in time (exo_design.design.peak): eps, cells, step_after, psi (the "
-                            "transients' command share), over, x1_ultimate, envelope, p_before, p_after, torque (N m "
-                            "per joint), reasons (one, when not used)"),
+                            "transients' command share), over, x1_ultimate, envelope, p_before, p_after, joints (per "
+                            "joint: x1, x2, e2, x2_hat, u_dev, u, x1_ultimate, u_before, u_after), torque (N m per "
+                            "joint), reasons (one, when not used)"),
         "envelope_peak?": ("object", "the peak route's envelope"),
         "saturated?": ("object", "the clipped loop's route (the generalised sector condition): u_levels, S_joint, "
                                  "u_level (U'), entries (per eps: the region's evidence, its set and ultimate "

@@ -162,6 +162,10 @@ def derive_premises(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) 
         terms[f"v_joint_{j + 1}"] = float(min(v_rows[j], v)) * (1.0 + SAFETY)
         terms[f"c_joint_{j + 1}"] = float(min(c_rows[j], c)) * (1.0 + SAFETY)
         terms[f"gamma_joint_{j + 1}"] = float(min(r_hi * d_rows[j], gamma)) * (1.0 + SAFETY)
+        # the rows of the parts themselves, for the moving equilibrium's per-joint residual (.shifted)
+        terms[f"D_joint_{j + 1}"] = float(min(d_rows[j], d))
+        terms[f"eta_plant_joint_{j + 1}"] = float(min(eta_rows[j], eta))
+        terms[f"eta_controller_joint_{j + 1}"] = float(min(eta_h_rows[j], eta_h))
     # The controller's torque, per joint, for the guarantee's check against the actuators' limits:
     # |tau_i| <= sup ||Mh_i,:|| ||qdd_d - u|| + sup ||Hh_i||_F ||qd_hat||^2 + sup |Gh_i| (nominal constants, exactly)
     for name, (tab, shape) in {"Mh_row": (Th["M"], n), "Hh": (Th["H"], n * n), "Gh": (Th["G"], 1)}.items():
@@ -169,6 +173,10 @@ def derive_premises(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) 
         for i in range(n):
             sel = slice(i * shape, (i + 1) * shape)
             terms[f"{name}_{i + 1}"] = grid.sup_norm(F[:, sel], dF[:, :, sel], B2, (shape,), "F")
+            if name == "Mh_row":  # and each entry: sup |Mh_ij| (the peak route's torque, joint by joint)
+                for j in range(n):
+                    e = slice(i * n + j, i * n + j + 1)
+                    terms[f"Mh_abs_{i + 1}_{j + 1}"] = grid.sup_norm(F[:, e], dF[:, :, e], B2, (1,), "F")
     holding = holding_bounds(region, pset, setup=st)
     for i, h in enumerate(holding):
         terms[f"holding_{i + 1}"] = h["bound"]
@@ -189,7 +197,7 @@ def derive_premises(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) 
 
 
 #: The derivation's method, in the cache key: raise it whenever the bounds' arithmetic changes.
-METHOD = 8
+METHOD = 9
 
 
 def _key(region: Region, pset: PlantSet, nodes: int) -> str:

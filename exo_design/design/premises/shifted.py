@@ -30,10 +30,11 @@ of rho (s is affine in 1/rho, so each norm below is convex in it and largest at 
   ||qdd_d||, ||qddd_d||; N the suprema of ||Mh^-1 Y_part||; T those of the Frobenius norm of Mh^-1 times the
   Jacobian tensor [d_k Y_part]_k, from the exact derivative tables (:func:`~.tables._derivative`), and T_Mh that
   of Mh^-1 [d_k Mh]_k; the velocity tensor's T_H at first order over a cell, :func:`_jacobian_sup`);
-* the residual's rates: delta - delta_0 = M^-1 (H(qd) - H(qd_d)) - rho M^-1 (Hh(qd_hat) - Hh(qd_d)) + M^-1 tau_f,
-  with qd = qd_d - x2 and qd_hat = qd_d - x2 + e2, is at most ``c_x ||x2|| + c_e ||e2|| + v_r`` (bilinear
-  differences H(a) - H(b) = H(a - b, a + b)); the command's gain perturbation rho (Gamma - I) u is at most
-  ``gamma ||u||``.
+* the residual's rates (and, from the terms' rows, each joint's: ``c_x_joint_j``, ``c_e_joint_j``,
+  ``gamma_joint_j``, the rows' norms of the same parts): delta - delta_0 = M^-1 (H(qd) - H(qd_d))
+  - rho M^-1 (Hh(qd_hat) - Hh(qd_d)) + M^-1 tau_f, with qd = qd_d - x2 and qd_hat = qd_d - x2 + e2, is at most
+  ``c_x ||x2|| + c_e ||e2|| + v_r`` (bilinear differences H(a) - H(b) = H(a - b, a + b)); the command's gain
+  perturbation rho (Gamma - I) u is at most ``gamma ||u||``.
 
 Suprema through Mh(q)^-1 (the controller's nominal inertia) are :func:`~.grid._abs_sum`'s; the constants' box is
 its signed sum, added to the nominal part's supremum (once per part, scaled by 1/rho). The velocity tensor's
@@ -100,7 +101,8 @@ def shift_bounds(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES, set
     dict
         ``S``, ``hop`` (rad/s^2), ``sigma`` (rad/s^3), the parts ``N_M``, ``N_H``, ``N_G``, ``T_M``, ``T_H``,
         ``T_G`` at the worse end of rho, ``T_Mh``, ``lambda_min_Mh`` (kg m^2) and, with ``terms``, ``c_x``,
-        ``c_e`` (1/s), ``v_r`` (rad/s^2) and ``gamma``.
+        ``c_e`` (1/s), ``v_r`` (rad/s^2), ``gamma`` and per joint ``c_x_joint_j``, ``c_e_joint_j``, ``gamma_joint_j``;
+        always per joint ``S_joint_j``, ``sigma_joint_j``, ``hop_joint_j``.
 
     Raises
     ------
@@ -189,6 +191,13 @@ def shift_bounds(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES, set
         out["c_x"] = eta * (2.0 * V + X2) + out["c_e"]
         out["v_r"] = terms["friction"] + terms.get("interaction", 0.0)
         out["gamma"] = r_hi * terms["D"]
+        for j in range(1, n + 1):  # the same rates row by row (each at most the whole's), when the terms give rows
+            if f"eta_plant_joint_{j}" not in terms:
+                break
+            ce_j = r_hi * terms[f"eta_controller_joint_{j}"] * (2.0 * V + X2 + E)
+            out[f"c_e_joint_{j}"] = min(ce_j, out["c_e"])
+            out[f"c_x_joint_{j}"] = min(terms[f"eta_plant_joint_{j}"] * (2.0 * V + X2) + ce_j, out["c_x"])
+            out[f"gamma_joint_{j}"] = min(r_hi * terms[f"D_joint_{j}"], out["gamma"])
     for name, x in out.items():
         if not math.isfinite(x):
             raise ComputationError(f"cannot bound the term {name}: the bound is not finite")
