@@ -542,6 +542,9 @@ def envelope_note(req: Requirements, design: Design) -> str | None:
         norm = float(offset) * math.sqrt(design.joints)
         if norm > reg.initial_x1 * (1 + 1e-9) + 1e-12:
             found.append(f"initial offsets up to {offset:g} rad per joint ({norm:.3g} in norm) > {reg.initial_x1:g}")
+        box = reg.initial_x1_joint
+        if box is not None and float(offset) > min(box) * (1 + 1e-9) + 1e-12:
+            found.append(f"initial offsets up to {offset:g} rad per joint > the initial set's {min(box):g} per joint")
     rho = camp.rho
     if rho and (min(rho) < ps.rho_min - 1e-12 or max(rho) > ps.rho_max + 1e-12):
         found.append(f"fault rho in [{min(rho):g}, {max(rho):g}] outside [{ps.rho_min:g}, {ps.rho_max:g}]")

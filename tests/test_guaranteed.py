@@ -98,11 +98,13 @@ def test_the_guarantee_checks_the_torque_against_the_regions_limits():
     assert 30.0 < terms["Gh_2"] < 80.0
 
 
-@pytest.mark.parametrize("value", ["[5.0, 80.0]", "[5.0, 80.0, 20.0, 2.0, -2.0]", "[5.0, 80.0, 20.0, 2.0, nan]"])
-def test_bad_torque_limits_name_the_field(value):
+@pytest.mark.parametrize("key, value", [("torque_max", "[5.0, 80.0]"), ("torque_max", "[5.0, 80.0, 20.0, 2.0, -2.0]"),
+                                        ("torque_max", "[5.0, 80.0, 20.0, 2.0, nan]"),
+                                        ("initial_x1_joint", "[1e-4, 1e-4]")])  # fmt: skip
+def test_bad_torque_limits_name_the_field(key, value):
     r = _cli("certify", "clinical-tuned", *(x for s in DERIVED for x in ("--set", s)), "--set",
-             f"premises.torque_max={value}")
-    assert r.returncode == 2 and "premises.torque_max" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+             f"premises.{key}={value}")
+    assert r.returncode == 2 and f"premises.{key}" in r.stderr and len(r.stderr.strip().splitlines()) == 1
 
 
 

@@ -241,10 +241,9 @@ def _two_joint_shift(per_joint: bool) -> dict[str, float]:
     return sh
 
 
-@pytest.fixture(scope="module")
-def route2():
+def _route2(box=None):
     region = SimpleNamespace(initial_x1=X0, initial_x2=0.0, initial_e2=0.0, torque_max=(50.0, 50.0), qd_max=0.0,
-                             qdd_max=0.0)  # fmt: skip
+                             qdd_max=0.0, initial_x1_joint=box)  # fmt: skip
     terms = {}
     for i in range(2):
         terms.update({f"holding_{i + 1}": (1 + SWING) * TAU0[i], f"Gh_{i + 1}": (1 + SWING) * THAT0[i],
@@ -256,6 +255,11 @@ def route2():
     assert whole["envelope"] is not None and joints["envelope"] is not None, joints["reasons"]
     assert "joints" not in whole["section"] and "joints" in joints["section"]
     return whole, joints
+
+
+@pytest.fixture(scope="module")
+def route2():
+    return _route2()
 
 
 def _simulate2(rho_a: float, rho_b: float, t0: float, x1_0: np.ndarray, mode: str, rng, T: float = 0.9,
@@ -329,6 +333,22 @@ def test_the_joints_bounds_are_tighter_than_the_wholes_and_not_vacuous(route2, r
     r = _simulate2(1.2, 0.6, 0.3, np.array([0.0, X0]), "against", rng)
     assert np.abs(r["tau"][:, 1]).max() >= 0.3 * r2["torque"][1]
     assert np.abs(r["u_dev"][:, 1]).max() >= 0.3 * J["u_dev"][1]
+
+
+def test_the_initial_sets_per_joint_box_bounds_each_joints_start(route2, rng):
+    """``initial_x1_joint``: with joint 2's start within a quarter of the norm's bound, joint 2's bounds before the
+    step shrink (the whole's and joint 1's stay), and they hold from the corners of the ball cut by the box."""
+    _, plain = route2
+    _, boxed = _route2(box=(X0, X0 / 4))
+    J, J0 = boxed["section"]["joints"], plain["section"]["joints"]
+    assert J["u_before"][1] < 0.8 * J0["u_before"][1] and J["x1"][1] < J0["x1"][1], (J, J0)
+    assert J["u_before"][0] == pytest.approx(J0["u_before"][0], rel=1e-12)
+    assert boxed["envelope"] == plain["envelope"]
+    for x1_0 in (np.array([X0 * math.sqrt(15 / 16), X0 / 4]), np.array([0.0, -X0 / 4]), np.array([-X0, 0.0])):
+        r = _simulate2(1.2, 0.6, 0.3, x1_0, "against", rng)
+        for key in ("x1", "x2", "e2", "u_dev"):
+            assert np.all(np.abs(r[key]).max(axis=0) <= np.array(J[key])), (key, np.abs(r[key]).max(axis=0), J[key])
+        assert np.all(np.abs(r["tau"]).max(axis=0) <= np.array(boxed["torque"]))
 
 
 # --- the route in the certificate ---------------------------------------------------------------------------------

@@ -56,6 +56,9 @@ HOSTILE = {  # a change to the paper's design -> what the loader names
     "negative torque limit": (lambda d: d.update(premises={"kind": "derived", "conditions": "clinical",
                                                            "torque_max": [-1.0, 80.0, 20.0, 2.0, 2.0]}),
                               "premises.torque_max"),
+    "initial box beyond 10 rad": (lambda d: d.update(premises={"kind": "derived", "conditions": "clinical",
+                                                                "initial_x1_joint": [1e-4, 1e-4, 1e-4, 1e-4, 11.0]}),
+                                  "premises.initial_x1_joint"),
     "unknown key": (lambda d: d["switching"].update(speed=2.0), "switching"),
 }  # fmt: skip
 

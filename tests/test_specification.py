@@ -138,6 +138,9 @@ def test_a_donning_offset_moves_the_start_not_the_error():
     _, region, _ = parse_premises({"kind": "derived", "conditions": "clinical"}, source="t", n=5, rho=(0.6, 1.2))
     assert region.initial_x1 == pytest.approx(_measurement_error(sc), rel=2e-4)
     assert region.initial_x1 >= _measurement_error(sc)
+    # joint by joint the same reading: half the quantum plus 4 sigma, sqrt(n) times below the norm's
+    per = _measurement_error(sc) / math.sqrt(sc.n)
+    assert all(b == pytest.approx(per, rel=2e-4) and b >= per for b in region.initial_x1_joint)
 
 
 def test_the_envelope_check_takes_the_measured_start():
@@ -152,6 +155,10 @@ def test_the_envelope_check_takes_the_measured_start():
     assert not any("initial offset" in b for b in envelope_breaches(donned, des))
     fixed = dataclasses.replace(donned, reference=dataclasses.replace(sc.reference, start="fixed"))
     assert any("initial offset" in b for b in envelope_breaches(fixed, des))
+    # one joint off by 3e-4 rad, inside the norm's 5.545e-4 but beyond the per-joint 2.4794e-4: that joint is named
+    one = dataclasses.replace(fixed, q0=tuple(np.asarray(sc.q0) + np.array([0.0, 3e-4, 0.0, 0.0, 0.0])))
+    found = [b for b in envelope_breaches(one, des) if "initial offset" in b]
+    assert found == ["initial offset |q_d,2(0) - q_2(0)| = 3e-4 rad > 2.479e-4"], found
 
 
 LEAVING = ('reference.waypoints=[[0.0, 0.3, 0.6, 0.0, 0.0], [0.35, 0.9, 1.8, 0.3, -0.25], '

@@ -208,8 +208,9 @@ def peak_route(*, k: Sequence[float], l: Sequence[float], path: Sequence[float],
                 "bound) enters the route through the observer; the sampled loop's hold and delay stay outside it"
                 if noise > 0 else "the route is for the continuous loop with exact measurements: the encoder's "
                 "quantum, the noise and the sampled loop's hold and delay stay outside it")]  # fmt: skip
-    joints = _joints(cells, record, shift, a_terms, init=init, S=S, sig=sig, noise=noise, step_after=step_after,
-                     rho_min=rho_min, rho_max=rho_max, rho_steps=rho_steps, z=z, v_r0=v_r0,
+    box = getattr(region, "initial_x1_joint", None)
+    joints = _joints(cells, record, shift, a_terms, init=init, box=box, S=S, sig=sig, noise=noise,
+                     step_after=step_after, rho_min=rho_min, rho_max=rho_max, rho_steps=rho_steps, z=z, v_r0=v_r0,
                      norm=(Y1, Z1, Y2, Z2, Pa))  # fmt: skip
     if joints is not None:
         section["joints"] = joints
@@ -263,7 +264,8 @@ def peak_torque(terms: Mapping[str, float], region: Any, *, psi: tuple[float, fl
 
 
 def _joints(cells: Sequence[tuple[float, float, Mapping[str, np.ndarray]]], record: Sequence[Mapping[str, Any]],
-            shift: Mapping[str, float], a_terms: Any, *, init: np.ndarray, S: float, sig: float, noise: float,
+            shift: Mapping[str, float], a_terms: Any, *, init: np.ndarray, box: Sequence[float] | None, S: float,
+            sig: float, noise: float,
             step_after: float,
             rho_min: float, rho_max: float, rho_steps: int, z: np.ndarray, v_r0: float,
             norm: tuple[np.ndarray, ...]) -> dict[str, Any] | None:  # fmt: skip
@@ -274,7 +276,8 @@ def _joints(cells: Sequence[tuple[float, float, Mapping[str, np.ndarray]]], reco
     c_e,j ||e2|| + g_j ||u~|| + v_r,j with the norms at most the whole route's bounds: no second small gain. The
     equilibrium's size, rate and step are each joint's (S_j, sigma_j, hop_j), the pulse's rates scaled by the largest
     share kap_j of the rows' constants, and the continuation's command (the switch's input) by the largest share of
-    its terms. Each bound is the smaller of the joint's and the whole's."""
+    its terms. Each bound is the smaller of the joint's and the whole's. ``box``: the initial set's per-joint bounds
+    |x1_j(0)| (rad; None: the norm's alone)."""
     n = 0
     while f"c_x_joint_{n + 1}" in shift and f"S_joint_{n + 1}" in shift:
         n += 1
@@ -290,7 +293,11 @@ def _joints(cells: Sequence[tuple[float, float, Mapping[str, np.ndarray]]], reco
 
     rows: dict[str, list[Any]] = {key: [] for key in ("x1", "x2", "e2", "x2_hat", "u_dev", "u", "x1_ultimate",
                                                        "u_before", "u_after")}  # fmt: skip
+    whole_init = init
     for j in range(1, n + 1):
+        init = whole_init.copy()  # joint j's own start: |x1_j(0)| within the norm's bound and the box's
+        if box is not None:
+            init[0] = min(init[0], float(box[j - 1]))
         cxj, cej, gj = (min(shift[f"{key}_joint_{j}"], shift[key]) for key in ("c_x", "c_e", "gamma"))
         Sj, sj = min(shift[f"S_joint_{j}"], S), min(shift[f"sigma_joint_{j}"], sig)
         hopj = min(shift[f"hop_joint_{j}"], shift["hop"])
@@ -320,7 +327,8 @@ def _joints(cells: Sequence[tuple[float, float, Mapping[str, np.ndarray]]], reco
             # the free continuation's command, term by term against the whole's (the switch's input)
             parts = (s["AFTER"][-1][iu, 2:6] @ init, float(s["CAFTER"][-1][iu]) * S, float(s["TAFTER"][-1][iu, 1]),
                      float(s["AFTER"][-1][iu, 1]), float(s["L1"][iu, 6]))  # fmt: skip
-            rest = parts[0] + parts[1] + parts[2] * sig + parts[3] * S + parts[4] * noise
+            rest = (float(s["AFTER"][-1][iu, 2:6] @ whole_init) + parts[1] + parts[2] * sig + parts[3] * S
+                    + parts[4] * noise)  # the whole's, from the whole initial set
             rest_j = parts[0] + kap * parts[1] + parts[2] * sj + parts[3] * Sj + parts[4] * noise
             k_switch = max(k_switch, share(D_prev, rec["D1_prev"]), share(sj, sig), share(D_all, rec["D1_all"]),
                            share(rest_j, rest))  # fmt: skip

@@ -102,6 +102,8 @@ def _types() -> dict[str, dict[str, Any]]:
         "premises.qd_joint_max": per_joint_schema(_range("qd_joint_max", R, unit="rad/s")),
         "premises.qdd_joint_max": per_joint_schema(_range("qdd_joint_max", R, unit="rad/s^2")),
         "premises.qddd_max": _range("qddd_max", R, unit="rad/s^3"),
+        "premises.initial_x1_joint": per_joint_schema(_range("initial_x1_joint", R, unit="rad per joint, |x1_j(0)|: "
+                                                             "the initial set's bound beside the norm's")),
         "premises.measurement_max": _range("measurement_max", R,
                                            unit="rad, ||y - x1||: the position measurement's error (the encoder's "
                                                 "quantum and the noise's bound)"),

@@ -100,7 +100,8 @@ SECTIONS: dict[str, tuple[set[str], set[str]]] = {
     "premises": (set(), {"kind", "conditions", "plant", "controller", "q_min", "q_max", "qd_max", "qdd_max", "x1_max",
                          "x2_max", "e2_max", "tolerance", "friction", "initial_x1", "initial_x2", "initial_e2",
                          "torque_max", "qd_joint_max", "qdd_joint_max", "qddd_max", "rho_steps", "interaction",
-                         "range_of_motion", "feasibility_wearers", "step_after", "measurement_max"}),
+                         "range_of_motion", "feasibility_wearers", "step_after", "measurement_max",
+                         "initial_x1_joint"}),
     "patient": ({"body_mass"}, {"stature", "sex", "table"}),
 }
 #: The sections a design must have, and those it may have.

@@ -41,6 +41,13 @@ def envelope_breaches(scenario: Any, design: Any = None) -> list[str]:
     tol = 1e-9
     if x1_0 > reg.initial_x1 * (1 + tol) + tol:
         out.append(f"initial offset ||q_d(0) - q(0)|| = {fmt(x1_0, digits=3)} rad > {fmt(reg.initial_x1)}")
+    box = getattr(reg, "initial_x1_joint", None)
+    if box is not None:
+        per = np.abs(q_d[0] - np.asarray(scenario.q0))
+        for j, (x, b) in enumerate(zip(per, box, strict=False)):
+            if x > b * (1 + tol) + tol:
+                out.append(f"initial offset |q_d,{j + 1}(0) - q_{j + 1}(0)| = {fmt(float(x), digits=3)} rad > "
+                           f"{fmt(b)}")  # fmt: skip
     if x2_0 > reg.initial_x2 * (1 + tol) + tol:
         out.append(f"initial rate error {fmt(x2_0, digits=3)} rad/s > {fmt(reg.initial_x2)}")
     peak_v = float(np.linalg.norm(qd_d, axis=1).max())

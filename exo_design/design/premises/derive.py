@@ -218,6 +218,7 @@ def _key(region: Region, pset: PlantSet, nodes: int) -> str:
         del ps["interaction"]  # no wearer's torques: the key of the premises derived before they existed
     rg = asdict(region)
     rg.pop("measurement_max", None)  # the measurement's error enters no derivation
+    rg.pop("initial_x1_joint", None)  # nor the initial set's per-joint bounds
     if rg["range_of_motion"] is None:
         del rg["range_of_motion"]  # no wearer's ranges: the key of the premises derived before they existed
     text = json.dumps({"region": rg, "plant_set": ps, "version": __version__, "nodes": nodes,

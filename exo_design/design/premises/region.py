@@ -26,6 +26,7 @@ REGION_LIMITS: dict[str, tuple[float, float]] = {
     "e2_max": (0.0, 1e3),  # rad/s
     "x1_max": (0.0, 10.0),  # rad
     "initial_x1": (0.0, 10.0),  # rad, ||x1(0)||
+    "initial_x1_joint": (0.0, 10.0),  # rad per joint, |x1_j(0)| (beside the norm bound initial_x1)
     "initial_x2": (0.0, 1e3),  # rad/s, ||x2(0)||
     "initial_e2": (0.0, 1e3),  # rad/s, ||x2(0) - x2_hat(0)|| (the observer starts at the first measurement: e1(0) = 0)
     "tolerance": (0.0, 100.0),  # times the tabulated half-widths
@@ -41,7 +42,7 @@ REGION_LIMITS: dict[str, tuple[float, float]] = {
 _KEYS = {"kind", "conditions", "plant", "controller", "q_min", "q_max", "qd_max", "qdd_max", "x1_max", "x2_max",
          "e2_max", "tolerance", "friction", "initial_x1", "initial_x2", "initial_e2", "torque_max",
          "qd_joint_max", "qdd_joint_max", "qddd_max", "rho_steps", "interaction", "range_of_motion",
-         "feasibility_wearers", "step_after", "measurement_max"}  # fmt: skip
+         "feasibility_wearers", "step_after", "measurement_max", "initial_x1_joint"}  # fmt: skip
 #: The model forms the premises may be derived for (the explicit five-joint forms).
 PLANT_FORMS = ("full", "paper")
 
@@ -58,6 +59,8 @@ class Region:
     x2_max: float  # rad/s, ||x2||
     e2_max: float  # rad/s, ||x2 - x2_hat||
     initial_x1: float = 0.0  # rad: the initial set, ||x1(0)|| <=
+    #: rad per joint: |x1_j(0)| <= (beside the norm bound; the peak route's per-joint bounds start from it)
+    initial_x1_joint: tuple[float, ...] | None = None
     initial_x2: float = 0.0  # rad/s: ||x2(0)|| <=
     initial_e2: float = 0.0  # rad/s: ||x2(0) - x2_hat(0)|| <= (e1(0) = 0: the observer starts at the measurement)
     torque_max: tuple[float, ...] | None = None  # N m per joint: the actuators' limits the guarantee must stay inside
@@ -182,7 +185,8 @@ def parse_premises(doc: Mapping[str, Any] | None, *, source: str, n: int, rho: t
                     torque_max=_torque_max(table, n, source), qd_joint_max=_per_joint(table, "qd_joint_max", n, source),
                     qdd_joint_max=_per_joint(table, "qdd_joint_max", n, source),
                     qddd_max=num("qddd_max") if "qddd_max" in table else None, range_of_motion=rom,
-                    measurement_max=num("measurement_max", 0.0))  # fmt: skip
+                    measurement_max=num("measurement_max", 0.0),
+                    initial_x1_joint=_per_joint(table, "initial_x1_joint", n, source))  # fmt: skip
     plant = get_string(table, "plant", file=source, where="premises", default="full")
     controller = get_string(table, "controller", file=source, where="premises", default="paper")
     for key, form in (("plant", plant), ("controller", controller)):
@@ -248,7 +252,7 @@ def _torque_max(table: Mapping[str, Any], n: int, source: str) -> tuple[float, .
 def _per_joint(table: Mapping[str, Any], key: str, n: int, source: str, *, low_open: bool = False,
                unit: str = "") -> tuple[float, ...] | None:  # fmt: skip
     """One bound per joint within :data:`REGION_LIMITS` ``[key]`` (``qd_joint_max`` rad/s, ``qdd_joint_max``
-    rad/s^2, ``torque_max`` N m, whose lower end is open), or None when absent."""
+    rad/s^2, ``initial_x1_joint`` rad, ``torque_max`` N m, whose lower end is open), or None when absent."""
     if key not in table:
         return None
     from ...config import number_list

@@ -16,7 +16,7 @@ def premises_dict(region: Region, pset: PlantSet) -> dict[str, Any]:
     """The resolved [premises] section of a derived design (its canonical content: conditions applied)."""
     out: dict[str, Any] = {"kind": "derived", **asdict(region), **plant_set_dict(pset)}
     out["q_min"], out["q_max"] = list(region.q_min), list(region.q_max)
-    for key in ("torque_max", "qd_joint_max", "qdd_joint_max"):
+    for key in ("torque_max", "qd_joint_max", "qdd_joint_max", "initial_x1_joint"):
         if getattr(region, key) is None:
             del out[key]  # absent: no limits (TOML has no null)
         else:
