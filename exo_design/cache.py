@@ -14,9 +14,9 @@ import hashlib
 import os
 from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import TypeVar
+from typing import Any, TypeVar
 
-__all__ = ["cache_dir", "code_key", "exclusive", "build_once"]
+__all__ = ["cache_dir", "code_key", "exclusive", "build_once", "memo_arrays"]
 
 T = TypeVar("T")
 
@@ -85,3 +85,51 @@ def build_once(entry: Path, load: Callable[[], T | None], build: Callable[[], T]
     with exclusive(entry):
         hit = load()
         return hit if hit is not None else build()
+
+
+def memo_arrays(kind: str, library: str, inputs: list[Any], compute: Callable[[], list[Any]]) -> list[Any]:
+    """``compute()``'s float64 arrays, kept on disk under ``kind``, the version of the ``library`` that computes them
+    and the exact bytes of the ``inputs`` (arrays): a later process reads them back bit for bit instead of importing
+    the library (python-control takes a second to import; its results are checked by the caller either way).
+
+    A damaged or unreadable entry is computed again; an unwritable cache is no error. Failures are not kept.
+    """
+    import json
+    from importlib import metadata
+
+    import numpy as np
+
+    try:
+        version = metadata.version(library)
+    except metadata.PackageNotFoundError:
+        return [np.asarray(x, dtype=float) for x in compute()]
+    h = hashlib.sha256(f"{kind}\x00{library}\x00{version}".encode())
+    for x in inputs:
+        a = np.ascontiguousarray(np.asarray(x))
+        h.update(f"\x00{a.dtype.str}{a.shape}".encode())
+        h.update(a.tobytes())
+    path = cache_dir() / "memo" / f"{kind}-{h.hexdigest()}.json"
+
+    def load() -> list[Any] | None:
+        try:
+            doc = json.loads(path.read_text(encoding="utf-8"))
+            out = [np.array(item["data"], dtype=float).reshape(item["shape"]) for item in doc["arrays"]]
+        except (OSError, ValueError, TypeError, KeyError, AttributeError):
+            return None
+        return out if out and all(np.isfinite(a).all() for a in out) else None
+
+    def build() -> list[Any]:
+        out = [np.asarray(x, dtype=float) for x in compute()]
+        if all(np.isfinite(a).all() for a in out):
+            from .errors import ConfigError
+            from .io import atomic_write_text
+
+            text = json.dumps({"arrays": [{"shape": list(a.shape), "data": a.ravel().tolist()} for a in out]})
+            try:
+                path.parent.mkdir(parents=True, exist_ok=True)
+                atomic_write_text(path, text)
+            except (ConfigError, OSError):
+                pass  # a read-only cache: compute every time
+        return out
+
+    return build_once(path, load, build)

@@ -7,6 +7,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import os
 import subprocess
 import sys
 
@@ -83,6 +84,37 @@ def test_lyapunov_residuals_and_norms(des):
     assert ly.norm_BK == pytest.approx(ly.norm_K, rel=1e-12)
     expected = 2 * math.sqrt(5) * ly.norm_PK + 4 * math.sqrt(5) * ly.norm_K * ly.norm_PK * ly.norm_PL
     assert sigma(ly) == pytest.approx(expected, rel=1e-14)
+
+
+def test_python_controls_answers_are_kept_bit_for_bit(tmp_path, monkeypatch):
+    """The gains and Lyapunov solutions python-control gives, kept on disk by their inputs: read back they equal its
+    own answers bit for bit, a damaged entry is computed again, and a process that finds them does not import it."""
+    import control
+
+    from exo_design.design.lemma1 import solve_lyapunov
+
+    monkeypatch.setenv("EXO_DESIGN_CACHE", str(tmp_path))
+    des = load_design("paper")
+    g = design_gains(des)  # computed (and kept)
+    eye = np.eye(g.A.shape[0])
+    P_K = np.asarray(control.lyap(g.A_K.T, eye))
+    first = solve_lyapunov(g)
+    again = solve_lyapunov(g)  # read back
+    for ly in (first, again):
+        assert np.array_equal(ly.P_K, 0.5 * (P_K + P_K.T)) and ly.residual < 1e-9
+    assert np.array_equal(again.P_L, first.P_L)
+    F = np.asarray(control.place(np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [1.0]]),
+                                 np.array(des.controller_poles)))  # fmt: skip
+    assert (g.k1, g.k2) == tuple(float(x) for x in (-F).ravel())
+    entries = sorted((tmp_path / "memo").glob("control-*.json"))
+    assert {p.name.split("-")[1] for p in entries} == {"lyap", "place"}
+    for p in entries:
+        p.write_text("{not json")
+    assert np.array_equal(solve_lyapunov(design_gains(des)).P_K, first.P_K)  # damaged: computed again
+    code = ("import sys; import exo_design as ex; ex.certify(ex.load_design('paper')); "
+            "print('control' in sys.modules)")  # fmt: skip
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env={**os.environ})
+    assert r.returncode == 0 and r.stdout.strip() == "False", (r.stdout, r.stderr)
 
 
 @given(designs(), st.floats(0.0, 1.0), st.floats(0.0, 1.0))

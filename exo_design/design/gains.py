@@ -69,16 +69,20 @@ def _place(A: np.ndarray, B: np.ndarray, poles: tuple[complex, complex], *, file
     """
     import warnings
 
-    import control
+    from ..cache import memo_arrays
 
-    p = np.array(poles)
-    try:
+    p = np.array(poles, dtype=complex)
+    method = "acker" if np.isclose(p[0], p[1]) else "place"
+
+    def solve() -> list[np.ndarray]:
+        import control
+
         with warnings.catch_warnings(), np.errstate(all="ignore"):
             warnings.simplefilter("ignore")
-            if np.isclose(p[0], p[1]):
-                F = np.atleast_2d(np.asarray(control.acker(A, B, p), dtype=float))
-            else:
-                F = np.atleast_2d(np.asarray(control.place(A, B, p), dtype=float))
+            return [np.atleast_2d(np.asarray(getattr(control, method)(A, B, p), dtype=float))]
+
+    try:  # python-control's answer, kept on disk by its inputs (importing it takes a second)
+        (F,) = memo_arrays(f"control-{method}", "control", [A, B, p], solve)
     except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
         raise ConfigError(f"python-control cannot place these poles ({exc})", file=file, key=key) from None
     if not np.isfinite(F).all():

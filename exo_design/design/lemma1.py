@@ -72,16 +72,22 @@ def solve_lyapunov(g: Gains) -> Lyapunov:
     """Solve the two Lyapunov equations with python-control and record the residual."""
     import warnings
 
-    import control
+    from ..cache import memo_arrays
 
     eye = np.eye(g.A.shape[0])
-    # control.lyap(A, Q) solves A X + X A^T + Q = 0; for A^T P + P A = -I pass A^T. Its warnings
-    # (a nearly singular Sylvester operator) are not shown: the residual and the eigenvalues of
-    # the solution below are checked instead, and the certificate refuses what they refute.
-    with warnings.catch_warnings(), np.errstate(all="ignore"):
-        warnings.simplefilter("ignore")
-        P_K = np.asarray(control.lyap(g.A_K.T, eye))
-        P_L = np.asarray(control.lyap(g.A_L.T, eye))
+
+    def solve() -> list[np.ndarray]:
+        import control
+
+        # control.lyap(A, Q) solves A X + X A^T + Q = 0; for A^T P + P A = -I pass A^T. Its warnings
+        # (a nearly singular Sylvester operator) are not shown: the residual and the eigenvalues of
+        # the solution below are checked instead, and the certificate refuses what they refute.
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore")
+            return [np.asarray(control.lyap(g.A_K.T, eye)), np.asarray(control.lyap(g.A_L.T, eye))]
+
+    # python-control's solutions, kept on disk by the matrices (importing it takes a second); checked below either way
+    P_K, P_L = memo_arrays("control-lyap", "control", [g.A_K, g.A_L], solve)
     P_K, P_L = 0.5 * (P_K + P_K.T), 0.5 * (P_L + P_L.T)
     res = max(float(np.abs(g.A_K.T @ P_K + P_K @ g.A_K + eye).max()),
               float(np.abs(g.A_L.T @ P_L + P_L @ g.A_L + eye).max()))  # fmt: skip
