@@ -438,3 +438,34 @@ def test_a_measurement_error_in_the_premises_gives_the_measured_loops_claims_bes
     assert m["x1_ultimate"] > g["peak"]["x1_ultimate"]
     assert any(x.startswith("with the position measurement's error at its bound") for x in g["reasons"])
     assert cli_here("verify", str(out)).returncode == 0
+
+
+def test_the_joints_bounds_hold_on_the_plant(probe_cert):
+    """The probe on the clinical reach (the full form's plant at its nominal constants, the continuous loop with
+    exact measurements, the route's own model), started from the initial set's per-joint corner on joint 1 and
+    with rho stepping to 0.6 at 5 s (after step_after): each joint's x1, x2 and torque stay inside the peak route's
+    per-joint bounds, and, once the start's transient has gone, x1_j inside its ultimate bound (measured: joint 2's
+    ultimate within 1.6x, its torque 91 N m against 237)."""
+    from conftest import PROBE
+
+    from exo_design.design.spec import load_design
+    from exo_design.sim import load_scenario, simulate
+
+    _, doc = probe_cert
+    pk = doc["guarantee"]["peak"]
+    J = pk["joints"]
+    corner = doc["premises"]["region"]["initial_x1_joint"][0]
+    q0 = [0.0 - corner, 0.3, 0.6, 0.0, 0.0]  # x1_1(0) = q_d,1(0) - q_1(0) at the box's corner, the rest at rest
+    sc = load_scenario("clinical", ['reference.start="fixed"', f"initial.q={q0}",
+                                    'fault=[{time = 5.0, kind = "effectiveness", rho = 0.6}]'])  # fmt: skip
+    r = simulate(scenario=sc, design=load_design("clinical-tuned", list(PROBE)))
+    assert r.x1[0, 0] == pytest.approx(corner, rel=1e-9) and r.eps.min() == pytest.approx(0.06, rel=1e-9)
+    for key, got in (("x1", r.x1), ("x2", r.x2)):
+        assert np.all(np.abs(got).max(axis=0) <= np.array(J[key])), (key, np.abs(got).max(axis=0), J[key])
+    peaks = np.abs(r.tau).max(axis=0)
+    assert np.all(peaks <= np.array(pk["torque"])), (peaks, pk["torque"])
+    assert peaks[1] >= 0.3 * pk["torque"][1]  # joint 2's holding torque over rho: the bound is not vacuous
+    late = ((r.t > 1.0) & (r.t < 5.0)) | (r.t > 6.0)
+    ult = np.abs(r.x1[late]).max(axis=0)
+    assert np.all(ult <= np.array(J["x1_ultimate"])), (ult, J["x1_ultimate"])
+    assert ult[1] >= 0.5 * J["x1_ultimate"][1]
