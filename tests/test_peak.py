@@ -103,7 +103,7 @@ def route():
 
 
 def _simulate(rho_a: float, rho_b: float, t0: float, x1_0: float, mode: str, rng, T: float = 0.9,
-              dt: float = 2e-5, noise: float = 0.0) -> dict[str, np.ndarray]:  # fmt: skip
+              dt: float = 5e-5, noise: float = 0.0) -> dict[str, np.ndarray]:  # fmt: skip
     """The one-joint loop xi' = A(rho) xi + b (rho s + d1) + v_n n, from (x1_0, 0, 0, 0), rho stepping at t0, with
     d1 = 0.995 times the premise's bound c_x |x2| + c_e |e2| + gamma_rho |u~| + v_r and a sign by ``mode``, and the
     measurement's error n = +-0.995 ``noise`` switching at random (a few to a few tens of samples)."""

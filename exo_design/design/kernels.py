@@ -253,12 +253,36 @@ def _widen(s: Mapping[str, np.ndarray], d: float, pulse: tuple[float, float, flo
     return out
 
 
+#: The last few :func:`kernel_bounds` of this process (a certificate's exact and measured routes share theirs).
+_MEMO: dict[tuple[float, ...], list[tuple[float, float, dict[str, np.ndarray]]]] = {}
+
+
 def kernel_bounds(k: Sequence[float], l: Sequence[float], eps: float, rho_min: float, rho_max: float,
                   step_after: float = 0.0, pulse: tuple[float, float, float] = (0.0, 0.0, 0.0),
                   cells: int = RHO_CELLS) -> list[tuple[float, float, dict[str, np.ndarray]]]:  # fmt: skip
     """Per cell of rho (low, high, bounds): the kernels' bounds of :func:`_at`, widened over the cell (:func:`_widen`;
     a cell whose small gain does not close is split). ``pulse`` = (c_x, c_e, gamma): the pulse's weights, the last
-    scaled by the cell's top rho / rho_max. Raises ComputationError when a cell cannot be bounded."""
+    scaled by the cell's top rho / rho_max. Raises ComputationError when a cell cannot be bounded.
+
+    Kept for the process by their arguments; the arrays are read-only."""
+    key = (*map(float, k), *map(float, l), float(eps), float(rho_min), float(rho_max), float(step_after),
+           *map(float, pulse), float(cells))  # fmt: skip
+    hit = _MEMO.get(key)
+    if hit is None:
+        hit = _kernel_bounds(k, l, eps, rho_min, rho_max, step_after, pulse, cells)
+        for _, _, bounds in hit:
+            for arr in bounds.values():
+                arr.setflags(write=False)
+        if len(_MEMO) >= 4:
+            _MEMO.pop(next(iter(_MEMO)))
+        _MEMO[key] = hit
+    return list(hit)
+
+
+def _kernel_bounds(k: Sequence[float], l: Sequence[float], eps: float, rho_min: float, rho_max: float,
+                   step_after: float, pulse: tuple[float, float, float],
+                   cells: int) -> list[tuple[float, float, dict[str, np.ndarray]]]:  # fmt: skip
+    """:func:`kernel_bounds`, computed."""
     edges = list(np.linspace(rho_min, rho_max, cells + 1)) if rho_max > rho_min else [rho_min, rho_max]
     todo = list(pairwise(edges))
     out = []
