@@ -152,13 +152,13 @@ def peak_route(*, k: Sequence[float], l: Sequence[float], path: Sequence[float],
             aj = s["AFTER"][j][:, 2:6] @ init + a_terms(s, S, 1.0, j) + s["TAIL"][:, 0] * D1_all
             Y_prev, Yj = Yj, np.minimum(Yj, aj + s["L1"][:, 0] * D1)
             D1_prev, D1 = D1, float(wts @ Yj) + v_r
-        record.append({"Y": Y, "Yu": Yu, "late": Yj, "late_prev": Y_prev, "g": g, "D1_all": D1_all,
-                       "D1_prev": D1_prev})  # fmt: skip
         # the free continuation's command after a step at t0 >= step_after: d1 within the lag (at most D1_prev), older
         # d1, the rate through zeta, and the decayed rest (the initial state, the start's pulse, its transient)
         rest = (float(s["AFTER"][-1][iu, 2:6] @ init) + float(s["CAFTER"][-1][iu]) * S
                 + float(s["TAFTER"][-1][iu, 1]) * sig + float(s["AFTER"][-1][iu, 1]) * S
                 + float(s["L1"][iu, 6]) * noise)  # fmt: skip
+        record.append({"Y": Y, "Yu": Yu, "Du": float(wts @ Yu) + v_r, "late": Yj, "late_prev": Y_prev, "g": g,
+                       "D1_all": D1_all, "D1_prev": D1_prev, "rest": rest})  # fmt: skip
         lag_i = min(int(float(s["LAG"]) / float(s["H"])), len(s["TB"]) - 1)
         U.append((D1_prev * s["TB"] + sig * s["TZ"] + D1_all * float(s["TB"][lag_i]) + rest, float(s["H"])))
         p1.append(Y)
@@ -209,9 +209,9 @@ def peak_route(*, k: Sequence[float], l: Sequence[float], path: Sequence[float],
                 if noise > 0 else "the route is for the continuous loop with exact measurements: the encoder's "
                 "quantum, the noise and the sampled loop's hold and delay stay outside it")]  # fmt: skip
     box = getattr(region, "initial_x1_joint", None)
-    joints = _joints(cells, record, shift, a_terms, init=init, box=box, S=S, sig=sig, noise=noise,
+    joints = _joints(cells, record, shift, a_terms, init=init, box=box, S=S, sig=sig, noise=noise, step=step,
                      step_after=step_after, rho_min=rho_min, rho_max=rho_max, rho_steps=rho_steps, z=z, v_r0=v_r0,
-                     norm=(Y1, Z1, Y2, Z2, Pa))  # fmt: skip
+                     norm=(Z1, Y2, Z2, Pa))  # fmt: skip
     if joints is not None:
         section["joints"] = joints
     torque = None
@@ -265,9 +265,8 @@ def peak_torque(terms: Mapping[str, float], region: Any, *, psi: tuple[float, fl
 
 def _joints(cells: Sequence[tuple[float, float, Mapping[str, np.ndarray]]], record: Sequence[Mapping[str, Any]],
             shift: Mapping[str, float], a_terms: Any, *, init: np.ndarray, box: Sequence[float] | None, S: float,
-            sig: float, noise: float,
-            step_after: float,
-            rho_min: float, rho_max: float, rho_steps: int, z: np.ndarray, v_r0: float,
+            sig: float, noise: float, step: float, step_after: float, rho_min: float, rho_max: float,
+            rho_steps: int, z: np.ndarray, v_r0: float,
             norm: tuple[np.ndarray, ...]) -> dict[str, Any] | None:  # fmt: skip
     """The route joint by joint, from the whole's proven bounds (module docstring, "Joint by joint"); None when the
     moving equilibrium's bounds carry no rows.
@@ -277,13 +276,13 @@ def _joints(cells: Sequence[tuple[float, float, Mapping[str, np.ndarray]]], reco
     equilibrium's size, rate and step are each joint's (S_j, sigma_j, hop_j), the pulse's rates scaled by the largest
     share kap_j of the rows' constants, and the continuation's command (the switch's input) by the largest share of
     its terms. Each bound is the smaller of the joint's and the whole's. ``box``: the initial set's per-joint bounds
-    |x1_j(0)| (rad; None: the norm's alone)."""
+    |x1_j(0)| (rad; None: the norm's alone); ``step``: the whole's move of the equilibrium at rho's step."""
     n = 0
     while f"c_x_joint_{n + 1}" in shift and f"S_joint_{n + 1}" in shift:
         n += 1
     if n == 0:
         return None
-    Y1, Z1, Y2, Z2, Pa = norm
+    Z1, Y2, Z2, Pa = norm
     iu, ix1, ix2, _, ie2, ihat = range(len(OUTPUTS))
     cx, ce, gam = shift["c_x"], shift["c_e"], shift["gamma"]
     z0, z3 = abs(float(z[0])), abs(float(z[3]))
@@ -293,11 +292,10 @@ def _joints(cells: Sequence[tuple[float, float, Mapping[str, np.ndarray]]], reco
 
     rows: dict[str, list[Any]] = {key: [] for key in ("x1", "x2", "e2", "x2_hat", "u_dev", "u", "x1_ultimate",
                                                        "u_before", "u_after")}  # fmt: skip
-    whole_init = init
     for j in range(1, n + 1):
-        init = whole_init.copy()  # joint j's own start: |x1_j(0)| within the norm's bound and the box's
+        start = init.copy()  # joint j's own start: |x1_j(0)| within the norm's bound and the box's
         if box is not None:
-            init[0] = min(init[0], float(box[j - 1]))
+            start[0] = min(start[0], float(box[j - 1]))
         cxj, cej, gj = (min(shift[f"{key}_joint_{j}"], shift[key]) for key in ("c_x", "c_e", "gamma"))
         Sj, sj = min(shift[f"S_joint_{j}"], S), min(shift[f"sigma_joint_{j}"], sig)
         hopj = min(shift[f"hop_joint_{j}"], shift["hop"])
@@ -309,36 +307,32 @@ def _joints(cells: Sequence[tuple[float, float, Mapping[str, np.ndarray]]], reco
         k_switch = 0.0
         for (_, b, s), rec in zip(cells, record, strict=True):
             L = s["L1"][:, 0]
-            w, wj = np.zeros(len(OUTPUTS)), np.zeros(len(OUTPUTS))
-            w[[ix2, ie2, iu]] = cx, ce, rec["g"]
+            wj = np.zeros(len(OUTPUTS))
             wj[[ix2, ie2, iu]] = cxj, cej, gj * b / rho_max
             D_all = min(rec["D1_all"], float(wj @ rec["Y"]) + v_rj)
-            Y = np.minimum(rec["Y"], s["SUP"][:, 2:6] @ init + a_terms(s, S, 1.0, kap=kap, sigma=sj) + L * D_all)
-            Du = min(float(w @ rec["Yu"]) + shift["v_r"] + ce * z3 * S, float(wj @ rec["Yu"]) + v_rj)
+            Y = np.minimum(rec["Y"], s["SUP"][:, 2:6] @ start + a_terms(s, S, 1.0, kap=kap, sigma=sj) + L * D_all)
+            Du = min(rec["Du"], float(wj @ rec["Yu"]) + v_rj)
             yu = np.maximum(yu, np.minimum(rec["Yu"], a_terms(s, 0.0, 0.0, sigma=sj) + L * Du))
             y1, z1 = np.maximum(y1, Y), np.maximum(z1, Y + s["SUP"][:, 1] * Sj)
             late, D_prev = Y, D_all
             if step_after > 0:
                 D_prev = min(rec["D1_prev"], float(wj @ rec["late_prev"]) + v_rj)
-                aj = s["AFTER"][-1][:, 2:6] @ init + a_terms(s, S, 1.0, LEVELS - 1, kap, sj) + s["TAIL"][:, 0] * D_all
+                aj = s["AFTER"][-1][:, 2:6] @ start + a_terms(s, S, 1.0, LEVELS - 1, kap, sj) + s["TAIL"][:, 0] * D_all
                 late = np.minimum(rec["late"], aj + L * D_prev)
             lates.append(late)
             afters.append(s["AFTER"][-1][:, 1])
             # the free continuation's command, term by term against the whole's (the switch's input)
-            parts = (s["AFTER"][-1][iu, 2:6] @ init, float(s["CAFTER"][-1][iu]) * S, float(s["TAFTER"][-1][iu, 1]),
-                     float(s["AFTER"][-1][iu, 1]), float(s["L1"][iu, 6]))  # fmt: skip
-            rest = (float(s["AFTER"][-1][iu, 2:6] @ whole_init) + parts[1] + parts[2] * sig + parts[3] * S
-                    + parts[4] * noise)  # the whole's, from the whole initial set
-            rest_j = parts[0] + kap * parts[1] + parts[2] * sj + parts[3] * Sj + parts[4] * noise
+            rest_j = (float(s["AFTER"][-1][iu, 2:6] @ start) + kap * float(s["CAFTER"][-1][iu]) * S
+                      + float(s["TAFTER"][-1][iu, 1]) * sj + float(s["AFTER"][-1][iu, 1]) * Sj
+                      + float(s["L1"][iu, 6]) * noise)  # fmt: skip
             k_switch = max(k_switch, share(D_prev, rec["D1_prev"]), share(sj, sig), share(D_all, rec["D1_all"]),
-                           share(rest_j, rest))  # fmt: skip
+                           share(rest_j, rec["rest"]))  # fmt: skip
         Pj = np.minimum(Pa, np.max(lates, axis=0) + np.max(afters, axis=0) * Sj)
         y2, z2 = np.zeros(len(OUTPUTS)), np.zeros(len(OUTPUTS))
         if rho_steps:
             for (_, b, s), rec in zip(cells, record, strict=True):
                 wj = np.zeros(len(OUTPUTS))
                 wj[[ix2, ie2, iu]] = cxj, cej, gj * b / rho_max
-                step = (1.0 / rho_min - 1.0 / rho_max) * shift["hop"]
                 Dq = min(rec["Dq"], float(wj @ (rec["Yq"] + Pa)) + v_rj)
                 q = np.minimum(rec["Yq"], a_terms(s, step, 2.0, kap=kap, sigma=sj) + k_switch * rec["switch"]
                                + s["L1"][:, 0] * Dq)  # fmt: skip
@@ -352,6 +346,6 @@ def _joints(cells: Sequence[tuple[float, float, Mapping[str, np.ndarray]]], reco
         rows["u_dev"].append(float(Z[iu]))
         rows["u"].append(float(Z[iu]) + Sj)
         rows["x1_ultimate"].append(float(yu[ix1]) + z0 * Sj)
-        rows["u_before"].append(float(min(y1[iu], Y1[iu])))
+        rows["u_before"].append(float(y1[iu]))
         rows["u_after"].append(float(y2[iu]))
     return rows

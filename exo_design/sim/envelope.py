@@ -41,7 +41,7 @@ def envelope_breaches(scenario: Any, design: Any = None) -> list[str]:
     tol = 1e-9
     if x1_0 > reg.initial_x1 * (1 + tol) + tol:
         out.append(f"initial offset ||q_d(0) - q(0)|| = {fmt(x1_0, digits=3)} rad > {fmt(reg.initial_x1)}")
-    box = getattr(reg, "initial_x1_joint", None)
+    box = reg.initial_x1_joint
     if box is not None:
         per = np.abs(q_d[0] - np.asarray(scenario.q0))
         for j, (x, b) in enumerate(zip(per, box, strict=False)):
