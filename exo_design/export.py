@@ -1,7 +1,7 @@
 """``exo-design export``: the controller as C code for the device, from the simulations' expressions.
 
 :func:`export_controller` generates, with casadi's ``CodeGenerator``, one C99 source and header
-from :func:`~exo_design.sim.sampled.controller_step_function`, the very Function the sampled-data
+from :meth:`~exo_design.control.base.Law.step_function`, the very Function the sampled-data
 simulations run: the discretised observer (eq. (3)), the law u = K(eps) x_hat, computed torque
 on the nominal model (``paper`` for the exoskeleton; for an arm named in the design's ``[arm]``,
 its recursive dynamics on the nominal chain, :mod:`exo_design.model.recursive`), and the switching
@@ -42,11 +42,11 @@ def _design_spec(design: Design, cert: Any, sample_rate: float | None, *, u_max:
     """The exported controller: the design's certificate, [implementation] and [controller] (dead zone, floor of
     eps, tracking bound and rate, saturation; the command-line bounds replace the design's saturation), else the
     paper's supervisor."""
+    from .control import Controller, Device, PaperLaw, Supervisor
+    from .control.paper import Levels
     from .design.sampled import DEFAULT_DELAY, DEFAULT_SAMPLE_RATE
     from .errors import ConfigError
-    from .sim.sampled import spec_from_certificate
-    from .sim.saturation import Levels, region_table
-    from .sim.scenario import Supervisor
+    from .sim.saturation import region_table
 
     levels = None
     if saturate_estimates or u_max is not None:
@@ -67,12 +67,10 @@ def _design_spec(design: Design, cert: Any, sample_rate: float | None, *, u_max:
     sup = Supervisor(kind="tracking" if tracking else "estimation", adaptation=True, eps=None,
                      dead_zone=design.dead_zone, bound=design.track_bound, mu_track=design.mu_track or 1.0,
                      eps_min=design.eps_min or 0.0)  # fmt: skip
-    return spec_from_certificate(
-        cert, supervisor=sup, torque_limits=None,
-        sample_rate=sample_rate if sample_rate is not None else design.sample_rate or DEFAULT_SAMPLE_RATE,
-        delay=design.delay if design.delay is not None else DEFAULT_DELAY,
-        observer=design.observer if design.observer is not None else "exact", saturation=levels,
-    )  # fmt: skip
+    device = Device(sample_rate=sample_rate if sample_rate is not None else design.sample_rate or DEFAULT_SAMPLE_RATE,
+                    delay=design.delay if design.delay is not None else DEFAULT_DELAY, torque_limits=None,
+                    observer=design.observer if design.observer is not None else "exact")  # fmt: skip
+    return Controller(law=PaperLaw.from_certificate(cert, supervisor=sup, saturation=levels), device=device)
 
 
 def _supervisor_text(sup: Any) -> str:
@@ -160,7 +158,6 @@ def export_controller(design: Design, out_dir: str | Path, *, sample_rate: float
     from .design.certificate import certify_cached
     from .io import atomic_write_text, check_output_dir
     from .model.core import build_model
-    from .sim.sampled import controller_step_function
 
     n = design.joints
     if design.arm is not None and design.arm[0] is not None:
@@ -180,29 +177,30 @@ def export_controller(design: Design, out_dir: str | Path, *, sample_rate: float
     out = check_output_dir(out_dir, field="--out")
     cert = certify_cached(design)
     spec = _design_spec(design, cert, sample_rate, u_max=u_max, saturate_estimates=saturate_estimates)
-    f = controller_step_function(spec, model)
+    f = spec.step_function(model)
+    law, dev = spec.law, spec.device
     src, hdr = generate(f, n)
     ns = int(f.size1_in(4))
-    T0 = 1.0 / (spec.sigma * design.eps0)
+    T0 = 1.0 / (law.sigma * design.eps0)
     meta = {
         "exo_design_version": __version__, "design": design.to_dict(), "design_sha256": design.canonical_sha256(),
-        "certificate_verdict": cert.verdict, "sample_rate": spec.sample_rate, "delay": spec.delay,
-        "observer": spec.observer, "state_length": ns,
+        "certificate_verdict": cert.verdict, "sample_rate": dev.sample_rate, "delay": dev.delay,
+        "observer": dev.observer, "state_length": ns,
         "joints": n,
-        "state_layout": [f"x1_hat ({n})", f"x2_hat ({n})", "theta", "T"] + [f"u[k-{spec.delay - i}] ({n})"
-                                                                             for i in range(spec.delay)],
-        "initial_state": [0.0] * (2 * n) + [T0, T0] + [0.0] * (n * spec.delay),
-        "supervisor": _supervisor_text(spec.supervisor), "nominal_model": model_name,
+        "state_layout": [f"x1_hat ({n})", f"x2_hat ({n})", "theta", "T"] + [f"u[k-{dev.delay - i}] ({n})"
+                                                                             for i in range(dev.delay)],
+        "initial_state": [0.0] * (2 * n) + [T0, T0] + [0.0] * (n * dev.delay),
+        "supervisor": _supervisor_text(law.supervisor), "nominal_model": model_name,
         "observer_start": design.observer_start or "zero",
-        "saturation": None if spec.saturation is None else {
-            "u": spec.saturation.u, "estimates_by_eps": [list(x) for x in spec.saturation.by_eps]},
+        "saturation": None if law.saturation is None else {
+            "u": law.saturation.u, "estimates_by_eps": [list(x) for x in law.saturation.by_eps]},
     }  # fmt: skip
     readme = f"""# exo_design controller, generated C
 
 Generated by exo_design {__version__} from the design `{design.name}` ({design.source}) with casadi's
-CodeGenerator: the sampled controller of `exo_design.sim.sampled` at {spec.sample_rate:g} Hz, delay
-{spec.delay} sample(s), observer discretisation "{spec.observer}", computed torque on the nominal
-model `{model_name}`, the switching supervisor: {_supervisor_text(spec.supervisor)}. Certificate verdict of the
+CodeGenerator: the sampled controller of `exo_design.sim.sampled` at {dev.sample_rate:g} Hz, delay
+{dev.delay} sample(s), observer discretisation "{dev.observer}", computed torque on the nominal
+model `{model_name}`, the switching supervisor: {_supervisor_text(law.supervisor)}. Certificate verdict of the
 design: {cert.verdict}.{_start_text(design)}
 
 One function, no dynamic memory, `double` throughout (C99):
@@ -213,14 +211,14 @@ One function, no dynamic memory, `double` throughout (C99):
 double state[EXO_NS] = {{0}};          /* x1_hat, x2_hat ({n} each), theta, T, then the commands in flight */
 state[{2 * n}] = state[{2 * n + 1}] = {T0!r};   /* theta(0) = T(0) = 1 / (sigma eps0) */
 
-/* every 1 / {spec.sample_rate:g} s: */
+/* every 1 / {dev.sample_rate:g} s: */
 double tau[EXO_NJ], next[EXO_NS];
 exo_step(q_measured, q_d, qd_d, qdd_d, state, tau, next);   /* rad, rad, rad/s, rad/s^2 -> N m */
 /* apply tau; then */
 memcpy(state, next, sizeof state);
 ```
 
-`exo_step` returns 0 on success. The observer assumes the torque it computed {spec.delay} sample(s)
+`exo_step` returns 0 on success. The observer assumes the torque it computed {dev.delay} sample(s)
 ago is the one applied now (the device's computation delay). Build: `cc -std=c99 -O2 -c exo_controller.c`.
 `exo_controller.json` holds the design, the state layout and the initial state.
 """

@@ -17,7 +17,7 @@ from exo_design.model.core import build_model
 from exo_design.sim import load_scenario
 from exo_design.sim.hybrid import _certify, plant_model
 from exo_design.sim.reference import reference_expressions
-from exo_design.sim.sampled import controller_spec, controller_step_function, plant_step_function, simulate_sampled
+from exo_design.sim.sampled import controller_spec, plant_step_function, simulate_sampled
 
 FLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-O2"]
 OPTS = ["implementation.sample_rate=1000", "implementation.delay=1"]
@@ -67,7 +67,7 @@ def test_the_c_step_in_the_loop_equals_the_casadi_step_over_the_whole_run(librar
     spec = controller_spec(sc, cert)
     opts = {"u_max": 100.0, "saturate_estimates": True} if name == "paper-saturated" else {}
     assert spec == _design_spec(load_design("paper", ["implementation.delay=1"]), cert, 1000.0, **opts)  # export's
-    f = controller_step_function(spec, build_model("paper"))
+    f = spec.step_function(build_model("paper"))
     ns = int(f.size1_in(4))
     plant = plant_step_function(sc, plant_model(sc))
     t_sym = ca.SX.sym("t")
@@ -75,7 +75,7 @@ def test_the_c_step_in_the_loop_equals_the_casadi_step_over_the_whole_run(librar
     trace: dict = {}
     simulate_sampled(sc.design, sc, cert, plant_model(sc), build_model("paper"), trace=trace)
     h, K = 1e-3, round(sc.horizon * 1000)
-    T0 = 1.0 / (spec.sigma * float(cert["switching"]["eps0"]))
+    T0 = 1.0 / (spec.law.sigma * float(cert["switching"]["eps0"]))
     q, qd = np.array(sc.q0), np.array(sc.qd0)
     state = np.concatenate([sc.x_hat0, [T0, T0], np.zeros(5)])
     in_flight = np.zeros(5)
@@ -111,7 +111,7 @@ def test_export_refuses_bad_input(tmp_path):
 
 def test_the_export_of_a_tuned_design_is_the_controller_its_runs_simulate():
     """A design's [controller] section (dead zone, floor of eps, tracking bound and rate, saturation) reaches the
-    exported step as it reaches the simulated one: the two ControllerSpecs are equal (but the torque limits,
+    exported step as it reaches the simulated one: the two Controllers are equal (but the torque limits,
     which are the scenario's drives, not the controller's)."""
     import dataclasses
 
@@ -122,8 +122,10 @@ def test_the_export_of_a_tuned_design_is_the_controller_its_runs_simulate():
     cert = certify_cached(d)
     sc = with_design(load_scenario("clinical", OPTS), d)
     sim = controller_spec(sc, cert)
-    assert sim.supervisor.kind == "tracking" and sim.supervisor.eps_min == d.eps_min and sim.saturation is not None
-    assert _design_spec(d, cert, None) == dataclasses.replace(sim, torque_limits=None)
+    law = sim.law
+    assert law.supervisor.kind == "tracking" and law.supervisor.eps_min == d.eps_min and law.saturation is not None
+    assert _design_spec(d, cert, None) == dataclasses.replace(sim, device=dataclasses.replace(sim.device,
+                                                                                           torque_limits=None))
 
 
 def test_the_seven_joint_arm_exports_and_its_c_step_runs_the_sampled_scenario(tmp_path):
@@ -148,7 +150,7 @@ def test_the_seven_joint_arm_exports_and_its_c_step_runs_the_sampled_scenario(tm
     design = load_design("second-arm", ["implementation.delay=1"])
     cert = _certify(design)
     arm = build_model("links", links=arm_path("second_arm"), engine="recursive")
-    f = controller_step_function(_design_spec(design, cert, 1000.0), arm)
+    f = _design_spec(design, cert, 1000.0).step_function(arm)
     ns, n = int(f.size1_in(4)), 7
     sc = load_scenario("second-arm", OPTS)
     plant = plant_step_function(sc, plant_model(sc))

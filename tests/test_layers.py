@@ -1,4 +1,4 @@
-"""The package reads as model -> design -> simulation -> campaign/tune -> report: no import runs back up.
+"""The package reads as model -> design -> control -> simulation -> campaign/tune -> report: no import runs back up.
 
 Every import of every module (at the top and inside functions) is read with ``ast`` and resolved to
 the package module it names; a module may import its own layer or the layers below it, never one
@@ -21,13 +21,14 @@ LAYERS: dict[str, int] = {
     **dict.fromkeys(("model", "patient"), 1),  # the wearer's segments are composed into the model's links
     "audit": 2,
     "design": 3,
-    "sim": 4,
-    **dict.fromkeys(("campaign", "campaign_summary", "requirements", "tune", "noise", "export", "formats"), 5),
-    "report": 6,
-    **dict.fromkeys(("cli", "__init__", "__main__"), 7),
+    "control": 4,  # the laws: what a design's certificate gives them, never the simulation that runs them
+    "sim": 5,
+    **dict.fromkeys(("campaign", "campaign_summary", "requirements", "tune", "noise", "export", "formats"), 6),
+    "report": 7,
+    **dict.fromkeys(("cli", "__init__", "__main__"), 8),
 }
-NAMES = {v: k for k, v in {"base": 0, "model": 1, "audit": 2, "design": 3, "simulation": 4, "campaign/tune": 5,
-                           "report": 6, "interface": 7}.items()}  # fmt: skip
+NAMES = {v: k for k, v in {"base": 0, "model": 1, "audit": 2, "design": 3, "control": 4, "simulation": 5,
+                           "campaign/tune": 6, "report": 7, "interface": 8}.items()}  # fmt: skip
 
 
 def _module_name(path: Path) -> list[str]:

@@ -8,9 +8,9 @@ import pytest
 from conftest import cli_here
 from scipy.linalg import expm
 
+from exo_design.control.paper import observer_matrices
 from exo_design.design.certificate import certify
 from exo_design.sim import load_scenario, simulate
-from exo_design.sim.sampled import observer_matrices
 
 
 @pytest.mark.parametrize("poles", [(-6.0, -8.0), (-3.0, -3.0), ((-3.0, 2.0), (-3.0, -2.0))])

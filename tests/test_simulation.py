@@ -13,10 +13,10 @@ from conftest import cli_here
 from scipy.linalg import expm
 
 from exo_design import ConfigError, SimulationError
+from exo_design.control.paper import observer_rhs
 from exo_design.design.certificate import certify
 from exo_design.design.spec import load_design
 from exo_design.sim import load_result, load_scenario, simulate
-from exo_design.sim.loop import observer_rhs
 from exo_design.sim.reference import reference_values
 from exo_design.sim.results import BOUND
 

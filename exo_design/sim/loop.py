@@ -1,26 +1,19 @@
-"""The closed loop of sections 3.1-3.3 as one casadi expression: plant, observer, control, supervisor.
+"""The closed loop as one casadi expression: the plant, and the law of :mod:`exo_design.control` that drives it.
 
 Signals (n joints, the scenario's arm: 5 for the paper; SI units):
 
 * tracking error x1 = q_d - q, x2 = qd_d - qd; the measurement is y = x1 only (C = [I 0]);
-* observer, eq. (3)/(4): x1_hat' = x2_hat - (l1/eps)(y - x1_hat), x2_hat' = u - (l2/eps^2)(y - x1_hat);
-* control law u = K(eps) x_hat = (k1/eps^2) x1_hat + (k2/eps) x2_hat, bounded per joint when the
-  scenario asks for anti-peaking saturation (:mod:`exo_design.sim.saturation`);
-* torque, our reading of the paper's u = -M^-1 [C x2 + G + tau_d - tau]: computed torque on the
-  controller's nominal model with the estimated rate qd_hat = qd_d - x2_hat,
-  tau = M^(q) (qdd_d - u) + C^(q, qd_hat) qd_hat + G^(q), clipped to the torque limits; with a
-  perfect model and qd_hat = qd this gives x2' = u exactly, and everything else (model error,
-  rate-estimate error, friction, rho) is the paper's delta(t, x) and rho(t);
-* plant: M(q) qdd + C(q, qd) qd + G(q) + tau_f = rho tau, tau_f = f tanh(qd / v_s);
+* the law (:class:`~exo_design.control.base.Law`; the paper's by default, :mod:`exo_design.control.paper`) gives
+  the command u (rad/s^2), the torque tau (N m), clipped here to the torque limits, and the gain eps from the
+  measured angle, the reference and its own states w; their rates w' and the switching supervisor's theta';
+* plant: M(q) qdd + C(q, qd) qd + G(q) + tau_f = rho tau, tau_f = f tanh(qd / v_s) (+ the wearer's torques);
 * the premise's signal delta = x2' - rho u (Assumption 1's delta(t, x), the paper's own definition:
   x2' = rho u + delta), recorded at every output sample by :func:`measured_premises` from the plant's
   forward dynamics at the stored state and applied torque (not by differences);
-* supervisor: theta' = mu max(0, ||y - x1_hat|| - w) (+ mu_track max(0, ||x1|| - bound) for the
-  tracking kind), w = 2 M varsigma eps (the certificate's dead-zone constant times eps) or a
-  given constant; eps = 1/(sigma T) with T the current threshold (eps >= eps_min for the
-  tracking kind). T is a state with zero rate; a switch multiplies it by a.
+* supervisor: eps = 1/(sigma T) with T the current threshold, a state with zero rate; a switch (theta reaching
+  a T) multiplies it by a (:mod:`exo_design.sim.hybrid` locates it).
 
-The state is z = (q, qd, x1_hat, x2_hat, theta, T) (4n + 2: 22 for the paper's five joints); the
+The state is z = (q, qd, w, theta, T) (for the paper's law w = (x1_hat, x2_hat): 4n + 2, 22 for five joints); the
 parameters p = (rho, f, t0, h, plant constants, d) hold the fault in force, the window [t0, t0 + h]
 (integrated in normalised time s = (t - t0)/h), the plant's constants and the offset d of a reference started at the
 measured pose (``[reference] start = "measured"``; unused otherwise), so that one compiled loop serves every sampled
@@ -35,12 +28,13 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from ..control.base import clip
 from ..design.certificate import Certificate
 from ..model.core import Model
 from .reference import reference_expressions
 from .scenario import N, Scenario
 
-__all__ = ["ClosedLoop", "build_loop", "observer_rhs", "state_slices", "measured_premises", "STATE", "N_STATE",
+__all__ = ["ClosedLoop", "build_loop", "state_slices", "measured_premises", "STATE", "N_STATE",
            "N_FIXED_PARAM"]
 
 
@@ -53,13 +47,6 @@ def state_slices(n: int) -> dict[str, slice]:
 STATE = state_slices(N)  # the paper's five joints
 N_STATE = 4 * N + 2
 N_FIXED_PARAM = 2 * N + 2  # rho, f, t0, h; the plant's constants follow (2 n + 2 for n joints)
-
-
-def observer_rhs(x_hat: Any, y: Any, u: Any, eps: Any, l1: float, l2: float) -> Any:
-    """The observer of eq. (3)/(4): d/dt x_hat = A x_hat + B u - L(eps)(y - C x_hat), stacked (x1, x2)."""
-    n = x_hat.shape[0] // 2
-    e = y - x_hat[:n]
-    return ca.vertcat(x_hat[n:] - (l1 / eps) * e, u - (l2 / eps**2) * e)
 
 
 @dataclass(frozen=True)
@@ -90,67 +77,43 @@ class ClosedLoop:
         return max(1.0 / (self.sigma * T), self.eps_floor)
 
 
-def _norm(v: Any) -> Any:
-    """||v||, with a Jacobian that is finite at v = 0 (casadi's norm_2 differentiates to 0/0 there, and CVODES'
-    Newton iteration fails on a run that starts exactly on its reference): sqrt(v.v + 1e-300), equal to ||v|| in
-    float64 wherever ||v|| > 1e-150."""
-    return ca.sqrt(ca.sumsqr(v) + 1e-300)
-
-
 def build_loop(scenario: Scenario, cert: Certificate, plant: Model, controller: Model, *,
                compile_c: bool = True, parametric_plant: bool = False) -> ClosedLoop:  # fmt: skip
-    """Build the closed loop of ``scenario`` (see the module docstring).
+    """Build the closed loop of ``scenario`` (see the module docstring) around its law
+    (:func:`~exo_design.sim.laws.scenario_law`).
 
     With ``parametric_plant`` the plant's constants are read from ``p`` at run time (one compiled
     loop serves every sampled plant); otherwise they are folded into the expression (faster for a
     single plant; ``p`` still carries them, unused).
     """
-    g = cert["gains"]
-    k1, k2, l1, l2 = g["k1"], g["k2"], g["l1"], g["l2"]
+    from .laws import scenario_law
+
     n = scenario.n
-    st = state_slices(n)
     if plant.n_joints != n or controller.n_joints != n:
         from ..errors import ConfigError
 
         raise ConfigError(f"the scenario is for {n} joints; the plant's model has {plant.n_joints}, the controller's "
                           f"{controller.n_joints}", file=scenario.source, key="plant.links")  # fmt: skip
-    sigma = float(cert["sigma"])
-    sw = cert["switching"]
-    a, mu = float(sw["a"]), float(sw["mu"])
-    sup = scenario.supervisor
-    eps_floor = sup.eps_min  # 0 unless the scenario (tracking) or the design sets a floor
-
+    law = scenario_law(scenario, cert)
+    nw = law.n_state(n)
     pc = ca.DM(controller.p)
     lim = ca.DM(scenario.torque_limits) if scenario.torque_limits is not None else None
-    from .saturation import saturate, saturation_levels
-
-    levels = saturation_levels(scenario, cert)
 
     def signals(t: Any, z: Any, d: Any) -> tuple[Any, ...]:
         """q_d, qd_d, x1, u, tau, eps at time t and state z (the controller's side of the loop)."""
-        q = z[st["q"]]
-        x_hat = z[2 * n : 4 * n]
+        q = z[0:n]
         q_d, qd_d, qdd_d = reference_expressions(scenario.reference, t, d)
-        T = z[4 * n + 1]
-        eps = ca.fmax(1.0 / (sigma * T), eps_floor) if eps_floor > 0 else 1.0 / (sigma * T)
-        x1 = q_d - q
-        xh1, xh2, u_max = saturate(levels, x_hat[:n], x_hat[n:], eps)  # anti-peaking (exo_design.sim.saturation)
-        u = (k1 / eps**2) * xh1 + (k2 / eps) * xh2
-        if u_max is not None:
-            u = ca.fmin(ca.fmax(u, -u_max), u_max)
-        qd_hat = qd_d - xh2
-        tau = controller.torque_expression(q, qd_hat, qdd_d - u, pc)  # Mh (qdd_d - u) + Ch qd_hat + Gh
+        u, tau, eps = law.signals(q, q_d, qd_d, qdd_d, z[2 * n : 2 * n + nw], z[2 * n + nw + 1], controller, pc)
         if lim is not None:
-            tau = ca.fmin(ca.fmax(tau, -lim), lim)
-        return q_d, qd_d, x1, u, tau, eps
+            tau = clip(tau, lim)
+        return q_d, qd_d, q_d - q, u, tau, eps
 
     s = ca.SX.sym("s")
-    z = ca.SX.sym("z", 4 * n + 2)
+    z = ca.SX.sym("z", 2 * n + nw + 2)
     p = ca.SX.sym("p", 2 * n + 2 + plant.p.size + n)
     rho, fric, t0, h = p[0:n], p[n : 2 * n], p[2 * n], p[2 * n + 1]
     plant_p, start = p[2 * n + 2 : 2 * n + 2 + plant.p.size], p[2 * n + 2 + plant.p.size :]
-    q, qd = z[st["q"]], z[st["qd"]]
-    x_hat = z[2 * n : 4 * n]
+    q, qd, w = z[0:n], z[n : 2 * n], z[2 * n : 2 * n + nw]
     _, _, x1, u, tau, eps = signals(t0 + s * h, z, start)
     y = x1
     v_s = next((f.v_s for f in reversed(scenario.faults) if f.kind == "friction"), 1.0)
@@ -161,15 +124,7 @@ def build_loop(scenario: Scenario, cert: Certificate, plant: Model, controller: 
 
         tau_in = tau_in + interaction_expression(scenario.interactions, t0 + s * h, q, qd)
     qdd = plant.function("fdyn")(q, qd, tau_in, plant_p if parametric_plant else ca.DM(plant.p))
-    dx_hat = observer_rhs(x_hat, y, u, eps, l1, l2)
-    if sup.adaptation:
-        w = (float(sw["dead_zone_constant"]) * eps) if sup.dead_zone is None else sup.dead_zone
-        dtheta = mu * ca.fmax(0.0, _norm(y - x_hat[:n]) - w)
-        if sup.kind == "tracking":
-            dtheta = dtheta + sup.mu_track * ca.fmax(0.0, _norm(x1) - float(sup.bound))
-    else:
-        dtheta = ca.SX(0.0)
-    ode = h * ca.vertcat(qd, qdd, dx_hat, dtheta, 0.0)
+    ode = h * ca.vertcat(qd, qdd, law.rates(y, w, u, eps), law.theta_rate(y, w, x1, eps), 0.0)
     empty = ca.SX(0, 1)
     dae = ca.Function("closed_loop", [s, z, empty, p, empty], [ode, empty, empty, empty], ca.dyn_in(), ca.dyn_out())
     t_out, d_out = ca.SX.sym("t"), ca.SX.sym("d", n)
@@ -181,7 +136,8 @@ def build_loop(scenario: Scenario, cert: Certificate, plant: Model, controller: 
 
         dae = compiled(dae, jacobian=True)
         outputs = compiled(outputs)
-    return ClosedLoop(dae=dae, outputs=outputs, sigma=sigma, a=a, adaptation=sup.adaptation, eps_floor=eps_floor)
+    return ClosedLoop(dae=dae, outputs=outputs, sigma=law.sigma, a=law.a, adaptation=law.supervisor.adaptation,
+                      eps_floor=law.eps_floor)  # fmt: skip
 
 
 def initial_state(scenario: Scenario, cert: Certificate, loop: ClosedLoop) -> np.ndarray:

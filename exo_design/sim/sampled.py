@@ -1,203 +1,51 @@
 """The sampled-data loop: the controller as it runs on the device, the plant in continuous time.
 
 A scenario with ``[implementation]`` is simulated here instead of by the hybrid integration of
-:mod:`exo_design.sim.hybrid`. Every h = 1/sample_rate seconds, at t_k = k h, the controller
+:mod:`exo_design.sim.hybrid`. Every h = 1/sample_rate seconds, at t_k = k h,
 
-1. reads the encoder: q_m = quantise(q(t_k) + n_k), n_k white Gaussian noise (rad, seeded), the
-   quantum being the encoder's resolution (round to the nearest count); y_k = q_d(t_k) - q_m;
-2. computes eps_k = 1/(sigma T_k), u_k = K(eps_k) x_hat_k and the computed torque on its
-   nominal model at the measured angle, tau_k = M^(q_m)(qdd_d - u_k) + C^(q_m, qd_hat) qd_hat
-   + G^(q_m), qd_hat = qd_d - x2_hat, clipped to the torque limits (as the continuous loop);
-3. sends tau_k to the actuators ``delay`` samples later (held over a sample: zero-order hold),
-   and updates its observer with the input the plant receives, u_a (eq. (3), discretised
-   "exact" or "euler" as in :mod:`exo_design.design.sampled`; the exact one in closed form,
-   below, so that it follows eps through every switch):
-   x_hat_{k+1} = Phi(eps_k) x_hat_k + Gamma_u(eps_k) u_a + Gamma_y(eps_k) y_k;
-4. integrates theta by the rectangle rule, theta_{k+1} = theta_k + h mu max(0, |y_k - x1_hat_k| - w)
-   (+ the tracking term), and switches (T_{k+1} = a T_k) when theta_{k+1} exceeds a T_k: at most
-   one switch per sample, at the sample time.
+1. the encoder is read: q_m = quantise(q(t_k) + n_k), n_k white Gaussian noise (rad, seeded), the
+   quantum being the encoder's resolution (round to the nearest count);
+2. the law's step (:meth:`~exo_design.control.base.Law.step_function`; the paper's by default, whose sample
+   :mod:`exo_design.control.paper` describes) computes the torque from q_m and the reference, clipped to the
+   torque limits, and its next state;
+3. the torque reaches the actuators ``delay`` samples later (held over a sample: zero-order hold).
 
 The plant M q'' + C q' + G + tau_f = rho tau_a is integrated between samples by the classical
 Runge-Kutta method with the torque held, in steps of at most 1 ms (one step a sample at 1 kHz and
 above). The whole run is one casadi ``mapaccum`` of the compiled step over the horizon, so 20 000
 samples cost one call: no integrator restarts (CVODES would be restarted at every sample, since
 the held torque jumps there).
-
-The exact observer in closed form. Per joint F(eps) = A + L(eps) C = D^-1 (F1 / eps) D with
-F1 = [[l1, 1], [l2, 0]] and D = diag(1, eps), so e^{F h} = D^-1 e^{F1 tau} D (tau = h / eps) and
-int_0^h e^{F s} ds = eps D^-1 F1^-1 (e^{F1 tau} - I) D. For the 2 x 2 matrix F1 with eigenvalues
-lambda_1, lambda_2 (Putzer): e^{F1 tau} = (e^{l1 tau} (F1 - l2 I) - e^{l2 tau} (F1 - l1 I)) /
-(l1 - l2) for distinct real ones, e^{alpha tau} (cos(beta tau) I + sin(beta tau) / beta (F1 - alpha I))
-for alpha +- i beta, e^{l tau} (I + tau (F1 - l I)) for a double one (and for real ones closer
-than 1e-6 relative, where the first form cancels).
 """
 
 from __future__ import annotations
 
 import math
 import time as _time
-from dataclasses import dataclass
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
 from .. import signals
+from ..control.base import Controller
 from ..design.certificate import Certificate
 from ..errors import SimulationError
 from ..model.core import Model
+from .laws import scenario_device, scenario_law
 from .reference import reference_expressions
 from .results import SimulationResult, Switch, compute_metrics
-from .saturation import saturate, saturation_levels
 from .scenario import Scenario
 
-__all__ = ["simulate_sampled", "observer_matrices", "controller_step_function", "controller_spec", "ControllerSpec",
-           "spec_from_certificate", "plant_step_function", "rk4_interval", "MAX_SUBSTEP"]  # fmt: skip
+__all__ = ["simulate_sampled", "controller_spec", "plant_step_function", "rk4_interval", "MAX_SUBSTEP"]
 
 MAX_SUBSTEP = 1e-3  # s: the plant's Runge-Kutta step is at most this
 _BLOWUP = 1e6
 
 
-def _expm_2x2(F1: np.ndarray, tau: Any) -> list[list[Any]]:
-    """e^{F1 tau} for a constant real 2 x 2 ``F1`` and a symbolic (or numeric) ``tau`` (Putzer)."""
-    lam = np.linalg.eigvals(F1)
-    I2 = np.eye(2)
-    if abs(lam[0].imag) > 0:
-        al, be = float(lam[0].real), abs(float(lam[0].imag))
-        c, s = ca.cos(be * tau), ca.sin(be * tau) / be
-        M = [[c * I2[i, j] + s * (F1[i, j] - al * I2[i, j]) for j in range(2)] for i in range(2)]
-        return [[ca.exp(al * tau) * M[i][j] for j in range(2)] for i in range(2)]
-    l1, l2 = float(lam[0].real), float(lam[1].real)
-    if abs(l1 - l2) <= 1e-6 * max(abs(l1), abs(l2)):
-        lm = 0.5 * (l1 + l2)
-        return [[ca.exp(lm * tau) * (I2[i, j] + tau * (F1[i, j] - lm * I2[i, j])) for j in range(2)]
-                for i in range(2)]  # fmt: skip
-    e1, e2 = ca.exp(l1 * tau), ca.exp(l2 * tau)
-    return [[(e1 * (F1[i, j] - l2 * I2[i, j]) - e2 * (F1[i, j] - l1 * I2[i, j])) / (l1 - l2) for j in range(2)]
-            for i in range(2)]  # fmt: skip
-
-
-def observer_matrices(l: tuple[float, float], eps: Any, h: float, observer: str) -> tuple[Any, Any, Any]:
-    """(Phi, Gamma_u, Gamma_y) of one joint's discretised observer, as nested lists (casadi or float).
-
-    ``observer`` "exact" (closed form of the module docstring) or "euler" (forward Euler).
-    """
-    l1, l2 = float(l[0]), float(l[1])
-    if observer == "euler":
-        Phi = [[1.0 + h * l1 / eps, h], [h * l2 / eps**2, 1.0]]
-        return Phi, [0.0, h], [-h * l1 / eps, -h * l2 / eps**2]
-    F1 = np.array([[l1, 1.0], [l2, 0.0]])
-    E = _expm_2x2(F1, h / eps)
-    Fi = np.linalg.inv(F1)
-    # e^{F h} = D^-1 E D, D = diag(1, eps): entry (i, j) scales by d_j / d_i.
-    d = [1.0, eps]
-    Phi = [[E[i][j] * d[j] / d[i] for j in range(2)] for i in range(2)]
-    # W = int_0^h e^{F s} ds = eps D^-1 F1^-1 (E - I) D.
-    EmI = [[E[i][j] - (1.0 if i == j else 0.0) for j in range(2)] for i in range(2)]
-    core = [[sum(Fi[i, m] * EmI[m][j] for m in range(2)) for j in range(2)] for i in range(2)]
-    W = [[eps * core[i][j] * d[j] / d[i] for j in range(2)] for i in range(2)]
-    G_u = [W[0][1], W[1][1]]  # W B, B = (0, 1)
-    Lv = [l1 / eps, l2 / eps**2]
-    G_y = [-(W[0][0] * Lv[0] + W[0][1] * Lv[1]), -(W[1][0] * Lv[0] + W[1][1] * Lv[1])]  # -W L
-    return Phi, G_u, G_y
-
-
-@dataclass(frozen=True)
-class ControllerSpec:
-    """What the controller's sample depends on: the gains, the switching law, the supervisor, the
-    nominal model, the torque limits, the rate, the delay and the observer discretisation."""
-
-    k: tuple[float, float]
-    l: tuple[float, float]
-    sigma: float
-    a: float
-    mu: float
-    dead_zone_constant: float
-    supervisor: Any
-    torque_limits: tuple[float, ...] | None
-    sample_rate: float
-    delay: int
-    observer: str
-    saturation: Any = None  # exo_design.sim.saturation.Levels, or None
-
-
-def spec_from_certificate(cert: Certificate, *, supervisor: Any, torque_limits: tuple[float, ...] | None,
-                          sample_rate: float, delay: int, observer: str,
-                          saturation: Any = None) -> ControllerSpec:  # fmt: skip
-    """A :class:`ControllerSpec` with the certificate's gains and switching law (shared by simulation and export)."""
-    g, sw = cert["gains"], cert["switching"]
-    return ControllerSpec(
-        k=(float(g["k1"]), float(g["k2"])), l=(float(g["l1"]), float(g["l2"])), sigma=float(cert["sigma"]),
-        a=float(sw["a"]), mu=float(sw["mu"]), dead_zone_constant=float(sw["dead_zone_constant"]),
-        supervisor=supervisor, torque_limits=torque_limits, sample_rate=float(sample_rate), delay=delay,
-        observer=observer, saturation=saturation,
-    )  # fmt: skip
-
-
-def controller_spec(scenario: Scenario, cert: Certificate) -> ControllerSpec:
-    """The :class:`ControllerSpec` of a scenario (its ``[implementation]``) and certificate."""
-    impl = scenario.implementation
-    return spec_from_certificate(
-        cert, supervisor=scenario.supervisor, torque_limits=scenario.torque_limits,
-        sample_rate=impl.sample_rate if impl else 1000.0, delay=impl.delay if impl else 0,
-        observer=impl.observer if impl else "exact", saturation=saturation_levels(scenario, cert),
-    )  # fmt: skip
-
-
-def controller_step_function(spec: ControllerSpec, controller: Model) -> Any:
-    """One sample of the controller as a casadi Function (the function ``exo-design export`` generates).
-
-    Inputs ``q`` (the measured angles, rad), ``q_d``, ``qd_d``, ``qdd_d`` (the reference, rad,
-    rad/s, rad/s^2) and ``state`` = (x_hat (10), theta, T, u[k-delay], ..., u[k-1] (5 each));
-    outputs ``tau`` (N m, to apply), ``state_next``, ``u`` (the law's command, rad/s^2) and ``eps``.
-    """
-    N = controller.n_joints  # joints of this loop
-    h = 1.0 / spec.sample_rate
-    d = spec.delay
-    k1, k2 = spec.k
-    l1, l2 = spec.l
-    sup = spec.supervisor
-    eps_floor = sup.eps_min  # 0 unless the scenario (tracking) or the design sets a floor
-    ns = 2 * N + 2 + N * d
-    qm, q_d, qd_d, qdd_d = (ca.SX.sym(n, N) for n in ("q", "q_d", "qd_d", "qdd_d"))
-    st = ca.SX.sym("state", ns)
-    xh1, xh2, theta, T = st[0:N], st[N : 2 * N], st[2 * N], st[2 * N + 1]
-    buf_u = st[2 * N + 2 :]
-    y = q_d - qm
-    eps = ca.fmax(1.0 / (spec.sigma * T), eps_floor) if eps_floor > 0 else 1.0 / (spec.sigma * T)
-    r1, r2, u_max = saturate(spec.saturation, xh1, xh2, eps)  # anti-peaking (exo_design.sim.saturation)
-    u = (k1 / eps**2) * r1 + (k2 / eps) * r2
-    if u_max is not None:
-        u = ca.fmin(ca.fmax(u, -u_max), u_max)
-    qd_hat = qd_d - r2
-    pc = ca.DM(controller.p)
-    tau = controller.torque_expression(qm, qd_hat, qdd_d - u, pc)  # Mh (qdd_d - u) + Ch qd_hat + Gh
-    if spec.torque_limits is not None:
-        lim = ca.DM(spec.torque_limits)
-        tau = ca.fmin(ca.fmax(tau, -lim), lim)
-    if d > 0:  # the observer is fed the command the plant receives now: the one of `delay` samples ago
-        u_a, new_u = buf_u[0:N], ca.vertcat(buf_u[N:], u)
-    else:
-        u_a, new_u = u, ca.SX(0, 1)
-    Phi, Gu, Gy = observer_matrices((l1, l2), eps, h, spec.observer)
-    nx1 = Phi[0][0] * xh1 + Phi[0][1] * xh2 + Gu[0] * u_a + Gy[0] * y
-    nx2 = Phi[1][0] * xh1 + Phi[1][1] * xh2 + Gu[1] * u_a + Gy[1] * y
-    if sup.adaptation:
-        wdz = (spec.dead_zone_constant * eps) if sup.dead_zone is None else sup.dead_zone
-        rate = spec.mu * ca.fmax(0.0, ca.norm_2(y - xh1) - wdz)
-        if sup.kind == "tracking":
-            rate = rate + sup.mu_track * ca.fmax(0.0, ca.norm_2(y) - float(sup.bound))
-        theta_n = theta + h * rate
-        if eps_floor > 0:
-            T_n = ca.if_else(ca.logic_and(theta_n > spec.a * T, 1.0 / (spec.sigma * spec.a * T) > eps_floor),
-                             spec.a * T, T)  # fmt: skip
-        else:
-            T_n = ca.if_else(theta_n > spec.a * T, spec.a * T, T)
-    else:
-        theta_n, T_n = theta, T
-    st_n = ca.vertcat(nx1, nx2, theta_n, T_n, new_u)
-    return ca.Function("exo_controller_step", [qm, q_d, qd_d, qdd_d, st], [tau, st_n, u, eps],
-                       ["q", "q_d", "qd_d", "qdd_d", "state"], ["tau", "state_next", "u", "eps"])  # fmt: skip
+def controller_spec(scenario: Scenario, cert: Certificate) -> Controller:
+    """The controller of a scenario: its law (:func:`~exo_design.sim.laws.scenario_law`) on its device (its
+    ``[implementation]`` and drives)."""
+    return Controller(law=scenario_law(scenario, cert), device=scenario_device(scenario))
 
 
 def rk4_interval(rhs: Any, q: Any, qd: Any, h: float, *, t: Any = None) -> tuple[Any, Any]:
@@ -257,8 +105,7 @@ def _step_function(scenario: Scenario, cert: Certificate, plant: Model, controll
     N = scenario.n  # joints of this loop
     impl = scenario.implementation
     assert impl is not None
-    spec = controller_spec(scenario, cert)
-    ctrl = controller_step_function(spec, controller)
+    ctrl = controller_spec(scenario, cert).step_function(controller)
     d = impl.delay
     ns = 2 * N + 2 + N * d
     nz = 2 * N + ns + N * d

@@ -27,13 +27,13 @@ xi(0) = (q_dj(0) - q0_j, qd_dj(0) - qd0_j), in closed form by the matrix exponen
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-__all__ = ["saturation_levels", "saturate", "region_table", "Levels", "HEADROOM"]
+from ..control.paper import Levels
+
+__all__ = ["saturation_levels", "region_table", "HEADROOM"]
 
 #: Headroom of the automatic levels above the state feedback's largest command (a 50 % margin, so that the
 #: saturation stays inactive along the trajectories of the state feedback, as the remedy requires).
@@ -50,16 +50,6 @@ def _reference_at_zero(scenario: Any) -> tuple[np.ndarray, np.ndarray]:
     f = ca.Function("ref0", [t], [q_d, qd_d])
     a, b = f(0.0)
     return np.asarray(a).ravel(), np.asarray(b).ravel()
-
-
-@dataclass(frozen=True)
-class Levels:
-    """Per-joint bounds: on u (rad/s^2), on x1_hat (rad) and x2_hat (rad/s); None: not bounded."""
-
-    u: tuple[float, ...] | None
-    x1: tuple[float, ...] | None
-    x2: tuple[float, ...] | None
-    by_eps: tuple[tuple[float, float, float], ...] = ()  # "auto": (eps, X1, X2) per certified eps, decreasing
 
 
 def region_table(cert: Any, des: Any) -> list[tuple[float, float, float]]:
@@ -138,29 +128,3 @@ def saturation_levels(scenario: Any, cert: Any) -> Levels | None:
     if u_given is not None:
         u = [min(a, b) for a, b in zip(u, u_given, strict=True)]
     return Levels(u=tuple(u), x1=None, x2=None)
-
-
-def saturate(levels: Levels | None, x1_hat: Any, x2_hat: Any, eps: Any = None) -> tuple[Any, Any, Any]:
-    """(x1_hat, x2_hat) as the law reads them at gain ``eps``, and the bound on u (casadi DM or None)."""
-    import casadi as ca
-
-    if levels is None:
-        return x1_hat, x2_hat, None
-    u_max = None if levels.u is None else ca.DM(levels.u)
-    if levels.by_eps:
-        # eps takes the values of the switching sequence: pick the entry of the nearest certified eps (the
-        # geometric midpoints between entries separate them); below the last, the last (a looser bound).
-        X1, X2 = levels.by_eps[-1][1], levels.by_eps[-1][2]
-        for (e_hi, a1, a2), (e_lo, _, _) in zip(levels.by_eps[-2::-1], levels.by_eps[:0:-1], strict=True):
-            mid = math.sqrt(e_hi * e_lo)
-            X1, X2 = ca.if_else(eps >= mid, a1, X1), ca.if_else(eps >= mid, a2, X2)
-        x1_hat = ca.fmin(ca.fmax(x1_hat, -X1), X1)
-        x2_hat = ca.fmin(ca.fmax(x2_hat, -X2), X2)
-        return x1_hat, x2_hat, u_max
-    if levels.x1 is not None:
-        b = ca.DM(levels.x1)
-        x1_hat = ca.fmin(ca.fmax(x1_hat, -b), b)
-    if levels.x2 is not None:
-        b = ca.DM(levels.x2)
-        x2_hat = ca.fmin(ca.fmax(x2_hat, -b), b)
-    return x1_hat, x2_hat, u_max

@@ -66,6 +66,7 @@ from pathlib import Path
 from typing import Any
 
 from ..config import check_keys, describe, get_number, get_range, get_string, number_list, read_input, shipped_names
+from ..control.paper import Supervisor
 from ..design.spec import SATURATION_MAX, Design, load_design, parse_design, parse_saturation, set_fields
 from ..errors import ConfigError
 from ..parameters import load_parameters
@@ -186,24 +187,6 @@ class Fault:
     rho: tuple[float, ...] = ()
     f: tuple[float, ...] = ()
     v_s: float = 0.0
-
-
-@dataclass(frozen=True)
-class Supervisor:
-    """The switching mechanism.
-
-    ``kind`` "estimation": theta-dot = mu max(0, ||x1 - x1_hat|| - w), the paper's law.
-    ``kind`` "tracking": in addition mu_track max(0, ||x1|| - bound), with eps never below eps_min.
-    ``dead_zone`` is None for w = 2 M varsigma eps from the certificate, or a constant (rad).
-    """
-
-    kind: str
-    adaptation: bool
-    eps: float | None
-    dead_zone: float | None
-    bound: float | None
-    mu_track: float
-    eps_min: float
 
 
 @dataclass(frozen=True)
