@@ -2,13 +2,17 @@
 
 A law is a frozen dataclass of its parameters with two faces:
 
-* the continuous loop (:mod:`exo_design.sim.loop`): its own states ``w`` (``n_state(n)`` of them, after the
-  plant's q and qd in the loop's state), :meth:`Law.signals` (the command, the torque and the gain eps from the
-  measured angle, the reference and w), :meth:`Law.rates` (w') and :meth:`Law.theta_rate` (the switching
-  supervisor's theta', zero for a law without one);
+* the continuous loop (:mod:`exo_design.sim.loop`): its own states ``w`` (``n_state(controller)`` of them, after
+  the plant's q and qd in the loop's state, starting at ``initial``) and :meth:`Law.continuous`: from the measured
+  angle, the reference, w and the supervisor's threshold T, the command, the torque, the gain eps, the estimate
+  of the tracking error, w' and theta' (:class:`Continuous`);
 * the device (:mod:`exo_design.sim.sampled`, :mod:`exo_design.export`): :meth:`Law.step_function`, one sample
   of the controller as a casadi Function with the signature below, which the sampled loop runs and the export
-  generates as C.
+  generates as C, and its state before the first sample (``device_initial``).
+
+A law also states its switching schedule: ``adaptation`` (whether theta moves), ``sigma`` and ``a`` (eps =
+1/(sigma T), a switch multiplies T by a) and ``eps_floor``; a law without a switched gain has ``adaptation``
+false.
 
 The step's signature, for every law: inputs ``q`` (the measured angles, rad), ``q_d``, ``qd_d``, ``qdd_d`` (the
 reference, rad, rad/s, rad/s^2) and ``state`` (the law's state on the device, a column); outputs ``tau`` (N m, to
@@ -23,8 +27,9 @@ from dataclasses import dataclass
 from typing import Any, Protocol
 
 import casadi as ca
+import numpy as np
 
-__all__ = ["Device", "Law", "Controller", "clip"]
+__all__ = ["Device", "Law", "Continuous", "Controller", "clip"]
 
 
 @dataclass(frozen=True)
@@ -38,26 +43,45 @@ class Device:
     observer: str = "exact"
 
 
+@dataclass(frozen=True)
+class Continuous:
+    """A law's side of the continuous loop at one state (casadi expressions): the command u (rad/s^2), the torque
+    before the drives' limits (N m), the gain eps, the estimate x_hat of (x1, x2) (2n), the rates of the law's
+    states w and the supervisor's theta'."""
+
+    u: Any
+    tau: Any
+    eps: Any
+    x_hat: Any
+    rates: Any
+    theta_rate: Any
+
+
 class Law(Protocol):
     """A control law (the module docstring)."""
 
     name: str
+    adaptation: bool
+    sigma: float
+    a: float
+    eps_floor: float
 
-    def n_state(self, n: int) -> int:
-        """Its states in the continuous loop, for n joints."""
+    def n_state(self, controller: Any) -> int:
+        """Its states in the continuous loop, for the controller's model."""
 
-    def signals(self, q: Any, q_d: Any, qd_d: Any, qdd_d: Any, w: Any, T: Any, controller: Any,
-                pc: Any) -> tuple[Any, Any, Any]:  # fmt: skip
-        """(u, tau, eps): the command (rad/s^2), the torque before the drives' limits (N m) and the gain."""
+    def initial(self, controller: Any, q0: np.ndarray, x_hat0: np.ndarray) -> np.ndarray:
+        """Its states at t = 0 from the start's pose q0 and the scenario's observer start x_hat0."""
 
-    def rates(self, y: Any, w: Any, u: Any, eps: Any) -> Any:
-        """w' given the measured tracking error y = q_d - q_m (rad)."""
-
-    def theta_rate(self, y: Any, w: Any, x1: Any, eps: Any) -> Any:
-        """theta' of the switching supervisor (0 without one)."""
+    def continuous(self, q: Any, qd: Any, q_d: Any, qd_d: Any, qdd_d: Any, w: Any, T: Any, controller: Any,
+                   pc: Any) -> Continuous:  # fmt: skip
+        """Its side of the loop (:class:`Continuous`) at the measured angle q (and the true rate qd, which only an
+        ideal rate sensor reads), the reference, its states w and the threshold T."""
 
     def step_function(self, controller: Any, device: Device) -> Any:
         """One sample on the device (the module docstring's signature)."""
+
+    def device_initial(self, controller: Any, q0: np.ndarray, x_hat0: np.ndarray, T0: float) -> np.ndarray:
+        """Its state on the device before the first sample."""
 
 
 def clip(x: Any, limit: Any) -> Any:

@@ -34,7 +34,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from .base import Device, clip
+from .base import Continuous, Device, clip
 
 __all__ = ["PaperLaw", "Supervisor", "Levels", "saturate", "observer_rhs", "observer_matrices"]
 
@@ -196,33 +196,44 @@ class PaperLaw:
             u = clip(u, u_max)
         return u, r2
 
-    def n_state(self, n: int) -> int:
-        return 2 * n
+    @property
+    def adaptation(self) -> bool:
+        return self.supervisor.adaptation
 
-    def signals(self, q: Any, q_d: Any, qd_d: Any, qdd_d: Any, w: Any, T: Any, controller: Any,
-                pc: Any) -> tuple[Any, Any, Any]:  # fmt: skip
+    def n_state(self, controller: Any) -> int:
+        return 2 * controller.n_joints
+
+    def initial(self, controller: Any, q0: np.ndarray, x_hat0: np.ndarray) -> np.ndarray:
+        return np.asarray(x_hat0, dtype=float)
+
+    def continuous(self, q: Any, qd: Any, q_d: Any, qd_d: Any, qdd_d: Any, w: Any, T: Any, controller: Any,
+                   pc: Any) -> Continuous:  # fmt: skip
         n = q.shape[0]
         eps = self.eps(T)
         u, r2 = self._command(w[:n], w[n:], eps)
         qd_hat = qd_d - r2
         tau = controller.torque_expression(q, qd_hat, qdd_d - u, pc)  # Mh (qdd_d - u) + Ch qd_hat + Gh
-        return u, tau, eps
+        y = q_d - q
+        return Continuous(u=u, tau=tau, eps=eps, x_hat=w, rates=observer_rhs(w, y, u, eps, self.l[0], self.l[1]),
+                          theta_rate=self._theta_rate(y, w, eps))  # fmt: skip
 
-    def rates(self, y: Any, w: Any, u: Any, eps: Any) -> Any:
-        return observer_rhs(w, y, u, eps, self.l[0], self.l[1])
+    def device_initial(self, controller: Any, q0: np.ndarray, x_hat0: np.ndarray, T0: float) -> np.ndarray:
+        """(x_hat0, T0, T0) and no command in flight (the delay's buffer empty)."""
+        return np.concatenate([np.asarray(x_hat0, dtype=float), [T0, T0]])
 
     def _dead_zone(self, eps: Any) -> Any:
         sup = self.supervisor
         return (self.dead_zone_constant * eps) if sup.dead_zone is None else sup.dead_zone
 
-    def theta_rate(self, y: Any, w: Any, x1: Any, eps: Any) -> Any:
+    def _theta_rate(self, y: Any, w: Any, eps: Any) -> Any:
+        """theta' (y = x1 in the continuous loop)."""
         sup = self.supervisor
         if not sup.adaptation:
             return ca.SX(0.0)
         n = y.shape[0]
         rate = self.mu * ca.fmax(0.0, _norm(y - w[:n]) - self._dead_zone(eps))
         if sup.kind == "tracking":
-            rate = rate + sup.mu_track * ca.fmax(0.0, _norm(x1) - float(sup.bound))
+            rate = rate + sup.mu_track * ca.fmax(0.0, _norm(y) - float(sup.bound))
         return rate
 
     def step_function(self, controller: Any, device: Device) -> Any:

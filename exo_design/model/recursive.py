@@ -43,7 +43,8 @@ import numpy as np
 
 from .chain import IDENTITY, Chain, compose_bodies, matmul, matvec
 
-__all__ = ["RigidBody", "moving_bodies", "recursive_functions", "RECURSIVE_VERSION"]
+__all__ = ["RigidBody", "moving_bodies", "recursive_functions", "RECURSIVE_VERSION", "BODY_PARAMETERS",
+           "body_parameters", "spatial_inertia"]
 
 #: Bumped whenever the construction below changes (part of the functions' key).
 RECURSIVE_VERSION = "2"
@@ -171,6 +172,28 @@ class _Inertia:
         # (I_o w + m c x v, m v - m c x w)
         return _Motion(ca.mtimes(self.I, v.a) + self.m * ca.cross(self.c, v.b),
                        self.m * v.b - self.m * ca.cross(self.c, v.a))  # fmt: skip
+
+#: A body's inertial parameters, ten per moving body: the mass (kg), the first moment m c in the body's frame (kg m)
+#: and the inertia about the body's origin (kg m^2). The dynamics are linear in them.
+BODY_PARAMETERS = ("m", "hx", "hy", "hz", "Ixx", "Iyy", "Izz", "Ixy", "Iyz", "Ixz")
+
+
+def body_parameters(bodies: tuple[RigidBody, ...]) -> np.ndarray:
+    """The bodies' :data:`BODY_PARAMETERS`, body by body (10 n)."""
+    out = []
+    for b in bodies:
+        c = b.com
+        Io = b.Ic + b.mass * (float(c @ c) * np.eye(3) - np.outer(c, c))
+        out.append([b.mass, *(b.mass * c), Io[0, 0], Io[1, 1], Io[2, 2], Io[0, 1], Io[1, 2], Io[0, 2]])
+    return np.array(out, dtype=float).reshape(-1)
+
+
+def spatial_inertia(pi: ca.SX) -> Any:
+    """The spatial inertia of parameters pi (:data:`BODY_PARAMETERS`): a motion v to (I_o w + h x v, m v - h x w),
+    for :func:`rnea`'s ``inertia``."""
+    m, h = pi[0], pi[1:4]
+    I = ca.vertcat(ca.horzcat(pi[4], pi[7], pi[9]), ca.horzcat(pi[7], pi[5], pi[8]), ca.horzcat(pi[9], pi[8], pi[6]))
+    return lambda v: _Motion(ca.mtimes(I, v.a) + ca.cross(h, v.b), m * v.b - ca.cross(h, v.a))
 
 
 def _transforms(bodies: tuple[RigidBody, ...], q: ca.SX) -> list[_Transform]:

@@ -29,7 +29,7 @@ from ..model.chain import Chain, chain_of, compose_bodies, exact
 from ..model.links import Cuff, LinkTable
 from .anthropometry import Patient, Segment, segments
 
-__all__ = ["worn", "wearer_only", "wearing", "segment_parts", "wearer_parameters", "BODY_PARAMETERS"]
+__all__ = ["worn", "wearer_only", "wearing", "segment_parts", "wearer_parameters"]
 
 _IDENTITY = ((Fraction(1), Fraction(0), Fraction(0)), (Fraction(0), Fraction(1), Fraction(0)),
              (Fraction(0), Fraction(0), Fraction(1)))  # fmt: skip
@@ -106,39 +106,21 @@ def wearer_only(table: LinkTable | Chain, patient: Patient, *, where: str = "pat
                                notes=())  # fmt: skip
 
 
-#: The wearer's inertial parameters per moving body, in the order of the plant's extra constants: the mass (kg),
-#: the first moment m c in the body's frame (kg m) and the inertia about the body's origin (kg m^2).
-BODY_PARAMETERS = ("m", "hx", "hy", "hz", "Ixx", "Iyy", "Izz", "Ixy", "Iyz", "Ixz")
-
-
 def wearer_parameters(chain: Chain) -> np.ndarray:
-    """The wearer-only chain's :data:`BODY_PARAMETERS`, moving body by moving body (fixed bodies lumped)."""
-    from ..model.recursive import moving_bodies
+    """The wearer-only chain's :data:`~exo_design.model.recursive.BODY_PARAMETERS`, moving body by moving body
+    (fixed bodies lumped)."""
+    from ..model.recursive import body_parameters, moving_bodies
 
-    out = []
-    for b in moving_bodies(chain):
-        c = b.com
-        Io = b.Ic + b.mass * (float(c @ c) * np.eye(3) - np.outer(c, c))
-        out.append([b.mass, *(b.mass * c), Io[0, 0], Io[1, 1], Io[2, 2], Io[0, 1], Io[1, 2], Io[0, 2]])
-    return np.array(out, dtype=float).reshape(-1)
-
-
-def _spatial(pi: ca.SX) -> Any:
-    """The spatial inertia of parameters pi (:data:`BODY_PARAMETERS`): a motion v to (I_o w + h x v, m v - h x w)."""
-    from ..model.recursive import _Motion
-
-    m, h = pi[0], pi[1:4]
-    I = ca.vertcat(ca.horzcat(pi[4], pi[7], pi[9]), ca.horzcat(pi[7], pi[5], pi[8]), ca.horzcat(pi[9], pi[8], pi[6]))
-    return lambda v: _Motion(ca.mtimes(I, v.a) + ca.cross(h, v.b), m * v.b - ca.cross(h, v.a))
+    return body_parameters(moving_bodies(chain))
 
 
 def _rnea(bodies: tuple, g: np.ndarray, q: ca.SX, qd: ca.SX, qdd: ca.SX, pi: ca.SX, *, gravity: bool = True) -> ca.SX:
     """tau = M qdd + C qd + G of bodies whose inertial parameters are the symbols pi (10 per body; the wearer-only
     chain has no rotors): :func:`exo_design.model.recursive.rnea` with their spatial inertias."""
-    from ..model.recursive import rnea
+    from ..model.recursive import rnea, spatial_inertia
 
     return rnea(bodies, g, q, qd, qdd, with_gravity=gravity,
-                inertia=[_spatial(pi[10 * i : 10 * i + 10]) for i in range(len(bodies))])
+                inertia=[spatial_inertia(pi[10 * i : 10 * i + 10]) for i in range(len(bodies))])
 
 
 def _potential(bodies: tuple, g: np.ndarray, q: ca.SX, pi: ca.SX) -> ca.SX:
@@ -304,9 +286,9 @@ def wearing(base: Any, patient: Patient, table: LinkTable | Chain | None = None,
        him as changes of its constants, fitted by least squares and accepted only when M, G and C qd + G match
        the wearer's to :data:`FIT_TOLERANCE`. Same compiled functions, no cost at run time.
     2. **Added**: otherwise ``base``'s M, C, G plus the wearer-only chain's, the wearer's inertial parameters
-       (:data:`BODY_PARAMETERS` per moving body, the structural zeros of the cuffs' geometry left out) appended to
-       the constants (names ``W<j>.<parameter>``, tolerance 0): one compiled model, and one compiled closed loop,
-       serve every patient on that arm.
+       (:data:`~exo_design.model.recursive.BODY_PARAMETERS` per moving body, the structural zeros of the cuffs'
+       geometry left out) appended to the constants (names ``W<j>.<parameter>``, tolerance 0): one compiled model,
+       and one compiled closed loop, serve every patient on that arm.
 
     Parameters
     ----------
@@ -343,7 +325,7 @@ _worn_models: dict[tuple, Any] = {}
 def _wearing(base: Any, patient: Patient, arm: LinkTable | Chain, where: str) -> Any:
     from ..model.compiled import CompiledModel
     from ..model.core import Model
-    from ..model.recursive import moving_bodies
+    from ..model.recursive import BODY_PARAMETERS, moving_bodies
     from ..parameters import ParameterSet
 
     wearer = wearer_only(arm, patient, where=where)

@@ -34,7 +34,7 @@ from ..errors import ConfigError, SimulationError
 from ..model.core import Model, build_model
 from ..model.validity import check_inertia
 from ..parameters import load_parameters
-from .loop import ClosedLoop, build_loop, initial_state, measured_premises, state_slices
+from .loop import ClosedLoop, build_loop, initial_state, measured_premises
 from .results import SimulationResult, Switch, compute_metrics
 from .scenario import Scenario, with_design
 from .start import start_offset
@@ -134,7 +134,7 @@ _loops: dict[str, ClosedLoop] = {}
 
 
 def _loop(scenario: Scenario, cert: Certificate, plant: Model, ctrl: Model, compile_c: bool,
-          parametric: bool) -> ClosedLoop:  # fmt: skip
+          parametric: bool, law: Any = None) -> ClosedLoop:  # fmt: skip
     """build_loop, cached in-process by everything the loop's expression depends on."""
     # Only what enters the loop's expression: not the horizon, the initial state, the plant's constant
     # values (a runtime parameter), the fault times and levels (runtime parameters), the tolerances.
@@ -146,12 +146,14 @@ def _loop(scenario: Scenario, cert: Certificate, plant: Model, ctrl: Model, comp
                              reference=dataclasses.replace(scenario.reference, start_offset=()))  # fmt: skip
     plant_values = () if parametric else plant.params.values
     key_parts = (repr(sc), repr(cert["gains"]), cert["sigma"], repr(cert["switching"]), plant.form, plant.p.size,
-                 plant.compiled.key, plant_values, ctrl.form, ctrl.params.values, compile_c, parametric)  # fmt: skip
+                 plant.compiled.key, plant_values, ctrl.form, ctrl.params.values, compile_c, parametric,
+                 repr(law))  # fmt: skip
     key = hashlib.sha256(repr(key_parts).encode()).hexdigest()
     if key not in _loops:
         if len(_loops) > 32:
             _loops.clear()
-        _loops[key] = build_loop(scenario, cert, plant, ctrl, compile_c=compile_c, parametric_plant=parametric)
+        _loops[key] = build_loop(scenario, cert, plant, ctrl, compile_c=compile_c, parametric_plant=parametric,
+                                 law=law)  # fmt: skip
     return _loops[key]
 
 
@@ -247,7 +249,7 @@ def _locate(
 
 def simulate(*, design: Any = None, scenario: Scenario, progress: Callable[[float, float], None] | None = None,
              compile_c: bool = True, parametric_plant: bool | None = None,
-             certificate: Any = None) -> SimulationResult:  # fmt: skip
+             certificate: Any = None, law: Any = None) -> SimulationResult:  # fmt: skip
     """Simulate a scenario.
 
     Parameters
@@ -265,6 +267,10 @@ def simulate(*, design: Any = None, scenario: Scenario, progress: Callable[[floa
     certificate : Certificate, optional
         The design's certificate, when the caller already has it (or a
         :func:`~exo_design.design.certificate.trajectory_certificate`); default: certified here (cached).
+    law : exo_design.control.base.Law, optional
+        The control law to run in place of the paper's (:mod:`exo_design.control`: PD with gravity compensation,
+        computed torque, sliding mode, Slotine-Li); the certificate then only supplies the records' fields, and the
+        measured premise's bound is NaN (a premise of the paper's law says nothing of another law's loop).
 
     Returns
     -------
@@ -276,7 +282,7 @@ def simulate(*, design: Any = None, scenario: Scenario, progress: Callable[[floa
         When the integration fails or the state blows up (with the time and the state).
     """
     with signals.deferred():  # casadi is never interrupted mid-call; the loop checks after every window
-        result = _simulate(design, scenario, progress, compile_c, parametric_plant, certificate)
+        result = _simulate(design, scenario, progress, compile_c, parametric_plant, certificate, law)
     if scenario.patient is not None:  # the wearer's ranges of motion: flag a run that leaves them
         result = result.with_metrics({**result.metrics, "range_of_motion": wearer_range_metric(scenario, result)})
     from .joint_ranges import joint_range_metric
@@ -299,7 +305,7 @@ def wearer_range_metric(scenario: Scenario, result: SimulationResult) -> dict[st
 
 
 def _simulate(design: Any, scenario: Scenario, progress: Callable[[float, float], None] | None, compile_c: bool,
-              parametric_plant: bool | None, certificate: Any = None) -> SimulationResult:  # fmt: skip
+              parametric_plant: bool | None, certificate: Any = None, law: Any = None) -> SimulationResult:  # fmt: skip
     wall0 = _time.perf_counter()
     _check_memory(scenario)
     des = design if design is not None else scenario.design
@@ -309,13 +315,13 @@ def _simulate(design: Any, scenario: Scenario, progress: Callable[[float, float]
     if scenario.implementation is not None:  # the controller sampled, as on the device
         from .sampled import simulate_sampled
 
-        return simulate_sampled(des, scenario, cert, plant, ctrl, compile_c=compile_c)
+        return simulate_sampled(des, scenario, cert, plant, ctrl, compile_c=compile_c, law=law)
     if parametric_plant is None:  # sampled constants, or a wearer's: one compiled loop serves every draw
         parametric_plant = scenario.plant_parameters == "sampled" or (scenario.patient is not None
                                                                       and scenario.plant_form != "links")  # fmt: skip
-    loop = _loop(scenario, cert, plant, ctrl, compile_c, parametric_plant)
+    loop = _loop(scenario, cert, plant, ctrl, compile_c, parametric_plant, law)
     ig = _Integrators(loop, scenario.reltol, scenario.abstol, np.asarray(plant.p, dtype=float), start_offset(scenario))
-    z = initial_state(scenario, cert, loop)
+    z = initial_state(scenario, cert, loop, ctrl)
     if not np.isfinite(z).all() or np.abs(z[:-2]).max() > _BLOWUP:
         raise SimulationError("the initial state is already a blow-up (|state| > 1e6)", time=0.0, state=z)
     t, t_end = 0.0, scenario.horizon
@@ -432,24 +438,25 @@ def _assemble(
     scenario: Scenario, design: Any, cert: Certificate, loop: ClosedLoop, t: np.ndarray, Z: np.ndarray,
     P: np.ndarray, switches: list[Switch], wall: float, plant: Model,
 ) -> SimulationResult:
-    q_d, qd_d, u, tau, eps = _outputs(loop, t, Z, start_offset(scenario))
-    n, st = scenario.n, state_slices(scenario.n)
-    x1 = q_d.T - Z[:, st["q"]]
-    x2 = qd_d.T - Z[:, st["qd"]]
+    q_d, qd_d, u, tau, eps, x_hat = _outputs(loop, t, Z, start_offset(scenario))
+    n = scenario.n
+    q, qd, x_hat = Z[:, :n], Z[:, n : 2 * n], x_hat.T
+    x1, x2 = q_d.T - q, qd_d.T - qd
     mode = np.searchsorted(np.array([s.time for s in switches]), t, side="right")
     tau_h = None
     if scenario.interactions:  # the wearer's torque, the same expression the integrator saw
         from ..patient.torques import interaction_values
 
-        tau_h = interaction_values(scenario.interactions, t, Z[:, st["q"]], Z[:, st["qd"]])
-    delta, delta_bound = measured_premises(scenario, cert, plant, t=t, q=Z[:, st["q"]], qd=Z[:, st["qd"]], x1=x1,
-                                           x2=x2, x_hat=Z[:, 2 * n : 4 * n], u=u.T, tau=tau.T, rho=P[:, :n],
-                                           friction=P[:, n : 2 * n],
+        tau_h = interaction_values(scenario.interactions, t, q, qd)
+    delta, delta_bound = measured_premises(scenario, cert, plant, t=t, q=q, qd=qd, x1=x1, x2=x2, x_hat=x_hat, u=u.T,
+                                           tau=tau.T, rho=P[:, :n], friction=P[:, n : 2 * n],
                                            interaction=tau_h)  # fmt: skip
+    if loop.law.name != "paper":  # the paper's premise bounds the paper's loop only
+        delta_bound = np.full(len(t), np.nan)
     result = SimulationResult(
-        scenario=scenario.name, design=design.name, t=t, q=Z[:, st["q"]], qd=Z[:, st["qd"]], q_d=q_d.T,
-        qd_d=qd_d.T, x1=x1, x2=x2, x_hat=Z[:, 2 * n : 4 * n], u=u.T, tau=tau.T, eps=eps.ravel(),
-        theta=Z[:, st["theta"].start], T=Z[:, st["T"].start], rho=P[:, :n], friction=P[:, n : 2 * n],
+        scenario=scenario.name, design=design.name, t=t, q=q, qd=qd, q_d=q_d.T,
+        qd_d=qd_d.T, x1=x1, x2=x2, x_hat=x_hat, u=u.T, tau=tau.T, eps=eps.ravel(),
+        theta=Z[:, -2], T=Z[:, -1], rho=P[:, :n], friction=P[:, n : 2 * n],
         mode=mode.astype(np.int32), switches=tuple(switches), eps_star=cert.eps_star,
         fault_times=tuple(sorted({f.time for f in scenario.faults})), horizon=scenario.horizon, wall_time=wall,
         metrics={}, eps_star_lmi=cert.eps_star_lmi, lmi_eps=tuple(e["eps"] for e in cert["lmi"]["evidence"]),

@@ -22,44 +22,35 @@ plant and every start of a campaign.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
-from ..control.base import clip
+from ..control.base import Law, clip
 from ..design.certificate import Certificate
 from ..model.core import Model
 from .reference import reference_expressions
-from .scenario import N, Scenario
+from .scenario import Scenario
 
-__all__ = ["ClosedLoop", "build_loop", "state_slices", "measured_premises", "STATE", "N_STATE",
-           "N_FIXED_PARAM"]
-
-
-def state_slices(n: int) -> dict[str, slice]:
-    """Where q, qd, x1_hat, x2_hat, theta and T sit in the state z of an n-joint loop (4n + 2 entries)."""
-    return {"q": slice(0, n), "qd": slice(n, 2 * n), "x1_hat": slice(2 * n, 3 * n), "x2_hat": slice(3 * n, 4 * n),
-            "theta": slice(4 * n, 4 * n + 1), "T": slice(4 * n + 1, 4 * n + 2)}  # fmt: skip
+__all__ = ["ClosedLoop", "build_loop", "initial_state", "measured_premises"]
 
 
-STATE = state_slices(N)  # the paper's five joints
-N_STATE = 4 * N + 2
-N_FIXED_PARAM = 2 * N + 2  # rho, f, t0, h; the plant's constants follow (2 n + 2 for n joints)
 
 
 @dataclass(frozen=True)
 class ClosedLoop:
-    """The compiled closed loop of one scenario.
+    """The compiled closed loop of one scenario and law.
 
     Attributes
     ----------
     dae : casadi.Function
         The right-hand side in casadi's DAE signature (t = s, x = z, p), compiled to C when possible.
     outputs : casadi.Function
-        (t, z, d) -> (q_d, qd_d, u, tau, eps): the signals stored with the states (d: the measured start's
-        offset, as in p).
+        (t, z, d) -> (q_d, qd_d, u, tau, eps, x_hat): the signals stored with the states (d: the measured start's
+        offset, as in p; x_hat the law's estimate of (x1, x2)).
     sigma, a : float
         The switching law's sigma and growth factor.
     adaptation : bool
@@ -72,14 +63,16 @@ class ClosedLoop:
     a: float
     adaptation: bool
     eps_floor: float
+    law: Law
 
     def eps_of_T(self, T: float) -> float:
         return max(1.0 / (self.sigma * T), self.eps_floor)
 
 
 def build_loop(scenario: Scenario, cert: Certificate, plant: Model, controller: Model, *,
-               compile_c: bool = True, parametric_plant: bool = False) -> ClosedLoop:  # fmt: skip
-    """Build the closed loop of ``scenario`` (see the module docstring) around its law
+               compile_c: bool = True, parametric_plant: bool = False,
+               law: Law | None = None) -> ClosedLoop:  # fmt: skip
+    """Build the closed loop of ``scenario`` (see the module docstring) around ``law``, by default the scenario's
     (:func:`~exo_design.sim.laws.scenario_law`).
 
     With ``parametric_plant`` the plant's constants are read from ``p`` at run time (one compiled
@@ -94,58 +87,60 @@ def build_loop(scenario: Scenario, cert: Certificate, plant: Model, controller: 
 
         raise ConfigError(f"the scenario is for {n} joints; the plant's model has {plant.n_joints}, the controller's "
                           f"{controller.n_joints}", file=scenario.source, key="plant.links")  # fmt: skip
-    law = scenario_law(scenario, cert)
-    nw = law.n_state(n)
+    law = scenario_law(scenario, cert) if law is None else law
+    nw = law.n_state(controller)
     pc = ca.DM(controller.p)
     lim = ca.DM(scenario.torque_limits) if scenario.torque_limits is not None else None
 
-    def signals(t: Any, z: Any, d: Any) -> tuple[Any, ...]:
-        """q_d, qd_d, x1, u, tau, eps at time t and state z (the controller's side of the loop)."""
+    def signals(t: Any, z: Any, d: Any) -> tuple[Any, Any]:
+        """The reference (q_d, qd_d) and the law's side of the loop at time t and state z, the torque clipped."""
         q = z[0:n]
         q_d, qd_d, qdd_d = reference_expressions(scenario.reference, t, d)
-        u, tau, eps = law.signals(q, q_d, qd_d, qdd_d, z[2 * n : 2 * n + nw], z[2 * n + nw + 1], controller, pc)
+        out = law.continuous(q, z[n : 2 * n], q_d, qd_d, qdd_d, z[2 * n : 2 * n + nw], z[2 * n + nw + 1], controller,
+                             pc)  # fmt: skip
         if lim is not None:
-            tau = clip(tau, lim)
-        return q_d, qd_d, q_d - q, u, tau, eps
+            out = dataclasses.replace(out, tau=clip(out.tau, lim))
+        return (q_d, qd_d), out
 
     s = ca.SX.sym("s")
     z = ca.SX.sym("z", 2 * n + nw + 2)
     p = ca.SX.sym("p", 2 * n + 2 + plant.p.size + n)
     rho, fric, t0, h = p[0:n], p[n : 2 * n], p[2 * n], p[2 * n + 1]
     plant_p, start = p[2 * n + 2 : 2 * n + 2 + plant.p.size], p[2 * n + 2 + plant.p.size :]
-    q, qd, w = z[0:n], z[n : 2 * n], z[2 * n : 2 * n + nw]
-    _, _, x1, u, tau, eps = signals(t0 + s * h, z, start)
-    y = x1
+    q, qd = z[0:n], z[n : 2 * n]
+    _, out = signals(t0 + s * h, z, start)
     v_s = next((f.v_s for f in reversed(scenario.faults) if f.kind == "friction"), 1.0)
     tau_f = fric * ca.tanh(qd / v_s)
-    tau_in = rho * tau - tau_f
+    tau_in = rho * out.tau - tau_f
     if scenario.interactions:  # the wearer's own torques (exo_design.patient.torques)
         from ..patient.torques import interaction_expression
 
         tau_in = tau_in + interaction_expression(scenario.interactions, t0 + s * h, q, qd)
     qdd = plant.function("fdyn")(q, qd, tau_in, plant_p if parametric_plant else ca.DM(plant.p))
-    ode = h * ca.vertcat(qd, qdd, law.rates(y, w, u, eps), law.theta_rate(y, w, x1, eps), 0.0)
+    ode = h * ca.vertcat(qd, qdd, out.rates, out.theta_rate, 0.0)
     empty = ca.SX(0, 1)
     dae = ca.Function("closed_loop", [s, z, empty, p, empty], [ode, empty, empty, empty], ca.dyn_in(), ca.dyn_out())
     t_out, d_out = ca.SX.sym("t"), ca.SX.sym("d", n)
-    o_qd, o_qdd, _, o_u, o_tau, o_eps = signals(t_out, z, d_out)
-    outputs = ca.Function("loop_outputs", [t_out, z, d_out], [o_qd, o_qdd, o_u, o_tau, o_eps], ["t", "z", "d"],
-                          ["q_d", "qd_d", "u", "tau", "eps"])  # fmt: skip
+    (o_qd, o_qdd), o = signals(t_out, z, d_out)
+    outputs = ca.Function("loop_outputs", [t_out, z, d_out], [o_qd, o_qdd, o.u, o.tau, o.eps, o.x_hat],
+                          ["t", "z", "d"], ["q_d", "qd_d", "u", "tau", "eps", "x_hat"])  # fmt: skip
     if compile_c:
         from ..jit import compiled
 
         dae = compiled(dae, jacobian=True)
         outputs = compiled(outputs)
-    return ClosedLoop(dae=dae, outputs=outputs, sigma=law.sigma, a=law.a, adaptation=law.supervisor.adaptation,
-                      eps_floor=law.eps_floor)  # fmt: skip
+    return ClosedLoop(dae=dae, outputs=outputs, sigma=law.sigma, a=law.a, adaptation=law.adaptation,
+                      eps_floor=law.eps_floor, law=law)  # fmt: skip
 
 
-def initial_state(scenario: Scenario, cert: Certificate, loop: ClosedLoop) -> np.ndarray:
-    """z(0): q0, qd0, x_hat0, theta0 = T0 = 1/(sigma eps0) (or the fixed eps without adaptation)."""
+def initial_state(scenario: Scenario, cert: Certificate, loop: ClosedLoop, controller: Model) -> np.ndarray:
+    """z(0): q0, qd0, the law's states (the paper's: x_hat0), theta0 = T0 = 1/(sigma eps0) (or the fixed eps
+    without adaptation; 1 for a law without a switched gain)."""
     sup = scenario.supervisor
     eps0 = float(cert["switching"]["eps0"]) if sup.adaptation else float(sup.eps or cert["switching"]["eps0"])
-    T0 = 1.0 / (loop.sigma * eps0)
-    return np.concatenate([scenario.q0, scenario.qd0, scenario.x_hat0, [T0, T0]])
+    T0 = 1.0 / (loop.sigma * eps0) if loop.law.name == "paper" else 1.0
+    w0 = loop.law.initial(controller, np.asarray(scenario.q0, dtype=float), np.asarray(scenario.x_hat0, dtype=float))
+    return np.concatenate([scenario.q0, scenario.qd0, w0, [T0, T0]])
 
 
 def measured_premises(scenario: Scenario, cert: Certificate, plant: Model, *, t: np.ndarray, q: np.ndarray,

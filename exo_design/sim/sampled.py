@@ -96,7 +96,7 @@ def plant_step_function(scenario: Scenario, plant: Model) -> Any:
 
 
 def _step_function(scenario: Scenario, cert: Certificate, plant: Model, controller: Model,
-                   trace: bool = False) -> tuple[Any, int, int]:  # fmt: skip
+                   trace: bool = False, law: Any = None) -> tuple[Any, int, int]:  # fmt: skip
     """The controller's sample and the plant's interval as one casadi Function (z, w) -> (z+, out).
 
     z = (q, qd, the controller's state, the torques in flight (delay x 5)); w = (t_k, rho, friction, noise, d), d the
@@ -105,9 +105,10 @@ def _step_function(scenario: Scenario, cert: Certificate, plant: Model, controll
     N = scenario.n  # joints of this loop
     impl = scenario.implementation
     assert impl is not None
-    ctrl = controller_spec(scenario, cert).step_function(controller)
+    spec = controller_spec(scenario, cert)
+    ctrl = (spec if law is None else Controller(law=law, device=spec.device)).step_function(controller)
     d = impl.delay
-    ns = 2 * N + 2 + N * d
+    ns = int(ctrl.size1_in(4))
     nz = 2 * N + ns + N * d
     z = ca.SX.sym("z", nz)
     w = ca.SX.sym("w", 1 + 4 * N)
@@ -131,19 +132,20 @@ def _step_function(scenario: Scenario, cert: Certificate, plant: Model, controll
 
 
 def simulate_sampled(design: Any, scenario: Scenario, cert: Certificate, plant: Model, controller: Model, *,
-                     compile_c: bool = True,
-                     trace: dict[str, np.ndarray] | None = None) -> SimulationResult:  # fmt: skip
+                     compile_c: bool = True, trace: dict[str, np.ndarray] | None = None,
+                     law: Any = None) -> SimulationResult:  # fmt: skip
     """Simulate a scenario with ``[implementation]`` (see the module docstring).
 
     ``trace``, when given a dict, receives the controller's inputs and outputs at every sample
     (``t``, ``q`` measured, ``q_d``, ``qd_d``, ``qdd_d``, ``state``, ``tau``, ``u``, ``eps``), so that
-    an implementation of the step (the exported C) can be compared with it sample by sample.
+    an implementation of the step (the exported C) can be compared with it sample by sample. ``law`` runs in
+    place of the paper's (:func:`exo_design.sim.hybrid.simulate`).
     """
     N = scenario.n  # joints of this loop
     wall0 = _time.perf_counter()
     impl = scenario.implementation
     assert impl is not None
-    step, nz, _ = _step(scenario, cert, plant, controller, compile_c, trace is not None)
+    step, nz, _ = _step(scenario, cert, plant, controller, compile_c, trace is not None, law)
     h = 1.0 / impl.sample_rate
     K = max(1, round(scenario.horizon * impl.sample_rate))
     t = h * np.arange(K)
@@ -162,9 +164,12 @@ def simulate_sampled(design: Any, scenario: Scenario, cert: Certificate, plant: 
     W = np.column_stack([t, rho, fric, noise, start]).T
     sup = scenario.supervisor
     eps0 = float(cert["switching"]["eps0"]) if sup.adaptation else float(sup.eps or cert["switching"]["eps0"])
-    T0 = 1.0 / (float(cert["sigma"]) * eps0)
-    z0 = np.concatenate([scenario.q0, scenario.qd0, scenario.x_hat0, [T0, T0], np.zeros(nz - 4 * N - 2)])
-    # (z = q, qd, x_hat, theta, T, the commands and torques in flight: zero before the first sample)
+    the_law = law if law is not None else controller_spec(scenario, cert).law
+    T0 = 1.0 / (float(cert["sigma"]) * eps0) if the_law.name == "paper" else 1.0
+    c0 = the_law.device_initial(controller, np.asarray(scenario.q0, dtype=float),
+                                np.asarray(scenario.x_hat0, dtype=float), T0)  # fmt: skip
+    z0 = np.concatenate([scenario.q0, scenario.qd0, c0, np.zeros(nz - 2 * N - len(c0))])
+    # (z = q, qd, the controller's state, the commands and torques in flight: zero before the first sample)
     int0 = _time.perf_counter()
     parts, z = [], ca.DM(z0)
     for lo in range(0, K, _CHUNK):
@@ -219,6 +224,8 @@ def simulate_sampled(design: Any, scenario: Scenario, cert: Certificate, plant: 
     delta, delta_bound = measured_premises(scenario, cert, plant, t=tk, q=q, qd=qd, x1=q_d - q, x2=qd_d - qd,
                                            x_hat=xh, u=u, tau=tau, rho=rho[keep], friction=fric[keep],
                                            interaction=tau_h)  # fmt: skip
+    if the_law.name != "paper":  # the paper's premise bounds the paper's loop only
+        delta_bound = np.full(len(tk), np.nan)
     result = SimulationResult(
         scenario=scenario.name, design=design.name, t=tk, q=q, qd=qd, q_d=q_d, qd_d=qd_d, x1=q_d - q, x2=qd_d - qd,
         x_hat=xh, u=u, tau=tau, eps=eps, theta=O[:, 4 * N], T=O[:, 4 * N + 1], rho=rho[keep], friction=fric[keep],
@@ -255,7 +262,7 @@ def _accumulated(step: Any, n: int) -> Any:
 
 
 def _step(scenario: Scenario, cert: Certificate, plant: Model, controller: Model, compile_c: bool,
-          trace: bool = False) -> tuple[Any, int, int]:  # fmt: skip
+          trace: bool = False, law: Any = None) -> tuple[Any, int, int]:  # fmt: skip
     """The step Function, built once per (scenario, certificate, models) and compiled to C when possible."""
     import dataclasses
     import hashlib
@@ -270,12 +277,13 @@ def _step(scenario: Scenario, cert: Certificate, plant: Model, controller: Model
                              description="", q0=(), qd0=(), x_hat0=(), faults=faults, implementation=impl,
                              max_switches=0, supervisor=sup, reference=ref)  # fmt: skip
     parts = (repr(sc), repr(cert["gains"]), cert["sigma"], repr(cert["switching"]), plant.form,
-             plant.compiled.key, plant.params.values, controller.form, controller.params.values, compile_c, trace)
+             plant.compiled.key, plant.params.values, controller.form, controller.params.values, compile_c, trace,
+             repr(law))
     key = hashlib.sha256(repr(parts).encode()).hexdigest()
     if key not in _steps:
         if len(_steps) > 16:
             _steps.clear()
-        f, nz, nout = _step_function(scenario, cert, plant, controller, trace)
+        f, nz, nout = _step_function(scenario, cert, plant, controller, trace, law)
         if compile_c:
             from ..jit import compiled
 
