@@ -3,10 +3,10 @@ upper-limb rehabilitation exoskeleton (Kang & Wang, ISA Transactions 52 (2013) 8
 
 Data flows one way, and so do the imports (tests/test_layers.py)::
 
-    base (version, errors, fmt, config, io, parameters) -> model (-> audit) -> design (gains,
-    Lyapunov, certificate) -> sim (closed loop, simulation) -> campaign, requirements, tune ->
-    report (summary, comparison, explorer, figures, PDF);   the CLI and the notebooks sit on top
-    and own no logic.
+    base (version, errors, fmt, config, io, parameters) -> model (-> audit) -> control (the laws:
+    the paper's and the baselines) -> design (gains, Lyapunov, certificate) -> sim (closed loop,
+    simulation) -> campaign, requirements, tune -> report (summary, comparison, explorer, figures,
+    PDF);   the CLI and the notebooks sit on top and own no logic.
 
 The public API in five lines::
 

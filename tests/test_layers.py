@@ -1,4 +1,4 @@
-"""The package reads as model -> design -> control -> simulation -> campaign/tune -> report: no import runs back up.
+"""The package reads as model -> control -> design -> simulation -> campaign/tune -> report: no import runs back up.
 
 Every import of every module (at the top and inside functions) is read with ``ast`` and resolved to
 the package module it names; a module may import its own layer or the layers below it, never one
@@ -20,14 +20,14 @@ LAYERS: dict[str, int] = {
     **dict.fromkeys(("version", "errors", "fmt", "io", "config", "cache", "signals", "jit", "parameters", "data"), 0),
     **dict.fromkeys(("model", "patient"), 1),  # the wearer's segments are composed into the model's links
     "audit": 2,
-    "design": 3,
-    "control": 4,  # the laws: what a design's certificate gives them, never the simulation that runs them
+    "control": 3,  # the laws and their parameters' schema: a design names one, the simulation runs it
+    "design": 4,
     "sim": 5,
     **dict.fromkeys(("campaign", "campaign_summary", "requirements", "tune", "noise", "export", "formats"), 6),
     "report": 7,
     **dict.fromkeys(("cli", "__init__", "__main__"), 8),
 }
-NAMES = {v: k for k, v in {"base": 0, "model": 1, "audit": 2, "design": 3, "control": 4, "simulation": 5,
+NAMES = {v: k for k, v in {"base": 0, "model": 1, "audit": 2, "control": 3, "design": 4, "simulation": 5,
                            "campaign/tune": 6, "report": 7, "interface": 8}.items()}  # fmt: skip
 
 

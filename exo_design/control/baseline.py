@@ -23,7 +23,10 @@ import numpy as np
 from .base import Continuous, Device, clip
 from .velocity import Velocity
 
-__all__ = ["Baseline", "Context", "per_joint"]
+__all__ = ["Baseline", "Context", "Schema", "per_joint"]
+
+#: A law's parameters: name -> (unit, lowest (exclusive), highest, per joint) (:mod:`exo_design.control.schema`).
+Schema = dict[str, tuple[str, float, float, bool]]
 
 
 @dataclass(frozen=True)

@@ -10,11 +10,11 @@ the tracking error it commands (x2' = u). kp (1/s^2) and kv (1/s): one value for
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import casadi as ca
 
-from .baseline import Baseline, Context, per_joint
+from .baseline import Baseline, Context, Schema, per_joint
 
 __all__ = ["ComputedTorque"]
 
@@ -26,6 +26,8 @@ class ComputedTorque(Baseline):
     kp: float | tuple[float, ...] = 100.0
     kv: float | tuple[float, ...] = 20.0
     name = "computed-torque"
+    #: The parameters' schema: name -> (unit, lowest (exclusive), highest, per joint).
+    SCHEMA: ClassVar[Schema] = {"kp": ("1/s^2", 0.0, 1e8, True), "kv": ("1/s", 0.0, 1e4, True)}
 
     def torque(self, ctx: Context) -> tuple[Any, Any, Any]:
         n = ctx.q.shape[0]

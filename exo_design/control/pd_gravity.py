@@ -10,11 +10,11 @@ and Loria, *Control of Robot Manipulators in Joint Space*, ch. 7-8). The gains a
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import casadi as ca
 
-from .baseline import Baseline, Context, per_joint
+from .baseline import Baseline, Context, Schema, per_joint
 
 __all__ = ["PDGravity"]
 
@@ -26,6 +26,8 @@ class PDGravity(Baseline):
     kp: float | tuple[float, ...] = 400.0
     kd: float | tuple[float, ...] = 40.0
     name = "pd-gravity"
+    #: The parameters' schema: name -> (unit, lowest (exclusive), highest, per joint).
+    SCHEMA: ClassVar[Schema] = {"kp": ("N m/rad", 0.0, 1e6, True), "kd": ("N m s/rad", 0.0, 1e6, True)}
 
     def torque(self, ctx: Context) -> tuple[Any, Any, Any]:
         n = ctx.q.shape[0]

@@ -17,11 +17,11 @@ for every joint or one per joint.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import casadi as ca
 
-from .baseline import Baseline, Context, per_joint
+from .baseline import Baseline, Context, Schema, per_joint
 
 __all__ = ["SlidingMode"]
 
@@ -34,6 +34,9 @@ class SlidingMode(Baseline):
     k: float | tuple[float, ...] = 20.0
     phi: float | tuple[float, ...] = 0.05
     name = "sliding-mode"
+    #: The parameters' schema: name -> (unit, lowest (exclusive), highest, per joint).
+    SCHEMA: ClassVar[Schema] = {"lam": ("1/s", 0.0, 1e4, True), "k": ("rad/s^2", 0.0, 1e8, True),
+                                "phi": ("rad/s", 0.0, 1e4, True)}
 
     def torque(self, ctx: Context) -> tuple[Any, Any, Any]:
         n = ctx.q.shape[0]

@@ -18,13 +18,13 @@ proportion to its own size. lam (1/s), kd (N m s/rad): one value for every joint
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import casadi as ca
 import numpy as np
 
 from ..model.regressor import regressor
-from .baseline import Baseline, Context, per_joint
+from .baseline import Baseline, Context, Schema, per_joint
 
 __all__ = ["SlotineLi"]
 
@@ -38,6 +38,9 @@ class SlotineLi(Baseline):
     gamma: float = 1.0
     bound: float = 1.0
     name = "slotine-li"
+    #: The parameters' schema: name -> (unit, lowest (exclusive), highest, per joint).
+    SCHEMA: ClassVar[Schema] = {"lam": ("1/s", 0.0, 1e4, True), "kd": ("N m s/rad", 0.0, 1e6, True),
+                                "gamma": ("1/J", 0.0, 1e6, False), "bound": ("", 0.0, 100.0, False)}
 
     def own_size(self, controller: Any) -> int:
         return int(regressor(controller)[1].size)
