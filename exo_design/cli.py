@@ -534,8 +534,9 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
 
 def _cmd_check(args: argparse.Namespace) -> int:
     from .campaign import check_run_options
+    from .check import check_design, check_text
     from .design.spec import load_design
-    from .requirements import check_design, check_text, load_requirements
+    from .requirements import load_requirements
 
     req = load_requirements(args.requirements)
     design = load_design(args.design)
@@ -544,7 +545,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
     check_run_options(workers=args.workers, scheduler=args.scheduler)
     if args.json is not None:
         check_output(args.json, field="--json")
-    from .requirements import envelope_note, preflight
+    from .check import envelope_note, preflight
 
     preflight(req, design)  # the requirements, the design and the conditions, before any run is sent out
     note = envelope_note(req, design)

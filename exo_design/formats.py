@@ -157,7 +157,7 @@ def _scenario_types() -> dict[str, Json]:
     arm = {"links": {"type": "string", "description": "a URDF, a link table or a shipped arm (form \"links\")"},
            "tip": {"type": "string", "description": "the link the chain ends at"},
            "locked": _strings("joints off the chain held at 0, or NAME=VALUE")}  # fmt: skip
-    sat = design_schema()["properties"]["controller"]["properties"]["saturation"]
+    sat = design_schema()["anyOf"][0]["properties"]["controller"]["properties"]["saturation"]
     eps = _lim(L, "supervisor.eps")
     sup = _num(L["supervisor"][0], L["supervisor"][1], open_low=True)
     ref = {f"reference.{k}": {"$ref": f"#/$defs/reference.{k}"} for k in sc.REFERENCE_KINDS}

@@ -52,17 +52,10 @@ from typing import Any
 
 import numpy as np
 
+from .check import CheckResult, check_design, evaluate_run, preflight
 from .errors import ConfigError, ExoDesignError
 from .io import atomic_write_json, atomic_write_text, atomic_write_with, check_output_dir, read_input_json
-from .requirements import (
-    FAILED_MARGIN,
-    CheckResult,
-    Requirements,
-    check_design,
-    design_with,
-    evaluate_run,
-    preflight,
-)
+from .requirements import FAILED_MARGIN, Requirements, design_with
 
 __all__ = ["tune", "evaluate_candidate", "TuneResult", "design_toml", "OPTIMISER"]
 
@@ -232,7 +225,7 @@ class TuneResult:
 def preflight_tune(req: Requirements) -> None:
     """Check, in the client before any candidate is certified or sent out, what every candidate's runs read: the
     base design and the candidate at the centre of the search box, against the requirements and the conditions
-    (:func:`~exo_design.requirements.preflight`).
+    (:func:`~exo_design.check.preflight`).
 
     Raises
     ------

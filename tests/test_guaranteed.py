@@ -7,10 +7,11 @@ import math
 import pytest
 from conftest import cli_here as _cli
 
+from exo_design.check import envelope_note, guaranteed_value, with_premises
 from exo_design.config import ConfigError
 from exo_design.design.certificate import certify
 from exo_design.design.spec import load_design
-from exo_design.requirements import envelope_note, guaranteed_value, load_requirements, with_premises
+from exo_design.requirements import load_requirements
 from exo_design.sim import load_scenario
 from exo_design.sim.envelope import envelope_breaches, envelope_warning
 

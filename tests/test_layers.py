@@ -23,7 +23,8 @@ LAYERS: dict[str, int] = {
     "control": 3,  # the laws and their parameters' schema: a design names one, the simulation runs it
     "design": 4,
     "sim": 5,
-    **dict.fromkeys(("campaign", "campaign_summary", "requirements", "tune", "noise", "export", "formats"), 6),
+    **dict.fromkeys(("campaign", "campaign_summary", "requirements", "check", "tune", "noise", "export", "formats"),
+                   6),
     "report": 7,
     **dict.fromkeys(("cli", "__init__", "__main__"), 8),
 }

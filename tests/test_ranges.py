@@ -136,8 +136,9 @@ def test_simulate_flags_a_run_that_leaves_the_wearers_range(tmp_path, q3, inside
 
 
 def test_check_fails_a_run_that_leaves_the_wearers_range(tmp_path):
+    from exo_design.check import evaluate_run
     from exo_design.design.spec import load_design
-    from exo_design.requirements import evaluate_run, load_requirements
+    from exo_design.requirements import load_requirements
 
     p = tmp_path / "hold.toml"
     p.write_text(HOLD.format(q3=1.7))

@@ -124,9 +124,10 @@ def _shown_numbers(markdown):
 def test_every_number_of_the_summary_is_in_the_certificate_the_metrics_the_check_or_the_audit():
     import exo_design as ex
     from exo_design.audit import run_audit
+    from exo_design.check import check_design
     from exo_design.report import review, summary
     from exo_design.report.claims import evaluate_claims
-    from exo_design.requirements import check_design, load_requirements
+    from exo_design.requirements import load_requirements
 
     cert = ex.certify("paper").to_dict()
     audit = run_audit().to_dict()
@@ -174,9 +175,10 @@ def test_the_certificates_side_by_side_show_each_designs_numbers():
 
 def test_a_check_is_read_back_only_when_it_is_this_check(tmp_path):
     import exo_design as ex
+    from exo_design.check import CheckResult, check_design
     from exo_design.errors import ConfigError
     from exo_design.report import compare
-    from exo_design.requirements import CheckResult, check_design, load_requirements
+    from exo_design.requirements import load_requirements
 
     req = load_requirements("clinical")
     res = check_design(req, ex.load_design("paper"), runs=1, seed=99, workers=0)

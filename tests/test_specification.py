@@ -396,10 +396,11 @@ DERIVED = ['premises.kind="derived"', 'premises.conditions="clinical"']
 def test_the_envelope_line_appears_for_a_wearer_a_torque_or_a_population_the_plant_set_lacks():
     """A design whose derived plant set holds no wearer and no interaction torque: a run with a wearer, a spastic
     elbow's torque, and requirements that draw a population each get the "leaves the envelope" line."""
+    from exo_design.check import envelope_note
     from exo_design.design.spec import load_design
     from exo_design.patient.torques import Interaction
     from exo_design.report.patient import SPASTIC_CATCH
-    from exo_design.requirements import envelope_note, load_requirements
+    from exo_design.requirements import load_requirements
     from exo_design.sim.envelope import envelope_breaches, envelope_warning
 
     des = load_design("clinical-tuned", DERIVED)

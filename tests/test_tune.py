@@ -14,15 +14,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from exo_design.check import requirement_values
 from exo_design.cli import main
 from exo_design.design.spec import load_design, parse_design
-from exo_design.requirements import (
-    Requirement,
-    design_with,
-    load_requirements,
-    requirement_values,
-    shipped_requirements,
-)
+from exo_design.requirements import Requirement, design_with, load_requirements, shipped_requirements
 from exo_design.sim.results import SimulationResult
 
 # A small tune: the clinical movement squeezed into 2 s, two search runs, two variables, two generations.

@@ -145,9 +145,19 @@ def design_schema() -> dict[str, Any]:
                           "properties": {k: FIELD_TYPES[f"{section}.{k}"] for k in keys}}  # fmt: skip
         if required:
             props[section]["required"] = sorted(required)
+    from ..config import per_joint_schema
+    from ..control.schema import law_json_schema
+
+    paper_law = {"type": "object", "additionalProperties": False, "required": ["name"],
+                 "properties": {"name": {"const": "paper"}}}  # fmt: skip
+    paper = {"type": "object", "additionalProperties": False, "required": sorted(REQUIRED_SECTIONS),
+             "properties": {**{k: props[k] for k in sorted(REQUIRED_SECTIONS | OPTIONAL_SECTIONS)}, "law": paper_law}}
+    shared = ("about", "uncertainty", "implementation", "arm", "premises", "patient")
+    baseline = {"type": "object", "additionalProperties": False, "required": ["law", "uncertainty"],
+                "properties": {**{k: props[k] for k in shared}, "law": law_json_schema(per_joint_schema)}}
     return {"$schema": DIALECT, "$id": "urn:exo-design:schema:design", "title": "exo_design design file",
-            "description": "A controller design: gains, Assumption 1-2's bounds, the Lyapunov weight, the switching "
-                           "law, and optionally the operating eps, the implementation, the controller's extras, the "
-                           "arm and the premises (exo_design.design.spec).",
-            "type": "object", "additionalProperties": False, "required": sorted(REQUIRED_SECTIONS),
-            "properties": {k: props[k] for k in sorted(REQUIRED_SECTIONS | OPTIONAL_SECTIONS)}}  # fmt: skip
+            "description": "A controller design: the paper's law (gains, Assumption 1-2's bounds, the Lyapunov weight, "
+                           "the switching law, and optionally the operating eps, the implementation, the "
+                           "controller's extras, the arm and the premises; exo_design.design.spec), or a baseline "
+                           "law's ([law] with its parameters; exo_design.design.baseline_design).",
+            "anyOf": [paper, baseline]}  # fmt: skip

@@ -174,9 +174,9 @@ class Design:
     rho_max: float
     d: float | None
     d_bounds: tuple[float, float] | None
-    eps0: float
-    a: float
-    mu: float
+    eps0: float | None  # None for a baseline law's design (its gains are its [law]'s), as a, mu and the poles
+    a: float | None
+    mu: float | None
     eps: float | None
     source: str
     sha256: str
@@ -200,6 +200,8 @@ class Design:
     #: ``[patient]``: the wearer the controller's model is fitted to (exo_design.patient.Patient, de Leva's means),
     #: in place of the scenario's (issue 41); None: the scenario's entered wearer
     patient: Any = None
+    #: ``[law]``: a baseline law (:mod:`exo_design.control`) in place of the paper's; None: the paper's law
+    law: Any = None
 
     def canonical_sha256(self) -> str:
         """SHA-256 of the design's content (:meth:`to_dict` as canonical JSON): what the numbers depend on."""
@@ -211,6 +213,11 @@ class Design:
 
         def poles(p: tuple[complex, complex]) -> list[Any]:
             return [z.real if z.imag == 0 else [z.real, z.imag] for z in p]
+
+        if self.law is not None:
+            from .baseline_design import baseline_dict
+
+            return baseline_dict(self)
 
         gains: dict[str, Any] = {}
         if self.controller_poles is not None:
@@ -238,10 +245,7 @@ class Design:
             check["by"] = self.by
         if check:
             out["check"] = check
-        impl = {k: v for k, v in (("sample_rate", self.sample_rate), ("delay", self.delay),
-                                  ("observer", self.observer)) if v is not None}  # fmt: skip
-        if impl:
-            out["implementation"] = impl
+        self._implementation_dict(out)
         pairs = (("dead_zone", self.dead_zone), ("eps_min", self.eps_min), ("observer_start", self.observer_start),
                  ("track_bound", self.track_bound), ("mu_track", self.mu_track))
         ctrl: dict[str, Any] = {k: v for k, v in pairs if v is not None}
@@ -253,6 +257,16 @@ class Design:
             ctrl["saturation"] = sat
         if ctrl:
             out["controller"] = ctrl
+        return self._shared_dict(out)
+
+    def _implementation_dict(self, out: dict[str, Any]) -> None:
+        impl = {k: v for k, v in (("sample_rate", self.sample_rate), ("delay", self.delay),
+                                  ("observer", self.observer)) if v is not None}  # fmt: skip
+        if impl:
+            out["implementation"] = impl
+
+    def _shared_dict(self, out: dict[str, Any]) -> dict[str, Any]:
+        """``out`` with the sections of every design, whatever its law: [arm], [premises], [patient]."""
         if self.joints != 5:  # left out for the paper's five, so that their canonical content is unchanged
             out["arm"] = {"joints": self.joints}
         if self.premises_kind != "assumed":  # left out for assumed premises (the default), likewise
@@ -326,6 +340,37 @@ def _positive(table: Mapping[str, Any], key: str, where: str, file: str, *, stri
     return _limit(v, name, file=file, key=name) if name in LIMITS else v
 
 
+def _uncertainty(u: Mapping[str, Any], source: str) -> tuple[float, float, float, float]:
+    """``[uncertainty]``: c, v, rho_min, rho_max."""
+    c = _positive(u, "c", "uncertainty", source, strict=False)
+    v = _positive(u, "v", "uncertainty", source, strict=False)
+    rho_min = _positive(u, "rho_min", "uncertainty", source)
+    rho_max = _positive(u, "rho_max", "uncertainty", source)
+    if rho_max < rho_min:
+        raise ConfigError(f"expected rho_max >= rho_min = {rho_min!r}, found {rho_max!r}", file=source,
+                          key="uncertainty.rho_max")  # fmt: skip
+    return c, v, rho_min, rho_max
+
+
+def _implementation(impl: Mapping[str, Any], source: str) -> tuple[float | None, int | None, str | None]:
+    """``[implementation]``: the sample rate (Hz), the delay (samples) and the discretisation, each None if absent."""
+    rate = _positive(impl, "sample_rate", "implementation", source) if "sample_rate" in impl else None
+    delay = None
+    if "delay" in impl:
+        delay = impl["delay"]
+        if isinstance(delay, bool) or not isinstance(delay, int):
+            raise ConfigError(f"expected a whole number of samples, found {describe(delay)}", file=source,
+                              key="implementation.delay")  # fmt: skip
+        _limit(delay, "implementation.delay", file=source, key="implementation.delay")
+    observer = None
+    if "observer" in impl:
+        observer = get_string(impl, "observer", file=source, where="implementation")
+        if observer not in OBSERVERS:
+            raise ConfigError(f"expected one of {', '.join(repr(o) for o in OBSERVERS)}, found {observer!r}",
+                              file=source, key="implementation.observer")  # fmt: skip
+    return rate, delay, observer
+
+
 def parse_design(doc: Mapping[str, Any], *, source: str, sha256: str = "", input_text: str = "",
                  overrides: tuple[str, ...] = ()) -> Design:  # fmt: skip
     """Check a parsed design document and return the :class:`Design`.
@@ -335,21 +380,19 @@ def parse_design(doc: Mapping[str, Any], *, source: str, sha256: str = "", input
     ConfigError
         Naming ``source`` and the field, for every invalid or missing entry.
     """
-    check_keys(doc, file=source, where="", required=REQUIRED_SECTIONS, optional=OPTIONAL_SECTIONS)
+    law = doc.get("law")
+    if law is not None and not (isinstance(law, Mapping) and law.get("name") == "paper" and len(law) == 1):
+        from .baseline_design import parse_baseline_design
+
+        return parse_baseline_design(doc, source=source, sha256=sha256, input_text=input_text, overrides=overrides)
+    check_keys(doc, file=source, where="", required=REQUIRED_SECTIONS, optional=OPTIONAL_SECTIONS | {"law"})
     for section, (req, opt) in SECTIONS.items():
         if section in doc:
             check_keys(doc[section], file=source, where=section, required=req, optional=opt)
     g = doc["gains"]
     cpoles, k = _pair(g, ("k1", "k2"), "controller_poles", file=source)
     opoles, l_ = _pair(g, ("l1", "l2"), "observer_poles", file=source)
-    u = doc["uncertainty"]
-    c = _positive(u, "c", "uncertainty", source, strict=False)
-    v = _positive(u, "v", "uncertainty", source, strict=False)
-    rho_min = _positive(u, "rho_min", "uncertainty", source)
-    rho_max = _positive(u, "rho_max", "uncertainty", source)
-    if rho_max < rho_min:
-        raise ConfigError(f"expected rho_max >= rho_min = {rho_min!r}, found {rho_max!r}", file=source,
-                          key="uncertainty.rho_max")  # fmt: skip
+    c, v, rho_min, rho_max = _uncertainty(doc["uncertainty"], source)
     ly = doc["lyapunov"]
     d_raw = ly["d"]
     d_bounds = None
@@ -383,21 +426,7 @@ def parse_design(doc: Mapping[str, Any], *, source: str, sha256: str = "", input
     if by not in PROOFS:
         raise ConfigError(f"expected one of {', '.join(repr(p) for p in PROOFS)}, found {by!r}", file=source,
                           key="check.by")  # fmt: skip
-    impl = doc.get("implementation", {})
-    rate = _positive(impl, "sample_rate", "implementation", source) if "sample_rate" in impl else None
-    delay = None
-    if "delay" in impl:
-        delay = impl["delay"]
-        if isinstance(delay, bool) or not isinstance(delay, int):
-            raise ConfigError(f"expected a whole number of samples, found {describe(delay)}", file=source,
-                              key="implementation.delay")  # fmt: skip
-        _limit(delay, "implementation.delay", file=source, key="implementation.delay")
-    observer = None
-    if "observer" in impl:
-        observer = get_string(impl, "observer", file=source, where="implementation")
-        if observer not in OBSERVERS:
-            raise ConfigError(f"expected one of {', '.join(repr(o) for o in OBSERVERS)}, found {observer!r}",
-                              file=source, key="implementation.observer")  # fmt: skip
+    rate, delay, observer = _implementation(doc.get("implementation", {}), source)
     ct = doc.get("controller", {})
     dead_zone = (get_range(ct, "dead_zone", file=source, where="controller", low=0.0, high=1e9, unit="rad")
                  if "dead_zone" in ct else None)  # fmt: skip

@@ -67,8 +67,8 @@ def check_for(req: Any, design: str, *, runs: int, seed: int, check_dir: str | P
     when that file holds this very check (requirements, the design's content, runs and seed); computed
     otherwise.
     """
+    from ..check import CheckResult, check_design
     from ..design.spec import load_design
-    from ..requirements import CheckResult, check_design
 
     des = load_design(design)
     if check_dir is not None:
@@ -132,7 +132,7 @@ def certificate_side_by_side(certs: dict[str, dict[str, Any]]) -> str:
 
 
 def check_side_by_side(results: dict[str, Any]) -> str:
-    """Check results (:class:`~exo_design.requirements.CheckResult`, by label) side by side (Markdown):
+    """Check results (:class:`~exo_design.check.CheckResult`, by label) side by side (Markdown):
     per requirement a row for each design, then the runs meeting every requirement."""
     labels = list(results)
 

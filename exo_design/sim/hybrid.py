@@ -34,6 +34,7 @@ from ..errors import ConfigError, SimulationError
 from ..model.core import Model, build_model
 from ..model.validity import check_inertia
 from ..parameters import load_parameters
+from .laws import certificate_fields, certificate_key
 from .loop import ClosedLoop, build_loop, initial_state, measured_premises
 from .results import SimulationResult, Switch, compute_metrics
 from .scenario import Scenario, with_design
@@ -145,7 +146,7 @@ def _loop(scenario: Scenario, cert: Certificate, plant: Model, ctrl: Model, comp
                              faults=faults,
                              reference=dataclasses.replace(scenario.reference, start_offset=()))  # fmt: skip
     plant_values = () if parametric else plant.params.values
-    key_parts = (repr(sc), repr(cert["gains"]), cert["sigma"], repr(cert["switching"]), plant.form, plant.p.size,
+    key_parts = (repr(sc), *certificate_key(cert), plant.form, plant.p.size,
                  plant.compiled.key, plant_values, ctrl.form, ctrl.params.values, compile_c, parametric,
                  repr(law))  # fmt: skip
     key = hashlib.sha256(repr(key_parts).encode()).hexdigest()
@@ -310,7 +311,9 @@ def _simulate(design: Any, scenario: Scenario, progress: Callable[[float, float]
     _check_memory(scenario)
     des = design if design is not None else scenario.design
     scenario = with_design(scenario, des)  # the design's [controller] settings, where it gives them
-    cert = certificate if certificate is not None else _certify(des)
+    if law is None:
+        law = des.law  # a baseline law's design names its law; None: the paper's, from the certificate
+    cert = certificate if certificate is not None else (_certify(des) if des.law is None else None)
     plant, ctrl = plant_model(scenario), controller_model(scenario)
     if scenario.implementation is not None:  # the controller sampled, as on the device
         from .sampled import simulate_sampled
@@ -457,11 +460,9 @@ def _assemble(
         scenario=scenario.name, design=design.name, t=t, q=q, qd=qd, q_d=q_d.T,
         qd_d=qd_d.T, x1=x1, x2=x2, x_hat=x_hat, u=u.T, tau=tau.T, eps=eps.ravel(),
         theta=Z[:, -2], T=Z[:, -1], rho=P[:, :n], friction=P[:, n : 2 * n],
-        mode=mode.astype(np.int32), switches=tuple(switches), eps_star=cert.eps_star,
+        mode=mode.astype(np.int32), switches=tuple(switches),
         fault_times=tuple(sorted({f.time for f in scenario.faults})), horizon=scenario.horizon, wall_time=wall,
-        metrics={}, eps_star_lmi=cert.eps_star_lmi, lmi_eps=tuple(e["eps"] for e in cert["lmi"]["evidence"]),
-        certified_by=str(cert["certified_by"]), eps_min_sampled=float(cert["sampled"]["eps_min"] or 0.0),
-        delta=delta, delta_bound=delta_bound, premises=dict(cert["premises"]),
+        metrics={}, **certificate_fields(cert), delta=delta, delta_bound=delta_bound,
         patient=scenario.patient.label() if scenario.patient is not None else "",
         interaction=tau_h,
     )  # fmt: skip

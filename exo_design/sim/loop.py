@@ -35,7 +35,7 @@ from ..model.core import Model
 from .reference import reference_expressions
 from .scenario import Scenario
 
-__all__ = ["ClosedLoop", "build_loop", "initial_state", "measured_premises"]
+__all__ = ["ClosedLoop", "build_loop", "initial_state", "measured_premises", "paper_threshold"]
 
 
 
@@ -136,11 +136,17 @@ def build_loop(scenario: Scenario, cert: Certificate, plant: Model, controller: 
 def initial_state(scenario: Scenario, cert: Certificate, loop: ClosedLoop, controller: Model) -> np.ndarray:
     """z(0): q0, qd0, the law's states (the paper's: x_hat0), theta0 = T0 = 1/(sigma eps0) (or the fixed eps
     without adaptation; 1 for a law without a switched gain)."""
-    sup = scenario.supervisor
-    eps0 = float(cert["switching"]["eps0"]) if sup.adaptation else float(sup.eps or cert["switching"]["eps0"])
-    T0 = 1.0 / (loop.sigma * eps0) if loop.law.name == "paper" else 1.0
+    T0 = paper_threshold(scenario, cert, loop.sigma) if loop.law.name == "paper" else 1.0
     w0 = loop.law.initial(controller, np.asarray(scenario.q0, dtype=float), np.asarray(scenario.x_hat0, dtype=float))
     return np.concatenate([scenario.q0, scenario.qd0, w0, [T0, T0]])
+
+
+def paper_threshold(scenario: Scenario, cert: Certificate, sigma: float) -> float:
+    """T0 = 1/(sigma eps0) of the paper's law: the certificate's eps0, or the scenario's fixed eps without
+    adaptation."""
+    sup = scenario.supervisor
+    eps0 = float(cert["switching"]["eps0"]) if sup.adaptation else float(sup.eps or cert["switching"]["eps0"])
+    return 1.0 / (sigma * eps0)
 
 
 def measured_premises(scenario: Scenario, cert: Certificate, plant: Model, *, t: np.ndarray, q: np.ndarray,
@@ -176,6 +182,8 @@ def measured_premises(scenario: Scenario, cert: Certificate, plant: Model, *, t:
     if lim is not None:
         clipped = (np.abs(tau) >= np.asarray(lim) * (1.0 - 1e-12)).any(axis=1)
     constants = dict(zip(plant.params.names, plant.params.values, strict=True))
+    if cert is None:  # a baseline law's design: no premise of the paper's kind
+        return delta, np.full(len(t), np.nan)
     if not covers_plant(cert["premises"], plant_form=plant.form, controller_form=scenario.controller_form,
                         constants=constants):  # fmt: skip
         return delta, np.full(len(t), np.nan)  # a plant outside the plant set: the derived premise says nothing of it

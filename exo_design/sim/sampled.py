@@ -31,7 +31,7 @@ from ..control.base import Controller
 from ..design.certificate import Certificate
 from ..errors import SimulationError
 from ..model.core import Model
-from .laws import scenario_device, scenario_law
+from .laws import certificate_fields, certificate_key, scenario_device, scenario_law
 from .reference import reference_expressions
 from .results import SimulationResult, Switch, compute_metrics
 from .scenario import Scenario
@@ -105,8 +105,8 @@ def _step_function(scenario: Scenario, cert: Certificate, plant: Model, controll
     N = scenario.n  # joints of this loop
     impl = scenario.implementation
     assert impl is not None
-    spec = controller_spec(scenario, cert)
-    ctrl = (spec if law is None else Controller(law=law, device=spec.device)).step_function(controller)
+    ctrl = Controller(law=law if law is not None else scenario_law(scenario, cert),
+                      device=scenario_device(scenario)).step_function(controller)
     d = impl.delay
     ns = int(ctrl.size1_in(4))
     nz = 2 * N + ns + N * d
@@ -162,10 +162,10 @@ def simulate_sampled(design: Any, scenario: Scenario, cert: Certificate, plant: 
 
     start = np.broadcast_to(start_offset(scenario), (K, N))
     W = np.column_stack([t, rho, fric, noise, start]).T
-    sup = scenario.supervisor
-    eps0 = float(cert["switching"]["eps0"]) if sup.adaptation else float(sup.eps or cert["switching"]["eps0"])
-    the_law = law if law is not None else controller_spec(scenario, cert).law
-    T0 = 1.0 / (float(cert["sigma"]) * eps0) if the_law.name == "paper" else 1.0
+    from .loop import paper_threshold
+
+    the_law = law if law is not None else scenario_law(scenario, cert)
+    T0 = paper_threshold(scenario, cert, the_law.sigma) if the_law.name == "paper" else 1.0
     c0 = the_law.device_initial(controller, np.asarray(scenario.q0, dtype=float),
                                 np.asarray(scenario.x_hat0, dtype=float), T0)  # fmt: skip
     z0 = np.concatenate([scenario.q0, scenario.qd0, c0, np.zeros(nz - 2 * N - len(c0))])
@@ -201,7 +201,7 @@ def simulate_sampled(design: Any, scenario: Scenario, cert: Certificate, plant: 
         j = int(jumps[scenario.max_switches])
         raise SimulationError(f"more than solver.max_switches = {scenario.max_switches} switches by t = "
                               f"{t[j]:.6g} s", time=float(t[j]), state=O[j, : 4 * N])  # fmt: skip
-    sigma = float(cert["sigma"])
+    sigma = the_law.sigma
     switches = tuple(Switch(float(t[j]), float(O[j, 4 * N]), float(Tcol[j - 1]), float(Tcol[j]),
                             1.0 / (sigma * float(Tcol[j]))) for j in jumps)  # fmt: skip
     stride = max(1, round(scenario.output_dt * impl.sample_rate))
@@ -224,17 +224,15 @@ def simulate_sampled(design: Any, scenario: Scenario, cert: Certificate, plant: 
     delta, delta_bound = measured_premises(scenario, cert, plant, t=tk, q=q, qd=qd, x1=q_d - q, x2=qd_d - qd,
                                            x_hat=xh, u=u, tau=tau, rho=rho[keep], friction=fric[keep],
                                            interaction=tau_h)  # fmt: skip
-    if the_law.name != "paper":  # the paper's premise bounds the paper's loop only
+    if the_law.name != "paper":  # the paper's premise bounds the paper's loop only (with a certificate for records)
         delta_bound = np.full(len(tk), np.nan)
     result = SimulationResult(
         scenario=scenario.name, design=design.name, t=tk, q=q, qd=qd, q_d=q_d, qd_d=qd_d, x1=q_d - q, x2=qd_d - qd,
         x_hat=xh, u=u, tau=tau, eps=eps, theta=O[:, 4 * N], T=O[:, 4 * N + 1], rho=rho[keep], friction=fric[keep],
-        mode=mode.astype(np.int32), switches=switches, eps_star=cert.eps_star,
+        mode=mode.astype(np.int32), switches=switches,
         fault_times=tuple(sorted({f.time for f in scenario.faults})), horizon=scenario.horizon,
-        wall_time=_time.perf_counter() - wall0, metrics={}, eps_star_lmi=cert.eps_star_lmi,
-        lmi_eps=tuple(e["eps"] for e in cert["lmi"]["evidence"]), certified_by=str(cert["certified_by"]),
-        eps_min_sampled=float(cert["sampled"]["eps_min"] or 0.0), delta=delta, delta_bound=delta_bound,
-        premises=dict(cert["premises"]),
+        wall_time=_time.perf_counter() - wall0, metrics={}, **certificate_fields(cert), delta=delta,
+        delta_bound=delta_bound,
         patient=scenario.patient.label() if scenario.patient is not None else "",
         interaction=tau_h,
     )  # fmt: skip
@@ -276,7 +274,7 @@ def _step(scenario: Scenario, cert: Certificate, plant: Model, controller: Model
     sc = dataclasses.replace(scenario, design=None, horizon=0.0, output_dt=0.0, source="", sha256="", name="",
                              description="", q0=(), qd0=(), x_hat0=(), faults=faults, implementation=impl,
                              max_switches=0, supervisor=sup, reference=ref)  # fmt: skip
-    parts = (repr(sc), repr(cert["gains"]), cert["sigma"], repr(cert["switching"]), plant.form,
+    parts = (repr(sc), *certificate_key(cert), plant.form,
              plant.compiled.key, plant.params.values, controller.form, controller.params.values, compile_c, trace,
              repr(law))
     key = hashlib.sha256(repr(parts).encode()).hexdigest()

@@ -143,6 +143,11 @@ def _certify_many(ds: list[Design], given: Sequence[Mapping[str, Any]] | None = 
 
     if not ds:
         return []
+    for d in ds:
+        if d.law is not None:
+            raise ConfigError(f"the certificates prove the paper's law (Lemma 1, the LMI and the routes of its "
+                              f"guarantee); law {d.law.name!r} has none, so nothing of it is certified",
+                              file=d.source, key="law.name")  # fmt: skip
     from ..premises import derived_cached
 
     # Derived premises replace the design's c and v in every proof (and add gamma ||u||); the design is kept as given.
