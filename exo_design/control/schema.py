@@ -101,13 +101,19 @@ def law_table(law: Any) -> dict[str, Any]:
 
 
 def law_json_schema(per_joint: Any) -> dict[str, Any]:
-    """The JSON Schema of ``[law]`` (``per_joint``: :func:`exo_design.config.per_joint_schema`)."""
-    number = {"type": "number"}
-    props: dict[str, Any] = {"name": {"enum": ["paper", *_laws()]}}
-    for cls in _laws().values():
-        for key, (unit, _, _, pj) in cls.SCHEMA.items():
-            props[key] = per_joint(number, unit) if pj else {**number, "description": unit}
-    props["velocity"] = {"type": "object", "additionalProperties": False, "properties": {
-        "source": {"enum": ["filter", "observer"]}, "cutoff": number,
-        "poles": {"type": "array", "items": number, "minItems": 2, "maxItems": 2}}}  # fmt: skip
-    return {"type": "object", "required": ["name"], "additionalProperties": False, "properties": props}
+    """The JSON Schema of a baseline law's ``[law]`` (``per_joint``: :func:`exo_design.config.per_joint_schema`; the
+    count of a per-joint list is the loader's, which knows the arm): one shape per law."""
+    velocity = {"type": "object", "additionalProperties": False, "properties": {
+        "source": {"enum": ["filter", "observer"]},
+        "cutoff": {"type": "number", "exclusiveMinimum": 0.0, "maximum": 1e6},
+        "poles": {"type": "array", "items": {"type": "number", "exclusiveMaximum": 0.0, "minimum": -1e6},
+                  "minItems": 2, "maxItems": 2}}}  # fmt: skip
+    shapes = []
+    for name, cls in _laws().items():
+        props: dict[str, Any] = {"name": {"const": name}, "velocity": velocity}
+        for key, (unit, low, high, pj) in cls.SCHEMA.items():
+            item = {"type": "number", "exclusiveMinimum": low, "maximum": high}
+            props[key] = per_joint(item, unit) if pj else {**item, "description": unit}
+        shapes.append({"type": "object", "additionalProperties": False, "required": ["name", *cls.SCHEMA],
+                       "properties": props})  # fmt: skip
+    return {"oneOf": shapes}

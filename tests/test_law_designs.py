@@ -1,0 +1,167 @@
+"""A design names its law: a baseline's design file, read by the loader and the JSON Schema alike, and every
+command that runs a design (simulate, check, export) running it; certify refuses it in one line."""
+
+from __future__ import annotations
+
+import copy
+import ctypes
+import shutil
+import subprocess
+import tomllib
+
+import jsonschema
+import numpy as np
+import pytest
+from conftest import cli_here
+
+from exo_design import ConfigError
+from exo_design.control import Device, SlidingMode, Velocity
+from exo_design.design.schema import design_schema
+from exo_design.design.spec import load_design, parse_design, parse_design_text
+
+SMC = """
+[about]
+name = "smc-probe"
+rationale = "a sliding mode probe for the tests"
+
+[law]
+name = "sliding-mode"
+lam = 8.0
+k = [25.0, 25.0, 25.0, 20.0, 20.0]
+phi = 0.05
+
+[law.velocity]
+source = "filter"
+cutoff = 200.0
+
+[uncertainty]
+c = 0.5
+v = 0.5
+rho_min = 0.6
+rho_max = 1.2
+
+[implementation]
+sample_rate = 1000.0
+delay = 1
+"""
+FLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-O2"]
+
+
+@pytest.fixture()
+def smc(tmp_path):
+    path = tmp_path / "smc.toml"
+    path.write_text(SMC)
+    return path
+
+
+def test_a_baseline_design_loads_round_trips_and_validates(smc):
+    d = load_design(str(smc))
+    assert d.law == SlidingMode(Velocity("filter", cutoff=200.0), lam=8.0, k=(25.0, 25.0, 25.0, 20.0, 20.0),
+                                phi=0.05)  # fmt: skip
+    assert d.eps0 is None and d.k is None and d.sample_rate == 1000.0
+    again = parse_design(d.to_dict(), source="again")
+    assert again.law == d.law and again.canonical_sha256() == d.canonical_sha256()
+    jsonschema.validate(tomllib.loads(SMC), design_schema(), cls=jsonschema.Draft202012Validator)
+    jsonschema.validate(d.to_dict(), design_schema(), cls=jsonschema.Draft202012Validator)
+
+
+HOSTILE = {  # a change to the sliding-mode design -> what the loader names
+    "a paper section": (lambda d: d.update(gains={"controller_poles": [-1.0, -2.0]}), "gains"),
+    "unknown law": (lambda d: d["law"].update(name="fuzzy"), "law.name"),
+    "missing gain": (lambda d: d["law"].pop("k"), "law.k"),
+    "negative gain": (lambda d: d["law"].update(k=-1.0), "law.k"),
+    "gain 1e308": (lambda d: d["law"].update(k=1e308), "law.k"),
+    "gain nan": (lambda d: d["law"].update(phi=float("nan")), "law.phi"),
+    "three gains": (lambda d: d["law"].update(lam=[1.0, 2.0, 3.0]), "law.lam"),
+    "another law's key": (lambda d: d["law"].update(kp=3.0), "law.kp"),
+    "measured rate": (lambda d: d["law"]["velocity"].update(source="measured"), "law.velocity.source"),
+    "unstable observer": (lambda d: d["law"]["velocity"].update(source="observer", poles=[-10.0, 5.0]),
+                          "law.velocity.poles"),
+    "unknown velocity key": (lambda d: d["law"]["velocity"].update(gain=3.0), "law.velocity.gain"),
+    "no uncertainty": (lambda d: d.pop("uncertainty"), "uncertainty"),
+}  # fmt: skip
+
+
+def _toml(doc, prefix="") -> str:
+    import json
+
+    def val(v):
+        if isinstance(v, str):
+            return json.dumps(v)
+        if isinstance(v, list):
+            return "[" + ", ".join(val(x) for x in v) + "]"
+        if isinstance(v, float) and v != v:
+            return "nan"
+        return repr(v)
+
+    out, subs = [], []
+    for key, v in doc.items():
+        (subs if isinstance(v, dict) else out).append((key, v))
+    lines = [f"{k} = {val(v)}" for k, v in out]
+    for key, table in subs:
+        lines += [f"[{prefix}{key}]", _toml(table, f"{prefix}{key}.")]
+    return "\n".join(lines) + "\n"
+
+
+@pytest.mark.parametrize("case", sorted(HOSTILE))
+def test_hostile_baseline_designs_are_refused_by_the_schema_and_the_loader(case):
+    change, field = HOSTILE[case]
+    doc = copy.deepcopy(tomllib.loads(SMC))
+    change(doc)
+    if case not in ("gain nan", "three gains"):  # JSON has no NaN; a per-joint list's length is the loader's
+        assert list(jsonschema.Draft202012Validator(design_schema()).iter_errors(doc)), case
+    with pytest.raises(ConfigError) as exc:
+        parse_design_text(_toml(doc), source="hostile.toml")
+    assert field in str(exc.value), (case, str(exc.value))
+
+
+def test_certify_refuses_a_baseline_in_one_line(smc):
+    r = cli_here("certify", str(smc))
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "law.name" in r.stderr and "paper's law" in r.stderr
+
+
+def test_simulate_and_check_run_a_baseline_design(smc, tmp_path):
+    r = cli_here("simulate", "device", "--design", str(smc), "--set", "horizon=2.0", "--out", str(tmp_path / "r.nc"))
+    assert r.returncode == 0, r.stderr
+    from exo_design.sim.results import load_result
+
+    res = load_result(tmp_path / "r.nc")
+    assert res.certified_by == "none" and np.isfinite(res.tau).all() and (res.eps == 0.0).all()
+    r = cli_here("check", "clinical", str(smc), "--runs", "2")
+    assert r.returncode == 1, r.stderr  # it runs, and a law without a certificate misses `certified`
+    assert "certified: missed on 2 of 2 runs: 2 of a law without a certificate" in r.stdout
+
+
+def test_export_of_a_baseline_design_compiles_as_strict_c99_and_is_its_step(smc, tmp_path):
+    cc = shutil.which("cc") or shutil.which("gcc")
+    assert cc is not None, "a C compiler is needed (Debian: build-essential)"
+    out = tmp_path / "c"
+    r = cli_here("export", str(smc), "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    so = out / "libexo.so"
+    c = subprocess.run([cc, *FLAGS, "-shared", "-fPIC", str(out / "exo_controller.c"), "-o", str(so)],
+                       capture_output=True, text=True)  # fmt: skip
+    assert c.returncode == 0, c.stderr
+    import json
+
+    import exo_design as ex
+
+    meta = json.loads((out / "exo_controller.json").read_text())
+    d = load_design(str(smc))
+    f = d.law.step_function(ex.build_model("paper"), Device(sample_rate=1000.0, delay=1))
+    ns = int(f.size1_in(4))
+    assert meta["state_length"] == ns and len(meta["initial_state"]) == ns
+    lib = ctypes.CDLL(str(so))
+    arr = lambda x: (ctypes.c_double * len(x))(*x)  # noqa: E731
+    rng = np.random.default_rng(3)
+    state = np.array(meta["initial_state"])
+    for _ in range(50):
+        q, q_d, qd_d, qdd_d = (rng.uniform(-1.0, 1.0, 5) for _ in range(4))
+        tau_c, nxt = (ctypes.c_double * 5)(), (ctypes.c_double * ns)()
+        assert lib.exo_step(arr(q), arr(q_d), arr(qd_d), arr(qdd_d), arr(state), tau_c, nxt) == 0
+        tau, st_n, _, _ = (np.asarray(x).ravel() for x in f(q, q_d, qd_d, qdd_d, state))
+        assert np.abs(np.array(tau_c[:]) - tau).max() <= 1e-12 * max(1.0, np.abs(tau).max())
+        assert np.abs(np.array(nxt[:]) - st_n).max() <= 1e-12 * max(1.0, np.abs(st_n).max())
+        state = st_n
+    r = cli_here("export", str(smc), "--out", str(tmp_path / "c2"), "--u-max", "3")
+    assert r.returncode == 2 and "--u-max" in r.stderr and r.stderr.count("\n") == 1
