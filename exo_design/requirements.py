@@ -84,6 +84,24 @@ VARIABLES: dict[str, tuple[str, str, str]] = {
     **{f"saturation_u_{j}": ("controller", "saturation", f"the bound on u of joint {j} (rad/s^2; replaces "
                                                          "saturation_u there)") for j in range(1, 6)},
 }  # fmt: skip
+
+
+def _law_variables() -> dict[str, tuple[str, str, str]]:
+    """A baseline law's variables (:mod:`exo_design.control`): law_<key> (every joint), law_<key>_<j> (joint j,
+    replacing law_<key> there) for each parameter of each law's schema, and law_cutoff (its velocity filter's)."""
+    from .control import LAWS
+
+    out: dict[str, tuple[str, str, str]] = {}
+    for name, cls in LAWS.items():
+        for key, (unit, _, _, per_joint) in getattr(cls, "SCHEMA", {}).items():
+            out.setdefault(f"law_{key}", ("law", key, f"[law] {key} ({unit}; {name})"))
+            if per_joint:
+                out.update({f"law_{key}_{j}": ("law", key, f"[law] {key} of joint {j} ({unit})") for j in range(1, 6)})
+    out["law_cutoff"] = ("law.velocity", "cutoff", "[law.velocity] cutoff (rad/s): the filtered derivative's")
+    return out
+
+
+VARIABLES.update(_law_variables())
 #: table -> (required keys, optional keys) of a requirements file ("" is the top level; ``conditions`` is a
 #: campaign, :data:`exo_design.campaign.SECTIONS`); the JSON Schema (:mod:`exo_design.formats`) is built from this
 #: table, :data:`LIMITS`, :data:`KINDS` and :data:`VARIABLES`.
@@ -262,6 +280,16 @@ def _variables(t: Any, base: Design, file: str) -> tuple[Variable, ...]:
             raise ConfigError(f"expected low > 0 (rad), found {lo!r}", file=file, key=key)
         if not name.endswith(("pole_1", "pole_2")) and not lo >= 0:
             raise ConfigError(f"expected low >= 0, found {lo!r}", file=file, key=key)
+        section, law_key = VARIABLES[name][0], VARIABLES[name][1]
+        if section.startswith("law") and base.law is None:
+            raise ConfigError("belongs to a baseline law's design ([law]); the base design is the paper's law",
+                              file=file, key=key)  # fmt: skip
+        if not section.startswith("law") and base.law is not None:
+            raise ConfigError(f"belongs to the paper's law; the base design is law {base.law.name!r}'s", file=file,
+                              key=key)  # fmt: skip
+        if section == "law" and law_key not in base.law.SCHEMA:
+            raise ConfigError(f"law {base.law.name!r} has no parameter {law_key!r} (expected one of: "
+                              f"{', '.join(base.law.SCHEMA)})", file=file, key=key)  # fmt: skip
         out.append(Variable(name=name, low=float(lo), high=float(hi)))
     if not out:
         raise ConfigError("the search space is empty: give at least one variable with bounds", file=file,
@@ -289,6 +317,9 @@ def design_with(base: Design, variables: Iterable[Variable], x: np.ndarray, *, n
     """
     doc = base.to_dict()
     vals = {v.name: _round(float(xi)) for v, xi in zip(variables, x, strict=True)}
+    doc["about"] = {"name": name, "rationale": rationale}
+    if base.law is not None:
+        return parse_design(_with_law_values(doc, vals, base.joints), source=name)
     g = doc["gains"]
     for which in ("controller", "observer"):
         names = [f"{which}_pole_1", f"{which}_pole_2"]
@@ -324,8 +355,24 @@ def design_with(base: Design, variables: Iterable[Variable], x: np.ndarray, *, n
         ctrl["saturation"] = {"u": u, "estimates": "auto"}
     if not ctrl:
         doc.pop("controller")
-    doc["about"] = {"name": name, "rationale": rationale}
     return parse_design(doc, source=name)
+
+
+def _with_law_values(doc: dict[str, Any], vals: Mapping[str, float], n: int) -> dict[str, Any]:
+    """A baseline law's design document with its variables set: law_<key> on every joint, then law_<key>_<j>."""
+    law = doc["law"]
+    joint = {name: vals[name] for name in vals if name != f"law_{VARIABLES[name][1]}" and name != "law_cutoff"}
+    for name in vals.keys() - joint.keys():
+        section, key, _ = VARIABLES[name]
+        (law["velocity"] if section == "law.velocity" else law)[key] = vals[name]
+    for name, value in joint.items():
+        key, j = VARIABLES[name][1], int(name.rsplit("_", 1)[1])
+        if j > n:
+            raise ConfigError(f"the design has {n} joints", key=f"variables.{name}")
+        cur = list(law[key]) if isinstance(law[key], list) else [law[key]] * n
+        cur[j - 1] = value
+        law[key] = cur
+    return doc
 
 
 def load_requirements(path: str | Path, overrides: Iterable[str] = ()) -> Requirements:

@@ -7,6 +7,7 @@ import copy
 import ctypes
 import shutil
 import subprocess
+import sys
 import tomllib
 
 import jsonschema
@@ -165,3 +166,74 @@ def test_export_of_a_baseline_design_compiles_as_strict_c99_and_is_its_step(smc,
         state = st_n
     r = cli_here("export", str(smc), "--out", str(tmp_path / "c2"), "--u-max", "3")
     assert r.returncode == 2 and "--u-max" in r.stderr and r.stderr.count("\n") == 1
+
+
+TUNE = """
+objective = "tracking"
+pass_fraction = 0.5
+[conditions]
+scenario = "clinical"
+scenario_set = ["horizon=2.0", 'fault=[{time = 1.0, kind = "effectiveness", rho = 0.8}]',
+                "reference.times=[0.0, 1.0, 1.5, 2.0]"]
+runs = 2
+seed = 7
+[conditions.vary]
+fault_time = [0.8, 1.2]
+initial_q = 0.01
+[design]
+base = "smc.toml"
+[requirements.tracking]
+bound = 0.05
+settle = 0.5
+recovery = 0.3
+[search]
+runs = 2
+seed = 3
+popsize = 2
+maxiter = 2
+validation_runs = 2
+validation_seed = 11
+[variables]
+law_k = [10.0, 40.0]
+law_lam_2 = [4.0, 12.0]
+law_cutoff = [100.0, 300.0]
+"""
+
+
+def test_a_baseline_is_tuned_by_its_own_variables(smc, tmp_path):
+    req_file = tmp_path / "tune.toml"
+    req_file.write_text(TUNE)
+    r = subprocess.run([sys.executable, "-m", "exo_design.cli", "tune", str(req_file), "--out", str(tmp_path / "t"),
+                        "--workers", "0", "--quiet"], capture_output=True, text=True, timeout=600)  # fmt: skip
+    assert r.returncode in (0, 1), r.stderr
+    d = load_design(str(tmp_path / "t" / "design.toml"))
+    assert isinstance(d.law, SlidingMode) and d.law.phi == 0.05  # the base's, not searched
+    k = d.law.k if isinstance(d.law.k, float) else d.law.k[0]
+    lam = d.law.lam
+    assert 10.0 <= k <= 40.0 and 100.0 <= d.law.velocity.cutoff <= 300.0
+    assert isinstance(lam, tuple) and 4.0 <= lam[1] <= 12.0 and lam[0] == 8.0  # joint 2's own, the others the base's
+
+
+@pytest.mark.parametrize(("variables", "field", "what"), [
+    ("eps0 = [0.02, 0.3]", "variables.eps0", "belongs to the paper's law"),
+    ("law_kp = [1.0, 2.0]", "variables.law_kp", "has no parameter 'kp'"),
+])  # fmt: skip
+def test_a_variable_of_another_law_is_refused(smc, tmp_path, variables, field, what):
+    from exo_design.requirements import load_requirements
+
+    f = tmp_path / "tune.toml"
+    f.write_text(TUNE.split("[variables]")[0] + "[variables]\n" + variables + "\n")
+    with pytest.raises(ConfigError) as exc:
+        load_requirements(f)
+    assert field in str(exc.value) and what in str(exc.value)
+
+
+def test_a_law_variable_on_the_papers_design_is_refused(tmp_path):
+    from exo_design.requirements import load_requirements
+
+    f = tmp_path / "tune.toml"
+    f.write_text(TUNE.replace('base = "smc.toml"', 'base = "paper"').split("[variables]")[0]
+                 + "[variables]\nlaw_k = [1.0, 2.0]\n")  # fmt: skip
+    with pytest.raises(ConfigError, match="belongs to a baseline law's design") as exc:
+        load_requirements(f)
+    assert "variables.law_k" in str(exc.value)
