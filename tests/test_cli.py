@@ -35,7 +35,7 @@ def test_the_readme_python_snippet_runs():
 
 
 def test_simulate_and_claims_say_the_same_in_the_same_words():
-    from exo_design.cli import _metrics_lines
+    from exo_design.cli.run_cmds import _metrics_lines
     from exo_design.report.claims import evaluate_claims
     from exo_design.sim import load_scenario, simulate
 

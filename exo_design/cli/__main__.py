@@ -1,0 +1,7 @@
+"""``python -m exo_design.cli``."""
+
+import sys
+
+from . import main
+
+sys.exit(main())
