@@ -4,8 +4,8 @@
 schema is assembled from what its loader checks against, never typed a second time:
 
 * ``design``: :func:`exo_design.design.schema.design_schema` (the design loader's sections and limits);
-* ``scenario``: :data:`exo_design.sim.scenario.SECTIONS` (the keys of every table, and of each reference and
-  fault kind) and :data:`~exo_design.sim.scenario.LIMITS`;
+* ``scenario``: :data:`exo_design.sim.scenario_format.SECTIONS` (the keys of every table, and of each reference and
+  fault kind) and :data:`~exo_design.sim.scenario_format.LIMITS`;
 * ``campaign``: :data:`exo_design.campaign.SECTIONS` and :data:`~exo_design.campaign.LIMITS`;
 * ``requirements``: :data:`exo_design.requirements.SECTIONS`, :data:`~exo_design.requirements.LIMITS`, the
   requirement kinds and the search's variables (its ``[conditions]`` is a campaign);
@@ -149,7 +149,7 @@ def _patient_types() -> dict[str, Json]:
 
 def _scenario_types() -> dict[str, Json]:
     from .parameters import MAX_CONSTANT, load_parameters
-    from .sim import scenario as sc
+    from .sim import scenario_format as sc
 
     L = sc.LIMITS
     angle = per_joint_schema(_magnitude(L, "angle"), "rad: a number (every joint) or one per joint")
@@ -231,7 +231,7 @@ def _scenario_types() -> dict[str, Json]:
 
 def scenario_schema() -> Json:
     """The scenario file's JSON Schema (draft 2020-12)."""
-    from .sim import scenario as sc
+    from .sim import scenario_format as sc
 
     types = _scenario_types()
     defs: Json = {"design-file": _body(design_schema())}

@@ -72,7 +72,7 @@ def test_every_file_kind_has_a_page_naming_every_field_the_loader_accepts(site):
     from exo_design.design.certificate import FIELDS
     from exo_design.design.spec import SECTIONS as DESIGN
     from exo_design.formats import KINDS
-    from exo_design.sim import scenario
+    from exo_design.sim import scenario_format as scenario
 
     tables = {"design": DESIGN, "scenario": scenario.SECTIONS, "campaign": campaign.SECTIONS,
               "requirements": requirements.SECTIONS,

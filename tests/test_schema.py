@@ -18,7 +18,7 @@ from exo_design.cli import SCHEMA_KINDS
 from exo_design.design.certificate import FIELDS, Certificate, certify
 from exo_design.design.schema import FIELD_TYPES, design_schema
 from exo_design.design.spec import SECTIONS, load_design, parse_design_text, shipped_designs
-from exo_design.sim import scenario
+from exo_design.sim import scenario, scenario_format
 
 
 def test_the_schema_is_a_valid_draft_2020_12_schema_and_the_command_prints_it():
@@ -95,7 +95,7 @@ def test_hostile_designs_are_refused_by_the_schema_and_the_loader(case):
 
 # --- every kind ----------------------------------------------------------------------------------------------------
 FOLDERS = {"design": "designs", "scenario": "scenarios", "campaign": "campaigns", "requirements": "requirements"}
-LOADER_SECTIONS = {"scenario": scenario.SECTIONS, "campaign": campaign.SECTIONS, "requirements": requirements.SECTIONS}
+LOADER_SECTIONS = {"scenario": scenario_format.SECTIONS, "campaign": campaign.SECTIONS, "requirements": requirements.SECTIONS}
 
 
 def _validator(kind):

@@ -114,7 +114,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
     from ..export import export_controller
 
     check_output_dir(args.out, field="--out")
-    from ..sim.scenario import LIMITS as SCENARIO_LIMITS
+    from ..sim.scenario_format import LIMITS as SCENARIO_LIMITS
 
     rate = _number_option(args.sample_rate, "--sample-rate", *LIMITS["implementation.sample_rate"], unit="Hz")
     u_max = _number_option(args.u_max, "--u-max", *SCENARIO_LIMITS["saturation"], unit="rad/s^2", low_open=True)

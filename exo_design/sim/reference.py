@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from .scenario import Reference
+from .scenario_format import Reference
 
 __all__ = ["reference_expressions", "reference_values"]
 
