@@ -125,11 +125,31 @@ def _tables(schema: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
     return out
 
 
+def _baseline_part(shape: dict[str, Any]) -> list[str]:
+    """A baseline law's design (docs/guide/laws.md): its top level and each law's ``[law]`` table."""
+    lines = ["## A baseline law's design", "",
+             "A design whose `[law]` names a baseline law in place of the paper's (docs, \"Control laws\") has "
+             f"these sections: {', '.join(f'`[{k}]`' for k in shape['properties'])}; required: "
+             f"{', '.join(f'`[{k}]`' for k in shape['required'])}. The others are as above; the paper's own "
+             "sections are refused.", ""]  # fmt: skip
+    laws = shape["properties"]["law"]["oneOf"]
+    for law in laws:
+        name = law["properties"]["name"]["const"]
+        lines += [f"### The `[law]` table, name = \"{name}\"", ""]
+        lines += _table({**law, "properties": {k: v for k, v in law["properties"].items() if k != "velocity"}})
+    lines += ["### The `[law.velocity]` table", ""]
+    lines += _table(laws[0]["properties"]["velocity"])
+    return lines
+
+
 def format_page(kind: str) -> str:
     """The Markdown page of one file kind."""
     from exo_design.formats import schema as schema_of
 
     schema = schema_of(kind)
+    shapes = schema.get("anyOf", [])
+    if shapes:  # the design file: the paper's law's shape first, then a baseline law's
+        schema = {**shapes[0], **{k: v for k, v in schema.items() if k != "anyOf"}}
     certificate = kind == "certificate"
     lines = [f"# The {kind} file" if kind != "certificate" else "# The certificate (JSON)", "", INTRO[kind], "",
              f"Generated from the JSON Schema that `exo-design schema {kind}` prints (draft 2020-12), which is built "
@@ -148,6 +168,8 @@ def format_page(kind: str) -> str:
         if certificate and title != "The top level":
             lines[-2] = f"## The `{title.strip('`[]')}` table"
         lines += _table(obj, certificate=certificate)
+    for other in shapes[1:]:
+        lines += _baseline_part(other)
     if kind in TOML_KINDS:
         lines += ["## Checking a file in an editor", "",
                   "Write the schema next to your files and point Taplo (or the VS Code extension Even Better TOML, "
