@@ -19,10 +19,11 @@ receives the whole generation, sends every candidate not yet evaluated to Dask a
 objective then reads the same evaluations back (each candidate is simulated once).
 
 A candidate's evaluation (one Dask task): its certificate (Lemma 1, the LMI and the sampled-data
-check, with ``eps_min`` as the operating eps), then the search runs of the conditions, drawn with
-the search's seed (the same runs for every candidate: common random numbers). It stops at the
-first run that misses a requirement: the candidate is then infeasible whatever the other runs
-give, so early stopping cannot change a verdict (only the size of its violation).
+check, with ``eps_min`` as the operating eps; none for a baseline law's design), then the search
+runs of the conditions, drawn with the search's seed (the same runs for every candidate: common
+random numbers). It stops at the first run that misses a requirement: the candidate is then
+infeasible whatever the other runs give, so early stopping cannot change a verdict (only the size
+of its violation).
 
 Resuming and determinism
 ------------------------
@@ -75,9 +76,10 @@ def evaluate_candidate(req: Requirements, x: list[float]) -> dict[str, Any]:
     design = design_with(req.base, req.variables, np.asarray(x))
     rec: dict[str, Any] = {"x": [float(v) for v in x], "design": design.to_dict()}
     try:
-        cert = certify_cached(design)
-        rec["certificate"] = {"verdict": cert["verdict"], "eps_star_lmi": cert.eps_star_lmi,
-                              "eps_min_sampled": cert["sampled"]["eps_min"]}  # fmt: skip
+        if design.law is None:  # a baseline law has no certificate: its runs alone judge it
+            cert = certify_cached(design)
+            rec["certificate"] = {"verdict": cert["verdict"], "eps_star_lmi": cert.eps_star_lmi,
+                                  "eps_min_sampled": cert["sampled"]["eps_min"]}  # fmt: skip
     except ExoDesignError as exc:
         rec.update(runs=0, margins={q.kind: FAILED_MARGIN for q in req.requirements}, values={},
                    objective=None, feasible=False, reason=f"certificate: {exc}", seconds=time.perf_counter() - t0)

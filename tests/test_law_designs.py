@@ -206,6 +206,10 @@ def test_a_baseline_is_tuned_by_its_own_variables(smc, tmp_path):
     r = subprocess.run([sys.executable, "-m", "exo_design.cli", "tune", str(req_file), "--out", str(tmp_path / "t"),
                         "--workers", "0", "--quiet"], capture_output=True, text=True, timeout=600)  # fmt: skip
     assert r.returncode in (0, 1), r.stderr
+    import json
+
+    evals = [json.loads(f.read_text()) for f in (tmp_path / "t" / "evals").glob("*.json")]
+    assert evals and all(e["runs"] >= 1 and not e["reason"] for e in evals)  # every candidate was simulated
     d = load_design(str(tmp_path / "t" / "design.toml"))
     assert isinstance(d.law, SlidingMode) and d.law.phi == 0.05  # the base's, not searched
     k = d.law.k if isinstance(d.law.k, float) else d.law.k[0]

@@ -110,7 +110,8 @@ def _cmd_certify(args: argparse.Namespace) -> int:
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
-    from ..design.spec import LIMITS, load_design
+    from ..design.sections import LIMITS
+    from ..design.spec import load_design
     from ..export import export_controller
 
     check_output_dir(args.out, field="--out")

@@ -13,10 +13,9 @@ refused, naming the section.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from pathlib import Path
 from typing import Any
 
-from ..config import check_keys, get_string
+from ..config import check_keys
 from ..errors import ConfigError
 
 __all__ = ["parse_baseline_design", "baseline_dict", "PAPER_ONLY"]
@@ -29,7 +28,8 @@ def parse_baseline_design(doc: Mapping[str, Any], *, source: str, sha256: str = 
                           overrides: tuple[str, ...] = ()) -> Any:  # fmt: skip
     """The :class:`~exo_design.design.spec.Design` of a baseline law's document; exit 2 naming the field."""
     from ..control.schema import parse_law
-    from .spec import SECTIONS, Design, _implementation, _joints, _uncertainty
+    from .sections import _implementation, _joints, _uncertainty
+    from .spec import SECTIONS, Design, _shared_fields
 
     for section in PAPER_ONLY:
         if section in doc:
@@ -45,23 +45,12 @@ def parse_baseline_design(doc: Mapping[str, Any], *, source: str, sha256: str = 
     rate, delay, observer = _implementation(doc.get("implementation", {}), source)
     joints, arm = _joints(doc.get("arm", {}), source)
     law = parse_law(doc["law"], file=source, n=joints)
-    from .premises import parse_premises
-
-    premises_kind, region, plant_set = parse_premises(doc.get("premises"), source=source, n=joints,
-                                                      rho=(rho_min, rho_max))  # fmt: skip
-    patient = None
-    if "patient" in doc:
-        from ..patient import parse_patient
-
-        patient = parse_patient(doc["patient"], file=source, where="patient")
-    about = doc.get("about", {})
     return Design(
-        name=get_string(about, "name", file=source, where="about", default=Path(source).stem),
-        rationale=get_string(about, "rationale", file=source, where="about"),
+        **_shared_fields(doc, source, joints, (rho_min, rho_max)),
         controller_poles=None, k=None, observer_poles=None, l=None, c=c, v=v, rho_min=rho_min, rho_max=rho_max,
         d=None, d_bounds=None, eps0=None, a=None, mu=None, eps=None, sample_rate=rate, delay=delay,
-        observer=observer, joints=joints, arm=arm, premises_kind=premises_kind, region=region, plant_set=plant_set,
-        patient=patient, law=law, source=source, sha256=sha256, input_text=input_text, overrides=tuple(overrides),
+        observer=observer, joints=joints, arm=arm, law=law, source=source, sha256=sha256, input_text=input_text,
+        overrides=tuple(overrides),
     )  # fmt: skip
 
 

@@ -1,7 +1,7 @@
 """JSON Schemas (draft 2020-12) of the design file, generated from the tables the loader checks against.
 
 :func:`design_schema` reads the loader's own tables, :data:`~exo_design.design.spec.SECTIONS` (which keys each
-section requires and allows), :data:`~exo_design.design.spec.LIMITS` (the ranges of the design's numbers) and
+section requires and allows), :data:`~exo_design.design.sections.LIMITS` (the ranges of the design's numbers) and
 :data:`~exo_design.design.premises.REGION_LIMITS` (those of ``[premises]``), and adds the type of each field from
 :data:`FIELD_TYPES`. A test holds :data:`FIELD_TYPES` to exactly the keys of the sections, so that a field the
 loader learns cannot be missing from the schema. Editors validate and complete TOML with it (Taplo, "Even Better
@@ -45,7 +45,8 @@ def _types() -> dict[str, dict[str, Any]]:
     from ..patient.anthropometry import BODY_MASS, SEXES, STATURE, shipped_tables
     from ..patient.ranges import shipped_ranges as _shipped_ranges
     from .premises import PLANT_FORMS, PREMISE_KINDS, REGION_LIMITS
-    from .spec import LIMITS, MAX_JOINTS, OBSERVERS, PROOFS
+    from .sections import LIMITS, MAX_JOINTS, OBSERVERS
+    from .spec import PROOFS
 
     pole = {"type": "array", "items": _POLE, "minItems": 2, "maxItems": 2,
             "description": "two poles, 1/s at eps = 1: a number or [re, im] (a conjugate pair)"}  # fmt: skip

@@ -24,7 +24,7 @@ has every field with its units and range)::
                    rest), and the tracking supervisor's bound on ||x1|| (rad) and rate; when given they replace the
                    scenario's (a scenario describes the conditions)
 
-Every number has a documented range (:data:`LIMITS`), checked on load: beyond it the
+Every number has a documented range (:data:`~exo_design.design.sections.LIMITS`), checked on load: beyond it the
 certificate's arithmetic overflows or underflows (eps* falls like 1/d, so d = 1e308 would
 round "almost nothing is certified" into "everything is"), and a number outside it is refused
 naming the field and the range.
@@ -40,7 +40,6 @@ from __future__ import annotations
 import copy
 import hashlib
 import json
-import math
 import tomllib
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
@@ -49,41 +48,26 @@ from typing import Any
 
 from ..config import (
     check_keys,
-    check_range,
-    describe,
     get_number,
     get_range,
     get_string,
-    number_list,
     read_input,
     shipped_names,
 )
 from ..errors import ConfigError
+from .sections import (
+    _finite,
+    _implementation,
+    _joints,
+    _limit,
+    _pair,
+    _positive,
+    _uncertainty,
+    parse_saturation,
+)
 
-__all__ = ["Design", "LIMITS", "PROOFS", "SECTIONS", "REQUIRED_SECTIONS", "OPTIONAL_SECTIONS", "load_design",
-           "parse_design", "parse_design_text", "shipped_designs", "apply_overrides", "set_fields", "parse_saturation",
-           "SATURATION_MAX"]  # fmt: skip
-
-# (low, high): the documented ranges of the design's numbers (docs/guide/command-line.md, "Limits"; the schema).
-LIMITS: dict[str, tuple[float, float]] = {
-    "pole": (1e-6, 1e6),  # |p|, 1/s at eps = 1
-    "gain": (1e-12, 1e12),  # |k1|, |k2|, |l1|, |l2|
-    "uncertainty.c": (0.0, 1e6),
-    "uncertainty.v": (0.0, 1e6),
-    "uncertainty.rho_min": (1e-6, 1e3),
-    "uncertainty.rho_max": (1e-6, 1e3),
-    "lyapunov.d": (1e-9, 1e9),
-    "switching.eps0": (1e-6, 1e3),
-    "switching.a": (1.01, 1e6),  # thresholds grow by at least 1 % a switch
-    "switching.mu": (1e-9, 1e9),
-    "check.eps": (1e-9, 1e3),
-    "implementation.sample_rate": (1.0, 1e7),  # Hz
-    "implementation.delay": (0, 100),  # whole samples
-    "controller.dead_zone": (0.0, 1e9),  # rad
-    "controller.eps_min": (1e-9, 1e3),
-    "controller.track_bound": (0.0, 1e9),  # rad
-    "controller.mu_track": (0.0, 1e9),
-}
+__all__ = ["Design", "PROOFS", "SECTIONS", "REQUIRED_SECTIONS", "OPTIONAL_SECTIONS", "load_design", "parse_design",
+           "parse_design_text", "shipped_designs", "apply_overrides", "set_fields"]
 
 #: Each section's (required, optional) keys: what the loader accepts, and the JSON Schema's properties
 #: (:mod:`exo_design.design.schema`).
@@ -107,10 +91,6 @@ SECTIONS: dict[str, tuple[set[str], set[str]]] = {
 #: The sections a design must have, and those it may have.
 REQUIRED_SECTIONS = frozenset({"gains", "uncertainty", "lyapunov", "switching"})
 OPTIONAL_SECTIONS = frozenset({"about", "check", "implementation", "controller", "arm", "premises", "patient"})
-#: The most joints a design may be for (the model's limit, :data:`exo_design.model.urdf.MAX_BODIES`).
-MAX_JOINTS = 64
-#: The observer discretisations of ``[implementation] observer`` (:mod:`exo_design.design.sampled`).
-OBSERVERS: tuple[str, ...] = ("exact", "euler")
 #: The proofs a certificate can rest on (``[check] by``); the first is the default.
 PROOFS: tuple[str, ...] = ("lmi", "lemma1")
 
@@ -284,91 +264,21 @@ def shipped_designs() -> tuple[str, ...]:
     return shipped_names("designs")
 
 
-def _poles(value: Any, *, file: str, key: str) -> tuple[complex, complex]:
-    if not isinstance(value, list) or len(value) != 2:
-        raise ConfigError(f"expected two poles, found {value!r}", file=file, key=key)
-    out = []
-    for i, p in enumerate(value):
-        if isinstance(p, list):
-            if len(p) != 2:
-                raise ConfigError(f"pole {i + 1}: expected a number or [re, im], found {p!r}", file=file, key=key)
-            re_, im_ = (_finite(x, file=file, key=key, what=f"pole {i + 1}") for x in p)
-            out.append(complex(re_, im_))
-        else:
-            out.append(complex(_finite(p, file=file, key=key, what=f"pole {i + 1}"), 0.0))
-    for i, z in enumerate(out):
-        _limit(abs(z), "pole", file=file, key=key, what=f"pole {i + 1}", magnitude=True)
-    z1, z2 = out
-    if (z1.imag != 0 or z2.imag != 0) and not (z1.real == z2.real and z1.imag == -z2.imag):
-        raise ConfigError(f"complex poles must be a conjugate pair, found {z1} and {z2}", file=file, key=key)
-    return z1, z2
+def _shared_fields(doc: Mapping[str, Any], source: str, joints: int, rho: tuple[float, float]) -> dict[str, Any]:
+    """The fields of every design, whatever its law: [about], [premises] (for the joints and rho's interval) and
+    [patient]."""
+    from .premises import parse_premises
 
+    premises_kind, region, plant_set = parse_premises(doc.get("premises"), source=source, n=joints, rho=rho)
+    patient = None
+    if "patient" in doc:
+        from ..patient import parse_patient
 
-def _finite(x: Any, *, file: str, key: str, what: str) -> float:
-    if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(float(x)):
-        raise ConfigError(f"{what}: expected a finite number, found {x!r}", file=file, key=key)
-    return float(x)
-
-
-def _limit(v: float, name: str, *, file: str, key: str, what: str = "", magnitude: bool = False) -> float:
-    """Refuse ``v`` outside LIMITS[name] (of |v| with ``magnitude``), naming the field and the range."""
-    lo, hi = LIMITS[name]
-    return check_range(v, lo, hi, file=file, key=key, what=what, magnitude=magnitude)
-
-
-def _pair(table: Mapping[str, Any], keys: tuple[str, str], poles_key: str, *, file: str) -> tuple[Any, Any]:
-    has_poles = poles_key in table
-    has_coef = any(k in table for k in keys)
-    if has_poles and has_coef:
-        raise ConfigError(f"give {poles_key} or {keys[0]}, {keys[1]}, not both", file=file, key=f"gains.{poles_key}")
-    if has_poles:
-        return _poles(table[poles_key], file=file, key=f"gains.{poles_key}"), None
-    if not has_coef:
-        raise ConfigError(f"missing: give {poles_key} or {keys[0]}, {keys[1]}", file=file, key=f"gains.{poles_key}")
-    vals = tuple(get_number(table, k, file=file, where="gains") for k in keys)
-    for k, v in zip(keys, vals, strict=True):
-        _limit(v, "gain", file=file, key=f"gains.{k}", magnitude=True)
-    return None, vals
-
-
-def _positive(table: Mapping[str, Any], key: str, where: str, file: str, *, strict: bool = True) -> float:
-    v = get_number(table, key, file=file, where=where)
-    if (strict and v <= 0) or (not strict and v < 0):
-        raise ConfigError(f"expected a number {'> 0' if strict else '>= 0'}, found {v!r}", file=file,
-                          key=f"{where}.{key}")  # fmt: skip
-    name = f"{where}.{key}"
-    return _limit(v, name, file=file, key=name) if name in LIMITS else v
-
-
-def _uncertainty(u: Mapping[str, Any], source: str) -> tuple[float, float, float, float]:
-    """``[uncertainty]``: c, v, rho_min, rho_max."""
-    c = _positive(u, "c", "uncertainty", source, strict=False)
-    v = _positive(u, "v", "uncertainty", source, strict=False)
-    rho_min = _positive(u, "rho_min", "uncertainty", source)
-    rho_max = _positive(u, "rho_max", "uncertainty", source)
-    if rho_max < rho_min:
-        raise ConfigError(f"expected rho_max >= rho_min = {rho_min!r}, found {rho_max!r}", file=source,
-                          key="uncertainty.rho_max")  # fmt: skip
-    return c, v, rho_min, rho_max
-
-
-def _implementation(impl: Mapping[str, Any], source: str) -> tuple[float | None, int | None, str | None]:
-    """``[implementation]``: the sample rate (Hz), the delay (samples) and the discretisation, each None if absent."""
-    rate = _positive(impl, "sample_rate", "implementation", source) if "sample_rate" in impl else None
-    delay = None
-    if "delay" in impl:
-        delay = impl["delay"]
-        if isinstance(delay, bool) or not isinstance(delay, int):
-            raise ConfigError(f"expected a whole number of samples, found {describe(delay)}", file=source,
-                              key="implementation.delay")  # fmt: skip
-        _limit(delay, "implementation.delay", file=source, key="implementation.delay")
-    observer = None
-    if "observer" in impl:
-        observer = get_string(impl, "observer", file=source, where="implementation")
-        if observer not in OBSERVERS:
-            raise ConfigError(f"expected one of {', '.join(repr(o) for o in OBSERVERS)}, found {observer!r}",
-                              file=source, key="implementation.observer")  # fmt: skip
-    return rate, delay, observer
+        patient = parse_patient(doc["patient"], file=source, where="patient")
+    about = doc.get("about", {})
+    return {"name": get_string(about, "name", file=source, where="about", default=Path(source).stem),
+            "rationale": get_string(about, "rationale", file=source, where="about"), "premises_kind": premises_kind,
+            "region": region, "plant_set": plant_set, "patient": patient}
 
 
 def parse_design(doc: Mapping[str, Any], *, source: str, sha256: str = "", input_text: str = "",
@@ -444,65 +354,16 @@ def parse_design(doc: Mapping[str, Any], *, source: str, sha256: str = "", input
     saturation = None
     if "saturation" in ct:
         saturation = parse_saturation(ct["saturation"], source, n=joints)
-    from .premises import parse_premises
-
-    premises_kind, region, plant_set = parse_premises(doc.get("premises"), source=source, n=joints,
-                                                      rho=(rho_min, rho_max))  # fmt: skip
-    patient = None
-    if "patient" in doc:
-        from ..patient import parse_patient
-
-        patient = parse_patient(doc["patient"], file=source, where="patient")
-    about = doc.get("about", {})
     return Design(
-        name=get_string(about, "name", file=source, where="about", default=Path(source).stem),
-        rationale=get_string(about, "rationale", file=source, where="about"),
+        **_shared_fields(doc, source, joints, (rho_min, rho_max)),
         controller_poles=cpoles, k=k, observer_poles=opoles, l=l_,  # type: ignore[arg-type]
         c=c, v=v, rho_min=rho_min, rho_max=rho_max, d=d, d_bounds=d_bounds, eps0=eps0, a=a, mu=mu, eps=eps,
         by=by, sample_rate=rate, delay=delay, observer=observer, dead_zone=dead_zone, eps_min=eps_min,
         saturation=saturation, observer_start=observer_start, track_bound=track_bound, mu_track=mu_track,
-        joints=joints, arm=arm, premises_kind=premises_kind, region=region, plant_set=plant_set, patient=patient,
-        source=source,
+        joints=joints, arm=arm, source=source,
         sha256=sha256,
         input_text=input_text, overrides=tuple(overrides),
     )  # fmt: skip
-
-
-def _joints(arm: Mapping[str, Any], source: str) -> tuple[int, tuple[str | None, str | None, tuple[str, ...]] | None]:
-    """``[arm]``: the number of joints n the design is for (it enters sigma and T(eps) of Lemma 1), and the arm
-    (path, tip, locked) when ``links`` names one (the C export builds the controller's model from it).
-
-    ``links`` names the arm (a URDF or link table, relative to the design file, or a shipped name:
-    ``akb``, ``second_arm``) and n is its count of moving joints; ``joints`` gives n directly (and
-    must agree with ``links`` when both are given). Default: the paper's 5.
-    """
-    from ..model.chain import arm_path, load_arm
-
-    n = None
-    where = None
-    if "links" in arm:
-        text = get_string(arm, "links", file=source, where="arm")
-        base = Path(source).parent if Path(source).is_file() else None
-        locked = arm.get("locked", [])
-        if not isinstance(locked, list) or not all(isinstance(x, str) for x in locked):
-            raise ConfigError(f"expected a list of joint names, found {locked!r}", file=source, key="arm.locked")
-        tip = get_string(arm, "tip", file=source, where="arm", default="") or None
-        try:
-            where = (arm_path(text, base=base), tip, tuple(locked))
-            n = load_arm(where[0], tip=tip, locked=where[2]).n_joints
-        except ConfigError as exc:
-            raise ConfigError(f"names an arm that cannot be used: {exc}", file=source, key="arm.links") from None
-    elif "tip" in arm or "locked" in arm:
-        raise ConfigError("tip and locked are for the arm named by links", file=source, key="arm.links")
-    if "joints" in arm:
-        j = arm["joints"]
-        if isinstance(j, bool) or not isinstance(j, int) or not 1 <= j <= MAX_JOINTS:
-            raise ConfigError(f"expected a whole number in [1, {MAX_JOINTS}], found {describe(j)}", file=source,
-                              key="arm.joints")  # fmt: skip
-        if n is not None and j != n:
-            raise ConfigError(f"the arm named by links has {n} moving joints, not {j}", file=source, key="arm.joints")
-        n = j
-    return (5 if n is None else n), where
 
 
 _GAIN_PARTNERS = {"controller_poles": ("k1", "k2"), "k1": ("controller_poles",), "k2": ("controller_poles",),
@@ -557,46 +418,6 @@ def set_fields(
 def apply_overrides(doc: Mapping[str, Any], overrides: Iterable[str], *, source: str) -> dict[str, Any]:
     """:func:`set_fields` for design files (the sections of the design layout)."""
     return set_fields(doc, overrides, source=source, sections=SECTIONS, partners=_GAIN_PARTNERS)
-
-
-#: The largest magnitude of a saturation level on u (rad/s^2) a design or scenario may give.
-SATURATION_MAX = 1e9
-
-
-def _levels(v: Any, *, file: str, key: str, n: int = 5) -> tuple[float, ...]:
-    """A number or a list of ``n`` finite numbers of magnitude <= SATURATION_MAX."""
-    out = number_list(v, n, file=file, key=key)
-    big = [x for x in out if abs(x) > SATURATION_MAX]
-    if big:
-        raise ConfigError(f"expected magnitudes <= {SATURATION_MAX:g}, found {big[0]!r}", file=file, key=key)
-    return out
-
-
-def parse_saturation(raw: Any, source: str, key: str = "controller.saturation",
-                     n: int = 5) -> tuple[tuple[float, ...] | None, bool]:  # fmt: skip
-    """``[controller] saturation``: levels on u (a number or n, rad/s^2; n the joints), "auto" (the estimates,
-    from the certified region), or a table {u = .., estimates = "auto"} for both; as (u levels or None, auto)."""
-    if isinstance(raw, str):
-        if raw != "auto":
-            raise ConfigError(f'expected "auto", levels on u in rad/s^2 (a number or 5) or a table {{u = .., '
-                              f'estimates = "auto"}}, found {raw!r}', file=source, key=key)  # fmt: skip
-        return None, True
-    table = raw if isinstance(raw, Mapping) else {"u": raw}
-    check_keys(table, file=source, where=key, optional={"u", "estimates"})
-    auto = False
-    if "estimates" in table:
-        if table["estimates"] not in ("auto", "none"):
-            raise ConfigError(f'expected "auto" or "none", found {describe(table["estimates"])}', file=source,
-                              key=f"{key}.estimates")  # fmt: skip
-        auto = table["estimates"] == "auto"
-    u = None
-    if "u" in table:
-        u = _levels(table["u"], file=source, key=f"{key}.u", n=n)
-        if any(not x > 0 for x in u):
-            raise ConfigError(f"expected levels > 0 (rad/s^2), found {list(u)}", file=source, key=f"{key}.u")
-    if u is None and not auto:
-        raise ConfigError('expected u levels or estimates = "auto"', file=source, key=key)
-    return u, auto
 
 
 def load_design(design: str | Path, overrides: Iterable[str] = ()) -> Design:

@@ -70,6 +70,11 @@ class Explorer:
 
         self.base_name = design
         self.base = load_design(design)
+        if self.base.law is not None:
+            from ..errors import ConfigError
+
+            raise ConfigError(f"the explorer's sliders are the paper's law's (its poles, c, rho, eps0); law "
+                              f"{self.base.law.name!r} has none", file=self.base.source, key="law.name")  # fmt: skip
         self.scenario_name = scenario
         self.horizon = float(horizon)
         self.timings: list[float] = []

@@ -65,7 +65,8 @@ from typing import Any
 
 from ..config import describe, get_number, get_range, get_string, read_input, shipped_names
 from ..control.paper import Supervisor
-from ..design.spec import Design, load_design, parse_design, parse_saturation, set_fields
+from ..design.sections import parse_saturation
+from ..design.spec import Design, load_design, parse_design, set_fields
 from ..errors import ConfigError
 from ..parameters import load_parameters
 from .scenario_format import (

@@ -13,7 +13,7 @@ from typing import Any
 
 from ..config import check_keys, describe, get_number, get_range, get_string, number_list
 from ..control.paper import Supervisor
-from ..design.spec import SATURATION_MAX
+from ..design.sections import SATURATION_MAX
 from ..errors import ConfigError
 from ..patient.torques import INTERACTION_KEYS as _INTERACTION_KEYS
 
@@ -41,7 +41,7 @@ LIMITS: dict[str, tuple[float, float]] = {
     "implementation.resolution": (1e-12, 1.0),  # rad
     "implementation.encoder_counts": (1, 1e12),  # counts per revolution
     "implementation.noise": (0.0, 1.0),  # rad, standard deviation
-    "supervisor.eps": (1e-9, 1e3),  # eps and eps_min: the range of a design's eps (exo_design.design.spec.LIMITS)
+    "supervisor.eps": (1e-9, 1e3),  # eps and eps_min: the range of a design's eps (exo_design.design.sections.LIMITS)
     "perturb": (0.5, 2.0),  # factors on the controller arm's constants
     "solver.max_switches": (0, MAX_SWITCHES),
 }

@@ -37,7 +37,7 @@ eigenvalues at eps*/1000, eps*/2 and eps* (1 - 1e-6)), and, if an operating eps 
 eps < eps* and the linear closed loop is stable there; "not certified" otherwise. The reasons
 say which. A number that overflowed or a NaN anywhere in the chain never becomes a verdict: it
 raises :class:`~exo_design.errors.ComputationError` (exit code 3), and the design's documented
-ranges (:data:`~exo_design.design.spec.LIMITS`) keep the chain in float64's range.
+ranges (:data:`~exo_design.design.sections.LIMITS`) keep the chain in float64's range.
 
 Provenance: ``input_sha256`` is the SHA-256 of the design file as read (of the canonical design
 when it was built in Python), ``design_sha256`` that of the canonical design content, and
