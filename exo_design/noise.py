@@ -97,6 +97,9 @@ def noise_study(design: Any = None, scenario: Any = "device", *, points: int = 1
         raise ConfigError(f"expected a horizon above the {STEADY:g} s steady state, found {sc.horizon:g} s",
                           file=sc.source, key="horizon")  # fmt: skip
     des = design if design is not None else sc.design
+    if des.law is not None:
+        raise ConfigError(f"the noise study sweeps the paper's eps over its certified window; law {des.law.name!r} "
+                          "has neither", file=des.source, key="law.name")  # fmt: skip
     from .sim.scenario import check_design_arm
 
     check_design_arm(des, n=sc.n, arm=sc.plant_arm, scenario=sc.source)

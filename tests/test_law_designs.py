@@ -116,9 +116,11 @@ def test_hostile_baseline_designs_are_refused_by_the_schema_and_the_loader(case)
     assert field in str(exc.value), (case, str(exc.value))
 
 
-def test_certify_refuses_a_baseline_in_one_line(smc):
-    r = cli_here("certify", str(smc))
-    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "law.name" in r.stderr and "paper's law" in r.stderr
+@pytest.mark.parametrize("command", [["certify"], ["noise", "--out", "noise"]], ids=lambda c: c[0])
+def test_certify_and_the_noise_study_refuse_a_baseline_in_one_line(smc, tmp_path, command):
+    args = [command[0], str(smc), *[str(tmp_path / a) if a == "noise" else a for a in command[1:]]]
+    r = cli_here(*args)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "law.name" in r.stderr and "paper's" in r.stderr
 
 
 def test_simulate_and_check_run_a_baseline_design(smc, tmp_path):
