@@ -14,6 +14,7 @@ import jsonschema
 import numpy as np
 import pytest
 from conftest import cli_here
+from test_tune import SMALL
 
 from exo_design import ConfigError
 from exo_design.control import Device, SlidingMode, Velocity
@@ -170,36 +171,11 @@ def test_export_of_a_baseline_design_compiles_as_strict_c99_and_is_its_step(smc,
     assert r.returncode == 2 and "--u-max" in r.stderr and r.stderr.count("\n") == 1
 
 
-TUNE = """
-objective = "tracking"
-pass_fraction = 0.5
-[conditions]
-scenario = "clinical"
-scenario_set = ["horizon=2.0", 'fault=[{time = 1.0, kind = "effectiveness", rho = 0.8}]',
-                "reference.times=[0.0, 1.0, 1.5, 2.0]"]
-runs = 2
-seed = 7
-[conditions.vary]
-fault_time = [0.8, 1.2]
-initial_q = 0.01
-[design]
-base = "smc.toml"
-[requirements.tracking]
-bound = 0.05
-settle = 0.5
-recovery = 0.3
-[search]
-runs = 2
-seed = 3
-popsize = 2
-maxiter = 2
-validation_runs = 2
-validation_seed = 11
-[variables]
-law_k = [10.0, 40.0]
-law_lam_2 = [4.0, 12.0]
-law_cutoff = [100.0, 300.0]
-"""
+# test_tune's small tune (the clinical movement in 2 s, two search runs, two generations) on the sliding mode's
+# design, with its own variables
+TUNE = (SMALL.replace('base = "paper"\nset = ["uncertainty.rho_min=0.6"]', 'base = "smc.toml"')
+        .replace("[requirements.certified]\n", "").replace("runs = 3\n", "runs = 2\n")
+        .split("[variables]")[0] + "[variables]\nlaw_k = [10.0, 40.0]\nlaw_lam_2 = [4.0, 12.0]\nlaw_cutoff = [100.0, 300.0]\n")
 
 
 def test_a_baseline_is_tuned_by_its_own_variables(smc, tmp_path):
