@@ -35,7 +35,7 @@ from ..model.core import Model, build_model
 from ..model.validity import check_inertia
 from ..parameters import load_parameters
 from .laws import certificate_fields, certificate_key
-from .loop import ClosedLoop, build_loop, initial_state, measured_premises
+from .loop import ClosedLoop, build_loop, initial_state, measured_premises, premise_certificate
 from .results import SimulationResult, Switch, compute_metrics
 from .scenario import Scenario, with_design
 from .start import start_offset
@@ -451,11 +451,9 @@ def _assemble(
         from ..patient.torques import interaction_values
 
         tau_h = interaction_values(scenario.interactions, t, q, qd)
-    delta, delta_bound = measured_premises(scenario, cert, plant, t=t, q=q, qd=qd, x1=x1, x2=x2, x_hat=x_hat, u=u.T,
-                                           tau=tau.T, rho=P[:, :n], friction=P[:, n : 2 * n],
-                                           interaction=tau_h)  # fmt: skip
-    if loop.law.name != "paper":  # the paper's premise bounds the paper's loop only
-        delta_bound = np.full(len(t), np.nan)
+    delta, delta_bound = measured_premises(scenario, premise_certificate(cert, loop.law), plant, t=t, q=q, qd=qd, x1=x1,
+                                           x2=x2, x_hat=x_hat, u=u.T, tau=tau.T, rho=P[:, :n],
+                                           friction=P[:, n : 2 * n], interaction=tau_h)  # fmt: skip
     result = SimulationResult(
         scenario=scenario.name, design=design.name, t=t, q=q, qd=qd, q_d=q_d.T,
         qd_d=qd_d.T, x1=x1, x2=x2, x_hat=x_hat, u=u.T, tau=tau.T, eps=eps.ravel(),

@@ -30,12 +30,14 @@ import casadi as ca
 import numpy as np
 
 from ..control.base import Law, clip
+from ..control.paper import PaperLaw
 from ..design.certificate import Certificate
 from ..model.core import Model
 from .reference import reference_expressions
 from .scenario import Scenario
 
-__all__ = ["ClosedLoop", "build_loop", "initial_state", "measured_premises", "paper_threshold"]
+__all__ = ["ClosedLoop", "build_loop", "initial_state", "initial_threshold", "measured_premises",
+           "premise_certificate"]
 
 
 
@@ -136,20 +138,28 @@ def build_loop(scenario: Scenario, cert: Certificate, plant: Model, controller: 
 def initial_state(scenario: Scenario, cert: Certificate, loop: ClosedLoop, controller: Model) -> np.ndarray:
     """z(0): q0, qd0, the law's states (the paper's: x_hat0), theta0 = T0 = 1/(sigma eps0) (or the fixed eps
     without adaptation; 1 for a law without a switched gain)."""
-    T0 = paper_threshold(scenario, cert, loop.sigma) if loop.law.name == "paper" else 1.0
+    T0 = initial_threshold(scenario, cert, loop.law)
     w0 = loop.law.initial(controller, np.asarray(scenario.q0, dtype=float), np.asarray(scenario.x_hat0, dtype=float))
     return np.concatenate([scenario.q0, scenario.qd0, w0, [T0, T0]])
 
 
-def paper_threshold(scenario: Scenario, cert: Certificate, sigma: float) -> float:
-    """T0 = 1/(sigma eps0) of the paper's law: the certificate's eps0, or the scenario's fixed eps without
-    adaptation."""
+def initial_threshold(scenario: Scenario, cert: Certificate, law: Law) -> float:
+    """T0: 1/(sigma eps0) of the paper's law (the certificate's eps0, or the scenario's fixed eps without
+    adaptation); 1 for a law without a switched gain."""
+    if not isinstance(law, PaperLaw):
+        return 1.0
     sup = scenario.supervisor
     eps0 = float(cert["switching"]["eps0"]) if sup.adaptation else float(sup.eps or cert["switching"]["eps0"])
-    return 1.0 / (sigma * eps0)
+    return 1.0 / (law.sigma * eps0)
 
 
-def measured_premises(scenario: Scenario, cert: Certificate, plant: Model, *, t: np.ndarray, q: np.ndarray,
+def premise_certificate(cert: Certificate | None, law: Law) -> Certificate | None:
+    """The certificate whose premise bounds the loop's delta: the paper's law's own; none for another law's loop
+    (:func:`measured_premises` then gives NaN)."""
+    return cert if isinstance(law, PaperLaw) else None
+
+
+def measured_premises(scenario: Scenario, cert: Certificate | None, plant: Model, *, t: np.ndarray, q: np.ndarray,
                       qd: np.ndarray, x1: np.ndarray, x2: np.ndarray, x_hat: np.ndarray, u: np.ndarray,
                       tau: np.ndarray, rho: np.ndarray, friction: np.ndarray,
                       interaction: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip

@@ -162,10 +162,10 @@ def simulate_sampled(design: Any, scenario: Scenario, cert: Certificate, plant: 
 
     start = np.broadcast_to(start_offset(scenario), (K, N))
     W = np.column_stack([t, rho, fric, noise, start]).T
-    from .loop import paper_threshold
+    from .loop import initial_threshold, measured_premises, premise_certificate
 
     the_law = law if law is not None else scenario_law(scenario, cert)
-    T0 = paper_threshold(scenario, cert, the_law.sigma) if the_law.name == "paper" else 1.0
+    T0 = initial_threshold(scenario, cert, the_law)
     c0 = the_law.device_initial(controller, np.asarray(scenario.q0, dtype=float),
                                 np.asarray(scenario.x_hat0, dtype=float), T0)  # fmt: skip
     z0 = np.concatenate([scenario.q0, scenario.qd0, c0, np.zeros(nz - 2 * N - len(c0))])
@@ -214,18 +214,15 @@ def simulate_sampled(design: Any, scenario: Scenario, cert: Certificate, plant: 
     q_d, qd_d, u, tau, eps = O[:, c : c + N], O[:, c + N : c + 2 * N], O[:, c + 2 * N : c + 3 * N], \
         O[:, c + 3 * N : c + 4 * N], O[:, c + 4 * N]  # fmt: skip
     mode = np.searchsorted(np.array([s.time for s in switches]), tk, side="right")
-    from .loop import measured_premises
 
     tau_h = None
     if scenario.interactions:  # the wearer's torque at the samples, the same expression the plant step saw
         from ..patient.torques import interaction_values
 
         tau_h = interaction_values(scenario.interactions, tk, q, qd)
-    delta, delta_bound = measured_premises(scenario, cert, plant, t=tk, q=q, qd=qd, x1=q_d - q, x2=qd_d - qd,
-                                           x_hat=xh, u=u, tau=tau, rho=rho[keep], friction=fric[keep],
-                                           interaction=tau_h)  # fmt: skip
-    if the_law.name != "paper":  # the paper's premise bounds the paper's loop only (with a certificate for records)
-        delta_bound = np.full(len(tk), np.nan)
+    delta, delta_bound = measured_premises(scenario, premise_certificate(cert, the_law), plant, t=tk, q=q, qd=qd,
+                                           x1=q_d - q, x2=qd_d - qd, x_hat=xh, u=u, tau=tau, rho=rho[keep],
+                                           friction=fric[keep], interaction=tau_h)  # fmt: skip
     result = SimulationResult(
         scenario=scenario.name, design=design.name, t=tk, q=q, qd=qd, q_d=q_d, qd_d=qd_d, x1=q_d - q, x2=qd_d - qd,
         x_hat=xh, u=u, tau=tau, eps=eps, theta=O[:, 4 * N], T=O[:, 4 * N + 1], rho=rho[keep], friction=fric[keep],
