@@ -91,14 +91,18 @@ TUNE_RUNS ?= 100
 REQUIREMENTS ?= clinical
 CHECK_SEED ?= 99
 CHECKS := $(REPORTS)/check
-CHECK_DESIGNS := $(sort $(DESIGN) $(BASELINE) $(if $(filter $(DESIGN),$(BASELINE)),clinical-tuned))
+# The section "Against the controllers exoskeletons run" (notebooks/10_laws.py) reads the checks of the paper's
+# shipped tune and of the four baselines' (issue 43).
+LAW_DESIGNS := clinical-tuned clinical-pd clinical-ct clinical-smc clinical-sl
+CHECK_DESIGNS := $(sort $(DESIGN) $(BASELINE) $(if $(filter $(DESIGN),$(BASELINE)),clinical-tuned) $(LAW_DESIGNS))
 NB_00_summary := -p design $(DESIGN) -p certificate $(REPORTS)/certificate.json -p audit $(REPORTS)/audit.json \
   -p runs_dir $(RUNS) -p check_dir $(CHECKS) -p requirements $(REQUIREMENTS) -p runs $(TUNE_RUNS) -p fast False
 NB_07_compare := -p design $(DESIGN) -p baseline $(BASELINE) -p requirements $(REQUIREMENTS) -p check_dir $(CHECKS) \
   -p runs $(TUNE_RUNS) -p fast False
 NB_08_arm := -p scenario second-arm -p baseline $(BASELINE) -p fast False
 NB_09_patient := -p design $(DESIGN) -p fast False
-NB_10_appendix := -p fast False
+NB_10_laws := -p requirements $(REQUIREMENTS) -p check_dir $(CHECKS) -p runs $(TUNE_RUNS) -p fast False
+NB_11_appendix := -p fast False
 
 # Changes only when DESIGN or SCENARIOS change, so that a second `make report` redoes nothing.
 $(PARAMS): FORCE

@@ -329,6 +329,9 @@ def _requirements_types() -> dict[str, Json]:
                                                "maxItems": 2, "description": "[low, high], low < high"},
                       "properties": {k: {"description": what} for k, (_, _, what) in rq.VARIABLES.items()}},
         "pass_fraction": lim("pass_fraction"),
+        "extends": {"type": "string", "minLength": 1,
+                    "description": "a requirements file or a shipped name whose tables this file's replace, each "
+                                   "whole (one level; its [about] is not inherited)"},
         "about.name": _STRING, "about.description": _STRING,
         "design.base": {"type": "string", "description": "a design file or a shipped design (default: the "
                                                           "conditions' scenario's)"},
@@ -361,9 +364,12 @@ def requirements_schema() -> Json:
     # the campaign's own tables under the conditions (its vary; its about is the same shape as ours)
     defs["vary"] = camp_defs["vary"]
     defs["vary.patient"] = camp_defs["vary.patient"]
-    return _document("requirements", "exo_design requirements file",
+    doc = _document("requirements", "exo_design requirements file",
                      "What a design must meet on the exoskeleton, under which conditions, and the search's settings "
                      "(exo_design.requirements).", rq.SECTIONS, types, defs)  # fmt: skip
+    # a file that extends another needs only what it adds (the loader checks the merged document)
+    doc["anyOf"] = [{"required": doc.pop("required")}, {"required": ["extends", "variables"]}]
+    return doc
 
 
 # --- certificate ---------------------------------------------------------------------------------------------------

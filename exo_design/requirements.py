@@ -2,6 +2,7 @@
 
 A requirements file (TOML; shipped example ``clinical``, addressable by name)::
 
+    extends = "clinical"          # optional: another file's tables, each replaced whole by this file's own
     [about]        name = "..."  description = "..."
     pass_fraction = 0.95          # the fraction of runs that must meet every requirement (check's exit 0)
     objective = "tracking"        # the requirement whose worst-run value the search minimises
@@ -107,7 +108,7 @@ VARIABLES.update(_law_variables())
 #: table, :data:`LIMITS`, :data:`KINDS` and :data:`VARIABLES`.
 SECTIONS: dict[str, tuple[frozenset[str], frozenset[str]]] = {
     "": (frozenset({"conditions", "requirements", "objective", "variables"}),
-         frozenset({"about", "pass_fraction", "design", "search"})),
+         frozenset({"about", "pass_fraction", "design", "search", "extends"})),
     "about": (frozenset(), frozenset({"name", "description"})),
     "design": (frozenset(), frozenset({"base", "set"})),
     "search": (frozenset(), frozenset({"runs", "seed", "popsize", "maxiter", "validation_runs", "validation_seed",
@@ -375,6 +376,31 @@ def _with_law_values(doc: dict[str, Any], vals: Mapping[str, float], n: int) -> 
     return doc
 
 
+def _extended(doc: dict[str, Any], raw: bytes, source: str,
+              base_dir: Path | None) -> tuple[dict[str, Any], bytes, Path | None, Path | None]:  # fmt: skip
+    """A file that ``extends`` another: the other's document with this one's tables and keys in place of its
+    own, each whole (its ``[about]`` is never inherited); the raw bytes are both files' (the hash covers the two);
+    the folders the conditions' and the design's paths refer to are those of the file that gives each."""
+    parent = doc.pop("extends")
+    if not isinstance(parent, str) or not parent:
+        raise ConfigError(f"expected a requirements file or a shipped name, found {describe(parent)}", file=source,
+                          key="extends")  # fmt: skip
+    p = Path(parent)
+    if base_dir is not None and not p.is_absolute() and (base_dir / p).exists():
+        parent = str(base_dir / p)
+    try:
+        pdoc, praw, psource, pdir = read_input(parent, "requirements", "requirements")
+    except ConfigError as exc:
+        raise ConfigError(f"names a file that cannot be read: {exc}", file=source, key="extends") from None
+    if "extends" in pdoc:
+        raise ConfigError(f"names {psource}, which itself extends another (one level only)", file=source,
+                          key="extends")  # fmt: skip
+    merged = {k: v for k, v in pdoc.items() if k != "about"}
+    merged.update(doc)
+    both = raw + b"\n# extends " + psource.encode() + b":\n" + praw
+    return merged, both, *(base_dir if t in doc else pdir for t in ("conditions", "design"))
+
+
 def load_requirements(path: str | Path, overrides: Iterable[str] = ()) -> Requirements:
     """Load a requirements file, or a shipped one by name, with ``section.key=value`` overrides.
 
@@ -387,6 +413,9 @@ def load_requirements(path: str | Path, overrides: Iterable[str] = ()) -> Requir
     from .campaign import parse_campaign
 
     doc, raw, source, base_dir = read_input(path, "requirements", "requirements")
+    cond_dir = base_dir
+    if "extends" in doc:
+        doc, raw, cond_dir, base_dir = _extended(doc, raw, source, base_dir)
     doc = set_fields(doc, overrides, source=source, sections={"about", "conditions", "design", "search"},
                      top_level=True)  # fmt: skip
     check_keys(doc, file=source, where="", required=SECTIONS[""][0], optional=SECTIONS[""][1])
@@ -396,7 +425,7 @@ def load_requirements(path: str | Path, overrides: Iterable[str] = ()) -> Requir
     if not isinstance(cond, Mapping):
         raise ConfigError(f"expected a table, found {describe(cond)}", file=source, key="conditions")
     try:
-        camp = parse_campaign(dict(cond), source=source, base=base_dir,
+        camp = parse_campaign(dict(cond), source=source, base=cond_dir,
                               sha256=hashlib.sha256(raw).hexdigest())  # fmt: skip
     except ConfigError as exc:
         if exc.file != source:

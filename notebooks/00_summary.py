@@ -29,7 +29,7 @@ fast = False
 # %%
 import exo_design as ex
 from exo_design.audit import run_audit
-from exo_design.report import compare, review, summary
+from exo_design.report import compare, laws, review, summary
 from exo_design.report.claims import evaluate_claims
 from exo_design.requirements import load_requirements
 
@@ -40,11 +40,14 @@ experiment = review.load_runs(runs_dir, ["paper", "paper-no-adaptation"], design
 req = load_requirements(requirements)
 check = compare.check_for(req, design, runs=6 if fast else int(runs), seed=req.search.validation_seed,
                           check_dir=check_dir)
+law_checks = laws.checks(req, runs=6 if fast else int(runs), seed=req.search.validation_seed, check_dir=check_dir)
+law_sentence = laws.verdict_sentence(law_checks, laws.nominal_runs(req), *laws.tracking_window(req),
+                                     laws.torque_ratings(req))
 
 # %%
 summary.show_summary(summary.summary_markdown(
     cert, check=check, claims=evaluate_claims(experiment["paper"], experiment["paper-no-adaptation"]),
-    audit=audit_record, adaptive=experiment["paper"]))
+    audit=audit_record, adaptive=experiment["paper"], laws=law_sentence))
 
 # %%
 summary.show_contents()

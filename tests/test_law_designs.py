@@ -1,5 +1,5 @@
 """A design names its law: a baseline's design file, read by the loader and the JSON Schema alike, and every
-command that runs a design (simulate, check, export) running it; certify refuses it in one line."""
+command that runs a design (simulate, check, export) running it; certify gives the law's certificate."""
 
 from __future__ import annotations
 
@@ -117,11 +117,11 @@ def test_hostile_baseline_designs_are_refused_by_the_schema_and_the_loader(case)
     assert field in str(exc.value), (case, str(exc.value))
 
 
-@pytest.mark.parametrize("command", [["certify"], ["noise", "--out", "noise"]], ids=lambda c: c[0])
-def test_certify_and_the_noise_study_refuse_a_baseline_in_one_line(smc, tmp_path, command):
-    args = [command[0], str(smc), *[str(tmp_path / a) if a == "noise" else a for a in command[1:]]]
-    r = cli_here(*args)
+def test_the_noise_study_refuses_a_baseline_in_one_line_and_certify_says_what_is_covered(smc, tmp_path):
+    r = cli_here("noise", str(smc), "--out", str(tmp_path / "noise"))
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "law.name" in r.stderr and "paper's" in r.stderr
+    r = cli_here("certify", str(smc))  # the law's certificate (exo_design.design.law_certificate): nothing covered
+    assert r.returncode == 1 and "tracking: not covered" in r.stdout
 
 
 def test_simulate_and_check_run_a_baseline_design(smc, tmp_path):

@@ -35,7 +35,7 @@ def executed_notebook(run_dir, stem):
         params = {}
         if stem == "05_robustness":
             params["campaign_dir"] = str(folder / "campaign")
-        if stem in ("00_summary", "07_compare"):
+        if stem in ("00_summary", "07_compare", "10_laws"):
             params["check_dir"] = str(folder / "check")  # none there: computed
         _execute(REPO / "notebooks" / f"{stem}.py", folder, **params)
 
@@ -58,7 +58,7 @@ def executed(run_dir):
 def test_there_are_the_report_notebooks_and_the_explorer():
     assert [p.stem for p in NOTEBOOKS] == ["00_summary", "01_model", "02_gains", "03_closed_loop", "04_safety",
                                           "05_robustness", "06_device", "07_compare", "08_arm", "09_patient",
-                                          "10_appendix",
+                                          "10_laws", "11_appendix",
                                           "explore"]
 
 
@@ -86,7 +86,7 @@ def test_notebook_executes_without_errors(path, run_dir):
                   for o in c.get("outputs", []))  # fmt: skip
     if name == "explore":
         assert widgets >= 1, name
-    elif name not in ("00_summary", "10_appendix"):  # text only: the summary and the reference tables
+    elif name not in ("00_summary", "11_appendix"):  # text only: the summary and the reference tables
         assert figures >= 1, name
 
 

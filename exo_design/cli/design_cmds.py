@@ -98,8 +98,16 @@ def _cmd_certify(args: argparse.Namespace) -> int:
 
     if args.json is not None:
         check_output(args.json, field="--json")
-    cert = certify(load_design(args.design, args.set or ()))
-    for line in _certificate_summary(cert):
+    design = load_design(args.design, args.set or ())
+    if design.law is not None:  # a baseline law: what theory gives it (exo_design.design.law_certificate)
+        from ..design.law_certificate import certify_law
+
+        cert = certify_law(design)
+        lines = cert.lines()
+    else:
+        cert = certify(design)
+        lines = _certificate_summary(cert)
+    for line in lines:
         print(line)
     if args.json is not None:
         from ..io import atomic_write_text
@@ -150,8 +158,14 @@ def _cmd_noise(args: argparse.Namespace) -> int:
 
 def _cmd_verify(args: argparse.Namespace) -> int:
     from ..design.certificate import verify
+    from ..design.law_certificate import SCHEMA, verify_law_certificate
+    from ..io import read_input_json
 
-    diffs = verify(args.certificate)
+    doc = read_input_json(args.certificate, what="certificate JSON file", field="certificate")
+    if isinstance(doc, dict) and doc.get("schema") == SCHEMA:
+        diffs = verify_law_certificate(doc, source=str(args.certificate))
+    else:
+        diffs = verify(args.certificate)
     failures = [x for x in diffs if not x.startswith("note:")]
     for x in diffs:
         print(x)

@@ -416,8 +416,10 @@ def set_fields(
 
 
 def apply_overrides(doc: Mapping[str, Any], overrides: Iterable[str], *, source: str) -> dict[str, Any]:
-    """:func:`set_fields` for design files (the sections of the design layout)."""
-    return set_fields(doc, overrides, source=source, sections=SECTIONS, partners=_GAIN_PARTNERS)
+    """:func:`set_fields` for design files (the sections of the design layout; a baseline law's design also its
+    ``[law]``, ``law.kp=[...]``)."""
+    sections = {*SECTIONS, "law"} if "law" in doc else SECTIONS
+    return set_fields(doc, overrides, source=source, sections=sections, partners=_GAIN_PARTNERS)
 
 
 def load_design(design: str | Path, overrides: Iterable[str] = ()) -> Design:

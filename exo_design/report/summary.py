@@ -28,6 +28,7 @@ SECTIONS: dict[str, tuple[str, str]] = {
     "experiment": ("The paper's experiment", "the-papers-experiment"),
     "device": ("The controller on the device", "the-controller-on-the-device"),
     "compare": ("Design against baseline", "design-against-baseline"),
+    "laws": ("Against the controllers exoskeletons run", "against-the-controllers-exoskeletons-run"),
     "appendix": ("Reference tables", "reference-tables"),
 }
 
@@ -173,7 +174,8 @@ def _findings(cert: dict[str, Any], audit: dict[str, Any] | None, adaptive: Any)
 
 
 def summary_markdown(cert: dict[str, Any], *, check: Any = None, claims: list[Any] | None = None,
-                     audit: dict[str, Any] | None = None, adaptive: Any = None) -> str:  # fmt: skip
+                     audit: dict[str, Any] | None = None, adaptive: Any = None,
+                     laws: str | None = None) -> str:  # fmt: skip
     """The summary as Markdown (its tables become fitted LaTeX tables in the PDF).
 
     Parameters
@@ -188,9 +190,11 @@ def summary_markdown(cert: dict[str, Any], *, check: Any = None, claims: list[An
         The audit (``audit.json``).
     adaptive : SimulationResult, optional
         The paper's experiment with adaptation (its metrics give the dead-zone finding).
+    laws : str, optional
+        The sentence on the paper's law against the baselines (:func:`.laws.verdict_sentence`).
     """
     parts = [_design_lines(cert), _certificate_table(cert), _requirement_lines(check), _claims_lines(claims),
-             _findings(cert, audit, adaptive)]  # fmt: skip
+             [f"{laws} {_link('laws')}"] if laws else [], _findings(cert, audit, adaptive)]  # fmt: skip
     return "\n\n".join("\n".join(p) for p in parts if p) + "\n"
 
 

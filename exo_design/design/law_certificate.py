@@ -1,0 +1,386 @@
+"""What theory gives a baseline law (issue 43, item 2), as a certificate that says what each claim rests on.
+
+Computed torque with PD (Kelly, Santibanez and Loria, *Control of Robot Manipulators in Joint Space*, ch. 10) is
+the paper's loop without the observer and the switching. With the rates v of its velocity source,
+tau = Mh (qdd_d - u) + Ch(q, v) v + Gh and u = -(Kp x1 + Kv x2_hat), x2_hat = qd_d - v: the computed torque
+the derived premises of :mod:`exo_design.design.premises` describe, with e2 = x2 - x2_hat the velocity source's
+error. On their region, for every plant of their plant set,
+
+    x2' = rho u + delta,        ||delta|| <= c (||x1|| + ||x2||) + v + gamma ||u||.
+
+With u = -K x + Kv e2 (K x = Kp x1 + Kv x2, joint by joint), x2' = -rho K x + w with w = delta + rho Kv e2 and
+
+    ||w|| <= c ||x1|| + c ||x2|| + gamma ||K x|| + b0,     b0 = v + (gamma + rho_max) max_j kv_j e2_max.
+
+For r, s, t > 0, (a + b + g + b0)^2 <= (1 + r) [(1 + s) ((1 + t) a^2 + (1 + 1/t) b^2) + (1 + 1/s) g^2]
++ (1 + 1/r) b0^2, so ||w||^2 <= x^T Sigma x + (1 + 1/r) b0^2 with Sigma block diagonal, joint by joint:
+
+    Sigma_j = (1 + r) [(1 + s) c^2 diag(1 + t, 1 + 1/t) + (1 + 1/s) gamma^2 k_j k_j^T],   k_j = (kp_j, kv_j).
+
+The S-procedure (its multiplier normalised to 1): if for every joint j and both vertices rho_min, rho_max
+
+    [[A_j(rho)^T P_j + P_j A_j(rho) + alpha P_j + Sigma_j,  P_j b],
+     [b^T P_j,                                              -1   ]]  <= 0,     P_j > 0,
+
+with A_j(rho) = [[0, 1], [-rho kp_j, -rho kv_j]] and b = (0, 1), then V = sum_j x_j^T P_j x_j obeys
+V' <= -alpha V + (1 + 1/r) b0^2 for every rho(t) in the interval (A_j is affine in rho: the vertices cover the
+segment, and one P for both covers a time-varying rho) and every admissible w. The joints meet only in
+||w||^2 = sum_j w_j^2 and in x^T Sigma x, both sums over the joints, so the five 3 x 3 blocks are the whole LMI.
+Hence V(t) <= V_max = max(V(0), V_inf), V_inf = (1 + 1/r) b0^2 / alpha, and
+
+    ||x1(t)|| <= sqrt(V_max max_j (P_j^-1)_11),    ||x2(t)|| <= sqrt(V_max max_j (P_j^-1)_22),
+
+with V(0) <= max_j (P_j)_11 initial_x1^2 (x2(0) = 0: the arm at rest on a reference that starts at rest).
+The premises hold while the run stays in their region, so the bound is a certificate only when its extents
+lie inside x1_max and x2_max; e2 <= e2_max (the velocity source's error), the q box, the reference's bounds
+and no torque at a limit are premises of the run, measured on it by :func:`run_within_premises`.
+
+The multipliers (alpha, r, s, t) are searched on a grid (cvxpy with Clarabel; each joint's block a small SDP
+minimising (P_j^-1)_11); the best verified point is kept. A solver's "optimal" is never the verdict: each block
+is rebuilt from the returned P_j and checked in float64 by its eigenvalues with the margin :data:`STRICTNESS`,
+and :func:`verify_law_certificate` redoes that check from the certificate's numbers alone.
+
+Not covered, and said so: the torque limits (theory gives nothing once the drives clip), the sampled loop (the
+bound is the continuous-time loop's; the device's hold and delay are not in it), and the other baselines (PD with
+gravity compensation, sliding mode and Slotine-Li: no route of theirs is in the package yet).
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..errors import ConfigError
+
+__all__ = ["SCHEMA", "LawCertificate", "certify_law", "verify_law_certificate", "run_within_premises",
+           "ALPHA_POINTS", "R_GRID", "S_GRID", "T_GRID", "STRICTNESS"]  # fmt: skip
+
+SCHEMA = "exo_design.law_certificate/1"
+#: the multipliers' grids (r splits the bias b0 off, s the gamma term, t the c terms; alpha is the decay rate, on a
+#: log grid up to twice the slowest vertex's decay)
+ALPHA_POINTS = 10
+R_GRID: tuple[float, ...] = (0.25, 1.0, 4.0)
+S_GRID: tuple[float, ...] = (1.0, 4.0, 16.0, 64.0, 256.0)
+T_GRID: tuple[float, ...] = (0.1, 1.0, 10.0)
+#: every float64 eigenvalue check needs this relative margin, on the Jacobi-scaled matrix (:func:`_definite`)
+STRICTNESS = 1e-9
+_SDP_PAD = 1e-7  # the normalised SDP asks this much strictness of every block, so that answers are not on the edge
+NOT_COVERED = "not covered"
+
+
+@dataclass(frozen=True)
+class LawCertificate:
+    """A baseline law's certificate: its claims, each with a verdict, a bound and what it rests on."""
+
+    design: Mapping[str, Any]
+    law: str
+    premises: Mapping[str, Any] | None
+    claims: Mapping[str, Mapping[str, Any]]
+    evidence: Mapping[str, Any] | None
+
+    @property
+    def certified(self) -> bool:
+        """Whether the tracking claim is certified (what ``exo-design certify``'s exit code reports)."""
+        return self.claims["tracking"]["verdict"] == "certified"
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"schema": SCHEMA, "law": self.law, "design": dict(self.design),
+                "premises": None if self.premises is None else dict(self.premises),
+                "claims": {k: dict(v) for k, v in self.claims.items()},
+                "evidence": None if self.evidence is None else dict(self.evidence)}  # fmt: skip
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), indent=2, allow_nan=False) + "\n"
+
+    def lines(self) -> list[str]:
+        """The certificate as text, a line per claim."""
+        out = [f"design {self.design['about']['name']}: law {self.law}"]
+        for name, c in self.claims.items():
+            bound = f", bound {c['bound']:.4g} {c['unit']}" if c.get("bound") is not None else ""
+            out.append(f"  {name}: {c['verdict']}{bound}: {c['reason']}")
+        return out
+
+
+def _gains(law: Any, n: int) -> tuple[np.ndarray, np.ndarray]:
+    return (np.broadcast_to(np.asarray(law.kp, dtype=float), (n,)).copy(),
+            np.broadcast_to(np.asarray(law.kv, dtype=float), (n,)).copy())  # fmt: skip
+
+
+def _loop(kp: float, kv: float, rho: float) -> np.ndarray:
+    return np.array([[0.0, 1.0], [-rho * kp, -rho * kv]])
+
+
+def _sigma(c: float, gamma: float, kp: float, kv: float, r: float, s: float, t: float) -> np.ndarray:
+    k = np.array([kp, kv])
+    return (1.0 + r) * ((1.0 + s) * c**2 * np.diag([1.0 + t, 1.0 + 1.0 / t]) + (1.0 + 1.0 / s) * gamma**2
+                        * np.outer(k, k))  # fmt: skip
+
+
+def _block(P: np.ndarray, A: np.ndarray, alpha: float, sig: np.ndarray) -> np.ndarray:
+    b = np.array([[0.0], [1.0]])
+    top = A.T @ P + P @ A + alpha * P + sig
+    M = np.block([[top, P @ b], [b.T @ P, -np.ones((1, 1))]])
+    return 0.5 * (M + M.T)
+
+
+def _definite(M: np.ndarray, sign: float) -> float:
+    """The relative margin by which ``sign * M`` is positive definite (<= 0: it is not), in float64.
+
+    Checked on the Jacobi-scaled D M D, D = diag(|M_ii|^-1/2): a congruence (same inertia), whose rounding is a
+    relative error of a few eps per entry, so that a margin above :data:`STRICTNESS` survives it and eigvalsh's
+    own error whatever the scale of the gains.
+    """
+    M = sign * 0.5 * (M + M.T)
+    if not np.all(np.isfinite(M)) or np.any(np.diag(M) <= 0):
+        return -math.inf
+    d = 1.0 / np.sqrt(np.diag(M))
+    N = M * np.outer(d, d)
+    ev = np.linalg.eigvalsh(N)
+    return float(ev[0] / np.abs(ev).max())
+
+
+def _checked(P: np.ndarray, kp: float, kv: float, alpha: float, sig: np.ndarray, rho: tuple[float, float]) -> float:
+    """The smallest relative margin of joint j's float64 checks (P > 0, both vertex blocks < 0); <= 0: fails."""
+    margins = [_definite(P, 1.0)]
+    margins += [_definite(_block(P, _loop(kp, kv, r), alpha, sig), -1.0) for r in rho]
+    return float(min(margins))
+
+
+class _Joint:
+    """Joint j's SDP, with the multipliers as parameters (one canonicalisation for the whole grid).
+
+    Solved in normalised coordinates: with w0 = sqrt(kp), S = diag(w0, 1) and time in units of 1/w0, the block is
+    congruent (up to the factor w0^2) to [[At^T Q + Q At + (alpha / w0) Q + St, Q b], [b^T Q, -1]] with
+    At = [[0, 1], [-rho, -rho kv / w0]], St = S^-1 Sigma S^-1 / w0^2 and P = w0 S Q S: every entry of order one
+    whatever the gains. The answer is checked in the original coordinates (:func:`_checked`).
+    """
+
+    def __init__(self, kp: float, kv: float, rho: tuple[float, float]) -> None:
+        import cvxpy as cp
+
+        self.w0 = math.sqrt(kp)
+        self.S = np.diag([self.w0, 1.0])
+        self.Q = cp.Variable((2, 2), symmetric=True)
+        self.tau = cp.Variable()
+        self.alpha = cp.Parameter(nonneg=True)
+        self.sig = cp.Parameter((2, 2), symmetric=True)
+        b = np.array([[0.0], [1.0]])
+        e1 = np.array([[1.0], [0.0]])
+        pad = _SDP_PAD * np.eye(3)
+        cons = [self.Q >> _SDP_PAD * np.eye(2),
+                cp.bmat([[self.Q, e1], [e1.T, cp.reshape(self.tau, (1, 1), order="C")]]) >> 0]  # fmt: skip
+        for r in rho:
+            At = np.array([[0.0, 1.0], [-r, -r * kv / self.w0]])
+            top = At.T @ self.Q + self.Q @ At + self.alpha * self.Q + self.sig
+            M = cp.bmat([[top, self.Q @ b], [b.T @ self.Q, -np.ones((1, 1))]])
+            cons.append(0.5 * (M + M.T) << -pad)
+        self.problem = cp.Problem(cp.Minimize(self.tau), cons)
+
+    def solve(self, alpha: float, sig: np.ndarray) -> np.ndarray | None:
+        """P_j in the original coordinates, or None when the solver gives nothing."""
+        from .lmi.solver import solve_quietly
+
+        Si = np.linalg.inv(self.S)
+        self.alpha.value = alpha / self.w0
+        self.sig.value = 0.5 * (Si @ sig @ Si + (Si @ sig @ Si).T) / self.w0**2
+        solve_quietly(self.problem)
+        if self.problem.status not in ("optimal", "optimal_inaccurate") or self.Q.value is None:
+            return None
+        return self.w0 * self.S @ np.array(self.Q.value, dtype=float) @ self.S
+
+
+def _bounds(Ps: list[np.ndarray], alpha: float, r: float, b0: float, x1_0: float) -> dict[str, float]:
+    inv = [np.linalg.inv(P) for P in Ps]
+    v_inf = (1.0 + 1.0 / r) * b0**2 / alpha
+    v0 = max(float(P[0, 0]) for P in Ps) * x1_0**2
+    v_max = max(v0, v_inf)
+    t11, t22 = max(float(m[0, 0]) for m in inv), max(float(m[1, 1]) for m in inv)
+    return {"V_inf": v_inf, "V_0": v0, "x1_bound": math.sqrt(v_max * t11), "x1_ultimate": math.sqrt(v_inf * t11),
+            "x2_bound": math.sqrt(v_max * t22)}  # fmt: skip
+
+
+def _search(kp: np.ndarray, kv: np.ndarray, c: float, gamma: float, b0: float, rho: tuple[float, float],
+            x1_0: float) -> dict[str, Any] | None:  # fmt: skip
+    """The grid's best verified point (smallest x1_bound), or None when no point verifies."""
+    slowest = min(min(-np.linalg.eigvals(_loop(p, d, r)).real) for p, d in zip(kp, kv, strict=True) for r in rho)
+    alphas = np.geomspace(2.0 * slowest * 1e-3, 2.0 * slowest * 0.95, ALPHA_POINTS)
+    joints = [_Joint(float(p), float(d), rho) for p, d in zip(kp, kv, strict=True)]
+    best: dict[str, Any] | None = None
+    for alpha, r, s, t in itertools.product(alphas, R_GRID, S_GRID, T_GRID):
+        Ps, margin = [], math.inf
+        for j, J in enumerate(joints):
+            sig = _sigma(c, gamma, float(kp[j]), float(kv[j]), r, s, t)
+            P = J.solve(float(alpha), sig)
+            m = -math.inf if P is None else _checked(P, float(kp[j]), float(kv[j]), float(alpha), sig, rho)
+            if m <= STRICTNESS:
+                break
+            Ps.append(P)
+            margin = min(margin, m)
+        else:
+            bd = _bounds(Ps, float(alpha), r, b0, x1_0)
+            if best is None or bd["x1_bound"] < best["bounds"]["x1_bound"]:
+                best = {"alpha": float(alpha), "r": r, "s": s, "t": t, "P": [P.tolist() for P in Ps],
+                        "margin": margin, "bounds": bd}  # fmt: skip
+    return best
+
+
+def _not_covered(reason: str) -> dict[str, Any]:
+    return {"verdict": NOT_COVERED, "bound": None, "unit": "", "reason": reason, "rests_on": []}
+
+
+_TORQUE = ("theory gives nothing once the drives clip: the torque limits are a premise of the tracking claim "
+           "(a run that reaches a limit leaves it), never a claim")  # fmt: skip
+_SAMPLED = ("the bound is the continuous-time loop's; the device's sample-and-hold and delay are not in it")
+
+
+def certify_law(design: Any) -> LawCertificate:
+    """The certificate of a baseline law's design (module docstring).
+
+    Raises
+    ------
+    ConfigError
+        For a design of the paper's law (its certificate is :func:`exo_design.design.certificate.certify`'s).
+    """
+    if design.law is None:
+        raise ConfigError("the design is the paper's law: its certificate is exo-design certify's (Lemma 1, the "
+                          "LMI)", file=design.source, key="law")  # fmt: skip
+    law, n = design.law, design.joints
+    claims: dict[str, dict[str, Any]] = {"torque_limits": _not_covered(_TORQUE), "sampled": _not_covered(_SAMPLED)}
+    if law.name != "computed-torque":
+        claims = {"tracking": _not_covered(f"no route of theory for law {law.name!r} is in the package yet: nothing "
+                                           "of it is certified"), **claims}  # fmt: skip
+        return LawCertificate(design=design.to_dict(), law=law.name, premises=None, claims=claims, evidence=None)
+    if design.premises_kind != "derived":
+        claims = {"tracking": {"verdict": "not certified", "bound": None, "unit": "rad", "rests_on": [],
+                               "reason": "assumed premises bound no velocity error: the route needs premises derived "
+                                         "for a region ([premises] kind = \"derived\"), whose e2_max bounds the "
+                                         "velocity source's error"}, **claims}  # fmt: skip
+        return LawCertificate(design=design.to_dict(), law=law.name, premises=None, claims=claims, evidence=None)
+    from .premises import derived_cached
+    from .premises.section import premises_section
+
+    region, pset = design.region, design.plant_set
+    dp = derived_cached(region, pset)
+    premises = premises_section("derived", c=dp.c, v=dp.v, region=region, pset=pset, derived=dp)
+    evidence = _evidence(law, n, dp.c, dp.v, dp.gamma, (design.rho_min, design.rho_max), region)
+    claims = {"tracking": _tracking_claim(evidence, region), **claims}
+    return LawCertificate(design=design.to_dict(), law=law.name, premises=premises, claims=claims, evidence=evidence)
+
+
+def _evidence(law: Any, n: int, c: float, v: float, gamma: float, rho: tuple[float, float],
+              region: Any) -> dict[str, Any]:  # fmt: skip
+    kp, kv = _gains(law, n)
+    b0 = v + (gamma + rho[1]) * float(kv.max()) * region.e2_max
+    best = _search(kp, kv, c, gamma, b0, rho, region.initial_x1)
+    return {"kp": kp.tolist(), "kv": kv.tolist(), "c": c, "v": v, "gamma": gamma, "rho": list(rho),
+            "e2_max": region.e2_max, "initial_x1": region.initial_x1, "b0": b0, "lmi": best}  # fmt: skip
+
+
+def _tracking_claim(ev: Mapping[str, Any], region: Any) -> dict[str, Any]:
+    rests = ["the derived premises (c, v, gamma) for the plant set over the region",
+             f"the velocity source's error ||x2 - x2_hat|| <= e2_max = {region.e2_max:g} rad/s at every instant",
+             "the torque inside the drives' limits at every instant (no clipping)",
+             "the continuous-time loop", f"||x1(0)|| <= {region.initial_x1:g} rad and x2(0) = 0"]  # fmt: skip
+    best = ev["lmi"]
+    if best is None:
+        return {"verdict": "not certified", "bound": None, "unit": "rad", "rests_on": rests,
+                "reason": "no point of the multipliers' grid gives a verified solution of the LMI"}  # fmt: skip
+    bd = best["bounds"]
+    if bd["x1_bound"] > region.x1_max or bd["x2_bound"] > region.x2_max:
+        return {"verdict": "not certified", "bound": bd["x1_bound"], "unit": "rad", "rests_on": rests,
+                "reason": f"the invariant set leaves the premises' region (||x1|| <= {bd['x1_bound']:.3g} against "
+                          f"x1_max {region.x1_max:g}, ||x2|| <= {bd['x2_bound']:.3g} against x2_max "
+                          f"{region.x2_max:g})"}  # fmt: skip
+    return {"verdict": "certified", "bound": bd["x1_bound"], "ultimate": bd["x1_ultimate"], "unit": "rad",
+            "rests_on": rests,
+            "reason": f"||x1(t)|| <= {bd['x1_bound']:.3g} rad for every t (ultimately {bd['x1_ultimate']:.3g}), every "
+                      "plant of the plant set and every rho(t) in the interval"}  # fmt: skip
+
+
+def verify_law_certificate(d: Mapping[str, Any], *, source: str = "certificate") -> list[str]:
+    """Recompute a law certificate from its embedded design: the premises (derived again, from the cache), every
+    block's float64 eigenvalues from the recorded P_j and multipliers, the bounds and each claim's verdict; the
+    list of what differs (empty: valid).
+
+    Raises
+    ------
+    ConfigError
+        For a document that is not a law certificate (naming the field).
+    """
+    from .spec import parse_design
+
+    try:
+        if d.get("schema") != SCHEMA:
+            raise KeyError("schema")
+        design = parse_design(dict(d["design"]), source=f"{source}: design")
+        claims, ev = d["claims"], d.get("evidence")
+    except (KeyError, TypeError, AttributeError) as exc:
+        raise ConfigError(f"expected a law certificate written by exo-design certify ({exc})", file=source,
+                          key=str(exc).strip("'")) from None  # fmt: skip
+    if design.law is None:
+        raise ConfigError("embeds a design of the paper's law: its certificate is the paper's", file=source,
+                          key="design")  # fmt: skip
+    fresh = certify_law(design) if ev is None else None
+    out: list[str] = []
+    if fresh is not None:  # no evidence: the verdicts are the route's own, recomputed whole
+        for name, c in fresh.claims.items():
+            if claims.get(name, {}).get("verdict") != c["verdict"]:
+                out.append(f"claims.{name}.verdict: {claims.get(name, {}).get('verdict')!r} recomputes to "
+                           f"{c['verdict']!r}")  # fmt: skip
+        return out
+    from .premises import derived_cached
+
+    dp = derived_cached(design.region, design.plant_set)
+    for key, x in (("c", dp.c), ("v", dp.v), ("gamma", dp.gamma)):
+        if not math.isclose(float(ev[key]), x, rel_tol=1e-9):
+            out.append(f"evidence.{key}: {ev[key]!r} recomputes to {x!r} (the derived premises)")
+    kp, kv = _gains(design.law, design.joints)
+    if ev["kp"] != kp.tolist() or ev["kv"] != kv.tolist():
+        out.append("evidence.kp, kv: not the embedded design's gains")
+    rho = (design.rho_min, design.rho_max)
+    b0 = dp.v + (dp.gamma + rho[1]) * float(kv.max()) * design.region.e2_max
+    if not math.isclose(b0, float(ev["b0"]), rel_tol=1e-9):
+        out.append(f"evidence.b0: {ev['b0']!r} recomputes to {b0!r}")
+    best = ev.get("lmi")
+    if best is not None:
+        Ps = [np.asarray(P, dtype=float) for P in best["P"]]
+        for j, P in enumerate(Ps):
+            sig = _sigma(dp.c, dp.gamma, float(kp[j]), float(kv[j]), best["r"], best["s"], best["t"])
+            m = _checked(P, float(kp[j]), float(kv[j]), float(best["alpha"]), sig, rho)
+            if not m > STRICTNESS:
+                out.append(f"evidence.lmi.P[{j}]: the joint's blocks fail the float64 check (margin {m:.3g})")
+        bd = _bounds(Ps, float(best["alpha"]), float(best["r"]), b0, design.region.initial_x1)
+        for key, x in bd.items():
+            if not math.isclose(x, float(best["bounds"][key]), rel_tol=1e-9):
+                out.append(f"evidence.lmi.bounds.{key}: {best['bounds'][key]!r} recomputes to {x!r}")
+    again = _tracking_claim({**ev, "lmi": best}, design.region)
+    given = claims["tracking"]
+    if given["verdict"] != again["verdict"]:
+        out.append(f"claims.tracking.verdict: {given['verdict']!r} recomputes to {again['verdict']!r}")
+    elif again["bound"] is not None and not math.isclose(float(given["bound"]), again["bound"], rel_tol=1e-9):
+        out.append(f"claims.tracking.bound: {given['bound']!r} recomputes to {again['bound']!r}")
+    return out
+
+
+def run_within_premises(cert: Mapping[str, Any], r: Any) -> np.ndarray:
+    """Per sample of a run: whether the tracking claim's premises hold there (the region, the velocity error, no
+    clipping, the measured ||delta|| within the derived bound). The claim speaks of a run where all of them do."""
+    from .premises.section import premise_bound
+
+    p = cert["premises"]
+    n = r.q.shape[1]
+    lim = np.asarray(p["region"].get("torque_max") or [np.inf] * n, dtype=float)
+    clipped = (np.abs(r.tau) >= lim * (1 - 1e-9)).any(axis=1)
+    bound = premise_bound(p, x1=r.x1, x2=r.x2, e2=r.x2 - r.x_hat[:, n:], u=r.u, q=r.q, qd_d=r.qd_d,
+                          qdd_d=np.gradient(r.qd_d, r.t, axis=0), rho=r.rho, friction=r.friction, clipped=clipped,
+                          interaction=r.interaction)  # fmt: skip
+    inside = np.isfinite(bound) & (np.linalg.norm(r.x1, axis=1) <= p["region"]["x1_max"])
+    if r.delta is not None:
+        inside &= np.linalg.norm(r.delta, axis=1) <= np.where(np.isfinite(bound), bound, 0.0) * (1 + 1e-9)
+    return inside

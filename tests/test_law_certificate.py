@@ -1,0 +1,119 @@
+"""What theory gives a baseline law (issue 43, item 2): computed torque's ultimate bound by the LMI against the
+linear loop's closed form, its soundness on held-out runs, the float64 check and verify; the claims theory does
+not cover say so."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+from conftest import cli_here, once
+
+from exo_design.design.law_certificate import (
+    SCHEMA,
+    _checked,
+    _search,
+    _sigma,
+    certify_law,
+    run_within_premises,
+    verify_law_certificate,
+)
+from exo_design.design.spec import load_design
+
+#: A computed torque built to be certified: stiff and well damped (kp 2500 1/s^2, kv 150 1/s), on the clinical
+#: premises with the filter's error held to 0.03 rad/s and ||x2|| to 1 rad/s (derived for that region).
+CERTIFIABLE = ('premises.kind="derived"', 'premises.conditions="clinical"', "premises.e2_max=0.03",
+               "premises.x2_max=1.0", "law.kp=2500.0", "law.kv=150.0")  # fmt: skip
+
+
+@pytest.fixture(scope="session")
+def certificate(run_dir):
+    """The certifiable design's certificate, computed once in this run (the premises' derivation is the cost)."""
+
+    def build(folder):
+        (folder / "cert.json").write_text(certify_law(load_design("ct-base", CERTIFIABLE)).to_json())
+
+    return json.loads((once(run_dir, "law-certificate-ct", build) / "cert.json").read_text())
+
+
+@pytest.mark.parametrize("kp,kv", [(400.0, 50.0), (400.0, 80.0), (2500.0, 150.0)])
+def test_the_bound_against_the_linear_loops_worst_case(kp, kv):
+    """With c = gamma = 0 and rho = 1, x1'' + kv x1' + kp x1 = w, |w| <= b0: the loop is overdamped, its impulse
+    response h >= 0, so the worst sup |x1| is b0 int h = b0 / kp exactly. The certified ultimate bound is at least
+    that (sound) and within 30 % of it (the invariant ellipse's price)."""
+    best = _search(np.array([kp]), np.array([kv]), 0.0, 0.0, 1.0, (1.0, 1.0), 0.0)
+    ratio = best["bounds"]["x1_ultimate"] * kp
+    assert 1.0 <= ratio <= 1.3, ratio
+
+
+def test_the_float64_check_refuses_what_is_not_a_solution(certificate):
+    ev, best = certificate["evidence"], certificate["evidence"]["lmi"]
+    rho = tuple(ev["rho"])
+    for j, P in enumerate(best["P"]):
+        sig = _sigma(ev["c"], ev["gamma"], ev["kp"][j], ev["kv"][j], best["r"], best["s"], best["t"])
+        P = np.asarray(P)
+        assert _checked(P, ev["kp"][j], ev["kv"][j], best["alpha"], sig, rho) > 0
+        assert _checked(100.0 * P, ev["kp"][j], ev["kv"][j], best["alpha"], sig, rho) <= 0  # P b b^T P grows
+        assert _checked(P, ev["kp"][j], ev["kv"][j], 10.0 * best["alpha"], sig, rho) <= 0  # a decay it lacks
+        assert _checked(-P, ev["kp"][j], ev["kv"][j], best["alpha"], sig, rho) == -np.inf
+
+
+def test_a_certified_claim_holds_on_held_out_runs(certificate):
+    """Held-out runs of the clinical conditions (seed 99: plants over the Table 1-2 box, the fault's time and size,
+    wearers of 45-120 kg; the continuous loop the claim is about): on every run whose premises hold at every
+    sample, ||x1|| stays within the certified bound, and the claim is about most of them (not vacuous)."""
+    from exo_design.campaign import _variant, draw
+    from exo_design.requirements import load_requirements
+    from exo_design.sim import simulate
+
+    claim = certificate["claims"]["tracking"]
+    assert claim["verdict"] == "certified" and 0 < claim["bound"] < 0.05
+    design = load_design("ct-base", CERTIFIABLE)
+    camp = dataclasses.replace(load_requirements("clinical").conditions, seed=99, scenario_set=())
+    within = 0
+    for i in range(4):
+        r = simulate(scenario=_variant(camp, draw(camp, i)), design=design, parametric_plant=True, compile_c=False)
+        if run_within_premises(certificate, r).all():
+            within += 1
+            assert np.linalg.norm(r.x1, axis=1).max() <= claim["bound"]
+    assert within >= 3
+
+
+def test_certify_writes_it_and_verify_recomputes_it(tmp_path, certificate):
+    path = tmp_path / "ct.toml"
+    path.write_text(load_design("ct-base").input_text)
+    out = tmp_path / "cert.json"
+    r = cli_here("certify", str(path), *[a for s in CERTIFIABLE for a in ("--set", s)], "--json", str(out))
+    assert r.returncode == 0, r.stderr
+    assert "tracking: certified" in r.stdout and "torque_limits: not covered" in r.stdout
+    doc = json.loads(out.read_text())
+    assert doc["schema"] == SCHEMA and doc["claims"]["tracking"]["bound"] == pytest.approx(
+        certificate["claims"]["tracking"]["bound"], rel=1e-9)
+    assert cli_here("verify", str(out)).returncode == 0
+    assert verify_law_certificate(doc) == []
+    bad = json.loads(out.read_text())
+    bad["evidence"]["lmi"]["P"][1][0][0] *= 50.0
+    assert any("evidence.lmi.P[1]" in x for x in verify_law_certificate(bad))
+    bad = json.loads(out.read_text())
+    bad["claims"]["tracking"]["bound"] /= 2
+    assert any("claims.tracking.bound" in x for x in verify_law_certificate(bad))
+    bad = json.loads(out.read_text())
+    bad["evidence"]["c"] *= 0.5
+    (tmp_path / "bad.json").write_text(json.dumps(bad))
+    r = cli_here("verify", str(tmp_path / "bad.json"))
+    assert r.returncode == 1 and "evidence.c" in r.stdout
+
+
+def test_what_theory_does_not_give_is_not_covered():
+    """Every claim of a law without a route says "not covered"; computed torque on assumed premises is not
+    certified (they bound no velocity error); the torque limits and the sampled loop are never claims."""
+    for name in ("pd-base", "smc-base", "sl-base"):
+        c = certify_law(load_design(name))
+        assert not c.certified and {x["verdict"] for x in c.claims.values()} == {"not covered"}
+    c = certify_law(load_design("ct-base"))
+    assert c.claims["tracking"]["verdict"] == "not certified" and "assumed premises" in c.claims["tracking"]["reason"]
+    assert c.claims["torque_limits"]["verdict"] == c.claims["sampled"]["verdict"] == "not covered"
+    r = cli_here("certify", "smc-base")
+    assert r.returncode == 1 and "tracking: not covered" in r.stdout
