@@ -26,6 +26,7 @@ from .config import per_joint_schema
 from .design.schema import DIALECT, design_schema
 
 __all__ = ["KINDS", "schema", "scenario_schema", "campaign_schema", "requirements_schema", "certificate_schema",
+           "law_certificate_schema",
            "field_types"]  # fmt: skip
 
 Json = dict[str, Any]
@@ -422,11 +423,57 @@ def certificate_schema() -> Json:
             **tables[""], "$defs": defs}  # fmt: skip
 
 
+# --- law certificate -----------------------------------------------------------------------------------------------
+def law_certificate_schema() -> Json:
+    """The law certificate's JSON Schema (draft 2020-12): what ``exo-design certify --json`` writes for a baseline
+    law's design (:mod:`exo_design.design.law_certificate`)."""
+    from .control import LAWS
+    from .design.law_certificate import SCHEMA, VERDICTS
+
+    def text(what: str) -> Json:
+        return {"type": "string", "description": what}
+
+    claim: Json = {"type": "object", "additionalProperties": False,
+                   "required": ["verdict", "bound", "unit", "reason", "rests_on"],
+                   "properties": {
+                       "verdict": {"enum": list(VERDICTS), "description": "what theory gives the claim"},
+                       "bound": {"type": ["number", "null"], "description": "the certified bound (its unit), or null"},
+                       "ultimate": {"type": "number", "description": "the bound as t grows (optional)"},
+                       "unit": text("the bound's unit"), "reason": text("why the verdict, in one sentence"),
+                       "rests_on": {"type": "array", "items": {"type": "string"},
+                                    "description": "the premises the verdict rests on"}}}  # fmt: skip
+    claims = {"tracking": "||x1(t)|| (rad): the law's tracking claim",
+              "disturbed": "what a disturbance leaves (Slotine-Li)",
+              "torque_limits": "the drives' limits (never covered: theory gives nothing once they clip)",
+              "sampled": "the device's sampled loop (not covered: the bounds are the continuous-time loop's)"}
+    return {"$schema": DIALECT, "$id": "urn:exo-design:schema:law-certificate",
+            "title": "exo_design law certificate",
+            "description": "What exo-design certify --json writes for a baseline law's design: each claim's verdict, "
+                           "bound and premises, and the evidence verify recomputes "
+                           "(exo_design.design.law_certificate).",
+            "type": "object", "additionalProperties": False,
+            "required": ["schema", "law", "design", "premises", "claims", "evidence"],
+            "properties": {
+                "schema": {"const": SCHEMA, "description": "the format's name and version"},
+                "law": {"enum": [k for k in LAWS if k != "paper"], "description": "the design's law"},
+                "design": {"type": "object", "description": "the design, as its file would hold it"},
+                "premises": {"type": ["object", "null"],
+                             "description": "the derived premises the claims rest on (the paper's certificate's "
+                                            "section), or null"},
+                "claims": {"type": "object", "additionalProperties": False,
+                           "required": ["tracking", "torque_limits", "sampled"],
+                           "properties": {k: {**claim, "description": v} for k, v in claims.items()}},
+                "evidence": {"type": ["object", "null"], "description": "the route's numbers (computed torque: the "
+                                                                         "gains, c, v, gamma, b0 and the LMI's P_j "
+                                                                         "and multipliers), or null"}}}  # fmt: skip
+
+
 # --- all -----------------------------------------------------------------------------------------------------------
 #: The file kinds, in the order the documentation lists them, and their schemas.
 KINDS: dict[str, Callable[[], Json]] = {"design": design_schema, "scenario": scenario_schema,
                                         "campaign": campaign_schema, "requirements": requirements_schema,
-                                        "certificate": certificate_schema}  # fmt: skip
+                                        "certificate": certificate_schema,
+                                        "law-certificate": law_certificate_schema}  # fmt: skip
 
 
 def schema(kind: str) -> Json:

@@ -72,17 +72,21 @@ def test_every_file_kind_has_a_page_naming_every_field_the_loader_accepts(site):
     from exo_design.design.certificate import FIELDS
     from exo_design.design.spec import SECTIONS as DESIGN
     from exo_design.formats import KINDS
+    from exo_design.formats import schema as law_schema
     from exo_design.sim import scenario_format as scenario
 
     tables = {"design": DESIGN, "scenario": scenario.SECTIONS, "campaign": campaign.SECTIONS,
               "requirements": requirements.SECTIONS,
-              "certificate": {t: (frozenset(), frozenset(k.rstrip("?") for k in f)) for t, f in FIELDS.items()}}
+              "certificate": {t: (frozenset(), frozenset(k.rstrip("?") for k in f)) for t, f in FIELDS.items()},
+              "law-certificate": {"": (frozenset(), frozenset(law_schema("law-certificate")["properties"])),
+                                  "claims": (frozenset(), frozenset({"tracking", "disturbed", "torque_limits",
+                                                                     "sampled"}))}}  # fmt: skip
     for kind in KINDS:
         page = (site / "_generated" / "formats" / f"{kind}.html").read_text()
         for section, (req, opt) in tables[kind].items():
             for key in req | opt:
                 assert f">{key}<" in page, (kind, section, key)
-        assert f"{kind}.schema.json" in page and ("taplo" in page) == (kind != "certificate"), kind
+        assert f"{kind}.schema.json" in page and ("taplo" in page) == ("certificate" not in kind), kind
 
 
 def test_the_review_notebooks_are_pages(site):
@@ -91,7 +95,7 @@ def test_the_review_notebooks_are_pages(site):
     from review_notebooks import NOTE, review_notebooks
 
     stems = [p.stem for p in review_notebooks(REPO)]
-    assert stems[0] == "00_summary" and len(stems) == 11
+    assert stems[0] == "00_summary" and len(stems) == 12
     index = (site / "_generated" / "review" / "index.html").read_text()
     for stem in stems:
         page = (site / "_generated" / "review" / f"{stem}.html").read_text()
@@ -112,11 +116,12 @@ def _tour() -> list[list[str]]:
 
 
 def test_the_readme_tour_runs_as_written(tmp_path):
-    """Each command of the tour, in a scratch folder, exits 0 (check: 0 or 1, its verdict); the slow searches run
+    """Each command of the tour, in a scratch folder, exits 0 (check and a baseline's certify: 0 or 1, their
+    verdicts); the slow searches run
     with fewer runs (check) or are only parsed (tune: the shipped tune's own tests run it)."""
     cmds = _tour()
-    assert [c[0] for c in cmds] == ["certify", "verify", "simulate", "simulate", "plot", "check", "tune", "model",
-                                    "export"]  # fmt: skip
+    assert [c[0] for c in cmds] == ["certify", "verify", "simulate", "simulate", "plot", "check", "tune", "check",
+                                    "certify", "model", "export"]  # fmt: skip
     for args in cmds:
         if args[0] == "tune":
             args = [*args, "--help"]
@@ -127,7 +132,8 @@ def test_the_readme_tour_runs_as_written(tmp_path):
                     "--engine", "recursive"]  # the README's my_arm.urdf is the reader's own file
         r = subprocess.run([sys.executable, "-m", "exo_design.cli", *args], capture_output=True, text=True,
                            cwd=tmp_path)  # fmt: skip
-        assert r.returncode in ((0, 1) if args[0] == "check" else (0,)), (args, r.stdout[-2000:], r.stderr[-2000:])
+        verdict = args[0] == "check" or args[:2] == ["certify", "clinical-ct"]  # exit 1 is a verdict: not certified
+        assert r.returncode in ((0, 1) if verdict else (0,)), (args, r.stdout[-2000:], r.stderr[-2000:])
 
 
 # --- the how-to guides' examples, run as written --------------------------------------------------------------------

@@ -107,13 +107,69 @@ def test_certify_writes_it_and_verify_recomputes_it(tmp_path, certificate):
 
 
 def test_what_theory_does_not_give_is_not_covered():
-    """Every claim of a law without a route says "not covered"; computed torque on assumed premises is not
-    certified (they bound no velocity error); the torque limits and the sampled loop are never claims."""
-    for name in ("pd-base", "smc-base", "sl-base"):
+    """Every claim of a law without a route says "not covered"; computed torque and Slotine-Li on assumed premises
+    are not certified (they bound no velocity error, and name no plant); the torque limits and the sampled loop are
+    never claims."""
+    for name in ("pd-base", "smc-base"):
         c = certify_law(load_design(name))
         assert not c.certified and {x["verdict"] for x in c.claims.values()} == {"not covered"}
+    c = certify_law(load_design("sl-base"))  # assumed premises name no plant: its structure cannot be checked
+    assert c.claims["tracking"]["verdict"] == "not certified" and "name no plant" in c.claims["tracking"]["reason"]
     c = certify_law(load_design("ct-base"))
     assert c.claims["tracking"]["verdict"] == "not certified" and "assumed premises" in c.claims["tracking"]["reason"]
     assert c.claims["torque_limits"]["verdict"] == c.claims["sampled"]["verdict"] == "not covered"
     r = cli_here("certify", "smc-base")
     assert r.returncode == 1 and "tracking: not covered" in r.stdout
+
+
+def test_slotine_lis_claim_needs_the_exact_structure_and_says_which_part_fails():
+    """Checked on the controller's model: the regressor's identity holds on both explicit forms, but the paper
+    form's C is not its M's Christoffel matrix (M' - 2C not skew, relative 2), so the clinical Slotine-Li is not
+    certified, naming it, the plant's other form and the filtered rate; with the full form as both plant and
+    controller and the measured rate (the API's source) the asymptotic claim is certified."""
+    from exo_design.control import Velocity
+    from exo_design.report.premises import DERIVED_CLINICAL
+
+    d = load_design("sl-base", DERIVED_CLINICAL)
+    c = certify_law(d)
+    assert c.evidence["identity"] < 1e-12 and c.evidence["skew"] > 1.0
+    reason = c.claims["tracking"]["reason"]
+    assert c.claims["tracking"]["verdict"] == "not certified"
+    assert "not skew-symmetric" in reason and "'full' is not the regressor's" in reason and "'filter'" in reason
+    exact = dataclasses.replace(load_design("sl-base", (*DERIVED_CLINICAL, 'premises.controller="full"')))
+    exact = dataclasses.replace(exact, law=dataclasses.replace(exact.law, velocity=Velocity("measured")))
+    c = certify_law(exact)
+    assert c.claims["tracking"]["verdict"] == "certified" and c.evidence["skew"] < 1e-12
+    assert c.claims["disturbed"]["verdict"] == "not covered"
+
+
+def test_every_law_certificate_validates_against_its_schema_and_a_wrong_verdict_does_not(certificate):
+    import jsonschema
+
+    from exo_design.formats import schema
+    from exo_design.report.premises import DERIVED_CLINICAL
+
+    v = jsonschema.Draft202012Validator(schema("law-certificate"))
+    docs = [certificate] + [json.loads(certify_law(load_design(n, s)).to_json())
+                            for n in ("pd-base", "smc-base", "sl-base", "ct-base") for s in ((), DERIVED_CLINICAL)]
+    for doc in docs:
+        assert not list(v.iter_errors(doc)), doc["law"]
+    bad = json.loads(json.dumps(certificate))
+    bad["claims"]["tracking"]["verdict"] = "probably"
+    assert list(v.iter_errors(bad))
+
+
+@pytest.mark.parametrize("change,field", [
+    (lambda d: d.pop("claims"), "claims"),
+    (lambda d: d.update(schema="exo_design.law_certificate/0"), "certificate"),
+    (lambda d: d["design"].pop("uncertainty"), "uncertainty"),
+    (lambda d: d["evidence"]["lmi"].update(P="not matrices"), "evidence"),
+    (lambda d: d["evidence"].pop("kp"), "evidence"),
+])  # fmt: skip
+def test_a_malformed_law_certificate_exits_2_in_one_line(tmp_path, certificate, change, field):
+    doc = json.loads(json.dumps(certificate))
+    change(doc)
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(doc))
+    r = cli_here("verify", str(path))
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and field in r.stderr, r.stderr

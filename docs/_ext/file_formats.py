@@ -35,6 +35,10 @@ INTRO = {
                     "The reader checks every table below for its required fields and their types; `verify` then "
                     "recomputes every number from the embedded design. A number JSON cannot hold (an unbounded eps) "
                     "is written as `null`."),
+    "law-certificate": ("What `exo-design certify DESIGN --json OUT` writes for a baseline law's design (JSON; docs, "
+                        "\"Control laws\"), and `exo-design verify OUT` recomputes from its embedded design: each "
+                        "claim's verdict (`certified`, `not certified` or `not covered`), its bound and what it rests "
+                        "on, and the route's evidence."),
 }  # fmt: skip
 TOML_KINDS = ("design", "scenario", "campaign", "requirements")
 
@@ -147,19 +151,29 @@ def format_page(kind: str) -> str:
     from exo_design.formats import schema as schema_of
 
     schema = schema_of(kind)
-    shapes = schema.get("anyOf", [])
+    shapes = [x for x in schema.get("anyOf", []) if "properties" in x]
+    alternatives = [x["required"] for x in schema.get("anyOf", []) if set(x) == {"required"}]
     if shapes:  # the design file: the paper's law's shape first, then a baseline law's
         schema = {**shapes[0], **{k: v for k, v in schema.items() if k != "anyOf"}}
-    certificate = kind == "certificate"
-    lines = [f"# The {kind} file" if kind != "certificate" else "# The certificate (JSON)", "", INTRO[kind], "",
+    elif alternatives:  # the requirements file: a file of its own, or one that extends another
+        schema = {**{k: v for k, v in schema.items() if k != "anyOf"}, "required": alternatives[0]}
+    certificate = kind in ("certificate", "law-certificate")
+    heading = {"certificate": "# The certificate (JSON)", "law-certificate": "# The law certificate (JSON)"}
+    lines = [heading.get(kind, f"# The {kind} file"), "", INTRO[kind], "",
              f"Generated from the JSON Schema that `exo-design schema {kind}` prints (draft 2020-12), which is built "
              "from the loader's own tables (`exo_design.formats`). A field that no table lists is refused, naming "
              "the file and the field.", ""]  # fmt: skip
-    if certificate:
+    if kind == "law-certificate":
+        lines[4] = ("Generated from the JSON Schema that `exo-design schema law-certificate` prints (draft 2020-12), "
+                    "written beside the certificate's writer (`exo_design.formats.law_certificate_schema`); a "
+                    "field that no table lists is refused.")
+    if kind == "certificate":
         lines[4] = lines[4].replace("the loader's own tables (`exo_design.formats`)", "the table its reader checks "
                                     "(`exo_design.design.certificate.FIELDS`)")  # fmt: skip
     if schema.get("required") and not certificate:
-        lines += [f"Required at the top level: {', '.join(f'`{k}`' for k in schema['required'])}.", ""]
+        lines += [f"Required at the top level: {', '.join(f'`{k}`' for k in schema['required'])}."
+                  + "".join(f" A file that extends another needs only {', '.join(f'`{k}`' for k in alt)}: the "
+                            "other's tables fill in the rest." for alt in alternatives[1:]), ""]  # fmt: skip
     elif certificate:
         lines += ["Every field below is present in every certificate unless it is marked optional; an object "
                   "field's own fields follow in its table.", ""]  # fmt: skip
@@ -180,8 +194,9 @@ def format_page(kind: str) -> str:
                   "", f"`taplo check {kind}s/*.toml` then validates every file, and the editor completes table and "
                   "field names and shows each field's range.", ""]  # fmt: skip
     else:
-        lines += ["## Checking a certificate", "", "```text", "exo-design schema certificate > certificate.schema.json",
-                  "exo-design certify paper --json paper.json", "exo-design verify paper.json", "```", "",
+        design = "paper" if kind == "certificate" else "clinical-ct"
+        lines += ["## Checking a certificate", "", "```text", f"exo-design schema {kind} > {kind}.schema.json",
+                  f"exo-design certify {design} --json {design}.json", f"exo-design verify {design}.json", "```", "",
                   "Any JSON Schema validator (draft 2020-12) checks the shape against the schema; `verify` checks "
                   "the numbers.", ""]  # fmt: skip
     lines += ["## The schema", "", "```{code-block} json", ":class: schema", "", json.dumps(schema, indent=2), "```",

@@ -90,7 +90,7 @@ def _cmd_model(args: argparse.Namespace) -> int:
 
 #: The file kinds ``exo-design schema`` describes (those of :data:`exo_design.formats.KINDS`; a test holds them
 #: equal, so that the parser does not import the loaders to build its choices).
-SCHEMA_KINDS = ("design", "scenario", "campaign", "requirements", "certificate")
+SCHEMA_KINDS = ("design", "scenario", "campaign", "requirements", "certificate", "law-certificate")
 
 
 def _cmd_schema(args: argparse.Namespace) -> int:

@@ -59,7 +59,7 @@ import numpy as np
 from ..errors import ConfigError
 
 __all__ = ["SCHEMA", "LawCertificate", "certify_law", "verify_law_certificate", "run_within_premises",
-           "ALPHA_POINTS", "R_GRID", "S_GRID", "T_GRID", "STRICTNESS"]  # fmt: skip
+           "ALPHA_POINTS", "R_GRID", "S_GRID", "T_GRID", "STRICTNESS", "VERDICTS"]  # fmt: skip
 
 SCHEMA = "exo_design.law_certificate/1"
 #: the multipliers' grids (r splits the bias b0 off, s the gamma term, t the c terms; alpha is the decay rate, on a
@@ -72,6 +72,8 @@ T_GRID: tuple[float, ...] = (0.1, 1.0, 10.0)
 STRICTNESS = 1e-9
 _SDP_PAD = 1e-7  # the normalised SDP asks this much strictness of every block, so that answers are not on the edge
 NOT_COVERED = "not covered"
+#: a claim's verdicts
+VERDICTS = ("certified", "not certified", NOT_COVERED)
 
 
 @dataclass(frozen=True)
@@ -239,6 +241,75 @@ _TORQUE = ("theory gives nothing once the drives clip: the torque limits are a p
 _SAMPLED = ("the bound is the continuous-time loop's; the device's sample-and-hold and delay are not in it")
 
 
+_NO_ROUTE = {
+    "pd-gravity": "the set-point result (lambda_min(Kp) > sup ||dG~/dq||, offset sup ||G~|| / (lambda_min(Kp) - "
+                  "sup ||dG~/dq||)) needs sound bounds of the gravity error's Jacobian over the region, not yet in "
+                  "the package; and the clinical reference moves, which the set-point result does not speak of",
+    "sliding-mode": "the reaching condition K_i >= F_i + eta_i needs a premise on the law's own torque (its Coriolis "
+                    "term is C^(q, v) qd_r, not the derived premises' C^(q, v) v), not yet derived",
+}  # fmt: skip
+#: states at which Slotine-Li's identity and skew-symmetry are checked (uniform in +-2 rad, rad/s, rad/s^2)
+CHECK_STATES = 64
+
+
+def _slotine_li(design: Any, claims: dict[str, dict[str, Any]]) -> LawCertificate:
+    """Slotine and Li's claims: the regressor's identity and M' - 2C's skew-symmetry, checked on the controller's
+    model at :data:`CHECK_STATES` random states; asymptotic tracking for the exact structure, which needs both,
+    the plant in the regressor's structure (its model form the controller's) and the measured rate."""
+    import casadi as ca
+
+    from ..model import build_model
+    from ..model.regressor import regressor
+
+    if design.premises_kind != "derived":
+        claims = {"tracking": {"verdict": "not certified", "bound": None, "unit": "rad", "rests_on": [],
+                               "reason": "assumed premises name no plant: the exact structure cannot be checked "
+                                         "([premises] kind = \"derived\" names the plant's and the controller's "
+                                         "forms)"}, **claims}  # fmt: skip
+        return LawCertificate(design=design.to_dict(), law="slotine-li", premises=None, claims=claims, evidence=None)
+    pset = design.plant_set
+    model = build_model(pset.controller)
+    f, pi = regressor(model)
+    n = model.n_joints
+    q, qd = ca.SX.sym("q", n), ca.SX.sym("qd", n)
+    mdot = ca.Function("Mdot", [q, qd], [ca.jtimes(model.function("inertia")(q, ca.DM(model.p)), q, qd)])
+    rng = np.random.default_rng(0)
+    identity = skew = 0.0
+    for _ in range(CHECK_STATES):
+        q0, qd0, qd_r, qdd_r = (rng.uniform(-2.0, 2.0, n) for _ in range(4))
+        Y, k = (np.asarray(x) for x in f(q0, qd0, qd_r, qdd_r))
+        ref = model.inertia(q0) @ qdd_r + model.coriolis(q0, qd0) @ qd_r + model.gravload(q0)
+        identity = max(identity, float(np.abs(Y @ pi + k.ravel() - ref).max() / max(1.0, np.abs(ref).max())))
+        N = np.asarray(mdot(q0, qd0)) - 2.0 * model.coriolis(q0, qd0)
+        skew = max(skew, float(np.abs(N + N.T).max() / max(1.0, np.abs(N).max())))
+    tol = 1e-9
+    checks = {"identity": identity <= tol, "skew": skew <= tol, "structure": pset.plant == pset.controller,
+              "measured_rate": design.law.velocity.source == "measured"}  # fmt: skip
+    why = {"identity": f"Y pi + k = M qdd_r + C qd_r + G of the controller's form {pset.controller!r} fails (relative "
+                       f"{identity:.3g})",
+           "skew": f"M' - 2C of the controller's form {pset.controller!r} is not skew-symmetric (relative {skew:.3g}: "
+                   "its C is not M's Christoffel matrix)",
+           "structure": f"the plant's form {pset.plant!r} is not the regressor's ({pset.controller!r}): no pi makes "
+                        "Y pi the plant's dynamics",
+           "measured_rate": f"the law takes its rates from its {design.law.velocity.source!r}, not the measured "
+                            "rate the proof differentiates"}  # fmt: skip
+    failed = [why[k] for k, ok in checks.items() if not ok]
+    rests = ["the plant in the regressor's structure (the controller's form, any constants)", "the measured rate",
+             "no disturbance, friction or wearer's torque outside the structure", "the continuous-time loop"]
+    track = ({"verdict": "certified", "bound": None, "unit": "rad", "rests_on": rests,
+              "reason": "s and e tend to zero (V = s^T M s / 2 + pi~^T Gamma^-1 pi~ / 2, V' = -s^T K_D s); no rate "
+                        "is claimed"} if not failed else
+             {"verdict": "not certified", "bound": None, "unit": "rad", "rests_on": rests,
+              "reason": "; ".join(failed)})  # fmt: skip
+    disturbed = _not_covered("with a disturbance d the projection keeps pi^ in its box and s ultimately within "
+                             "||d|| / lambda_min(K_D), but no premise bounds d for this law yet")  # fmt: skip
+    evidence = {"form": pset.controller, "plant": pset.plant, "states": CHECK_STATES, "identity": identity,
+                "skew": skew, "checks": checks}  # fmt: skip
+    claims = {"tracking": track, "disturbed": disturbed, **claims}
+    return LawCertificate(design=design.to_dict(), law="slotine-li", premises=None, claims=claims,
+                          evidence=evidence)
+
+
 def certify_law(design: Any) -> LawCertificate:
     """The certificate of a baseline law's design (module docstring).
 
@@ -252,9 +323,11 @@ def certify_law(design: Any) -> LawCertificate:
                           "LMI)", file=design.source, key="law")  # fmt: skip
     law, n = design.law, design.joints
     claims: dict[str, dict[str, Any]] = {"torque_limits": _not_covered(_TORQUE), "sampled": _not_covered(_SAMPLED)}
+    if law.name == "slotine-li":
+        return _slotine_li(design, claims)
     if law.name != "computed-torque":
-        claims = {"tracking": _not_covered(f"no route of theory for law {law.name!r} is in the package yet: nothing "
-                                           "of it is certified"), **claims}  # fmt: skip
+        claims = {"tracking": _not_covered(_NO_ROUTE.get(law.name, f"no route of theory for law {law.name!r} is in "
+                                                                   "the package yet")), **claims}  # fmt: skip
         return LawCertificate(design=design.to_dict(), law=law.name, premises=None, claims=claims, evidence=None)
     if design.premises_kind != "derived":
         claims = {"tracking": {"verdict": "not certified", "bound": None, "unit": "rad", "rests_on": [],
@@ -326,6 +399,14 @@ def verify_law_certificate(d: Mapping[str, Any], *, source: str = "certificate")
     if design.law is None:
         raise ConfigError("embeds a design of the paper's law: its certificate is the paper's", file=source,
                           key="design")  # fmt: skip
+    try:
+        return _recompute(design, claims, ev)
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError, np.linalg.LinAlgError) as exc:
+        raise ConfigError(f"expected a law certificate written by exo-design certify ({type(exc).__name__}: {exc})",
+                          file=source, key="evidence") from None  # fmt: skip
+
+
+def _recompute(design: Any, claims: Mapping[str, Any], ev: Mapping[str, Any] | None) -> list[str]:
     fresh = certify_law(design) if ev is None else None
     out: list[str] = []
     if fresh is not None:  # no evidence: the verdicts are the route's own, recomputed whole
@@ -333,6 +414,11 @@ def verify_law_certificate(d: Mapping[str, Any], *, source: str = "certificate")
             if claims.get(name, {}).get("verdict") != c["verdict"]:
                 out.append(f"claims.{name}.verdict: {claims.get(name, {}).get('verdict')!r} recomputes to "
                            f"{c['verdict']!r}")  # fmt: skip
+        return out
+    if design.law.name != "computed-torque" or design.premises_kind != "derived":
+        again = certify_law(design)
+        if again.evidence != ev:
+            out.append("evidence: not what the route gives for the embedded design")
         return out
     from .premises import derived_cached
 

@@ -223,24 +223,37 @@ def torque_ratings(req: Any) -> list[float]:
 
 
 def certificate_table(designs: dict[str, str] | None = None) -> str:
-    """What each law's certificate proves (Markdown): the paper's by its certificate (verdict, proof, premises);
-    a baseline's claims are "not covered" while the package holds no certificate for the law."""
+    """What each law's certificate proves on the clinical conditions' derived premises (Markdown): the paper's by
+    its certificate (verdict, the deciding proof, the guaranteed bound), a baseline's by
+    :func:`exo_design.design.law_certificate.certify_law` (each claim's verdict, a bound where one is certified,
+    and "not covered" where theory gives nothing)."""
     from ..design.certificate.certify import certify_cached
+    from ..design.law_certificate import certify_law
     from ..design.spec import load_design
+    from .compare import proof_name
+    from .premises import DERIVED_CLINICAL
 
-    out = ["| | law | certificate | what it proves |", "|---|---|---|---|"]
+    out = ["| | certificate | tracking | torque limits | the sampled loop |", "|---|---|---|---|---|"]
     for lb, name in (designs or LAW_DESIGNS).items():
-        d = load_design(name)
+        d = load_design(name, DERIVED_CLINICAL)
         if d.law is None:
             c = certify_cached(d).to_dict()
-            kind = (c.get("premises") or {}).get("kind", "assumed")
-            proves = (f"{c['verdict']} by {c.get('certified_by') or 'none'}, on {kind} premises "
-                      f"(c = {fmt(d.c)}, v = {fmt(d.v)}): a tracking bound for the loop the premises describe")
-            out.append(f"| {lb} ({name}) | the paper's (eq. 3-4) | {c['verdict']} | {proves} |")
-        else:
-            out.append(f"| {lb} ({name}) | {d.law.name} | none | not covered: no claim is certified (the "
-                       "package certifies the paper's law only) |")  # fmt: skip
+            g = c.get("guarantee") or {}
+            bound = g.get("x1_bound")
+            track = (f"{c['verdict']} (decided by {proof_name(c.get('certified_by'))})"
+                     + (f"; guaranteed ‖x₁‖ ≤ {fmt(bound)} rad after the last switch" if bound is not None else ""))
+            out.append(f"| {lb} ({name}) | the paper's (Lemma 1, the LMI) | {track} | the clipped loop's route "
+                       f"(its own section) | the sampled ε_min ({fmt(c['sampled']['eps_min'], 'eps')}) |")
+            continue
+        cl = certify_law(d).claims
+        out.append(f"| {lb} ({name}) | {d.law.name} | {_claim_cell(cl['tracking'])} | "
+                   f"{cl['torque_limits']['verdict']} | {cl['sampled']['verdict']} |")  # fmt: skip
     return "\n".join(out) + "\n"
+
+
+def _claim_cell(x: dict[str, Any]) -> str:
+    bound = f", ‖x₁‖ ≤ {fmt(x['bound'])} rad" if x["verdict"] == "certified" else ""
+    return f"{x['verdict']}{bound}: {x['reason']}"
 
 
 def verdict_sentence(results: dict[str, Any], runs: dict[str, Any], bound: float, settle: float,
