@@ -40,7 +40,8 @@ experiment = review.load_runs(runs_dir, ["paper", "paper-no-adaptation"], design
 req = load_requirements(requirements)
 check = compare.check_for(req, design, runs=6 if fast else int(runs), seed=req.search.validation_seed,
                           check_dir=check_dir)
-law_checks = laws.checks(req, runs=6 if fast else int(runs), seed=req.search.validation_seed, check_dir=check_dir)
+law_checks = laws.checks(req, runs=2 if fast else int(runs), seed=req.search.validation_seed, check_dir=check_dir,
+                         workers=0 if fast else None)
 law_sentence = laws.verdict_sentence(law_checks, laws.nominal_runs(req), *laws.tracking_window(req),
                                      laws.torque_ratings(req))
 

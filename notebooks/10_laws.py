@@ -34,20 +34,21 @@ from exo_design.report import laws, review
 from exo_design.requirements import load_requirements
 
 req = load_requirements(requirements)
-n = 6 if fast else int(runs)
+n = 2 if fast else int(runs)
 seed = req.search.validation_seed
 bound, settle = laws.tracking_window(req)
 ratings = laws.torque_ratings(req)
-results = laws.checks(req, runs=n, seed=seed, check_dir=check_dir)
+results = laws.checks(req, runs=n, seed=seed, check_dir=check_dir, workers=0 if fast else None)
 nominal = laws.nominal_runs(req)
 
 # %% [markdown]
 # ## The requirements on held-out runs
 #
 # The five designs on the same campaign, drawn with the validation seed (the tunes searched on another):
-# the fraction of the runs meeting each requirement. "Certified" asks for a certificate whose premises
-# hold on the run; no design here has one, so no run meets every requirement, and the row above it
-# counts what the runs simulate.
+# the fraction of the runs meeting each requirement. "Certified" asks for the paper's run certificate (the
+# final ε in the certified window, with derived premises that hold on the run); no design here meets it (the
+# shipped clinical-tuned assumes its premises, and the baselines' certificates are below), so no run meets
+# every requirement, and the row above it counts what the runs simulate.
 
 # %%
 review.show_table(laws.pass_table(results))
@@ -89,11 +90,18 @@ review.show(laws.fig_through_fault(nominal, bound, ratings),
 # baselines through their filters.
 
 # %%
-review.show_table(laws.noise_table(laws.noise_rows(req, levels=laws.NOISE_LEVELS[:2] if fast else
+review.show_table(laws.noise_table(laws.noise_rows(req, levels=laws.NOISE_LEVELS[:1] if fast else
                                                    laws.NOISE_LEVELS)))
 
 # %% [markdown]
 # ## What each certificate proves
+#
+# Each design certified on the clinical conditions' derived premises (the constants over the whole Table 1-2
+# box, ρ in [0.6, 1.2], the clinical region): the paper's by its certificate, each baseline by what theory
+# gives its law (`exo-design certify`, docs "Control laws"). Computed torque's bound comes from an LMI on the
+# same premises; Slotine-Li's claim needs the exact structure; PD's set-point result and sliding mode's reaching
+# condition need bounds the package does not derive yet, and say so. No law's claim covers the drives'
+# limits or the sampled loop.
 
 # %%
 review.show_table(laws.certificate_table())

@@ -136,11 +136,14 @@ def test_simulate_and_check_run_a_baseline_design(smc, tmp_path):
     assert "certified: missed on 2 of 2 runs: 2 of a law without a certificate" in r.stdout
 
 
-def test_export_of_a_baseline_design_compiles_as_strict_c99_and_is_its_step(smc, tmp_path):
+@pytest.mark.parametrize("which", ["probe", "clinical-smc"])
+def test_export_of_a_baseline_design_compiles_as_strict_c99_and_is_its_step(smc, tmp_path, which):
+    """The probe and the shipped clinical-smc (issue 43's acceptance: `exo-design export clinical-smc --out c/`)."""
     cc = shutil.which("cc") or shutil.which("gcc")
     assert cc is not None, "a C compiler is needed (Debian: build-essential)"
+    design = str(smc) if which == "probe" else which
     out = tmp_path / "c"
-    r = cli_here("export", str(smc), "--out", str(out))
+    r = cli_here("export", design, "--out", str(out))
     assert r.returncode == 0, r.stderr
     so = out / "libexo.so"
     c = subprocess.run([cc, *FLAGS, "-shared", "-fPIC", str(out / "exo_controller.c"), "-o", str(so)],
@@ -151,7 +154,7 @@ def test_export_of_a_baseline_design_compiles_as_strict_c99_and_is_its_step(smc,
     import exo_design as ex
 
     meta = json.loads((out / "exo_controller.json").read_text())
-    d = load_design(str(smc))
+    d = load_design(design)
     f = d.law.step_function(ex.build_model("paper"), Device(sample_rate=1000.0, delay=1))
     ns = int(f.size1_in(4))
     assert meta["state_length"] == ns and len(meta["initial_state"]) == ns
@@ -167,7 +170,7 @@ def test_export_of_a_baseline_design_compiles_as_strict_c99_and_is_its_step(smc,
         assert np.abs(np.array(tau_c[:]) - tau).max() <= 1e-12 * max(1.0, np.abs(tau).max())
         assert np.abs(np.array(nxt[:]) - st_n).max() <= 1e-12 * max(1.0, np.abs(st_n).max())
         state = st_n
-    r = cli_here("export", str(smc), "--out", str(tmp_path / "c2"), "--u-max", "3")
+    r = cli_here("export", design, "--out", str(tmp_path / "c2"), "--u-max", "3")
     assert r.returncode == 2 and "--u-max" in r.stderr and r.stderr.count("\n") == 1
 
 

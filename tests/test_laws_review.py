@@ -152,3 +152,20 @@ def test_check_runs_each_shipped_baseline_and_prints_its_fractions(name, tmp_pat
     assert "tracking" in r.stdout and "law without a certificate" in r.stdout
     got = json.loads(out.read_text())
     assert got["design"] == name and got["runs"] == 2 and 0.0 <= got["fraction"] <= 1.0
+
+
+def test_the_noise_study_at_the_clinical_level_is_the_nominal_run_and_more_noise_costs_tracking():
+    """The noise study's row at the clinical level (5e-5 rad) is the section's nominal run (the same scenario, the
+    same seeded noise); ten times the noise does not track better (steady ||x1|| before the fault)."""
+    req = load_requirements("clinical")
+    designs = {"paper's law": "clinical-tuned", "computed torque": "ct-base"}
+    rows = laws.noise_rows(req, designs, levels=(5e-5, 5e-4), horizon=5.5)
+    runs = laws.nominal_runs(req, designs, horizon=5.5)
+    bound, settle = laws.tracking_window(req)
+    for lb, r in runs.items():
+        m = laws.fault_measures(r, float("inf"), settle, laws.torque_ratings(req))
+        at = {row["noise"]: row for row in rows if row["law"] == lb}
+        assert not at[5e-5]["failed"] and at[5e-5]["steady"] == pytest.approx(m["steady"], rel=1e-12)
+        assert at[5e-4]["steady"] > at[5e-5]["steady"]
+    table = laws.noise_table(rows)
+    assert table.count("\n") == 2 + len(designs) and "noise 5e-4 rad" in table
