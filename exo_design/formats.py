@@ -444,6 +444,8 @@ def law_certificate_schema() -> Json:
                                     "description": "the premises the verdict rests on"}}}  # fmt: skip
     claims = {"tracking": "||x1(t)|| (rad): the law's tracking claim",
               "disturbed": "what a disturbance leaves (Slotine-Li)",
+              "equilibrium": "the offset of every equilibrium on a hold (PD with gravity compensation)",
+              "set_point": "the convergence to it (PD with gravity compensation: the gain condition)",
               "torque_limits": "the drives' limits (never covered: theory gives nothing once they clip)",
               "sampled": "the device's sampled loop (not covered: the bounds are the continuous-time loop's)"}
     return {"$schema": DIALECT, "$id": "urn:exo-design:schema:law-certificate",

@@ -80,7 +80,7 @@ def test_every_file_kind_has_a_page_naming_every_field_the_loader_accepts(site):
               "certificate": {t: (frozenset(), frozenset(k.rstrip("?") for k in f)) for t, f in FIELDS.items()},
               "law-certificate": {"": (frozenset(), frozenset(law_schema("law-certificate")["properties"])),
                                   "claims": (frozenset(), frozenset({"tracking", "disturbed", "torque_limits",
-                                                                     "sampled"}))}}  # fmt: skip
+                                                                     "sampled", "equilibrium", "set_point"}))}}
     for kind in KINDS:
         page = (site / "_generated" / "formats" / f"{kind}.html").read_text()
         for section, (req, opt) in tables[kind].items():

@@ -173,3 +173,33 @@ def test_a_malformed_law_certificate_exits_2_in_one_line(tmp_path, certificate, 
     path.write_text(json.dumps(doc))
     r = cli_here("verify", str(path))
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and field in r.stderr, r.stderr
+
+
+def test_pds_equilibrium_bound_holds_on_held_out_holds_and_its_gain_condition_decides_the_set_point():
+    """clinical-pd on the clinical premises: every equilibrium of a hold within sup ||G~|| / (rho_min min kp).
+    Held-out plants (constants drawn in the Table 1-2 box, seeds 0-3), the actuator losing 40 % at 1 s, at rest
+    after 4 s: the offset is there (above 1e-3 rad) and within the bound. The gain condition decides the set-point
+    claim: it fails for gains of 10 N m/rad; with the measured rate (the API's source) and the shipped gains it is
+    certified; with the filter it is not covered."""
+    from exo_design.control import Velocity
+    from exo_design.report.premises import DERIVED_CLINICAL
+    from exo_design.sim import load_scenario, simulate
+
+    design = load_design("clinical-pd", DERIVED_CLINICAL)
+    c = certify_law(design)
+    eq = c.claims["equilibrium"]
+    assert eq["verdict"] == "certified" and c.claims["set_point"]["verdict"] == "not covered"
+    hold = [0.2, 0.6, 1.0, 0.15, -0.1]
+    for seed in range(4):
+        sc = load_scenario("paper", ["horizon=4.0", f"reference={{kind=\"hold\", q={hold}}}",
+                                     "initial.q=[0.21, 0.59, 1.0, 0.15, -0.1]", 'plant.parameters="sampled"',
+                                     f"plant.seed={seed}", 'fault=[{time=1.0, kind="effectiveness", rho=0.6}]'])
+        r = simulate(scenario=sc, design=design, compile_c=False)
+        assert np.abs(r.qd[-1]).max() < 1e-6  # at rest
+        e = float(np.linalg.norm(r.x1[-1]))
+        assert 1e-3 < e <= eq["bound"], (seed, e, eq["bound"])
+    weak = certify_law(load_design("clinical-pd", (*DERIVED_CLINICAL, "law.kp=10.0")))
+    assert weak.claims["set_point"]["verdict"] == "not certified" and "gain condition fails" in \
+        weak.claims["set_point"]["reason"]
+    exact = dataclasses.replace(design, law=dataclasses.replace(design.law, velocity=Velocity("measured")))
+    assert certify_law(exact).claims["set_point"]["verdict"] == "certified"

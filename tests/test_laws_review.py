@@ -161,7 +161,7 @@ def test_the_noise_study_at_the_clinical_level_is_the_nominal_run_and_more_noise
     designs = {"paper's law": "clinical-tuned", "computed torque": "ct-base"}
     rows = laws.noise_rows(req, designs, levels=(5e-5, 5e-4), horizon=5.5)
     runs = laws.nominal_runs(req, designs, horizon=5.5)
-    bound, settle = laws.tracking_window(req)
+    settle = laws.tracking_window(req)[1]
     for lb, r in runs.items():
         m = laws.fault_measures(r, float("inf"), settle, laws.torque_ratings(req))
         at = {row["noise"]: row for row in rows if row["law"] == lb}

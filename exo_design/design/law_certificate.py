@@ -56,7 +56,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ConfigError
+from ..errors import ComputationError, ConfigError
 
 __all__ = ["SCHEMA", "LawCertificate", "certify_law", "verify_law_certificate", "run_within_premises",
            "ALPHA_POINTS", "R_GRID", "S_GRID", "T_GRID", "STRICTNESS", "VERDICTS"]  # fmt: skip
@@ -242,9 +242,8 @@ _SAMPLED = ("the bound is the continuous-time loop's; the device's sample-and-ho
 
 
 _NO_ROUTE = {
-    "pd-gravity": "the set-point result (lambda_min(Kp) > sup ||dG~/dq||, offset sup ||G~|| / (lambda_min(Kp) - "
-                  "sup ||dG~/dq||)) needs sound bounds of the gravity error's Jacobian over the region, not yet in "
-                  "the package; and the clinical reference moves, which the set-point result does not speak of",
+    "pd-gravity": "PD with gravity compensation has no result for a moving reference: its claims are the "
+                  "equilibrium's offset and the set-point's convergence (below), which speak of holds",
     "sliding-mode": "the reaching condition K_i >= F_i + eta_i needs a premise on the law's own torque (its Coriolis "
                     "term is C^(q, v) qd_r, not the derived premises' C^(q, v) v), not yet derived",
 }  # fmt: skip
@@ -310,6 +309,90 @@ def _slotine_li(design: Any, claims: dict[str, dict[str, Any]]) -> LawCertificat
                           evidence=evidence)
 
 
+def _sup_norm(grid: Any, tab: Any, w: np.ndarray) -> float:
+    """sup over the q box of ||F(q)||_F, F the table with weights w: at each cell the node's value, the gradient's
+    reach h_k ||d_k F|| and the second-order remainder (1/2) sum_kl B2_kl h_k h_l (:meth:`~.premises.grid._Grid.
+    taylor_entries`)."""
+    idx, F, dF, B2, _ = grid.taylor_entries(tab, w)
+    if idx.size == 0:
+        return 0.0
+    node = np.sqrt((F**2).sum(axis=1))
+    if grid.active:
+        node = node + np.tensordot(grid.h, np.sqrt((dF**2).sum(axis=2)), axes=1) + 0.5 * grid.h @ B2 @ grid.h
+    return float(node.max())
+
+
+def gravity_error_bounds(region: Any, pset: Any) -> dict[str, float]:
+    """Sound suprema over the region's q box, the constants' box and both ends of rho of the gravity error
+    G~ = G(q) - rho Gh(q) (N m) and of its Jacobian dG~/dq (N m/rad; Frobenius, so above the spectral norm):
+    the nominal difference's table, plus each constant's half-width times its own part (a sum of suprema), each
+    inflated by the premises' SAFETY. G~ is affine in rho, so each norm is largest at an end."""
+    from .premises.derive import _setup
+    from .premises.region import GRID_NODES, SAFETY
+    from .premises.tables import _combine, _derivative
+
+    st = _setup(region, pset, GRID_NODES)
+    n, T, Th, grid, w0, wh, dK = (st[k] for k in ("n", "T", "Th", "grid", "w0", "wh", "dK"))
+    dG = _derivative(T["G"], n)
+    one = np.ones(1)
+    out = {"G": 0.0, "dG": 0.0}
+    for rho in (pset.rho_min, pset.rho_max):
+        nominal = _combine(Th["G"], rho * wh, T["G"], w0)
+        out["G"] = max(out["G"], _sup_norm(grid, nominal, one))
+        out["dG"] = max(out["dG"], _sup_norm(grid, _derivative(nominal, n), one))
+    for j in np.nonzero(dK)[0]:
+        e = np.zeros(1 + dK.size)
+        e[1 + j] = dK[j]
+        out["G_box"] = out.get("G_box", 0.0) + _sup_norm(grid, T["G"], e)
+        out["dG_box"] = out.get("dG_box", 0.0) + _sup_norm(grid, dG, e)
+    G = (out["G"] + out.get("G_box", 0.0)) * (1.0 + SAFETY)
+    J = (out["dG"] + out.get("dG_box", 0.0)) * (1.0 + SAFETY)
+    if not (math.isfinite(G) and math.isfinite(J)):
+        raise ComputationError("the gravity error's bounds are not finite")
+    return {"G": G, "dG": J, "nominal_G": out["G"], "nominal_dG": out["dG"]}
+
+
+def _pd_gravity(design: Any, claims: dict[str, dict[str, Any]]) -> LawCertificate:
+    """PD with gravity compensation on a hold (Takegaki and Arimoto 1981; Kelly, Santibanez and Loria, ch. 7-8).
+
+    At rest on a constant reference, rho (Kp e + Gh(q)) = G(q): every equilibrium has rho Kp e = G~(q), so
+    ||e|| <= sup ||G~|| / (rho_min lambda_min(Kp)) wherever q lies in the box (the equilibrium's claim, whatever the
+    rates' source: at rest the filter reads zero). With lambda_min(rho_min Kp) > sup ||dG~/dq|| the equilibrium is
+    unique and the loop with the measured rate converges to it (the set-point claim); a filtered rate leaves that
+    proof, and the claim is then not covered."""
+    claims = {"tracking": _not_covered(_NO_ROUTE["pd-gravity"]), **claims}
+    if design.premises_kind != "derived":
+        claims["equilibrium"] = {"verdict": "not certified", "bound": None, "unit": "rad", "rests_on": [],
+                                 "reason": "assumed premises name no plant set: the gravity error is not bounded"}
+        return LawCertificate(design=design.to_dict(), law="pd-gravity", premises=None, claims=claims, evidence=None)
+    region, pset = design.region, design.plant_set
+    g = gravity_error_bounds(region, pset)
+    kp = np.broadcast_to(np.asarray(design.law.kp, dtype=float), (design.joints,))
+    k_min = float(kp.min())
+    bound = g["G"] / (pset.rho_min * k_min)
+    rests = ["the plant's constants within the plant set, rho constant in [rho_min, rho_max]",
+             "the equilibrium's q inside the region's q box", "no friction, wearer's torque or clipping at rest"]
+    claims["equilibrium"] = {"verdict": "certified", "bound": bound, "unit": "rad", "rests_on": rests,
+                             "reason": f"at rest on a hold, ||q_d - q|| <= sup ||G~|| / (rho_min min kp) = "
+                                       f"{g['G']:.4g} / ({pset.rho_min:g} x {k_min:.4g})"}  # fmt: skip
+    margin = pset.rho_min * k_min - g["dG"]
+    if margin <= 0:
+        conv = {"verdict": "not certified", "bound": None, "unit": "rad", "rests_on": rests,
+                "reason": f"the gain condition fails: rho_min min kp = {pset.rho_min * k_min:.4g} <= sup ||dG~/dq|| "
+                          f"= {g['dG']:.4g} N m/rad"}  # fmt: skip
+    elif design.law.velocity.source != "measured":
+        conv = _not_covered(f"the gain condition holds ({pset.rho_min * k_min:.4g} > {g['dG']:.4g} N m/rad), but the "
+                            f"convergence proof takes the measured rate, and this law's is its "
+                            f"{design.law.velocity.source!r}")  # fmt: skip
+    else:
+        conv = {"verdict": "certified", "bound": bound, "unit": "rad", "rests_on": [*rests, "the measured rate"],
+                "reason": f"the gain condition holds ({pset.rho_min * k_min:.4g} > {g['dG']:.4g} N m/rad): the "
+                          "equilibrium is unique and attracts every start in the box"}  # fmt: skip
+    claims["set_point"] = conv
+    evidence = {"kp": kp.tolist(), "gravity": g, "rho_min": pset.rho_min, "kp_min": k_min}
+    return LawCertificate(design=design.to_dict(), law="pd-gravity", premises=None, claims=claims, evidence=evidence)
+
+
 def certify_law(design: Any) -> LawCertificate:
     """The certificate of a baseline law's design (module docstring).
 
@@ -325,6 +408,8 @@ def certify_law(design: Any) -> LawCertificate:
     claims: dict[str, dict[str, Any]] = {"torque_limits": _not_covered(_TORQUE), "sampled": _not_covered(_SAMPLED)}
     if law.name == "slotine-li":
         return _slotine_li(design, claims)
+    if law.name == "pd-gravity":
+        return _pd_gravity(design, claims)
     if law.name != "computed-torque":
         claims = {"tracking": _not_covered(_NO_ROUTE.get(law.name, f"no route of theory for law {law.name!r} is in "
                                                                    "the package yet")), **claims}  # fmt: skip
@@ -417,8 +502,15 @@ def _recompute(design: Any, claims: Mapping[str, Any], ev: Mapping[str, Any] | N
         return out
     if design.law.name != "computed-torque" or design.premises_kind != "derived":
         again = certify_law(design)
-        if again.evidence != ev:
+        if json.loads(json.dumps(again.evidence)) != ev:
             out.append("evidence: not what the route gives for the embedded design")
+        for name, c in again.claims.items():
+            given = claims.get(name, {})
+            if given.get("verdict") != c["verdict"] or (c["bound"] is not None and not (
+                    isinstance(given.get("bound"), (int, float))
+                    and math.isclose(float(given["bound"]), c["bound"], rel_tol=1e-9))):  # fmt: skip
+                out.append(f"claims.{name}: {given.get('verdict')!r}, bound {given.get('bound')!r} recomputes to "
+                           f"{c['verdict']!r}, bound {c['bound']!r}")  # fmt: skip
         return out
     from .premises import derived_cached
 

@@ -147,7 +147,7 @@ def fault_table(runs: dict[str, Any], bound: float, settle: float, ratings: Any)
 
 def fig_through_fault(runs: dict[str, Any], bound: float, ratings: Any) -> Any:
     """Tracking error ||x1|| (log) and the largest torque over its rating, of every law through the fault."""
-    from .review_plots import _faults, _figure
+    from .plotting import _faults, _figure
 
     fig = _figure(7.0, 5.2)
     axes = [fig.add_subplot(2, 1, i + 1) for i in range(2)]
@@ -157,7 +157,7 @@ def fig_through_fault(runs: dict[str, Any], bound: float, ratings: Any) -> Any:
         axes[1].plot(r.t, np.max(np.abs(r.tau) / lim, axis=1), lw=0.8, color=f"C{k}", label=lb)
     for ax in axes:
         _faults(ax, next(iter(runs.values())))
-        ax.legend(fontsize=7, loc="upper left", ncol=3)
+    axes[0].legend(fontsize=7, loc="lower left", bbox_to_anchor=(0.0, 1.02), ncol=3, frameon=False)
     axes[0].axhline(bound, color="k", lw=0.8, ls="--")
     axes[1].axhline(1.0, color="k", lw=0.8, ls="--")
     axes[0].set_yscale("log")
