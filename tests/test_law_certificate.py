@@ -107,12 +107,13 @@ def test_certify_writes_it_and_verify_recomputes_it(tmp_path, certificate):
 
 
 def test_what_theory_does_not_give_is_not_covered():
-    """Every claim of a law without a route says "not covered"; computed torque and Slotine-Li on assumed premises
-    are not certified (they bound no velocity error, and name no plant); the torque limits and the sampled loop are
-    never claims."""
-    for name in ("pd-base", "smc-base"):
-        c = certify_law(load_design(name))
-        assert not c.certified and {x["verdict"] for x in c.claims.values()} == {"not covered"}
+    """Every claim of a law without a route says "not covered"; computed torque, Slotine-Li and PD's equilibrium on
+    assumed premises are not certified (they bound no velocity error, and name no plant); the torque limits and the
+    sampled loop are never claims."""
+    c = certify_law(load_design("smc-base"))
+    assert not c.certified and {x["verdict"] for x in c.claims.values()} == {"not covered"}
+    c = certify_law(load_design("pd-base"))  # its equilibrium's bound needs the plant set's gravity error
+    assert c.claims["equilibrium"]["verdict"] == "not certified" and c.claims["tracking"]["verdict"] == "not covered"
     c = certify_law(load_design("sl-base"))  # assumed premises name no plant: its structure cannot be checked
     assert c.claims["tracking"]["verdict"] == "not certified" and "name no plant" in c.claims["tracking"]["reason"]
     c = certify_law(load_design("ct-base"))
