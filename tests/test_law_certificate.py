@@ -204,3 +204,25 @@ def test_pds_equilibrium_bound_holds_on_held_out_holds_and_its_gain_condition_de
         weak.claims["set_point"]["reason"]
     exact = dataclasses.replace(design, law=dataclasses.replace(design.law, velocity=Velocity("measured")))
     assert certify_law(exact).claims["set_point"]["verdict"] == "certified"
+
+
+def test_sliding_modes_reaching_margin_and_where_the_model_error_takes_it():
+    """On the clinical premises the switching term's margin rho_min (K_j - D_joint_j ||K||) is a worst case over
+    every D whose row norms are within the premises' bounds: random such D (and signs of the switching) never give
+    less. With the joints' gains far apart, joint 3's margin is negative, and the claim is not certified naming it;
+    with equal gains the margin is there, but F_j is not derived, and the claim is not covered."""
+    from exo_design.report.premises import DERIVED_CLINICAL
+
+    c = certify_law(load_design("smc-base", DERIVED_CLINICAL))
+    assert c.claims["tracking"]["verdict"] == "not covered" and "C^(q, v) qd_r" in c.claims["tracking"]["reason"]
+    K, d, a = (np.array(c.evidence[k]) for k in ("k", "D_joint", "margin"))
+    rng = np.random.default_rng(5)
+    for _ in range(2000):
+        D = rng.normal(size=(5, 5))
+        D *= (d * rng.uniform(0.0, 1.0, 5) / np.linalg.norm(D, axis=1))[:, None]
+        rho = rng.uniform(0.6, 1.2)
+        sat = rng.choice([-1.0, 1.0], 5)
+        reach = rho * ((np.eye(5) + D) @ (K * sat)) * sat  # each joint's switching term along its own sign
+        assert (reach >= a - 1e-12).all()
+    weak = certify_law(load_design("smc-base", (*DERIVED_CLINICAL, "law.k=[5.0, 40.0, 5.0, 5.0, 5.0]")))
+    assert weak.claims["tracking"]["verdict"] == "not certified" and "joint 3" in weak.claims["tracking"]["reason"]

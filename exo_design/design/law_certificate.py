@@ -393,6 +393,40 @@ def _pd_gravity(design: Any, claims: dict[str, dict[str, Any]]) -> LawCertificat
     return LawCertificate(design=design.to_dict(), law="pd-gravity", premises=None, claims=claims, evidence=evidence)
 
 
+def _sliding_mode(design: Any, claims: dict[str, dict[str, Any]]) -> LawCertificate:
+    """Sliding mode's reaching condition, as far as the derived premises take it.
+
+    With s = e' + Lambda e, s' = -rho (I + D) K sat(s_hat / Phi) + F (D = M^-1 Mh - I, the premises' D; K in
+    rad/s^2 per unit of Mh). Outside the layer, s_j s_j' <= -eta_j |s_j| needs rho (1 + D_jj) K_j
+    - rho sum_k!=j |D_jk| K_k >= |F_j| + eta_j, and by Cauchy-Schwarz on D's row j (the premises' D_joint_j bounds its
+    norm) the left side is at least a_j = rho_min (K_j - D_joint_j ||K||) when that is positive. Where a_j <= 0 no
+    reaching condition can be shown whatever F_j; where it is positive, F_j needs a premise on the law's own torque
+    (its Coriolis term C^(q, v) qd_r), which the package does not derive yet."""
+    from .premises import derived_cached
+
+    dp = derived_cached(design.region, design.plant_set)
+    n = design.joints
+    K = np.broadcast_to(np.asarray(design.law.k, dtype=float), (n,))
+    d = np.array([float(dp.terms[f"D_joint_{j + 1}"]) for j in range(n)])
+    a = design.plant_set.rho_min * (K - d * float(np.linalg.norm(K)))
+    worst = int(np.argmin(a))
+    if a[worst] <= 0:
+        reason = (f"on joint {worst + 1} the model error's coupling D_joint ||K|| = {d[worst] * np.linalg.norm(K):.4g} "
+                  f"rad/s^2 reaches its own gain K = {K[worst]:.4g}: no reaching condition can be shown, whatever "
+                  "the uncertainty's bound")  # fmt: skip
+        verdict = "not certified"
+    else:
+        reason = (f"the switching term's margin rho_min (K_j - D_joint_j ||K||) is {a.min():.4g} rad/s^2 at least, but "
+                  "the uncertainty's bound F_j needs a premise on the law's own torque (its Coriolis term "
+                  "C^(q, v) qd_r), which the package does not derive yet")  # fmt: skip
+        verdict = NOT_COVERED
+    claims = {"tracking": {"verdict": verdict, "bound": None, "unit": "rad", "reason": reason,
+                           "rests_on": ["the derived premises' row bounds of D = M^-1 Mh - I"]}, **claims}  # fmt: skip
+    evidence = {"k": K.tolist(), "D_joint": d.tolist(), "margin": a.tolist(), "rho_min": design.plant_set.rho_min}
+    return LawCertificate(design=design.to_dict(), law="sliding-mode", premises=None, claims=claims,
+                          evidence=evidence)
+
+
 def certify_law(design: Any) -> LawCertificate:
     """The certificate of a baseline law's design (module docstring).
 
@@ -410,6 +444,8 @@ def certify_law(design: Any) -> LawCertificate:
         return _slotine_li(design, claims)
     if law.name == "pd-gravity":
         return _pd_gravity(design, claims)
+    if law.name == "sliding-mode" and design.premises_kind == "derived":
+        return _sliding_mode(design, claims)
     if law.name != "computed-torque":
         claims = {"tracking": _not_covered(_NO_ROUTE.get(law.name, f"no route of theory for law {law.name!r} is in "
                                                                    "the package yet")), **claims}  # fmt: skip
