@@ -11,15 +11,8 @@ import numpy as np
 import pytest
 from conftest import cli_here, once
 
-from exo_design.design.law_certificate import (
-    SCHEMA,
-    _checked,
-    _search,
-    _sigma,
-    certify_law,
-    run_within_premises,
-    verify_law_certificate,
-)
+from exo_design.design.law_certificate import SCHEMA, certify_law, run_within_premises, verify_law_certificate
+from exo_design.design.law_routes import _checked, _search, _sigma
 from exo_design.design.spec import load_design
 
 #: A computed torque built to be certified: stiff and well damped (kp 2500 1/s^2, kv 150 1/s), on the clinical

@@ -242,8 +242,10 @@ def certificate_table(designs: dict[str, str] | None = None) -> str:
             bound = g.get("x1_bound")
             track = (f"{c['verdict']} (decided by {proof_name(c.get('certified_by'))})"
                      + (f"; guaranteed ‖x₁‖ ≤ {fmt(bound)} rad after the last switch" if bound is not None else ""))
-            out.append(f"| {lb} ({name}) | the paper's (Lemma 1, the LMI) | {track} | the clipped loop's route "
-                       f"(its own section) | the sampled ε_min ({fmt(c['sampled']['eps_min'], 'eps')}) |")
+            torque = ((c.get("safe_set") or {}).get("claims") or {}).get("torque") or {}
+            held = "proven" if torque.get("holds") else "not proven"
+            out.append(f"| {lb} ({name}) | the paper's (Lemma 1, the LMI) | {track} | {held} (the safe set's torque "
+                       f"claim) | covered above the sampled ε_min = {fmt(c['sampled']['eps_min'], 'eps')} |")
             continue
         cl = certify_law(d).claims
         out.append(f"| {lb} ({name}) | {d.law.name} | {_claim_cell(cl['tracking'])} | "
