@@ -118,6 +118,8 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
+from laws_bench import bench_laws  # noqa: E402  (benchmarks/, the script's folder, is on the path)
+
 
 def _median_time(fn, *, number: int, repeat: int) -> float:
     """Median over ``repeat`` samples of the mean time of ``number`` calls (s)."""
@@ -394,25 +396,6 @@ def bench_simulate(quick: bool) -> list[dict]:
          "baseline": statistics.median(loose), "target": float("inf"),
          "baseline_name": f"RK45 at scipy's rtol 1e-3 (a million times looser); final ||x1|| {loose_err[0]:.6g}"},
     ]  # fmt: skip
-
-
-def bench_laws(quick: bool) -> list[dict]:
-    """Issue 43: each baseline's shipped design simulating ``clinical``, beside the paper's law (clinical-tuned)."""
-    from exo_design import load_design
-    from exo_design.report.laws import LAW_DESIGNS
-    from exo_design.sim import load_scenario, simulate
-
-    sc = load_scenario("clinical")
-    reps = 3 if quick else 7
-    times = {}
-    for label, name in LAW_DESIGNS.items():
-        d = load_design(name)
-        simulate(scenario=sc, design=d)
-        times[label] = (name, _median_time(lambda d=d: simulate(scenario=sc, design=d), number=1, repeat=reps))
-    paper_name, t_paper = next(iter(times.values()))
-    return [{"name": f"simulate 'clinical' with {name} ({label})", "unit": "s", "value": t, "baseline": t_paper,
-             "baseline_name": f"the paper's law ({paper_name}) on the same scenario", "target": float("inf"),
-             "ratio_target": 1 / 1.5} for label, (name, t) in list(times.items())[1:]]  # fmt: skip
 
 
 def bench_patient(quick: bool) -> list[dict]:
@@ -1012,7 +995,7 @@ def main() -> int:
               "certify": bench_certify, "premises": bench_premises, "guarantee": bench_guarantee,
               "sampled": bench_sampled,
               "simulate": bench_simulate, "simulate_cli": bench_simulate_cli, "campaign": bench_campaign,
-              "patient": bench_patient, "laws": bench_laws,
+              "patient": bench_patient, "laws": lambda quick: bench_laws(quick, _median_time),
               "explore": bench_explore, "scaling": bench_scaling}  # fmt: skip
     ap.add_argument("--only", nargs="+", choices=sorted([*groups, "tune"]), help="run these groups only")
     ap.add_argument("--tune-repeats", type=int, default=1, help="runs of the shipped tune (--only tune)")
