@@ -366,7 +366,8 @@ def check_text(res: CheckResult) -> str:
         unheld = sum(c.get("premises") == "derived" and not c.get("premises_hold") for c in missed)
         why = []
         if nocert:
-            why.append(f"{nocert} of a law without a certificate (the certificates prove the paper's law)")
+            why.append(f"{nocert} of a law without a run certificate (the certified eps window is the paper's law's; "
+                       "exo-design certify gives this law's own claims)")
         if assumed:
             why.append(f"{assumed} on premises assumed (typed into the design), which no run's eps can rest on")
         if unheld:

@@ -132,8 +132,8 @@ def test_simulate_and_check_run_a_baseline_design(smc, tmp_path):
     res = load_result(tmp_path / "r.nc")
     assert res.certified_by == "none" and np.isfinite(res.tau).all() and (res.eps == 0.0).all()
     r = cli_here("check", "clinical", str(smc), "--runs", "2")
-    assert r.returncode == 1, r.stderr  # it runs, and a law without a certificate misses `certified`
-    assert "certified: missed on 2 of 2 runs: 2 of a law without a certificate" in r.stdout
+    assert r.returncode == 1, r.stderr  # it runs, and a law without a run certificate misses `certified`
+    assert "certified: missed on 2 of 2 runs: 2 of a law without a run certificate" in r.stdout
 
 
 @pytest.mark.parametrize("which", ["probe", "clinical-smc"])

@@ -146,10 +146,10 @@ def test_the_finding_follows_the_numbers(fracs, tracks, says):
 @pytest.mark.parametrize("name", BASELINES)
 def test_check_runs_each_shipped_baseline_and_prints_its_fractions(name, tmp_path):
     out = tmp_path / "check.json"
-    r = subprocess.run([sys.executable, "-m", "exo_design", "check", "clinical", name, "--runs", "2", "--workers",
+    r = subprocess.run([sys.executable, "-m", "exo_design.cli", "check", "clinical", name, "--runs", "2", "--workers",
                         "0", "--quiet", "--json", str(out)], capture_output=True, text=True)  # fmt: skip
     assert r.returncode in (0, 1), r.stderr[-2000:]
-    assert "tracking" in r.stdout and "law without a certificate" in r.stdout
+    assert "tracking" in r.stdout and "law without a run certificate" in r.stdout
     got = json.loads(out.read_text())
     assert got["design"] == name and got["runs"] == 2 and 0.0 <= got["fraction"] <= 1.0
 

@@ -23,7 +23,7 @@ from typing import Any, ClassVar
 import casadi as ca
 import numpy as np
 
-from ..model.regressor import regressor
+from ..model.regressor import regressor, regressor_products
 from .baseline import Baseline, Context, Schema, per_joint
 
 __all__ = ["SlotineLi"]
@@ -61,10 +61,10 @@ class SlotineLi(Baseline):
         lam, kd = per_joint(self.lam, n), per_joint(self.kd, n)
         s = ctx.e_dot + lam * ctx.e
         qd_r, qdd_r = ctx.qd_d + lam * ctx.e, ctx.qdd_d + lam * ctx.e_dot
-        f, pi = regressor(ctx.controller)
-        Y, known = f(ctx.q, ctx.v, qd_r, qdd_r)
-        tau = ca.mtimes(Y, ctx.own) + known + kd * s
-        rate = self.gamma * ca.DM(pi**2 + 1e-12) * ca.mtimes(Y.T, s)
+        f, pi = regressor_products(ctx.controller)  # Y pi_hat + k and Y^T s, without forming Y
+        y_pi, y_s = f(ctx.q, ctx.v, qd_r, qdd_r, ctx.own, s)
+        tau = y_pi + kd * s
+        rate = self.gamma * ca.DM(pi**2 + 1e-12) * y_s
         lo, hi = self._box(ctx.controller)
         out = ca.logic_or(ca.logic_and(ctx.own >= hi, rate > 0), ca.logic_and(ctx.own <= lo, rate < 0))
         return tau, -lam * ctx.e_dot, rate * ca.logic_not(out)

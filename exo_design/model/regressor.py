@@ -27,9 +27,9 @@ import numpy as np
 
 from ..errors import ModelError
 
-__all__ = ["regressor"]
+__all__ = ["regressor", "regressor_products"]
 
-_built: dict[Any, tuple[ca.Function, np.ndarray]] = {}
+_built: dict[Any, tuple[ca.Function, np.ndarray, ca.Function]] = {}
 
 
 def regressor(model: Any) -> tuple[ca.Function, np.ndarray]:
@@ -42,6 +42,22 @@ def regressor(model: Any) -> tuple[ca.Function, np.ndarray]:
     pi : numpy.ndarray
         The model's own parameters (its constants, or the bodies' inertial parameters).
     """
+    f, pi, _ = _build(model)
+    return f, pi
+
+
+def regressor_products(model: Any) -> tuple[ca.Function, np.ndarray]:
+    """The products an adaptive law needs, without forming Y: (q, qd, qd_r, qdd_r, p, s) -> (Y p + k, Y^T s).
+
+    Y p + k is the dynamics with the parameters p (the model is linear in them), and Y^T s the gradient of
+    s . (Y p + k) in p (reverse mode, one sweep): the same numbers as :func:`regressor`'s Y, at the cost of a few
+    evaluations of the dynamics rather than of its whole Jacobian. ``pi`` as :func:`regressor`'s.
+    """
+    _, pi, g = _build(model)
+    return g, pi
+
+
+def _build(model: Any) -> tuple[ca.Function, np.ndarray, ca.Function]:
     key = (model.compiled.key, tuple(np.asarray(model.p, dtype=float)), id(model.links))
     hit = _built.get(key)
     if hit is None:
@@ -52,7 +68,13 @@ def regressor(model: Any) -> tuple[ca.Function, np.ndarray]:
     return hit
 
 
-def _explicit(model: Any) -> tuple[ca.Function, np.ndarray]:
+def _products(q: Any, qd: Any, qd_r: Any, qdd_r: Any, p: Any, tau: Any) -> ca.Function:
+    s = ca.SX.sym("s", q.shape[0])
+    return ca.Function("regressor_products", [q, qd, qd_r, qdd_r, p, s], [tau, ca.gradient(ca.dot(s, tau), p)],
+                       ["q", "qd", "qd_r", "qdd_r", "p", "s"], ["Ypk", "YTs"], {"cse": True})  # fmt: skip
+
+
+def _explicit(model: Any) -> tuple[ca.Function, np.ndarray, ca.Function]:
     n, k = model.n_joints, model.p.size
     q, qd, qd_r, qdd_r = (ca.SX.sym(s, n) for s in ("q", "qd", "qd_r", "qdd_r"))
     p = ca.SX.sym("p", k)
@@ -65,10 +87,10 @@ def _explicit(model: Any) -> tuple[ca.Function, np.ndarray]:
     known = ca.substitute(tau, p, ca.DM.zeros(k))
     f = ca.Function("regressor", [q, qd, qd_r, qdd_r], [ca.densify(Y), ca.densify(known)],
                     ["q", "qd", "qd_r", "qdd_r"], ["Y", "k"], {"cse": True})  # fmt: skip
-    return f, np.asarray(model.p, dtype=float).copy()
+    return f, np.asarray(model.p, dtype=float).copy(), _products(q, qd, qd_r, qdd_r, p, tau)
 
 
-def _chain(model: Any) -> tuple[ca.Function, np.ndarray]:
+def _chain(model: Any) -> tuple[ca.Function, np.ndarray, ca.Function]:
     from .chain import chain_of
     from .recursive import body_parameters, moving_bodies, rnea, spatial_inertia
 
@@ -86,4 +108,4 @@ def _chain(model: Any) -> tuple[ca.Function, np.ndarray]:
     known = ca.substitute(tau, pi, ca.DM.zeros(10 * n))  # the rotors' term
     f = ca.Function("regressor", [q, qd, qd_r, qdd_r], [ca.densify(Y), ca.densify(known)],
                     ["q", "qd", "qd_r", "qdd_r"], ["Y", "k"], {"cse": True})  # fmt: skip
-    return f, body_parameters(bodies)
+    return f, body_parameters(bodies), _products(q, qd, qd_r, qdd_r, pi, tau)
