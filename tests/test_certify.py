@@ -8,6 +8,7 @@ import hashlib
 import json
 import math
 import os
+import re
 import subprocess
 import sys
 
@@ -331,7 +332,7 @@ def test_invalid_files_exit_2(tmp_path):
     r = _cli("certify", str(both))
     assert r.returncode == 2 and "not both" in r.stderr and "gains.controller_poles" in r.stderr
     r = _cli("certify", "no-such-design")
-    assert r.returncode == 2 and "shipped: clinical-tuned, paper" in r.stderr
+    assert r.returncode == 2 and re.search(r"shipped: [a-z, -]*clinical-tuned, [a-z, -]*paper", r.stderr), r.stderr
     missing = tmp_path / "missing.toml"
     missing.write_text("[gains]\ncontroller_poles = [-1.0, -2.0]\nobserver_poles = [-3.0, -4.0]\n")
     r = _cli("certify", str(missing))
