@@ -37,10 +37,7 @@ Simulation (issue 5):
   written as a python-control nonlinear I/O system (its update function evaluates the package's
   plant and controller models) and simulated by ``control.input_output_response``; the ratio.
 
-Control laws (issue 43, ``--only laws``):
-* the ``clinical`` scenario with each baseline's shipped design (clinical-pd, -ct, -smc, -sl), in-process after
-  warm-up, beside the paper's law (clinical-tuned) on the same scenario; target: within 1.5 times its time
-  (ratio >= 0.667).
+Control laws (issue 43, ``--only laws``): each baseline beside the paper's law, ``benchmarks/laws_bench.py``.
 
 Patient (issue 33):
 * ``clinical`` with a 120 kg wearer on the links (the wearer's M, C, G added to the full form, its parameters the
