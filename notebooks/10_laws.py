@@ -78,15 +78,15 @@ review.show_table(laws.torque_table(results, ratings))
 review.show_table(laws.fault_table(nominal, bound, settle, ratings))
 review.show(laws.fig_through_fault(nominal, bound, ratings),
             "Every law through the actuator loss at 5 s (dotted): the tracking error against its bound (dashed), "
-            "and the largest joint torque over its rating. The fixed-gain laws without an integral action "
-            "settle to an offset after the loss; the paper's law raises its gain.")
+            "and the largest joint torque over its bound (90 % of its rating). The fixed-gain laws without an "
+            "integral action settle to an offset after the loss; the paper's law raises its gain.")
 
 # %% [markdown]
 # ## Sensitivity to measurement noise
 #
 # The same run at four levels of encoder noise (the standard deviation at every sample; 5e-5 rad is the
 # clinical device's): the steady tracking error before the fault (rad), then the peak torque over its
-# rating. The paper's law differentiates through its observer, whose gain 1/ε amplifies the noise; the
+# bound. The paper's law differentiates through its observer, whose gain 1/ε amplifies the noise; the
 # baselines through their filters.
 
 # %%

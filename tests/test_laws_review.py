@@ -141,6 +141,8 @@ def test_the_finding_follows_the_numbers(fracs, tracks, says):
     s = laws.verdict_sentence(results, runs, 0.01, 1.0, [15.0] * 5)
     best = max(range(1, len(fracs)), key=lambda i: (fracs[i], -tracks[i]))
     assert says in s and f"({labels[best]})" in s and "no law, the paper's included" in s
+    closest = min(range(1, len(fracs)), key=lambda i: tracks[i])
+    assert (f"{labels[closest]} tracks closer" in s) == (closest != best)
 
 
 @pytest.mark.parametrize("name", BASELINES)

@@ -88,7 +88,8 @@ def strata_table(results: dict[str, Any]) -> str:
 def torque_table(results: dict[str, Any], ratings: Any) -> str:
     """The peak |tau_i| of each joint over the held-out runs, per law, against the drives' ratings (N m)."""
     rows = ["| | " + " | ".join(f"joint {i + 1}" for i in range(len(ratings))) + " |",
-            "|---|" + "---|" * len(ratings), "| rating | " + " | ".join(fmt(x) for x in ratings) + " |"]  # fmt: skip
+            "|---|" + "---|" * len(ratings),
+            "| bound (90 % of the rating) | " + " | ".join(fmt(x) for x in ratings) + " |"]  # fmt: skip
     for lb, res in results.items():
         worst = next(r["worst_value"] for r in res.table if r["requirement"] == "torque")
         cells = ["failed"] * len(ratings) if worst is None else [fmt(x) for x in worst]
@@ -137,7 +138,7 @@ def fault_measures(r: Any, bound: float, settle: float, ratings: Any) -> dict[st
 def fault_table(runs: dict[str, Any], bound: float, settle: float, ratings: Any) -> str:
     """:func:`fault_measures` of each law's run (Markdown)."""
     out = ["| | steady ‖x₁‖ before the fault (rad) | largest ‖x₁‖ after it (rad) | "
-           f"above {fmt(bound)} rad until (s after it) | peak torque / rating after it |", "|---|---|---|---|---|"]
+           f"above {fmt(bound)} rad until (s after it) | peak torque / its bound after it |", "|---|---|---|---|---|"]
     for lb, r in runs.items():
         m = fault_measures(r, bound, settle, ratings)
         out.append(f"| {lb} | {fmt(m['steady'])} | {fmt(m['after'])} | {fmt(m['recovery'])} | "
@@ -162,7 +163,7 @@ def fig_through_fault(runs: dict[str, Any], bound: float, ratings: Any) -> Any:
     axes[1].axhline(1.0, color="k", lw=0.8, ls="--")
     axes[0].set_yscale("log")
     axes[0].set_ylabel(r"$\|x_1\|$ (rad)")
-    axes[1].set_ylabel(r"max$_i\,|\tau_i|$ / rating$_i$")
+    axes[1].set_ylabel(r"max$_i\,|\tau_i|$ / bound$_i$")
     axes[1].set_xlabel("t (s)")
     return fig
 
@@ -233,7 +234,7 @@ def certificate_table(designs: dict[str, str] | None = None) -> str:
     from .compare import proof_name
     from .premises import DERIVED_CLINICAL
 
-    out = ["| | certificate | tracking | torque limits | the sampled loop |", "|---|---|---|---|---|"]
+    out = ["| design (law) | tracking | torque limits | the sampled loop |", "|---|---|---|---|"]
     for lb, name in (designs or LAW_DESIGNS).items():
         d = load_design(name, DERIVED_CLINICAL)
         if d.law is None:
@@ -244,18 +245,18 @@ def certificate_table(designs: dict[str, str] | None = None) -> str:
                      + (f"; guaranteed ‖x₁‖ ≤ {fmt(bound)} rad after the last switch" if bound is not None else ""))
             torque = ((c.get("safe_set") or {}).get("claims") or {}).get("torque") or {}
             held = "proven" if torque.get("holds") else "not proven"
-            out.append(f"| {lb} ({name}) | the paper's (Lemma 1, the LMI) | {track} | {held} (the safe set's torque "
-                       f"claim) | covered above the sampled ε_min = {fmt(c['sampled']['eps_min'], 'eps')} |")
+            out.append(f"| {lb} ({name}; Lemma 1, the LMI) | {track} | {held} (the safe set's torque claim) | covered "
+                       f"above the sampled ε_min = {fmt(c['sampled']['eps_min'], 'eps')} |")
             continue
         cl = certify_law(d).claims
-        out.append(f"| {lb} ({name}) | {d.law.name} | {_claim_cell(cl['tracking'])} | "
+        out.append(f"| {lb} ({name}; {d.law.name}) | {_claim_cell(cl['tracking'])} | "
                    f"{cl['torque_limits']['verdict']} | {cl['sampled']['verdict']} |")  # fmt: skip
     return "\n".join(out) + "\n"
 
 
 def _claim_cell(x: dict[str, Any]) -> str:
     bound = f", ‖x₁‖ ≤ {fmt(x['bound'])} rad" if x["verdict"] == "certified" else ""
-    return f"{x['verdict']}{bound}: {x['reason']}"
+    return f"{x['verdict']}{bound}: {x['reason']}".replace("|", "\\|")  # a norm's bars are not the table's
 
 
 def verdict_sentence(results: dict[str, Any], runs: dict[str, Any], bound: float, settle: float,
@@ -276,11 +277,17 @@ def verdict_sentence(results: dict[str, Any], runs: dict[str, Any], bound: float
     earns = frac[paper] >= frac[best] and ratio > 1.0
     verdict = ("earns its complexity on tracking" if earns and ratio >= 2.0 else
                "buys little over it" if earns else "does not earn its complexity")  # fmt: skip
+    closest = min(rest, key=worst_tracking)
+    near = ""
+    if closest != best and worst_tracking(closest) < worst_tracking(best):
+        near = (f"; {closest} tracks closer ({fmt(worst_tracking(closest))} rad, "
+                f"{fmt(worst_tracking(closest) / worst_tracking(paper), 'ratio')}x) but meets every simulated "
+                f"requirement on {fmt_percent(frac[closest])} of the runs")
     return (f"Against the controllers exoskeletons run, the paper's law {verdict}: it meets every simulated "
             f"requirement on {fmt_percent(frac[paper])} of the held-out runs against {fmt_percent(frac[best])} for "
             f"the best baseline ({best}), with a worst tracking error of {fmt(worst_tracking(paper))} rad against "
             f"{fmt(worst_tracking(best))} ({fmt(ratio, 'ratio')}x) and {fmt(after[paper])} against "
-            f"{fmt(after[best])} rad after the actuator loss; {_certified_clause(results[paper])}.")
+            f"{fmt(after[best])} rad after the actuator loss{near}; {_certified_clause(results[paper])}.")
 
 
 def _certified_clause(result: Any) -> str:
