@@ -17,7 +17,8 @@ from typing import Any
 from .errors import ConfigError
 from .io import INPUT_LIMITS
 
-__all__ = ["read_toml", "number_list", "per_joint_schema", "describe", "read_bytes", "get_range", "check_range",
+__all__ = ["read_toml", "read_extended", "number_list", "per_joint_schema", "describe", "read_bytes", "get_range",
+           "check_range",
            "get_number", "get_string",
            "check_keys",
            "shipped_names", "read_input", "read_data_toml"]  # fmt: skip
@@ -237,3 +238,28 @@ def number_list(v: Any, n: int, *, file: str, key: str) -> tuple[float, ...]:
         out.append(float(x))
     return tuple(out)
 
+
+def read_extended(doc: dict[str, Any], raw: bytes, source: str, base_dir: Path | None, folder: str, what: str,
+                  located: tuple[str, ...]) -> tuple[Any, ...]:  # fmt: skip
+    """A file that ``extends`` another (of ``folder``, or a path): the other's document with this one's tables and
+    keys in place of its own, each whole (its ``[about]`` is never inherited); the raw bytes are both files' (the
+    hash covers the two); then, for each table of ``located``, the folder its relative paths refer to (the one of
+    the file that gives it)."""
+    parent = doc.pop("extends")
+    if not isinstance(parent, str) or not parent:
+        raise ConfigError(f"expected a {what} file or a shipped name, found {describe(parent)}", file=source,
+                          key="extends")  # fmt: skip
+    p = Path(parent)
+    if base_dir is not None and not p.is_absolute() and (base_dir / p).exists():
+        parent = str(base_dir / p)
+    try:
+        pdoc, praw, psource, pdir = read_input(parent, folder, what)
+    except ConfigError as exc:
+        raise ConfigError(f"names a file that cannot be read: {exc}", file=source, key="extends") from None
+    if "extends" in pdoc:
+        raise ConfigError(f"names {psource}, which itself extends another (one level only)", file=source,
+                          key="extends")  # fmt: skip
+    merged = {k: v for k, v in pdoc.items() if k != "about"}
+    merged.update(doc)
+    both = raw + b"\n# extends " + psource.encode() + b":\n" + praw
+    return (merged, both, *(base_dir if t in doc else pdir for t in located))

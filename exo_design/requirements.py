@@ -56,7 +56,7 @@ from typing import Any
 
 import numpy as np
 
-from .config import check_keys, describe, get_number, get_range, get_string, read_input, shipped_names
+from .config import check_keys, describe, get_number, get_range, get_string, read_extended, read_input, shipped_names
 from .design.spec import Design, apply_overrides, load_design, parse_design, set_fields
 from .errors import ConfigError
 
@@ -376,31 +376,6 @@ def _with_law_values(doc: dict[str, Any], vals: Mapping[str, float], n: int) -> 
     return doc
 
 
-def _extended(doc: dict[str, Any], raw: bytes, source: str,
-              base_dir: Path | None) -> tuple[dict[str, Any], bytes, Path | None, Path | None]:  # fmt: skip
-    """A file that ``extends`` another: the other's document with this one's tables and keys in place of its
-    own, each whole (its ``[about]`` is never inherited); the raw bytes are both files' (the hash covers the two);
-    the folders the conditions' and the design's paths refer to are those of the file that gives each."""
-    parent = doc.pop("extends")
-    if not isinstance(parent, str) or not parent:
-        raise ConfigError(f"expected a requirements file or a shipped name, found {describe(parent)}", file=source,
-                          key="extends")  # fmt: skip
-    p = Path(parent)
-    if base_dir is not None and not p.is_absolute() and (base_dir / p).exists():
-        parent = str(base_dir / p)
-    try:
-        pdoc, praw, psource, pdir = read_input(parent, "requirements", "requirements")
-    except ConfigError as exc:
-        raise ConfigError(f"names a file that cannot be read: {exc}", file=source, key="extends") from None
-    if "extends" in pdoc:
-        raise ConfigError(f"names {psource}, which itself extends another (one level only)", file=source,
-                          key="extends")  # fmt: skip
-    merged = {k: v for k, v in pdoc.items() if k != "about"}
-    merged.update(doc)
-    both = raw + b"\n# extends " + psource.encode() + b":\n" + praw
-    return merged, both, *(base_dir if t in doc else pdir for t in ("conditions", "design"))
-
-
 def load_requirements(path: str | Path, overrides: Iterable[str] = ()) -> Requirements:
     """Load a requirements file, or a shipped one by name, with ``section.key=value`` overrides.
 
@@ -415,7 +390,8 @@ def load_requirements(path: str | Path, overrides: Iterable[str] = ()) -> Requir
     doc, raw, source, base_dir = read_input(path, "requirements", "requirements")
     cond_dir = base_dir
     if "extends" in doc:
-        doc, raw, cond_dir, base_dir = _extended(doc, raw, source, base_dir)
+        doc, raw, cond_dir, base_dir = read_extended(doc, raw, source, base_dir, "requirements", "requirements",
+                                                     ("conditions", "design"))
     doc = set_fields(doc, overrides, source=source, sections={"about", "conditions", "design", "search"},
                      top_level=True)  # fmt: skip
     check_keys(doc, file=source, where="", required=SECTIONS[""][0], optional=SECTIONS[""][1])
