@@ -99,9 +99,10 @@ review.show_table(laws.noise_table(laws.noise_rows(req, levels=laws.NOISE_LEVELS
 # Each design certified on the clinical conditions' derived premises (the constants over the whole Table 1-2
 # box, ρ in [0.6, 1.2], the clinical region): the paper's by its certificate, each baseline by what theory
 # gives its law (`exo-design certify`, docs "Control laws"). Computed torque's bound comes from an LMI on the
-# same premises; Slotine-Li's claim needs the exact structure; PD's set-point result and sliding mode's reaching
-# condition need bounds the package does not derive yet, and say so. No law's claim covers the drives'
-# limits or the sampled loop.
+# same premises; sliding mode's from its reaching condition, with the uncertainty F_j bounded by the premises'
+# rows and the controller's Coriolis term; Slotine-Li's claim needs the exact structure. PD's claims speak of a
+# hold (its other claims): the equilibrium's offset, and the set-point's convergence, which needs the measured
+# rate. No law's claim covers the drives' limits or the sampled loop.
 
 # %%
 review.show_table(laws.certificate_table())

@@ -202,13 +202,15 @@ def test_pds_equilibrium_bound_holds_on_held_out_holds_and_its_gain_condition_de
 def test_sliding_modes_reaching_margin_and_where_the_model_error_takes_it():
     """On the clinical premises the switching term's margin rho_min (K_j - D_joint_j ||K||) is a worst case over
     every D whose row norms are within the premises' bounds: random such D (and signs of the switching) never give
-    less. With the joints' gains far apart, joint 3's margin is negative, and the claim is not certified naming it;
-    with equal gains the margin is there, but F_j is not derived, and the claim is not covered."""
+    less. With the joints' gains far apart, joint 3's margin is negative, and the claim is not certified naming the
+    coupling; with equal gains of 20 rad/s^2 the margin is there but below F_j, and the reason names that joint."""
     from exo_design.report.premises import DERIVED_CLINICAL
 
     c = certify_law(load_design("smc-base", DERIVED_CLINICAL))
-    assert c.claims["tracking"]["verdict"] == "not covered" and "C^(q, v) qd_r" in c.claims["tracking"]["reason"]
-    K, d, a = (np.array(c.evidence[k]) for k in ("k", "D_joint", "margin"))
+    reason = c.claims["tracking"]["reason"]
+    assert c.claims["tracking"]["verdict"] == "not certified" and "reaching condition fails on joint" in reason
+    K, d, a, F = (np.array(c.evidence[k]) for k in ("k", "D_joint", "margin", "F"))
+    assert (a > 0).all() and (a < F).any()
     rng = np.random.default_rng(5)
     for _ in range(2000):
         D = rng.normal(size=(5, 5))
@@ -219,3 +221,117 @@ def test_sliding_modes_reaching_margin_and_where_the_model_error_takes_it():
         assert (reach >= a - 1e-12).all()
     weak = certify_law(load_design("smc-base", (*DERIVED_CLINICAL, "law.k=[5.0, 40.0, 5.0, 5.0, 5.0]")))
     assert weak.claims["tracking"]["verdict"] == "not certified" and "joint 3" in weak.claims["tracking"]["reason"]
+    assert "coupling" in weak.claims["tracking"]["reason"]
+
+
+#: A sliding mode built to be certified: the gain 60 rad/s^2 on every joint and a thin layer (0.05 rad/s) on the
+#: computed torque's probe region (the filter's error held to 0.03 rad/s, ||x2|| to 1 rad/s).
+SMC_CERTIFIABLE = (*CERTIFIABLE[:4], "law.k=60.0", "law.phi=0.05")
+
+
+@pytest.fixture(scope="session")
+def smc_certificate(run_dir):
+    def build(folder):
+        (folder / "cert.json").write_text(certify_law(load_design("smc-base", SMC_CERTIFIABLE)).to_json())
+
+    return json.loads((once(run_dir, "law-certificate-smc", build) / "cert.json").read_text())
+
+
+def test_the_coriolis_terms_bilinear_bound_covers_sampled_states():
+    """sup ||M^-1 Ch(q, a) b|| / (||a|| ||b||) row by row, for the controller's own C (the paper form's
+    factorisation, and the full form's Christoffel matrix, whose bilinear form is the symmetrised one): never
+    exceeded at random q in the box, unit a, b and plants at the corners of the constants' box, and within a
+    factor 4 of what the samples reach on the rows that carry it."""
+    from exo_design.design.premises.derive import bilinear_cached
+    from exo_design.model import build_model
+    from exo_design.parameters import load_parameters
+    from exo_design.report.premises import DERIVED_CLINICAL
+
+    table = load_parameters(which="corrected")
+    rng = np.random.default_rng(3)
+    plant = build_model("full")
+    for form in ("paper", "full"):
+        d = load_design("smc-base", (*DERIVED_CLINICAL, f'premises.controller="{form}"'))
+        rows = np.array(bilinear_cached(d.region, d.plant_set)["rows"])
+        ctrl = build_model(form)
+        lo, hi = np.array(d.region.q_min), np.array(d.region.q_max)
+        seen = np.zeros(5)
+        for i in range(1500):
+            signs = rng.choice([-1.0, 1.0], len(table.names))
+            values = {k: v + s * t for k, v, t, s in zip(table.names, table.values, table.tolerances, signs,
+                                                         strict=True)} if i % 3 else {}  # fmt: skip
+            pl = plant.with_params(plant.params.replace(**{k: values[k] for k in plant.params.names if k in values}))
+            q, a, b = rng.uniform(lo, hi), rng.normal(size=5), rng.normal(size=5)
+            y = np.linalg.solve(pl.inertia(q), ctrl.coriolis(q, a / np.linalg.norm(a)) @ (b / np.linalg.norm(b)))
+            seen = np.maximum(seen, np.abs(y))
+        assert (seen <= rows).all(), (form, seen, rows)
+        assert rows[0] <= 4.0 * seen[0], (form, rows[0], seen[0])
+
+
+def test_a_certified_sliding_mode_holds_its_joints_bounds_on_held_out_runs(smc_certificate):
+    """The probe's reaching condition holds on every joint; on held-out clinical runs (seed 99) whose premises hold
+    at every sample (the region, the filter's error, no clipping, ||delta|| within the premise plus the law's own
+    Coriolis term) every joint stays within its bound X1_j, and the claim is about most runs (not vacuous)."""
+    from exo_design.campaign import _variant, draw
+    from exo_design.requirements import load_requirements
+    from exo_design.sim import simulate
+
+    claim, ev = smc_certificate["claims"]["tracking"], smc_certificate["evidence"]
+    assert claim["verdict"] == "certified" and min(ev["eta"]) > 0 and 0 < claim["bound"] < 0.05
+    X1 = np.array(claim["joint_bounds"])
+    np.testing.assert_allclose(X1, (np.array(ev["phi"]) + 0.03) / np.array(ev["lam"]), rtol=1e-12)
+    design = load_design("smc-base", SMC_CERTIFIABLE)
+    camp = dataclasses.replace(load_requirements("clinical").conditions, seed=99, scenario_set=())
+    within = 0
+    for i in range(4):
+        r = simulate(scenario=_variant(camp, draw(camp, i)), design=design, parametric_plant=True, compile_c=False)
+        if run_within_premises(smc_certificate, r).all():
+            within += 1
+            assert (np.abs(r.x1) <= X1).all()
+    assert within >= 3
+
+
+def test_sliding_modes_bounds_hold_with_the_uncertainty_at_the_premises_bound(smc_certificate):
+    """The route's bounds (layer_bounds) against a loop whose uncertainty sits at the probe's F_j^max on every joint,
+    pushing s outward, with the gain K_j = F_j^max + 2 (the reaching condition with margin 2 rad/s^2; the exact model
+    and the measured rate, so that the switching term is K itself): |x1_j| never leaves X1_j, s enters the layer by
+    the reaching time, and the layer's bound is nearly reached (s_j -> Phi_j F_j / K_j)."""
+    import casadi as ca
+    from test_control import _integrate
+
+    import exo_design as ex
+    from exo_design.control import SlidingMode, Velocity
+    from exo_design.design.law_sliding import layer_bounds
+
+    ev = smc_certificate["evidence"]
+    lam, phi, F = (np.array(ev[k]) for k in ("lam", "phi", "F"))
+    law = SlidingMode(Velocity("measured"), lam=tuple(lam), k=tuple(F + 2.0), phi=tuple(phi))
+
+    def push(s, t):  # |delta_j| = F_j, always pushing s_j away from 0
+        return -ca.DM(F) * ca.tanh(s / (1e-3 * ca.DM(phi)))
+
+    model = ex.build_model("full")
+    q0 = np.array([0.0, 0.8, -1.2, 0.5, 0.3]) + 0.3 * np.sin(np.linspace(0.2, 1.0, 5) * np.pi)  # on q_d(0)
+    q0 = q0 - np.array([0.02, -0.015, 0.01, 0.02, -0.01])  # x1(0): s starts outside the layer
+    t, _, e, e_dot = _integrate(law, model, horizon=3.0, disturbance=push, q0=q0)
+    bd = layer_bounds(lam, phi, 0.0, np.abs(e[0]), float(np.linalg.norm(e_dot[0])))  # the arm starts at rest
+    s = e_dot + lam * e
+    assert (np.abs(e) <= bd["X1"] * (1 + 1e-6)).all() and (np.abs(s) <= bd["S"] * (1 + 1e-6)).all()
+    t_reach = float(((bd["S"] - bd["L"]) / 2.0).max())
+    after = t >= t_reach
+    assert after.sum() > 500 and (np.abs(s[after]) <= bd["L"] * (1 + 1e-6)).all()
+    assert (np.abs(s[-1]) >= 0.6 * bd["L"]).all(), np.abs(s[-1]) / bd["L"]
+    assert (np.abs(e[-1]) >= 0.4 * bd["ultimate"]).all()
+
+
+def test_a_sliding_mode_certificate_verifies_and_a_changed_number_does_not(tmp_path, smc_certificate):
+    path = tmp_path / "smc.json"
+    path.write_text(json.dumps(smc_certificate))
+    assert verify_law_certificate(smc_certificate) == []
+    assert cli_here("verify", str(path)).returncode == 0
+    bad = json.loads(json.dumps(smc_certificate))
+    bad["evidence"]["F"][2] *= 0.5
+    assert any("evidence" in x for x in verify_law_certificate(bad))
+    bad = json.loads(json.dumps(smc_certificate))
+    bad["claims"]["tracking"]["bound"] *= 0.5
+    assert any("claims.tracking" in x for x in verify_law_certificate(bad))

@@ -5,8 +5,9 @@ Each claim has a verdict: ``certified`` (with its bound where it has one), ``not
 fails, and the reason says where) or ``not covered`` (theory gives the law nothing there, or the package does not
 derive what it would need, and the reason says which). The routes are :mod:`.law_routes`'s: computed torque's
 bound by an LMI on the derived premises, PD with gravity compensation's equilibrium on a hold, sliding mode's
-switching margin and Slotine-Li's structure. For every law the torque limits (theory gives nothing once the drives
-clip) and the sampled loop (the bounds are the continuous-time loop's) are not covered.
+reaching condition and layer (:mod:`.law_sliding`) and Slotine-Li's structure. For every law the torque limits
+(theory gives nothing once the drives clip) and the sampled loop (the bounds are the continuous-time loop's) are not
+covered.
 """
 
 from __future__ import annotations
@@ -74,11 +75,12 @@ def certify_law(design: Any) -> LawCertificate:
         raise ConfigError("the design is the paper's law: its certificate is exo-design certify's (Lemma 1, the "
                           "LMI)", file=design.source, key="law")  # fmt: skip
     from . import law_routes as lr
+    from .law_sliding import sliding_mode
 
     law = design.law
     common = {"torque_limits": lr.not_covered(lr.TORQUE), "sampled": lr.not_covered(lr.SAMPLED)}
     routes = {"computed-torque": lr.computed_torque, "pd-gravity": lr.pd_gravity, "slotine-li": lr.slotine_li,
-              "sliding-mode": lr.sliding_mode}  # fmt: skip
+              "sliding-mode": sliding_mode}  # fmt: skip
     claims, evidence, premises = routes[law.name](design)
     return LawCertificate(design=design.to_dict(), law=law.name, premises=premises, claims={**claims, **common},
                           evidence=evidence)
@@ -173,7 +175,8 @@ def _recompute(design: Any, claims: Mapping[str, Any], ev: Mapping[str, Any] | N
 
 def run_within_premises(cert: Mapping[str, Any], r: Any) -> np.ndarray:
     """Per sample of a run: whether the tracking claim's premises hold there (the region, the velocity error, no
-    clipping, the measured ||delta|| within the derived bound). The claim speaks of a run where all of them do."""
+    clipping, the measured ||delta|| within the derived bound, with sliding mode's own Coriolis term
+    (:mod:`.law_sliding`) added to it). The claim speaks of a run where all of them do."""
     from .premises.section import premise_bound
 
     p = cert["premises"]
@@ -185,5 +188,11 @@ def run_within_premises(cert: Mapping[str, Any], r: Any) -> np.ndarray:
                           interaction=r.interaction)  # fmt: skip
     inside = np.isfinite(bound) & (np.linalg.norm(r.x1, axis=1) <= p["region"]["x1_max"])
     if r.delta is not None:
-        inside &= np.linalg.norm(r.delta, axis=1) <= np.where(np.isfinite(bound), bound, 0.0) * (1 + 1e-9)
+        bound = np.where(np.isfinite(bound), bound, 0.0)
+        if cert["law"] == "sliding-mode":  # its torque adds Ch(q, v) s_hat, |M^-1 Ch(q, v) s_hat| <= b ||v|| ||s_hat||
+            ev, x2_hat = cert["evidence"], r.x_hat[:, n:]
+            s_hat = x2_hat + np.asarray(ev["lam"]) * r.x1
+            bound = bound + ev["rho"][1] * ev["bilinear_bound"] * np.linalg.norm(r.qd_d - x2_hat, axis=1) * \
+                np.linalg.norm(s_hat, axis=1)
+        inside &= np.linalg.norm(r.delta, axis=1) <= bound * (1 + 1e-9)
     return inside

@@ -40,8 +40,9 @@ minimising (P_j^-1)_11); the best verified point is kept. A solver's "optimal" i
 is rebuilt from the returned P_j and checked in float64 by its eigenvalues with the margin :data:`STRICTNESS`,
 and :func:`verify_law_certificate` redoes that check from the certificate's numbers alone.
 
-PD with gravity compensation, sliding mode and Slotine-Li: :func:`pd_gravity`, :func:`sliding_mode` and
-:func:`slotine_li` (their docstrings). Each route gives its claims, its evidence and the premises it rests on.
+PD with gravity compensation and Slotine-Li: :func:`pd_gravity` and :func:`slotine_li` (their docstrings); sliding
+mode's reaching condition and layer: :mod:`.law_sliding`. Each route gives its claims, its evidence and the premises
+it rests on.
 """
 
 from __future__ import annotations
@@ -56,7 +57,7 @@ import numpy as np
 from ..errors import ComputationError
 
 __all__ = ["ALPHA_POINTS", "R_GRID", "S_GRID", "T_GRID", "STRICTNESS", "NOT_COVERED", "Route", "computed_torque",
-           "pd_gravity", "sliding_mode", "slotine_li", "gravity_error_bounds", "not_covered"]  # fmt: skip
+           "pd_gravity", "slotine_li", "gravity_error_bounds", "not_covered"]  # fmt: skip
 
 #: a route's answer: its claims, its evidence and the premises it rests on (None where there are none)
 Route = tuple[dict[str, dict[str, Any]], dict[str, Any] | None, dict[str, Any] | None]
@@ -208,8 +209,6 @@ SAMPLED = ("the bound is the continuous-time loop's; the device's sample-and-hol
 NO_ROUTE = {
     "pd-gravity": "PD with gravity compensation has no result for a moving reference: its claims are the "
                   "equilibrium's offset and the set-point's convergence (below), which speak of holds",
-    "sliding-mode": "the reaching condition K_i >= F_i + eta_i needs a premise on the law's own torque (its Coriolis "
-                    "term is C^(q, v) qd_r, not the derived premises' C^(q, v) v), not yet derived",
 }  # fmt: skip
 #: states at which Slotine-Li's identity and skew-symmetry are checked (uniform in +-2 rad, rad/s, rad/s^2)
 CHECK_STATES = 64
@@ -354,42 +353,6 @@ def pd_gravity(design: Any) -> Route:
     claims["set_point"] = conv
     evidence = {"kp": kp.tolist(), "gravity": g, "rho_min": pset.rho_min, "kp_min": k_min}
     return claims, evidence, None
-
-
-def sliding_mode(design: Any) -> Route:
-    """Sliding mode's reaching condition, as far as the derived premises take it.
-
-    With s = e' + Lambda e, s' = -rho (I + D) K sat(s_hat / Phi) + F (D = M^-1 Mh - I, the premises' D; K in
-    rad/s^2 per unit of Mh). Outside the layer, s_j s_j' <= -eta_j |s_j| needs rho (1 + D_jj) K_j
-    - rho sum_k!=j |D_jk| K_k >= |F_j| + eta_j, and by Cauchy-Schwarz on D's row j (the premises' D_joint_j bounds its
-    norm) the left side is at least a_j = rho_min (K_j - D_joint_j ||K||) when that is positive. Where a_j <= 0 no
-    reaching condition can be shown whatever F_j; where it is positive, F_j needs a premise on the law's own torque
-    (its Coriolis term C^(q, v) qd_r), which the package does not derive yet."""
-    if design.premises_kind != "derived":
-        return {"tracking": not_covered(NO_ROUTE["sliding-mode"])}, None, None
-    from .premises import derived_cached
-
-    dp = derived_cached(design.region, design.plant_set)
-    n = design.joints
-    K = np.broadcast_to(np.asarray(design.law.k, dtype=float), (n,))
-    d = np.array([float(dp.terms[f"D_joint_{j + 1}"]) for j in range(n)])
-    a = design.plant_set.rho_min * (K - d * float(np.linalg.norm(K)))
-    worst = int(np.argmin(a))
-    if a[worst] <= 0:
-        reason = (f"on joint {worst + 1} the model error's coupling D_joint ||K|| = {d[worst] * np.linalg.norm(K):.4g} "
-                  f"rad/s^2 reaches its own gain K = {K[worst]:.4g}: no reaching condition can be shown, whatever "
-                  "the uncertainty's bound")  # fmt: skip
-        verdict = "not certified"
-    else:
-        reason = (f"the switching term's margin rho_min (K_j - D_joint_j ||K||) is {a.min():.4g} rad/s^2 at least, but "
-                  "the uncertainty's bound F_j needs a premise on the law's own torque (its Coriolis term "
-                  "C^(q, v) qd_r), which the package does not derive yet")  # fmt: skip
-        verdict = NOT_COVERED
-    claims = {"tracking": {"verdict": verdict, "bound": None, "unit": "rad", "reason": reason,
-                           "rests_on": ["the derived premises' row bounds of D = M^-1 Mh - I"]}}  # fmt: skip
-    evidence = {"k": K.tolist(), "D_joint": d.tolist(), "margin": a.tolist(), "rho_min": design.plant_set.rho_min}
-    return claims, evidence, None
-
 
 
 def _evidence(law: Any, n: int, c: float, v: float, gamma: float, rho: tuple[float, float],

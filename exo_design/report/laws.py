@@ -234,7 +234,7 @@ def certificate_table(designs: dict[str, str] | None = None) -> str:
     from .compare import proof_name
     from .premises import DERIVED_CLINICAL
 
-    out = ["| design (law) | tracking | torque limits | the sampled loop |", "|---|---|---|---|"]
+    out = ["| design (law) | tracking | its other claims | torque limits | the sampled loop |", "|---|---|---|---|---|"]
     for lb, name in (designs or LAW_DESIGNS).items():
         d = load_design(name, DERIVED_CLINICAL)
         if d.law is None:
@@ -245,13 +245,21 @@ def certificate_table(designs: dict[str, str] | None = None) -> str:
                      + (f"; guaranteed ‖x₁‖ ≤ {fmt(bound)} rad after the last switch" if bound is not None else ""))
             torque = ((c.get("safe_set") or {}).get("claims") or {}).get("torque") or {}
             held = "proven" if torque.get("holds") else "not proven"
-            out.append(f"| {lb} ({name}; Lemma 1, the LMI) | {track} | {held} (the safe set's torque claim) | covered "
-                       f"above the sampled ε_min = {fmt(c['sampled']['eps_min'], 'eps')} |")
+            out.append(f"| {lb} ({name}; Lemma 1, the LMI) | {track} | none | {held} (the safe set's torque claim) | "
+                       f"covered above the sampled ε_min = {fmt(c['sampled']['eps_min'], 'eps')} |")
             continue
         cl = certify_law(d).claims
-        out.append(f"| {lb} ({name}; {d.law.name}) | {_claim_cell(cl['tracking'])} | "
+        other = "; ".join(_other_cell(k, x) for k, x in cl.items() if k not in ("tracking", "torque_limits", "sampled"))
+        out.append(f"| {lb} ({name}; {d.law.name}) | {_claim_cell(cl['tracking'])} | {other or 'none'} | "
                    f"{cl['torque_limits']['verdict']} | {cl['sampled']['verdict']} |")  # fmt: skip
     return "\n".join(out) + "\n"
+
+
+def _other_cell(name: str, x: dict[str, Any]) -> str:
+    """A claim beside tracking, in a few words: its name, verdict and certified bound (PD's equilibrium of a hold is
+    on ||e||, the error at rest)."""
+    bound = f", ‖e‖ ≤ {fmt(x['bound'])} rad" if x["verdict"] == "certified" and x.get("bound") is not None else ""
+    return f"{name.replace('_', ' ')}: {x['verdict']}{bound}"
 
 
 def _claim_cell(x: dict[str, Any]) -> str:

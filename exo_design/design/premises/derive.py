@@ -16,14 +16,17 @@ from .region import GRID_NODES, INVERSE_WEIGHT, SAFETY, DerivedPremises, PlantSe
 from .tables import _combine, _Table, _tables
 
 
-def _setup(region: Region, pset: PlantSet, nodes: int) -> dict:
-    """The grid over the region's q box and the plant set's tables, weights and constants (shared by the bounds)."""
+def _setup(region: Region, pset: PlantSet, nodes: int, *, bilinear: bool = False) -> dict:
+    """The grid over the region's q box and the plant set's tables, weights and constants (shared by the bounds);
+    with ``bilinear`` the controller's tables carry its C's bilinear form B (:func:`.tables._tables`)."""
     from ...model.core import build_model
     from ...parameters import load_parameters
 
     n = len(region.q_min)
     T = _tables(pset.plant, n)
-    Th = _tables(pset.controller, n) if pset.controller != pset.plant else T
+    Th = _tables(pset.controller, n, bilinear=True) if bilinear else T
+    if pset.controller != pset.plant and not bilinear:
+        Th = _tables(pset.controller, n)
     plant_params = load_parameters(which="corrected")
     ctrl = build_model(pset.controller)
     names = [s.name for s in build_model(pset.plant).sym.constants]
@@ -74,6 +77,62 @@ def holding_wearers(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES,
             {k: [float(a), float(b)] for k, a, b in zip(s["names"], lo, hi, strict=True)})  # fmt: skip
 
 
+class _Inverse:
+    """M(q)^-1 over the q box and the plant set: its nominal part on the grid, ``through`` (sup ||M0^-1 W|| and its
+    rows) and ``box`` (what the constants' box adds), and the factors that carry a nominal term to the whole box:
+    M^-1 = (I + M0^-1 dM)^-1 M0^-1, ||(I + M0^-1 dM)^-1|| <= ``shrink`` = 1 / (1 - eps_M), and per row
+    row_j((I + X)^-1 Y) = Y_j - row_j(X (I + X)^-1 Y) with ||X (I + X)^-1|| <= ``corr`` = eps_M / (1 - eps_M)."""
+
+    def __init__(self, st: dict) -> None:
+        n, T, grid, w0, dK = (st[k] for k in ("n", "T", "grid", "w0", "dK"))
+        P = grid.P
+        M0, dM0, B2M, L1M = grid.taylor(T["M"], w0)
+        lam0 = grid.inf_eig(M0, dM0, B2M, n)
+        if not lam0 > 0:
+            raise ComputationError("cannot bound the term M(q)^-1: lambda_min(M) is not bounded away from 0 over the "
+                                   f"box (bound {lam0:.4g}); shrink q_min, q_max")  # fmt: skip
+        self.lam0, self.m0, self.B2M = lam0, 1.0 / lam0, B2M
+        self._args = (grid, np.linalg.inv(0.5 * (M0.reshape(P, n, n) + np.swapaxes(M0.reshape(P, n, n), 1, 2))),
+                      dM0, L1M, B2M, self.m0)  # fmt: skip
+        self._n, self._dK = n, dK
+        self.eps_M, _ = self.box(T["M"], (n, n), "2")  # sup ||M0^-1 dM||
+        if not self.eps_M < 1:
+            raise ComputationError(f"cannot bound the term M(q)^-1 over the plant set: the constants' box moves "
+                                   f"M0^-1 M by {self.eps_M:.4g}, not below 1")  # fmt: skip
+        self.shrink = 1.0 / (1.0 - self.eps_M)
+        self.corr = self.eps_M * self.shrink
+
+    def through(self, W: np.ndarray, dW: np.ndarray, B2W: np.ndarray, L1W: np.ndarray, shape: tuple[int, ...],
+                norm: str) -> tuple[float, np.ndarray]:  # fmt: skip
+        """sup_q ||M0(q)^-1 W(q)|| ("2": spectral norm of the n x n result; "F": Frobenius / Euclidean) and the
+        supremum of each row's Euclidean norm."""
+        return _composite(*self._args, W, dW, L1W, B2W, shape, norm, self._n, rows=True)
+
+    def box(self, tab: _Table, shape: tuple[int, ...], norm: str,
+            *extra: tuple[_Table, np.ndarray]) -> tuple[float, np.ndarray]:  # fmt: skip
+        """sup ||M0^-1 (dF + extra)|| over the q box and the constants' box (dF: what the box adds to F), and per
+        row."""
+        pieces = [*extra, *_unit_pieces(tab, self._dK)]
+        return _abs_sum(*self._args, pieces, shape, norm, self._n, rows=True)
+
+
+def coriolis_bilinear(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) -> dict[str, float | list[float]]:
+    """Sound suprema over the region's q box and every plant of ``pset`` of ||M(q)^-1 Ch(q, a) b|| / (||a|| ||b||)
+    (rad^-1: Ch the controller's C at its nominal constants, M the plant's), whole (``"bound"``) and row by row
+    (``"rows"``): |(M^-1 Ch(q, a) b)_j| = |a^T (sum_i (M^-1)_ji B_i) b| <= ||sum_i (M^-1)_ji B_i||_F ||a|| ||b||,
+    B the bilinear table of :func:`.tables._tables`. The term a law pays when it applies Ch(q, v) w with w not v
+    (sliding mode's C^(q, v) qd_r); inflated by :data:`SAFETY`."""
+    st = _setup(region, pset, nodes, bilinear=True)
+    inv = _Inverse(st)
+    n = st["n"]
+    b, rows = inv.through(*st["grid"].taylor(st["Th"]["B"], st["wh"]), (n * n * n,), "F")
+    whole, per_row = inv.shrink * b, rows + inv.corr * b
+    if not (math.isfinite(whole) and np.isfinite(per_row).all()):
+        raise ComputationError("cannot bound the term M^-1 C^(q, a) b: the bound is not finite")
+    up = 1.0 + SAFETY
+    return {"bound": float(whole) * up, "rows": [float(min(x, whole)) * up for x in per_row]}
+
+
 def derive_premises(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) -> DerivedPremises:
     """Constants c, v, gamma that bound ||delta|| over ``region`` for every plant of ``pset`` (module docstring).
 
@@ -85,36 +144,10 @@ def derive_premises(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) 
     """
 
     st = _setup(region, pset, nodes)
-    n, T, Th, grid, w0, wh, dK = (st[k] for k in ("n", "T", "Th", "grid", "w0", "wh", "dK"))
-    P = grid.P
-
-    M0, dM0, B2M, L1M = grid.taylor(T["M"], w0)
-    lam0 = grid.inf_eig(M0, dM0, B2M, n)
-    if not lam0 > 0:
-        raise ComputationError("cannot bound the term M(q)^-1: lambda_min(M) is not bounded away from 0 over the "
-                               f"box (bound {lam0:.4g}); shrink q_min, q_max")  # fmt: skip
-    m0 = 1.0 / lam0
-    Minv = np.linalg.inv(0.5 * (M0.reshape(P, n, n) + np.swapaxes(M0.reshape(P, n, n), 1, 2)))
-
-    def through(W: np.ndarray, dW: np.ndarray, B2W: np.ndarray, L1W: np.ndarray, shape: tuple[int, ...],
-                norm: str) -> tuple[float, np.ndarray]:  # fmt: skip
-        """sup_q ||M0(q)^-1 W(q)|| ("2": spectral norm of the n x n result; "F": Frobenius / Euclidean) and the
-        supremum of each row's Euclidean norm."""
-        return _composite(grid, Minv, dM0, L1M, B2M, m0, W, dW, L1W, B2W, shape, norm, n, rows=True)
-
-    def box(tab: _Table, shape: tuple[int, ...], norm: str,
-            *extra: tuple[_Table, np.ndarray]) -> tuple[float, np.ndarray]:  # fmt: skip
-        """sup ||M0^-1 (dF + extra)|| over the q box and the constants' box (dF: what the box adds to F), and per
-        row."""
-        return _abs_sum(grid, Minv, dM0, L1M, B2M, m0, [*extra, *_unit_pieces(tab, dK)], shape, norm, n, rows=True)
-
-    eps_M, _ = box(T["M"], (n, n), "2")  # sup ||M0^-1 dM||
-    if not eps_M < 1:
-        raise ComputationError(f"cannot bound the term M(q)^-1 over the plant set: the constants' box moves "
-                               f"M0^-1 M by {eps_M:.4g}, not below 1")  # fmt: skip
-    shrink = 1.0 / (1.0 - eps_M)  # ||(I + M0^-1 dM)^-1||: M^-1 = (I + M0^-1 dM)^-1 M0^-1
-    # Per row: row_j((I + X)^-1 Y) = Y_j - row_j(X (I + X)^-1 Y), and ||X (I + X)^-1|| <= eps_M / (1 - eps_M)
-    corr = eps_M * shrink
+    n, T, Th, grid, w0, wh = (st[k] for k in ("n", "T", "Th", "grid", "w0", "wh"))
+    inv = _Inverse(st)
+    through, box, m0, eps_M, shrink, corr = inv.through, inv.box, inv.m0, inv.eps_M, inv.shrink, inv.corr
+    lam0, P = inv.lam0, grid.P
 
     one = np.ones(1)
     Nt = _combine(Th["M"], wh, T["M"], w0)  # Mh - M0, as one trig polynomial (its terms cancel exactly)
@@ -190,7 +223,7 @@ def derive_premises(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) 
             raise ComputationError(f"cannot bound the term {name}: the bound is not finite")
     up = 1.0 + SAFETY
     info = {"nodes": int(P), "per_joint": [int(x) for x in grid.counts], "half_spacing": [float(h) for h in grid.half],
-            "second_order_M": grid.second(B2M)}  # fmt: skip
+            "second_order_M": grid.second(inv.B2M)}  # fmt: skip
     return DerivedPremises(c=c * up, v=v * up, gamma=gamma * up, terms={k: float(x) for k, x in terms.items()},
                            grid=info, holding=tuple(holding), holding_wearers=tuple(holding_w),
                            wearer_box=box)  # fmt: skip
@@ -262,3 +295,32 @@ def derived_cached(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) -
         return out
 
     return build_once(path, cached, compute)  # another process deriving the same premises: wait for it
+
+
+def bilinear_cached(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) -> dict[str, float | list[float]]:
+    """:func:`coriolis_bilinear`, cached on disk (``<cache>/premises``) under the premises' own key
+    (:func:`derived_cached`'s) and the term's name."""
+    from ...cache import build_once, cache_dir
+    from ...io import atomic_write_text
+
+    path = cache_dir() / "premises" / f"{_key(region, pset, nodes)}-bilinear.json"
+
+    def cached() -> dict | None:
+        try:
+            d = json.loads(path.read_text(encoding="utf-8"))
+            out = {"bound": float(d["bound"]), "rows": [float(x) for x in d["rows"]]}
+            if all(math.isfinite(x) and x >= 0 for x in (out["bound"], *out["rows"])):
+                return out
+        except (OSError, ValueError, KeyError, TypeError):
+            pass
+        return None
+
+    def compute() -> dict:
+        out = coriolis_bilinear(region, pset, nodes=nodes)
+        try:
+            atomic_write_text(path, json.dumps(out, allow_nan=False))
+        except ConfigError:
+            pass  # a read-only cache: derive every time
+        return out
+
+    return build_once(path, cached, compute)

@@ -32,8 +32,12 @@ def _combine(t1: _Table, w1: np.ndarray, t2: _Table, w2: np.ndarray) -> _Table:
     return _Table(exps=np.array(monos, dtype=float), coef=coef)
 
 
-def _tables(form: str, n: int) -> dict[str, _Table]:
-    """M (n x n entries), G (n) and H (n^3: h_i(w) = w^T H_i w) of a form, in its constants, exactly."""
+def _tables(form: str, n: int, *, bilinear: bool = False) -> dict[str, _Table]:
+    """M (n x n entries), G (n) and H (n^3: h_i(w) = w^T H_i w) of a form, in its constants, exactly; with
+    ``bilinear`` also B (n^3: (C(q, a) b)_i = a^T B_i b, the matrix C's own bilinear form, not symmetrised).
+
+    For a form whose C is M's Christoffel matrix, C(q, a) b = C(q, b) a (the Christoffel symbols of the first kind
+    are symmetric in their last two indices), so B is H; a form with its own factorisation C gives B from it."""
     import sympy as sp
 
     from ...model.core import build_model
@@ -65,7 +69,9 @@ def _tables(form: str, n: int) -> dict[str, _Table]:
                          for m in monos] or [[0] * (2 * n)], dtype=float)  # fmt: skip
         return _Table(exps=exps, coef=coef)
 
-    def entry(p: Any, what: str, quad: tuple[int, int] | None = None) -> dict[tuple[int, ...], dict[int, float]]:
+    def entry(p: Any, what: str, quad: tuple[int, int] | None = None,
+              rate: int | None = None) -> dict[tuple[int, ...], dict[int, float]]:  # fmt: skip
+        """The entry's table: q only; with ``quad`` its coefficient of qd_a qd_b; with ``rate`` that of qd_rate."""
         out: dict[tuple[int, ...], dict[int, float]] = {}
         for monom, cf in p.items():
             kin, con = monom[:nk], monom[nk:]
@@ -73,8 +79,13 @@ def _tables(form: str, n: int) -> dict[str, _Table]:
                 raise ComputationError(f"cannot bound the term {what}: it is not linear in the model's constants")
             j = 0 if sum(con) == 0 else 1 + int(np.argmax(con))
             vpart = tuple(kin[g] for g in v_gens)
-            if quad is None and any(vpart):
+            if quad is None and rate is None and any(vpart):
                 raise ComputationError(f"cannot bound the term {what}: it depends on the rates")
+            if rate is not None:
+                if sum(vpart) != 1:
+                    raise ComputationError(f"cannot bound the term {what}: it is not linear in the rates")
+                if vpart[rate] != 1:
+                    continue
             if quad is not None:
                 a, b = quad
                 want = [0] * n
@@ -94,9 +105,17 @@ def _tables(form: str, n: int) -> dict[str, _Table]:
                 raise ComputationError(f"cannot bound the term C(q, qd) qd (row {i + 1}): not quadratic in the rates")
     Hent = [entry(h[i], f"C(q, qd) qd (row {i + 1})", (min(a, b), max(a, b)))
             for i in range(n) for a in range(n) for b in range(n)]  # fmt: skip
-    return {"M": build([entry(M[i][j], f"M[{i + 1},{j + 1}]") for i in range(n) for j in range(n)]),
-            "G": build([entry(G[i], f"G[{i + 1}]") for i in range(n)]),
-            "H": build(Hent)}  # fmt: skip
+    out = {"M": build([entry(M[i][j], f"M[{i + 1},{j + 1}]") for i in range(n) for j in range(n)]),
+           "G": build([entry(G[i], f"G[{i + 1}]") for i in range(n)]),
+           "H": build(Hent)}  # fmt: skip
+    if bilinear:
+        if sym.christoffel:
+            out["B"] = out["H"]
+        else:
+            Cp = [[ring.from_expr(sp.expand(sym.C[i, b])) for b in range(n)] for i in range(n)]
+            out["B"] = build([entry(Cp[i][b], f"C[{i + 1},{b + 1}]", rate=a)  # B_i[a, b]: qd_a's part of C_ib
+                              for i in range(n) for a in range(n) for b in range(n)])  # fmt: skip
+    return out
 
 
 def _derivative(tab: _Table, n: int) -> _Table:
