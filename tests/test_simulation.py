@@ -178,13 +178,10 @@ def test_a_blow_up_raises_with_time_and_state(monkeypatch):
 def test_an_integrator_failure_becomes_a_simulation_error(monkeypatch):
     from exo_design.sim import hybrid as sim_module
 
-    def failing(self, k):
-        def call(**kwargs):
-            raise RuntimeError('Error in Function::call for \'window\'\nCVode returned "CV_CONV_FAILURE".')
+    def failing(self, k, x0, p):  # the integrator's call on numpy memory raises what casadi raises
+        raise RuntimeError('Error in Function::call for \'window\'\nCVode returned "CV_CONV_FAILURE".')
 
-        return call
-
-    monkeypatch.setattr(sim_module._Integrators, "window", failing)
+    monkeypatch.setattr(sim_module._Integrators, "run", failing)
     with pytest.raises(SimulationError) as info:
         simulate(scenario=load_scenario("nominal", ["horizon=1.0"]))
     # exact: the failing window starts at t = 0 itself

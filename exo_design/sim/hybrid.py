@@ -178,6 +178,19 @@ class _Integrators:
             self._by_k[k] = ca.integrator(f"window{k}", "cvodes", self.loop.dae, 0.0, grid, opts)
         return self._by_k[k]
 
+    def run(self, k: int, x0: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """The window's states at its k + 1 samples, (k + 1, states): the integrator called on numpy memory (a
+        casadi buffer), so that no DM is built and converted; the values are the call's own."""
+        f = self.window(k)
+        buf, trigger = f.buffer()
+        x0, p = np.ascontiguousarray(x0, dtype=float), np.ascontiguousarray(p, dtype=float)
+        out = np.empty((k + 1, f.size1_out(0)))  # C order (samples, states) is casadi's column-major (states, samples)
+        buf.set_arg(f.index_in("x0"), memoryview(x0))
+        buf.set_arg(f.index_in("p"), memoryview(p))
+        buf.set_res(f.index_out("xf"), memoryview(out))
+        trigger()
+        return out
+
 
 def _fault_params(scenario: Scenario, t: float) -> np.ndarray:
     """(rho, f) in force just after time t (the latest fault of each kind that has started)."""
@@ -194,7 +207,7 @@ def _fault_params(scenario: Scenario, t: float) -> np.ndarray:
 def _integrate(ig: _Integrators, z0: np.ndarray, fault: np.ndarray, t0: float, h: float, k: int) -> np.ndarray:
     p = np.concatenate([fault, [t0, h], ig.plant_p, ig.start])
     try:
-        out = ig.window(k)(x0=z0, p=p)["xf"]  # inside simulate's signals.deferred() block
+        Z = ig.run(k, z0, p)  # inside simulate's signals.deferred() block
     except RuntimeError as exc:
         if signals.pending() is not None:
             signals.raise_if_pending()  # an interrupt, not a failed integration
@@ -203,7 +216,6 @@ def _integrate(ig: _Integrators, z0: np.ndarray, fault: np.ndarray, t0: float, h
         msg = str(exc).splitlines()[-1][:200]
         where = f"[{t0:.6g}, {t0 + h:.6g}] s"
         raise SimulationError(f"the integrator failed in {where}: {msg}", time=t0, state=z0) from None
-    Z = out.full().T  # (k + 1, 4n + 2)
     bad = ~np.isfinite(Z).all(axis=1) | (np.abs(Z[:, :-2]).max(axis=1) > _BLOWUP)
     if bad.any():
         j = int(np.argmax(bad))
@@ -415,9 +427,24 @@ def _outputs(loop: ClosedLoop, t: np.ndarray, Z: np.ndarray, d: np.ndarray) -> l
         if m < _OUT_CHUNK:
             z = np.concatenate([z, np.repeat(z[-1:], _OUT_CHUNK - m, axis=0)])
             tt = np.concatenate([tt, np.repeat(tt[-1:], _OUT_CHUNK - m)])
-        res = fm(tt[None, :], z.T, np.repeat(d[:, None], _OUT_CHUNK, axis=1))
-        parts.append([r.full()[:, :m] for r in res])
+        parts.append([r.T[:, :m] for r in _call(fm, [tt, z, np.repeat(d[None, :], _OUT_CHUNK, axis=0)])])
     return [np.concatenate([part[i] for part in parts], axis=1) for i in range(len(parts[0]))]
+
+
+def _call(f: Any, args: list[np.ndarray]) -> list[np.ndarray]:
+    """f's outputs for its dense inputs, through a casadi buffer on numpy memory: a C-ordered (c, r) array is the
+    column-major (r, c) matrix casadi reads and writes, so each output comes back as its transpose (columns, rows)."""
+    buf, trigger = f.buffer()
+    args = [np.ascontiguousarray(a, dtype=float) for a in args]
+    outs = [np.empty((f.size2_out(i), f.size1_out(i))) for i in range(f.n_out())]
+    for i, a in enumerate(args):
+        if a.size != f.numel_in(i):
+            raise ValueError(f"{f.name()}: input {i} has {a.size} entries, expected {f.numel_in(i)}")
+        buf.set_arg(i, memoryview(a))
+    for i, o in enumerate(outs):
+        buf.set_res(i, memoryview(o))
+    trigger()
+    return outs
 
 
 _output_maps: dict[int, tuple[Any, Any]] = {}
