@@ -117,9 +117,31 @@ def test_hostile_baseline_designs_are_refused_by_the_schema_and_the_loader(case)
     assert field in str(exc.value), (case, str(exc.value))
 
 
-def test_the_noise_study_refuses_a_baseline_in_one_line_and_certify_says_what_is_covered(smc, tmp_path):
-    r = cli_here("noise", str(smc), "--out", str(tmp_path / "noise"))
-    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "law.name" in r.stderr and "paper's" in r.stderr
+def test_a_baselines_noise_study_sweeps_the_encoders_noise_and_certify_says_what_is_covered(smc, tmp_path):
+    """A baseline has no eps: its study runs the device at each noise level. The point at the scenario's own level
+    is the scenario's run (the same seeded noise: its RMS values to 1e-12), a hundred times the noise does not track
+    better, and an eps grid is refused naming the law."""
+    import dataclasses
+
+    from exo_design.noise import noise_study
+    from exo_design.sim import load_scenario, simulate
+
+    sc = load_scenario("device", ["horizon=5.5"])
+    design = load_design(str(smc))
+    level = sc.implementation.noise
+    study = noise_study(design, sc, levels=[level, 100.0 * level])
+    own, loud = study.points
+    assert study.axis == "noise" and own.eps == 0.0 and own.noise == level and own.stable and loud.stable
+    r = simulate(scenario=dataclasses.replace(sc, design=design), design=design)
+    last = r.t >= r.t[-1] - 5.0
+    assert own.x1_rms == pytest.approx(float(np.sqrt(np.mean(np.linalg.norm(r.x1[last], axis=1) ** 2))), rel=1e-12)
+    assert own.tau_rms == pytest.approx(float(np.sqrt(np.mean(np.linalg.norm(r.tau[last], axis=1) ** 2))), rel=1e-12)
+    assert loud.x1_rms > own.x1_rms
+    with pytest.raises(ConfigError, match="no eps to sweep"):
+        noise_study(design, sc, eps=[0.01])
+    r = cli_here("noise", str(smc), "--out", str(tmp_path / "noise"), "--points", "2", "--set", "horizon=5.5")
+    assert r.returncode == 0 and r.stdout.count("noise = ") == 2, r.stderr
+    assert (tmp_path / "noise" / "noise.png").stat().st_size > 0
     r = cli_here("certify", str(smc))  # the law's certificate (exo_design.design.law_certificate): nothing covered
     assert r.returncode == 1 and "tracking: not covered" in r.stdout
 

@@ -136,11 +136,12 @@ def _parser() -> argparse.ArgumentParser:
     s.set_defaults(run=_cmd_export)
 
     s = sub.add_parser("noise", help="the noise study: steady ||x1|| and torque RMS against eps (Remark 5), on the "
-                                      "sampled loop")  # fmt: skip
+                                      "sampled loop; for a baseline law, against the encoder noise")  # fmt: skip
     s.add_argument("design", help="a design TOML file, or a shipped design name (paper)")
     s.add_argument("--out", required=True, metavar="DIR", help="output folder (noise.json, noise.png, noise.pdf)")
     s.add_argument("--scenario", default="device", help="a scenario with [implementation] (default: device)")
-    s.add_argument("--points", default="12", help="points of the log grid over the certified eps window (2 to 200)")
+    s.add_argument("--points", default="12", help="points of the log grid over the certified eps window, or over 1e-5 "
+                                                   "to 1e-3 rad of noise for a baseline law (2 to 200)")
     s.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE", help="override a scenario field (TOML value)")
     s.set_defaults(run=_cmd_noise)
 

@@ -150,7 +150,7 @@ def _cmd_noise(args: argparse.Namespace) -> int:
     for p in study.points:
         state = (f"RMS ||x1|| {p.x1_rms:.3g} rad, RMS ||tau|| {p.tau_rms:.4g} N m" if p.stable
                  else f"blew up at t = {p.blowup_time:.4g} s")  # fmt: skip
-        print(f"eps = {p.eps:<10.4g} {state}")
+        print(f"noise = {p.noise:<10.4g} rad {state}" if study.axis == "noise" else f"eps = {p.eps:<10.4g} {state}")
     for path in write_study(study, args.out, figure=fig_noise):
         print(f"wrote {path}")
     return EXIT_OK

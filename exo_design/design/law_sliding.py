@@ -1,34 +1,38 @@
 """Sliding mode's certificate (issue 43, item 2): the reaching condition K_j >= F_j + eta_j with F_j from the derived
 premises' rows, and then the boundary layer's bound (Slotine and Sastry 1983; Slotine and Li 1991, ch. 7).
 
-The law (:mod:`exo_design.control.sliding_mode`) applies tau = Mh (qdd_d - u) + Ch(q, v) qd_r + Gh with
-u = -(Lambda x2_hat + K sat(s_hat / Phi)), x2_hat = qd_d - v the velocity source's estimate of x2 = qd_d - qd,
-s_hat = x2_hat + Lambda x1 and qd_r - v = s_hat. That is the computed torque the derived premises describe
-(:mod:`exo_design.design.premises`: x2' = rho u + delta, delta = delta_0 + rho D u with D = M^-1 Mh - I and
-|delta_0,j| <= v_j + c_j (||x1|| + ||x2||)) plus the torque Ch(q, v) s_hat, so with s = x2 + Lambda x1 and
-e2 = x2 - x2_hat (s_hat = s - e2):
+The derivation (plain text; ``|.|`` is an absolute value, ``||.||`` a Euclidean norm)::
 
-    s' = -rho (I + D) K sat(s_hat / Phi) + F,
-    F = (1 - rho) Lambda x2 - rho D Lambda x2 + rho (I + D) Lambda e2 + delta_0 - rho M^-1 Ch(q, v) s_hat.
+    The law (:mod:`exo_design.control.sliding_mode`) applies tau = Mh (qdd_d - u) + Ch(q, v) qd_r + Gh with
+    u = -(Lambda x2_hat + K sat(s_hat / Phi)), x2_hat = qd_d - v the velocity source's estimate of x2 = qd_d - qd,
+    s_hat = x2_hat + Lambda x1 and qd_r - v = s_hat. That is the computed torque the derived premises describe
+    (:mod:`exo_design.design.premises`: x2' = rho u + delta, delta = delta_0 + rho D u with D = M^-1 Mh - I and
+    |delta_0,j| <= v_j + c_j (||x1|| + ||x2||)) plus the torque Ch(q, v) s_hat, so with s = x2 + Lambda x1 and
+    e2 = x2 - x2_hat (s_hat = s - e2):
 
-Row by row, with ||D_j|| <= D_joint_j (the premises' rows), |e2_j| <= ||e2|| <= E, ||v|| <= V + ||x2|| + E and
-|(M^-1 Ch(q, a) b)_j| <= b_j ||a|| ||b|| (:func:`~.premises.derive.coriolis_bilinear`, the controller's own C):
+        s' = -rho (I + D) K sat(s_hat / Phi) + F,
+        F = (1 - rho) Lambda x2 - rho D Lambda x2 + rho (I + D) Lambda e2 + delta_0 - rho M^-1 Ch(q, v) s_hat.
 
-    |F_j| <= F_j^max = |1 - rho|max lambda_j X2_j + rho_max D_j ||Lambda X2|| + rho_max (lambda_j + D_j lambda_max) E
-             + v_j + c_j (||X1|| + ||X2||) + rho_max b_j (V + ||X2|| + E) (||S|| + E)
+    Row by row, with ||D_j|| <= D_joint_j (the premises' rows), |e2_j| <= ||e2|| <= E, ||v|| <= V + ||x2|| + E and
+    |(M^-1 Ch(q, a) b)_j| <= b_j ||a|| ||b|| (:func:`~.premises.derive.coriolis_bilinear`, the controller's own C):
 
-on the set |s_j| <= S_j, |x1_j| <= X1_j, |x2_j| <= X2_j below. Where |s_j| >= L_j = Phi_j + E, s_hat_j has s_j's sign
-and |s_hat_j| >= Phi_j, so sat gives sign(s_j), and ((I + D) K sat)_j sign(s_j) >= K_j - D_joint_j ||K||
-(Cauchy-Schwarz on D's row): with a_j = rho_min (K_j - D_joint_j ||K||) > 0,
+        |F_j| <= F_j^max = |1 - rho|max lambda_j X2_j + rho_max D_j ||Lambda X2||
+                 + rho_max (lambda_j + D_j lambda_max) E + v_j + c_j (||X1|| + ||X2||)
+                 + rho_max b_j (V + ||X2|| + E) (||S|| + E)
 
-    s_j s_j' <= -(a_j - F_j^max) |s_j| = -eta_j |s_j|.
+    on the set |s_j| <= S_j, |x1_j| <= X1_j, |x2_j| <= X2_j below. Where |s_j| >= L_j = Phi_j + E, s_hat_j has s_j's
+    sign and |s_hat_j| >= Phi_j, so sat gives sign(s_j), and ((I + D) K sat)_j sign(s_j) >= K_j - D_joint_j ||K||
+    (Cauchy-Schwarz on D's row): with a_j = rho_min (K_j - D_joint_j ||K||) > 0,
 
-If eta_j > 0 on every joint (the reaching condition), |s_j| never exceeds S_j = max(|s_j(0)|, L_j) and reaches the
-layer |s_j| <= L_j within (S_j - L_j) / eta_j; e_j' = -lambda_j e_j + s_j then keeps |x1_j| <= X1_j =
-max(|x1_j(0)|, S_j / lambda_j), so |x2_j| <= X2_j = S_j + lambda_j X1_j, and ultimately |x1_j| <= L_j / lambda_j.
-The bounds assume the run inside the premises' region, and are a certificate only when they lie in it
-(||X1|| <= x1_max, ||X2|| <= x2_max): then the run cannot leave it first. |s_j(0)| <= lambda_j |x1_j(0)| + ||x2(0)||.
-E is the region's e2_max for a filtered or observed rate and 0 for the measured one.
+        s_j s_j' <= -(a_j - F_j^max) |s_j| = -eta_j |s_j|.
+
+    If eta_j > 0 on every joint (the reaching condition), |s_j| never exceeds S_j = max(|s_j(0)|, L_j) and reaches
+    the layer |s_j| <= L_j within (S_j - L_j) / eta_j; e_j' = -lambda_j e_j + s_j then keeps |x1_j| <= X1_j =
+    max(|x1_j(0)|, S_j / lambda_j), so |x2_j| <= X2_j = S_j + lambda_j X1_j, and ultimately |x1_j| <= L_j / lambda_j.
+    The bounds assume the run inside the premises' region, and are a certificate only when they lie in it
+    (||X1|| <= x1_max, ||X2|| <= x2_max): then the run cannot leave it first.
+    |s_j(0)| <= lambda_j |x1_j(0)| + ||x2(0)||. E is the region's e2_max for a filtered or observed rate and 0 for
+    the measured one.
 """
 
 from __future__ import annotations
@@ -49,7 +53,7 @@ STRICT = 1e-9
 def layer_bounds(lam: np.ndarray, phi: np.ndarray, E: float, x1_0: np.ndarray, x2_0: float) -> dict[str, np.ndarray]:
     """The invariant box of the module docstring, per joint: the layer L (rad/s), S (rad/s), X1 (rad), X2 (rad/s)
     and the ultimate bound L / lambda (rad), from lambda (1/s), Phi (rad/s), the rate's error E (rad/s) and the
-    initial set |x1_j(0)| <= x1_0_j (rad), ||x2(0)|| <= x2_0 (rad/s)."""
+    initial set ``|x1_j(0)| <= x1_0_j`` (rad), ``||x2(0)|| <= x2_0`` (rad/s)."""
     L = phi + E
     S = np.maximum(lam * x1_0 + x2_0, L)
     X1 = np.maximum(x1_0, S / lam)
@@ -67,8 +71,8 @@ def _uncertainty(lam: np.ndarray, bd: dict[str, np.ndarray], E: float, V: float,
 
 
 def sliding_mode(design: Any) -> Route:
-    """Sliding mode's claims on derived premises (module docstring): the tracking bound ||x1(t)|| <= ||X1|| (per joint
-    X1_j) when the reaching condition holds on every joint and the invariant box lies in the region."""
+    """Sliding mode's claims on derived premises (module docstring): the tracking bound ``||x1(t)|| <= ||X1||`` (per
+    joint X1_j) when the reaching condition holds on every joint and the invariant box lies in the region."""
     from .law_routes import not_covered
 
     if design.premises_kind != "derived":

@@ -292,13 +292,15 @@ def saturation_table(runs: dict[str, Any]) -> str:
 
 
 def noise_table(study: Any) -> str:
-    """The noise study's points (Markdown)."""
-    rows = ["| ε (fixed) | RMS ‖x₁‖ (rad) | RMS ‖τ‖ (N m) |", "|---|---|---|"]
+    """The noise study's points (Markdown): against eps, or against the encoder noise for a baseline law."""
+    by_noise = getattr(study, "axis", "eps") == "noise"
+    rows = [f"| {'noise (rad)' if by_noise else 'ε (fixed)'} | RMS ‖x₁‖ (rad) | RMS ‖τ‖ (N m) |", "|---|---|---|"]
     for p in study.points:
+        x = fmt(p.noise if by_noise else p.eps, digits=4)
         if p.stable:
-            rows.append(f"| {fmt(p.eps, digits=4)} | {fmt(p.x1_rms, digits=3)} | {fmt(p.tau_rms, digits=4)} |")
+            rows.append(f"| {x} | {fmt(p.x1_rms, digits=3)} | {fmt(p.tau_rms, digits=4)} |")
         else:
-            rows.append(f"| {fmt(p.eps, digits=4)} | blew up at t = {fmt(p.blowup_time, digits=3)} s | |")
+            rows.append(f"| {x} | blew up at t = {fmt(p.blowup_time, digits=3)} s | |")
     return "\n".join(rows) + "\n"
 
 

@@ -160,19 +160,23 @@ def fig_torque_limits(r: Any, limits: Any) -> Any:
 
 
 def fig_noise(study: Any) -> Any:
-    """The noise study: steady-state RMS of ||x1|| and of ||tau|| against eps, the certified window shaded."""
+    """The noise study: steady-state RMS of ||x1|| and of ||tau|| against eps, the certified window shaded; for a
+    baseline law's study (``axis`` "noise"), against the encoder noise, the scenario's own level marked."""
     fig = _figure(6.4, 5.0)
+    axis = getattr(study, "axis", "eps")
     pts = [p for p in study.points if p.stable]
     bad = [p for p in study.points if not p.stable]
-    eps = np.array([p.eps for p in pts])
+    x = np.array([getattr(p, axis) for p in pts])
     for i, (key, label) in enumerate((("x1_rms", r"RMS $\|x_1\|$ (rad)"), ("tau_rms", r"RMS $\|\tau\|$ (N m)"))):
         ax = fig.add_subplot(2, 1, i + 1)
         if pts:
-            ax.loglog(eps, [getattr(p, key) for p in pts], "o-", color="C0", label="stable runs")
+            ax.loglog(x, [getattr(p, key) for p in pts], "o-", color="C0", label="stable runs")
         for p in bad:
-            ax.axvline(p.eps, color="C3", lw=0.6, ls=":")
-        if study.eps_min is not None:
-            hi = study.eps_star if study.eps_star is not None else (eps.max() if eps.size else study.eps_min * 10)
+            ax.axvline(getattr(p, axis), color="C3", lw=0.6, ls=":")
+        if axis == "noise" and study.noise > 0:
+            ax.axvline(study.noise, color="C2", lw=0.9, ls="--", label="the scenario's noise")
+        if axis == "eps" and study.eps_min is not None:
+            hi = study.eps_star if study.eps_star is not None else (x.max() if x.size else study.eps_min * 10)
             ax.axvspan(study.eps_min, hi, color="C2", alpha=0.12, label="certified eps window")
             ax.axvline(study.eps_min, color="C3", lw=0.9, ls="--", label=r"$\varepsilon_{\min}$ (sampled loop)")
         ax.set_ylabel(label)
@@ -180,7 +184,7 @@ def fig_noise(study: Any) -> Any:
             ax.set_title(f"{study.scenario}: {study.sample_rate:g} Hz, delay {study.delay}, quantum "
                          f"{study.resolution:.2g} rad, noise {study.noise:.2g} rad (red dotted: blew up)", fontsize=8)
             ax.legend(fontsize=7)
-    ax.set_xlabel(r"$\varepsilon$ (fixed)")
+    ax.set_xlabel(r"$\varepsilon$ (fixed)" if axis == "eps" else "encoder noise (rad, standard deviation)")
     return fig
 
 

@@ -117,9 +117,9 @@ class _Inverse:
 
 
 def coriolis_bilinear(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) -> dict[str, float | list[float]]:
-    """Sound suprema over the region's q box and every plant of ``pset`` of ||M(q)^-1 Ch(q, a) b|| / (||a|| ||b||)
+    """Sound suprema over the region's q box and every plant of ``pset`` of ``||M(q)^-1 Ch(q, a) b|| / (||a|| ||b||)``
     (rad^-1: Ch the controller's C at its nominal constants, M the plant's), whole (``"bound"``) and row by row
-    (``"rows"``): |(M^-1 Ch(q, a) b)_j| = |a^T (sum_i (M^-1)_ji B_i) b| <= ||sum_i (M^-1)_ji B_i||_F ||a|| ||b||,
+    (``"rows"``): ``|(M^-1 Ch(q, a) b)_j| = |a^T (sum_i (M^-1)_ji B_i) b| <= ||sum_i (M^-1)_ji B_i||_F ||a|| ||b||``,
     B the bilinear table of :func:`.tables._tables`. The term a law pays when it applies Ch(q, v) w with w not v
     (sliding mode's C^(q, v) qd_r); inflated by :data:`SAFETY`."""
     st = _setup(region, pset, nodes, bilinear=True)
