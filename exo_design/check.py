@@ -306,7 +306,7 @@ def check_design(req: Requirements, design: Design, *, runs: int | None = None, 
     rows: list[dict[str, Any]] = []
     if client is None and workers == 0 and scheduler is None:
         for i in range(n):
-            rows.append(evaluate_run(req, design, i, seed=s))
+            rows.append(evaluate_run(req, design, i, seed=s, compile_c=True))  # one design: its step compiled once
             signals.raise_if_pending()
             if progress:
                 progress(len(rows), n)
@@ -316,7 +316,7 @@ def check_design(req: Requirements, design: Design, *, runs: int | None = None, 
         ctx = contextlib.nullcontext(client) if client is not None else dask_client(scheduler=scheduler,
                                                                                       workers=workers)  # fmt: skip
         with ctx as cl:
-            futs = cl.map(evaluate_run, [req] * n, [design] * n, list(range(n)), seed=s, pure=False)
+            futs = cl.map(evaluate_run, [req] * n, [design] * n, list(range(n)), seed=s, compile_c=True, pure=False)
             index = {f.key: i for i, f in enumerate(futs)}
             for fut in as_completed(futs):
                 try:

@@ -10,6 +10,9 @@ A law is a frozen dataclass of its parameters with two faces:
   of the controller as a casadi Function with the signature below, which the sampled loop runs and the export
   generates as C, and its state before the first sample (``device_initial``).
 
+A law whose step reads the controller's constants other than through ``pc`` (Slotine-Li's adaptation gain and
+projection box, from the nominal parameters) says so with ``reads_constants`` true.
+
 A law also states its switching schedule: ``adaptation`` (whether theta moves), ``sigma`` and ``a`` (eps =
 1/(sigma T), a switch multiplies T by a) and ``eps_floor``; a law without a switched gain has ``adaptation``
 false.
@@ -62,6 +65,7 @@ class Law(Protocol):
 
     name: str
     adaptation: bool
+    reads_constants: bool
     sigma: float
     a: float
     eps_floor: float
@@ -77,8 +81,10 @@ class Law(Protocol):
         """Its side of the loop (:class:`Continuous`) at the measured angle q (and the true rate qd, which only an
         ideal rate sensor reads), the reference, its states w and the threshold T."""
 
-    def step_function(self, controller: Any, device: Device) -> Any:
-        """One sample on the device (the module docstring's signature)."""
+    def step_function(self, controller: Any, device: Device, pc: Any = None) -> Any:
+        """One sample on the device (the module docstring's signature), with the controller's constants ``pc``
+        (default: its nominal values, as numbers; a casadi symbol makes them the step's sixth input, ``pc``, so that
+        one step serves every value of them)."""
 
     def device_initial(self, controller: Any, q0: np.ndarray, x_hat0: np.ndarray, T0: float) -> np.ndarray:
         """Its state on the device before the first sample."""
@@ -96,6 +102,6 @@ class Controller:
     law: Law
     device: Device
 
-    def step_function(self, model: Any) -> Any:
+    def step_function(self, model: Any, pc: Any = None) -> Any:
         """One sample, with ``model`` the controller's nominal model (:meth:`Law.step_function`)."""
-        return self.law.step_function(model, self.device)
+        return self.law.step_function(model, self.device, pc)

@@ -77,6 +77,7 @@ class Baseline(ABC):
 
     name = "baseline"
     adaptation = False
+    reads_constants = False  # its step reads the controller's constants only through pc
     sigma = 1.0  # the schedule's constants: eps is not a baseline's
     a = 1.0
     eps_floor = 0.0
@@ -113,7 +114,7 @@ class Baseline(ABC):
         return Continuous(u=u, tau=tau, eps=ca.SX(0.0), x_hat=ca.vertcat(e, e_dot), rates=rates,
                           theta_rate=ca.SX(0.0))  # fmt: skip
 
-    def step_function(self, controller: Any, device: Device) -> Any:
+    def step_function(self, controller: Any, device: Device, pc: Any = None) -> Any:
         N, h = controller.n_joints, 1.0 / device.sample_rate
         if self.velocity.source == "measured":
             from ..errors import ConfigError
@@ -128,14 +129,16 @@ class Baseline(ABC):
         y = q_d - qm
         v = self.velocity.device_rate(qm, qd_d, vs, h)
         e_dot = qd_d - v
-        pc = ca.DM(controller.p)
+        pc = ca.DM(controller.p) if pc is None else pc
         tau, u, own_rate = self.torque(Context(qm, y, e_dot, v, q_d, qd_d, qdd_d, own, controller, pc))
         if device.torque_limits is not None:
             tau = clip(tau, ca.DM(device.torque_limits))
         own_n = self.own_bound(own + h * own_rate, controller) if no else ca.SX(0, 1)
         st_n = ca.vertcat(y, e_dot, theta, T, self.velocity.device_next(y, qm, vs, v, u, h, device.observer), own_n)
-        return ca.Function("exo_controller_step", [qm, q_d, qd_d, qdd_d, st], [tau, st_n, u, ca.SX(0.0)],
-                           ["q", "q_d", "qd_d", "qdd_d", "state"], ["tau", "state_next", "u", "eps"])  # fmt: skip
+        extra = [] if pc is None or isinstance(pc, ca.DM) else [pc]  # a symbolic pc: the step's sixth input
+        return ca.Function("exo_controller_step", [qm, q_d, qd_d, qdd_d, st, *extra], [tau, st_n, u, ca.SX(0.0)],
+                           ["q", "q_d", "qd_d", "qdd_d", "state", *(["pc"] if extra else [])],
+                           ["tau", "state_next", "u", "eps"])  # fmt: skip
 
     def device_initial(self, controller: Any, q0: np.ndarray, x_hat0: np.ndarray, T0: float) -> np.ndarray:
         """The device's state before the first sample."""

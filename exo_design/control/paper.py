@@ -200,6 +200,8 @@ class PaperLaw:
     def adaptation(self) -> bool:
         return self.supervisor.adaptation
 
+    reads_constants = False  # its step reads the controller's constants only through pc
+
     def n_state(self, controller: Any) -> int:
         return 2 * controller.n_joints
 
@@ -236,7 +238,7 @@ class PaperLaw:
             rate = rate + sup.mu_track * ca.fmax(0.0, _norm(y) - float(sup.bound))
         return rate
 
-    def step_function(self, controller: Any, device: Device) -> Any:
+    def step_function(self, controller: Any, device: Device, pc: Any = None) -> Any:
         """One sample on the device: the state is (x_hat (2n), theta, T, u[k-delay], ..., u[k-1] (n each))."""
         N = controller.n_joints
         h = 1.0 / device.sample_rate
@@ -251,7 +253,7 @@ class PaperLaw:
         eps = self.eps(T)
         u, r2 = self._command(xh1, xh2, eps)
         qd_hat = qd_d - r2
-        tau = controller.torque_expression(qm, qd_hat, qdd_d - u, ca.DM(controller.p))
+        tau = controller.torque_expression(qm, qd_hat, qdd_d - u, ca.DM(controller.p) if pc is None else pc)
         if device.torque_limits is not None:
             tau = clip(tau, ca.DM(device.torque_limits))
         if d > 0:  # the observer is fed the command the plant receives now: the one of `delay` samples ago
@@ -274,5 +276,7 @@ class PaperLaw:
         else:
             theta_n, T_n = theta, T
         st_n = ca.vertcat(nx1, nx2, theta_n, T_n, new_u)
-        return ca.Function("exo_controller_step", [qm, q_d, qd_d, qdd_d, st], [tau, st_n, u, eps],
-                           ["q", "q_d", "qd_d", "qdd_d", "state"], ["tau", "state_next", "u", "eps"])  # fmt: skip
+        extra = [] if pc is None or isinstance(pc, ca.DM) else [pc]  # a symbolic pc: the step's sixth input
+        return ca.Function("exo_controller_step", [qm, q_d, qd_d, qdd_d, st, *extra], [tau, st_n, u, eps],
+                           ["q", "q_d", "qd_d", "qdd_d", "state", *(["pc"] if extra else [])],
+                           ["tau", "state_next", "u", "eps"])  # fmt: skip

@@ -38,6 +38,7 @@ class SlotineLi(Baseline):
     gamma: float = 1.0
     bound: float = 1.0
     name = "slotine-li"
+    reads_constants = True  # Gamma and the projection box come from the nominal parameters
     #: The parameters' schema: name -> (unit, lowest (exclusive), highest, per joint).
     SCHEMA: ClassVar[Schema] = {"lam": ("1/s", 0.0, 1e4, True), "kd": ("N m s/rad", 0.0, 1e6, True),
                                 "gamma": ("1/J", 0.0, 1e6, False), "bound": ("", 0.0, 100.0, False)}

@@ -378,6 +378,19 @@ def load_links(path: str | Path | None = None) -> LinkTable:
         triangle inequality, a bad range, or a locked joint that does not exist.
     """
     if path is None:
+        if _SHIPPED:  # the package's own table: read and checked once per process (a LinkTable is immutable)
+            return _SHIPPED[0]
+        table = _load_links(None)
+        _SHIPPED.append(table)
+        return table
+    return _load_links(path)
+
+
+_SHIPPED: list[LinkTable] = []
+
+
+def _load_links(path: str | Path | None) -> LinkTable:
+    if path is None:
         doc, source = read_data_toml(LINKS_FILE)
     else:
         source = str(path)

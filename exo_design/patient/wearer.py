@@ -224,16 +224,12 @@ def _as_constants(base: Any, wearer: Chain) -> np.ndarray | None:
     if base.p.size == 0:
         return None
     n = base.n_joints
-    rng = np.random.default_rng(20261221)
     f, pi = _functions_wearer(wearer)
-    reg = _regressor(base)
-    rows, rhs = [], []
-    for _ in range(FIT_STATES):
-        q = rng.uniform(-np.pi, np.pi, n)
-        rows.append(np.asarray(reg(q)))
-        rhs.append(np.concatenate([np.asarray(f["inertia"](q, pi)).reshape(-1, order="F"),
-                                   np.asarray(f["gravload"](q, pi)).ravel()]))
-    A, b = np.vstack(rows), np.concatenate(rhs)
+    Q, checks, A = _fit_states(base)
+    Mw = np.asarray(f["inertia"].map(FIT_STATES)(Q.T, pi))  # (n, n FIT_STATES): the states' M side by side
+    Gw = np.asarray(f["gravload"].map(FIT_STATES)(Q.T, pi))  # (n, FIT_STATES)
+    b = np.concatenate([np.concatenate([Mw[:, i * n : (i + 1) * n].reshape(-1, order="F"), Gw[:, i]])
+                        for i in range(FIT_STATES)])  # fmt: skip
     scale = float(np.abs(b).max())
     if not scale > 0:
         return np.zeros(base.p.size)
@@ -241,13 +237,30 @@ def _as_constants(base: Any, wearer: Chain) -> np.ndarray | None:
     if float(np.abs(A @ dp - b).max()) > FIT_TOLERANCE * scale:
         return None
     moved = base.with_params(dataclasses.replace(base.params, values=tuple(np.asarray(base.params.values) + dp)))
-    for _ in range(10):
-        q, qd = rng.uniform(-np.pi, np.pi, n), rng.uniform(-2.0, 2.0, n)
+    for q, qd in checks:
         h = moved.coriolis(q, qd) @ qd + moved.gravload(q) - (base.coriolis(q, qd) @ qd + base.gravload(q))
         hw = np.asarray(f["h"](q, qd, pi)).ravel()
         if float(np.abs(h - hw).max()) > FIT_TOLERANCE * max(scale, float(np.abs(hw).max())):
             return None
     return dp
+
+
+_fits: dict[str, tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray]], np.ndarray]] = {}
+
+
+def _fit_states(base: Any) -> tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray]], np.ndarray]:
+    """The fit's :data:`FIT_STATES` states (rows), the check's 10 states (q, qd) and the regressor stacked at the
+    former (A: a form linear in its constants has a regressor free of them), drawn from one fixed seed; once per
+    form."""
+    key = base.compiled.key
+    if key not in _fits:
+        n = base.n_joints
+        rng = np.random.default_rng(20261221)
+        Q = np.array([rng.uniform(-np.pi, np.pi, n) for _ in range(FIT_STATES)])
+        checks = [(rng.uniform(-np.pi, np.pi, n), rng.uniform(-2.0, 2.0, n)) for _ in range(10)]
+        reg = _regressor(base)
+        _fits[key] = (Q, checks, np.vstack([np.asarray(reg(q)) for q in Q]))
+    return _fits[key]
 
 
 _wearers: dict[str, dict[str, ca.Function]] = {}

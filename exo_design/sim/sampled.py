@@ -69,11 +69,12 @@ def rk4_interval(rhs: Any, q: Any, qd: Any, h: float, *, t: Any = None) -> tuple
     return qq, vv
 
 
-def plant_step_function(scenario: Scenario, plant: Model) -> Any:
+def plant_step_function(scenario: Scenario, plant: Model, pp: Any = None) -> Any:
     """The plant over one sample with the torque held: (q, qd, tau, rho, friction) -> (q, qd) at t_k + h.
 
     The classical Runge-Kutta method in steps of at most :data:`MAX_SUBSTEP`; the friction's
-    smoothing speed is the scenario's (its last friction fault).
+    smoothing speed is the scenario's (its last friction fault). ``pp``: the plant's constants (default its values;
+    a casadi symbol makes them the Function's last input ``p``, so that one step serves every value of them).
     """
     N = scenario.n  # joints of this loop
     impl = scenario.implementation
@@ -81,7 +82,7 @@ def plant_step_function(scenario: Scenario, plant: Model) -> Any:
     q, qd, tau, rho, fric = (ca.SX.sym(n, N) for n in ("q", "qd", "tau", "rho", "friction"))
     t0 = ca.SX.sym("t")
     v_s = next((f.v_s for f in reversed(scenario.faults) if f.kind == "friction"), 1.0)
-    fd, pp = plant.function("fdyn"), ca.DM(plant.p)
+    fd, pp = plant.function("fdyn"), (ca.DM(plant.p) if pp is None else pp)
     from ..patient.torques import interaction_expression
 
     def rhs(qq: Any, vv: Any, tt: Any) -> tuple[Any, Any]:
@@ -91,22 +92,27 @@ def plant_step_function(scenario: Scenario, plant: Model) -> Any:
         return vv, fd(qq, vv, tau_in, pp)
 
     qq, vv = rk4_interval(rhs, q, qd, h, t=t0)
-    return ca.Function("plant_step", [q, qd, tau, rho, fric, t0], [qq, vv], ["q", "qd", "tau", "rho", "friction", "t"],
+    extra = [] if isinstance(pp, ca.DM) else [pp]  # symbolic constants: the step's last input
+    return ca.Function("plant_step", [q, qd, tau, rho, fric, t0, *extra], [qq, vv],
+                       ["q", "qd", "tau", "rho", "friction", "t", *(["p"] if extra else [])],
                        ["q_next", "qd_next"])  # fmt: skip
 
 
-def _step_function(scenario: Scenario, cert: Certificate, plant: Model, controller: Model,
-                   trace: bool = False, law: Any = None) -> tuple[Any, int, int]:  # fmt: skip
+def _step_function(scenario: Scenario, plant: Model, controller: Model, law: Any,
+                   trace: bool = False) -> tuple[Any, int, int]:  # fmt: skip
     """The controller's sample and the plant's interval as one casadi Function (z, w) -> (z+, out).
 
-    z = (q, qd, the controller's state, the torques in flight (delay x 5)); w = (t_k, rho, friction, noise, d), d the
-    offset of a reference started at the measured pose (unused for a fixed start).
+    z = (q, qd, the controller's state, the torques in flight (delay x 5)); w = (t_k, rho, friction, noise, d, the
+    plant's constants, the controller's constants), d the offset of a reference started at the measured pose (unused
+    for a fixed start). The constants are inputs, so that one Function serves every plant and fitted controller of a
+    campaign (:func:`_step`).
     """
     N = scenario.n  # joints of this loop
     impl = scenario.implementation
     assert impl is not None
-    ctrl = Controller(law=law if law is not None else scenario_law(scenario, cert),
-                      device=scenario_device(scenario)).step_function(controller)
+    n_p, n_c = int(plant.p.size), int(controller.p.size)
+    pp, pc = ca.SX.sym("pp", n_p), ca.SX.sym("pc", n_c)
+    ctrl = Controller(law=law, device=scenario_device(scenario)).step_function(controller, pc)
     d = impl.delay
     ns = int(ctrl.size1_in(4))
     nz = 2 * N + ns + N * d
@@ -118,17 +124,17 @@ def _step_function(scenario: Scenario, cert: Certificate, plant: Model, controll
     qm = q + noise
     if impl.resolution > 0:
         qm = impl.resolution * ca.floor(qm / impl.resolution + 0.5)
-    tau, cst_n, u, eps = ctrl(qm, q_d, qd_d, qdd_d, cst)
+    tau, cst_n, u, eps = ctrl(qm, q_d, qd_d, qdd_d, cst, pc)
     if d > 0:  # the device applies a torque `delay` samples after it was computed
         tau_a, new_tau = buf_tau[0:N], ca.vertcat(buf_tau[N:], tau)
     else:
         tau_a, new_tau = tau, ca.SX(0, 1)
-    qq, vv = plant_step_function(scenario, plant)(q, qd, tau_a, rho, fric, t)
+    qq, vv = plant_step_function(scenario, plant, pp)(q, qd, tau_a, rho, fric, t, pp)
     z_next = ca.vertcat(qq, vv, cst_n, new_tau)
     out = ca.vertcat(q, qd, cst[0 : 2 * N + 2], q_d, qd_d, u, tau_a, eps)
     if trace:  # the controller's own inputs and outputs (for comparing an implementation of its step)
         out = ca.vertcat(out, qm, qdd_d, tau, cst)
-    return ca.Function("sampled_step", [z, w], [z_next, out]), nz, int(out.shape[0])
+    return ca.Function("sampled_step", [z, ca.vertcat(w, pp, pc)], [z_next, out]), nz, int(out.shape[0])
 
 
 def simulate_sampled(design: Any, scenario: Scenario, cert: Certificate, plant: Model, controller: Model, *,
@@ -145,7 +151,8 @@ def simulate_sampled(design: Any, scenario: Scenario, cert: Certificate, plant: 
     wall0 = _time.perf_counter()
     impl = scenario.implementation
     assert impl is not None
-    step, nz, _ = _step(scenario, cert, plant, controller, compile_c, trace is not None, law)
+    the_law = law if law is not None else scenario_law(scenario, cert)
+    step, nz, _ = _step(scenario, cert, plant, controller, compile_c, trace is not None, the_law)
     h = 1.0 / impl.sample_rate
     K = max(1, round(scenario.horizon * impl.sample_rate))
     t = h * np.arange(K)
@@ -161,10 +168,12 @@ def simulate_sampled(design: Any, scenario: Scenario, cert: Certificate, plant: 
     from .start import start_offset
 
     start = np.broadcast_to(start_offset(scenario), (K, N))
-    W = np.column_stack([t, rho, fric, noise, start]).T
+    consts = np.broadcast_to(np.concatenate([np.asarray(plant.p, dtype=float).ravel(),
+                                             np.asarray(controller.p, dtype=float).ravel()]), (K, plant.p.size
+                                                                                               + controller.p.size))
+    W = np.column_stack([t, rho, fric, noise, start, consts]).T
     from .loop import initial_threshold, measured_premises, premise_certificate
 
-    the_law = law if law is not None else scenario_law(scenario, cert)
     T0 = initial_threshold(scenario, cert, the_law)
     c0 = the_law.device_initial(controller, np.asarray(scenario.q0, dtype=float),
                                 np.asarray(scenario.x_hat0, dtype=float), T0)  # fmt: skip
@@ -257,28 +266,31 @@ def _accumulated(step: Any, n: int) -> Any:
 
 
 def _step(scenario: Scenario, cert: Certificate, plant: Model, controller: Model, compile_c: bool,
-          trace: bool = False, law: Any = None) -> tuple[Any, int, int]:  # fmt: skip
-    """The step Function, built once per (scenario, certificate, models) and compiled to C when possible."""
+          trace: bool, law: Any) -> tuple[Any, int, int]:  # fmt: skip
+    """The step Function, built once per (scenario, law, model forms) and compiled to C when possible; the models'
+    constants are its inputs (:func:`_step_function`), so a campaign's plants and fitted controllers share it."""
     import dataclasses
     import hashlib
 
     # Only what enters the step's expression: not the horizon, the initial state (with a fixed eps), the fault
-    # times and levels or the noise (inputs of the run), nor the output spacing.
+    # times and levels or the noise (inputs of the run), the output spacing, nor the models' constants (inputs);
+    # the law itself (its gains and its anti-peaking levels, which may follow the initial state) does.
     faults = tuple(dataclasses.replace(f, time=0.0, rho=(), f=()) for f in scenario.faults)
     impl = dataclasses.replace(scenario.implementation, noise=0.0, seed=0)
     sup = dataclasses.replace(scenario.supervisor, eps=None)  # a fixed eps enters the initial T only
     ref = dataclasses.replace(scenario.reference, start_offset=())  # the measured start's offset: an input (w)
     sc = dataclasses.replace(scenario, design=None, horizon=0.0, output_dt=0.0, source="", sha256="", name="",
                              description="", q0=(), qd0=(), x_hat0=(), faults=faults, implementation=impl,
-                             max_switches=0, supervisor=sup, reference=ref)  # fmt: skip
-    parts = (repr(sc), *certificate_key(cert), plant.form,
-             plant.compiled.key, plant.params.values, controller.form, controller.params.values, compile_c, trace,
-             repr(law))
+                             max_switches=0, supervisor=sup, reference=ref, plant_overrides=(),
+                             patient=None)  # fmt: skip  (the drawn constants and the wearer enter as constants)
+    parts = (repr(sc), *certificate_key(cert), plant.form, plant.compiled.key, plant.params.names,
+             controller.form, controller.compiled.key, controller.params.names, compile_c, trace, repr(law),
+             controller.params.values if law.reads_constants else ())
     key = hashlib.sha256(repr(parts).encode()).hexdigest()
     if key not in _steps:
         if len(_steps) > 16:
             _steps.clear()
-        f, nz, nout = _step_function(scenario, cert, plant, controller, trace, law)
+        f, nz, nout = _step_function(scenario, plant, controller, law, trace)
         if compile_c:
             from ..jit import compiled
 
