@@ -267,6 +267,34 @@ def test_the_explorers_run_is_the_run_simulate_gives(explorer):
     assert all(t > 0 for t in e.timings)
 
 
+def test_the_explorer_runs_a_baseline_law_with_its_own_sliders():
+    """A baseline's design gets a factor slider per parameter of its law (every joint scaled together) and the sample
+    rate; an update shows what certify_law and simulate give for the design the sliders describe."""
+    pytest.importorskip("ipywidgets")
+    import exo_design as ex
+    from exo_design.design.law_certificate import certify_law
+    from exo_design.report.explorer import Explorer
+
+    e = Explorer("clinical-smc", "clinical", horizon=6.0)  # past the fault at 5 s
+    try:
+        assert set(e.sliders) == {"law.lam", "law.k", "law.phi", "sample_rate"}
+        base = ex.load_design("clinical-smc").law
+        e.sliders["law.k"].value = 2.0
+        d = e.design()
+        np.testing.assert_allclose(d.law.k, 2.0 * np.asarray(base.k), rtol=1e-15)
+        assert d.law.lam == base.lam and d.law.phi == base.phi
+        shown = e.last.certificate
+        assert shown["claims"] == certify_law(d).to_dict()["claims"]
+        assert f"tracking</td><td style='text-align:right'>{shown['claims']['tracking']['verdict']}" in \
+            e.numbers.value
+        assert "What theory gives law sliding-mode" in e.window.value and "<polyline" in e.figure.value
+        ref = ex.simulate(design=d, scenario=e.scenario(), compile_c=False)
+        np.testing.assert_allclose(e.last.run.x1, ref.x1, rtol=0, atol=1e-12)
+        assert fmt(ref.metrics["max_x1"], "angle") in e.numbers.value
+    finally:
+        e.close()
+
+
 def test_a_trajectory_certificate_is_never_a_verdict():
     import exo_design as ex
     from exo_design.design.certificate import trajectory_certificate

@@ -10,6 +10,11 @@ figure and the run's figure (SVG: drawn in a millisecond); each update's wall ti
 (:meth:`Explorer.compute`), so an update takes about 0.3 s at 1 kHz (``benchmarks/run.py --only
 explore``).
 
+A baseline law's design (:mod:`exo_design.control`) gets a slider per parameter of its law's schema (a factor,
+0.1 to 10, on the base design's values, every joint scaled together) and the sample rate; each change certifies it
+by :func:`~exo_design.design.law_certificate.certify_law` and runs the scenario on the device; the window shows
+its claims.
+
 The explorer owns no numbers: :meth:`Explorer.design` is the design the sliders describe, and the
 outputs are what the package's certificate and simulation give for it, which the tests check.
 """
@@ -24,7 +29,8 @@ from typing import Any
 from ..fmt import fmt
 from .compare import proof_name, window_text
 
-__all__ = ["Explorer", "ExplorerResult", "SLIDERS", "numbers_html", "svg_eps_window", "svg_run", "window_values"]
+__all__ = ["Explorer", "ExplorerResult", "SLIDERS", "numbers_html", "svg_eps_window", "svg_run", "window_values",
+           "law_sliders", "law_overrides", "claims_html"]
 
 #: name -> (label, low, high, step, kind): the sliders, in their order on screen.
 SLIDERS: dict[str, tuple[str, float, float, float, str]] = {
@@ -70,26 +76,26 @@ class Explorer:
 
         self.base_name = design
         self.base = load_design(design)
-        if self.base.law is not None:
-            from ..errors import ConfigError
-
-            raise ConfigError(f"the explorer's sliders are the paper's law's (its poles, c, rho, eps0); law "
-                              f"{self.base.law.name!r} has none", file=self.base.source, key="law.name")  # fmt: skip
         self.scenario_name = scenario
         self.horizon = float(horizon)
         self.timings: list[float] = []
         self.last: ExplorerResult | None = None
         self._worker: Any = None
         b = self.base
-        cp = b.controller_poles or (-2.0, -3.0)
-        op = b.observer_poles or (-6.0, -8.0)
-        start = {"controller_pole_1": cp[0].real, "controller_pole_2": cp[1].real, "observer_pole_1": op[0].real,
-                 "observer_pole_2": op[1].real, "c": b.c, "rho": (b.rho_min, b.rho_max), "eps0": b.eps0,
-                 "sample_rate": b.sample_rate or 1000.0}  # fmt: skip
+        if b.law is not None:  # a baseline law: a factor on each of its parameters, and the sample rate
+            sliders = {**law_sliders(b.law), "sample_rate": SLIDERS["sample_rate"]}
+            start = {**{k: 1.0 for k in sliders}, "sample_rate": b.sample_rate or 1000.0}
+        else:
+            sliders = SLIDERS
+            cp = b.controller_poles or (-2.0, -3.0)
+            op = b.observer_poles or (-6.0, -8.0)
+            start = {"controller_pole_1": cp[0].real, "controller_pole_2": cp[1].real,
+                     "observer_pole_1": op[0].real, "observer_pole_2": op[1].real, "c": b.c,
+                     "rho": (b.rho_min, b.rho_max), "eps0": b.eps0, "sample_rate": b.sample_rate or 1000.0}
         style = {"description_width": "140px"}
         layout = w.Layout(width="460px")
         self.sliders: dict[str, Any] = {}
-        for name, (label, lo, hi, step, kind) in SLIDERS.items():
+        for name, (label, lo, hi, step, kind) in sliders.items():
             common = {"description": label, "continuous_update": False, "style": style, "layout": layout}
             if kind == "range":
                 s = w.FloatRangeSlider(value=start[name], min=lo, max=hi, step=step, **common)
@@ -110,6 +116,8 @@ class Explorer:
     def overrides(self) -> list[str]:
         """The sliders as ``--set`` overrides of the base design."""
         v = {k: s.value for k, s in self.sliders.items()}
+        if self.base.law is not None:
+            return [*law_overrides(self.base.law, v), f"implementation.sample_rate={float(v['sample_rate'])!r}"]
         rho_min, rho_max = v["rho"]
         return [f"gains.controller_poles=[{v['controller_pole_1']!r}, {v['controller_pole_2']!r}]",
                 f"gains.observer_poles=[{v['observer_pole_1']!r}, {v['observer_pole_2']!r}]",
@@ -161,6 +169,8 @@ class Explorer:
             scenario = self.scenario()
         except ExoDesignError as exc:
             return ExplorerResult(None, None, None, str(exc), time.perf_counter() - t0)
+        if des.law is not None:
+            return _law_result(des, scenario, t0)
         from threadpoolctl import threadpool_limits
 
         auto = with_design(scenario, des).saturation
@@ -243,7 +253,9 @@ class Explorer:
         t0 = time.perf_counter()
         res = self.compute()
         self.numbers.value = numbers_html(res)
-        if res.certificate is not None:
+        if res.certificate is not None and res.design.law is not None:
+            self.window.value = claims_html(res.certificate)
+        elif res.certificate is not None:
             self.window.value = svg_eps_window(res.certificate, run=res.run)
         self.figure.value = svg_run(res.run) if res.run is not None else f"<p>{_html(res.error or '')}</p>"
         seconds = time.perf_counter() - t0
@@ -265,11 +277,71 @@ def _html(text: str) -> str:
     return text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
 
 
+def law_sliders(law: Any) -> dict[str, tuple[str, float, float, float, str]]:
+    """A baseline law's sliders: a factor (0.1 to 10, log) on each parameter of its schema, every joint's value
+    scaled together, so that the base design's per-joint tuning is kept."""
+    return {f"law.{k}": (f"{k} × ({unit})" if unit else f"{k} ×", -1.0, 1.0, 0.02, "log")
+            for k, (unit, _lo, _hi, _pj) in type(law).SCHEMA.items()}  # fmt: skip
+
+
+def law_overrides(law: Any, values: dict[str, float]) -> list[str]:
+    """The factors of :func:`law_sliders` as ``--set`` overrides of the base law's parameters (each kept within
+    its schema's upper limit)."""
+    out = []
+    for k, (_unit, _lo, hi, _pj) in type(law).SCHEMA.items():
+        base, f = getattr(law, k), float(values[f"law.{k}"])
+        if isinstance(base, tuple):
+            out.append(f"law.{k}=[{', '.join(repr(min(float(x) * f, hi)) for x in base)}]")
+        else:
+            out.append(f"law.{k}={min(float(base) * f, hi)!r}")
+    return out
+
+
+def _law_result(des: Any, scenario: Any, t0: float) -> ExplorerResult:
+    """A baseline's update: its law certificate (:func:`~exo_design.design.law_certificate.certify_law`) and its
+    run on the device."""
+    import warnings
+
+    import numpy as np
+
+    from ..design.law_certificate import certify_law
+    from ..errors import ExoDesignError, SimulationError
+    from ..sim import simulate
+
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore")
+        try:
+            cert = certify_law(des).to_dict()
+        except ExoDesignError as exc:
+            return ExplorerResult(des, None, None, f"no certificate: {exc}", time.perf_counter() - t0)
+        run, error = None, None
+        try:
+            run = simulate(design=des, scenario=scenario, compile_c=False)
+        except SimulationError as exc:
+            error = f"the run blew up at t = {fmt(exc.time, 'time')} s" if exc.time is not None else str(exc)
+        except ExoDesignError as exc:
+            error = str(exc)
+    return ExplorerResult(des, cert, run, error, time.perf_counter() - t0)
+
+
+def claims_html(cert: dict[str, Any]) -> str:
+    """A law certificate's claims with their reasons (HTML)."""
+    rows = "".join(f"<li><b>{_html(k)}</b>: {_html(c['verdict'])}: {_html(c['reason'])}</li>"
+                   for k, c in cert["claims"].items())  # fmt: skip
+    return f"<div><b>What theory gives law {_html(cert['law'])}</b><ul>{rows}</ul></div>"
+
+
 def numbers_html(res: ExplorerResult) -> str:
     """The certificate's numbers (and the run's) as an HTML table."""
     if res.certificate is None:
         return f"<p><b>{_html(res.error or 'no design')}</b></p>"
     c = res.certificate
+    if "claims" in c:  # a baseline law's certificate: each claim's verdict and bound
+        rows = [("law", _html(c["law"]))]
+        for k, x in c["claims"].items():
+            bound = f", {fmt(x['bound'], 'angle')} {x['unit']}" if x.get("bound") is not None else ""
+            rows.append((k.replace("_", " "), _html(x["verdict"]) + bound))
+        return _table(rows, res)
     sm = c["sampled"]
     rows = [
         ("verdict", f"{c['verdict']} (decided by {proof_name(c.get('certified_by'))})"),
@@ -280,10 +352,17 @@ def numbers_html(res: ExplorerResult) -> str:
         ("certified window", window_text(c)),
         ("σ", fmt(c["sigma"], "ratio")),
     ]
+    return _table(rows, res, eps=True)
+
+
+def _table(rows: list[tuple[str, str]], res: ExplorerResult, eps: bool = False) -> str:
+    """The rows, then the run's (its final eps for the paper's law), as an HTML table."""
     if res.run is not None:
         m = res.run.metrics
-        rows += [("run: final ε", fmt(float(res.run.eps[-1]), "eps")), ("run: switches", str(len(res.run.switches))),
-                 ("run: max ‖x₁‖ (rad)", fmt(m["max_x1"], "angle")),
+        if eps:
+            rows += [("run: final ε", fmt(float(res.run.eps[-1]), "eps")),
+                     ("run: switches", str(len(res.run.switches)))]  # fmt: skip
+        rows += [("run: max ‖x₁‖ (rad)", fmt(m["max_x1"], "angle")),
                  ("run: peak |τ| (N m)", fmt(max(m["peak_abs_tau"]), "torque"))]  # fmt: skip
     elif res.error:
         rows.append(("run", _html(res.error)))
@@ -404,5 +483,9 @@ def svg_run(run: Any) -> str:
 
     nx1 = np.maximum(np.linalg.norm(run.x1, axis=1), 1e-12)
     top = _svg_panel(run.t, [(nx1, "#1f77b4")], xlog=False, ylog=True, xlabel="t (s)", ylabel="‖x₁‖ (rad)")
+    if not np.any(run.eps > 0):  # a baseline law has no eps: its torque instead
+        tau = np.maximum(np.linalg.norm(run.tau, axis=1), 1e-12)
+        bottom = _svg_panel(run.t, [(tau, "#ff7f0e")], xlog=False, ylog=True, xlabel="t (s)", ylabel="‖τ‖ (N m)")
+        return f"<div><b>The run</b> ({fmt(run.horizon, 'time')} s)<br>{top}<br>{bottom}</div>"
     bottom = _svg_panel(run.t, [(run.eps, "#ff7f0e")], xlog=False, ylog=True, xlabel="t (s)", ylabel="ε")
     return f"<div><b>The run</b> ({fmt(run.horizon, 'time')} s)<br>{top}<br>{bottom}</div>"
