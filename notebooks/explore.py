@@ -20,8 +20,8 @@
 # the switching law's ε_i, the run's final ε), the second the tracking error and ε of the run.
 # Each update takes about 0.3 s at 1 kHz (`make bench`, the explorer rows). `make explore`
 # opens this notebook in JupyterLab; it is not part of the PDF report. A baseline law's design
-# (`design = "clinical-smc"`, `scenario = "clinical"`) gets a factor slider per parameter of its law
-# and the sample rate; it is certified by what theory gives its law (`certify_law`).
+# (`design = "clinical-smc"`) gets a factor slider per parameter of its law and the sample rate; it
+# is certified by what theory gives its law (`certify_law`).
 
 # %% tags=["parameters"]
 design = "paper"
