@@ -171,3 +171,22 @@ def test_the_noise_study_at_the_clinical_level_is_the_nominal_run_and_more_noise
         assert at[5e-4]["steady"] > at[5e-5]["steady"]
     table = laws.noise_table(rows)
     assert table.count("\n") == 2 + len(designs) and "noise 5e-4 rad" in table
+
+
+def test_the_certificate_table_says_what_each_certificate_proves():
+    """Each baseline's row holds its law certificate's verdicts (certify_law on the clinical premises): PD's
+    equilibrium bound with its number, sliding mode's reason naming the joint, and the drives' limits and the
+    sampled loop not covered; the paper's row its verdict and its sampled eps_min."""
+    from exo_design.design.law_certificate import certify_law
+    from exo_design.design.spec import load_design
+    from exo_design.fmt import fmt
+    from exo_design.report.premises import DERIVED_CLINICAL
+
+    table = laws.certificate_table({"PD": "clinical-pd", "sliding mode": "clinical-smc"})
+    rows = table.splitlines()
+    assert len(rows) == 4 and rows[0].count("|") == 4
+    pd = certify_law(load_design("clinical-pd", DERIVED_CLINICAL)).claims
+    assert f"equilibrium: certified, ‖e‖ ≤ {fmt(pd['equilibrium']['bound'])} rad" in rows[2]
+    assert "set point: not covered" in rows[2] and "torque limits: not covered; sampled loop: not covered" in rows[2]
+    smc = certify_law(load_design("clinical-smc", DERIVED_CLINICAL)).claims["tracking"]
+    assert smc["verdict"] == "not certified" and "on joint 1" in smc["reason"] and "on joint 1" in rows[3]

@@ -234,7 +234,8 @@ def certificate_table(designs: dict[str, str] | None = None) -> str:
     from .compare import proof_name
     from .premises import DERIVED_CLINICAL
 
-    out = ["| design (law) | tracking | its other claims | torque limits | the sampled loop |", "|---|---|---|---|---|"]
+    out = ["| design (law) | tracking | its other claims (the drives' limits, the sampled loop, ...) |",
+           "|---|---|---|"]
     for lb, name in (designs or LAW_DESIGNS).items():
         d = load_design(name, DERIVED_CLINICAL)
         if d.law is None:
@@ -245,13 +246,14 @@ def certificate_table(designs: dict[str, str] | None = None) -> str:
                      + (f"; guaranteed ‖x₁‖ ≤ {fmt(bound)} rad after the last switch" if bound is not None else ""))
             torque = ((c.get("safe_set") or {}).get("claims") or {}).get("torque") or {}
             held = "proven" if torque.get("holds") else "not proven"
-            out.append(f"| {lb} ({name}; Lemma 1, the LMI) | {track} | none | {held} (the safe set's torque claim) | "
-                       f"covered above the sampled ε_min = {fmt(c['sampled']['eps_min'], 'eps')} |")
+            eps_min = fmt(c["sampled"]["eps_min"], "eps")
+            out.append(f"| {lb} ({name}; Lemma 1, the LMI) | {track} | torque limits: {held} (the safe set's torque "
+                       f"claim); sampled loop: covered above the sampled ε_min = {eps_min} |")
             continue
         cl = certify_law(d).claims
-        other = "; ".join(_other_cell(k, x) for k, x in cl.items() if k not in ("tracking", "torque_limits", "sampled"))
-        out.append(f"| {lb} ({name}; {d.law.name}) | {_claim_cell(cl['tracking'])} | {other or 'none'} | "
-                   f"{cl['torque_limits']['verdict']} | {cl['sampled']['verdict']} |")  # fmt: skip
+        order = [k for k in cl if k not in ("tracking", "torque_limits", "sampled")] + ["torque_limits", "sampled"]
+        other = "; ".join(_other_cell(k, cl[k]) for k in order)
+        out.append(f"| {lb} ({name}; {d.law.name}) | {_claim_cell(cl['tracking'])} | {other} |")
     return "\n".join(out) + "\n"
 
 
@@ -259,7 +261,8 @@ def _other_cell(name: str, x: dict[str, Any]) -> str:
     """A claim beside tracking, in a few words: its name, verdict and certified bound (PD's equilibrium of a hold is
     on ||e||, the error at rest)."""
     bound = f", ‖e‖ ≤ {fmt(x['bound'])} rad" if x["verdict"] == "certified" and x.get("bound") is not None else ""
-    return f"{name.replace('_', ' ')}: {x['verdict']}{bound}"
+    label = {"sampled": "sampled loop", "set_point": "set point"}.get(name, name.replace("_", " "))
+    return f"{label}: {x['verdict']}{bound}"
 
 
 def _claim_cell(x: dict[str, Any]) -> str:
