@@ -87,6 +87,31 @@ def build_once(entry: Path, load: Callable[[], T | None], build: Callable[[], T]
         return hit if hit is not None else build()
 
 
+def json_entry(entry: Path, read: Callable[[Any], T | None], compute: Callable[[], T],
+               write: Callable[[T], Any] = lambda x: x) -> T:
+    """A result kept as one JSON file ``entry``: ``read(document)`` when the file is there and ``read`` accepts it
+    (None, or an error reading it, counts as damaged), else ``compute()``, stored as ``write(result)`` when the cache
+    is writable (a read-only cache computes every time), under the entry's lock (:func:`build_once`)."""
+    import json
+
+    from .errors import ConfigError
+    from .io import atomic_write_text
+
+    def load() -> T | None:
+        try:
+            return read(json.loads(entry.read_text(encoding="utf-8")))
+        except (OSError, ValueError, KeyError, TypeError, AttributeError):
+            return None
+
+    def build() -> T:
+        out = compute()
+        with contextlib.suppress(ConfigError):  # a read-only cache: compute every time
+            atomic_write_text(entry, json.dumps(write(out), allow_nan=False))
+        return out
+
+    return build_once(entry, load, build)
+
+
 def memo_arrays(kind: str, library: str, inputs: list[Any], compute: Callable[[], list[Any]]) -> list[Any]:
     """``compute()``'s float64 arrays, kept on disk under ``kind``, the version of the ``library`` that computes them
     and the exact bytes of the ``inputs`` (arrays): a later process reads them back bit for bit instead of importing

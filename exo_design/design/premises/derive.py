@@ -9,7 +9,7 @@ from dataclasses import asdict
 
 import numpy as np
 
-from ...errors import ComputationError, ConfigError
+from ...errors import ComputationError
 from .feasibility import holding_need
 from .grid import _abs_sum, _composite, _Grid, _unit_pieces
 from .region import GRID_NODES, INVERSE_WEIGHT, SAFETY, DerivedPremises, PlantSet, Region
@@ -265,62 +265,33 @@ def _key(region: Region, pset: PlantSet, nodes: int) -> str:
 def derived_cached(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) -> DerivedPremises:
     """:func:`derive_premises`, cached on disk (``<cache>/premises``) by the region, the plant set, the grid and the
     package version and source; a damaged entry is derived again, an unwritable cache tolerated."""
-    from ...cache import build_once, cache_dir
-    from ...io import atomic_write_text
+    from ...cache import cache_dir, json_entry
 
-    path = cache_dir() / "premises" / f"{_key(region, pset, nodes)}.json"
+    def read(d: dict) -> DerivedPremises | None:
+        out = DerivedPremises(c=float(d["c"]), v=float(d["v"]), gamma=float(d["gamma"]), terms=dict(d["terms"]),
+                              grid=dict(d["grid"]), holding=tuple(d["holding"]),
+                              holding_wearers=tuple(d.get("holding_wearers", ())),
+                              wearer_box=d.get("wearer_box"))  # fmt: skip
+        return out if all(math.isfinite(x) and x >= 0 for x in (out.c, out.v, out.gamma)) else None
 
-    def cached() -> DerivedPremises | None:
-        try:
-            d = json.loads(path.read_text(encoding="utf-8"))
-            out = DerivedPremises(c=float(d["c"]), v=float(d["v"]), gamma=float(d["gamma"]), terms=dict(d["terms"]),
-                                  grid=dict(d["grid"]), holding=tuple(d["holding"]),
-                                  holding_wearers=tuple(d.get("holding_wearers", ())),
-                                  wearer_box=d.get("wearer_box"))  # fmt: skip
-            if all(math.isfinite(x) and x >= 0 for x in (out.c, out.v, out.gamma)):
-                return out
-        except (OSError, ValueError, KeyError, TypeError):
-            pass
-        return None
+    def write(out: DerivedPremises) -> dict:
+        return {"c": out.c, "v": out.v, "gamma": out.gamma, "terms": dict(out.terms), "grid": dict(out.grid),
+                "holding": list(out.holding), "holding_wearers": list(out.holding_wearers),
+                "wearer_box": out.wearer_box}  # fmt: skip
 
-    def compute() -> DerivedPremises:
-        out = derive_premises(region, pset, nodes=nodes)
-        try:
-            atomic_write_text(path, json.dumps({"c": out.c, "v": out.v, "gamma": out.gamma, "terms": dict(out.terms),
-                                                "grid": dict(out.grid), "holding": list(out.holding),
-                                                "holding_wearers": list(out.holding_wearers),
-                                                "wearer_box": out.wearer_box}, allow_nan=False))  # fmt: skip
-        except ConfigError:
-            pass  # a read-only cache: derive every time
-        return out
-
-    return build_once(path, cached, compute)  # another process deriving the same premises: wait for it
+    # another process deriving the same premises: wait for it
+    return json_entry(cache_dir() / "premises" / f"{_key(region, pset, nodes)}.json", read,
+                      lambda: derive_premises(region, pset, nodes=nodes), write)
 
 
 def bilinear_cached(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) -> dict[str, float | list[float]]:
     """:func:`coriolis_bilinear`, cached on disk (``<cache>/premises``) under the premises' own key
     (:func:`derived_cached`'s) and the term's name."""
-    from ...cache import build_once, cache_dir
-    from ...io import atomic_write_text
+    from ...cache import cache_dir, json_entry
 
-    path = cache_dir() / "premises" / f"{_key(region, pset, nodes)}-bilinear.json"
+    def read(d: dict) -> dict | None:
+        out = {"bound": float(d["bound"]), "rows": [float(x) for x in d["rows"]]}
+        return out if all(math.isfinite(x) and x >= 0 for x in (out["bound"], *out["rows"])) else None
 
-    def cached() -> dict | None:
-        try:
-            d = json.loads(path.read_text(encoding="utf-8"))
-            out = {"bound": float(d["bound"]), "rows": [float(x) for x in d["rows"]]}
-            if all(math.isfinite(x) and x >= 0 for x in (out["bound"], *out["rows"])):
-                return out
-        except (OSError, ValueError, KeyError, TypeError):
-            pass
-        return None
-
-    def compute() -> dict:
-        out = coriolis_bilinear(region, pset, nodes=nodes)
-        try:
-            atomic_write_text(path, json.dumps(out, allow_nan=False))
-        except ConfigError:
-            pass  # a read-only cache: derive every time
-        return out
-
-    return build_once(path, cached, compute)
+    return json_entry(cache_dir() / "premises" / f"{_key(region, pset, nodes)}-bilinear.json", read,
+                      lambda: coriolis_bilinear(region, pset, nodes=nodes))

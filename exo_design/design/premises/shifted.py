@@ -212,31 +212,15 @@ def shift_cached(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES,
     import hashlib
     import json
 
-    from ...cache import build_once, cache_dir
-    from ...errors import ConfigError
-    from ...io import atomic_write_text
+    from ...cache import cache_dir, json_entry
     from .derive import _key
 
     tag = json.dumps(sorted((terms or {}).items()))
     key = hashlib.sha256((_key(region, pset, nodes) + tag).encode()).hexdigest()
-    path = cache_dir() / "premises" / f"shift-{key}.json"
 
-    def cached() -> dict[str, float] | None:
-        try:
-            d = json.loads(path.read_text(encoding="utf-8"))
-            out = {str(k): float(v) for k, v in d.items()}
-            if out and all(math.isfinite(v) and v >= 0 for v in out.values()):
-                return out
-        except (OSError, ValueError, TypeError, AttributeError):
-            pass
-        return None
+    def read(d: dict) -> dict[str, float] | None:
+        out = {str(k): float(v) for k, v in d.items()}
+        return out if out and all(math.isfinite(v) and v >= 0 for v in out.values()) else None
 
-    def compute() -> dict[str, float]:
-        out = shift_bounds(region, pset, nodes=nodes, terms=terms)
-        try:
-            atomic_write_text(path, json.dumps(out, allow_nan=False))
-        except ConfigError:
-            pass  # a read-only cache: compute every time
-        return out
-
-    return build_once(path, cached, compute)
+    return json_entry(cache_dir() / "premises" / f"shift-{key}.json", read,
+                      lambda: shift_bounds(region, pset, nodes=nodes, terms=terms))
