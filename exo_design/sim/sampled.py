@@ -168,10 +168,8 @@ def simulate_sampled(design: Any, scenario: Scenario, cert: Certificate, plant: 
     from .start import start_offset
 
     start = np.broadcast_to(start_offset(scenario), (K, N))
-    consts = np.broadcast_to(np.concatenate([np.asarray(plant.p, dtype=float).ravel(),
-                                             np.asarray(controller.p, dtype=float).ravel()]), (K, plant.p.size
-                                                                                               + controller.p.size))
-    W = np.column_stack([t, rho, fric, noise, start, consts]).T
+    consts = np.concatenate([np.asarray(plant.p, dtype=float).ravel(), np.asarray(controller.p, dtype=float).ravel()])
+    W = np.column_stack([t, rho, fric, noise, start, np.broadcast_to(consts, (K, consts.size))]).T
     from .loop import initial_threshold, measured_premises, premise_certificate
 
     T0 = initial_threshold(scenario, cert, the_law)
