@@ -102,7 +102,8 @@ review.show_table(laws.noise_table(laws.noise_rows(req, levels=laws.NOISE_LEVELS
 # same premises; sliding mode's from its reaching condition, with the uncertainty F_j bounded by the premises'
 # rows and the controller's Coriolis term; Slotine-Li's claim needs the exact structure. PD's claims speak of a
 # hold (its other claims): the equilibrium's offset, and the set-point's convergence, which needs the measured
-# rate. No law's claim covers the drives' limits or the sampled loop.
+# rate. No baseline's claim covers the drives' limits or the sampled loop; the paper's certificate covers the
+# sampled loop above its ε_min.
 
 # %%
 review.show_table(laws.certificate_table())
