@@ -31,6 +31,20 @@ def certificate(run_dir):
     return json.loads((once(run_dir, "law-certificate-ct", build) / "cert.json").read_text())
 
 
+def held_out_runs_within(design, cert, runs=4):
+    """The first ``runs`` held-out runs of the clinical conditions (seed 99: plants over the Table 1-2 box, the
+    fault's time and size, wearers of 45-120 kg; the continuous loop the claims are about) whose premises hold at
+    every sample (:func:`run_within_premises`)."""
+    from exo_design.campaign import _variant, draw
+    from exo_design.requirements import load_requirements
+    from exo_design.sim import simulate
+
+    camp = dataclasses.replace(load_requirements("clinical").conditions, seed=99, scenario_set=())
+    out = [simulate(scenario=_variant(camp, draw(camp, i)), design=design, parametric_plant=True, compile_c=False)
+           for i in range(runs)]  # fmt: skip
+    return [r for r in out if run_within_premises(cert, r).all()]
+
+
 @pytest.mark.parametrize("kp,kv", [(400.0, 50.0), (400.0, 80.0), (2500.0, 150.0)])
 def test_the_bound_against_the_linear_loops_worst_case(kp, kv):
     """With c = gamma = 0 and rho = 1, x1'' + kv x1' + kp x1 = w, |w| <= b0: the loop is overdamped, its impulse
@@ -57,21 +71,12 @@ def test_a_certified_claim_holds_on_held_out_runs(certificate):
     """Held-out runs of the clinical conditions (seed 99: plants over the Table 1-2 box, the fault's time and size,
     wearers of 45-120 kg; the continuous loop the claim is about): on every run whose premises hold at every
     sample, ||x1|| stays within the certified bound, and the claim is about most of them (not vacuous)."""
-    from exo_design.campaign import _variant, draw
-    from exo_design.requirements import load_requirements
-    from exo_design.sim import simulate
-
     claim = certificate["claims"]["tracking"]
     assert claim["verdict"] == "certified" and 0 < claim["bound"] < 0.05
-    design = load_design("ct-base", CERTIFIABLE)
-    camp = dataclasses.replace(load_requirements("clinical").conditions, seed=99, scenario_set=())
-    within = 0
-    for i in range(4):
-        r = simulate(scenario=_variant(camp, draw(camp, i)), design=design, parametric_plant=True, compile_c=False)
-        if run_within_premises(certificate, r).all():
-            within += 1
-            assert np.linalg.norm(r.x1, axis=1).max() <= claim["bound"]
-    assert within >= 3
+    runs = held_out_runs_within(load_design("ct-base", CERTIFIABLE), certificate)
+    assert len(runs) >= 3
+    for r in runs:
+        assert np.linalg.norm(r.x1, axis=1).max() <= claim["bound"]
 
 
 def test_certify_writes_it_and_verify_recomputes_it(tmp_path, certificate):
@@ -272,23 +277,14 @@ def test_a_certified_sliding_mode_holds_its_joints_bounds_on_held_out_runs(smc_c
     """The probe's reaching condition holds on every joint; on held-out clinical runs (seed 99) whose premises hold
     at every sample (the region, the filter's error, no clipping, ||delta|| within the premise plus the law's own
     Coriolis term) every joint stays within its bound X1_j, and the claim is about most runs (not vacuous)."""
-    from exo_design.campaign import _variant, draw
-    from exo_design.requirements import load_requirements
-    from exo_design.sim import simulate
-
     claim, ev = smc_certificate["claims"]["tracking"], smc_certificate["evidence"]
     assert claim["verdict"] == "certified" and min(ev["eta"]) > 0 and 0 < claim["bound"] < 0.05
     X1 = np.array(claim["joint_bounds"])
     np.testing.assert_allclose(X1, (np.array(ev["phi"]) + 0.03) / np.array(ev["lam"]), rtol=1e-12)
-    design = load_design("smc-base", SMC_CERTIFIABLE)
-    camp = dataclasses.replace(load_requirements("clinical").conditions, seed=99, scenario_set=())
-    within = 0
-    for i in range(4):
-        r = simulate(scenario=_variant(camp, draw(camp, i)), design=design, parametric_plant=True, compile_c=False)
-        if run_within_premises(smc_certificate, r).all():
-            within += 1
-            assert (np.abs(r.x1) <= X1).all()
-    assert within >= 3
+    runs = held_out_runs_within(load_design("smc-base", SMC_CERTIFIABLE), smc_certificate)
+    assert len(runs) >= 3
+    for r in runs:
+        assert (np.abs(r.x1) <= X1).all()
 
 
 def test_sliding_modes_bounds_hold_with_the_uncertainty_at_the_premises_bound(smc_certificate):
