@@ -318,6 +318,20 @@ def _done(out: Path, c: Campaign) -> set[int]:
     return done
 
 
+#: Without ``--workers`` or ``--scheduler``, a batch of fewer runs than this runs in this process. A local cluster's
+#: start costs its workers' imports and compiled functions: on two cores a clinical check of 20 runs took 4.6 s (4.5 s
+#: of CPU) in one process and 8.1 s (14 s of CPU) on two workers; the cluster pays from some 30 such runs on.
+LOCAL_RUNS = 32
+
+
+def resolve_workers(runs: int, *, workers: int | None, scheduler: str | None) -> int | None:
+    """The workers a batch of ``runs`` runs gets: ``workers`` when given (0: this process); 0 as well for fewer than
+    :data:`LOCAL_RUNS` runs without a scheduler; otherwise None (a local cluster of the cores)."""
+    if workers is None and scheduler is None and runs < LOCAL_RUNS:
+        return 0
+    return workers
+
+
 def check_run_options(*, workers: int | None, scheduler: str | None) -> None:
     """Refuse a worker count outside [0, MAX_WORKERS] or a scheduler address that is not tcp://host:port."""
     if workers is not None and not 0 <= workers <= MAX_WORKERS:
@@ -401,8 +415,8 @@ def run_campaign(c: Campaign, out: str | Path, *, scheduler: str | None = None, 
     scheduler : str, optional
         Address of an existing Dask scheduler (``tcp://host:port``).
     workers : int, optional
-        Workers of the in-process LocalCluster (default: the machine's cores); 0 runs in this
-        process without Dask (a reference for the tests).
+        Workers of the in-process LocalCluster (default: the machine's cores, or this process for fewer than
+        :data:`LOCAL_RUNS` runs to do); 0 runs in this process without Dask.
     progress : callable, optional
         progress(completed, total), called as runs complete.
     """
@@ -416,6 +430,7 @@ def run_campaign(c: Campaign, out: str | Path, *, scheduler: str | None = None, 
         raise ConfigError(f"cannot create the folder ({exc.strerror})", file=str(outp), key="--out") from None
     atomic_write_json(outp / "campaign.json", {**dataclasses.asdict(c), "exo_design_campaign": 2})
     todo = [i for i in range(c.runs) if i not in _done(outp, c)]
+    workers = resolve_workers(len(todo), workers=workers, scheduler=scheduler)
     completed = c.runs - len(todo)
     if progress:
         progress(completed, c.runs)

@@ -293,15 +293,18 @@ def check_design(req: Requirements, design: Design, *, runs: int | None = None, 
                  scheduler: str | None = None, workers: int | None = None, client: Any = None,
                  progress: Callable[[int, int], None] | None = None) -> CheckResult:  # fmt: skip
     """Evaluate ``design`` on ``runs`` runs of the conditions drawn with ``seed`` (defaults: the conditions'),
-    on Dask (``client``, or a cluster of ``workers`` or at ``scheduler``; ``workers`` = 0: in this process)."""
+    on Dask (``client``, or a cluster of ``workers`` or at ``scheduler``; ``workers`` = 0, or none given for fewer
+    than :data:`~exo_design.campaign.LOCAL_RUNS` runs: in this process)."""
     import contextlib
 
     from . import signals
-    from .campaign import check_run_options, dask_client
+    from .campaign import check_run_options, dask_client, resolve_workers
 
     n = req.conditions.runs if runs is None else runs
     s = req.conditions.seed if seed is None else seed
     check_run_options(workers=workers, scheduler=scheduler)
+    if client is None:
+        workers = resolve_workers(n, workers=workers, scheduler=scheduler)
     preflight(req, design)  # a bad input is found here, before any run is sent out
     rows: list[dict[str, Any]] = []
     if client is None and workers == 0 and scheduler is None:

@@ -268,8 +268,9 @@ def tune(req: Requirements, out: str | Path, *, scheduler: str | None = None, wo
     out : path
         The output folder.
     scheduler, workers : optional
-        A Dask scheduler (tcp://host:port) or the size of the local cluster (default: the cores;
-        0: in this process, without Dask).
+        A Dask scheduler (tcp://host:port) or the size of the local cluster (default: the cores, or this
+        process when the search and the validation come to fewer than
+        :data:`~exo_design.campaign.LOCAL_RUNS` runs; 0: in this process, without Dask).
     progress : callable, optional
         progress(evaluations, budget) as candidates complete.
     validate : bool
@@ -280,7 +281,7 @@ def tune(req: Requirements, out: str | Path, *, scheduler: str | None = None, wo
     """
     from scipy.optimize import NonlinearConstraint, differential_evolution
 
-    from .campaign import check_run_options, dask_client
+    from .campaign import check_run_options, dask_client, resolve_workers
 
     outp = Path(out)
     check_run_options(workers=workers, scheduler=scheduler)
@@ -298,6 +299,8 @@ def tune(req: Requirements, out: str | Path, *, scheduler: str | None = None, wo
     pop = req.search.popsize * n
     budget = pop * (req.search.maxiter + 1)
     t0 = time.perf_counter()
+    runs = budget * req.search.runs + (2 * req.search.validation_runs if validate else 0)  # at most
+    workers = resolve_workers(runs, workers=workers, scheduler=scheduler)
     use_dask = not (workers == 0 and scheduler is None)
     import contextlib
 

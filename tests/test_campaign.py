@@ -52,6 +52,39 @@ def test_local_cluster_equals_serial_run_by_run(campaign_file, tmp_path):
     assert ds.sizes["run"] == 20 and summary.runs == 20 and 0.0 <= summary.within_bound <= 1.0
 
 
+def test_few_runs_without_workers_run_here_and_many_on_a_cluster(campaign_file, tmp_path, monkeypatch):
+    """Fewer than LOCAL_RUNS runs with no --workers and no scheduler run in this process (a cluster's start costs
+    more than they take); LOCAL_RUNS of them, or any given --workers, go to Dask; the --workers help says so."""
+    import dataclasses
+
+    from exo_design import campaign, check
+    from exo_design.cli import WORKERS_HELP
+    from exo_design.requirements import load_requirements
+
+    class ClusterAskedError(RuntimeError):
+        pass
+
+    def refuse(**kw):
+        raise ClusterAskedError(kw)
+
+    monkeypatch.setattr(campaign, "dask_client", refuse)
+    n = campaign.LOCAL_RUNS
+    assert [campaign.resolve_workers(r, workers=w, scheduler=s) for r, w, s in
+            [(n - 1, None, None), (n, None, None), (1, 2, None), (1, None, "tcp://h:1"), (n, 0, None)]] == [
+        0, None, 2, None, 0]  # fmt: skip
+    assert f"fewer than {n} runs" in WORKERS_HELP
+    c = dataclasses.replace(load_campaign(campaign_file), runs=2)
+    assert len(run_campaign(c, tmp_path / "few")) == 2  # no cluster asked for
+    with pytest.raises(ClusterAskedError):
+        run_campaign(dataclasses.replace(c, runs=n), tmp_path / "many")
+    with pytest.raises(ClusterAskedError):
+        run_campaign(c, tmp_path / "given", workers=1)
+    req = load_requirements("clinical")
+    assert check.check_design(req, req.base, runs=1).runs == 1
+    with pytest.raises(ClusterAskedError):
+        check.check_design(req, req.base, runs=n)
+
+
 def test_draws_depend_on_the_run_only(campaign_file):
     c = load_campaign(campaign_file)
     assert draw(c, 5) == draw(c, 5) and draw(c, 5) != draw(c, 6)

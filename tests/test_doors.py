@@ -457,8 +457,10 @@ def test_a_local_cluster_starts_without_a_dashboard_or_a_port_warning(port_8787)
 
 
 def test_a_campaign_with_8787_taken_prints_no_warning(port_8787, tmp_path):
+    # --workers 2: a local cluster (two runs without it would run in this process, exo_design.campaign.LOCAL_RUNS)
     r = subprocess.run([sys.executable, "-m", "exo_design.cli", "campaign", "paper-tolerances", "--set", "runs=2",
-                        "--out", str(tmp_path / "c"), "--quiet"], capture_output=True, text=True, timeout=600)
+                        "--workers", "2", "--out", str(tmp_path / "c"), "--quiet"], capture_output=True, text=True,
+                       timeout=600)  # fmt: skip
     assert r.returncode == 0, r.stderr
     assert r.stderr == "", r.stderr
 

@@ -51,6 +51,9 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(EXIT_INPUT)
 
 
+#: --workers' help (campaign, check, tune); 32 is exo_design.campaign.LOCAL_RUNS (a test holds them equal).
+WORKERS_HELP = "workers of the local cluster (default: the cores, or this process for fewer than 32 runs; 0: no Dask)"
+
 def _arm_arguments(s: argparse.ArgumentParser, lead: str) -> None:
     """--links FILE, --tip LINK and --lock JOINT: an arm as a link table or a URDF."""
     s.add_argument("--links", metavar="FILE", help=f"{lead}a link table TOML or a URDF file (default: the shipped AKB "
@@ -171,7 +174,7 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("campaign", help="a campaign TOML file, or a shipped name (paper-tolerances)")
     s.add_argument("--out", required=True, metavar="DIR", help="output folder (per-run rows, table, plots)")
     s.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, tcp://host:port")
-    s.add_argument("--workers", type=int, help="workers of the local cluster (default: the cores; 0: no Dask)")
+    s.add_argument("--workers", type=int, help=WORKERS_HELP)
     s.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a campaign field (runs=20)")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.set_defaults(run=_cmd_campaign)
@@ -184,7 +187,7 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", help="seed of the campaign (default: the requirements' conditions.seed)")
     s.add_argument("--json", metavar="OUT", help="write every number of the table as JSON")
     s.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, tcp://host:port")
-    s.add_argument("--workers", type=int, help="workers of the local cluster (default: the cores; 0: no Dask)")
+    s.add_argument("--workers", type=int, help=WORKERS_HELP)
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.set_defaults(run=_cmd_check)
 
@@ -194,7 +197,7 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--out", required=True, metavar="DIR", help="output folder (design.toml, trials.nc, summary.json, "
                                                                "plots)")  # fmt: skip
     s.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, tcp://host:port")
-    s.add_argument("--workers", type=int, help="workers of the local cluster (default: the cores; 0: no Dask)")
+    s.add_argument("--workers", type=int, help=WORKERS_HELP)
     s.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE",
                    help="override a requirements field (search.maxiter=4)")
     s.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -34,16 +34,44 @@ __all__ = ["Model", "build_model", "FORMS", "ENGINES"]
 #: holds the two lists equal), and "links" (derived). Spelled out so that the model starts without sympy.
 FORMS: tuple[str, ...] = ("full", "paper", "printed", "links")
 
-_MAX_BATCH_SIZES = 8  # mapped functions kept per evaluator (one per batch size seen)
+#: A batch of states runs through maps of this many states with the constants shared (and one map of the rest):
+#: casadi builds such a map in a time proportional to its size (0.1 s for 20 000 states of fdyn, more than the
+#: evaluation), so a fixed size, built once per function and process, serves every batch and every parameter set.
+_CHUNK = 1024
+_MAX_REMAINDERS = 16  # maps of the remainders' sizes kept per function (one per batch size seen)
+_maps: dict[int, tuple[ca.Function, OrderedDict[int, ca.Function]]] = {}
+_maps_lock = threading.Lock()
+
+
+def _shared_map(f: ca.Function, n: int, shared: int) -> ca.Function:
+    """``f`` mapped over n states with its input ``shared`` (the constants) common to all: one per function and
+    size in the process, whatever the constants (they stay an input)."""
+    with _maps_lock:
+        hit = _maps.get(id(f))
+        if hit is None or hit[0] is not f:  # an id reused by another function: start again
+            if len(_maps) > 256:
+                _maps.clear()
+            hit = _maps[id(f)] = (f, OrderedDict())
+        sizes = hit[1]
+        if n in sizes:
+            sizes.move_to_end(n)
+            return sizes[n]
+    fm = f.map(f"{f.name()}_map{n}", "serial", n, [shared], [])
+    with _maps_lock:
+        sizes[n] = fm
+        if len(sizes) > _MAX_REMAINDERS + 1:
+            sizes.pop(next(k for k in sizes if k != _CHUNK))  # the least recently used remainder's
+    return fm
 
 
 class _Evaluator:
     """Calls one casadi Function with the constants bound, through casadi's buffer interface.
 
     The buffer interface copies no data and skips casadi's DM conversion: a call from Python
-    costs a few microseconds. A batch of N states runs through ``Function.map(N)`` with the
-    constants shared, so the states are handed over as one contiguous (N, 5) array, which is
-    casadi's column-major (5, N). Buffers are kept per thread.
+    costs a few microseconds. A batch of N states runs through maps of :data:`_CHUNK` states (and one of the
+    remainder) with the constants shared, each handed a contiguous (chunk, 5) block of the states, which is
+    casadi's column-major (5, chunk). The maps are the process's (:func:`_shared_map`), the buffers this
+    evaluator's, per thread.
     """
 
     def __init__(self, f: ca.Function, p: np.ndarray) -> None:
@@ -69,19 +97,25 @@ class _Evaluator:
             self._local.single = slot
         return slot
 
-    def _mapped(self, n: int) -> tuple[Any, Any, Any]:
-        cache: OrderedDict[int, Any] = getattr(self._local, "mapped", None)
-        if cache is None:
-            cache = self._local.mapped = OrderedDict()
-        if n in cache:
-            cache.move_to_end(n)
-            return cache[n]
-        fm = self.f.map(f"{self.f.name()}_map{n}", "serial", n, [self.n_state], [])
-        buf, ev = fm.buffer()
-        cache[n] = (fm, buf, ev)
-        if len(cache) > _MAX_BATCH_SIZES:
-            cache.popitem(last=False)
-        return cache[n]
+    def _mapped(self, n: int) -> tuple[list[np.ndarray], np.ndarray, Any, Any]:
+        """The map of n states with its buffer, its input blocks (n, size) and its output (n r c), this thread's."""
+        slots: OrderedDict[int, Any] = getattr(self._local, "mapped", None)
+        if slots is None:
+            slots = self._local.mapped = OrderedDict()
+        if n in slots:
+            slots.move_to_end(n)
+            return slots[n]
+        buf, ev = _shared_map(self.f, n, self.n_state).buffer()
+        ins = [np.zeros((n, size)) for size in self.sizes]
+        out = np.zeros(n * self.out_rows * self.out_cols)
+        for i, a in enumerate(ins):
+            buf.set_arg(i, memoryview(a.reshape(-1)))
+        buf.set_arg(self.n_state, memoryview(self.p))
+        buf.set_res(0, memoryview(out))
+        slots[n] = (ins, out, buf, ev)
+        if len(slots) > _MAX_REMAINDERS + 1:
+            slots.pop(next(k for k in slots if k != _CHUNK))
+        return slots[n]
 
     def __call__(self, *args: Any) -> np.ndarray:
         arrays = [np.asarray(a, dtype=float) for a in args]
@@ -98,17 +132,19 @@ class _Evaluator:
             res = out.reshape(c, r).T  # casadi is column-major
             return res[:, 0].copy() if c == 1 and r > 1 else (res.copy() if r > 1 else np.float64(res[0, 0]))
         n = math.prod(batch)
-        _, buf, ev = self._mapped(n)
-        keep = []
-        for i, (a, size) in enumerate(zip(arrays, self.sizes, strict=True)):
-            a = np.ascontiguousarray(np.broadcast_to(a, (*batch, size)), dtype=float)
-            keep.append(a)
-            buf.set_arg(i, memoryview(a.reshape(-1)))
-        buf.set_arg(self.n_state, memoryview(self.p))
-        out = np.empty(n * r * c)
-        buf.set_res(0, memoryview(out))
-        ev()
-        blocks = out.reshape(n, c, r)  # block b holds column-major (r, c)
+        flat = [np.broadcast_to(a, (*batch, size)).reshape(n, size) for a, size in zip(arrays, self.sizes,
+                                                                                        strict=True)]  # fmt: skip
+        result = np.empty(n * r * c)
+        lo = 0
+        while lo < n:
+            m = _CHUNK if n - lo >= _CHUNK else n - lo
+            ins, out, _, ev = self._mapped(m)
+            for dst, src in zip(ins, flat, strict=True):
+                dst[:] = src[lo : lo + m]
+            ev()
+            result[lo * r * c : (lo + m) * r * c] = out
+            lo += m
+        blocks = result.reshape(n, c, r)  # block b holds column-major (r, c)
         if c == 1:
             res = blocks[:, 0, :]
             return res.reshape((*batch, r)) if r > 1 else res[:, 0].reshape(batch)

@@ -19,6 +19,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import math
+import threading
 import time as _time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -166,17 +167,10 @@ class _Integrators:
     plant_p: np.ndarray
     start: np.ndarray  # the measured start's offset (rad; zeros for a fixed start): the loop's last parameters
 
-    def __post_init__(self) -> None:
-        self._by_k: dict[int, Any] = {}
-
     def window(self, k: int) -> Any:
-        """An integrator over s in [0, 1] with k + 1 samples."""
-        if k not in self._by_k:
-            opts = {"reltol": self.reltol, "abstol": self.abstol, "max_num_steps": _MAX_STEPS,
-                    "disable_internal_warnings": True, "show_eval_warnings": False}  # failures are raised, not printed
-            grid = np.linspace(0.0, 1.0, k + 1)
-            self._by_k[k] = ca.integrator(f"window{k}", "cvodes", self.loop.dae, 0.0, grid, opts)
-        return self._by_k[k]
+        """An integrator over s in [0, 1] with k + 1 samples: built once per loop, tolerances and k in the thread
+        (casadi takes some 10 ms to build one, and every run of a campaign needs the same few)."""
+        return _window(self.loop.dae, self.reltol, self.abstol, k)
 
     def run(self, k: int, x0: np.ndarray, p: np.ndarray) -> np.ndarray:
         """The window's states at its k + 1 samples, (k + 1, states): the integrator called on numpy memory (a
@@ -190,6 +184,25 @@ class _Integrators:
         buf.set_res(f.index_out("xf"), memoryview(out))
         trigger()
         return out
+
+
+_windows = threading.local()
+
+
+def _window(dae: Any, reltol: float, abstol: float, k: int) -> Any:
+    """The integrator of :meth:`_Integrators.window`, kept per thread: keyed by the DAE's identity (held, so that the
+    id is never another function's) and the options."""
+    cache: dict[tuple, tuple[Any, Any]] = getattr(_windows, "cache", None) or {}
+    _windows.cache = cache
+    key = (id(dae), reltol, abstol, k)
+    hit = cache.get(key)
+    if hit is None or hit[0] is not dae:
+        if len(cache) > 64:
+            cache.clear()
+        opts = {"reltol": reltol, "abstol": abstol, "max_num_steps": _MAX_STEPS,
+                "disable_internal_warnings": True, "show_eval_warnings": False}  # failures are raised, not printed
+        hit = cache[key] = (dae, ca.integrator(f"window{k}", "cvodes", dae, 0.0, np.linspace(0.0, 1.0, k + 1), opts))
+    return hit[1]
 
 
 def _fault_params(scenario: Scenario, t: float) -> np.ndarray:

@@ -169,7 +169,8 @@ def simulate_sampled(design: Any, scenario: Scenario, cert: Certificate, plant: 
 
     start = np.broadcast_to(start_offset(scenario), (K, N))
     consts = np.concatenate([np.asarray(plant.p, dtype=float).ravel(), np.asarray(controller.p, dtype=float).ravel()])
-    W = np.column_stack([t, rho, fric, noise, start, np.broadcast_to(consts, (K, consts.size))]).T
+    # (K, inputs) in C order: casadi's column-major (inputs, K), a chunk of rows one contiguous block
+    WT = np.column_stack([t, rho, fric, noise, start, np.broadcast_to(consts, (K, consts.size))])
     from .loop import initial_threshold, measured_premises, premise_certificate
 
     T0 = initial_threshold(scenario, cert, the_law)
@@ -178,16 +179,18 @@ def simulate_sampled(design: Any, scenario: Scenario, cert: Certificate, plant: 
     z0 = np.concatenate([scenario.q0, scenario.qd0, c0, np.zeros(nz - 2 * N - len(c0))])
     # (z = q, qd, the controller's state, the commands and torques in flight: zero before the first sample)
     int0 = _time.perf_counter()
-    parts, z = [], ca.DM(z0)
+    from .hybrid import _call
+
+    parts, z = [], np.asarray(z0, dtype=float)
     for lo in range(0, K, _CHUNK):
         n = min(_CHUNK, K - lo)
-        try:
-            zs, out = _accumulated(step, n)(z, W[:, lo : lo + n])
+        try:  # on numpy memory (casadi's buffers): each output comes back as (samples, entries)
+            zs, out = _call(_accumulated(step, n), [z, WT[lo : lo + n]])
         except RuntimeError as exc:
             raise SimulationError(f"the sampled loop failed: {str(exc).splitlines()[-1][:200]}", time=float(t[lo]),
-                                  state=np.asarray(z).ravel()) from None  # fmt: skip
-        z = zs[:, -1]
-        parts.append(np.asarray(out).T)
+                                  state=z) from None  # fmt: skip
+        z = zs[-1]
+        parts.append(out)
         signals.raise_if_pending()  # an interrupt ends the run between chunks (exit 130)
     integration = _time.perf_counter() - int0
     O = np.concatenate(parts)  # (K, nout)
