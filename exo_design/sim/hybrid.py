@@ -19,14 +19,12 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import math
-import threading
 import time as _time
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
 
-import casadi as ca
 import numpy as np
 
 from .. import signals
@@ -35,6 +33,7 @@ from ..errors import ConfigError, SimulationError
 from ..model.core import Model, build_model
 from ..model.validity import check_inertia
 from ..parameters import load_parameters
+from .buffers import call_on_buffers, integrator_window
 from .laws import certificate_fields, certificate_key
 from .loop import ClosedLoop, build_loop, initial_state, measured_premises, premise_certificate
 from .results import SimulationResult, Switch, compute_metrics
@@ -44,7 +43,6 @@ from .start import start_offset
 __all__ = ["simulate", "plant_model", "bare_plant", "controller_model"]
 
 _BLOWUP = 1e6  # |q|, |qd| or |x_hat| beyond this is a blow-up, not a trajectory
-_MAX_STEPS = 50000  # CVODES steps per window (a 1 s window of the paper scenario needs a few thousand)
 
 
 def plant_model(scenario: Scenario) -> Model:
@@ -170,7 +168,7 @@ class _Integrators:
     def window(self, k: int) -> Any:
         """An integrator over s in [0, 1] with k + 1 samples: built once per loop, tolerances and k in the thread
         (casadi takes some 10 ms to build one, and every run of a campaign needs the same few)."""
-        return _window(self.loop.dae, self.reltol, self.abstol, k)
+        return integrator_window(self.loop.dae, self.reltol, self.abstol, k)
 
     def run(self, k: int, x0: np.ndarray, p: np.ndarray) -> np.ndarray:
         """The window's states at its k + 1 samples, (k + 1, states): the integrator called on numpy memory (a
@@ -184,25 +182,6 @@ class _Integrators:
         buf.set_res(f.index_out("xf"), memoryview(out))
         trigger()
         return out
-
-
-_windows = threading.local()
-
-
-def _window(dae: Any, reltol: float, abstol: float, k: int) -> Any:
-    """The integrator of :meth:`_Integrators.window`, kept per thread: keyed by the DAE's identity (held, so that the
-    id is never another function's) and the options."""
-    cache: dict[tuple, tuple[Any, Any]] = getattr(_windows, "cache", None) or {}
-    _windows.cache = cache
-    key = (id(dae), reltol, abstol, k)
-    hit = cache.get(key)
-    if hit is None or hit[0] is not dae:
-        if len(cache) > 64:
-            cache.clear()
-        opts = {"reltol": reltol, "abstol": abstol, "max_num_steps": _MAX_STEPS,
-                "disable_internal_warnings": True, "show_eval_warnings": False}  # failures are raised, not printed
-        hit = cache[key] = (dae, ca.integrator(f"window{k}", "cvodes", dae, 0.0, np.linspace(0.0, 1.0, k + 1), opts))
-    return hit[1]
 
 
 def _fault_params(scenario: Scenario, t: float) -> np.ndarray:
@@ -440,24 +419,8 @@ def _outputs(loop: ClosedLoop, t: np.ndarray, Z: np.ndarray, d: np.ndarray) -> l
         if m < _OUT_CHUNK:
             z = np.concatenate([z, np.repeat(z[-1:], _OUT_CHUNK - m, axis=0)])
             tt = np.concatenate([tt, np.repeat(tt[-1:], _OUT_CHUNK - m)])
-        parts.append([r.T[:, :m] for r in _call(fm, [tt, z, np.repeat(d[None, :], _OUT_CHUNK, axis=0)])])
+        parts.append([r.T[:, :m] for r in call_on_buffers(fm, [tt, z, np.repeat(d[None, :], _OUT_CHUNK, axis=0)])])
     return [np.concatenate([part[i] for part in parts], axis=1) for i in range(len(parts[0]))]
-
-
-def _call(f: Any, args: list[np.ndarray]) -> list[np.ndarray]:
-    """f's outputs for its dense inputs, through a casadi buffer on numpy memory: a C-ordered (c, r) array is the
-    column-major (r, c) matrix casadi reads and writes, so each output comes back as its transpose (columns, rows)."""
-    buf, trigger = f.buffer()
-    args = [np.ascontiguousarray(a, dtype=float) for a in args]
-    outs = [np.empty((f.size2_out(i), f.size1_out(i))) for i in range(f.n_out())]
-    for i, a in enumerate(args):
-        if a.size != f.numel_in(i):
-            raise ValueError(f"{f.name()}: input {i} has {a.size} entries, expected {f.numel_in(i)}")
-        buf.set_arg(i, memoryview(a))
-    for i, o in enumerate(outs):
-        buf.set_res(i, memoryview(o))
-    trigger()
-    return outs
 
 
 _output_maps: dict[int, tuple[Any, Any]] = {}

@@ -31,6 +31,7 @@ from ..control.base import Controller
 from ..design.certificate import Certificate
 from ..errors import SimulationError
 from ..model.core import Model
+from .buffers import call_on_buffers
 from .laws import certificate_fields, certificate_key, scenario_device, scenario_law
 from .reference import reference_expressions
 from .results import SimulationResult, Switch, compute_metrics
@@ -179,13 +180,11 @@ def simulate_sampled(design: Any, scenario: Scenario, cert: Certificate, plant: 
     z0 = np.concatenate([scenario.q0, scenario.qd0, c0, np.zeros(nz - 2 * N - len(c0))])
     # (z = q, qd, the controller's state, the commands and torques in flight: zero before the first sample)
     int0 = _time.perf_counter()
-    from .hybrid import _call
-
     parts, z = [], np.asarray(z0, dtype=float)
     for lo in range(0, K, _CHUNK):
         n = min(_CHUNK, K - lo)
         try:  # on numpy memory (casadi's buffers): each output comes back as (samples, entries)
-            zs, out = _call(_accumulated(step, n), [z, WT[lo : lo + n]])
+            zs, out = call_on_buffers(_accumulated(step, n), [z, WT[lo : lo + n]])
         except RuntimeError as exc:
             raise SimulationError(f"the sampled loop failed: {str(exc).splitlines()[-1][:200]}", time=float(t[lo]),
                                   state=z) from None  # fmt: skip
