@@ -43,6 +43,13 @@ _maps: dict[int, tuple[ca.Function, OrderedDict[int, ca.Function]]] = {}
 _maps_lock = threading.Lock()
 
 
+def _keep_recent(sizes: OrderedDict[int, Any]) -> None:
+    """Drop the least recently used remainder's entry once ``sizes`` holds more than :data:`_MAX_REMAINDERS` of
+    them (the :data:`_CHUNK` entry stays)."""
+    if len(sizes) > _MAX_REMAINDERS + 1:
+        sizes.pop(next(k for k in sizes if k != _CHUNK))
+
+
 def _shared_map(f: ca.Function, n: int, shared: int) -> ca.Function:
     """``f`` mapped over n states with its input ``shared`` (the constants) common to all: one per function and
     size in the process, whatever the constants (they stay an input)."""
@@ -59,8 +66,7 @@ def _shared_map(f: ca.Function, n: int, shared: int) -> ca.Function:
     fm = f.map(f"{f.name()}_map{n}", "serial", n, [shared], [])
     with _maps_lock:
         sizes[n] = fm
-        if len(sizes) > _MAX_REMAINDERS + 1:
-            sizes.pop(next(k for k in sizes if k != _CHUNK))  # the least recently used remainder's
+        _keep_recent(sizes)
     return fm
 
 
@@ -113,8 +119,7 @@ class _Evaluator:
         buf.set_arg(self.n_state, memoryview(self.p))
         buf.set_res(0, memoryview(out))
         slots[n] = (ins, out, buf, ev)
-        if len(slots) > _MAX_REMAINDERS + 1:
-            slots.pop(next(k for k in slots if k != _CHUNK))
+        _keep_recent(slots)
         return slots[n]
 
     def __call__(self, *args: Any) -> np.ndarray:
