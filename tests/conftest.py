@@ -19,9 +19,20 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-import numpy as np
-import pytest
-from hypothesis import HealthCheck, settings
+# One BLAS thread per process. The suite already runs a worker per core (pytest-xdist), and every worker starts
+# subprocesses (the CLI, notebook kernels, Dask workers): a second OpenBLAS thread per process only contends for the
+# same cores, and its spinning cost a fifth of the suite's CPU time (measured: a 77-test slice, 69-79 s against
+# 59-60 s). Set before numpy loads OpenBLAS here, inherited by the subprocesses; threadpoolctl caps a library that a
+# plugin loaded first. A thread count already in the environment is kept.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+from hypothesis import HealthCheck, settings  # noqa: E402
+from threadpoolctl import threadpool_limits  # noqa: E402
+
+threadpool_limits(int(os.environ["OPENBLAS_NUM_THREADS"]))
 
 settings.register_profile("exo", deadline=None, max_examples=60, suppress_health_check=[HealthCheck.too_slow])
 settings.load_profile("exo")

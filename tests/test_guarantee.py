@@ -172,7 +172,9 @@ def test_no_sample_of_100_clinical_campaign_runs_in_the_region_exceeds_the_deriv
     (tmp_path / "clinical.toml").write_text(scen)
     (tmp_path / "campaign.toml").write_text('scenario = "clinical.toml"\nruns = 100\nseed = 22\n\n[vary]\n'
                                             'plant = "tolerances"\nfault_time = [4.0, 6.0]\nrho = [0.6, 0.95]\n')  # fmt: skip
-    r = _cli("campaign", str(tmp_path / "campaign.toml"), "--out", str(tmp_path / "out"), "--quiet")
+    # in this process (--workers 0): the suite's workers already hold the cores, and a local cluster's processes
+    # would only add their start-up (test_campaign holds that a cluster gives the same rows)
+    r = _cli("campaign", str(tmp_path / "campaign.toml"), "--out", str(tmp_path / "out"), "--workers", "0", "--quiet")
     assert r.returncode == 0, r.stdout + r.stderr
     rows = [json.loads(p.read_text()) for p in sorted((tmp_path / "out" / "runs").glob("*.json"))]
     assert len(rows) == 100 and all(row["status"] == "ok" for row in rows)

@@ -182,8 +182,12 @@ def test_a_closed_stdout_is_one_line_not_a_broken_pipe():
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_an_interrupt_exits_130_and_leaves_nothing_half_written(sig, tmp_path):
     out = tmp_path / "run.nc"
+    # The command as a terminal starts it, whatever this suite was started from: a shell without job control starts
+    # a background job (`make test &`) with SIGINT ignored, every process below it inherits that, and the command
+    # rightly leaves an ignored signal ignored (exo_design.signals.install).
     p = subprocess.Popen([*CLI, "simulate", "paper", "--quiet", "--set", "horizon=3600", "--set", "output_dt=0.01",
-                          "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+                          "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # fmt: skip
     time.sleep(3.0)  # well into the integration (about 30 s long), past the imports
     p.send_signal(sig)
     _, err = p.communicate(timeout=HANG)

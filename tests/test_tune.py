@@ -242,8 +242,10 @@ def test_acceptance_clinical_tuned_passes_held_out_runs_but_not_certified_and_pa
     """`exo-design check clinical clinical-tuned` on the check's default campaign (seed 7, 100 runs; the search
     used seed 1), and `paper` on the same requirements."""
     out = tmp_path / "tuned.json"
+    # in this process (--workers 0): the suite's workers already hold the cores (test_campaign holds that a local
+    # cluster gives the same rows)
     r = subprocess.run([sys.executable, "-m", "exo_design.cli", "check", "clinical", "clinical-tuned", "--json",
-                        str(out), "--quiet"], capture_output=True, text=True, timeout=900)  # fmt: skip
+                        str(out), "--quiet", "--workers", "0"], capture_output=True, text=True, timeout=900)  # fmt: skip
     doc = json.loads(out.read_text())
     # Since issue 22 `certified` needs derived premises that hold on the run: clinical-tuned's are assumed, so it
     # fails that requirement on every run, and meets every other one on at least 95 % of them.

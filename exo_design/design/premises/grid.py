@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from ...errors import ComputationError
-from .tables import _Table
+from .tables import _Table, _weighted
 
 #: The fewest nodes per varying joint (when the budget allows it on every joint).
 MIN_NODES = 3
@@ -128,7 +128,7 @@ class _Grid:
 
         A piece of one constant touches few entries (a tenth of H's, for most), so the constants' box costs what its
         non-zero entries cost, not the whole table's."""
-        coef = np.tensordot(w, tab.coef, axes=1)  # (E, n_mono)
+        coef = _weighted(tab, w)  # (E, n_mono)
         phi, dphi = self.basis(tab)
         mag = np.abs(coef)
         idx = np.nonzero(mag.max(axis=1) > 0)[0]  # the entries and monomials these weights touch (exact zeros out)
@@ -149,7 +149,7 @@ class _Grid:
         """Per entry, global bounds of the derivatives' magnitudes over all q: |d_k d_l F_e| <= L2[e, k, l] and
         |d_k F_e| <= Lv[e, k] (from |coef| and the monomials' degrees, as :meth:`taylor`'s B2 and L1 before the
         norm over the entries). For a signed sum of tables, the sums of these bound the sum's derivatives."""
-        coef = np.tensordot(w, tab.coef, axes=1)
+        coef = _weighted(tab, w)
         used = np.nonzero(np.abs(coef).max(axis=0) > 0)[0]
         coef = np.abs(coef[:, used])
         deg = (tab.exps[used][:, 0::2] + tab.exps[used][:, 1::2])[:, self.active]

@@ -19,6 +19,19 @@ class _Table:
     coef: np.ndarray  # (1 + n_const, n_entries, n_mono)
 
 
+def _weighted(tab: _Table, w: np.ndarray) -> np.ndarray:
+    """sum_j w_j coef[j] (n_entries, n_mono), over the non-zero weights only: a piece of the constants' box has one
+    (a weight vector e_j dK_j), and reading the whole table for it cost what every constant's part costs. The value
+    of ``np.tensordot(w, tab.coef, axes=1)`` (exactly for one weight; else up to the order of the sum's roundings)."""
+    nz = np.flatnonzero(w)
+    if nz.size == 0:
+        return np.zeros(tab.coef.shape[1:])
+    out = w[nz[0]] * tab.coef[nz[0]]
+    for j in nz[1:]:
+        out += w[j] * tab.coef[j]
+    return out
+
+
 def _combine(t1: _Table, w1: np.ndarray, t2: _Table, w2: np.ndarray) -> _Table:
     """The table of sum_j w1_j part_j(t1) - sum_j w2_j part_j(t2) on the union of monomials, exactly cancelled."""
     c1, c2 = np.tensordot(w1, t1.coef, axes=1), np.tensordot(w2, t2.coef, axes=1)
