@@ -100,6 +100,8 @@ Targets are printed next to the figures; nothing here asserts a time.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import dataclasses
 import json
 import os
 import platform
@@ -736,6 +738,20 @@ def _certify_derived(cache: str) -> float:
     return time.perf_counter() - t0
 
 
+@contextlib.contextmanager
+def _cache_at(folder: str):
+    """The package's cache in ``folder`` for the block (``$EXO_DESIGN_CACHE``, read at every use)."""
+    old = os.environ.get("EXO_DESIGN_CACHE")
+    os.environ["EXO_DESIGN_CACHE"] = folder
+    try:
+        yield
+    finally:
+        if old is None:
+            os.environ.pop("EXO_DESIGN_CACHE", None)
+        else:
+            os.environ["EXO_DESIGN_CACHE"] = old
+
+
 def bench_premises(quick: bool) -> list[dict]:
     """Issue 22: the derived premises of the 5-joint arm, cold (target 30 s), and the certificate that uses them once
     they are cached (target 3 s end to end), beside ``exo-design certify paper`` (assumed premises)."""
@@ -745,6 +761,11 @@ def bench_premises(quick: bool) -> list[dict]:
                                      rho=(0.6, 1.2))  # fmt: skip
     derive_premises(region, pset)  # the model forms' compiled caches warm: the derivation itself is timed
     cold = statistics.median(_timed(lambda: derive_premises(region, pset)) for _ in range(1 if quick else 3))
+    with tempfile.TemporaryDirectory() as cache, _cache_at(cache):
+        derive_premises(region, pset, share=True)  # the box's geometry kept
+        other = dataclasses.replace(pset, rho_min=0.75, friction=2.0 * pset.friction)
+        shared = statistics.median(_timed(lambda: derive_premises(region, other, share=True))
+                                   for _ in range(1 if quick else 3))  # fmt: skip
     with tempfile.TemporaryDirectory() as cache:
         _certify_derived(cache)  # fills the premises cache (and the compiled models)
         warm = statistics.median(_certify_derived(cache) for _ in range(3 if quick else 5))
@@ -754,6 +775,8 @@ def bench_premises(quick: bool) -> list[dict]:
     return [
         {"name": "derive the premises, clinical conditions", "unit": "s", "value": cold, "baseline": warm,
          "baseline_name": "certify with them cached, new process", "target": 30.0},
+        {"name": "derive again on the box: other rho, friction", "unit": "s", "value": shared,
+         "baseline": cold, "baseline_name": "the whole derivation", "target": float("inf")},
         {"name": "certify clinical-tuned, derived premises cached", "unit": "s", "value": warm, "baseline": paper,
          "baseline_name": "exo-design certify paper (assumed)", "target": 3.0},
     ]  # fmt: skip

@@ -308,3 +308,34 @@ def test_the_grids_monomial_basis_is_the_monomials_at_its_nodes():
         F, _, _, _ = grid.taylor(T["M"], w)
         for p in rng.choice(grid.P, 5, replace=False):
             assert F[p].reshape(5, 5) == pytest.approx(model.inertia(grid.Q[p]), rel=1e-10, abs=1e-12)
+
+
+def test_derivations_on_one_box_share_its_geometry_and_give_the_same_numbers(tmp_path, monkeypatch):
+    """A derivation that shares the box's geometry (``share=True``, as the cache's derivations do) gives exactly the
+    numbers of one that computes everything, for another rho range and friction too; the second reads the first's
+    entry (its computation is refused here) and a changed box computes its own."""
+    import dataclasses
+
+    from exo_design.design.premises import derive
+
+    monkeypatch.setenv("EXO_DESIGN_CACHE", str(tmp_path))
+    _, clinical, pset = parse_premises({"kind": "derived", "conditions": "clinical"}, source="t", n=5, rho=RHO)
+    mid = 0.5 * (np.array(clinical.q_min) + np.array(clinical.q_max))  # a small box of it: a small grid suffices
+    region = dataclasses.replace(clinical, q_min=tuple(mid - 0.05), q_max=tuple(mid + 0.05))
+    first = derive_premises(region, pset, nodes=64, share=True)
+    assert first == derive_premises(region, pset, nodes=64)
+    assert len(list((tmp_path / "premises").glob("geometry-*.json"))) == 1
+    other = dataclasses.replace(pset, rho_min=0.75, friction=2.0 * pset.friction + 0.1)
+
+    def refused(*args):
+        raise AssertionError("the geometry was computed again")
+
+    with monkeypatch.context() as m:
+        m.setattr(derive, "_geometry", refused)
+        shared = derive_premises(region, other, nodes=64, share=True)
+    alone = derive_premises(region, other, nodes=64)
+    assert shared == alone and shared.v != first.v and shared.terms["gravity"] != first.terms["gravity"]
+    assert shared.terms["eta_plant"] == first.terms["eta_plant"]  # the geometry's own terms: the box's
+    wider = dataclasses.replace(region, q_max=tuple(x + 0.02 for x in region.q_max))
+    assert derive_premises(wider, pset, nodes=64, share=True) == derive_premises(wider, pset, nodes=64)
+    assert len(list((tmp_path / "premises").glob("geometry-*.json"))) == 2

@@ -6,6 +6,7 @@ import hashlib
 import json
 import math
 from dataclasses import asdict
+from typing import Any
 
 import numpy as np
 
@@ -83,11 +84,12 @@ class _Inverse:
     M^-1 = (I + M0^-1 dM)^-1 M0^-1, ||(I + M0^-1 dM)^-1|| <= ``shrink`` = 1 / (1 - eps_M), and per row
     row_j((I + X)^-1 Y) = Y_j - row_j(X (I + X)^-1 Y) with ||X (I + X)^-1|| <= ``corr`` = eps_M / (1 - eps_M)."""
 
-    def __init__(self, st: dict) -> None:
+    def __init__(self, st: dict, known: dict | None = None) -> None:
+        """``known``: this box's ``lambda_min_M`` and ``eps_M`` from :func:`_geometry` (not recomputed)."""
         n, T, grid, w0, dK = (st[k] for k in ("n", "T", "grid", "w0", "dK"))
         P = grid.P
         M0, dM0, B2M, L1M = grid.taylor(T["M"], w0)
-        lam0 = grid.inf_eig(M0, dM0, B2M, n)
+        lam0 = known["lambda_min_M"] if known else grid.inf_eig(M0, dM0, B2M, n)
         if not lam0 > 0:
             raise ComputationError("cannot bound the term M(q)^-1: lambda_min(M) is not bounded away from 0 over the "
                                    f"box (bound {lam0:.4g}); shrink q_min, q_max")  # fmt: skip
@@ -95,7 +97,7 @@ class _Inverse:
         self._args = (grid, np.linalg.inv(0.5 * (M0.reshape(P, n, n) + np.swapaxes(M0.reshape(P, n, n), 1, 2))),
                       dM0, L1M, B2M, self.m0)  # fmt: skip
         self._n, self._dK = n, dK
-        self.eps_M, _ = self.box(T["M"], (n, n), "2")  # sup ||M0^-1 dM||
+        self.eps_M = known["eps_M"] if known else self.box(T["M"], (n, n), "2")[0]  # sup ||M0^-1 dM||
         if not self.eps_M < 1:
             raise ComputationError(f"cannot bound the term M(q)^-1 over the plant set: the constants' box moves "
                                    f"M0^-1 M by {self.eps_M:.4g}, not below 1")  # fmt: skip
@@ -116,6 +118,68 @@ class _Inverse:
         return _abs_sum(*self._args, pieces, shape, norm, self._n, rows=True)
 
 
+def _geometry(st: dict, inv: _Inverse) -> dict:
+    """The suprema over the q box that depend on the box, the forms and the constants' box alone (not on rho, the
+    region's rates, the friction or the wearers): the inertia's (D before its factors), the gravity's box, the
+    velocity tensors' (plant, with its box, and controller), and the controller's torque terms. Numbers and lists
+    of numbers (JSON: the cache's entry reads back bit for bit)."""
+    n, T, Th, grid, w0, wh = (st[k] for k in ("n", "T", "Th", "grid", "w0", "wh"))
+    one = np.ones(1)
+    Nt = _combine(Th["M"], wh, T["M"], w0)  # Mh - M0, as one trig polynomial (its terms cancel exactly)
+    d0, d0_rows = inv.through(*grid.taylor(Nt, one), (n, n), "2")  # D0 = M0^-1 (Mh - M0) = M0^-1 Mh - I
+    # D = M^-1 Mh - I = (I + M0^-1 dM)^-1 M0^-1 (Mh - M0 - dM): the nominal difference and the box together
+    if inv.eps_M > 0:
+        bx, bx_rows = inv.box(T["M"], (n, n), "2", (Nt, one))
+        y, y_rows = min(d0 + inv.eps_M, bx), np.minimum(d0_rows + inv.eps_M, bx_rows)
+    else:
+        y, y_rows = d0, d0_rows
+    g_box, g_box_rows = inv.box(T["G"], (n,), "F")
+    e_nom, e_nom_rows = inv.through(*grid.taylor(T["H"], w0), (n * n * n,), "F")
+    e_box, e_box_rows = inv.box(T["H"], (n * n * n,), "F")
+    eh, eh_rows = inv.through(*grid.taylor(Th["H"], wh), (n * n * n,), "F")
+    # The controller's torque, per joint, for the guarantee's check against the actuators' limits:
+    # |tau_i| <= sup ||Mh_i,:|| ||qdd_d - u|| + sup ||Hh_i||_F ||qd_hat||^2 + sup |Gh_i| (nominal constants, exactly)
+    torque = {}
+    for name, (tab, shape) in {"Mh_row": (Th["M"], n), "Hh": (Th["H"], n * n), "Gh": (Th["G"], 1)}.items():
+        F, dF, B2, _ = grid.taylor(tab, wh)
+        for i in range(n):
+            sel = slice(i * shape, (i + 1) * shape)
+            torque[f"{name}_{i + 1}"] = grid.sup_norm(F[:, sel], dF[:, :, sel], B2, (shape,), "F")
+            if name == "Mh_row":  # and each entry: sup |Mh_ij| (the peak route's torque, joint by joint)
+                for j in range(n):
+                    e = slice(i * n + j, i * n + j + 1)
+                    torque[f"Mh_abs_{i + 1}_{j + 1}"] = grid.sup_norm(F[:, e], dF[:, :, e], B2, (1,), "F")
+    out = {"lambda_min_M": inv.lam0, "eps_M": inv.eps_M, "y": y, "g_box": g_box, "e_nom": e_nom, "e_box": e_box,
+           "eh": eh, "y_rows": y_rows, "g_box_rows": g_box_rows, "e_nom_rows": e_nom_rows, "e_box_rows": e_box_rows,
+           "eh_rows": eh_rows, "torque": torque}  # fmt: skip
+    return {k: (np.asarray(x, dtype=float).tolist() if isinstance(x, np.ndarray) else
+                {a: float(b) for a, b in x.items()} if isinstance(x, dict) else float(x))
+            for k, x in out.items()}  # fmt: skip
+
+
+def _geometry_cached(region: Region, pset: PlantSet, nodes: int, compute: Any) -> dict:
+    """:func:`_geometry` kept on disk (``<cache>/premises/geometry-<key>.json``) under what it depends on: the q box,
+    the forms, the constants' box, the grid, the method and the package's source."""
+    from ...cache import cache_dir, code_key, json_entry
+    from ...model.core import build_model
+    from ...parameters import load_parameters
+
+    table = load_parameters(which="corrected")
+    text = json.dumps({"q_min": list(region.q_min), "q_max": list(region.q_max), "plant": pset.plant,
+                       "controller": pset.controller, "tolerance": pset.tolerance, "nodes": nodes,
+                       "method": METHOD, "safety": SAFETY, "code": code_key(),
+                       "forms": {f: build_model(f).compiled.key for f in {pset.plant, pset.controller}},
+                       "constants": [list(table.names), list(table.values), list(table.tolerances)]},
+                      sort_keys=True)  # fmt: skip
+    key = hashlib.sha256(text.encode()).hexdigest()
+
+    def read(d: dict) -> dict | None:
+        ok = all(math.isfinite(float(d[k])) for k in ("lambda_min_M", "eps_M", "y", "g_box", "e_nom", "e_box", "eh"))
+        return d if ok and all(math.isfinite(float(x)) for x in d["torque"].values()) else None
+
+    return json_entry(cache_dir() / "premises" / f"geometry-{key}.json", read, compute)
+
+
 def coriolis_bilinear(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) -> dict[str, float | list[float]]:
     """Sound suprema over the region's q box and every plant of ``pset`` of ``||M(q)^-1 Ch(q, a) b|| / (||a|| ||b||)``
     (rad^-1: Ch the controller's C at its nominal constants, M the plant's), whole (``"bound"``) and row by row
@@ -133,8 +197,13 @@ def coriolis_bilinear(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES
     return {"bound": float(whole) * up, "rows": [float(min(x, whole)) * up for x in per_row]}
 
 
-def derive_premises(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) -> DerivedPremises:
+def derive_premises(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES,
+                    share: bool = False) -> DerivedPremises:  # fmt: skip
     """Constants c, v, gamma that bound ||delta|| over ``region`` for every plant of ``pset`` (module docstring).
+
+    With ``share``, the suprema over the q box that neither rho nor the rates, the friction or the wearers enter
+    (:func:`_geometry`) are kept on disk and read back by every derivation on the same box, forms and constants'
+    box: the same numbers, bit for bit.
 
     Raises
     ------
@@ -145,33 +214,31 @@ def derive_premises(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) 
 
     st = _setup(region, pset, nodes)
     n, T, Th, grid, w0, wh = (st[k] for k in ("n", "T", "Th", "grid", "w0", "wh"))
-    inv = _Inverse(st)
+    made: list[_Inverse] = []
+
+    def geometry() -> dict:
+        made.append(_Inverse(st))
+        return _geometry(st, made[0])
+
+    geo = _geometry_cached(region, pset, nodes, geometry) if share else geometry()
+    inv = made[0] if made else _Inverse(st, known=geo)
     through, box, m0, eps_M, shrink, corr = inv.through, inv.box, inv.m0, inv.eps_M, inv.shrink, inv.corr
     lam0, P = inv.lam0, grid.P
+    rows = {k: np.asarray(geo[k], dtype=float) for k in ("y_rows", "g_box_rows", "e_nom_rows", "e_box_rows",
+                                                          "eh_rows")}  # fmt: skip
 
     one = np.ones(1)
-    Nt = _combine(Th["M"], wh, T["M"], w0)  # Mh - M0, as one trig polynomial (its terms cancel exactly)
-    d0, d0_rows = through(*grid.taylor(Nt, one), (n, n), "2")  # D0 = M0^-1 (Mh - M0) = M0^-1 Mh - I
-    # D = M^-1 Mh - I = (I + M0^-1 dM)^-1 M0^-1 (Mh - M0 - dM): the nominal difference and the box together
-    if eps_M > 0:
-        bx, bx_rows = box(T["M"], (n, n), "2", (Nt, one))
-        y, y_rows = min(d0 + eps_M, bx), np.minimum(d0_rows + eps_M, bx_rows)
-    else:
-        y, y_rows = d0, d0_rows
+    y, y_rows = geo["y"], rows["y_rows"]
     d, d_rows = shrink * y, y_rows + corr * y
     gravs = [through(*grid.taylor(_combine(Th["G"], r * wh, T["G"], w0), one), (n,), "F")
              for r in (pset.rho_min, pset.rho_max)]  # rho Gh - G0: convex in rho, so its ends  # fmt: skip
-    g_box, g_box_rows = box(T["G"], (n,), "F")
+    g_box, g_box_rows = geo["g_box"], rows["g_box_rows"]
     g_glob = max(g for g, _ in gravs) + g_box
     g_rows = np.maximum(*(r for _, r in gravs)) + g_box_rows
     grav, grav_rows = shrink * g_glob, g_rows + corr * g_glob
-    H0, dH0, B2H, L1H = grid.taylor(T["H"], w0)
-    Hh, dHh, B2Hh, L1Hh = grid.taylor(Th["H"], wh)
-    e_nom, e_nom_rows = through(H0, dH0, B2H, L1H, (n * n * n,), "F")
-    e_box, e_box_rows = box(T["H"], (n * n * n,), "F")
-    eta, eta_rows = shrink * (e_nom + e_box), e_nom_rows + e_box_rows + corr * (e_nom + e_box)
-    eh, eh_rows = through(Hh, dHh, B2Hh, L1Hh, (n * n * n,), "F")
-    eta_h, eta_h_rows = shrink * eh, eh_rows + corr * eh
+    e_nom, e_box, eh = geo["e_nom"], geo["e_box"], geo["eh"]
+    eta, eta_rows = shrink * (e_nom + e_box), rows["e_nom_rows"] + rows["e_box_rows"] + corr * (e_nom + e_box)
+    eta_h, eta_h_rows = shrink * eh, rows["eh_rows"] + corr * eh
     m = shrink * m0  # sup ||M^-1|| over the plant set
     r_hi = pset.rho_max
     one_minus = max(abs(1.0 - pset.rho_min), abs(1.0 - pset.rho_max))
@@ -199,17 +266,7 @@ def derive_premises(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) 
         terms[f"D_joint_{j + 1}"] = float(min(d_rows[j], d))
         terms[f"eta_plant_joint_{j + 1}"] = float(min(eta_rows[j], eta))
         terms[f"eta_controller_joint_{j + 1}"] = float(min(eta_h_rows[j], eta_h))
-    # The controller's torque, per joint, for the guarantee's check against the actuators' limits:
-    # |tau_i| <= sup ||Mh_i,:|| ||qdd_d - u|| + sup ||Hh_i||_F ||qd_hat||^2 + sup |Gh_i| (nominal constants, exactly)
-    for name, (tab, shape) in {"Mh_row": (Th["M"], n), "Hh": (Th["H"], n * n), "Gh": (Th["G"], 1)}.items():
-        F, dF, B2, _ = grid.taylor(tab, wh)
-        for i in range(n):
-            sel = slice(i * shape, (i + 1) * shape)
-            terms[f"{name}_{i + 1}"] = grid.sup_norm(F[:, sel], dF[:, :, sel], B2, (shape,), "F")
-            if name == "Mh_row":  # and each entry: sup |Mh_ij| (the peak route's torque, joint by joint)
-                for j in range(n):
-                    e = slice(i * n + j, i * n + j + 1)
-                    terms[f"Mh_abs_{i + 1}_{j + 1}"] = grid.sup_norm(F[:, e], dF[:, :, e], B2, (1,), "F")
+    terms.update(geo["torque"])
     holding = holding_bounds(region, pset, setup=st)
     for i, h in enumerate(holding):
         terms[f"holding_{i + 1}"] = h["bound"]
@@ -281,7 +338,7 @@ def derived_cached(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) -
 
     # another process deriving the same premises: wait for it
     return json_entry(cache_dir() / "premises" / f"{_key(region, pset, nodes)}.json", read,
-                      lambda: derive_premises(region, pset, nodes=nodes), write)
+                      lambda: derive_premises(region, pset, nodes=nodes, share=True), write)
 
 
 def bilinear_cached(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) -> dict[str, float | list[float]]:
