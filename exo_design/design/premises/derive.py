@@ -222,7 +222,7 @@ def derive_premises(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES,
 
     geo = _geometry_cached(region, pset, nodes, geometry) if share else geometry()
     inv = made[0] if made else _Inverse(st, known=geo)
-    through, box, m0, eps_M, shrink, corr = inv.through, inv.box, inv.m0, inv.eps_M, inv.shrink, inv.corr
+    through, m0, eps_M, shrink, corr = inv.through, inv.m0, inv.eps_M, inv.shrink, inv.corr
     lam0, P = inv.lam0, grid.P
     rows = {k: np.asarray(geo[k], dtype=float) for k in ("y_rows", "g_box_rows", "e_nom_rows", "e_box_rows",
                                                           "eh_rows")}  # fmt: skip
