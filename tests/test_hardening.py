@@ -188,7 +188,7 @@ def test_an_interrupt_exits_130_and_leaves_nothing_half_written(sig, tmp_path):
     p = subprocess.Popen([*CLI, "simulate", "paper", "--quiet", "--set", "horizon=3600", "--set", "output_dt=0.01",
                           "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # fmt: skip
-    time.sleep(3.0)  # well into the integration (about 30 s long), past the imports
+    time.sleep(3.0)  # well into the integration (some 12 s of it here), past the imports
     p.send_signal(sig)
     _, err = p.communicate(timeout=HANG)
     assert p.returncode == 130, err

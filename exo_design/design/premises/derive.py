@@ -159,19 +159,12 @@ def _geometry(st: dict, inv: _Inverse) -> dict:
 
 def _geometry_cached(region: Region, pset: PlantSet, nodes: int, compute: Any) -> dict:
     """:func:`_geometry` kept on disk (``<cache>/premises/geometry-<key>.json``) under what it depends on: the q box,
-    the forms, the constants' box, the grid, the method and the package's source."""
-    from ...cache import cache_dir, code_key, json_entry
-    from ...model.core import build_model
-    from ...parameters import load_parameters
+    the forms, the constants' box and the grid (and :func:`_hashed`'s parts)."""
+    from ...cache import cache_dir, json_entry
 
-    table = load_parameters(which="corrected")
-    text = json.dumps({"q_min": list(region.q_min), "q_max": list(region.q_max), "plant": pset.plant,
-                       "controller": pset.controller, "tolerance": pset.tolerance, "nodes": nodes,
-                       "method": METHOD, "safety": SAFETY, "code": code_key(),
-                       "forms": {f: build_model(f).compiled.key for f in {pset.plant, pset.controller}},
-                       "constants": [list(table.names), list(table.values), list(table.tolerances)]},
-                      sort_keys=True)  # fmt: skip
-    key = hashlib.sha256(text.encode()).hexdigest()
+    key = _hashed({"q_min": list(region.q_min), "q_max": list(region.q_max), "plant": pset.plant,
+                   "controller": pset.controller, "tolerance": pset.tolerance, "nodes": nodes, "part": "geometry"},
+                  pset)  # fmt: skip
 
     def read(d: dict) -> dict | None:
         ok = all(math.isfinite(float(d[k])) for k in ("lambda_min_M", "eps_M", "y", "g_box", "e_nom", "e_box", "eh"))
@@ -290,16 +283,25 @@ def derive_premises(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES,
 METHOD = 9
 
 
-def _key(region: Region, pset: PlantSet, nodes: int) -> str:
-    """Everything a derivation depends on: the region, the plant set, the grid, the method, the model forms'
-    expressions (their compiled keys) and the constants' table (nominal values and half-widths)."""
+def _hashed(parts: dict, pset: PlantSet) -> str:
+    """SHA-256 of ``parts`` and what every derived bound also depends on: the package's version and source, the
+    safety factor, the method, the plant set's model forms (their expressions' compiled keys) and the constants'
+    table (nominal values and half-widths)."""
+    from ...cache import code_key
     from ...model.core import build_model
     from ...parameters import load_parameters
     from ...version import __version__
 
     table = load_parameters(which="corrected")
     forms = {f: build_model(f).compiled.key for f in {pset.plant, pset.controller}}
-    from ...cache import code_key
+    text = json.dumps({**parts, "version": __version__, "code": code_key(), "safety": SAFETY, "method": METHOD,
+                       "forms": forms, "constants": [list(table.names), list(table.values), list(table.tolerances)]},
+                      sort_keys=True)  # fmt: skip
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _key(region: Region, pset: PlantSet, nodes: int) -> str:
+    """Everything a derivation depends on: the region, the plant set and the grid (and :func:`_hashed`'s parts)."""
     from .section import plant_set_dict
 
     ps = plant_set_dict(pset)  # no population in the feasibility check: the key of the premises before it existed
@@ -311,12 +313,7 @@ def _key(region: Region, pset: PlantSet, nodes: int) -> str:
     rg.pop("initial_x1_joint", None)  # nor the initial set's per-joint bounds
     if rg["range_of_motion"] is None:
         del rg["range_of_motion"]  # no wearer's ranges: the key of the premises derived before they existed
-    text = json.dumps({"region": rg, "plant_set": ps, "version": __version__, "nodes": nodes,
-                       "code": code_key(),
-                       "safety": SAFETY, "method": METHOD, "forms": forms,
-                       "constants": [list(table.names), list(table.values), list(table.tolerances)]},
-                      sort_keys=True)  # fmt: skip
-    return hashlib.sha256(text.encode()).hexdigest()
+    return _hashed({"region": rg, "plant_set": ps, "nodes": nodes}, pset)
 
 
 def derived_cached(region: Region, pset: PlantSet, *, nodes: int = GRID_NODES) -> DerivedPremises:
