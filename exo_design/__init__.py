@@ -53,6 +53,7 @@ __all__ = [
     "load_design",
     "Certificate",
     "certify",
+    "certify_cached",
     "certify_many",
     "verify",
     "Scenario",
@@ -72,6 +73,7 @@ _LAZY = {
     "load_design": ("exo_design.design.spec", "load_design"),
     "Certificate": ("exo_design.design.certificate", "Certificate"),
     "certify": ("exo_design.design.certificate", "certify"),
+    "certify_cached": ("exo_design.design.certificate", "certify_cached"),
     "certify_many": ("exo_design.design.certificate", "certify_many"),
     "verify": ("exo_design.design.certificate", "verify"),
     "Scenario": ("exo_design.sim.scenario", "Scenario"),
@@ -82,7 +84,7 @@ _LAZY = {
 }
 
 if TYPE_CHECKING:
-    from .design.certificate import Certificate, certify, certify_many, verify
+    from .design.certificate import Certificate, certify, certify_cached, certify_many, verify
     from .design.spec import Design, load_design
     from .model.core import FORMS, Model, build_model
     from .parameters import ParameterSet, load_parameters

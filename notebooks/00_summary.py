@@ -33,7 +33,7 @@ from exo_design.report import compare, laws, review, summary
 from exo_design.report.claims import evaluate_claims
 from exo_design.requirements import load_requirements
 
-cert = (None if fast else summary.read_json(certificate)) or ex.certify(design).to_dict()
+cert = (None if fast else summary.read_json(certificate)) or ex.certify_cached(design).to_dict()
 audit_record = (None if fast else summary.read_json(audit)) or run_audit().to_dict()
 experiment = review.load_runs(runs_dir, ["paper", "paper-no-adaptation"], design=ex.load_design(design), fast=fast,
                               horizon=5.0 if fast else None)

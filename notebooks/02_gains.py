@@ -35,7 +35,7 @@ from exo_design.report import review, review_plots
 des = ex.load_design(design)
 from exo_design.report import premises
 
-cert = ex.certify(des)
+cert = ex.certify_cached(des)
 n = 12 if fast else 60
 
 # %% [markdown]

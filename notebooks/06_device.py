@@ -31,7 +31,7 @@ from exo_design.fmt import fmt
 from exo_design.report import review, review_plots
 
 des = ex.load_design(design)
-cert = ex.certify(des)
+cert = ex.certify_cached(des)
 sm = cert["sampled"]
 
 # %% [markdown]

@@ -48,8 +48,8 @@ review.show_table(pair.note)
 # ## The certificates
 
 # %%
-review.show_table(compare.certificate_side_by_side({labels[0]: ex.certify(pair.reviewed).to_dict(),
-                                                   labels[1]: ex.certify(pair.baseline).to_dict()}))
+review.show_table(compare.certificate_side_by_side({labels[0]: ex.certify_cached(pair.reviewed).to_dict(),
+                                                   labels[1]: ex.certify_cached(pair.baseline).to_dict()}))
 
 # %% [markdown]
 # ## The requirements

@@ -40,7 +40,7 @@ from exo_design.sim import load_scenario
 sc = load_scenario(scenario)
 model = ex.build_model("links", links=sc.plant_arm[0], tip=sc.plant_arm[1], locked=sc.plant_arm[2])
 chain = chain_of(model.links)
-certs = {baseline: ex.certify(baseline), sc.design.name: ex.certify(sc.design)}
+certs = {baseline: ex.certify_cached(baseline), sc.design.name: ex.certify_cached(sc.design)}
 run = review.load_runs(None, [scenario], fast=fast, horizon=6.0 if fast else None)[scenario]
 
 # %% [markdown]

@@ -30,7 +30,7 @@ from exo_design.requirements import load_requirements
 from exo_design.sim.scenario import load_scenario
 
 des = ex.load_design(design)
-cert = ex.certify(des)
+cert = ex.certify_cached(des)
 limits = load_scenario("clinical").torque_limits
 rho = 0.75  # the clinical scenario's loss at 5 s
 wearers = patient.WEARERS[::5] if fast else patient.WEARERS

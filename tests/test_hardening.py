@@ -230,9 +230,10 @@ def test_no_input_certifies_without_a_confirmed_finite_eps_star():
 
 def test_verify_refuses_non_finite_and_inconsistent_certificates(tmp_path):
     from exo_design import ConfigError
-    from exo_design.design.certificate import certify, verify
+    from exo_design.design.certificate import certify_cached, verify
+    from exo_design.design.spec import load_design
 
-    good = json.loads(certify("paper").to_json())
+    good = json.loads(certify_cached(load_design("paper")).to_json())
     path = tmp_path / "c.json"
     path.write_text(json.dumps(good))
     assert verify(path) == []
@@ -333,6 +334,7 @@ def test_the_cached_certificate_is_the_certificate():
     assert a == b == c  # exact: the cache returns the stored certificate, whose numbers are the computed ones
     other = certify_cached(load_design("paper", ["uncertainty.c=0.45"]))
     assert other["eps_star"] != a["eps_star"]  # another design, another entry
+    assert certify_cached("paper").to_dict() == certify("paper").to_dict()  # a shipped name, as certify takes it
 
 
 def test_an_indefinite_plant_is_refused_naming_the_constant_and_the_state():

@@ -15,7 +15,7 @@ from conftest import cli_here as _cli
 from exo_design import ConfigError, campaign, requirements
 from exo_design import formats as fm
 from exo_design.cli import SCHEMA_KINDS
-from exo_design.design.certificate import FIELDS, Certificate, certify
+from exo_design.design.certificate import FIELDS, Certificate, certify, certify_cached
 from exo_design.design.schema import FIELD_TYPES, design_schema
 from exo_design.design.spec import SECTIONS, load_design, parse_design_text, shipped_designs
 from exo_design.sim import scenario, scenario_format
@@ -185,7 +185,7 @@ CERT_HOSTILE = {  # a change to a fresh certificate -> the field the reader name
 @pytest.mark.parametrize("case", sorted(CERT_HOSTILE))
 def test_hostile_certificates_are_refused_by_the_schema_and_the_reader(case):
     change, field = CERT_HOSTILE[case]
-    doc = certify(load_design("paper")).to_dict()
+    doc = certify_cached(load_design("paper")).to_dict()  # a fresh document each time: mutated below
     change(doc)
     assert _errors("certificate", doc), case
     with pytest.raises(ConfigError) as exc:

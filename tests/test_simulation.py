@@ -14,7 +14,7 @@ from scipy.linalg import expm
 
 from exo_design import ConfigError, SimulationError
 from exo_design.control.paper import observer_rhs
-from exo_design.design.certificate import certify
+from exo_design.design.certificate import certify, certify_cached
 from exo_design.design.spec import load_design
 from exo_design.sim import load_result, load_scenario, simulate
 from exo_design.sim.reference import reference_values
@@ -48,12 +48,13 @@ def test_switching_invariants(paper_run):
     assert np.diff(r.theta).min() >= -100 * 1e-9 * r.theta.max()
     assert (np.diff(r.eps) <= 0).all()  # eps only decreases
     a = 2.0
+    sigma = certify_cached(load_design("paper"))["sigma"]  # the certificate the run used (simulate takes it cached)
     assert r.switches, "the paper scenario switches"
     for s in r.switches:
         assert s.T_new == pytest.approx(a * s.T_old, rel=1e-15)
         assert abs(s.theta - s.T_new) <= 1e-9 * (1 + s.T_new)  # each switch lies on theta = T_{i+1}
         # eps_i = 1 / (sigma T_i) (section 3.3), sigma from the certificate the run used.
-        assert s.eps_new == pytest.approx(1 / (certify("paper")["sigma"] * s.T_new), rel=1e-9)
+        assert s.eps_new == pytest.approx(1 / (sigma * s.T_new), rel=1e-9)
         before = r.t < s.time
         assert (r.theta[before] < s.T_new + 1e-12).all()  # not crossed earlier: the first crossing
     # The mode index counts the switches; eps is constant between them.

@@ -196,10 +196,9 @@ def test_tune_is_deterministic_and_a_killed_tune_resumes_to_the_same_design(smal
     design_a = (tmp_path / "a" / "design.toml").read_text()
     summary = json.loads((tmp_path / "a" / "summary.json").read_text())
     assert summary["evaluations"] == len(list((tmp_path / "a" / "evals").glob("*.json")))
-    # the same seed again, in a fresh folder: the same design
-    b = _tune(small, tmp_path / "b")
-    assert b.returncode == a.returncode and (tmp_path / "b" / "design.toml").read_text() == design_a
-    # killed after a few evaluations, then resumed: the same design, and only the rest evaluated
+    # the same seed again, in a fresh folder, killed after a few evaluations, then resumed: the same design, only
+    # the rest evaluated, and every evaluation (those of the killed process and those of the resumed one) the same
+    # as the first tune's but for its time
     out = tmp_path / "c"
     proc = subprocess.Popen([sys.executable, "-m", "exo_design.cli", "tune", str(small), "--out", str(out),
                              "--workers", "0", "--quiet"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -214,6 +213,15 @@ def test_tune_is_deterministic_and_a_killed_tune_resumes_to_the_same_design(smal
     assert c.returncode == a.returncode and (out / "design.toml").read_text() == design_a
     again = json.loads((out / "summary.json").read_text())
     assert again["evaluated_now"] == summary["evaluations"] - before
+
+    def untimed(path):
+        doc = json.loads(path.read_text())
+        assert doc.pop("seconds") >= 0
+        return doc
+
+    evals = sorted(p.name for p in (out / "evals").glob("*.json"))
+    assert evals == sorted(p.name for p in (tmp_path / "a" / "evals").glob("*.json"))
+    assert all(untimed(out / "evals" / n) == untimed(tmp_path / "a" / "evals" / n) for n in evals)
     # the design file is valid and its header says where it comes from
     d = tomllib.loads(design_a)
     assert parse_design(d, source="tuned").name == "small-tuned"

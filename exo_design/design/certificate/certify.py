@@ -383,17 +383,22 @@ def _cache_key(design: Design) -> str:
     return hashlib.sha256("\x00".join(parts).encode()).hexdigest()[:40]
 
 
-def certify_cached(design: Design) -> Certificate:
-    """:func:`certify`, cached on disk, content-addressed (for simulate and campaign).
+def certify_cached(design: Design | str | Path) -> Certificate:
+    """:func:`certify` of ``design`` (a :class:`Design`, a design file or a shipped name), cached on disk,
+    content-addressed: what simulate, campaigns and the review's notebooks use.
 
     The key is the SHA-256 of the design's canonical content and provenance, the certificate schema, the package
     version and its source (:func:`~exo_design.cache.code_key`) and the versions of python-control, casadi, numpy,
     scipy and the SDP solvers, so a change of any of them recomputes; processes that miss the same entry at once
     compute it once (:func:`~exo_design.cache.exclusive`). A hit imports neither python-control nor casadi. A
-    damaged or inconsistent entry is recomputed; an unwritable cache is tolerated. ``exo-design certify``
-    never uses the cache.
+    damaged or inconsistent entry is recomputed; an unwritable cache is tolerated. A hit is bit for bit the
+    certificate :func:`certify` computes (tests/test_hardening.py). ``exo-design certify`` and ``verify`` never use
+    the cache: a CI job's verdict is computed where it is acted on.
     """
     from ...cache import build_once, cache_dir
+
+    if not isinstance(design, Design):
+        design = load_design(design)
 
     path = cache_dir() / "certificates" / f"{_cache_key(design)}.json"
 
