@@ -15,6 +15,7 @@ import sys
 import numpy as np
 import pytest
 from conftest import cli as _cli
+from conftest import cli_here
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -236,6 +237,8 @@ def test_certificate_json_round_trip_and_verify(tmp_path):
 
 def test_cli_certify_verify_and_exit_codes(tmp_path):
     out = tmp_path / "c.json"
+    # the certification as a CI job runs it (its own process); the verifications and the operating eps below in
+    # this process (the same exit codes and output, without an interpreter's start each)
     r = _cli("certify", "paper", "--json", str(out))
     assert r.returncode == 0, r.stderr
     assert "CERTIFIED" in r.stdout and json.loads(out.read_text())["verdict"] == "certified"
@@ -247,32 +250,32 @@ def test_cli_certify_verify_and_exit_codes(tmp_path):
     assert {"theta0", "switches_to_certified", "dead_zone_constant"} <= set(data["switching"])
     assert {"stable", "eps_max_stable"} <= set(data["linear_check"])
     assert set(data["gains"]) == {"k1", "k2", "l1", "l2"} and set(data["norms"]) == {"P_K", "P_L", "K", "BK"}
-    assert _cli("verify", str(out)).returncode == 0
+    assert cli_here("verify", str(out)).returncode == 0
     # A changed number is caught, and named.
     data["eps_star"] *= 1.5
     bad = tmp_path / "tampered.json"
     bad.write_text(json.dumps(data))
-    r = _cli("verify", str(bad))
+    r = cli_here("verify", str(bad))
     assert r.returncode == 1 and "eps_star" in r.stdout
     data["eps_star"] /= 1.5
     data["design"]["uncertainty"]["c"] = 0.7  # an edited design: its recorded input does not give it
     bad.write_text(json.dumps(data))
-    r = _cli("verify", str(bad))
+    r = cli_here("verify", str(bad))
     assert r.returncode == 1 and "design: differs" in r.stdout and "design.uncertainty.c" in r.stdout
     # Without the recorded input (a design built in Python), the numbers still have to follow from the design.
     del data["input"]
     data["input_sha256"] = data["design_sha256"] = hashlib.sha256(b"x").hexdigest()
     bad.write_text(json.dumps(data))
-    r = _cli("verify", str(bad))
+    r = cli_here("verify", str(bad))
     assert r.returncode == 1 and "eps_star" in r.stdout and "input_sha256" in r.stdout
     # An operating eps below Lemma 1's eps* (0.0300) is certified by both proofs; 0.1 by the LMI only (eps*_LMI
     # 1.57), so its exit code depends on [check] by; 1.7 lies between eps*_LMI and the linear limit (1.93).
-    assert _cli("certify", "paper", "--set", "check.eps=0.01", "--set", "check.by=lemma1").returncode == 0
-    r = _cli("certify", "paper", "--set", "check.eps=0.1", "--set", "check.by=lemma1")
+    assert cli_here("certify", "paper", "--set", "check.eps=0.01", "--set", "check.by=lemma1").returncode == 0
+    r = cli_here("certify", "paper", "--set", "check.eps=0.1", "--set", "check.by=lemma1")
     assert r.returncode == 1 and "NOT CERTIFIED (by Lemma 1" in r.stdout and "LMI: certified" in r.stdout
-    r = _cli("certify", "paper", "--set", "check.eps=0.1")
+    r = cli_here("certify", "paper", "--set", "check.eps=0.1")
     assert r.returncode == 0 and "CERTIFIED (by the LMI" in r.stdout and "Lemma 1: not certified" in r.stdout
-    r = _cli("certify", "paper", "--set", "check.eps=1.7")
+    r = cli_here("certify", "paper", "--set", "check.eps=1.7")
     assert r.returncode == 1 and "Lemma 1: not certified; LMI: not certified" in r.stdout
 
 
