@@ -3,23 +3,37 @@ beside the paper's law (clinical-tuned) on the same scenario; the target is with
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import statistics
+import time
 
 
-def bench_laws(quick: bool, median_time: Callable[..., float]) -> list[dict]:
-    """Issue 43: each baseline's shipped design simulating ``clinical``, beside the paper's law (clinical-tuned)."""
+def bench_laws(quick: bool) -> list[dict]:
+    """Issue 43: each baseline's shipped design simulating ``clinical``, beside the paper's law (clinical-tuned).
+
+    The laws run in rounds, each law once a round (the order turned by one each round), and each time is the median
+    of its rounds. This machine's speed drifts by half over seconds (the paper's law took 0.08 s in one block of runs
+    and 0.13 s in the next). Timed in a block of its own, each law carried that drift into its ratio: Slotine-Li
+    measured 0.99 to 1.87 times the paper's law over five runs of the benchmark. In rounds it measured 1.10 to 1.18
+    times over three."""
     from exo_design import load_design
     from exo_design.report.laws import LAW_DESIGNS
     from exo_design.sim import load_scenario, simulate
 
     sc = load_scenario("clinical")
-    reps = 3 if quick else 7
-    times = {}
-    for label, name in LAW_DESIGNS.items():
-        d = load_design(name)
-        simulate(scenario=sc, design=d)
-        times[label] = (name, median_time(lambda d=d: simulate(scenario=sc, design=d), number=1, repeat=reps))
-    paper_name, t_paper = next(iter(times.values()))
-    return [{"name": f"simulate 'clinical' with {name} ({label})", "unit": "s", "value": t, "baseline": t_paper,
-             "baseline_name": f"the paper's law ({paper_name}) on the same scenario", "target": float("inf"),
-             "ratio_target": 1 / 1.5} for label, (name, t) in list(times.items())[1:]]  # fmt: skip
+    rounds = 3 if quick else 9
+    designs = {label: load_design(name) for label, name in LAW_DESIGNS.items()}
+    for d in designs.values():
+        simulate(scenario=sc, design=d)  # compiled and certified before any is timed
+    labels = list(designs)
+    times: dict[str, list[float]] = {label: [] for label in labels}
+    for r in range(rounds):
+        for label in labels[r % len(labels):] + labels[: r % len(labels)]:
+            t0 = time.perf_counter()
+            simulate(scenario=sc, design=designs[label])
+            times[label].append(time.perf_counter() - t0)
+    med = {label: statistics.median(v) for label, v in times.items()}
+    paper = labels[0]
+    return [{"name": f"simulate 'clinical' with {LAW_DESIGNS[label]} ({label})", "unit": "s", "value": med[label],
+             "baseline": med[paper], "target": float("inf"), "ratio_target": 1 / 1.5,
+             "baseline_name": f"the paper's law ({LAW_DESIGNS[paper]}) on the same scenario, in the same rounds"}
+            for label in labels[1:]]  # fmt: skip

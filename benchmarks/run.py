@@ -448,11 +448,11 @@ def _cvodes_per_sample(sc, n: int) -> float:
     from exo_design.model.core import build_model
     from exo_design.sim.hybrid import _certify, plant_model
     from exo_design.sim.reference import reference_expressions
-    from exo_design.sim.sampled import controller_spec, controller_step_function
+    from exo_design.sim.sampled import controller_spec
 
     cert = _certify(sc.design)
     plant = plant_model(sc)
-    ctrl = compiled(controller_step_function(controller_spec(sc, cert), build_model("paper")))
+    ctrl = compiled(controller_spec(sc, cert).step_function(build_model("paper")))  # the law's sample on the device
     x, p = ca.SX.sym("x", 10), ca.SX.sym("p", 15)  # (q, qd); (tau, rho, friction)
     qdd = plant.function("fdyn")(x[:5], x[5:], p[5:10] * p[:5] - p[10:15] * ca.tanh(x[5:] / 0.01), ca.DM(plant.p))
     h = 1.0 / sc.implementation.sample_rate
@@ -543,10 +543,9 @@ int main(void) {{
         from exo_design.export import _design_spec
         from exo_design.model.core import build_model
         from exo_design.sim.hybrid import _certify
-        from exo_design.sim.sampled import controller_step_function
 
         des = load_design("paper")
-        f = controller_step_function(_design_spec(des, _certify(des), None), build_model("paper"))
+        f = _design_spec(des, _certify(des), None).step_function(build_model("paper"))  # the law's sample
         import casadi as ca
 
         args = [ca.DM(x) for x in ([0.1, 4.0, 5.5, 5.5, 5.0], [0.5, 0.9, 0.9, 0.5, 0.0], [0.8, 0.3, -0.3, -0.8, -1.0],
@@ -797,10 +796,10 @@ def _loop_step(model, n: int):
     from exo_design.design.spec import load_design
     from exo_design.export import _design_spec
     from exo_design.sim.hybrid import _certify
-    from exo_design.sim.sampled import controller_step_function, rk4_interval
+    from exo_design.sim.sampled import rk4_interval
 
     des = load_design("paper", [f"arm.joints={n}", "implementation.delay=1"])
-    ctrl = controller_step_function(_design_spec(des, _certify(des), 1000.0), model)
+    ctrl = _design_spec(des, _certify(des), 1000.0).step_function(model)
     q, qd, q_d, qd_d, qdd_d = (ca.SX.sym(x, n) for x in ("q", "qd", "q_d", "qd_d", "qdd_d"))
     st = ca.SX.sym("st", ctrl.size1_in(4))
     tau, st_n, _, _ = ctrl(q, q_d, qd_d, qdd_d, st)
@@ -881,11 +880,10 @@ def bench_scaling(quick: bool) -> list[dict]:
             from exo_design.export import _design_spec
             from exo_design.model.chain import arm_path
             from exo_design.sim.hybrid import _certify
-            from exo_design.sim.sampled import controller_step_function
 
             des = load_design("second-arm", ["implementation.delay=1"])
             arm = build_model("links", links=arm_path("second_arm"), engine="recursive")
-            f = controller_step_function(_design_spec(des, _certify(des), 1000.0), arm)
+            f = _design_spec(des, _certify(des), 1000.0).step_function(arm)
             from exo_design.sim import load_scenario
 
             sc = load_scenario("second-arm")
@@ -924,7 +922,7 @@ def main() -> int:
               "certify": bench_certify, "premises": bench_premises, "guarantee": bench_guarantee,
               "sampled": bench_sampled,
               "simulate": bench_simulate, "simulate_cli": bench_simulate_cli, "campaign": bench_campaign,
-              "patient": bench_patient, "laws": lambda quick: bench_laws(quick, _median_time),
+              "patient": bench_patient, "laws": bench_laws,
               "explore": bench_explore, "scaling": bench_scaling}  # fmt: skip
     ap.add_argument("--only", nargs="+", choices=sorted([*groups, "tune"]), help="run these groups only")
     ap.add_argument("--tune-repeats", type=int, default=1, help="runs of the shipped tune (--only tune)")

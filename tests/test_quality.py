@@ -15,6 +15,29 @@ def test_ruff_is_clean():
     assert r.returncode == 0, r.stdout + r.stderr
 
 
+def test_every_name_the_benchmarks_and_notebooks_import_from_the_package_exists():
+    """`make bench` and the notebooks import inside functions and cells, where ruff cannot see a name that a refactor
+    removed (the law move took `controller_step_function` out of exo_design.sim.sampled and `make bench` failed on
+    it): every ``from exo_design... import name`` there names something the module has."""
+    import ast
+    import importlib
+
+    import jupytext
+
+    missing = []
+    sources = {p: p.read_text() for p in (REPO / "benchmarks").glob("*.py")}
+    sources.update({p: jupytext.writes(jupytext.read(p), fmt="py:percent") for p in (REPO / "notebooks").glob("*.py")})
+    for path, text in sources.items():
+        for node in ast.walk(ast.parse(text)):
+            if isinstance(node, ast.ImportFrom) and node.level == 0 and (node.module or "").startswith("exo_design"):
+                module = importlib.import_module(node.module)
+                package = hasattr(module, "__path__")  # a name there may be a submodule not imported yet
+                missing += [f"{path.name}:{node.lineno}: {node.module}.{a.name}" for a in node.names
+                            if not hasattr(module, a.name)
+                            and not (package and importlib.util.find_spec(f"{node.module}.{a.name}"))]  # fmt: skip
+    assert not missing, missing
+
+
 def test_no_pickle_eval_or_sympify_of_strings():
     bad = re.compile(r"\bimport pickle\b|\bpickle\.|(?<![\w.])(eval|exec|sympify|parse_expr|S)\(\s*[\w'\"]")
     for path in (REPO / "exo_design").rglob("*.py"):
