@@ -20,15 +20,11 @@ def test_every_name_the_benchmarks_and_notebooks_import_from_the_package_exists(
     removed (the law move took `controller_step_function` out of exo_design.sim.sampled and `make bench` failed on
     it): every ``from exo_design... import name`` there names something the module has."""
     import ast
-    import importlib
-
-    import jupytext
+    import importlib.util
 
     missing = []
-    sources = {p: p.read_text() for p in (REPO / "benchmarks").glob("*.py")}
-    sources.update({p: jupytext.writes(jupytext.read(p), fmt="py:percent") for p in (REPO / "notebooks").glob("*.py")})
-    for path, text in sources.items():
-        for node in ast.walk(ast.parse(text)):
+    for path in [*(REPO / "benchmarks").glob("*.py"), *(REPO / "notebooks").glob("*.py")]:  # percent format: Python
+        for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.ImportFrom) and node.level == 0 and (node.module or "").startswith("exo_design"):
                 module = importlib.import_module(node.module)
                 package = hasattr(module, "__path__")  # a name there may be a submodule not imported yet
