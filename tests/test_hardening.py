@@ -231,9 +231,8 @@ def test_no_input_certifies_without_a_confirmed_finite_eps_star():
 def test_verify_refuses_non_finite_and_inconsistent_certificates(tmp_path):
     from exo_design import ConfigError
     from exo_design.design.certificate import certify_cached, verify
-    from exo_design.design.spec import load_design
 
-    good = json.loads(certify_cached(load_design("paper")).to_json())
+    good = json.loads(certify_cached("paper").to_json())
     path = tmp_path / "c.json"
     path.write_text(json.dumps(good))
     assert verify(path) == []

@@ -9,13 +9,12 @@ import sys
 import pytest
 
 from exo_design.design.certificate import certify_cached
-from exo_design.design.spec import load_design
 from exo_design.noise import noise_study
 from exo_design.sim import load_scenario
 
 
 def test_the_study_shows_the_trade_off_and_the_window():
-    e_min = certify_cached(load_design("paper"))["sampled"]["eps_min"]
+    e_min = certify_cached("paper")["sampled"]["eps_min"]
     study = noise_study(None, "device", eps=[0.8 * e_min, 0.01, 0.1, 1.0])
     below, small, mid, large = study.points
     assert not below.stable and below.blowup_time is not None  # below eps_min: the sampled check's prediction

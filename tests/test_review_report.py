@@ -130,7 +130,7 @@ def test_every_number_of_the_summary_is_in_the_certificate_the_metrics_the_check
     from exo_design.report.claims import evaluate_claims
     from exo_design.requirements import load_requirements
 
-    cert = certify_cached(ex.load_design("paper")).to_dict()
+    cert = certify_cached("paper").to_dict()
     audit = run_audit().to_dict()
     runs = review.load_runs(None, ["paper", "paper-no-adaptation"], fast=True, horizon=5.0)
     req = load_requirements("clinical")
@@ -164,10 +164,9 @@ def test_the_pair_compared_and_its_labels():
 
 
 def test_the_certificates_side_by_side_show_each_designs_numbers():
-    import exo_design as ex
     from exo_design.report import compare
 
-    a, b = (certify_cached(ex.load_design(name)).to_dict() for name in ("clinical-tuned", "paper"))
+    a, b = (certify_cached(name).to_dict() for name in ("clinical-tuned", "paper"))
     md = compare.certificate_side_by_side({"tuned": a, "paper": b})
     row = next(r for r in md.splitlines() if r.startswith("| ε* by the LMI"))
     assert row == f"| ε* by the LMI | {fmt(a['lmi']['eps_star'], 'eps')} | {fmt(b['lmi']['eps_star'], 'eps')} |"
@@ -362,7 +361,7 @@ def test_the_dead_zone_finding_names_the_dead_zone_the_run_used():
     tuned = ex.load_design("clinical-tuned").dead_zone  # the shipped tune's own (0.00447 rad since issue 41)
     for name, phrase in (("clinical-tuned", f"the design's dead zone ({tuned:.3g} rad)"),
                          ("paper", "the paper's dead zone (constant 2Mς = 4.26)")):  # fmt: skip
-        cert = certify_cached(ex.load_design(name)).to_dict()
+        cert = certify_cached(name).to_dict()
         run = review.load_runs(None, ["paper"], design=ex.load_design(name), fast=True, horizon=5.0)["paper"]
         md = summary.summary_markdown(cert, adaptive=run)
         assert phrase in md, md[-600:]

@@ -10,7 +10,6 @@ from scipy.linalg import expm
 
 from exo_design.control.paper import observer_matrices
 from exo_design.design.certificate import certify_cached
-from exo_design.design.spec import load_design
 from exo_design.sim import load_scenario, simulate
 
 
@@ -53,7 +52,7 @@ def test_eps_min_decides_the_sampled_paper_loop():
     stable again, so the delay, as the linear check says, is what destabilises it."""
     from exo_design.errors import SimulationError
 
-    e = certify_cached(load_design("paper"))["sampled"]["eps_min"]
+    e = certify_cached("paper")["sampled"]["eps_min"]
     base = ["implementation.sample_rate=1000", "supervisor.adaptation=false"]
 
     def run(eps, delay):

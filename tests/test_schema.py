@@ -185,7 +185,7 @@ CERT_HOSTILE = {  # a change to a fresh certificate -> the field the reader name
 @pytest.mark.parametrize("case", sorted(CERT_HOSTILE))
 def test_hostile_certificates_are_refused_by_the_schema_and_the_reader(case):
     change, field = CERT_HOSTILE[case]
-    doc = certify_cached(load_design("paper")).to_dict()  # a fresh document each time: mutated below
+    doc = certify_cached("paper").to_dict()  # a fresh document each time: mutated below
     change(doc)
     assert _errors("certificate", doc), case
     with pytest.raises(ConfigError) as exc:

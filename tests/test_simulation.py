@@ -48,7 +48,7 @@ def test_switching_invariants(paper_run):
     assert np.diff(r.theta).min() >= -100 * 1e-9 * r.theta.max()
     assert (np.diff(r.eps) <= 0).all()  # eps only decreases
     a = 2.0
-    sigma = certify_cached(load_design("paper"))["sigma"]  # the certificate the run used (simulate takes it cached)
+    sigma = certify_cached("paper")["sigma"]  # the certificate the run used (simulate takes it cached)
     assert r.switches, "the paper scenario switches"
     for s in r.switches:
         assert s.T_new == pytest.approx(a * s.T_old, rel=1e-15)

@@ -160,7 +160,7 @@ def test_n_enters_sigma_and_t(tmp_path):
     from exo_design.design.certificate import certify_cached
     from exo_design.design.spec import load_design
 
-    five, seven = certify_cached(load_design("paper")), certify_cached(load_design("second-arm"))
+    five, seven = certify_cached("paper"), certify_cached("second-arm")
     assert seven["n_joints"] == 7 and five["n_joints"] == 5
     assert seven["sigma"] == pytest.approx(five["sigma"] * np.sqrt(7 / 5), rel=1e-12)
     assert seven["eps_star"] < five["eps_star"]
