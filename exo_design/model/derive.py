@@ -7,7 +7,8 @@ canonical: two trig polynomials are equal iff their reduced coefficients are.
 
 * Kinetic energy T = sum_i [m_i |v_ci|^2 / 2 + w_i^T I_i w_i / 2] + sum_k Jm_k G_k^2 qd_k^2 / 2,
   with v_ci the velocity of link i's centre of mass and w_i its angular velocity in its own frame;
-  M = d^2 T / d qd^2 (its Hessian in qd).
+  M = d^2 T / d qd^2 (its Hessian in qd), formed body by body as m_i J_i^T J_i + W_i^T I_i W_i from the Jacobians
+  v_ci = J_i qd and w_i = W_i qd (the same reduced polynomials, without expanding T).
 * Potential V = -sum_i m_i g . p_ci and G = dV/dq.
 * C follows from the Christoffel symbols of M (:mod:`exo_design.model.christoffel`).
 
@@ -22,6 +23,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 from fractions import Fraction
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -32,11 +34,10 @@ from sympy.polys.rings import PolyElement
 from ..io import atomic_write_text
 from .chain import Chain, chain_of
 from .compiled import cache_dir
-from .forms import FormSpec
 from .links import LinkTable
 from .trigpoly import TrigRing
 
-__all__ = ["TrigPolys", "derive_polys", "derived_form", "cached_polys", "joint_symbols", "DERIVE_VERSION"]
+__all__ = ["RingForm", "TrigPolys", "derive_polys", "derived_form", "cached_polys", "joint_symbols", "DERIVE_VERSION"]
 
 #: Bumped whenever the derivation changes (part of the cache key).
 DERIVE_VERSION = "2"
@@ -116,7 +117,7 @@ def derive_polys(table: LinkTable | Chain) -> TrigPolys:
     R0 = [[one, zero, zero], [zero, one, zero], [zero, zero, one]]  # R_0,i-1
     o0 = [zero, zero, zero]  # origin of frame i-1 in frame 0
     w_link = [zero, zero, zero]  # angular velocity of body i-1 in its own frame
-    T = zero
+    Mab = [[zero] * n for _ in range(n)]  # the upper triangle of M
     V = zero
     grav = [_q(x) for x in chain.gravity]
     motor: list[Fraction] = []
@@ -147,23 +148,27 @@ def derive_polys(table: LinkTable | Chain) -> TrigPolys:
             continue
         # Centre of mass and its velocity in frame 0.
         pc = [red(o0[j] + x) for j, x in enumerate(matvec(R0, [one * _q(x) for x in b.com]))]
-        vc = [sum((tr.d_dq(pc[j], kk) * v[kk] for kk in range(n)), zero) for j in range(3)]
+        # T_i = m |v_c|^2 / 2 + w^T I w / 2 with v_c = J q', w = W q' (w is linear in the rates): its Hessian in
+        # q' is m J^T J + W^T I W, entry by entry. The reduced form is canonical, so these are exactly the
+        # polynomials d^2 T / dqd^2 gives, without T's square of a sum over every rate.
+        J = [[tr.d_dq(pc[j], kk) for kk in range(n)] for j in range(3)]
+        W = [[tr.d_dqd(w_link[j], kk) for kk in range(n)] for j in range(3)]
         m = _q(b.mass)
         I_c = [[_q(b.inertia[0]), _q(b.inertia[3]), _q(b.inertia[5])],
                [_q(b.inertia[3]), _q(b.inertia[1]), _q(b.inertia[4])],
                [_q(b.inertia[5]), _q(b.inertia[4]), _q(b.inertia[2])]]  # fmt: skip
-        Iw = [sum((w_link[bb] * I_c[aa][bb] for bb in range(3)), zero) for aa in range(3)]
-        t_trans = m * sum((vc[j] ** 2 for j in range(3)), zero) / 2
-        t_rot = sum((w_link[aa] * Iw[aa] for aa in range(3)), zero) / 2
-        T += red(t_trans + t_rot)
+        IW = [[sum((W[bb][kk] * I_c[aa][bb] for bb in range(3)), zero) for kk in range(n)] for aa in range(3)]
+        for aa in range(n):
+            for bb in range(aa, n):
+                Mab[aa][bb] += red(m * sum((J[j][aa] * J[j][bb] for j in range(3)), zero)
+                                   + sum((W[j][aa] * IW[j][bb] for j in range(3)), zero))  # fmt: skip
         V -= red(m * sum((grav[j] * pc[j] for j in range(3)), zero))
     for k, i in enumerate(chain.moving):
         b = chain.bodies[i]
         rm = b.motor_inertia * b.gear_ratio**2
         motor.append(rm)
-        T += _q(rm) * v[k] ** 2 / 2
-    T = red(T)
-    M = tuple(tuple(red(tr.d_dqd(tr.d_dqd(T, a), b)) for b in range(n)) for a in range(n))
+        Mab[k][k] += _q(rm) * one
+    M = tuple(tuple(red(Mab[min(a, bb)][max(a, bb)]) for bb in range(n)) for a in range(n))
     G = tuple(tr.d_dq(V, kk) for kk in range(n))
     return TrigPolys(tr=tr, M=M, M_motor=tuple(motor), V=V, G=G)
 
@@ -254,30 +259,67 @@ def joint_symbols(n: int) -> tuple[tuple[sp.Symbol, ...], tuple[sp.Symbol, ...]]
     return tuple(sp.symbols(f"q1:{n + 1}", real=True)), tuple(sp.symbols(f"qd1:{n + 1}", real=True))
 
 
-def derived_form(table: LinkTable | Chain, *, use_cache: bool = True) -> tuple[FormSpec, TrigPolys, bool]:
+class RingForm:
+    """A derived form held as its ring polynomials, with the sympy expressions built on first use.
+
+    The interface of :class:`~exo_design.model.forms.FormSpec` (``M``, ``G``, ``V``, ``christoffel_C`` and ``ring``),
+    for a form whose compiled functions come from the polynomials (:meth:`TrigRing.to_casadi`): converting a 7-joint
+    arm's polynomials to sympy takes longer than deriving them, and only a symbolic inspection needs it. The compiled
+    cache's key hashes the exact polynomials (:meth:`digest`), which determine the expressions.
+    """
+
+    C = None
+    c_layout = None
+    has_potential = True
+
+    def __init__(self, name: str, description: str, tr: TrigRing, polys: TrigPolys, C: Any) -> None:
+        self.name, self.description, self.default_parameters = name, description, "none"
+        self._tr, self._polys, self._C = tr, polys, C
+        self.ring = (tr, polys.M, C, polys.G, polys.V)
+
+    @cached_property
+    def M(self) -> sp.ImmutableMatrix:
+        """Inertia matrix (n x n, kg m^2)."""
+        n = len(self._polys.M)
+        return sp.ImmutableMatrix(n, n, [self._tr.to_expr(self._polys.M[a][b]) for a in range(n) for b in range(n)])
+
+    @cached_property
+    def G(self) -> sp.ImmutableMatrix:
+        """Gravity torque (n x 1, N m)."""
+        return sp.ImmutableMatrix(len(self._polys.G), 1, [self._tr.to_expr(x) for x in self._polys.G])
+
+    @cached_property
+    def V(self) -> sp.Expr:
+        """Potential energy (J), with G = dV/dq."""
+        return self._tr.to_expr(self._polys.V)
+
+    @cached_property
+    def christoffel_C(self) -> sp.ImmutableMatrix:
+        """The Christoffel form of M (n x n, kg m^2/s), from the ring's own differentiation."""
+        n = len(self._C)
+        return sp.ImmutableMatrix(n, n, [self._tr.to_expr(self._C[a][b]) for a in range(n) for b in range(n)])
+
+    def digest(self) -> bytes:
+        """The exact polynomials (M, C, G, V) and the ring's generators, as bytes to hash."""
+        tr, parts = self._tr, []
+        parts.append(repr((tr.joints, [str(g) for g in tr.ring.symbols])))
+        for poly in [x for row in self._polys.M for x in row] + [x for row in self._C for x in row] + \
+                list(self._polys.G) + [self._polys.V]:
+            parts.append(";".join(f"{m}:{int(c.numerator)}/{int(c.denominator)}" for m, c in sorted(poly.items())))
+        return "\n".join(parts).encode()
+
+
+def derived_form(table: LinkTable | Chain, *, use_cache: bool = True) -> tuple[RingForm, TrigPolys, bool]:
     """The ``"links"`` form of a link table: M and V derived, G = dV/dq, C by Christoffel symbols.
 
     Returns
     -------
-    (FormSpec, TrigPolys, bool)
-        The form, its ring representation, and whether it came from the cache.
+    (RingForm, TrigPolys, bool)
+        The form (its sympy expressions built when first asked for), its ring representation, and whether it came
+        from the cache.
     """
     polys, hit = cached_polys(table, use_cache=use_cache)
-    n, tr = len(polys.joints), polys.tr
-    M = sp.ImmutableMatrix(n, n, [tr.to_expr(polys.M[a][b]) for a in range(n) for b in range(n)])
-    G = sp.ImmutableMatrix(n, 1, [tr.to_expr(x) for x in polys.G])
-    Cr = tr.christoffel_matrix(polys.M)
-    C = sp.ImmutableMatrix(n, n, [tr.to_expr(Cr[a][b]) for a in range(n) for b in range(n)])
     kind = "URDF" if str(table.source).lower().endswith(".urdf") else "link table"
-    spec = FormSpec(
-        name="links",
-        description=(f"derived by the Lagrangian from the {kind} {table.name!r}; C by Christoffel symbols"),
-        M=M,
-        G=G,
-        V=tr.to_expr(polys.V),
-        C=None,
-        default_parameters="none",
-        christoffel_C=C,
-        ring=(tr, polys.M, Cr, polys.G, polys.V),
-    )
+    spec = RingForm("links", f"derived by the Lagrangian from the {kind} {table.name!r}; C by Christoffel symbols",
+                    polys.tr, polys, polys.tr.christoffel_matrix(polys.M))  # fmt: skip
     return spec, polys, hit

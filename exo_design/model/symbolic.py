@@ -6,12 +6,16 @@ import hashlib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cached_property
+from typing import TYPE_CHECKING
 
 import sympy as sp
 
 from .christoffel import christoffel_matrix, inertia_rate
 from .forms import FormSpec
 from .symbols import Symbols, symbols
+
+if TYPE_CHECKING:
+    from .derive import RingForm
 
 __all__ = ["SymbolicModel"]
 
@@ -22,13 +26,14 @@ class SymbolicModel:
 
     Attributes
     ----------
-    spec : FormSpec
-        The defining expressions (M, G, V and, for the printed forms, C).
+    spec : FormSpec or RingForm
+        The defining expressions (M, G, V and, for the printed forms, C); a derived arm's as ring polynomials
+        (:class:`~exo_design.model.derive.RingForm`), its expressions built on first use.
     symbols : Symbols
         Joint angles ``q``, rates ``qd`` and ``constants``.
     """
 
-    spec: FormSpec
+    spec: FormSpec | RingForm
     symbols: Symbols
 
     @classmethod
@@ -112,8 +117,13 @@ class SymbolicModel:
         h.update(self.form.encode())
         for group in (self.q, self.qd, self.constants):
             h.update(("|".join(s.name for s in group)).encode())
-        for part in (self.spec.M, self.spec.G, self.spec.V, self.spec.C):
-            h.update(b"\x00")
-            h.update(b"none" if part is None else sp.srepr(part).encode())
+        digest = getattr(self.spec, "digest", None)
+        if digest is not None:  # a derived form: its exact polynomials, which determine its expressions
+            h.update(b"\x00ring\x00")
+            h.update(digest())
+        else:
+            for part in (self.spec.M, self.spec.G, self.spec.V, self.spec.C):
+                h.update(b"\x00")
+                h.update(b"none" if part is None else sp.srepr(part).encode())
         h.update(b"christoffel" if self.christoffel else b"given-C")
         return h.hexdigest()
