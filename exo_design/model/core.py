@@ -305,8 +305,7 @@ def _symbolic(form: str) -> SymbolicModel:
 
 
 def _meta(sym: SymbolicModel) -> dict[str, Any]:
-    has_potential = getattr(sym.spec, "has_potential", None)  # a derived form knows it without its expressions
-    return {"n_joints": len(sym.q), "has_potential": sym.V is not None if has_potential is None else has_potential,
+    return {"n_joints": len(sym.q), "has_potential": sym.spec.has_potential,
             "constants": [c.name for c in sym.constants], "default_parameters": sym.spec.default_parameters,
             "description": sym.spec.description}  # fmt: skip
 

@@ -270,42 +270,43 @@ class RingForm:
 
     C = None
     c_layout = None
+    default_parameters = "none"
     has_potential = True
 
-    def __init__(self, name: str, description: str, tr: TrigRing, polys: TrigPolys, C: Any) -> None:
-        self.name, self.description, self.default_parameters = name, description, "none"
-        self._tr, self._polys, self._C = tr, polys, C
-        self.ring = (tr, polys.M, C, polys.G, polys.V)
+    def __init__(self, name: str, description: str, polys: TrigPolys, C: tuple) -> None:
+        self.name, self.description = name, description
+        self.ring = (polys.tr, polys.M, C, polys.G, polys.V)
+
+    def _matrix(self, rows: Any) -> sp.ImmutableMatrix:
+        tr = self.ring[0]
+        return sp.ImmutableMatrix(len(rows), len(rows[0]), [tr.to_expr(x) for row in rows for x in row])
 
     @cached_property
     def M(self) -> sp.ImmutableMatrix:
         """Inertia matrix (n x n, kg m^2)."""
-        n = len(self._polys.M)
-        return sp.ImmutableMatrix(n, n, [self._tr.to_expr(self._polys.M[a][b]) for a in range(n) for b in range(n)])
+        return self._matrix(self.ring[1])
 
     @cached_property
     def G(self) -> sp.ImmutableMatrix:
         """Gravity torque (n x 1, N m)."""
-        return sp.ImmutableMatrix(len(self._polys.G), 1, [self._tr.to_expr(x) for x in self._polys.G])
+        return self._matrix([[x] for x in self.ring[3]])
 
     @cached_property
     def V(self) -> sp.Expr:
         """Potential energy (J), with G = dV/dq."""
-        return self._tr.to_expr(self._polys.V)
+        return self.ring[0].to_expr(self.ring[4])
 
     @cached_property
     def christoffel_C(self) -> sp.ImmutableMatrix:
         """The Christoffel form of M (n x n, kg m^2/s), from the ring's own differentiation."""
-        n = len(self._C)
-        return sp.ImmutableMatrix(n, n, [self._tr.to_expr(self._C[a][b]) for a in range(n) for b in range(n)])
+        return self._matrix(self.ring[2])
 
     def digest(self) -> bytes:
-        """The exact polynomials (M, C, G, V) and the ring's generators, as bytes to hash."""
-        tr, parts = self._tr, []
-        parts.append(repr((tr.joints, [str(g) for g in tr.ring.symbols])))
-        for poly in [x for row in self._polys.M for x in row] + [x for row in self._C for x in row] + \
-                list(self._polys.G) + [self._polys.V]:
-            parts.append(";".join(f"{m}:{int(c.numerator)}/{int(c.denominator)}" for m, c in sorted(poly.items())))
+        """The ring's generators and the exact polynomials (M, C, G, V), as bytes to hash."""
+        tr, M, C, G, V = self.ring
+        polys = [x for row in M for x in row] + [x for row in C for x in row] + list(G) + [V]
+        parts = [repr((tr.joints, [str(g) for g in tr.ring.symbols]))]
+        parts += [";".join(f"{m}:{int(c.numerator)}/{int(c.denominator)}" for m, c in sorted(p.items())) for p in polys]
         return "\n".join(parts).encode()
 
 
@@ -321,5 +322,5 @@ def derived_form(table: LinkTable | Chain, *, use_cache: bool = True) -> tuple[R
     polys, hit = cached_polys(table, use_cache=use_cache)
     kind = "URDF" if str(table.source).lower().endswith(".urdf") else "link table"
     spec = RingForm("links", f"derived by the Lagrangian from the {kind} {table.name!r}; C by Christoffel symbols",
-                    polys.tr, polys, polys.tr.christoffel_matrix(polys.M))  # fmt: skip
+                    polys, polys.tr.christoffel_matrix(polys.M))  # fmt: skip
     return spec, polys, hit

@@ -72,6 +72,16 @@ class FormSpec:
     christoffel_C: sp.ImmutableMatrix | None = None
     ring: tuple | None = None
 
+    @property
+    def has_potential(self) -> bool:
+        """True when G is the gradient of a potential V."""
+        return self.V is not None
+
+    def digest(self) -> bytes:
+        """The defining expressions (M, G, V, C) as bytes to hash: sympy's exact text of each."""
+        return b"".join(b"\x00" + (b"none" if part is None else sp.srepr(part).encode())
+                        for part in (self.M, self.G, self.V, self.C))
+
 
 #: The paper's C as printed: per cell (row, column, 0-based), its terms (c symbol, velocity index
 #: 1-based, factor); C_ij = sum of factor * c_k * qd_l. The audit names its findings on h = C qd

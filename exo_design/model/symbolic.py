@@ -117,13 +117,6 @@ class SymbolicModel:
         h.update(self.form.encode())
         for group in (self.q, self.qd, self.constants):
             h.update(("|".join(s.name for s in group)).encode())
-        digest = getattr(self.spec, "digest", None)
-        if digest is not None:  # a derived form: its exact polynomials, which determine its expressions
-            h.update(b"\x00ring\x00")
-            h.update(digest())
-        else:
-            for part in (self.spec.M, self.spec.G, self.spec.V, self.spec.C):
-                h.update(b"\x00")
-                h.update(b"none" if part is None else sp.srepr(part).encode())
+        h.update(self.spec.digest())  # a derived form's exact polynomials, an explicit form's expressions
         h.update(b"christoffel" if self.christoffel else b"given-C")
         return h.hexdigest()
