@@ -85,14 +85,24 @@ def pytest_sessionstart(session):
 
 #: The modules whose tests take longest (tens of seconds each: notebooks, guides, tunes, hundred-run campaigns), run
 #: first: the two workers then end on short tests, not one of them alone on a minute-long one.
-HEAVY_FIRST = ("test_notebooks.py", "test_tune.py", "test_docs.py", "test_guarantee.py", "test_hardening.py",
-               "test_arms.py", "test_specification.py", "test_certify.py")  # fmt: skip
+HEAVY_FIRST = ("test_notebooks.py", "test_docs.py", "test_guarantee.py", "test_specification.py", "test_certify.py")
+#: Long modules that need none of the clinical premises and moving-equilibrium bounds the notebooks derive first.
+#: With two workers, xdist's worksteal hands the first half of the order to one worker and the second half to the
+#: other: the second half starts with these, so the other worker is not waiting on the same derivation (in a cold run
+#: the two waited some 20 s on each other's).
+HEAVY_SECOND = ("test_tune.py", "test_hardening.py", "test_arms.py")
 
 
 def pytest_collection_modifyitems(session, config, items):
-    """Put :data:`HEAVY_FIRST`'s tests at the front, in that order (the rest keep theirs)."""
-    rank = {name: i for i, name in enumerate(HEAVY_FIRST)}
+    """Put :data:`HEAVY_FIRST`'s tests at the front, in that order (the rest keep theirs), and with two workers
+    :data:`HEAVY_SECOND`'s at the start of the second half."""
+    rank = {name: i for i, name in enumerate(HEAVY_FIRST + HEAVY_SECOND)}
     items.sort(key=lambda item: rank.get(item.path.name, len(rank)))
+    if os.environ.get("PYTEST_XDIST_WORKER_COUNT") == "2":
+        second = [it for it in items if it.path.name in HEAVY_SECOND]
+        rest = [it for it in items if it.path.name not in HEAVY_SECOND]
+        half = len(items) // 2  # worksteal's first share: items[:half]
+        items[:] = rest[:half] + second + rest[half:]
 
 
 @pytest.fixture(scope="session")
