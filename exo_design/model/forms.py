@@ -53,12 +53,10 @@ class FormSpec:
         Christoffel form of M.
     default_parameters : str
         The parameter set the form is meant with: ``"corrected"`` or ``"printed"``.
-    christoffel_C : sympy.ImmutableMatrix or None
-        With ``C`` None: the Christoffel form of M when it was already computed (the derived form
-        computes it in its polynomial ring, much faster than sympy's differentiation).
-    ring : tuple or None
-        For the derived form: ``(TrigRing, M, C, G, V)`` as ring elements, which the compiler
-        translates to casadi directly (:meth:`~exo_design.model.trigpoly.TrigRing.to_casadi`).
+    christoffel_C, ring : None
+        An explicit form has neither. A derived form (:class:`~exo_design.model.derive.RingForm`) has its
+        Christoffel C computed in its polynomial ring, and ``ring`` = ``(TrigRing, M, C, G, V)`` as ring elements,
+        which the compiler translates to casadi directly (:meth:`~exo_design.model.trigpoly.TrigRing.to_casadi`).
     """
 
     name: str
@@ -69,8 +67,8 @@ class FormSpec:
     C: sp.ImmutableMatrix | None
     default_parameters: str
     c_layout: CLayout | None = None
-    christoffel_C: sp.ImmutableMatrix | None = None
-    ring: tuple | None = None
+    christoffel_C = None  # not fields: the derived form's alone (RingForm)
+    ring = None
 
     @property
     def has_potential(self) -> bool:
